@@ -1,0 +1,77 @@
+"""ROS adapter of ParamSpec: declare parameters with descriptors and read them back (imports rclpy).
+
+The pure modules never import this file; only nodes do.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.node import Node
+
+from hdd_common.param_spec import ParamSpec
+
+_TYPES = {
+    bool: ParameterType.PARAMETER_BOOL,
+    int: ParameterType.PARAMETER_INTEGER,
+    float: ParameterType.PARAMETER_DOUBLE,
+    str: ParameterType.PARAMETER_STRING,
+}
+
+
+class ParameterStartupError(ValueError):
+    """A parameter given at start-up (command line or params file) is refused."""
+
+
+def descriptor(spec: ParamSpec) -> ParameterDescriptor:
+    """ParameterDescriptor with type, description (with unit), range and read-only flag."""
+    kind = type(spec.default)
+    unit = f" [{spec.unit}]" if spec.unit else ""
+    desc = ParameterDescriptor(
+        name=spec.name,
+        type=_TYPES[kind],
+        description=f"{spec.description}{unit}",
+        read_only=spec.read_only,
+    )
+    if spec.choices is not None:
+        desc.additional_constraints = "one of: " + ", ".join(spec.choices)
+    elif kind in (int, float) and (spec.min is not None or spec.max is not None):
+        lo = -math.inf if spec.min is None else spec.min
+        hi = math.inf if spec.max is None else spec.max
+        if kind is float:
+            desc.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+        else:  # integer ranges cannot be infinite: clamp to int64
+            big = 2**63 - 1
+            desc.integer_range = [IntegerRange(from_value=max(int(lo) if math.isfinite(lo) else -big, -big),
+                                               to_value=min(int(hi) if math.isfinite(hi) else big, big), step=1)]
+        if spec.min_exclusive:
+            desc.additional_constraints = f"> {spec.min:g}"
+    return desc
+
+
+def declare(node: Node, specs: Iterable[ParamSpec], defaults: dict[str, object] | None = None) -> dict[str, object]:
+    """Declare every spec on the node; return the flat dict of values in effect (overrides applied).
+
+    Raises ParameterStartupError with one line naming the parameter when an override has the wrong type or is
+    out of the descriptor's range (rclpy raises for both at declaration).
+    """
+    defaults = defaults or {}
+    values: dict[str, object] = {}
+    for spec in specs:
+        default = defaults.get(spec.name, spec.default)
+        try:
+            param = node.declare_parameter(spec.name, default, descriptor(spec))
+        except InvalidParameterTypeException as exc:
+            raise ParameterStartupError(f"{spec.name}: wrong type, expected {type(spec.default).__name__} "
+                                        f"({exc})") from None
+        except InvalidParameterValueException as exc:
+            raise ParameterStartupError(f"{spec.name}: {exc}, must be {spec.range_text()}") from None
+        values[spec.name] = param.value
+    return values
+
+
+def undeclared_overrides(node: Node) -> list[str]:
+    """Names given on the command line or in a params file that the node does not know."""
+    return sorted(name for name in node._parameter_overrides if not node.has_parameter(name))  # noqa: SLF001

@@ -1,0 +1,75 @@
+"""Start-up and spin of the project's nodes (imports rclpy): one clear line and an exit code, never a traceback.
+
+Executor: rclpy's EventsExecutor where it exists (measured here: ~4.3k lock-step round trips/s between two
+processes against ~3k for the SingleThreadedExecutor, at half the CPU); the MultiThreadedExecutor is unusable
+for lock-step (< 20/s).
+"""
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from typing import Protocol
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+
+class RunnableNode(Protocol):
+    """A node that knows when it is done and with which exit code."""
+
+    done: rclpy.task.Future  # result: exit code
+
+
+class StartupError(Exception):
+    """A user error found while the node starts (bad parameter, mismatch): printed as one line, exit 2."""
+
+
+def make_executor(kind: str = "events"):  # noqa: ANN201 - rclpy has no common executor base with spin_until
+    if kind == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+
+            return EventsExecutor()
+        except ImportError:
+            pass
+    return SingleThreadedExecutor()
+
+
+def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = None) -> int:
+    """rclpy.init, build the node, spin until its `done` future completes or SIGINT/SIGTERM; return exit code."""
+    argv = sys.argv if args is None else args
+    try:
+        rclpy.init(args=argv)
+    except Exception as exc:  # bad --ros-args (malformed params file, unknown flag) are refused by rcl here
+        print(f"{name}: invalid ROS arguments: {_first_line(exc)}", file=sys.stderr)
+        return 2
+    node = None
+    code = 0
+    try:
+        node = factory()
+        executor = make_executor(getattr(node, "executor_kind", "events"))
+        executor.add_node(node)
+        # Always with a timeout: rclpy 7.1's EventsExecutor never fires timers when spun without one.
+        while not node.done.done():
+            executor.spin_until_future_complete(node.done, timeout_sec=1.0)
+        code = int(node.done.result()) if node.done.done() else 0
+    except StartupError as exc:
+        print(f"{name}: {exc}", file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 0 if node is None else int(getattr(node, "interrupted_exit_code", 0))
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.try_shutdown()
+    return code
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return text[0] if text else type(exc).__name__

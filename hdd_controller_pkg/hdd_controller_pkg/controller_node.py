@@ -1,0 +1,116 @@
+"""Controller node: answers each measurement y_k with the saturated VCM command u_k.
+
+`controller_type` selects the law (rise_nn or pd); the console scripts `rise_nn` and `pd` preset it. The laws
+live in controllers.py (RISE in rise.py, NN in nn.py, PD in pd.py); this file only moves messages.
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+from hdd_common import ros_params, topics
+from hdd_common.param_spec import ParamSpec
+from hdd_common.ros_runtime import StartupError, run_node
+from hdd_interfaces.msg import ControllerState, Measurement, VcmCommand
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
+
+from hdd_controller_pkg import parameters
+from hdd_controller_pkg.controllers import ControlOutput, make_controller
+
+NODE_PARAMETERS = (
+    ParamSpec("wait_for_recorder", False, "before answering sample 0, wait until a recorder subscribes to the "
+              "command and controller-state topics"),
+    ParamSpec("executor", "events", "rclpy executor", choices=("events", "single_threaded")),
+)
+
+
+class ControllerNode(Node):
+    def __init__(self, controller_type: str | None = None) -> None:
+        super().__init__("hdd_controller")
+        self.done = Future()  # the controller runs until it is stopped (SIGINT/SIGTERM)
+        preset = {"controller_type": controller_type} if controller_type else None
+        law = ros_params.declare(self, parameters.PARAMETERS, preset)
+        plumbing = ros_params.declare(self, NODE_PARAMETERS)
+        unknown = ros_params.undeclared_overrides(self)
+        if unknown:
+            raise StartupError(f"unknown parameter(s) {', '.join(unknown)}; see `ros2 param list /hdd_controller`")
+        reasons = parameters.validate_values(law)
+        if reasons:
+            raise StartupError("; ".join(reasons))
+        self.values = law
+        self.executor_kind = str(plumbing["executor"])
+        self.wait_for_recorder = bool(plumbing["wait_for_recorder"])
+        self.controller = make_controller(law)
+        self.sample_time = float(law["sample_time"])
+
+        qos = QoSProfile(depth=topics.LOCKSTEP_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+        self.pub_cmd = self.create_publisher(VcmCommand, topics.COMMAND, qos)
+        self.pub_state = self.create_publisher(ControllerState, topics.CONTROLLER_STATE, qos)
+        self.sub_meas = self.create_subscription(Measurement, topics.MEASUREMENT, self._on_measurement, qos)
+        self.msg_cmd, self.msg_state = VcmCommand(), ControllerState()
+        self.msg_cmd.sample_time = self.sample_time
+        self.next_k: int | None = None  # first measurement received fixes the start
+        self.ignored = 0
+        self.get_logger().info(f"{law['controller_type']} controller ready, Te = {self.sample_time:g} s")
+
+    def _wait_for_recorder(self, timeout: float = 30.0) -> None:
+        deadline = time.monotonic() + timeout
+        while (self.pub_cmd.get_subscription_count() < 2 or self.pub_state.get_subscription_count() < 1):
+            if time.monotonic() > deadline:
+                raise StartupError("no recorder subscribed to the command and controller-state topics")
+            time.sleep(0.005)  # matching happens in the middleware's threads, not in this executor
+
+    def _on_measurement(self, msg: Measurement) -> None:
+        if msg.sample_time != self.sample_time:
+            self.get_logger().error(
+                f"sample_time mismatch: controller {self.sample_time:g} s, plant {msg.sample_time:g} s; "
+                "give both nodes the same sample_time")
+            if not self.done.done():
+                self.done.set_result(2)
+            return
+        k = msg.sample
+        if self.next_k is None:
+            if self.wait_for_recorder:
+                self._wait_for_recorder()
+        elif k != self.next_k:
+            self.ignored += 1  # stale or duplicated: never computed twice
+            return
+        out = self.controller.update(k, msg.y)
+        self.next_k = k + 1
+        self._publish(msg, out)
+
+    def _publish(self, meas: Measurement, out: ControlOutput) -> None:
+        c = self.msg_cmd
+        c.stamp, c.sample, c.u, c.u_raw, c.saturated = meas.stamp, meas.sample, out.u, out.u_raw, out.saturated
+        self.pub_cmd.publish(c)  # the command first: the plant waits on it, the state is only recorded
+        s = self.msg_state
+        s.stamp, s.sample, s.controller_type = meas.stamp, meas.sample, out.controller_type
+        s.qd, s.qd_dot, s.qd_ddot, s.y = out.qd, out.qd_dot, out.qd_ddot, out.y
+        s.e1, s.e1_dot, s.e2, s.mu, s.nn_output = out.e1, out.e1_dot, out.e2, out.mu, out.nn_output
+        s.weight_norm, s.weights, s.u_raw, s.u = out.weight_norm, out.weights, out.u_raw, out.u
+        self.pub_state.publish(s)
+
+
+def _main(controller_type: str | None, args: list[str] | None) -> int:
+    return run_node("hdd_controller", lambda: ControllerNode(controller_type), args)
+
+
+def main(args: list[str] | None = None) -> int:
+    """`ros2 run hdd_controller_pkg controller`: the law comes from the controller_type parameter."""
+    return _main(None, args)
+
+
+def main_rise_nn(args: list[str] | None = None) -> int:
+    """`ros2 run hdd_controller_pkg rise_nn`: controller_type preset to rise_nn."""
+    return _main("rise_nn", args)
+
+
+def main_pd(args: list[str] | None = None) -> int:
+    """`ros2 run hdd_controller_pkg pd`: controller_type preset to pd."""
+    return _main("pd", args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

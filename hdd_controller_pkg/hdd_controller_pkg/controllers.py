@@ -1,0 +1,164 @@
+"""Sampled controllers behind one interface: RISE + NN feedforward, and PD.
+
+Each owns its Reference and FilteredDifference; ``update(k, y_k)`` returns everything the
+ControllerState / VcmCommand messages carry. Samples must arrive in order (k, k+1, ...);
+repeating the last k returns the same output without touching the state.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Protocol
+
+from hdd_common.param_spec import merged_or_raise
+from hdd_common.saturation import sat
+from hdd_controller_pkg import parameters
+from hdd_controller_pkg.derivative import FilteredDifference
+from hdd_controller_pkg.nn import NnFeedforward, RbfNetwork, grid_centres
+from hdd_controller_pkg.pd import PdFeedback
+from hdd_controller_pkg.reference import Reference
+from hdd_controller_pkg.rise import RiseFeedback
+
+
+@dataclass(slots=True)
+class ControlOutput:
+    """Controller state after computing u_k (mirrors ControllerState.msg / VcmCommand.msg)."""
+
+    controller_type: str
+    qd: float
+    qd_dot: float
+    qd_ddot: float
+    y: float
+    e1: float
+    e1_dot: float
+    e2: float
+    mu: float
+    nn_output: float
+    weight_norm: float
+    weights: tuple[float, ...]
+    u_raw: float
+    u: float
+    saturated: bool
+
+
+class Controller(Protocol):
+    """What the controller node and the in-process simulator drive."""
+
+    sample_time: float
+
+    def update(self, k: int, y: float) -> ControlOutput:
+        """Command for measurement y_k of sample k."""
+        ...
+
+
+class _SampledBase:
+    """Shared sample bookkeeping, reference and velocity estimate."""
+
+    controller_type = ""
+
+    def __init__(self, sample_time: float, u_max: float, reference: Reference,
+                 derivative: FilteredDifference) -> None:
+        self.sample_time = sample_time
+        self.u_max = u_max
+        self.reference = reference
+        self.derivative = derivative
+        self._last_k: int | None = None
+        self._last: ControlOutput | None = None
+
+    def _errors(self, k: int, y: float) -> tuple[float, float, float, float, float] | None:
+        if self._last_k is not None and k != self._last_k + 1:
+            if k == self._last_k:
+                return None
+            raise ValueError(f"update({k}) out of order: expected sample {self._last_k + 1}")
+        if not math.isfinite(y):
+            raise ValueError(f"update({k}): measurement must be finite, got {y!r}")
+        self._last_k = k
+        qd, qd_dot, qd_ddot = self.reference(k * self.sample_time)
+        e1 = qd - y
+        e1_dot = qd_dot - self.derivative.update(y)
+        return qd, qd_dot, qd_ddot, e1, e1_dot
+
+    def _finish(self, out: ControlOutput) -> ControlOutput:
+        self._last = out
+        return out
+
+
+class RiseNnController(_SampledBase):
+    """u = F_hat + mu (eq. 21): RISE feedback (eq. 16) plus optional NN feedforward."""
+
+    controller_type = "rise_nn"
+
+    def __init__(self, sample_time: float, u_max: float, reference: Reference,
+                 derivative: FilteredDifference, alpha1: float, rise: RiseFeedback,
+                 nn: NnFeedforward, nn_enabled: bool = True) -> None:
+        super().__init__(sample_time, u_max, reference, derivative)
+        self.alpha1 = alpha1
+        self.rise = rise
+        self.nn = nn
+        self.nn_enabled = nn_enabled
+
+    def update(self, k: int, y: float) -> ControlOutput:
+        """Command for measurement y_k."""
+        errors = self._errors(k, y)
+        if errors is None:
+            assert self._last is not None
+            return self._last
+        qd, qd_dot, qd_ddot, e1, e1_dot = errors
+        e2 = e1_dot + self.alpha1 * e1
+        mu = self.rise.update(e2)
+        if self.nn_enabled:
+            f_hat = self.nn.update(qd, qd_dot, qd_ddot, e2)
+            w = self.nn.last_weights
+        else:
+            f_hat, w = 0.0, self.nn.weights
+        u_raw = f_hat + mu
+        u = sat(u_raw, self.u_max)
+        return self._finish(ControlOutput(
+            self.controller_type, qd, qd_dot, qd_ddot, y, e1, e1_dot, e2, mu, f_hat,
+            math.sqrt(float(w @ w)), tuple(w.tolist()), u_raw, u, abs(u_raw) > self.u_max))
+
+
+class PdController(_SampledBase):
+    """u = Kp e1 + Kd e1' (saturated); e2, nn_output are 0 and weights empty."""
+
+    controller_type = "pd"
+
+    def __init__(self, sample_time: float, u_max: float, reference: Reference,
+                 derivative: FilteredDifference, pd: PdFeedback) -> None:
+        super().__init__(sample_time, u_max, reference, derivative)
+        self.pd = pd
+
+    def update(self, k: int, y: float) -> ControlOutput:
+        """Command for measurement y_k."""
+        errors = self._errors(k, y)
+        if errors is None:
+            assert self._last is not None
+            return self._last
+        qd, qd_dot, qd_ddot, e1, e1_dot = errors
+        mu = self.pd.update(e1, e1_dot)
+        u = sat(mu, self.u_max)
+        return self._finish(ControlOutput(
+            self.controller_type, qd, qd_dot, qd_ddot, y, e1, e1_dot, 0.0, mu, 0.0, 0.0, (),
+            mu, u, abs(mu) > self.u_max))
+
+
+def make_controller(values: Mapping[str, object]) -> RiseNnController | PdController:
+    """Build the controller named by ``controller_type`` from a flat parameter dict."""
+    p = merged_or_raise(parameters.PARAMETERS, values, parameters.CHECKS)
+    f = lambda name: float(p[name])  # noqa: E731 - ints are accepted for float parameters
+    te = f("sample_time")
+    reference = Reference(str(p["reference.type"]), f("reference.target"),
+                          f("reference.step_time"), f("reference.amplitude"),
+                          f("reference.frequency"))
+    derivative = FilteredDifference(te, f("derivative_cutoff_hz"))
+    if p["controller_type"] == "pd":
+        return PdController(te, f("u_max"), reference, derivative,
+                            PdFeedback(f("pd.kp"), f("pd.kd")))
+    network = RbfNetwork(grid_centres(int(p["nn.neurons"]), f("nn.span")),  # type: ignore[call-overload]
+                         f("nn.width"))
+    nn = NnFeedforward(network, te, f("nn.K"), f("nn.kappa"), parameters.nn_scales(p))
+    rise = RiseFeedback(te, f("rise.ks"), f("rise.alpha2"), f("rise.beta1"))
+    return RiseNnController(te, f("u_max"), reference, derivative, f("rise.alpha1"), rise, nn,
+                            bool(p["nn.enabled"]))

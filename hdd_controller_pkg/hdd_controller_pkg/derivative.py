@@ -1,0 +1,40 @@
+"""Velocity estimate from sampled positions (e1' is not measured on a drive).
+
+v_k = a v_{k-1} + (1 - a) (y_k - y_{k-1}) / Te with a = exp(-2 pi fc Te), v_0 = 0: a first-order
+low-pass of the backward difference, discretised by matching the pole (exact for a step).
+"""
+
+from __future__ import annotations
+
+import math
+
+
+class FilteredDifference:
+    """Filtered backward difference; cutoff_hz <= 0 or inf disables the filter (a = 0)."""
+
+    def __init__(self, sample_time: float, cutoff_hz: float) -> None:
+        if not sample_time > 0.0:
+            raise ValueError(f"sample_time must be > 0, got {sample_time!r}")
+        self.sample_time = sample_time
+        self.cutoff_hz = cutoff_hz
+        no_filter = cutoff_hz <= 0.0 or math.isinf(cutoff_hz)
+        self.pole = 0.0 if no_filter else math.exp(-2.0 * math.pi * cutoff_hz * sample_time)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the history: the next sample is treated as the first (output 0)."""
+        self._previous: float | None = None
+        self._value = 0.0
+
+    @property
+    def value(self) -> float:
+        """Latest estimate."""
+        return self._value
+
+    def update(self, y: float) -> float:
+        """Feed y_k, return the filtered derivative estimate v_k."""
+        if self._previous is not None:
+            slope = (y - self._previous) / self.sample_time
+            self._value = self.pole * self._value + (1.0 - self.pole) * slope
+        self._previous = y
+        return self._value

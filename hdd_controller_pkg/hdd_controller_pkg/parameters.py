@@ -1,0 +1,118 @@
+"""Parameters of the controller node (flat ROS-style names, SI units).
+
+Defaults are the paper's Table 1 step row; :func:`table1_gains` gives either row.
+``derivative_cutoff_hz`` (not in the paper) is the low-pass on the backward difference of y,
+see derivative.py; its default and the NN defaults are justified in nn.py and below.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+from hdd_common.param_spec import ParamSpec, defaults_of, validate
+from hdd_controller_pkg.reference import REFERENCE_TYPES
+
+CONTROLLER_TYPES = ("rise_nn", "pd")
+
+# Derivative filter default: off (0). With the default noise (9.5e-11 m) a filter only adds
+# phase lag: at 3 kHz the PD 5 % settling time grows from 7.5 to 8.1 ms and RISE-NN max|u| from
+# 1.19 to 1.25 V. With the 1.34e-8 m noise reading use ~3000 Hz: it cuts the RISE-NN command
+# noise roughly in half (max|u| 2.75 -> 1.59 V) with little lag at the ~700 Hz PD crossover.
+DERIVATIVE_CUTOFF_HZ = 0.0
+
+_TABLE1 = {
+    "step": {"rise.alpha1": 1500.0, "rise.alpha2": 1500.0, "rise.ks": 1850.0, "rise.beta1": 1.0,
+             "pd.kp": 2e7, "pd.kd": 1e3},
+    "sine": {"rise.alpha1": 3000.0, "rise.alpha2": 2900.0, "rise.ks": 1850.0, "rise.beta1": 1.0,
+             "pd.kp": 2e7, "pd.kd": 1e3},
+}
+
+
+def table1_gains(reference_type: str) -> dict[str, float]:
+    """The paper's Table 1 gains for a 'step' or 'sine' reference (flat parameter names)."""
+    if reference_type not in _TABLE1:
+        raise ValueError(f"reference_type must be one of {', '.join(_TABLE1)}")
+    return dict(_TABLE1[reference_type])
+
+
+def _gain(name: str, description: str, unit: str = "") -> ParamSpec:
+    return ParamSpec(name, _TABLE1["step"][name], description, unit, min=0.0)
+
+
+PARAMETERS: tuple[ParamSpec, ...] = (
+    ParamSpec("controller_type", "rise_nn", "control law", choices=CONTROLLER_TYPES),
+    ParamSpec("sample_time", 5e-5, "controller sample time Te (must equal the plant's)", "s",
+              min=0.0, min_exclusive=True, read_only=True),
+    ParamSpec("u_max", 3.0, "command saturation |u| <= u_max", "V", min=0.0, min_exclusive=True),
+    ParamSpec("derivative_cutoff_hz", DERIVATIVE_CUTOFF_HZ,
+              "low-pass cutoff of the measured-velocity estimate (0 = unfiltered)", "Hz", min=0.0),
+    ParamSpec("reference.type", "step", "desired trajectory", choices=REFERENCE_TYPES),
+    ParamSpec("reference.target", 1e-6, "step target", "m"),
+    ParamSpec("reference.step_time", 0.0, "step time", "s", min=0.0),
+    ParamSpec("reference.amplitude", 2e-6, "sine amplitude", "m"),
+    ParamSpec("reference.frequency", 100.0, "sine frequency", "Hz", min=0.0),
+    _gain("rise.alpha1", "RISE alpha1 (e2 = e1' + alpha1 e1)", "1/s"),
+    _gain("rise.alpha2", "RISE alpha2", "1/s"),
+    _gain("rise.ks", "RISE ks", "V s/m"),
+    _gain("rise.beta1", "RISE beta1 (sign term)", "V"),
+    ParamSpec("nn.enabled", True, "add the NN feedforward to the RISE command"),
+    ParamSpec("nn.K", 5e6, "NN adaptation gain K (K = K I)", "", min=0.0),
+    ParamSpec("nn.kappa", 1e-4, "NN sigma-modification leakage kappa", "", min=0.0),
+    ParamSpec("nn.neurons", 3, "RBF centres per input axis (grid of neurons^3)", "", min=1,
+              max=9),
+    ParamSpec("nn.span", 1.0, "RBF grid half-width in normalised input units", "", min=0.0,
+              min_exclusive=True),
+    ParamSpec("nn.width", 0.5, "RBF width w in normalised input units", "", min=0.0,
+              min_exclusive=True),
+    ParamSpec("nn.scale_position", 0.0, "NN input scale of qd (0 = from the reference)", "m",
+              min=0.0),
+    ParamSpec("nn.scale_velocity", 0.0, "NN input scale of qd' (0 = from the reference)", "m/s",
+              min=0.0),
+    ParamSpec("nn.scale_acceleration", 0.0, "NN input scale of qd'' (0 = from the reference)",
+              "m/s^2", min=0.0),
+    _gain("pd.kp", "PD proportional gain", "V/m"),
+    _gain("pd.kd", "PD derivative gain", "V s/m"),
+)
+
+
+def _consistency(values: Mapping[str, object]) -> list[str]:
+    reasons = []
+    if values["reference.type"] == "sine" and values["reference.frequency"] == 0:
+        reasons.append("reference.frequency: must be > 0 for reference.type 'sine'")
+    # The sampled leakage multiplies W by (1 - Te K kappa) each sample: it must stay in (0, 1],
+    # otherwise W oscillates and diverges (seen at Te K kappa = 2.5).
+    leak = float(values["sample_time"]) * float(values["nn.K"]) * float(values["nn.kappa"])  # type: ignore[arg-type]
+    if leak >= 1.0:
+        reasons.append(f"nn.kappa: sample_time*nn.K*nn.kappa = {leak:g} must be < 1 "
+                       "(sampled weight leakage unstable)")
+    return reasons
+
+
+CHECKS = (_consistency,)
+
+
+def defaults() -> dict[str, object]:
+    """Flat dict of default controller parameter values."""
+    return defaults_of(PARAMETERS)
+
+
+def validate_values(values: Mapping[str, object]) -> list[str]:
+    """Reasons why ``values`` (a partial or full flat dict) is not acceptable."""
+    return validate(PARAMETERS, values, CHECKS)
+
+
+def nn_scales(values: Mapping[str, object]) -> tuple[float, float, float]:
+    """NN input scales: explicit ones, else amplitude, amplitude*w, amplitude*w^2 of the reference
+    (amplitude = target for a step; 1 um and 100 Hz when those are zero, so never 0)."""
+    if values["reference.type"] == "sine":
+        amplitude = abs(float(values["reference.amplitude"]))  # type: ignore[arg-type]
+    else:
+        amplitude = abs(float(values["reference.target"]))  # type: ignore[arg-type]
+    amplitude = amplitude or 1e-6
+    w = 2.0 * math.pi * (float(values["reference.frequency"]) or 100.0)  # type: ignore[arg-type]
+    derived = (amplitude, amplitude * w, amplitude * w * w)
+    names = ("nn.scale_position", "nn.scale_velocity", "nn.scale_acceleration")
+    return tuple(  # type: ignore[return-value]
+        float(values[n]) or d for n, d in zip(names, derived)  # type: ignore[arg-type]
+    )

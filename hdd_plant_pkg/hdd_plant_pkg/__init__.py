@@ -1,0 +1,5 @@
+"""VCM plant of the HDD servo loop: LuGre friction, RK4 integration, disturbances (no ROS)."""
+
+from hdd_plant_pkg.plant import PlantSample, VcmPlant, make_plant
+
+__all__ = ["PlantSample", "VcmPlant", "make_plant"]

@@ -1,0 +1,91 @@
+"""Deterministic disturbances (functions of time only) and seeded measurement noise.
+
+Input disturbance w_in(t) [V] is added to the applied command; output disturbance w_out(t) [m]
+is added to the measurement only (y = q + w_out, the paper's eq. 1).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+INPUT_KINDS = ("none", "constant", "step", "sine")
+
+
+@dataclass(frozen=True, slots=True)
+class InputDisturbance:
+    """w_in(t): none -> 0; constant -> A; step -> A for t >= t0; sine -> A sin(2 pi f (t - t0))
+    for t >= t0 (0 before, so the sine starts at zero without a jump)."""
+
+    kind: str = "none"
+    amplitude: float = 0.0
+    start_time: float = 0.0
+    frequency: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in INPUT_KINDS:
+            raise ValueError(f"input disturbance kind must be one of {', '.join(INPUT_KINDS)}")
+
+    def __call__(self, t: float) -> float:
+        kind = self.kind
+        if kind == "none":
+            return 0.0
+        if kind == "constant":
+            return self.amplitude
+        if t < self.start_time:
+            return 0.0
+        if kind == "step":
+            return self.amplitude
+        return self.amplitude * math.sin(2.0 * math.pi * self.frequency * (t - self.start_time))
+
+
+@dataclass(frozen=True, slots=True)
+class OutputPulse:
+    """w_out(t): rectangular pulse of ``amplitude`` [m] on [time, time + width)."""
+
+    amplitude: float = 0.0
+    time: float = 40e-3
+    width: float = 0.25e-3
+
+    def __call__(self, t: float) -> float:
+        if self.amplitude != 0.0 and self.time <= t < self.time + self.width:
+            return self.amplitude
+        return 0.0
+
+
+@dataclass(slots=True)
+class MeasurementNoise:
+    """Gaussian noise_k with std ``std`` [m] from PCG64(seed).
+
+    Drawn in blocks for speed; noise_k depends only on (seed, std, k), not on how often or in
+    which order samples were asked for, because blocks are always generated in sequence.
+    """
+
+    std: float
+    seed: int
+    block: int = 4096
+    _rng: np.random.Generator = field(init=False, repr=False)
+    _base: int = field(init=False, repr=False)
+    _buf: list[float] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self._restart()
+
+    def _restart(self) -> None:
+        self._rng = np.random.Generator(np.random.PCG64(self.seed))
+        self._base = 0
+        self._buf = []
+
+    def __call__(self, k: int) -> float:
+        if self.std == 0.0:
+            return 0.0
+        if k < self._base:
+            # Going back in time: replay the stream from the seed (rare; keeps memory bounded).
+            self._restart()
+        while k >= self._base + len(self._buf):
+            self._base += len(self._buf)
+            # tolist() converts to Python floats once per block: the hot path stays numpy-free.
+            self._buf = (self._rng.standard_normal(self.block) * self.std).tolist()
+        return self._buf[k - self._base]

@@ -1,0 +1,139 @@
+"""VCM plant M q'' + F(q', z) = sat(u) + w_in(t), measured as y = q + w_out + noise.
+
+Lock-step protocol: ``measure(k)`` returns y_k at t_k = k Te; the controller answers u_k;
+``advance(u_k)`` integrates [t_k, t_{k+1}) with u_k held (zero-order hold).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from hdd_common.param_spec import merged_or_raise
+from hdd_common.saturation import sat
+from hdd_plant_pkg import parameters
+from hdd_plant_pkg.disturbances import InputDisturbance, MeasurementNoise, OutputPulse
+from hdd_plant_pkg.integrator import State, rk4_integrate3
+from hdd_plant_pkg.lugre import LuGre
+
+
+@dataclass(slots=True)
+class PlantSample:
+    """True state and measurement at t_k (mirrors PlantState.msg + the measured y)."""
+
+    sample: int
+    t: float
+    y: float
+    q: float
+    q_dot: float
+    z: float
+    friction: float
+    w_in: float
+    w_out: float
+    noise: float
+    u_applied: float
+
+
+class VcmPlant:
+    """Voice-coil-motor head with LuGre friction, integrated by fixed-step RK4."""
+
+    def __init__(
+        self,
+        *,
+        sample_time: float = 5e-5,
+        substeps: int = 4,
+        mass: float = 1.0,
+        friction: LuGre | None = None,
+        u_max: float = 3.0,
+        input_disturbance: InputDisturbance | None = None,
+        output_disturbance: OutputPulse | None = None,
+        noise: MeasurementNoise | None = None,
+    ) -> None:
+        if not sample_time > 0.0 or substeps < 1 or not mass > 0.0:
+            raise ValueError("VcmPlant needs sample_time > 0, substeps >= 1 and mass > 0")
+        self.sample_time = sample_time
+        self.substeps = substeps
+        self.mass = mass
+        self.friction = friction if friction is not None else LuGre()
+        self.u_max = u_max
+        self.w_in = input_disturbance if input_disturbance is not None else InputDisturbance()
+        self.w_out = output_disturbance if output_disturbance is not None else OutputPulse()
+        self.noise = noise if noise is not None else MeasurementNoise(0.0, 0)
+        lg = self.friction
+        # Constants of the hot path, precomputed once (friction and mass are fixed per plant).
+        self._s0, self._s1, self._s2 = lg.sigma0, lg.sigma1, lg.sigma2
+        self._fc, self._fs_fc, self._inv_vs = lg.fc, lg.fs - lg.fc, 1.0 / lg.vs
+        self._inv_mass = 1.0 / mass
+        self._k = 0
+        self._x: State = (0.0, 0.0, 0.0)  # (q, q_dot, z): all initial conditions at the origin
+        self._u_held = 0.0
+        self._cached: PlantSample | None = None
+
+    @property
+    def k(self) -> int:
+        """Index of the next sample to be measured."""
+        return self._k
+
+    @property
+    def state(self) -> State:
+        """True state (q, q_dot, z) at t_k."""
+        return self._x
+
+    def _derivative(self, t: float, q: float, v: float, z: float) -> tuple[float, float, float]:
+        # Inlined LuGre (instead of calling LuGre methods) because this runs 4*substeps times
+        # per sample; lugre.py stays the reference the tests check this against.
+        r = v * self._inv_vs
+        z_dot = v - self._s0 * abs(v) * z / (self._fc + self._fs_fc * math.exp(-r * r))
+        force = self._s0 * z + self._s1 * z_dot + self._s2 * v
+        return (v, (self._u_held + self.w_in(t) - force) * self._inv_mass, z_dot)
+
+    def measure(self, k: int) -> PlantSample:
+        """Measurement and true state of sample k (must be the plant's current sample)."""
+        if k != self._k:
+            raise ValueError(f"measure({k}) out of order: the plant is at sample {self._k}")
+        if self._cached is None:
+            t = k * self.sample_time
+            q, v, z = self._x
+            w_out = self.w_out(t)
+            noise = self.noise(k)
+            self._cached = PlantSample(
+                sample=k, t=t, y=q + w_out + noise, q=q, q_dot=v, z=z,
+                friction=self.friction.force(v, z), w_in=self.w_in(t), w_out=w_out,
+                noise=noise, u_applied=self._u_held,
+            )
+        return self._cached
+
+    def advance(self, u_command: float) -> None:
+        """Hold sat(u_command) over [t_k, t_{k+1}) and integrate to sample k+1."""
+        if not math.isfinite(u_command):
+            raise ValueError(f"advance: command must be finite, got {u_command!r}")
+        self._u_held = sat(float(u_command), self.u_max)
+        t0 = self._k * self.sample_time
+        self._x = rk4_integrate3(
+            self._derivative, t0, self._x, self.sample_time, self.substeps  # type: ignore[arg-type]
+        )
+        self._k += 1
+        self._cached = None
+
+
+def make_plant(values: Mapping[str, object]) -> VcmPlant:
+    """Build a plant from a flat parameter dict (missing names take their defaults)."""
+    p = merged_or_raise(parameters.PARAMETERS, values, parameters.CHECKS)
+    f = lambda name: float(p[name])  # noqa: E731 - ints are accepted for float parameters
+    return VcmPlant(
+        sample_time=f("sample_time"),
+        substeps=int(p["substeps"]),  # type: ignore[call-overload]
+        mass=f("inertia") * (1.0 + f("inertia_error")),
+        friction=LuGre(f("lugre.sigma0"), f("lugre.sigma1"), f("lugre.sigma2"),
+                       f("lugre.fs"), f("lugre.fc"), f("lugre.vs")),
+        u_max=f("u_max"),
+        input_disturbance=InputDisturbance(str(p["input_disturbance.kind"]),
+                                           f("input_disturbance.amplitude"),
+                                           f("input_disturbance.start_time"),
+                                           f("input_disturbance.frequency")),
+        output_disturbance=OutputPulse(f("output_disturbance.amplitude"),
+                                       f("output_disturbance.time"),
+                                       f("output_disturbance.width")),
+        noise=MeasurementNoise(f("noise.std"), int(p["noise.seed"])),  # type: ignore[call-overload]
+    )

@@ -1,0 +1,1 @@
+"""Offline tools of the HDD servo project (in-process simulation; no ROS)."""

@@ -1,0 +1,165 @@
+"""One sequential, non-seeking pass over an MCAP file, tolerant of truncation.
+
+Records are framed here (opcode, length) and parsed with mcap's record classes, except message
+records inside chunks, split with ``struct`` because that is several times faster than one mcap
+``Message`` object per record. A file cut at any byte yields every complete chunk before the cut.
+"""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass, field
+from io import BytesIO
+from pathlib import Path
+from typing import BinaryIO
+
+from mcap.data_stream import ReadDataStream
+from mcap.exceptions import McapError
+from mcap.opcode import Opcode
+from mcap.records import Channel, Chunk, Footer, Header, Message, Metadata, Schema, Statistics
+from mcap.writer import MCAP0_MAGIC
+
+from .errors import EmptyBagError, NotABagError
+
+try:
+    import zstandard
+except ImportError:  # pragma: no cover - optional, like in mcap itself
+    zstandard = None
+try:
+    import lz4.frame as lz4_frame
+except ImportError:  # pragma: no cover
+    lz4_frame = None
+
+_U64 = struct.Struct("<Q")
+_MESSAGE_HEAD = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
+_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE = Opcode.SCHEMA, Opcode.CHANNEL, Opcode.MESSAGE
+_RECORDS = {
+    Opcode.HEADER: Header, Opcode.FOOTER: Footer, Opcode.SCHEMA: Schema,
+    Opcode.CHANNEL: Channel, Opcode.MESSAGE: Message, Opcode.CHUNK: Chunk,
+    Opcode.METADATA: Metadata, Opcode.STATISTICS: Statistics,
+}
+
+
+@dataclass
+class ChannelMessages:
+    """Messages of one channel in file order: parallel lists of times and payloads."""
+
+    log_times: list[int] = field(default_factory=list)
+    publish_times: list[int] = field(default_factory=list)
+    data: list[bytes] = field(default_factory=list)
+
+
+@dataclass
+class FileScan:
+    """Everything one pass over an MCAP file found."""
+
+    header: Header | None = None
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    channels: dict[int, Channel] = field(default_factory=dict)
+    messages: dict[int, ChannelMessages] = field(default_factory=dict)
+    metadata: list[Metadata] = field(default_factory=list)
+    statistics: Statistics | None = None
+    complete: bool = False
+    error: str = ""
+
+
+def _decompress(chunk: Chunk) -> bytes:
+    if chunk.compression == "":
+        data = chunk.data
+    elif chunk.compression == "zstd" and zstandard is not None:
+        data = zstandard.ZstdDecompressor().decompress(
+            chunk.data, max_output_size=chunk.uncompressed_size
+        )
+    elif chunk.compression == "lz4" and lz4_frame is not None:
+        data = lz4_frame.decompress(chunk.data)
+    else:
+        raise McapError(f"unsupported chunk compression {chunk.compression!r}")
+    if len(data) != chunk.uncompressed_size:
+        raise McapError("chunk shorter than announced")
+    return data
+
+
+def _split_chunk(buf: bytes, scan: FileScan) -> None:
+    pos, end = 0, len(buf)
+    unpack_len, unpack_head = _U64.unpack_from, _MESSAGE_HEAD.unpack_from
+    messages = scan.messages
+    while pos < end:
+        op = buf[pos]
+        start = pos + 9
+        stop = start + unpack_len(buf, pos + 1)[0]
+        if stop > end:
+            raise McapError("record runs past the end of its chunk")
+        if op == _OP_MESSAGE:
+            channel_id, _seq, log_time, publish_time = unpack_head(buf, start)
+            per = messages.get(channel_id)
+            if per is None:
+                per = messages[channel_id] = ChannelMessages()
+            per.log_times.append(log_time)
+            per.publish_times.append(publish_time)
+            per.data.append(buf[start + 22 : stop])
+        elif op == _OP_SCHEMA:
+            schema = Schema.read(ReadDataStream(BytesIO(buf[start:stop])))
+            scan.schemas[schema.id] = schema
+        elif op == _OP_CHANNEL:
+            channel = Channel.read(ReadDataStream(BytesIO(buf[start:stop])))
+            scan.channels[channel.id] = channel
+        pos = stop
+
+
+def _read_records(stream: BinaryIO, scan: FileScan, path: Path, size: int) -> None:
+    """Walk the top-level records. Message indexes and other summary indexes are skipped by
+    length: parsing them (as mcap's StreamReader does) costs more than reading the messages."""
+    magic = stream.read(len(MCAP0_MAGIC))
+    if magic != MCAP0_MAGIC:
+        raise NotABagError(f"not an MCAP file (bad magic): {path}")
+    while True:
+        head = stream.read(9)
+        if len(head) < 9:
+            raise McapError("file ends inside a record header")
+        opcode, length = head[0], _U64.unpack_from(head, 1)[0]
+        if length > size - stream.tell():  # cut short (or garbage): do not allocate it
+            raise McapError(f"file ends inside a record (opcode {opcode:#04x})")
+        body = stream.read(length)
+        if len(body) < length:
+            raise McapError(f"file ends inside a record (opcode {opcode:#04x})")
+        reader = _RECORDS.get(opcode)
+        if reader is None:
+            continue
+        record = reader.read(ReadDataStream(BytesIO(body)))
+        if isinstance(record, Chunk):
+            _split_chunk(_decompress(record), scan)
+        elif isinstance(record, Message):  # unchunked files
+            per = scan.messages.setdefault(record.channel_id, ChannelMessages())
+            per.log_times.append(record.log_time)
+            per.publish_times.append(record.publish_time)
+            per.data.append(record.data)
+        elif isinstance(record, Schema):
+            scan.schemas.setdefault(record.id, record)
+        elif isinstance(record, Channel):
+            scan.channels.setdefault(record.id, record)
+        elif isinstance(record, Metadata):
+            scan.metadata.append(record)
+        elif isinstance(record, Statistics):
+            scan.statistics = record
+        elif isinstance(record, Header):
+            scan.header = record
+        elif isinstance(record, Footer):
+            if stream.read(len(MCAP0_MAGIC)) != MCAP0_MAGIC:
+                raise McapError("bad or missing closing magic")
+            scan.complete = True
+            return
+
+
+def scan_mcap(path: Path) -> FileScan:
+    """Read ``path`` once; raise NotABagError/EmptyBagError for foreign or empty files and
+    return a scan with ``complete=False`` (and ``error`` set) when the file ends early."""
+    if path.stat().st_size == 0:
+        raise EmptyBagError(f"empty file: {path}")
+    scan = FileScan()
+    with open(path, "rb") as stream:
+        try:
+            _read_records(stream, scan, path, path.stat().st_size)
+        except (McapError, struct.error, ValueError, UnicodeDecodeError, EOFError) as exc:
+            # the opening magic was valid: an MCAP file cut short (or damaged after that point)
+            scan.complete, scan.error = False, str(exc) or type(exc).__name__
+    return scan

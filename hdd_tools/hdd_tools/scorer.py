@@ -1,0 +1,294 @@
+"""Score recorded runs (rosbag2 MCAP bags) with the paper's servo metrics.
+
+Usage: ``python -m hdd_tools.scorer BAG [BAG ...] [--json] [--markdown OUT] [--band 0.05]
+[--paper]``. Exit status: 0 scored, 1 bad input (one line on stderr), 2 a bag was truncated
+(scored up to its last complete chunk, said on stderr).
+
+Run-info contract (what the recorder must store)
+-----------------------------------------------
+String values in the bag's ``custom_data`` (metadata.yaml, ``--custom-data KEY=VALUE``); the
+same keys may also be written early in an MCAP metadata record (e.g. ``run_info``) so a bag whose
+recording was cut short still scores. ``custom_data`` wins over metadata records.
+
+======================================  =====================================================
+``scenario``                            ``sine``, ``step``, ``disturbance`` or ``inertia``
+``controller_type``                     ``pd`` or ``rise_nn`` (else taken from ControllerState)
+``seed``                                noise seed (reported only)
+``controller.reference.type``           ``step`` or ``sine`` (default ``step``)
+``controller.reference.target``         step target r [m]
+``controller.reference.step_time``      step time [s] (optional, default 0)
+``controller.reference.amplitude``      sine amplitude A [m] (sine)
+``controller.reference.frequency``      sine frequency f [Hz] (sine)
+``plant.output_disturbance.time``       output-disturbance start t_d [s]
+``plant.output_disturbance.amplitude``  its amplitude [m]; a disturbance counts as applied when
+                                        this is non-zero
+======================================  =====================================================
+
+Signals: time is the ControllerState stamp; the *output* is the noise-free displacement
+``PlantState.q + PlantState.w_out`` when the plant state is recorded (else ControllerState.y);
+the *error* is ControllerState.e1 (what the controller measured); u is ControllerState.u.
+Topics are found by message type, so their names do not matter.
+
+Metrics: step settling (5 % and 2 % of |r - y0|, python-control's definition), overshoot in % of
+the step, max |u|, energy E = sum |u_k| over the stated window (default the whole run), RMS and
+peak error, PES 3-sigma (3 std of e1 from the 5 % settling time to the end, or to t_d). With a
+disturbance: recovery time from t_d until the output stays within band * |r - y0| again and the
+peak deviation after t_d in % of the step. Sine reading (the paper does not define it):
+settling = time after which |e1| stays below band * A; overshoot = peak |e1| after the first
+period, in % of A.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from . import metrics
+from .bag import Bag, BagError, open_bag, read_series
+
+CONTROLLER_STATE = "hdd_interfaces/msg/ControllerState"
+PLANT_STATE = "hdd_interfaces/msg/PlantState"
+
+# Table 2 of the paper: settling (recovery for disturbance) [ms], overshoot [%], max |u|, E.
+PAPER_TABLE2: dict[str, dict[str, dict[str, float]]] = {
+    "sine": {
+        "pd": {"settling_ms": 2.85, "overshoot_pct": 40.0, "max_abs_u": 3.0, "energy": 311.0},
+        "rise_nn": {"settling_ms": 1.62, "overshoot_pct": 25.0, "max_abs_u": 3.0, "energy": 538.0},
+    },
+    "step": {
+        "pd": {"settling_ms": 5.55, "overshoot_pct": 50.0, "max_abs_u": 3.0, "energy": 303.0},
+        "rise_nn": {"settling_ms": 2.33, "overshoot_pct": 1.5, "max_abs_u": 1.07, "energy": 43.44},
+    },
+    "disturbance": {
+        "pd": {"recovery_ms": 3.2, "overshoot_pct": 9.5, "max_abs_u": 3.0, "energy": 384.0},
+        "rise_nn": {"recovery_ms": 2.7, "overshoot_pct": 15.0, "max_abs_u": 1.5, "energy": 120.0},
+    },
+    "inertia": {  # 80 % inertia error
+        "pd": {"settling_ms": 9.8, "overshoot_pct": 62.0, "max_abs_u": 3.0, "energy": 483.0},
+        "rise_nn": {"settling_ms": 5.6, "overshoot_pct": 15.0, "max_abs_u": 1.5, "energy": 77.66},
+    },
+}
+
+# Markdown rows: (label, score key, paper key or None).
+ROWS: list[tuple[str, str, str | None]] = [
+    ("scenario", "scenario", None),
+    ("controller", "controller", None),
+    ("samples", "samples", None),
+    ("settling time (band) [ms]", "settling_ms", "settling_ms"),
+    ("settling time 5 % [ms]", "settling_5pct_ms", None),
+    ("settling time 2 % [ms]", "settling_2pct_ms", None),
+    ("overshoot [%]", "overshoot_pct", "overshoot_pct"),
+    ("recovery time [ms]", "recovery_ms", "recovery_ms"),
+    ("disturbance peak [% of step]", "disturbance_peak_pct", None),
+    ("max abs u [V]", "max_abs_u", "max_abs_u"),
+    ("energy E = sum abs u", "energy", "energy"),
+    ("energy window [ms]", "energy_window_ms", None),
+    ("RMS error [um]", "rms_error_um", None),
+    ("peak error [um]", "peak_error_um", None),
+    ("PES 3 sigma [um]", "pes_3sigma_um", None),
+]
+
+
+class ScoreError(BagError):
+    """The bag cannot be scored (e.g. no ControllerState topic)."""
+
+
+def run_info(bag: Bag) -> dict[str, str]:
+    """Run-info keys: metadata records (except ``rosbag2``) overlaid by ``custom_data``."""
+    info: dict[str, str] = {}
+    for name, record in bag.metadata_records.items():
+        if name != "rosbag2":
+            info.update(record)
+    info.update(bag.custom_data)
+    return info
+
+
+def _float(info: dict[str, str], key: str, default: float = float("nan")) -> float:
+    try:
+        return float(info[key])
+    except (KeyError, ValueError):
+        return default
+
+
+def _topic_of(bag: Bag, type_name: str) -> str | None:
+    return next((t.name for t in bag.topics.values() if t.type == type_name), None)
+
+
+def _ms(seconds: float) -> float:
+    return seconds * 1e3
+
+
+def score_bag(
+    bag: Bag | str | os.PathLike[str],
+    band: float = 0.05,
+    energy_window: tuple[float, float] | None = None,
+) -> dict[str, Any]:
+    """Compute the metrics of one run; see the module docstring for definitions and keys.
+
+    ``energy_window`` is ``(start, end)`` in seconds of simulated time (None: whole run)."""
+    opened = bag if isinstance(bag, Bag) else open_bag(bag)
+    cs_topic = _topic_of(opened, CONTROLLER_STATE)
+    if cs_topic is None or opened.topics[cs_topic].count == 0:
+        raise ScoreError(f"no {CONTROLLER_STATE} messages in {opened.path}")
+    ps_topic = _topic_of(opened, PLANT_STATE)
+    series = read_series(opened, [x for x in (cs_topic, ps_topic) if x])
+    cs = series[cs_topic]
+    t, e1, u = cs["t"], cs["e1"], cs["u"]
+    output, qd = cs["y"], cs["qd"]
+    if ps_topic and series[ps_topic]["t"].shape == t.shape:
+        output = series[ps_topic]["q"] + series[ps_topic]["w_out"]
+
+    info = run_info(opened)
+    controller = info.get("controller_type") or str(cs["controller_type"][0])
+    ref_type = info.get("controller.reference.type", "step")
+    scenario = info.get("scenario", "sine" if ref_type == "sine" else "step")
+    t_step = _float(info, "controller.reference.step_time", 0.0)
+    target = _float(info, "controller.reference.target", float(qd[-1]))
+    d_amp = _float(info, "plant.output_disturbance.amplitude", 0.0)
+    t_d = _float(info, "plant.output_disturbance.time")
+    disturbed = d_amp != 0.0 and math.isfinite(t_d)
+
+    out: dict[str, Any] = {
+        "bag": str(opened.path), "truncated": opened.truncated, "scenario": scenario,
+        "controller": controller, "seed": info.get("seed"), "reference": ref_type,
+        "samples": int(t.size), "band": band,
+    }
+    i0 = int(np.searchsorted(t, t_step))
+    y0 = float(output[min(i0, t.size - 1)])
+    step = target - y0
+    if ref_type == "sine":
+        amp = _float(info, "controller.reference.amplitude", float(np.max(np.abs(qd))))
+        freq = _float(info, "controller.reference.frequency")
+        settle = {b: metrics.band_entry_time(t, e1, b * abs(amp), t_step) for b in (band, .05, .02)}
+        after_period = t >= t_step + (1.0 / freq if freq > 0 else 0.0)
+        out["overshoot_pct"] = 100.0 * metrics.max_abs(e1[after_period]) / abs(amp)
+    else:
+        settle = {b: metrics.settling_time(t, output, target, b, t_step, y0)
+                  for b in (band, .05, .02)}
+        before = t < t_d if disturbed else np.ones(t.shape, dtype=bool)
+        out["overshoot_pct"] = metrics.max_overshoot(output[before & (t >= t_step)], y0, target)
+    out["settling_ms"] = _ms(settle[band])
+    out["settling_5pct_ms"] = _ms(settle[0.05])
+    out["settling_2pct_ms"] = _ms(settle[0.02])
+    if disturbed:
+        scale = step if step != 0 else d_amp
+        out["recovery_ms"] = _ms(metrics.recovery_time(t, output, target, t_d, band, scale))
+        dev = np.abs(output[t >= t_d] - target)
+        out["disturbance_peak_pct"] = 100.0 * metrics.max_abs(dev) / abs(scale)
+        out["disturbance_time_ms"] = _ms(t_d)
+
+    window = energy_window or (float(t[0]), float(t[-1]))
+    out["max_abs_u"] = metrics.max_abs(u)
+    out["energy"] = metrics.energy(u, window, t)
+    out["energy_window_ms"] = [_ms(window[0]), _ms(window[1])]
+    out["rms_error_um"] = metrics.rms(e1) * 1e6
+    out["peak_error_um"] = metrics.peak_error(e1) * 1e6
+    t_settled = t_step + settle[0.05]
+    pes_end = t_d if disturbed else float(t[-1])
+    if math.isfinite(t_settled) and t_settled < pes_end:
+        out["pes_3sigma_um"] = metrics.pes_3sigma(e1, t, (t_settled, pes_end)) * 1e6
+        out["pes_window_ms"] = [_ms(t_settled), _ms(pes_end)]
+    else:
+        out["pes_3sigma_um"] = float("nan")
+    return out
+
+
+def _fmt(value: Any) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, float):
+        return "n/a" if not math.isfinite(value) else f"{value:.4g}"
+    if isinstance(value, list):
+        return "-".join(_fmt(v) for v in value)
+    return str(value)
+
+
+def _paper_value(score: dict[str, Any], key: str | None) -> float | None:
+    if key is None:
+        return None
+    paper = PAPER_TABLE2.get(str(score.get("scenario")), {}).get(str(score.get("controller")), {})
+    if key == "overshoot_pct" and score.get("scenario") == "disturbance":
+        return paper.get(key)  # compared with the disturbance peak row too
+    return paper.get(key)
+
+
+def to_markdown(scores: list[dict[str, Any]], paper: bool = False) -> str:
+    """One Markdown table, one column per bag; with ``paper`` Table 2's value in brackets."""
+    names = [Path(s["bag"]).name + (" (truncated)" if s.get("truncated") else "") for s in scores]
+    lines = ["| metric | " + " | ".join(names) + " |", "|---" * (len(scores) + 1) + "|"]
+    for label, key, paper_key in ROWS:
+        if all(key not in s for s in scores):
+            continue
+        cells = []
+        for s in scores:
+            cell = _fmt(s.get(key))
+            ref_key = paper_key
+            if key == "disturbance_peak_pct" and s.get("scenario") == "disturbance":
+                ref_key = "overshoot_pct"
+            ref = _paper_value(s, ref_key) if paper else None
+            cells.append(f"{cell} (paper {ref:g})" if ref is not None else cell)
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _json_safe(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, np.generic):
+        return _json_safe(value.item())
+    return value
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """CLI entry point; returns the exit status (0 ok, 1 bad input, 2 truncated)."""
+    parser = argparse.ArgumentParser(prog="python -m hdd_tools.scorer", description=__doc__
+                                     and __doc__.splitlines()[0])
+    parser.add_argument("bags", nargs="+", metavar="BAG", help="bag directories or .mcap files")
+    parser.add_argument("--json", action="store_true", help="print JSON instead of Markdown")
+    parser.add_argument("--markdown", metavar="OUT", help="also write the Markdown table to OUT")
+    parser.add_argument("--band", type=float, default=0.05,
+                        help="relative settling band (default: %(default)s)")
+    parser.add_argument("--energy-window", type=float, nargs=2, metavar=("START", "END"),
+                        help="energy window in seconds of run time (default: the whole run)")
+    parser.add_argument("--paper", action="store_true", help="add the paper's Table 2 values")
+    args = parser.parse_args(argv)
+    if not 0 < args.band < 1:
+        parser.error("--band must be in (0, 1)")
+    scores = []
+    for path in args.bags:
+        try:
+            scores.append(score_bag(path, args.band, tuple(args.energy_window)
+                                    if args.energy_window else None))
+        except BagError as exc:
+            print(f"scorer: error: {exc}", file=sys.stderr)
+            return 1
+        except OSError as exc:
+            print(f"scorer: error: cannot read {path}: {exc.strerror}", file=sys.stderr)
+            return 1
+    markdown = to_markdown(scores, args.paper)
+    if args.json:
+        print(json.dumps(_json_safe(scores if len(scores) > 1 else scores[0]), indent=2))
+    else:
+        print(markdown, end="")
+    if args.markdown:
+        Path(args.markdown).write_text(markdown, encoding="utf-8")
+    truncated = [s for s in scores if s["truncated"]]
+    for s in truncated:
+        print(f"scorer: warning: {s['bag']}: bag truncated: scored {s['samples']} samples up to "
+              "the last complete chunk", file=sys.stderr)
+    return 2 if truncated else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
