@@ -9,7 +9,6 @@ import sys
 import time
 
 from hdd_common import ros_params, topics
-from hdd_common.param_spec import ParamSpec
 from hdd_common.ros_runtime import StartupError, run_node
 from hdd_interfaces.msg import ControllerState, Measurement, VcmCommand
 from rclpy.node import Node
@@ -19,20 +18,13 @@ from rclpy.task import Future
 from hdd_controller_pkg import parameters
 from hdd_controller_pkg.controllers import ControlOutput, make_controller
 
-NODE_PARAMETERS = (
-    ParamSpec("wait_for_recorder", False, "before answering sample 0, wait until a recorder subscribes to the "
-              "command and controller-state topics"),
-    ParamSpec("executor", "events", "rclpy executor", choices=("events", "single_threaded")),
-)
-
-
 class ControllerNode(Node):
     def __init__(self, controller_type: str | None = None) -> None:
         super().__init__("hdd_controller")
         self.done = Future()  # the controller runs until it is stopped (SIGINT/SIGTERM)
         preset = {"controller_type": controller_type} if controller_type else None
         law = ros_params.declare(self, parameters.PARAMETERS, preset)
-        plumbing = ros_params.declare(self, NODE_PARAMETERS)
+        plumbing = ros_params.declare(self, parameters.NODE_PARAMETERS)
         unknown = ros_params.undeclared_overrides(self)
         if unknown:
             raise StartupError(f"unknown parameter(s) {', '.join(unknown)}; see `ros2 param list /hdd_controller`")

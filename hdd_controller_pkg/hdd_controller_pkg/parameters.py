@@ -76,6 +76,14 @@ PARAMETERS: tuple[ParamSpec, ...] = (
 )
 
 
+# Node-only parameters (the loop's plumbing, not the control law).
+NODE_PARAMETERS = (
+    ParamSpec("wait_for_recorder", False, "before answering sample 0, wait until a recorder subscribes to the "
+              "command and controller-state topics"),
+    ParamSpec("executor", "events", "rclpy executor", choices=("events", "single_threaded")),
+)
+
+
 def _consistency(values: Mapping[str, object]) -> list[str]:
     reasons = []
     if values["reference.type"] == "sine" and values["reference.frequency"] == 0:

@@ -63,6 +63,18 @@ PARAMETERS: tuple[ParamSpec, ...] = (
 )
 
 
+# Node-only parameters (the loop's plumbing, not the plant's physics).
+NODE_PARAMETERS = (
+    ParamSpec("command_timeout", 5.0, "wall time to wait for the command of a sample before failing",
+                         "s", min=0.0, min_exclusive=True),
+    ParamSpec("wait_for_recorder", False, "before sample 0, wait until a recorder subscribes to every "
+                         "topic the plant publishes"),
+    ParamSpec("startup_timeout", 30.0, "wall time to wait for the controller (and recorder) to appear",
+                         "s", min=0.0, min_exclusive=True),
+    ParamSpec("executor", "events", "rclpy executor", choices=("events", "single_threaded")),
+)
+
+
 def _consistency(values: Mapping[str, object]) -> list[str]:
     reasons = []
     if values["lugre.fs"] < values["lugre.fc"]:  # type: ignore[operator]

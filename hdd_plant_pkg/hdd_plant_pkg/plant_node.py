@@ -10,7 +10,6 @@ import sys
 import time
 
 from hdd_common import ros_params, topics
-from hdd_common.param_spec import ParamSpec
 from hdd_common.ros_runtime import StartupError, run_node
 from hdd_common.sim_time import stamp_at
 from hdd_interfaces.msg import Measurement, PlantState, VcmCommand
@@ -22,24 +21,12 @@ from rosgraph_msgs.msg import Clock
 from hdd_plant_pkg import parameters
 from hdd_plant_pkg.plant import PlantSample, make_plant
 
-# Node-only parameters (the loop's plumbing, not the plant's physics).
-NODE_PARAMETERS = (
-    ParamSpec("command_timeout", 5.0, "wall time to wait for the command of a sample before failing",
-                         "s", min=0.0, min_exclusive=True),
-    ParamSpec("wait_for_recorder", False, "before sample 0, wait until a recorder subscribes to every "
-                         "topic the plant publishes"),
-    ParamSpec("startup_timeout", 30.0, "wall time to wait for the controller (and recorder) to appear",
-                         "s", min=0.0, min_exclusive=True),
-    ParamSpec("executor", "events", "rclpy executor", choices=("events", "single_threaded")),
-)
-
-
 class PlantNode(Node):
     def __init__(self) -> None:
         super().__init__("hdd_plant")
         self.done = Future()
         physics = ros_params.declare(self, parameters.PARAMETERS)
-        plumbing = ros_params.declare(self, NODE_PARAMETERS)
+        plumbing = ros_params.declare(self, parameters.NODE_PARAMETERS)
         unknown = ros_params.undeclared_overrides(self)
         if unknown:
             raise StartupError(f"unknown parameter(s) {', '.join(unknown)}; see `ros2 param list /hdd_plant`")

@@ -1,0 +1,57 @@
+#!/usr/bin/env python3
+"""Run one scenario through the node graph (plant, controller and recorder as separate processes).
+
+    python bringup_scripts/run_scenario.py --scenario step --controller rise_nn -p rise.ks:=2000.0
+    python bringup_scripts/run_scenario.py --params-file my.yaml --out output/runs/mine --no-record
+
+Parameters: the scenario file (hdd_tools/config/<scenario>.yaml), then each --params-file (ROS layout:
+`hdd_plant:` / `hdd_controller:` / `/**:` sections with `ros__parameters`), then each `-p [node:]name:=value`.
+Prints what happened and exits non-zero if anything failed (after stopping every process it started).
+Run it in the project's environment: `source bringup_scripts/env.sh` first.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from hdd_tools.graph_runner import RunFailed, run_graph
+from hdd_tools.run_config import SCENARIOS, ConfigError, build_run_config
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--scenario", default="step", choices=SCENARIOS, help="paper scenario (%(default)s)")
+    parser.add_argument("--controller", choices=("rise_nn", "pd"), help="controller_type (default: from params)")
+    parser.add_argument("--params-file", action="append", default=[], help="ROS params YAML (repeatable)")
+    parser.add_argument("-p", "--param", action="append", default=[], metavar="[NODE:]NAME:=VALUE",
+                        help="parameter override (repeatable)")
+    parser.add_argument("--out", help="run directory (default output/runs/<scenario>_<controller>_Te<..>us)")
+    parser.add_argument("--no-record", action="store_true", help="do not record a bag")
+    parser.add_argument("--timeout", type=float, default=300.0, help="wall-time limit of the run [s]")
+    args = parser.parse_args(argv)
+    try:
+        cfg = build_run_config(args.scenario, args.controller, args.params_file, args.param)
+    except ConfigError as exc:
+        print(f"run_scenario: {exc}", file=sys.stderr)
+        return 2
+    run_dir = Path(args.out or Path("output") / "runs" / cfg.name())
+    if (run_dir / "bag").exists() and not args.no_record:
+        print(f"run_scenario: {run_dir / 'bag'} exists; choose another --out or remove it", file=sys.stderr)
+        return 2
+    print(f"running {cfg.name()}: {cfg.num_samples} samples, bag {'off' if args.no_record else run_dir / 'bag'}")
+    try:
+        result = run_graph(cfg, run_dir, record=not args.no_record, timeout=args.timeout)
+    except RunFailed as exc:
+        print(f"run_scenario: FAILED: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt as exc:
+        print(f"run_scenario: interrupted ({exc}); every process stopped", file=sys.stderr)
+        return 130
+    print(f"done in {result.wall_time:.2f} s, lock-step {result.samples_per_second:.0f} samples/s"
+          + (f", bag {result.bag}" if result.bag else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,159 @@
+"""Recorder: `ros2 bag record` for machines without rosbag2, writing rosbag2's MCAP layout.
+
+It polls the graph, subscribes raw (serialized CDR, no deserialisation) to each requested topic once a publisher
+shows its type, and appends what arrives to a BagWriter. Reliable subscriptions with a deep history: nothing is
+dropped at the loop's rate. SIGINT/SIGTERM finalise the bag (summary, metadata.yaml).
+
+Run information (`--run-info FILE.json`, a flat string map: scenario, seed, versions, every node parameter)
+is stored both as the MCAP metadata record `run_info` (written first, so it survives a crash) and in
+metadata.yaml's custom_data.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from datetime import datetime
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
+
+from hdd_common import topics
+from hdd_common.ros_runtime import StartupError, run_node
+from hdd_tools.bag import BagError, BagWriter
+from hdd_tools.bag.metadata import qos_profile
+
+# ROS 2 topics every `-a` recording skips, as rosbag2 does for its own hidden/service topics.
+_SKIP_ALL = re.compile(r"^/(_|.*/_action/)")
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="ros2 bag record", description="Record ROS data to a bag (MCAP)")
+    parser.add_argument("topics", nargs="*", help="Space-delimited list of topics to record.")
+    parser.add_argument("-a", "--all", action="store_true", help="Record all topics.")
+    parser.add_argument("-o", "--output", help="Destination of the bagfile to create, defaults to a timestamped "
+                        "folder in the current directory (rosbag2_YYYY_MM_DD-HH_MM_SS).")
+    parser.add_argument("-s", "--storage", default="mcap", choices=["mcap"], help="Storage identifier (%(default)s).")
+    parser.add_argument("--custom-data", nargs="*", default=[], metavar="KEY=VALUE",
+                        help="Store the custom data in metadata.yaml under custom_data.")
+    parser.add_argument("--run-info", help="JSON file of run information (string map) stored in the bag.")
+    parser.add_argument("--use-sim-time", action="store_true",
+                        help="Use the simulated time of /clock as the log time of each message.")
+    parser.add_argument("--compression-format", choices=["", "zstd", "lz4"], default="",
+                        help="MCAP chunk compression (default none, like rosbag2).")
+    parser.add_argument("--max-cache-size", type=int, default=0, help="Accepted for compatibility; ignored.")
+    args = parser.parse_args(argv)
+    if not args.all and not args.topics:
+        parser.error("Need to specify one of --all or topics")
+    for item in args.custom_data:
+        if "=" not in item:
+            parser.error(f"--custom-data expects KEY=VALUE, got {item!r}")
+    return args
+
+
+def _qos_dict(qos: QoSProfile) -> dict:
+    history = {HistoryPolicy.KEEP_ALL: "keep_all", HistoryPolicy.KEEP_LAST: "keep_last"}.get(qos.history, "unknown")
+    reliability = "best_effort" if qos.reliability == ReliabilityPolicy.BEST_EFFORT else "reliable"
+    durability = "transient_local" if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL else "volatile"
+    return qos_profile(depth=int(qos.depth), reliability=reliability, durability=durability, history=history)
+
+
+class RecorderNode(Node):
+    def __init__(self, args: argparse.Namespace) -> None:
+        super().__init__("rosbag2_recorder")
+        self.done = Future()  # records until SIGINT/SIGTERM
+        # rclpy 7.1's EventsExecutor fails ("null argument to internal routine") on raw subscriptions with
+        # message info, so the recorder spins the SingleThreadedExecutor.
+        self.executor_kind = "single_threaded"
+        self.args = args
+        out = args.output or datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
+        try:
+            self.writer = BagWriter(out, compression=args.compression_format or None)
+        except (BagError, OSError) as exc:
+            raise StartupError(str(exc)) from None
+        run_info: dict[str, str] = {}
+        if args.run_info:
+            try:
+                with open(args.run_info, encoding="utf-8") as f:
+                    run_info = {str(k): str(v) for k, v in json.load(f).items()}
+            except (OSError, ValueError, AttributeError) as exc:
+                raise StartupError(f"--run-info {args.run_info}: {exc}") from None
+        run_info.update(dict(item.split("=", 1) for item in args.custom_data))
+        if run_info:
+            self.writer.add_metadata("run_info", run_info)
+        for key, value in run_info.items():
+            self.writer.set_custom_data(key, value)
+        self.wanted = set(args.topics)
+        self.subscriptions_by_topic: dict[str, object] = {}
+        self.sim_time_ns = 0
+        self.count = 0
+        self.get_logger().info(f"Recording to '{out}'")
+        self._discover()
+        self.discovery = self.create_timer(0.02, self._discover)
+
+    def _discover(self) -> None:
+        for name, types in self.get_topic_names_and_types():
+            if name in self.subscriptions_by_topic:
+                continue
+            if self.wanted and name not in self.wanted:
+                continue
+            if not self.wanted and _SKIP_ALL.match(name):
+                continue
+            infos = self.get_publishers_info_by_topic(name)
+            if not infos:
+                continue  # only subscribers so far: the type may not be what gets published
+            type_name = types[0]
+            try:
+                module, _, cls = type_name.replace("/msg/", "/").rpartition("/")
+                msg_type = getattr(__import__(f"{module}.msg", fromlist=[cls]), cls)
+            except (ImportError, AttributeError):
+                self.get_logger().warning(f"cannot record {name}: type {type_name} is not importable")
+                self.subscriptions_by_topic[name] = None
+                continue
+            offered = [_qos_dict(info.qos_profile) for info in infos]
+            type_hash = str(getattr(infos[0], "topic_type_hash", "") or "")
+            self.writer.add_topic(name, type_name, offered, type_hash if type_hash.startswith("RIHS01_") else "")
+            durability = (DurabilityPolicy.TRANSIENT_LOCAL
+                          if all(info.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for info in infos)
+                          else DurabilityPolicy.VOLATILE)
+            qos = QoSProfile(depth=topics.RECORDER_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=durability)
+            self.subscriptions_by_topic[name] = self.create_subscription(
+                msg_type, name, self._writer_for(name), qos, raw=True)
+            self.get_logger().info(f"Subscribed to topic '{name}'")
+
+    def _writer_for(self, topic: str):  # noqa: ANN202 - a callback closure
+        write = self.writer.write
+        use_sim = self.args.use_sim_time
+        is_clock = topic == topics.CLOCK
+
+        def on_message(data: bytes, info: dict) -> None:
+            if is_clock and use_sim:
+                # builtin_interfaces/Time after the 4-byte CDR header: int32 sec, uint32 nanosec (little endian)
+                sec = int.from_bytes(data[4:8], "little", signed=True)
+                self.sim_time_ns = sec * 1_000_000_000 + int.from_bytes(data[8:12], "little")
+            log_time = self.sim_time_ns if use_sim else info["received_timestamp"]
+            write(topic, data, log_time, info["source_timestamp"])
+            self.count += 1
+
+        return on_message
+
+    def close(self) -> None:
+        self.writer.close()
+        print(f"[rosbag2_recorder] Recording stopped: {self.count} messages", file=sys.stderr)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ros_args: list[str] = []
+    if "--ros-args" in argv:
+        i = argv.index("--ros-args")
+        argv, ros_args = argv[:i], argv[i:]
+    args = parse_args(argv)
+    return run_node("ros2 bag record", lambda: RecorderNode(args), ["ros2_bag_record", *ros_args])
+
+
+if __name__ == "__main__":
+    sys.exit(main())
