@@ -12,6 +12,7 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.node import Node
 
 from hdd_common.param_spec import ParamSpec
+from hdd_common.ros_runtime import StartupError
 
 _TYPES = {
     bool: ParameterType.PARAMETER_BOOL,
@@ -21,7 +22,7 @@ _TYPES = {
 }
 
 
-class ParameterStartupError(ValueError):
+class ParameterStartupError(StartupError):
     """A parameter given at start-up (command line or params file) is refused."""
 
 

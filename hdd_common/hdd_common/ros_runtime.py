@@ -39,6 +39,10 @@ def make_executor(kind: str = "events"):  # noqa: ANN201 - rclpy has no common e
 def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """rclpy.init, build the node, spin until its `done` future completes or SIGINT/SIGTERM; return exit code."""
     argv = sys.argv if args is None else args
+    problem = _params_file_problem(argv)
+    if problem:  # checked before rcl, which would log a multi-line parser error of its own
+        print(f"{name}: {problem}", file=sys.stderr)
+        return 2
     try:
         rclpy.init(args=argv)
     except Exception as exc:  # bad --ros-args (malformed params file, unknown flag) are refused by rcl here
@@ -51,7 +55,7 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
         executor = make_executor(getattr(node, "executor_kind", "events"))
         executor.add_node(node)
         # Always with a timeout: rclpy 7.1's EventsExecutor never fires timers when spun without one.
-        while not node.done.done():
+        while rclpy.ok() and not node.done.done():  # SIGINT/SIGTERM shut the context down
             executor.spin_until_future_complete(node.done, timeout_sec=1.0)
         code = int(node.done.result()) if node.done.done() else 0
     except StartupError as exc:
@@ -68,6 +72,19 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
         if rclpy.ok():
             rclpy.try_shutdown()
     return code
+
+
+def _params_file_problem(argv: list[str]) -> str | None:
+    """Why a `--params-file` given in the ROS arguments cannot be used, or None."""
+    from hdd_common.params_file import ParamsFileError, load_params_file
+
+    for i, arg in enumerate(argv[:-1]):
+        if arg == "--params-file":
+            try:
+                load_params_file(argv[i + 1])
+            except ParamsFileError as exc:
+                return str(exc)
+    return None
 
 
 def _first_line(exc: BaseException) -> str:

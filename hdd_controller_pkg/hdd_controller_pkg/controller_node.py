@@ -60,6 +60,9 @@ class ControllerNode(Node):
                 f"sample_time mismatch: controller {self.sample_time:g} s, plant {msg.sample_time:g} s; "
                 "give both nodes the same sample_time")
             if not self.done.done():
+                # One command carrying our sample time, so that the plant refuses the pair too.
+                self.msg_cmd.stamp, self.msg_cmd.sample = msg.stamp, msg.sample
+                self.pub_cmd.publish(self.msg_cmd)
                 self.done.set_result(2)
             return
         k = msg.sample

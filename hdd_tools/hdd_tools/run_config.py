@@ -8,7 +8,6 @@ both) or `hdd_plant:name:=value` / `hdd_controller:name:=value`.
 """
 from __future__ import annotations
 
-import math
 import platform
 import subprocess
 from dataclasses import dataclass, field
@@ -101,8 +100,12 @@ def parse_override(text: str) -> tuple[list[str], str, object]:
         value = yaml.safe_load(raw) if raw.strip() else ""
     except yaml.YAMLError:
         value = raw
-    if isinstance(value, str) and value.lower() in ("nan", ".nan"):
-        value = math.nan
+    if isinstance(value, str):
+        # PyYAML (YAML 1.1) reads 1e-05 as a string; ROS's parser reads it as a double, and so do we.
+        try:
+            value = float(value)
+        except ValueError:
+            pass
     if node:
         if node.lstrip("/") not in _SPECS:
             raise ConfigError(f"-p {text!r}: unknown node {node!r}, must be {PLANT_NODE} or {CONTROLLER_NODE}")

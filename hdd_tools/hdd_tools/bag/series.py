@@ -6,7 +6,7 @@ import os
 
 import numpy as np
 
-from .cdr import Columns, decode_columns
+from .cdr import CdrError, Columns, decode_columns
 from .msgdefs import full_type_name, parse_definition
 from .reader import Bag, open_bag
 
@@ -35,11 +35,17 @@ def read_series(
     """Decode the topics of ``bag`` (an opened Bag or a path) into ``{topic: {field: array}}``.
 
     Rows are in recording (file) order, which for our lock-step loop is sample order. Topics whose
-    schema is not ``ros2msg`` are skipped."""
+    schema is not ``ros2msg`` are skipped; with ``topics=None``, so are topics the fast decoder
+    cannot handle (arrays of messages, e.g. /parameter_events), while a named one raises CdrError."""
     opened = bag if isinstance(bag, Bag) else open_bag(bag)
     names = topics if topics is not None else list(opened.topics)
-    return {
-        name: topic_series(opened, name)
-        for name in names
-        if name in opened.topics and opened.topics[name].schema_encoding == "ros2msg"
-    }
+    out: dict[str, Columns] = {}
+    for name in names:
+        if name not in opened.topics or opened.topics[name].schema_encoding != "ros2msg":
+            continue
+        try:
+            out[name] = topic_series(opened, name)
+        except CdrError:
+            if topics is not None:
+                raise
+    return out
