@@ -11,6 +11,7 @@ from collections.abc import Callable
 from typing import Protocol
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
@@ -56,7 +57,12 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
         executor.add_node(node)
         # Always with a timeout: rclpy 7.1's EventsExecutor never fires timers when spun without one.
         while rclpy.ok() and not node.done.done():  # SIGINT/SIGTERM shut the context down
-            executor.spin_until_future_complete(node.done, timeout_sec=1.0)
+            try:
+                executor.spin_until_future_complete(node.done, timeout_sec=1.0)
+            except RCLError:
+                if rclpy.ok():
+                    raise
+                break  # the signal arrived while the executor was building its wait set
         code = int(node.done.result()) if node.done.done() else 0
     except StartupError as exc:
         print(f"{name}: {exc}", file=sys.stderr)

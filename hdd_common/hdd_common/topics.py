@@ -5,7 +5,10 @@ COMMAND = "/hdd/command"
 PLANT_STATE = "/hdd/plant_state"
 CONTROLLER_STATE = "/hdd/controller_state"
 CLOCK = "/clock"
+# One message per sample on each of these (and on /clock).
+LOOP_TOPICS = (MEASUREMENT, COMMAND, PLANT_STATE, CONTROLLER_STATE)
 
-# Reliable, volatile, keep-last: lock-step has at most one message in flight per topic, the recorder asks for more.
-LOCKSTEP_DEPTH = 10
+# Reliable, volatile, keep-last. Lock-step has one message in flight towards its peer, but the recorder may lag
+# the loop: a reliable writer drops what falls out of its history, so the history is deep on both sides.
+LOCKSTEP_DEPTH = 10000
 RECORDER_DEPTH = 10000

@@ -16,6 +16,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from hdd_common.topics import CLOCK, LOOP_TOPICS
 from hdd_tools.run_config import RunConfig, run_info
 
 
@@ -111,7 +112,8 @@ class GraphRun:
         if self.record:
             bag = self.run_dir / "bag"
             recorder = self._start("recorder", [sys.executable, "-m", "hdd_tools.recorder_node", "-a",
-                                                "-o", str(bag), "--use-sim-time", "--run-info", str(info)])
+                                                "-o", str(bag), "--use-sim-time", "--run-info", str(info),
+                                                "--expect-samples", str(cfg.num_samples)])
         controller = self._start("controller", [executable("hdd_controller_pkg", "controller"), *ros_args])
         plant = self._start("plant", [executable("hdd_plant_pkg", "plant"), *ros_args])
         deadline = t0 + self.timeout
@@ -127,17 +129,33 @@ class GraphRun:
             time.sleep(0.02)
         wall = time.monotonic() - t0
         codes = {"plant": plant.popen.returncode}
-        time.sleep(0.3 if self.record else 0.0)  # let the recorder take the last messages in flight
+        if self.record:  # the recorder stops by itself once it holds every sample; it may lag the loop
+            try:
+                codes["recorder"] = recorder.popen.wait(max(deadline - time.monotonic(), 5.0))
+            except subprocess.TimeoutExpired:
+                pass
         for proc in reversed(self.processes):
-            if proc is not plant:
+            if proc is not plant and proc.name not in codes:
                 codes[proc.name] = self.stop(proc)
         failed = {name: code for name, code in codes.items() if code != 0}
         if failed:
             name = next(iter(failed))
             proc = next(p for p in self.processes if p.name == name)
             raise RunFailed(f"{name} exited with code {failed[name]}: {proc.last_lines()}")
+        if bag is not None:
+            _check_bag(bag, cfg.num_samples)
         rate = _rate_from_log(plant.log)
         return RunResult(cfg, self.run_dir, bag, wall, rate, codes)
+
+
+def _check_bag(bag: Path, samples: int) -> None:
+    """Nothing lost: every loop topic holds exactly one message per sample."""
+    from hdd_tools.bag import open_bag
+
+    counts = {name: info.count for name, info in open_bag(bag).topics.items()}
+    wrong = {t: counts.get(t, 0) for t in (*LOOP_TOPICS, CLOCK) if counts.get(t, 0) != samples}
+    if wrong:
+        raise RunFailed(f"bag {bag} does not hold {samples} messages per loop topic: {wrong}")
 
 
 def _rate_from_log(log: Path) -> float:

@@ -14,6 +14,7 @@ import argparse
 import json
 import re
 import sys
+from time import time_ns
 from datetime import datetime
 
 from rclpy.node import Node
@@ -43,6 +44,11 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                         help="Use the simulated time of /clock as the log time of each message.")
     parser.add_argument("--compression-format", choices=["", "zstd", "lz4"], default="",
                         help="MCAP chunk compression (default none, like rosbag2).")
+    parser.add_argument("--executor", choices=["events", "single_threaded"], default="events",
+                        help="rclpy executor (%(default)s)")
+    parser.add_argument("--expect-samples", type=int, default=0, metavar="N",
+                        help="(this project) stop by itself once each loop topic has N messages, so that "
+                        "nothing still in flight is cut off")
     parser.add_argument("--max-cache-size", type=int, default=0, help="Accepted for compatibility; ignored.")
     args = parser.parse_args(argv)
     if not args.all and not args.topics:
@@ -64,9 +70,7 @@ class RecorderNode(Node):
     def __init__(self, args: argparse.Namespace) -> None:
         super().__init__("rosbag2_recorder")
         self.done = Future()  # records until SIGINT/SIGTERM
-        # rclpy 7.1's EventsExecutor fails ("null argument to internal routine") on raw subscriptions with
-        # message info, so the recorder spins the SingleThreadedExecutor.
-        self.executor_kind = "single_threaded"
+        self.executor_kind = args.executor
         self.args = args
         out = args.output or datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
         try:
@@ -89,6 +93,7 @@ class RecorderNode(Node):
         self.subscriptions_by_topic: dict[str, object] = {}
         self.sim_time_ns = 0
         self.count = 0
+        self.loop_counts = dict.fromkeys(topics.LOOP_TOPICS, 0)
         self.get_logger().info(f"Recording to '{out}'")
         self._discover()
         self.discovery = self.create_timer(0.02, self._discover)
@@ -128,15 +133,23 @@ class RecorderNode(Node):
         write = self.writer.write
         use_sim = self.args.use_sim_time
         is_clock = topic == topics.CLOCK
+        expect = self.args.expect_samples
+        counts = self.loop_counts if expect > 0 and topic in self.loop_counts else None
 
-        def on_message(data: bytes, info: dict) -> None:
+        def on_message(data: bytes) -> None:
+            # No MessageInfo: rclpy 7.1's EventsExecutor fails ("null argument to internal routine") on raw
+            # subscriptions whose callback takes it. Receive time is taken here instead.
+            now = time_ns()
             if is_clock and use_sim:
                 # builtin_interfaces/Time after the 4-byte CDR header: int32 sec, uint32 nanosec (little endian)
                 sec = int.from_bytes(data[4:8], "little", signed=True)
                 self.sim_time_ns = sec * 1_000_000_000 + int.from_bytes(data[8:12], "little")
-            log_time = self.sim_time_ns if use_sim else info["received_timestamp"]
-            write(topic, data, log_time, info["source_timestamp"])
+            write(topic, data, self.sim_time_ns if use_sim else now, now)
             self.count += 1
+            if counts is not None:
+                counts[topic] += 1
+                if counts[topic] >= expect and all(c >= expect for c in counts.values()) and not self.done.done():
+                    self.done.set_result(0)
 
         return on_message
 

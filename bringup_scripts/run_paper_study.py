@@ -1,0 +1,39 @@
+#!/usr/bin/env python3
+"""The main job: the paper's four scenarios with PD and RISE-NN through the node graph, recorded, scored,
+plotted and written up beside Table 2 (in output/study/report.md unless --out says otherwise)."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from hdd_tools.graph_runner import RunFailed
+from hdd_tools.run_config import ConfigError
+from hdd_tools.study import run_study, table2_markdown, write_report
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--out", default="output/study", help="output folder (%(default)s)")
+    parser.add_argument("-p", "--param", action="append", default=[], metavar="[NODE:]NAME:=VALUE",
+                        help="override applied to every run (repeatable)")
+    parser.add_argument("--force", action="store_true", help="re-run even where an identical bag exists")
+    args = parser.parse_args(argv)
+    out = Path(args.out)
+    try:
+        scores = run_study(out, args.param, force=args.force)
+    except (ConfigError, RunFailed) as exc:
+        print(f"run_paper_study: FAILED: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("run_paper_study: interrupted; every process stopped", file=sys.stderr)
+        return 130
+    report = write_report(out, scores, "bash bringup_scripts/run_paper_study.sh " + " ".join(argv or sys.argv[1:]))
+    print()
+    print(table2_markdown(scores))
+    print(f"report: {report}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,144 @@
+"""Helpers of `ros2 param` (see param.py): the short-lived CLI node, node discovery and parameter service calls.
+
+Mirrors ros2cli's DirectNode + ros2node.api (get_node_names, wait_for_node) + ros2param.api (Jazzy), calling the
+remote node's standard parameter services through rclpy.parameter_client.AsyncParameterClient.
+Errors a user can cause are raised as CliError(message): param.main prints the message to stderr and returns 1,
+as ros2cli does with a verb's returned string or a RuntimeError.
+"""
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass
+
+import rclpy
+from rcl_interfaces.msg import ParameterType
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter_client import AsyncParameterClient
+
+HIDDEN_NODE_PREFIX = "_"  # rclpy.node.HIDDEN_NODE_PREFIX
+
+TYPE_STRINGS = {  # ros2param.api.get_parameter_type_string
+    ParameterType.PARAMETER_BOOL: "boolean",
+    ParameterType.PARAMETER_INTEGER: "integer",
+    ParameterType.PARAMETER_DOUBLE: "double",
+    ParameterType.PARAMETER_STRING: "string",
+    ParameterType.PARAMETER_BYTE_ARRAY: "byte array",
+    ParameterType.PARAMETER_BOOL_ARRAY: "boolean array",
+    ParameterType.PARAMETER_INTEGER_ARRAY: "integer array",
+    ParameterType.PARAMETER_DOUBLE_ARRAY: "double array",
+    ParameterType.PARAMETER_STRING_ARRAY: "string array",
+    ParameterType.PARAMETER_NOT_SET: "not set",
+}
+
+
+class CliError(Exception):
+    """A user-facing failure: its text goes to stderr, the exit code is 1."""
+
+
+@dataclass(frozen=True, order=True)
+class NodeName:  # ros2node.api.NodeName
+    full_name: str
+    namespace: str
+    name: str
+
+
+def get_absolute_node_name(node_name: str | None) -> str | None:
+    if not node_name:
+        return None
+    return node_name if node_name.startswith("/") else "/" + node_name
+
+
+def parse_node_name(full_name: str) -> NodeName:
+    namespace, _, name = full_name.rpartition("/")
+    return NodeName(full_name, namespace or "/", name)
+
+
+def get_node_names(node, include_hidden_nodes: bool = False) -> list[NodeName]:
+    names = []
+    for name, namespace in node.get_node_names_and_namespaces():
+        if not include_hidden_nodes and name.startswith(HIDDEN_NODE_PREFIX):
+            continue
+        full = namespace + name if namespace.endswith("/") else f"{namespace}/{name}"
+        names.append(NodeName(full, namespace, name))
+    return names
+
+
+def wait_for_node(node, full_name: str, include_hidden_nodes: bool, timeout: float) -> bool:
+    """Poll the graph until `full_name` shows up (daemon-less discovery), for at most `timeout` seconds."""
+    deadline = time.monotonic() + max(timeout, 0.0)
+    while True:
+        if full_name in {n.full_name for n in get_node_names(node, include_hidden_nodes)}:
+            return True
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(0.05)
+
+
+class CliNode:
+    """Context manager: rclpy initialised on a fresh context and one hidden node without parameter services."""
+
+    def __init__(self) -> None:
+        self.context = Context()
+        self.node = None
+
+    def __enter__(self):
+        rclpy.init(args=[], context=self.context)
+        self.node = rclpy.create_node(
+            f"_ros2cli_lite_{os.getpid()}", context=self.context,
+            start_parameter_services=False, enable_rosout=False)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+class ParamClient:
+    """ros2param.api's call_* functions for one remote node (AsyncParameterClient + spin until done)."""
+
+    def __init__(self, cli: CliNode, node_name: str, service_timeout: float | None = None) -> None:
+        self.cli = cli
+        self.node_name = node_name
+        self.service_timeout = service_timeout
+        self.client = AsyncParameterClient(cli.node, node_name)
+        self._ready = False
+
+    def _wait_ready(self) -> None:  # ros2param.api.busy_wait_client: up to 5 s for the services to match
+        if self._ready:
+            return
+        deadline = time.monotonic() + 5.0
+        while not self.client.services_are_ready():
+            if time.monotonic() >= deadline:
+                raise CliError("Could not reach parameter services")
+            self.cli.executor.spin_once(timeout_sec=0.05)
+        self._ready = True
+
+    def _call(self, what: str, make_future):
+        self._wait_ready()
+        future = make_future()
+        self.cli.executor.spin_until_future_complete(future, timeout_sec=self.service_timeout)
+        if not future.done():
+            future.cancel()
+            raise CliError(f"Exception while calling {what} service of node '{self.node_name}': "
+                           f"no response within {self.service_timeout} s")
+        response = future.result()
+        if response is None:
+            raise CliError(f"Exception while calling service of node '{self.node_name}': {future.exception()}")
+        return response
+
+    def list(self, prefixes: list[str] | None = None) -> list[str]:
+        return list(self._call("list_parameters", lambda: self.client.list_parameters(prefixes=prefixes)).result.names)
+
+    def get(self, names: list[str]):
+        return self._call("get_parameters", lambda: self.client.get_parameters(names))
+
+    def set(self, parameters):
+        return self._call("set_parameters", lambda: self.client.set_parameters(parameters))
+
+    def describe(self, names: list[str]):
+        return self._call("describe_parameters", lambda: self.client.describe_parameters(names))
