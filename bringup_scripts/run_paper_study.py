@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from hdd_tools.graph_runner import RunFailed
+from hdd_tools.ros_domain import ensure_own_domain
 from hdd_tools.run_config import ConfigError
 from hdd_tools.study import run_study, table2_markdown, write_report
 
@@ -19,6 +20,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="override applied to every run (repeatable)")
     parser.add_argument("--force", action="store_true", help="re-run even where an identical bag exists")
     args = parser.parse_args(argv)
+    ensure_own_domain()
     out = Path(args.out)
     try:
         scores = run_study(out, args.param, force=args.force)

@@ -7,5 +7,4 @@ repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 source "$repo/bringup_scripts/env.sh"
 [ "${HDD_ENV_OK:-0}" = 1 ] || exit 1
 cd "$repo"
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-42}"
 exec python bringup_scripts/run_paper_study.py "$@"

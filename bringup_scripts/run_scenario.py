@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 
 from hdd_tools.graph_runner import RunFailed, run_graph
+from hdd_tools.ros_domain import ensure_own_domain
 from hdd_tools.run_config import SCENARIOS, ConfigError, build_run_config
 
 
@@ -30,6 +31,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-record", action="store_true", help="do not record a bag")
     parser.add_argument("--timeout", type=float, default=300.0, help="wall-time limit of the run [s]")
     args = parser.parse_args(argv)
+    ensure_own_domain()
     try:
         cfg = build_run_config(args.scenario, args.controller, args.params_file, args.param)
     except ConfigError as exc:

@@ -32,7 +32,7 @@ Topics are found by message type, so their names do not matter.
 Metrics: step settling (5 % and 2 % of |r - y0|, python-control's definition), overshoot in % of
 the step, max |u|, energy E = sum |u_k| over the stated window (default the whole run), RMS and
 peak error, PES 3-sigma (3 std of e1 from the 5 % settling time to the end, or to t_d). With a
-disturbance: recovery time from t_d until the output stays within band * |r - y0| again and the
+disturbance: recovery time from t_d until the head position q (the output without the measured impulse) stays within band * |r - y0| again and the
 peak deviation after t_d in % of the step. Sine reading (the paper does not define it):
 settling = time after which |e1| stays below band * A; overshoot = peak |e1| after the first
 period, in % of A.
@@ -142,8 +142,10 @@ def score_bag(
     cs = series[cs_topic]
     t, e1, u = cs["t"], cs["e1"], cs["u"]
     output, qd = cs["y"], cs["qd"]
+    head = output  # where the head really is: q when the plant state is recorded
     if ps_topic and series[ps_topic]["t"].shape == t.shape:
-        output = series[ps_topic]["q"] + series[ps_topic]["w_out"]
+        head = series[ps_topic]["q"]
+        output = head + series[ps_topic]["w_out"]
 
     info = run_info(opened)
     controller = info.get("controller_type") or str(cs["controller_type"][0])
@@ -179,8 +181,10 @@ def score_bag(
     out["settling_2pct_ms"] = _ms(settle[0.02])
     if disturbed:
         scale = step if step != 0 else d_amp
-        out["recovery_ms"] = _ms(metrics.recovery_time(t, output, target, t_d, band, scale))
-        dev = np.abs(output[t >= t_d] - target)
+        # The impulse is added to the measurement only (y = q + w_out): recovery and peak are those of the
+        # head itself, q, which the controller pushes away while it reacts to the measured jump.
+        out["recovery_ms"] = _ms(metrics.recovery_time(t, head, target, t_d, band, scale))
+        dev = np.abs(head[t >= t_d] - target)
         out["disturbance_peak_pct"] = 100.0 * metrics.max_abs(dev) / abs(scale)
         out["disturbance_time_ms"] = _ms(t_d)
 
