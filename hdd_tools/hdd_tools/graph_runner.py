@@ -119,7 +119,9 @@ class GraphRun:
         deadline = t0 + self.timeout
         while plant.popen.poll() is None:
             for other in self.processes:
-                if other is not plant and other.popen.poll() is not None:
+                # The recorder may finish (code 0, every sample held) just before the plant process exits.
+                finished = other.name == "recorder" and other.popen.poll() == 0
+                if other is not plant and other.popen.poll() is not None and not finished:
                     self.stop_all()
                     raise RunFailed(f"{other.name} exited early with code {other.popen.returncode}: "
                                     f"{other.last_lines()}")
