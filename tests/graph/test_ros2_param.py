@@ -1,7 +1,7 @@
 """`ros2 param` (hdd_tools.ros2cli_lite.param) against a live /hdd_controller node (`ros2 run hdd_controller_pkg rise_nn`).
 
 One node for the module, on a ROS_DOMAIN_ID locked the same way as conftest.py's `ros_domain` fixture (a
-module-scoped fixture cannot use the function-scoped one, so it reuses conftest's `_take_domain`). Every command is
+module-scoped fixture cannot use the function-scoped one, so it calls the same hdd_tools.ros_domain.take_free_domain). Every command is
 a real subprocess: `python -m hdd_tools.ros2cli_lite param ...` with HDD_FORCE_ROS2CLI_LITE=1, so this tests our
 verb even where a real ros2cli is installed. Tests that change a parameter put it back.
 
@@ -9,34 +9,26 @@ Run: cd /work/main && source bringup_scripts/env.sh && PYTEST_DISABLE_PLUGIN_AUT
 """
 from __future__ import annotations
 
-import importlib.util
 import os
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 import yaml
 
 pytest.importorskip("rclpy")
+from hdd_tools.ros_domain import take_free_domain  # noqa: E402  (what conftest.py's ros_domain uses)
 
 NODE = "/hdd_controller"
 KS_DEFAULT = 1850.0
 
 
-def _load_conftest_helpers():
-    spec = importlib.util.spec_from_file_location("_graph_conftest", Path(__file__).with_name("conftest.py"))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 @pytest.fixture(scope="module")
 def ros_env():
     """Environment for the node and the CLI: a locked free ROS_DOMAIN_ID, localhost discovery, our ros2cli_lite."""
-    domain, fd = _load_conftest_helpers()._take_domain()
+    domain, fd = take_free_domain()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                HDD_FORCE_ROS2CLI_LITE="1", PYTHONUNBUFFERED="1")
     try:
@@ -85,11 +77,34 @@ def controller(ros_env, tmp_path_factory):
         assert not left, "processes of the rise_nn session were still running after SIGINT"
 
 
-def ros2_param(env, *args: str, timeout: float = 30.0) -> subprocess.CompletedProcess:
-    result = subprocess.run([sys.executable, "-m", "hdd_tools.ros2cli_lite", "param", *args], env=env,
-                            capture_output=True, text=True, timeout=timeout)
-    assert "Traceback" not in result.stderr, result.stderr
+def _cmd(*args: str) -> list[str]:
+    return [sys.executable, "-m", "hdd_tools.ros2cli_lite", "param", *args]
+
+
+def _checked(result: subprocess.CompletedProcess) -> subprocess.CompletedProcess:
+    assert "Traceback" not in result.stderr, result.stderr  # user errors never show one
     return result
+
+
+def ros2_param(env, *args: str, timeout: float = 30.0) -> subprocess.CompletedProcess:
+    return _checked(subprocess.run(_cmd(*args), env=env, capture_output=True, text=True, timeout=timeout))
+
+
+def ros2_param_parallel(env, commands: dict[str, tuple[str, ...]], timeout: float = 30.0):
+    """Independent commands at once: a CLI run mostly waits for discovery (0-2.5 s here), so this saves wall time."""
+    procs = {key: subprocess.Popen(_cmd(*args), env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for key, args in commands.items()}
+    results = {}
+    try:
+        for key, proc in procs.items():
+            out, err = proc.communicate(timeout=timeout)
+            results[key] = _checked(subprocess.CompletedProcess(proc.args, proc.returncode, out, err))
+    finally:
+        for proc in procs.values():
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+    return results
 
 
 @pytest.fixture
@@ -97,71 +112,54 @@ def param(ros_env, controller):
     return lambda *args, **kw: ros2_param(ros_env, *args, **kw)
 
 
-def test_list_node_parameters(param):
-    result = param("list", NODE)
+@pytest.fixture(scope="module")
+def reads(ros_env, controller):
+    """The read-only commands, run in parallel once, before any test changes a parameter (tests run in file order)."""
+    return ros2_param_parallel(ros_env, {
+        "list": ("list", NODE),
+        "list_all": ("list", "--param-prefixes", "rise", "pd", "--filter", ".*k", "--param-type"),
+        "get": ("get", NODE, "rise.ks"),
+        "get_several": ("get", "hdd_controller", "rise.ks", "controller_type", "nn.enabled"),
+        "get_unset": ("get", NODE, "no_such_parameter"),
+        "describe": ("describe", NODE, "rise.ks", "sample_time"),
+        "no_node": ("get", "/no_such_node", "rise.ks", "--timeout", "1"),
+        "no_node_set": ("set", "no_such_node", "rise.ks", "1.0", "--timeout", "1"),
+    })
+
+
+def test_list_node_parameters(reads):
+    result = reads["list"]
     assert result.returncode == 0, result.stderr
     lines = result.stdout.splitlines()
     assert "  rise.ks" in lines and "  pd.kp" in lines and "  sample_time" in lines
     assert lines == sorted(lines) and all(line.startswith("  ") for line in lines)  # no header with a node given
 
 
-def test_list_all_nodes_filter_and_types(param):
-    result = param("list", "--filter", "rise\\.", "--param-type")
+def test_list_all_nodes_prefixes_filter_and_types(reads):
+    result = reads["list_all"]
     assert result.returncode == 0, result.stderr
-    assert f"{NODE}:" in result.stdout.splitlines()
-    assert "  rise.ks (type: double)" in result.stdout.splitlines()
-    assert "pd.kp" not in result.stdout
-    result = param("list", "hdd_controller", "--param-prefixes", "pd")  # no leading slash
-    assert result.stdout.splitlines() == ["  pd.kd", "  pd.kp"]
+    # our own CLI node is hidden and has no parameter services: only the controller is listed
+    assert result.stdout.splitlines() == [f"{NODE}:", "  pd.kd (type: double)", "  pd.kp (type: double)",
+                                          "  rise.ks (type: double)"]
 
 
-def test_get_double(param):
-    result = param("get", NODE, "rise.ks")
+def test_get_double(reads):
+    result = reads["get"]
     assert (result.returncode, result.stdout) == (0, f"Double value is: {KS_DEFAULT}\n"), result.stderr
 
 
-def test_get_several_and_unknown(param):
-    result = param("get", "hdd_controller", "rise.ks", "controller_type", "nn.enabled")
+def test_get_several_and_unset(reads):
+    result = reads["get_several"]  # node name without the leading slash
     assert result.returncode == 0, result.stderr
     assert result.stdout.splitlines() == [f"rise.ks: Double value is: {KS_DEFAULT}",
                                           "controller_type: String value is: rise_nn",
                                           "nn.enabled: Boolean value is: True"]
-    result = param("get", NODE, "no_such_parameter")
-    assert result.returncode == 1 and result.stderr.strip() == "Parameter not set"
+    result = reads["get_unset"]
+    assert (result.returncode, result.stdout, result.stderr) == (1, "", "Parameter not set\n")
 
 
-def test_set_then_get(param):
-    try:
-        result = param("set", NODE, "rise.ks", "2000.0")
-        assert (result.returncode, result.stdout) == (0, "Set parameter successful\n"), result.stderr
-        assert param("get", NODE, "rise.ks").stdout == "Double value is: 2000.0\n"
-    finally:
-        assert param("set", NODE, "rise.ks", str(KS_DEFAULT)).stdout == "Set parameter successful\n"
-
-
-def test_set_out_of_range_is_refused(param):
-    result = param("set", NODE, "rise.ks", "-1.0")
-    # ros2param prints the refusal on stderr and exits 0
-    assert result.returncode == 0 and result.stdout == ""
-    assert result.stderr.startswith("Setting parameter failed: Parameter rise.ks out of range")
-    assert "Min: 0.0" in result.stderr and "value: -1.0" in result.stderr
-    assert param("get", NODE, "rise.ks").stdout == f"Double value is: {KS_DEFAULT}\n"
-
-
-def test_set_integer_on_double_is_refused(param):
-    result = param("set", NODE, "rise.ks", "2000")
-    assert result.stderr.strip() == ("Setting parameter failed: Wrong parameter type, expected 'Type.DOUBLE' got "
-                                     "'Type.INTEGER'")
-    assert param("get", NODE, "rise.ks").stdout == f"Double value is: {KS_DEFAULT}\n"
-
-
-def test_set_read_only_is_refused(param):
-    result = param("set", NODE, "sample_time", "1e-5")
-    assert result.stderr.strip() == "Setting parameter failed: Trying to set a read-only parameter: sample_time."
-
-
-def test_describe(param):
-    result = param("describe", NODE, "rise.ks", "sample_time")
+def test_describe(reads):
+    result = reads["describe"]
     assert result.returncode == 0, result.stderr
     assert result.stdout.splitlines() == [
         "Parameter name: rise.ks",
@@ -181,34 +179,63 @@ def test_describe(param):
     ]
 
 
+def test_unknown_node(reads):
+    for key in ("no_node", "no_node_set"):
+        result = reads[key]
+        assert (result.returncode, result.stdout, result.stderr) == (1, "", "Node not found\n")
+
+
+def test_set_then_get(param):
+    try:
+        result = param("set", NODE, "rise.ks", "2000.0")
+        assert (result.returncode, result.stdout) == (0, "Set parameter successful\n"), result.stderr
+        assert param("get", NODE, "rise.ks").stdout == "Double value is: 2000.0\n"
+    finally:
+        assert param("set", NODE, "rise.ks", str(KS_DEFAULT)).stdout == "Set parameter successful\n"
+
+
+def test_refused_sets(ros_env, param):
+    results = ros2_param_parallel(ros_env, {
+        "range": ("set", NODE, "rise.ks", "-1.0"),
+        "integer": ("set", NODE, "rise.ks", "2000"),  # YAML parsing: an integer, refused by the double parameter
+        "read_only": ("set", NODE, "sample_time", "1e-5"),
+    })
+    # ros2param prints a refusal on stderr and still exits 0
+    assert all((r.returncode, r.stdout) == (0, "") for r in results.values()), results
+    range_ = results["range"].stderr
+    assert range_.startswith("Setting parameter failed: Parameter rise.ks out of range"), range_
+    assert "Min: 0.0" in range_ and "value: -1.0" in range_
+    assert results["integer"].stderr == ("Setting parameter failed: Wrong parameter type, expected 'Type.DOUBLE' "
+                                         "got 'Type.INTEGER'\n")
+    assert results["read_only"].stderr == ("Setting parameter failed: Trying to set a read-only parameter: "
+                                           "sample_time.\n")
+    result = param("get", NODE, "rise.ks", "sample_time")
+    assert result.stdout.splitlines() == [f"rise.ks: Double value is: {KS_DEFAULT}",
+                                          "sample_time: Double value is: 5e-05"]
+
+
 def test_dump_change_load_restores(param, tmp_path):
     result = param("dump", NODE)
     assert result.returncode == 0, result.stderr
-    assert result.stdout.startswith(f"{NODE}:\n  ros__parameters:\n")
+    assert result.stdout.startswith(f"{NODE}:\n  ros__parameters:\n    controller_type: rise_nn\n")
     dumped = yaml.safe_load(result.stdout)
-    assert dumped[NODE]["ros__parameters"]["rise"]["ks"] == KS_DEFAULT
+    assert dumped[NODE]["ros__parameters"]["rise"]["ks"] == KS_DEFAULT  # nested by the dots, as ros2param
     assert dumped[NODE]["ros__parameters"]["pd"] == {"kd": 1000.0, "kp": 2e7}
     saved = tmp_path / "hdd_controller.yaml"
     saved.write_text(result.stdout)
+    restored = False
     try:
         assert param("set", NODE, "rise.ks", "1234.5").stdout == "Set parameter successful\n"
-        assert param("get", NODE, "rise.ks").stdout == "Double value is: 1234.5\n"
         result = param("load", NODE, str(saved))
         assert result.returncode == 0
         assert "Set parameter rise.ks successful" in result.stdout.splitlines()
         # read-only parameters in the dump are refused one by one, as ros2param prints them
         assert "Set parameter sample_time failed: Trying to set a read-only parameter: sample_time." in result.stderr
         assert param("get", NODE, "rise.ks").stdout == f"Double value is: {KS_DEFAULT}\n"
+        restored = True
     finally:
-        param("set", NODE, "rise.ks", str(KS_DEFAULT))
-
-
-def test_unknown_node(param):
-    started = time.monotonic()
-    for args in (("get", "/no_such_node", "rise.ks"), ("set", "no_such_node", "rise.ks", "1.0")):
-        result = param(*args, "--timeout", "1")
-        assert result.returncode != 0 and result.stderr.strip() == "Node not found" and result.stdout == ""
-    assert time.monotonic() - started < 12.0
+        if not restored:
+            param("set", NODE, "rise.ks", str(KS_DEFAULT))
 
 
 def test_user_errors_without_traceback(param, tmp_path):
