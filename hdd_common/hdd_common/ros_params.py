@@ -5,9 +5,10 @@ The pure modules never import this file; only nodes do.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable, Mapping
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType,
+                                SetParametersResult)
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 
@@ -76,3 +77,40 @@ def declare(node: Node, specs: Iterable[ParamSpec], defaults: dict[str, object] 
 def undeclared_overrides(node: Node) -> list[str]:
     """Names given on the command line or in a params file that the node does not know."""
     return sorted(name for name in node._parameter_overrides if not node.has_parameter(name))  # noqa: SLF001
+
+
+def change_validator(
+    node: Node,
+    specs: Iterable[ParamSpec],
+    validate_values: Callable[[Mapping[str, object]], list[str]],
+    physics: Iterable[str],
+    current: Mapping[str, object],
+    pending: dict[str, object],
+) -> None:
+    """Install an on-set-parameters callback that refuses a bad change with its reason and queues a good one.
+
+    `current` holds the values in effect, `pending` collects accepted changes until the node applies them at its
+    next sample. Consistency (e.g. lugre.fs >= lugre.fc) is checked on current + pending + the new change, so a
+    refused change leaves the loop exactly as it was.
+    """
+    by_name = {spec.name: spec for spec in specs}
+    physics_names = tuple(physics)
+
+    def on_set(params: list) -> SetParametersResult:
+        changes: dict[str, object] = {}
+        for param in params:
+            spec = by_name.get(param.name)
+            if spec is None:
+                continue  # rclpy's own parameters (use_sim_time, ...)
+            reason = spec.check(param.value)
+            if reason is not None:
+                return SetParametersResult(successful=False, reason=reason)
+            changes[param.name] = param.value
+        merged = {**current, **pending, **changes}
+        reasons = validate_values({name: merged[name] for name in physics_names if name in merged})
+        if reasons:
+            return SetParametersResult(successful=False, reason="; ".join(reasons))
+        pending.update(changes)
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)

@@ -16,7 +16,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
 from hdd_controller_pkg import parameters
-from hdd_controller_pkg.controllers import ControlOutput, make_controller
+from hdd_controller_pkg.controllers import ControlOutput, make_controller, retuned
 
 class ControllerNode(Node):
     def __init__(self, controller_type: str | None = None) -> None:
@@ -44,6 +44,10 @@ class ControllerNode(Node):
         self.msg_cmd, self.msg_state = VcmCommand(), ControllerState()
         self.msg_cmd.sample_time = self.sample_time
         self.next_k: int | None = None  # first measurement received fixes the start
+        # Runtime changes: validated when set, applied once at the start of the next sample.
+        self.pending: dict[str, object] = {}
+        ros_params.change_validator(self, (*parameters.PARAMETERS, *parameters.NODE_PARAMETERS),
+                                    parameters.validate_values, self.values, self.values, self.pending)
         self.ignored = 0
         self.get_logger().info(f"{law['controller_type']} controller ready, Te = {self.sample_time:g} s")
 
@@ -72,9 +76,18 @@ class ControllerNode(Node):
         elif k != self.next_k:
             self.ignored += 1  # stale or duplicated: never computed twice
             return
+        if self.pending:
+            self._apply_pending(k)
         out = self.controller.update(k, msg.y)
         self.next_k = k + 1
         self._publish(msg, out)
+
+    def _apply_pending(self, k: int) -> None:
+        changes = dict(self.pending)
+        self.pending.clear()
+        self.values.update(changes)
+        self.controller = retuned(self.controller, self.values)
+        self.get_logger().info(f"sample {k}: applied " + ", ".join(f"{n}={v!r}" for n, v in changes.items()))
 
     def _publish(self, meas: Measurement, out: ControlOutput) -> None:
         c = self.msg_cmd

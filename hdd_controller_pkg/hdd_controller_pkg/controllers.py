@@ -66,6 +66,7 @@ class _SampledBase:
         self.derivative = derivative
         self._last_k: int | None = None
         self._last: ControlOutput | None = None
+        self.bumpless_target: float | None = None  # command the next update must reproduce (switch)
 
     def _errors(self, k: int, y: float) -> tuple[float, float, float, float, float] | None:
         if self._last_k is not None and k != self._last_k + 1:
@@ -107,6 +108,10 @@ class RiseNnController(_SampledBase):
             return self._last
         qd, qd_dot, qd_ddot, e1, e1_dot = errors
         e2 = e1_dot + self.alpha1 * e1
+        if self.bumpless_target is not None:
+            # First sample after a switch: the RISE integral absorbs the difference, so u_k = u_(k-1).
+            self.rise.reseed(self.bumpless_target - (self.nn.output if self.nn_enabled else 0.0), e2)
+            self.bumpless_target = None
         mu = self.rise.update(e2)
         if self.nn_enabled:
             f_hat = self.nn.update(qd, qd_dot, qd_ddot, e2)
@@ -126,9 +131,11 @@ class PdController(_SampledBase):
     controller_type = "pd"
 
     def __init__(self, sample_time: float, u_max: float, reference: Reference,
-                 derivative: FilteredDifference, pd: PdFeedback) -> None:
+                 derivative: FilteredDifference, pd: PdFeedback, bumpless_time_constant: float = 1e-3) -> None:
         super().__init__(sample_time, u_max, reference, derivative)
         self.pd = pd
+        self.offset = 0.0
+        self.offset_decay = math.exp(-sample_time / bumpless_time_constant)
 
     def update(self, k: int, y: float) -> ControlOutput:
         """Command for measurement y_k."""
@@ -138,6 +145,12 @@ class PdController(_SampledBase):
             return self._last
         qd, qd_dot, qd_ddot, e1, e1_dot = errors
         mu = self.pd.update(e1, e1_dot)
+        if self.bumpless_target is not None:
+            # PD has no state to absorb a switch: start from the last command and let the offset decay.
+            self.offset = self.bumpless_target - mu
+            self.bumpless_target = None
+        mu += self.offset
+        self.offset *= self.offset_decay
         u = sat(mu, self.u_max)
         return self._finish(ControlOutput(
             self.controller_type, qd, qd_dot, qd_ddot, y, e1, e1_dot, 0.0, mu, 0.0, 0.0, (),
@@ -155,10 +168,33 @@ def make_controller(values: Mapping[str, object]) -> RiseNnController | PdContro
     derivative = FilteredDifference(te, f("derivative_cutoff_hz"))
     if p["controller_type"] == "pd":
         return PdController(te, f("u_max"), reference, derivative,
-                            PdFeedback(f("pd.kp"), f("pd.kd")))
+                            PdFeedback(f("pd.kp"), f("pd.kd")), f("bumpless_time_constant"))
     network = RbfNetwork(grid_centres(int(p["nn.neurons"]), f("nn.span")),  # type: ignore[call-overload]
                          f("nn.width"))
     nn = NnFeedforward(network, te, f("nn.K"), f("nn.kappa"), parameters.nn_scales(p))
     rise = RiseFeedback(te, f("rise.ks"), f("rise.alpha2"), f("rise.beta1"))
     return RiseNnController(te, f("u_max"), reference, derivative, f("rise.alpha1"), rise, nn,
                             bool(p["nn.enabled"]))
+
+
+def retuned(old: RiseNnController | PdController, values: Mapping[str, object]) -> RiseNnController | PdController:
+    """The controller for `values`, continuing `old`'s run from its next sample.
+
+    Sample bookkeeping and the velocity estimate continue; RISE's integral, e2_0 and the NN's weights and output
+    carry over when the law stays RISE-NN (a changed gain then acts from the next sample on). A change of
+    controller_type is bumpless: the new law's first command equals the old law's last one (RISE through its
+    integral, PD through an offset decaying with `bumpless_time_constant`).
+    """
+    new = make_controller(values)
+    new._last_k, new._last = old._last_k, old._last  # noqa: SLF001 - same class family, state hand-over
+    new.derivative._previous = old.derivative._previous  # noqa: SLF001
+    new.derivative._value = old.derivative._value  # noqa: SLF001
+    if isinstance(old, RiseNnController) and isinstance(new, RiseNnController):
+        new.rise._e2_0, new.rise.integral = old.rise._e2_0, old.rise.integral  # noqa: SLF001
+        if new.nn.network.size == old.nn.network.size:
+            new.nn.weights, new.nn.last_weights, new.nn.output = old.nn.weights, old.nn.last_weights, old.nn.output
+    elif isinstance(old, PdController) and isinstance(new, PdController):
+        new.offset = old.offset
+    elif old._last is not None:  # noqa: SLF001
+        new.bumpless_target = old._last.u  # noqa: SLF001
+    return new

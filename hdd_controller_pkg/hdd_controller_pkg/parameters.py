@@ -73,14 +73,17 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               "m/s^2", min=0.0),
     _gain("pd.kp", "PD proportional gain", "V/m"),
     _gain("pd.kd", "PD derivative gain", "V s/m"),
+    ParamSpec("bumpless_time_constant", 1e-3, "after a switch of controller_type, time constant with which the "
+              "new law's offset from the last command decays (RISE absorbs it in its integral instead)", "s",
+              min=0.0, min_exclusive=True),
 )
 
 
 # Node-only parameters (the loop's plumbing, not the control law).
 NODE_PARAMETERS = (
     ParamSpec("wait_for_recorder", False, "before answering sample 0, wait until a recorder subscribes to the "
-              "command and controller-state topics"),
-    ParamSpec("executor", "events", "rclpy executor", choices=("events", "single_threaded")),
+              "command and controller-state topics", read_only=True),
+    ParamSpec("executor", "events", "rclpy executor", choices=("events", "single_threaded"), read_only=True),
 )
 
 

@@ -71,7 +71,7 @@ NODE_PARAMETERS = (
                          "topic the plant publishes"),
     ParamSpec("startup_timeout", 30.0, "wall time to wait for the controller (and recorder) to appear",
                          "s", min=0.0, min_exclusive=True),
-    ParamSpec("executor", "events", "rclpy executor", choices=("events", "single_threaded")),
+    ParamSpec("executor", "events", "rclpy executor", choices=("events", "single_threaded"), read_only=True),
 )
 
 

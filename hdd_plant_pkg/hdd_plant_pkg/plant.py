@@ -137,3 +137,13 @@ def make_plant(values: Mapping[str, object]) -> VcmPlant:
                                        f("output_disturbance.width")),
         noise=MeasurementNoise(f("noise.std"), int(p["noise.seed"])),  # type: ignore[call-overload]
     )
+
+
+def retuned(old: VcmPlant, values: Mapping[str, object]) -> VcmPlant:
+    """The plant for `values`, continuing `old`'s state (q, q', z, held command, sample index).
+
+    Called between `advance(u_k)` and `measure(k+1)`, so a change acts from the next sample on.
+    """
+    new = make_plant(values)
+    new._k, new._x, new._u_held = old._k, old._x, old._u_held  # noqa: SLF001 - state hand-over
+    return new

@@ -19,7 +19,7 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
 from hdd_plant_pkg import parameters
-from hdd_plant_pkg.plant import PlantSample, make_plant
+from hdd_plant_pkg.plant import PlantSample, make_plant, retuned
 
 class PlantNode(Node):
     def __init__(self) -> None:
@@ -57,6 +57,11 @@ class PlantNode(Node):
         self.t_wait = time.monotonic()
         self.t_run0 = 0.0
         self.watchdog = self.create_timer(0.05, self._watchdog)
+        # Runtime changes: validated when set, applied once between advancing sample k and measuring k+1.
+        self.pending: dict[str, object] = {}
+        ros_params.change_validator(self, (*parameters.PARAMETERS, *parameters.NODE_PARAMETERS),
+                                    parameters.validate_values, self.values, {**self.values, **plumbing},
+                                    self.pending)
 
     # --- start-up: wait until every peer is matched, because a reliable message sent before matching is lost
     def _peers_ready(self) -> bool:
@@ -104,12 +109,26 @@ class PlantNode(Node):
             return
         self.plant.advance(msg.u)
         self.k += 1
+        if self.pending:
+            self._apply_pending()
         self.t_wait = time.monotonic()
         if self.k >= self.num_samples:
             rate = self.k / max(self.t_wait - self.t_run0, 1e-9)
             self._finish(0, f"run complete: {self.k} samples, {rate:.0f} samples/s, {self.ignored} commands ignored")
             return
         self._publish(self.plant.measure(self.k))
+
+    def _apply_pending(self) -> None:
+        changes = dict(self.pending)
+        self.pending.clear()
+        for name in ("command_timeout", "startup_timeout"):
+            if name in changes:
+                setattr(self, name, float(changes.pop(name)))
+        if changes:
+            self.values.update(changes)
+            self.plant = retuned(self.plant, self.values)
+            self.num_samples = int(self.values["num_samples"])
+        self.get_logger().info(f"sample {self.k}: applied " + ", ".join(f"{n}={v!r}" for n, v in changes.items()))
 
     def _finish(self, code: int, text: str) -> None:
         if self.done.done():

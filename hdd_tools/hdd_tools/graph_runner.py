@@ -12,6 +12,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -131,9 +132,13 @@ class GraphRun:
             time.sleep(0.02)
         wall = time.monotonic() - t0
         codes = {"plant": plant.popen.returncode}
-        if self.record:  # the recorder stops by itself once it holds every sample; it may lag the loop
+        samples = _samples_from_log(plant.log)  # num_samples may have been changed while running
+        if self.record:
+            # The recorder stops by itself once it holds every configured sample (it may lag the loop); a run
+            # shortened or lengthened at run time gets a grace period instead.
+            wait = max(deadline - time.monotonic(), 5.0) if samples == cfg.num_samples else 2.0
             try:
-                codes["recorder"] = recorder.popen.wait(max(deadline - time.monotonic(), 5.0))
+                codes["recorder"] = recorder.popen.wait(wait)
             except subprocess.TimeoutExpired:
                 pass
         for proc in reversed(self.processes):
@@ -145,7 +150,7 @@ class GraphRun:
             proc = next(p for p in self.processes if p.name == name)
             raise RunFailed(f"{name} exited with code {failed[name]}: {proc.last_lines()}")
         if bag is not None:
-            _check_bag(bag, cfg.num_samples)
+            _check_bag(bag, samples)
         rate = _rate_from_log(plant.log)
         return RunResult(cfg, self.run_dir, bag, wall, rate, codes)
 
@@ -158,6 +163,13 @@ def _check_bag(bag: Path, samples: int) -> None:
     wrong = {t: counts.get(t, 0) for t in (*LOOP_TOPICS, CLOCK) if counts.get(t, 0) != samples}
     if wrong:
         raise RunFailed(f"bag {bag} does not hold {samples} messages per loop topic: {wrong}")
+
+
+def _samples_from_log(log: Path) -> int:
+    for line in reversed(log.read_text(errors="replace").splitlines()):
+        if "run complete: " in line:
+            return int(line.split("run complete: ")[1].split(" samples")[0])
+    raise RunFailed(f"plant log {log} has no 'run complete' line")
 
 
 def _rate_from_log(log: Path) -> float:
@@ -178,11 +190,14 @@ def run_graph(cfg: RunConfig, run_dir: Path, record: bool = True, timeout: float
     def _interrupt(signum: int, _frame: object) -> None:
         raise KeyboardInterrupt(signal.Signals(signum).name)
 
-    for sig in previous:
-        signal.signal(sig, _interrupt)
+    main_thread = threading.current_thread() is threading.main_thread()  # only there can handlers be set
+    if main_thread:
+        for sig in previous:
+            signal.signal(sig, _interrupt)
     try:
         with GraphRun(cfg, run_dir, record, timeout=timeout) as graph:
             return graph.run()
     finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+        if main_thread:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)

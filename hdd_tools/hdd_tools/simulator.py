@@ -11,9 +11,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from hdd_controller_pkg.controllers import make_controller
+from hdd_controller_pkg.controllers import retuned as retuned_controller
 from hdd_controller_pkg.parameters import defaults as controller_defaults
 from hdd_plant_pkg.parameters import defaults as plant_defaults
 from hdd_plant_pkg.plant import make_plant
+from hdd_plant_pkg.plant import retuned as retuned_plant
 
 _SERIES = ("t", "y", "q", "q_dot", "z", "friction", "w_in", "w_out", "noise")
 _CONTROL = ("u", "u_raw", "qd", "e1", "e2", "mu", "nn_output", "weight_norm")
@@ -50,8 +52,13 @@ def simulate(
     plant_values: Mapping[str, object],
     controller_values: Mapping[str, object],
     num_samples: int | None = None,
+    changes: Mapping[int, tuple[Mapping[str, object], Mapping[str, object]]] | None = None,
 ) -> Trajectory:
-    """Run plant and controller in lock-step for ``num_samples`` (default: plant num_samples)."""
+    """Run plant and controller in lock-step for ``num_samples`` (default: plant num_samples).
+
+    ``changes`` maps a sample k to (plant changes, controller changes) applied as the nodes apply a
+    parameter set at run time: the plant's between advancing sample k-1 and measuring k, the
+    controller's just before it computes u_k."""
     te_plant = float(plant_values.get("sample_time", plant_defaults()["sample_time"]))  # type: ignore[arg-type]
     te_ctrl = float(controller_values.get("sample_time", controller_defaults()["sample_time"]))  # type: ignore[arg-type]
     if te_plant != te_ctrl:
@@ -66,7 +73,16 @@ def simulate(
     rows_c: list[tuple[float, ...]] = []
     weights: list[tuple[float, ...]] = []
     saturated: list[bool] = []
+    plant_values, controller_values = dict(plant_values), dict(controller_values)
     for k in range(n):
+        if changes and k in changes:
+            plant_change, controller_change = changes[k]
+            if plant_change:
+                plant_values.update(plant_change)
+                plant = retuned_plant(plant, plant_values)
+            if controller_change:
+                controller_values.update(controller_change)
+                ctrl = retuned_controller(ctrl, controller_values)
         s = plant.measure(k)
         out = ctrl.update(k, s.y)
         plant.advance(out.u)

@@ -300,16 +300,27 @@ def verb_dump(cli, args) -> int:
 
 
 def verb_load(cli, args) -> int:
-    from rclpy.parameter import parameter_dict_from_yaml_file
+    from hdd_common.params_file import ParamsFileError, load_params_file
+    from rclpy.parameter import Parameter
 
     from hdd_tools.ros2cli_lite.param_api import CliError
 
-    use_wildcard = not args.no_use_wildcard
-    try:  # rclpy's AsyncParameterClient.load_parameter_file reads the file the same way
-        parameters = list(parameter_dict_from_yaml_file(args.parameter_file, use_wildcard).values())
-    except OSError as exc:
-        raise CliError(f"Cannot read parameter file: {exc}") from None
-    except (RuntimeError, yaml.YAMLError, AttributeError, TypeError) as exc:
+    # Read with PyYAML's own types. rclpy's parameter_dict_from_yaml_file re-parses str(value), which turns a
+    # dumped 2.0e-06 into the string '2e-06' and makes a dump unloadable.
+    try:
+        sections = load_params_file(args.parameter_file)
+    except ParamsFileError as exc:
+        raise CliError(str(exc)) from None
+    node = args.node_name if args.node_name.startswith("/") else "/" + args.node_name
+    values: dict[str, object] = {}
+    for section, params in sections.items():
+        if (section == "/**" and not args.no_use_wildcard) or "/" + section.lstrip("/") == node:
+            values.update(params)
+    if not values:
+        raise CliError(f"Param file does not contain parameters for {node}")
+    try:
+        parameters = [Parameter(name, value=value).to_parameter_msg() for name, value in values.items()]
+    except (TypeError, ValueError) as exc:
         raise CliError(f"Invalid parameter file '{args.parameter_file}': {exc}") from None
     client = _connect(cli, args)
     response = client.set(parameters)
