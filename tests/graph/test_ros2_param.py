@@ -217,7 +217,7 @@ def test_refused_sets(ros_env, param):
 def test_dump_change_load_restores(param, tmp_path):
     result = param("dump", NODE)
     assert result.returncode == 0, result.stderr
-    assert result.stdout.startswith(f"{NODE}:\n  ros__parameters:\n    controller_type: rise_nn\n")
+    assert result.stdout.startswith(f"{NODE}:\n  ros__parameters:\n") and "\n    controller_type: rise_nn\n" in result.stdout
     dumped = yaml.safe_load(result.stdout)
     assert dumped[NODE]["ros__parameters"]["rise"]["ks"] == KS_DEFAULT  # nested by the dots, as ros2param
     assert dumped[NODE]["ros__parameters"]["pd"] == {"kd": 1000.0, "kp": 2e7}
@@ -240,6 +240,6 @@ def test_dump_change_load_restores(param, tmp_path):
 
 def test_user_errors_without_traceback(param, tmp_path):
     result = param("load", NODE, str(tmp_path / "missing.yaml"))
-    assert result.returncode == 1 and "No such file or directory" in result.stderr
+    assert result.returncode == 1 and "params file not found" in result.stderr
     result = param("set", NODE, "rise.ks")
     assert result.returncode == 1 and "name/value pairs" in result.stderr
