@@ -10,6 +10,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/VcmCommand.msg"
   "msg/PlantState.msg"
   "msg/ControllerState.msg"
+  "msg/FaultEvent.msg"
   DEPENDENCIES builtin_interfaces
 )
 

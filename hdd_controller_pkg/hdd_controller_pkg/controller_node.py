@@ -5,18 +5,24 @@ live in controllers.py (RISE in rise.py, NN in nn.py, PD in pd.py); this file on
 """
 from __future__ import annotations
 
+import math
 import sys
 import time
 
 from hdd_common import ros_params, topics
 from hdd_common.ros_runtime import StartupError, run_node
-from hdd_interfaces.msg import ControllerState, Measurement, VcmCommand
+from hdd_interfaces.msg import ControllerState, FaultEvent, Measurement, VcmCommand
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
 from hdd_controller_pkg import parameters
 from hdd_controller_pkg.controllers import ControlOutput, make_controller, retuned
+
+FAULT_TOPIC = "/hdd/fault"
+FAULT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)  # same as the plant's (docs/faults.md)
+PLANT_GONE_TIMEOUT = 2.0  # s: once running, exit when no plant publishes measurements for this long
 
 class ControllerNode(Node):
     def __init__(self, controller_type: str | None = None) -> None:
@@ -41,6 +47,11 @@ class ControllerNode(Node):
         self.pub_cmd = self.create_publisher(VcmCommand, topics.COMMAND, qos)
         self.pub_state = self.create_publisher(ControllerState, topics.CONTROLLER_STATE, qos)
         self.sub_meas = self.create_subscription(Measurement, topics.MEASUREMENT, self._on_measurement, qos)
+        self.pub_fault = self.create_publisher(FaultEvent, FAULT_TOPIC, FAULT_QOS)
+        self.refused = 0  # non-finite measurements (answered with the last command, the law not updated)
+        self.last_u = 0.0
+        self.plant_seen_at: float | None = None  # last wall time a plant publisher was matched, once running
+        self.plant_watch = self.create_timer(0.1, self._watch_plant)
         self.msg_cmd, self.msg_state = VcmCommand(), ControllerState()
         self.msg_cmd.sample_time = self.sample_time
         self.next_k: int | None = None  # first measurement received fixes the start
@@ -70,17 +81,56 @@ class ControllerNode(Node):
                 self.done.set_result(2)
             return
         k = msg.sample
+        if self.next_k is not None and k != self.next_k:
+            self.ignored += 1  # stale or duplicated: never computed twice
+            return
+        if not math.isfinite(msg.y):
+            self._refuse(msg)
+            return
         if self.next_k is None:
             if self.wait_for_recorder:
                 self._wait_for_recorder()
-        elif k != self.next_k:
-            self.ignored += 1  # stale or duplicated: never computed twice
-            return
         if self.pending:
             self._apply_pending(k)
         out = self.controller.update(k, msg.y)
         self.next_k = k + 1
+        self.last_u = out.u
         self._publish(msg, out)
+
+    def _refuse(self, msg: Measurement) -> None:
+        """A non-finite measurement: the law never sees it; the sample is answered with the last command."""
+        self.refused += 1
+        self.next_k = msg.sample + 1
+        c = self.msg_cmd
+        c.stamp, c.sample, c.u, c.u_raw, c.saturated = msg.stamp, msg.sample, self.last_u, self.last_u, False
+        self.pub_cmd.publish(c)
+        self._fault(msg.sample, msg.stamp, "bad_measurement", "hold",
+                    f"measurement y = {msg.y!r} refused; answered with the last command u = {self.last_u:g}")
+
+    def _fault(self, k: int, stamp, kind: str, action: str, detail: str) -> None:  # noqa: ANN001
+        ev = FaultEvent()
+        if stamp is not None:
+            ev.stamp = stamp
+        ev.sample, ev.node, ev.kind, ev.action, ev.detail = k, "hdd_controller", kind, action, detail
+        ev.ignored, ev.refused = self.ignored, self.refused
+        self.pub_fault.publish(ev)
+        self.get_logger().warning(f"fault {kind} at sample {k}: {detail} -> {action}")
+
+    def _watch_plant(self) -> None:
+        if self.next_k is None or self.done.done():
+            return
+        now = time.monotonic()
+        if self.sub_meas.get_publisher_count() > 0 or self.plant_seen_at is None:
+            self.plant_seen_at = now
+        elif now - self.plant_seen_at > PLANT_GONE_TIMEOUT:
+            self._fault(self.next_k, None, "plant_gone", "exit",
+                        f"no plant on {topics.MEASUREMENT} for {PLANT_GONE_TIMEOUT:g} s after sample {self.next_k - 1}")
+            self.done.set_result(0)
+
+    def close(self) -> None:
+        # printed, not logged: the ROS context may already be shut down (SIGINT/SIGTERM)
+        print(f"[hdd_controller] stopped at sample {self.next_k}: {self.ignored} measurements ignored, "
+              f"{self.refused} refused", file=sys.stderr)
 
     def _apply_pending(self, k: int) -> None:
         changes = dict(self.pending)

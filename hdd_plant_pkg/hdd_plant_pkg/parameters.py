@@ -72,6 +72,17 @@ NODE_PARAMETERS = (
     ParamSpec("startup_timeout", 30.0, "wall time to wait for the controller (and recorder) to appear",
                          "s", min=0.0, min_exclusive=True),
     ParamSpec("executor", "events", "rclpy executor", choices=("events", "single_threaded"), read_only=True),
+    # Fault handling (docs/faults.md).
+    ParamSpec("fault.safe_action", "hold", "what the plant applies when the controller is silent for "
+              "command_timeout or sends a refused command: hold the last good command, zero it, or stop the run",
+              choices=("hold", "zero", "stop")),
+    ParamSpec("fault.step_period", 0.01, "while in fault (hold/zero): wall time per sample advanced with the "
+              "safe command; the new measurement lets a restarted controller pick up", "s",
+              min=0.0, min_exclusive=True),
+    ParamSpec("fault.recovery_timeout", 10.0, "while in fault (hold/zero): wall time to wait for a controller "
+              "to answer again before stopping the run", "s", min=0.0, min_exclusive=True),
+    ParamSpec("fault.command_limit", 10.0, "commands with |u| > fault.command_limit * u_max (or not finite) are "
+              "refused", "", min=1.0),
 )
 
 

@@ -6,20 +6,28 @@ answered, then exit 0. The equations live in plant.py; this file only moves mess
 """
 from __future__ import annotations
 
+import math
 import sys
 import time
 
 from hdd_common import ros_params, topics
 from hdd_common.ros_runtime import StartupError, run_node
 from hdd_common.sim_time import stamp_at
-from hdd_interfaces.msg import Measurement, PlantState, VcmCommand
+from hdd_interfaces.msg import FaultEvent, Measurement, PlantState, VcmCommand
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
 from hdd_plant_pkg import parameters
 from hdd_plant_pkg.plant import PlantSample, make_plant, retuned
+
+FAULT_TOPIC = "/hdd/fault"
+# Reliable and transient local: a recorder or tool that subscribes late still gets the fault events.
+FAULT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+EXIT_FAULT_STOP = 4  # the run was stopped by a fault (safe action stop, or no controller within recovery_timeout)
+EXIT_FAULT_COMPLETE = 5  # every sample was run, but faults happened (safe commands applied on some samples)
 
 class PlantNode(Node):
     def __init__(self) -> None:
@@ -38,6 +46,10 @@ class PlantNode(Node):
         self.command_timeout = float(plumbing["command_timeout"])
         self.startup_timeout = float(plumbing["startup_timeout"])
         self.wait_for_recorder = bool(plumbing["wait_for_recorder"])
+        self.safe_action = str(plumbing["fault.safe_action"])
+        self.fault_step_period = float(plumbing["fault.step_period"])
+        self.recovery_timeout = float(plumbing["fault.recovery_timeout"])
+        self.command_limit = float(plumbing["fault.command_limit"])
         self.plant = make_plant(physics)
         self.sample_time = float(physics["sample_time"])
         self.num_samples = int(physics["num_samples"])
@@ -47,12 +59,19 @@ class PlantNode(Node):
         self.pub_state = self.create_publisher(PlantState, topics.PLANT_STATE, qos)
         self.pub_meas = self.create_publisher(Measurement, topics.MEASUREMENT, qos)
         self.sub_cmd = self.create_subscription(VcmCommand, topics.COMMAND, self._on_command, qos)
+        self.pub_fault = self.create_publisher(FaultEvent, FAULT_TOPIC, FAULT_QOS)
         # Messages are reused every sample: no per-sample allocation beyond what rclpy does.
         self.msg_clock, self.msg_state, self.msg_meas = Clock(), PlantState(), Measurement()
         self.msg_meas.sample_time = self.sample_time
 
         self.k = 0  # sample whose command we wait for
         self.ignored = 0  # stale, duplicated or out-of-order commands
+        self.refused = 0  # non-finite or far out-of-range commands (the safe action is applied instead)
+        self.fault_events = 0
+        self.last_u = 0.0  # last good command applied (the "hold" safe action)
+        self.fault_since: float | None = None  # wall time the controller went silent; None = no fault
+        self.fault_k0 = 0  # first sample advanced without the controller
+        self.fault_timer = None
         self.started = False
         self.t_wait = time.monotonic()
         self.t_run0 = 0.0
@@ -69,7 +88,8 @@ class PlantNode(Node):
         return (self.pub_meas.get_subscription_count() >= 1 + rec
                 and self.sub_cmd.get_publisher_count() >= 1
                 and self.pub_state.get_subscription_count() >= rec
-                and self.pub_clock.get_subscription_count() >= rec)
+                and self.pub_clock.get_subscription_count() >= rec
+                and self.pub_fault.get_subscription_count() >= rec)
 
     def _watchdog(self) -> None:
         now = time.monotonic()
@@ -84,8 +104,54 @@ class PlantNode(Node):
                 self._finish(3, f"no controller on {topics.COMMAND} after {self.startup_timeout:g} s"
                              + (" (or no recorder)" if self.wait_for_recorder else ""))
             return
-        if now - self.t_wait > self.command_timeout:
-            self._finish(3, f"no command for sample {self.k} within command_timeout = {self.command_timeout:g} s")
+        if self.fault_since is None and now - self.t_wait > self.command_timeout:
+            self._enter_fault(now)
+
+    # --- faults (docs/faults.md)
+    def _fault(self, kind: str, action: str, detail: str) -> None:
+        self.fault_events += 1
+        ev = FaultEvent()
+        ev.stamp.sec, ev.stamp.nanosec = stamp_at(self.k, self.sample_time)
+        ev.sample, ev.node, ev.kind, ev.action, ev.detail = self.k, "hdd_plant", kind, action, detail
+        ev.ignored, ev.refused = self.ignored, self.refused
+        self.pub_fault.publish(ev)
+        (self.get_logger().info if action == "resume" else self.get_logger().warning)(
+            f"fault {kind} at sample {self.k}: {detail} -> {action}")
+
+    def _safe_u(self) -> float:
+        return self.last_u if self.safe_action == "hold" else 0.0
+
+    def _enter_fault(self, now: float) -> None:
+        detail = f"no command for sample {self.k} within command_timeout = {self.command_timeout:g} s"
+        self._fault("command_timeout", self.safe_action, detail)
+        if self.safe_action == "stop":
+            self._finish(EXIT_FAULT_STOP, detail)
+            return
+        self.fault_since, self.fault_k0 = now, self.k
+        self.fault_timer = self.create_timer(self.fault_step_period, self._fault_step)
+
+    def _fault_step(self) -> None:
+        """In fault: advance one sample with the safe command and publish its measurement (a new controller
+        answers whichever measurement it sees first)."""
+        if self.done.done() or self.fault_since is None:
+            return
+        if time.monotonic() - self.fault_since > self.recovery_timeout:
+            detail = (f"no controller since sample {self.fault_k0} within fault.recovery_timeout = "
+                      f"{self.recovery_timeout:g} s")
+            self._fault("recovery_timeout", "stop", detail)
+            self._finish(EXIT_FAULT_STOP, detail)
+            return
+        self._advance(self._safe_u())
+
+    def _leave_fault(self) -> None:
+        if self.fault_timer is not None:
+            self.fault_timer.cancel()
+            self.destroy_timer(self.fault_timer)
+            self.fault_timer = None
+        self._fault("controller_resumed", "resume",
+                    f"controller answers again; samples {self.fault_k0}..{self.k - 1} ran with the safe command "
+                    f"({self.safe_action})")
+        self.fault_since = None
 
     def _publish(self, s: PlantSample) -> None:
         sec, nanosec = stamp_at(s.sample, self.sample_time)
@@ -107,14 +173,32 @@ class PlantNode(Node):
             self._finish(2, f"sample_time mismatch: plant {self.sample_time:g} s, controller {msg.sample_time:g} s;"
                          " give both nodes the same sample_time")
             return
-        self.plant.advance(msg.u)
+        if self.fault_since is not None:
+            self._leave_fault()
+        u = msg.u
+        if not (math.isfinite(u) and abs(u) <= self.command_limit * float(self.values["u_max"])):
+            self.refused += 1
+            self._fault("bad_command", self.safe_action,
+                        f"command u = {u!r} refused (not finite or |u| > {self.command_limit:g} u_max)")
+            if self.safe_action == "stop":
+                self._finish(EXIT_FAULT_STOP, f"bad command {u!r} for sample {self.k}")
+                return
+            u = self._safe_u()
+        else:
+            self.last_u = u
+        self._advance(u)
+
+    def _advance(self, u: float) -> None:
+        self.plant.advance(u)
         self.k += 1
         if self.pending:
             self._apply_pending()
         self.t_wait = time.monotonic()
         if self.k >= self.num_samples:
             rate = self.k / max(self.t_wait - self.t_run0, 1e-9)
-            self._finish(0, f"run complete: {self.k} samples, {rate:.0f} samples/s, {self.ignored} commands ignored")
+            code = EXIT_FAULT_COMPLETE if self.fault_events else 0
+            self._finish(code, f"run complete: {self.k} samples, {rate:.0f} samples/s, {self.ignored} commands "
+                         f"ignored, {self.refused} refused, {self.fault_events} fault events")
             return
         self._publish(self.plant.measure(self.k))
 
@@ -124,6 +208,11 @@ class PlantNode(Node):
         for name in ("command_timeout", "startup_timeout"):
             if name in changes:
                 setattr(self, name, float(changes.pop(name)))
+        for name, attr, kind in (("fault.safe_action", "safe_action", str), ("fault.step_period",
+                                 "fault_step_period", float), ("fault.recovery_timeout", "recovery_timeout", float),
+                                 ("fault.command_limit", "command_limit", float)):
+            if name in changes:
+                setattr(self, attr, kind(changes.pop(name)))
         if changes:
             self.values.update(changes)
             self.plant = retuned(self.plant, self.values)
@@ -135,6 +224,8 @@ class PlantNode(Node):
             return
         (self.get_logger().info if code == 0 else self.get_logger().error)(text)
         self.watchdog.cancel()
+        if self.fault_timer is not None:
+            self.fault_timer.cancel()
         self.done.set_result(code)
 
 

@@ -266,6 +266,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--energy-window", type=float, nargs=2, metavar=("START", "END"),
                         help="energy window in seconds of run time (default: the whole run)")
     parser.add_argument("--paper", action="store_true", help="add the paper's Table 2 values")
+    parser.add_argument("--segments", action="store_true",
+                        help="also report metrics per segment between run-time parameter changes")
     args = parser.parse_args(argv)
     if not 0 < args.band < 1:
         parser.error("--band must be in (0, 1)")
@@ -274,6 +276,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             scores.append(score_bag(path, args.band, tuple(args.energy_window)
                                     if args.energy_window else None))
+            if args.segments:
+                from hdd_tools.segments import segment_scores
+
+                scores[-1]["segments"] = segment_scores(open_bag(path))
         except BagError as exc:
             print(f"scorer: error: {exc}", file=sys.stderr)
             return 1
@@ -285,6 +291,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(json.dumps(_json_safe(scores if len(scores) > 1 else scores[0]), indent=2))
     else:
         print(markdown, end="")
+        if args.segments:
+            from hdd_tools.segments import segments_markdown
+
+            for s in scores:
+                print(f"\nSegments of {s['bag']}:\n\n" + segments_markdown(s["segments"]), end="")
     if args.markdown:
         Path(args.markdown).write_text(markdown, encoding="utf-8")
     truncated = [s for s in scores if s["truncated"]]

@@ -149,3 +149,16 @@ def test_the_bag_records_the_parameter_events(tuned_run):
     assert ("/hdd_controller", "pd.kp") in changed
     assert ("/hdd_controller", "controller_type") in changed
     assert ("/hdd_plant", "num_samples") in changed
+
+
+def test_the_scorer_reports_segments_between_changes(tuned_run):
+    from hdd_tools.bag import open_bag
+    from hdd_tools.segments import segment_scores
+
+    _, run, _ = tuned_run
+    segments = segment_scores(open_bag(run.bag))
+    opened = [c for s in segments for c in s["changes"]]
+    assert any("pd.kp=10000000.0" in c for c in opened)
+    assert any("controller_type='rise_nn'" in c for c in opened)
+    assert sum(s["samples"] for s in segments) == len(read_series(run.bag, ["/hdd/command"])["/hdd/command"]["u"])
+    assert all(s["start_ms"] < s["end_ms"] for s in segments[:-1])
