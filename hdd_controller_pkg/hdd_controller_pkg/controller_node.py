@@ -25,8 +25,8 @@ FAULT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
 PLANT_GONE_TIMEOUT = 2.0  # s: once running, exit when no plant publishes measurements for this long
 
 class ControllerNode(Node):
-    def __init__(self, controller_type: str | None = None) -> None:
-        super().__init__("hdd_controller")
+    def __init__(self, controller_type: str | None = None, **node_kwargs) -> None:
+        super().__init__("hdd_controller", **node_kwargs)
         self.done = Future()  # the controller runs until it is stopped (SIGINT/SIGTERM)
         preset = {"controller_type": controller_type} if controller_type else None
         law = ros_params.declare(self, parameters.PARAMETERS, preset)
@@ -49,7 +49,7 @@ class ControllerNode(Node):
         self.sub_meas = self.create_subscription(Measurement, topics.MEASUREMENT, self._on_measurement, qos)
         self.pub_fault = self.create_publisher(FaultEvent, FAULT_TOPIC, FAULT_QOS)
         self.refused = 0  # non-finite measurements (answered with the last command, the law not updated)
-        self.last_u = 0.0
+        self.last_y: float | None = None  # last good measurement (held for a refused one)
         self.plant_seen_at: float | None = None  # last wall time a plant publisher was matched, once running
         self.plant_watch = self.create_timer(0.1, self._watch_plant)
         self.msg_cmd, self.msg_state = VcmCommand(), ControllerState()
@@ -82,30 +82,36 @@ class ControllerNode(Node):
             return
         k = msg.sample
         if self.next_k is not None and k != self.next_k:
-            self.ignored += 1  # stale or duplicated: never computed twice
-            return
-        if not math.isfinite(msg.y):
-            self._refuse(msg)
-            return
+            if k < self.next_k:
+                self.ignored += 1  # stale or duplicated: never computed twice
+                return
+            # Ahead: the plant ran samples with its safe command while we were silent (a stall longer than its
+            # command_timeout). The law cannot skip samples: start it again at k.
+            self._fault(k, msg.stamp, "measurement_gap", "restart",
+                        f"samples {self.next_k}..{k - 1} ran without this controller; law restarted at {k}")
+            self.controller = make_controller(self.values)
+            self.next_k, self.last_y = None, None
+        y = msg.y
+        if not math.isfinite(y):
+            self.refused += 1
+            if self.last_y is None:  # nothing to hold yet: answer zero, start at the next good measurement
+                c = self.msg_cmd
+                c.stamp, c.sample, c.u, c.u_raw, c.saturated = msg.stamp, k, 0.0, 0.0, False
+                self.pub_cmd.publish(c)
+                self._fault(k, msg.stamp, "bad_measurement", "zero", f"measurement y = {y!r} refused")
+                return
+            # The law sees the last good measurement instead (its samples stay contiguous, its state finite).
+            self._fault(k, msg.stamp, "bad_measurement", "hold",
+                        f"measurement y = {y!r} refused; the law gets the last good y = {self.last_y:g}")
+            y = self.last_y
         if self.next_k is None:
             if self.wait_for_recorder:
                 self._wait_for_recorder()
         if self.pending:
             self._apply_pending(k)
-        out = self.controller.update(k, msg.y)
-        self.next_k = k + 1
-        self.last_u = out.u
+        out = self.controller.update(k, y)
+        self.next_k, self.last_y = k + 1, y
         self._publish(msg, out)
-
-    def _refuse(self, msg: Measurement) -> None:
-        """A non-finite measurement: the law never sees it; the sample is answered with the last command."""
-        self.refused += 1
-        self.next_k = msg.sample + 1
-        c = self.msg_cmd
-        c.stamp, c.sample, c.u, c.u_raw, c.saturated = msg.stamp, msg.sample, self.last_u, self.last_u, False
-        self.pub_cmd.publish(c)
-        self._fault(msg.sample, msg.stamp, "bad_measurement", "hold",
-                    f"measurement y = {msg.y!r} refused; answered with the last command u = {self.last_u:g}")
 
     def _fault(self, k: int, stamp, kind: str, action: str, detail: str) -> None:  # noqa: ANN001
         ev = FaultEvent()

@@ -51,6 +51,8 @@ class RbfNetwork:
         self._inv_two_w2 = 1.0 / (2.0 * width * width)
         self._out = np.empty(self.centres.shape[0] + 1)
         self._out[0] = 1.0
+        self._cached_x: tuple[float, ...] | None = None
+        self._cached = self._out
 
     @property
     def size(self) -> int:
@@ -59,9 +61,14 @@ class RbfNetwork:
 
     def features(self, x: tuple[float, ...]) -> np.ndarray:
         """sigma(x) = [1, rbf_1(x) .. rbf_L(x)] (a fresh array)."""
+        # One-entry cache: after a step the reference, hence x, is the same every sample (profiled: the RBF
+        # evaluation was ~22% of a RISE-NN step). Same values, so trajectories stay bit-identical.
+        if x == self._cached_x:
+            return self._cached.copy()
         d = self.centres - np.asarray(x, dtype=float)
         out = self._out.copy()
         out[1:] = np.exp(-np.einsum("ij,ij->i", d, d) * self._inv_two_w2)
+        self._cached_x, self._cached = x, out.copy()
         return out
 
 

@@ -30,8 +30,8 @@ EXIT_FAULT_STOP = 4  # the run was stopped by a fault (safe action stop, or no c
 EXIT_FAULT_COMPLETE = 5  # every sample was run, but faults happened (safe commands applied on some samples)
 
 class PlantNode(Node):
-    def __init__(self) -> None:
-        super().__init__("hdd_plant")
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__("hdd_plant", **node_kwargs)
         self.done = Future()
         physics = ros_params.declare(self, parameters.PARAMETERS)
         plumbing = ros_params.declare(self, parameters.NODE_PARAMETERS)
@@ -39,6 +39,7 @@ class PlantNode(Node):
         if unknown:
             raise StartupError(f"unknown parameter(s) {', '.join(unknown)}; see `ros2 param list /hdd_plant`")
         reasons = parameters.validate_values(physics)
+        reasons += [r for spec in parameters.NODE_PARAMETERS if (r := spec.check(plumbing[spec.name])) is not None]
         if reasons:
             raise StartupError("; ".join(reasons))
         self.values = physics
@@ -72,7 +73,9 @@ class PlantNode(Node):
         self.fault_since: float | None = None  # wall time the controller went silent; None = no fault
         self.fault_k0 = 0  # first sample advanced without the controller
         self.fault_timer = None
+        self.fault_paused_until = 0.0  # wall time until which fault steps wait for a catching-up controller
         self.started = False
+        self.ready_ticks = 0
         self.t_wait = time.monotonic()
         self.t_run0 = 0.0
         self.watchdog = self.create_timer(0.05, self._watchdog)
@@ -94,7 +97,11 @@ class PlantNode(Node):
     def _watchdog(self) -> None:
         now = time.monotonic()
         if not self.started:
-            if self._peers_ready():
+            # Matched on our side does not mean matched on the peer's: a reliable message sent in between is
+            # lost (seen with 8 loops at once on 2 cores). Ready on two watchdog ticks in a row, 50 ms apart.
+            ready = self._peers_ready()
+            self.ready_ticks = self.ready_ticks + 1 if ready else 0
+            if ready and self.ready_ticks >= 2:
                 self.started = True
                 self.get_logger().info(
                     f"starting {self.num_samples} samples at Te = {self.sample_time:g} s")
@@ -115,8 +122,11 @@ class PlantNode(Node):
         ev.sample, ev.node, ev.kind, ev.action, ev.detail = self.k, "hdd_plant", kind, action, detail
         ev.ignored, ev.refused = self.ignored, self.refused
         self.pub_fault.publish(ev)
-        (self.get_logger().info if action == "resume" else self.get_logger().warning)(
-            f"fault {kind} at sample {self.k}: {detail} -> {action}")
+        text = f"fault {kind} at sample {self.k}: {detail} -> {action}"
+        if action == "resume":  # rclpy refuses one call site logging at two severities
+            self.get_logger().info(text)
+        else:
+            self.get_logger().warning(text)
 
     def _safe_u(self) -> float:
         return self.last_u if self.safe_action == "hold" else 0.0
@@ -135,7 +145,11 @@ class PlantNode(Node):
         answers whichever measurement it sees first)."""
         if self.done.done() or self.fault_since is None:
             return
-        if time.monotonic() - self.fault_since > self.recovery_timeout:
+        now = time.monotonic()
+        if now < self.fault_paused_until:
+            self.fault_since = max(self.fault_since, now - self.recovery_timeout / 2)  # a controller is there
+            return
+        if now - self.fault_since > self.recovery_timeout:
             detail = (f"no controller since sample {self.fault_k0} within fault.recovery_timeout = "
                       f"{self.recovery_timeout:g} s")
             self._fault("recovery_timeout", "stop", detail)
@@ -168,6 +182,10 @@ class PlantNode(Node):
     def _on_command(self, msg: VcmCommand) -> None:
         if not self.started or msg.sample != self.k or self.done.done():
             self.ignored += 1  # never applied twice, never applied early
+            if self.fault_since is not None and msg.sample < self.k:
+                # A (restarted) controller is working through measurements already run with the safe command:
+                # stop advancing so that it catches up with the sample we wait on.
+                self.fault_paused_until = time.monotonic() + self.command_timeout
             return
         if msg.sample_time != self.sample_time:
             self._finish(2, f"sample_time mismatch: plant {self.sample_time:g} s, controller {msg.sample_time:g} s;"
@@ -226,7 +244,26 @@ class PlantNode(Node):
         self.watchdog.cancel()
         if self.fault_timer is not None:
             self.fault_timer.cancel()
+        self._drain()
         self.done.set_result(code)
+
+    def _drain(self, timeout: float = 3.0) -> None:
+        """Before exiting, let the recorder acknowledge what we published: a lagging recorder would otherwise lose
+        the last samples with our writers (seen with 8 loops at once). Only the recorder reads the plant state and
+        /clock, and they are published before each measurement, so their acknowledgement stands for it; the
+        controller acknowledges measurements only at the next heartbeat (seconds). Bounded: a dead reader never
+        acknowledges."""
+        from rclpy.duration import Duration
+
+        end = time.monotonic() + timeout
+        for pub in (self.pub_fault, self.pub_state, self.pub_clock):
+            left = end - time.monotonic()
+            if left <= 0:
+                break
+            try:
+                pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+            except Exception:  # noqa: BLE001 - a context already shut down: nothing to wait for
+                break
 
 
 def main(args: list[str] | None = None) -> int:

@@ -6,7 +6,8 @@ noise drawn per run from its seed exactly as MeasurementNoise does), so each row
 disturbances) is computed once per distinct parameter set with the scalar code itself; the per-step work is
 elementwise numpy arithmetic (IEEE-identical to the scalar Python arithmetic) plus np.exp (libm's exp on this
 machine: no AVX-512, so bit-identical to math.exp) and the NN dot products through batched matmul (the same
-ddot kernel as ``w @ sigma``). Measured: equal to single runs to the last bit (tests allow 1e-12 relative).
+ddot kernel as ``w @ sigma``). Measured: equal to single runs to the last bit (the tests require 1e-9 relative,
+and bit-identity wherever np.exp is libm's exp).
 
     from hdd_tools.batch_simulator import simulate_batch
     runs = [build_run_config("step", "pd", overrides=[f"noise.seed:={s}"]).physics() for s in range(1000)]
@@ -24,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hdd_controller_pkg.controllers import PdController, RiseNnController, make_controller
+from hdd_plant_pkg import parameters as plant_parameters
 from hdd_plant_pkg.plant import make_plant
 
 RunValues = tuple[Mapping[str, object], Mapping[str, object]]
@@ -64,10 +66,10 @@ class BatchTrajectory:
 
 def _uniform(values: list[float]) -> float | np.ndarray:
     """A Python float when every run has the same value (cheaper broadcasting), else an (N,) array."""
-    first = values[0]
-    if all(v == first and math.copysign(1.0, v) == math.copysign(1.0, first) for v in values):
-        return float(first)
-    return np.array(values, dtype=float)
+    arr = np.array(values, dtype=float)
+    if np.all(arr == arr[0]) and np.all(np.signbit(arr) == np.signbit(arr[0])):
+        return float(values[0])
+    return arr
 
 
 def _groups(keys: list[Hashable]) -> tuple[list[int], np.ndarray]:
@@ -90,8 +92,9 @@ def _pick(table: np.ndarray, idx: np.ndarray, k: int) -> np.ndarray | float:
 
 
 def _sat(u: np.ndarray, limit: float | np.ndarray) -> np.ndarray:
-    # hdd_common.saturation.sat elementwise: plain comparisons, NaN passes through.
-    return np.where(u > limit, limit, np.where(u < -limit, -limit, u))
+    # hdd_common.saturation.sat elementwise: clip gives the same value for every input (limit >= 0), NaN stays
+    # NaN and -0.0 stays -0.0.
+    return np.clip(u, -limit, limit)
 
 
 def _dot_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -99,14 +102,87 @@ def _dot_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.matmul(a[:, None, :], b[:, :, None])[:, 0, 0]
 
 
+def _chunk(args: tuple) -> BatchTrajectory:
+    return simulate_batch(*args)
+
+
+def _parallel(runs: list[RunValues], num_samples: int | None, keep_weights: bool,
+              workers: int) -> BatchTrajectory:
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    bounds = np.linspace(0, len(runs), workers + 1).astype(int)
+    jobs = [(runs[a:b], num_samples, keep_weights) for a, b in zip(bounds[:-1], bounds[1:])]
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
+        parts = list(pool.map(_chunk, jobs))
+    first = parts[0]
+    merged = {}
+    for name in BatchTrajectory.__slots__:  # type: ignore[attr-defined]
+        vals = [getattr(p, name) for p in parts]
+        if name == "controller_type":
+            merged[name] = [c for v in vals for c in v]
+        elif name in ("sample_time", "t"):
+            merged[name] = getattr(first, name)
+        elif name == "weights":
+            merged[name] = None if vals[0] is None else np.concatenate(vals)
+        elif name == "final_weights":
+            width = max(v.shape[1] for v in vals)
+            merged[name] = np.concatenate([v if v.shape[1] == width else np.zeros((v.shape[0], width))
+                                           for v in vals])
+        else:
+            merged[name] = np.concatenate(vals)
+    return BatchTrajectory(**merged)
+
+
+def _key(values: Mapping[str, object], skip: str = "") -> tuple:
+    # Values are str/float/int/bool; equal numbers (1 == 1.0) build the same plant or controller.
+    if skip in values:
+        values = dict(values)
+        del values[skip]  # type: ignore[attr-defined]
+    return tuple(values.items())
+
+
+def _build_plants(values: list[Mapping[str, object]]) -> tuple[list, list[int]]:
+    """One validated VcmPlant per distinct parameter set (the noise seed apart) and every run's seed."""
+    spec = next(s for s in plant_parameters.PARAMETERS if s.name == "noise.seed")
+    cache: dict[tuple, object] = {}
+    plants, seeds = [], []
+    for vals in values:
+        seed = vals.get("noise.seed", spec.default)
+        reason = spec.check(seed)
+        if reason:
+            raise ValueError(reason)
+        key = _key(vals, "noise.seed")
+        if key not in cache:
+            cache[key] = make_plant(vals)
+        plants.append(cache[key])
+        seeds.append(int(seed))  # type: ignore[call-overload]
+    return plants, seeds
+
+
+def _build_controllers(values: list[Mapping[str, object]]) -> list:
+    cache: dict[tuple, object] = {}
+    out = []
+    for vals in values:
+        key = _key(vals)
+        if key not in cache:
+            cache[key] = make_controller(vals)
+        out.append(cache[key])
+    return out
+
+
 def simulate_batch(runs: Sequence[RunValues], num_samples: int | None = None,
-                   keep_weights: bool = False) -> BatchTrajectory:
+                   keep_weights: bool = False, workers: int = 1) -> BatchTrajectory:
     """Run every (plant_values, controller_values) of ``runs`` for ``num_samples`` (default: the runs' common
-    plant num_samples) and return all trajectories; row i equals ``simulate(*runs[i], num_samples)``."""
+    plant num_samples) and return all trajectories; row i equals ``simulate(*runs[i], num_samples)``.
+
+    ``workers`` > 1 splits the runs over that many forked processes (each row's arithmetic is the same)."""
     if not runs:
         raise ValueError("simulate_batch needs at least one run")
-    plants = [make_plant(p) for p, _ in runs]
-    ctrls = [make_controller(c) for _, c in runs]
+    if workers > 1 and len(runs) >= 2 * workers:
+        return _parallel(list(runs), num_samples, keep_weights, workers)
+    plants, seeds = _build_plants([p for p, _ in runs])
+    ctrls = _build_controllers([c for _, c in runs])
     N = len(runs)
     te = plants[0].sample_time
     substeps = plants[0].substeps
@@ -209,18 +285,18 @@ def simulate_batch(runs: Sequence[RunValues], num_samples: int | None = None,
     # --- noise: PCG64(seed) blocks of MeasurementNoise.block, scaled by std -------------------------
     stds = [p.noise.std for p in plants]
     block = plants[0].noise.block
-    rngs = [np.random.Generator(np.random.PCG64(p.noise.seed)) if p.noise.std != 0.0 else None for p in plants]
+    rngs = [np.random.Generator(np.random.PCG64(seed)) if std != 0.0 else None for seed, std in zip(seeds, stds)]
     noise_buf = np.zeros((N, 0))
     noise_base = 0
 
     # --- outputs ---------------------------------------------------------------------------------------
-    shape = (N, n)
+    shape = (n, N)  # filled one contiguous row per sample, transposed to (N, n) at the end
     Q, V, Z = np.empty(shape), np.empty(shape), np.empty(shape)
     Y, NOISE, WOUT = np.empty(shape), np.empty(shape), np.empty(shape)
     U, URAW, QD, E1, E2, MU = (np.empty(shape) for _ in range(6))
     NNO, WN = np.zeros(shape), np.zeros(shape)
     SAT = np.empty(shape, dtype=bool)
-    WH = np.empty((N, n, size)) if keep_weights else None
+    WH = np.empty((n, N, size)) if keep_weights else None
 
     q = np.zeros(N)
     v = np.zeros(N)
@@ -231,11 +307,14 @@ def simulate_batch(runs: Sequence[RunValues], num_samples: int | None = None,
     integral = np.zeros(N)
     f_hat = np.zeros(N)
     W = np.zeros((N, size))
+    WT1, WT2 = np.empty((N, size)), np.empty((N, size))
     zeros = np.zeros(N)
 
     t1, t2 = np.empty(N), np.empty(N)
-    a2, a3, a4, zc = (np.empty(N) for _ in range(4))
-    b1, b2, b3, b4, c1, c2, c3, c4 = (np.empty(N) for _ in range(8))
+    X = np.zeros((3, N))  # (q, v, z): all initial conditions at the origin
+    B1, B2, B3, B4 = (np.empty((4, N)) for _ in range(4))  # rows: v_s, v'_s, z'_s, z_s
+    K1, K2, K3, K4 = B1[0:3], B2[0:3], B3[0:3], B4[0:3]
+    acc, tmp3 = np.empty((3, N)), np.empty((3, N))
     # Constants as (N,) arrays: array-array ufuncs are cheaper than array-Python-float ones.
     s0a, s1a, s2a, fca, fs_fca, inv_vsa, inv_massa = (np.broadcast_to(np.asarray(x, dtype=float), (N,)).copy()
                                                       for x in (s0, s1, s2, fc, fs_fc, inv_vs, inv_mass))
@@ -262,30 +341,22 @@ def simulate_batch(runs: Sequence[RunValues], num_samples: int | None = None,
         np.subtract(w, t1, out=t1)
         np.multiply(t1, inv_massa, out=out_v)
 
-    def combine(x: np.ndarray, k1: np.ndarray, k2: np.ndarray, k3: np.ndarray, k4: np.ndarray) -> np.ndarray:
-        # x + sixth * (k1 + 2 k2 + 2 k3 + k4), left to right
-        out = np.multiply(k2, 2.0)
-        np.add(out, k1, out=out)
-        np.multiply(k3, 2.0, out=t1)
-        np.add(out, t1, out=out)
-        np.add(out, k4, out=out)
-        np.multiply(out, sixth, out=out)
-        np.add(out, x, out=out)
-        return out
 
     for k in range(n):
         # ----- measure(k)
         if k >= noise_base + noise_buf.shape[1]:
             noise_base += noise_buf.shape[1]
-            noise_buf = np.zeros((N, block))
+            # Only the last block may be drawn short (nothing is drawn after it, so the stream is unaffected).
+            size_now = min(block, n - noise_base)
+            noise_buf = np.zeros((N, size_now))
             for i, rng in enumerate(rngs):
                 if rng is not None:
-                    noise_buf[i] = rng.standard_normal(block) * stds[i]
+                    noise_buf[i] = rng.standard_normal(size_now) * stds[i]
         noise = noise_buf[:, k - noise_base]
         w_out = _pick(w_out_tab, w_out_idx, k)
         y = q + w_out + noise
-        Q[:, k], V[:, k], Z[:, k], Y[:, k], NOISE[:, k] = q, v, z, y, noise
-        WOUT[:, k] = w_out
+        Q[k], V[k], Z[k], Y[k], NOISE[k] = q, v, z, y, noise
+        WOUT[k] = w_out
         # ----- controller update(k, y)
         r = ref_tab[0, k] if ref_tab.shape[0] == 1 else ref_tab[ref_idx, k]
         qd, qd_dot = (r[0], r[1]) if r.ndim == 1 else (r[:, 0], r[:, 1])
@@ -309,8 +380,13 @@ def simulate_batch(runs: Sequence[RunValues], num_samples: int | None = None,
                 f_hat = fh + te_rise * _dot_rows(W, sig)
                 wn = np.sqrt(_dot_rows(W, W))
                 if keep_weights:
-                    WH[:, k] = W  # type: ignore[index]
-                W = W + te_k * (sig * e2[:, None] - kappa * W)
+                    WH[k] = W  # type: ignore[index]
+                # W + (Te K) (sigma e2 - kappa W), in place (the reported W_k was copied above)
+                np.multiply(sig, e2[:, None], out=WT1)
+                np.multiply(W, kappa, out=WT2)
+                np.subtract(WT1, WT2, out=WT1)
+                np.multiply(WT1, te_k, out=WT1)
+                np.add(W, WT1, out=W)
                 if not all_nn:
                     fh = np.where(nn_on, fh, 0.0)
                     wn = np.where(nn_on, wn, 0.0)
@@ -319,7 +395,7 @@ def simulate_batch(runs: Sequence[RunValues], num_samples: int | None = None,
             else:
                 fh, wn = zeros, zeros
                 if keep_weights:
-                    WH[:, k] = 0.0  # type: ignore[index]
+                    WH[k] = 0.0  # type: ignore[index]
             u_raw_r = fh + mu_r
         if any_pd:
             mu_p = kp * e1 + kd * e1_dot
@@ -336,51 +412,52 @@ def simulate_batch(runs: Sequence[RunValues], num_samples: int | None = None,
         else:
             mu, u_raw = mu_r, u_raw_r
         u = _sat(u_raw, u_max_c)
-        U[:, k], URAW[:, k], QD[:, k], E1[:, k], E2[:, k], MU[:, k] = u, u_raw, qd, e1, e2, mu
-        NNO[:, k], WN[:, k] = fh, wn
-        SAT[:, k] = np.abs(u_raw) > u_max_c
+        U[k], URAW[k], QD[k], E1[k], E2[k], MU[k] = u, u_raw, qd, e1, e2, mu
+        NNO[k], WN[k] = fh, wn
+        SAT[k] = np.abs(u_raw) > u_max_c
         # ----- plant.advance(u): zero-order hold, RK4 with `substeps` steps (rk4_integrate3's arithmetic)
         u_held = _sat(u, u_max_p)
         wk = None if w_in_stage is None else (
             w_in_stage[0, k] if w_in_stage.shape[0] == 1 else w_in_stage[w_in_idx, k])
-        a, b, c = q, v, z
+        w0 = u_held + 0.0 if wk is None else None  # w_in = 0: u + w_in as the plant adds it
         for j in range(substeps):
             if wk is None:
-                wa = wb = wc = u_held + 0.0
+                wa = wb = wc = w0
             elif wk.ndim == 2:
                 wa, wb, wc = u_held + wk[j, 0], u_held + wk[j, 1], u_held + wk[j, 2]
             else:
                 wa, wb, wc = u_held + wk[:, j, 0], u_held + wk[:, j, 1], u_held + wk[:, j, 2]
-            # f(t, q, v, z) = (v, v', z') of VcmPlant._derivative at each RK4 stage (stage v is also q')
-            deriv_into(b, c, wa, c1, b1)
-            np.multiply(b1, half, out=a2)
-            np.add(a2, b, out=a2)
-            np.multiply(c1, half, out=zc)
-            np.add(zc, c, out=zc)
-            deriv_into(a2, zc, wb, c2, b2)
-            np.multiply(b2, half, out=a3)
-            np.add(a3, b, out=a3)
-            np.multiply(c2, half, out=zc)
-            np.add(zc, c, out=zc)
-            deriv_into(a3, zc, wb, c3, b3)
-            np.multiply(b3, h, out=a4)
-            np.add(a4, b, out=a4)
-            np.multiply(c3, h, out=zc)
-            np.add(zc, c, out=zc)
-            deriv_into(a4, zc, wc, c4, b4)
-            a = combine(a, b, a2, a3, a4)  # a1 = b
-            b = combine(b, b1, b2, b3, b4)
-            c = combine(c, c1, c2, c3, c4)
-        q, v, z = a, b, c
+            # rk4_integrate3 on X = [q, v, z]: K_s = f(stage) = [v_s, v'_s, z'_s]; stage states of (v, z) are
+            # X[1:] + c K_{s-1}[1:], written into rows 0 and 3 of B_s so that K_s = B_s[0:3] holds v_s directly.
+            np.copyto(B1[0], X[1])
+            deriv_into(X[1], X[2], wa, B1[2], B1[1])
+            for Bs, Kp, coef, w in ((B2, B1, half, wb), (B3, B2, half, wb), (B4, B3, h, wc)):
+                st = Bs[0::3]
+                np.multiply(Kp[1:3], coef, out=st)
+                np.add(st, X[1:3], out=st)
+                deriv_into(Bs[0], Bs[3], w, Bs[2], Bs[1])
+            # X + sixth * (K1 + 2 K2 + 2 K3 + K4), left to right, all three states at once
+            np.multiply(K2, 2.0, out=acc)
+            np.add(acc, K1, out=acc)
+            np.multiply(K3, 2.0, out=tmp3)
+            np.add(acc, tmp3, out=acc)
+            np.add(acc, K4, out=acc)
+            np.multiply(acc, sixth, out=acc)
+            np.add(acc, X, out=X)
+        q, v, z = X[0].copy(), X[1].copy(), X[2].copy()
 
     # Recorded-only series, vectorised over all samples: LuGre.force(v, z) and w_in(t_k).
-    rr = V / (vs if isinstance(vs, float) else vs[:, None])
-    g = (fc if isinstance(fc, float) else fc[:, None]) + (
-        fs_m_fc if isinstance(fs_m_fc, float) else fs_m_fc[:, None]) * np.exp(-rr * rr)
+    Q, V, Z, Y, NOISE, WOUT, U, URAW, QD, E1, E2, MU, NNO, WN, SAT = (
+        np.ascontiguousarray(x.T) for x in (Q, V, Z, Y, NOISE, WOUT, U, URAW, QD, E1, E2, MU, NNO, WN, SAT))
+    if WH is not None:
+        WH = np.ascontiguousarray(WH.transpose(1, 0, 2))
     col = (lambda x: x if isinstance(x, float) else x[:, None])  # noqa: E731
+    rr = V / col(vs)
+    g = col(fc) + col(fs_m_fc) * np.exp(-rr * rr)
     zdot = V - col(s0) * np.abs(V) * Z / g
     friction = col(s0) * Z + col(s1) * zdot + col(s2) * V
-    w_in_rec = np.broadcast_to(w_in_meas[0], shape).copy() if w_in_meas.shape[0] == 1 else w_in_meas[w_in_idx]
+    w_in_rec = (np.broadcast_to(w_in_meas[0], (N, n)).copy() if w_in_meas.shape[0] == 1
+                else w_in_meas[w_in_idx])
     bad = ~np.isfinite(Y)
     diverged = np.where(bad.any(axis=1), bad.argmax(axis=1), -1)
     final_w = W if any_rise else np.zeros((N, 0))

@@ -4,6 +4,11 @@ Order: recorder (if recording), controller, plant; the plant waits until its pee
 recording, the recorder), runs `num_samples` samples and exits. Then the controller and recorder get SIGTERM
 (rclpy turns it into a clean shutdown; the recorder finalises the bag). Every process started is stopped,
 whatever happens: on error, timeout, or SIGINT/SIGTERM to the caller. No rclpy import here.
+
+Faults (docs/faults.md): the plant exits 4 when a fault stopped the run and 5 when it ran every sample but
+applied its safe action on some; both raise RunFailed (with the exit codes), unless `restart_controller` asked for
+the controller to be restarted when it dies, in which case a completed run (5) is a result. Shared-memory files a
+killed child left in /dev/shm are removed (`fastdds shm clean`).
 """
 from __future__ import annotations
 
@@ -17,12 +22,22 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from hdd_common.topics import CLOCK, LOOP_TOPICS
+from hdd_common.topics import CLOCK, LOOP_TOPICS, MEASUREMENT, PLANT_STATE
 from hdd_tools.run_config import RunConfig, run_info
 
 
 class RunFailed(RuntimeError):
     """The run did not complete: one line naming the process and its last log line."""
+
+    def __init__(self, message: str, exit_codes: dict[str, int] | None = None, bag: Path | None = None) -> None:
+        super().__init__(message)
+        self.exit_codes = dict(exit_codes or {})
+        self.bag = bag
+
+
+# Plant exit codes (hdd_plant_pkg.plant_node): what each non-zero code means, for the messages.
+EXIT_MEANING = {2: "refused its input", 3: "no controller at start-up", 4: "stopped by a fault",
+                5: "completed with faults (safe commands applied)"}
 
 
 def executable(package: str, name: str) -> str:
@@ -54,14 +69,19 @@ class RunResult:
     wall_time: float
     samples_per_second: float
     exit_codes: dict[str, int] = field(default_factory=dict)
+    restarts: int = 0  # controller restarts (restart_controller)
 
 
 class GraphRun:
     """Context manager owning the processes of one run."""
 
     def __init__(self, cfg: RunConfig, run_dir: Path, record: bool = True, env: dict[str, str] | None = None,
-                 timeout: float = 300.0) -> None:
+                 timeout: float = 300.0, restart_controller: int = 0) -> None:
         self.cfg, self.run_dir, self.record, self.timeout = cfg, Path(run_dir), record, timeout
+        self.restart_controller = restart_controller  # how many times a dead controller is started again
+        self.restarts = 0
+        self.killed = False  # some child died from SIGKILL: its shared-memory files need cleaning
+        self.shm_before: set[str] | None = None  # Fast-DDS files in /dev/shm before the first child started
         self.env = dict(os.environ if env is None else env)
         self.env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         self.env["PYTHONUNBUFFERED"] = "1"
@@ -74,6 +94,8 @@ class GraphRun:
         self.stop_all()
 
     def _start(self, name: str, cmd: list[str]) -> Process:
+        if self.shm_before is None:
+            self.shm_before = shm_names()
         log = self.run_dir / "logs" / f"{name}.log"
         log.parent.mkdir(parents=True, exist_ok=True)
         with open(log, "wb") as out:
@@ -92,11 +114,25 @@ class GraphRun:
             except subprocess.TimeoutExpired:
                 os.killpg(proc.popen.pid, signal.SIGKILL)
                 proc.popen.wait()
+        if proc.popen.returncode == -signal.SIGKILL:
+            self.killed = True
         return proc.popen.returncode
 
     def stop_all(self) -> None:
+        """Stop every process, the last started first; a second Ctrl-C does not leave any behind."""
+        interrupted: BaseException | None = None
         for proc in reversed(self.processes):
-            self.stop(proc)
+            while True:
+                try:
+                    self.stop(proc)
+                    break
+                except KeyboardInterrupt as exc:  # keep stopping; re-raised once every process is gone
+                    interrupted = exc
+        if self.killed:
+            self.killed = False
+            clean_shm(self.env, self.shm_before)
+        if interrupted is not None:
+            raise interrupted
 
     def run(self) -> RunResult:
         cfg = self.cfg
@@ -115,52 +151,168 @@ class GraphRun:
             recorder = self._start("recorder", [sys.executable, "-m", "hdd_tools.recorder_node", "-a",
                                                 "-o", str(bag), "--use-sim-time", "--run-info", str(info),
                                                 "--expect-samples", str(cfg.num_samples)])
-        controller = self._start("controller", [executable("hdd_controller_pkg", "controller"), *ros_args])
+        controller_cmd = [executable("hdd_controller_pkg", "controller"), *ros_args]
+        controller = self._start("controller", controller_cmd)
         plant = self._start("plant", [executable("hdd_plant_pkg", "plant"), *ros_args])
         deadline = t0 + self.timeout
+        recorder_done: float | None = None
         while plant.popen.poll() is None:
-            for other in self.processes:
-                # The recorder may finish (code 0, every sample held) just before the plant process exits.
+            for other in list(self.processes):
+                # The recorder may finish (code 0, every sample held) just before the plant process exits; one
+                # stopped by a signal also exits 0, but then the plant keeps running.
                 finished = other.name == "recorder" and other.popen.poll() == 0
+                if finished:
+                    recorder_done = recorder_done or time.monotonic()
+                    finished = time.monotonic() - recorder_done < 6.0  # the plant drains for <= 3 s
                 if other is not plant and other.popen.poll() is not None and not finished:
+                    if other.popen.returncode == -signal.SIGKILL:
+                        self.killed = True
+                    if other is controller and self.restarts < self.restart_controller:
+                        self.restarts += 1
+                        self.processes.remove(controller)
+                        os.replace(controller.log, controller.log.with_suffix(f".{self.restarts}.log"))
+                        controller = self._start("controller", controller_cmd)
+                        continue
+                    if other is controller:
+                        continue  # the plant notices (command_timeout), applies its safe action and decides
+                    codes = {p.name: p.popen.returncode for p in self.processes if p.popen.poll() is not None}
                     self.stop_all()
                     raise RunFailed(f"{other.name} exited early with code {other.popen.returncode}: "
-                                    f"{other.last_lines()}")
+                                    f"{other.last_lines()}", codes, bag)
             if time.monotonic() > deadline:
                 self.stop_all()
-                raise RunFailed(f"run timed out after {self.timeout:g} s: {plant.last_lines()}")
+                raise RunFailed(f"run timed out after {self.timeout:g} s: {plant.last_lines()}", {}, bag)
             time.sleep(0.02)
         wall = time.monotonic() - t0
         codes = {"plant": plant.popen.returncode}
-        samples = _samples_from_log(plant.log)  # num_samples may have been changed while running
+        if plant.popen.returncode == -signal.SIGKILL:
+            self.killed = True
+        try:
+            samples = _samples_from_log(plant.log)  # num_samples may have been changed while running
+        except RunFailed:
+            samples = -1  # the plant did not complete (killed, fault stop): stop the others, then report
         if self.record:
             # The recorder stops by itself once it holds every configured sample (it may lag the loop); a run
-            # shortened or lengthened at run time gets a grace period instead.
-            wait = max(deadline - time.monotonic(), 5.0) if samples == cfg.num_samples else 2.0
-            try:
-                codes["recorder"] = recorder.popen.wait(wait)
-            except subprocess.TimeoutExpired:
-                pass
+            # shortened or lengthened at run time, or one with samples missing (faults), gets a grace period.
+            clean = samples == cfg.num_samples and codes["plant"] == 0
+            if clean:
+                try:
+                    codes["recorder"] = recorder.popen.wait(max(deadline - time.monotonic(), 5.0))
+                except subprocess.TimeoutExpired:
+                    pass
+            else:
+                # It will not stop by itself: let it drain what is still on its way. After a SIGKILLed peer,
+                # Fast-DDS delivers the rest only through reliable repairs (heartbeats every few seconds), so
+                # "idle" must last longer than a heartbeat period.
+                _wait_until_idle(recorder.popen, max_wait=20.0, quiet=3.5 if self.killed else 0.5)
         for proc in reversed(self.processes):
             if proc is not plant and proc.name not in codes:
                 codes[proc.name] = self.stop(proc)
-        failed = {name: code for name, code in codes.items() if code != 0}
+        if self.killed:
+            self.killed = False
+            clean_shm(self.env, self.shm_before)
+        tolerated = {5} if self.restart_controller else set()
+        failed = {name: code for name, code in codes.items() if code != 0
+                  and not (name == "plant" and code in tolerated)}
         if failed:
-            name = next(iter(failed))
+            name = "plant" if "plant" in failed else next(iter(failed))
             proc = next(p for p in self.processes if p.name == name)
-            raise RunFailed(f"{name} exited with code {failed[name]}: {proc.last_lines()}")
+            meaning = f" ({EXIT_MEANING[failed[name]]})" if name == "plant" and failed[name] in EXIT_MEANING else ""
+            raise RunFailed(f"{name} exited with code {failed[name]}{meaning}: {proc.last_lines()}", codes, bag)
         if bag is not None:
-            _check_bag(bag, samples)
+            _check_bag(bag, samples, with_gaps=codes["plant"] != 0)
         rate = _rate_from_log(plant.log)
-        return RunResult(cfg, self.run_dir, bag, wall, rate, codes)
+        return RunResult(cfg, self.run_dir, bag, wall, rate, codes, self.restarts)
 
 
-def _check_bag(bag: Path, samples: int) -> None:
-    """Nothing lost: every loop topic holds exactly one message per sample."""
+SHM = Path("/dev/shm")
+
+
+def shm_names() -> set[str]:
+    """Fast-DDS files in /dev/shm (segments, their lock files, port segments and semaphores)."""
+    try:
+        return {p.name for p in SHM.iterdir() if "fastrtps" in p.name or "fastdds" in p.name}
+    except OSError:
+        return set()
+
+
+def shm_in_use() -> set[str]:
+    """/dev/shm names a living process maps or holds open (any user's process we may read)."""
+    used: set[str] = set()
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            with open(f"/proc/{pid}/maps", encoding="utf-8", errors="replace") as f:
+                used.update(line.split("/dev/shm/")[1].split()[0] for line in f if "/dev/shm/" in line)
+            for fd in os.listdir(f"/proc/{pid}/fd"):
+                target = os.readlink(f"/proc/{pid}/fd/{fd}")
+                if target.startswith("/dev/shm/"):
+                    used.add(target[len("/dev/shm/"):].split()[0])
+        except OSError:
+            continue
+    return used
+
+
+def clean_shm(env: dict[str, str] | None = None, before: set[str] | None = None) -> None:
+    """Remove the Fast-DDS shared-memory files a SIGKILLed child left behind.
+
+    `fastdds shm clean` removes the zombie data segments; it leaves the port segments (`fastrtps_port<N>` and
+    their `sem.` mutexes) of a killed participant, so those created since `before` (the run's start) that no
+    living process maps or holds open are removed too. Files of other runs in use are never touched.
+    """
+    tool = os.path.join(os.path.dirname(sys.executable), "fastdds")
+    if os.path.exists(tool):
+        try:
+            subprocess.run([tool, "shm", "clean"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                           stdin=subprocess.DEVNULL, timeout=30, check=False)
+        except (OSError, subprocess.SubprocessError):
+            pass
+    if before is None:
+        return
+    new = shm_names() - before
+    if not new:
+        return
+    for name in new - shm_in_use():
+        try:
+            (SHM / name).unlink()
+        except OSError:
+            pass
+
+
+def _cpu_ticks(pid: int) -> int | None:
+    try:
+        with open(f"/proc/{pid}/stat", encoding="ascii") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        return int(fields[11]) + int(fields[12])  # utime + stime
+    except (OSError, IndexError, ValueError):
+        return None
+
+
+def _wait_until_idle(popen: subprocess.Popen, max_wait: float, quiet: float = 0.5) -> None:
+    """Return once the process has used (almost) no CPU for `quiet` seconds, has exited, or after max_wait."""
+    end = time.monotonic() + max_wait
+    last, since = _cpu_ticks(popen.pid), time.monotonic()
+    while popen.poll() is None and time.monotonic() < end:
+        time.sleep(0.1)
+        now_ticks = _cpu_ticks(popen.pid)
+        if now_ticks is None or last is None:
+            return
+        if now_ticks - last > 2:  # busy (more than ~20 ms of CPU since the last quiet point)
+            last, since = now_ticks, time.monotonic()
+        elif time.monotonic() - since >= quiet:
+            return
+
+
+def _check_bag(bag: Path, samples: int, with_gaps: bool = False) -> None:
+    """Nothing lost: every loop topic holds exactly one message per sample (with_gaps: the plant's topics do, the
+    controller's may miss the samples run with the safe command)."""
     from hdd_tools.bag import open_bag
 
     counts = {name: info.count for name, info in open_bag(bag).topics.items()}
-    wrong = {t: counts.get(t, 0) for t in (*LOOP_TOPICS, CLOCK) if counts.get(t, 0) != samples}
+    if with_gaps:
+        wrong = {t: counts.get(t, 0) for t in (*LOOP_TOPICS, CLOCK)
+                 if counts.get(t, 0) > samples or (t in (CLOCK, MEASUREMENT, PLANT_STATE) and counts.get(t, 0) != samples)}
+    else:
+        wrong = {t: counts.get(t, 0) for t in (*LOOP_TOPICS, CLOCK) if counts.get(t, 0) != samples}
     if wrong:
         raise RunFailed(f"bag {bag} does not hold {samples} messages per loop topic: {wrong}")
 

@@ -67,8 +67,8 @@ def _qos_dict(qos: QoSProfile) -> dict:
 
 
 class RecorderNode(Node):
-    def __init__(self, args: argparse.Namespace) -> None:
-        super().__init__("rosbag2_recorder")
+    def __init__(self, args: argparse.Namespace, **node_kwargs) -> None:
+        super().__init__("rosbag2_recorder", **node_kwargs)
         self.done = Future()  # records until SIGINT/SIGTERM
         self.executor_kind = args.executor
         self.args = args
@@ -93,7 +93,7 @@ class RecorderNode(Node):
         self.subscriptions_by_topic: dict[str, object] = {}
         self.sim_time_ns = 0
         self.count = 0
-        self.loop_counts = dict.fromkeys(topics.LOOP_TOPICS, 0)
+        self.loop_counts = dict.fromkeys((*topics.LOOP_TOPICS, topics.CLOCK), 0)  # /clock too: the bag is checked for it
         self.get_logger().info(f"Recording to '{out}'")
         self._discover()
         self.discovery = self.create_timer(0.02, self._discover)

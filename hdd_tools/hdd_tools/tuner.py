@@ -39,6 +39,7 @@ from hdd_tools.run_config import CONTROLLER_NODE, ConfigError, RunConfig, build_
 from hdd_tools.simulator import Trajectory, simulate
 
 SAMPLE_TIME = 5e-5  # the realistic, sampled case
+METHODS = ("de", "nelder-mead", "de+nm")
 
 W_OS = 0.2  # ms per % overshoot
 W_SAT = 10.0  # ms per unit fraction of samples saturated
@@ -64,6 +65,8 @@ SCENARIO_SET: dict[str, TuningScenario] = {s.label: s for s in (
     TuningScenario("inertia_minus", "inertia", ("inertia_error:=-0.8",), 400),  # -80 %, 20 ms
     TuningScenario("disturbance", "disturbance", (), 1000),  # impulse at 40 ms, 10 ms to recover
     TuningScenario("sine", "sine", (), 600),  # 3 periods
+    # Not in the default set: the step with the command limited to the paper's RISE-NN max |u| (both nodes).
+    TuningScenario("step_u1.07", "step", ("u_max:=1.07",), 400),
 )}
 DEFAULT_SCENARIOS = ("step", "inertia", "inertia_minus", "disturbance", "sine")
 
@@ -247,13 +250,15 @@ class TuneResult:
     iterations: int
     wall_time: float
     history: list[tuple[int, int, float]]  # (iteration, nfev so far, best cost)
+    scenarios: tuple[str, ...] = DEFAULT_SCENARIOS
 
 
 def tune(controller: str, method: str = "de", seed: int = 1, maxiter: int = 20, popsize: int = 6,
          scenarios: Sequence[str] = DEFAULT_SCENARIOS, workers: int = 1,
-         progress: Callable[[str], None] = print) -> TuneResult:
+         progress: Callable[[str], None] = print, polish_iter: int = 150) -> TuneResult:
     """Minimise the cost; 'de' = differential_evolution (seeded, Table 1 in the initial population),
-    'nelder-mead' = Nelder-Mead from Table 1 (log space, bounded). Same seed and budget -> same result."""
+    'nelder-mead' = Nelder-Mead from Table 1 (log space, bounded), 'de+nm' = DE for ``maxiter`` generations,
+    then Nelder-Mead for ``polish_iter`` iterations from the DE best. Same seed and budget -> same result."""
     from scipy.optimize import differential_evolution, minimize
 
     cost = Cost(controller, tuple(scenarios))
@@ -283,8 +288,9 @@ def tune(controller: str, method: str = "de", seed: int = 1, maxiter: int = 20, 
     def callback(intermediate_result: Any) -> None:  # the name tells scipy to pass an OptimizeResult
         report(intermediate_result.x, float(intermediate_result.fun))
 
+    res = None
     try:
-        if method == "de":
+        if method in ("de", "de+nm"):
             kwargs: dict[str, Any] = {}
             if workers > 1:
                 import multiprocessing
@@ -304,24 +310,34 @@ def tune(controller: str, method: str = "de", seed: int = 1, maxiter: int = 20, 
                 func, bounds(controller), seed=seed, maxiter=maxiter, popsize=popsize, tol=0.0, atol=0.0,
                 polish=False, updating="deferred", init="latinhypercube", x0=x0, mutation=(0.5, 1.0),
                 recombination=0.7, callback=callback, **kwargs)
-        elif method == "nelder-mead":
-            res = minimize(counted, x0, method="Nelder-Mead", bounds=bounds(controller),
-                           options={"maxiter": maxiter, "xatol": 1e-4, "fatol": 1e-6, "initial_simplex":
-                                    np.vstack([x0, x0 + 0.3 * np.eye(x0.size)])},
+        elif method != "nelder-mead":
+            raise ValueError(f"unknown method {method!r}, must be one of {', '.join(METHODS)}")
+        if res is not None and res.fun < best[0]:
+            best[0], best[1] = float(res.fun), np.array(res.x)
+        if method in ("nelder-mead", "de+nm"):
+            start = x0 if method == "nelder-mead" else best[1]
+            iters = maxiter if method == "nelder-mead" else polish_iter
+            if method == "de+nm":
+                progress(f"tuner: Nelder-Mead polish from the DE best, {iters} iterations")
+            upper = np.array([hi for _, hi in bounds(controller)])
+            step = np.where(start + 0.3 <= upper, 0.3, -0.3)  # stay inside the box (log10 units)
+            res = minimize(counted, start, method="Nelder-Mead", bounds=bounds(controller),
+                           options={"maxiter": iters, "xatol": 1e-4, "fatol": 1e-6, "initial_simplex":
+                                    np.vstack([start, start + np.diag(step)])},
                            callback=callback)
-        else:
-            raise ValueError(f"unknown method {method!r}, must be 'de' or 'nelder-mead'")
+            if res.fun < best[0]:
+                best[0], best[1] = float(res.fun), np.array(res.x)
     finally:
         if pool is not None:
             pool.close()
             pool.join()
-    if res.fun < best[0]:
-        best[0], best[1] = float(res.fun), np.array(res.x)
     wall = time.monotonic() - t0
-    gains = to_gains(controller, best[1])
-    progress(f"tuner: done in {wall:.1f} s, {nfev[0]} evaluations: J {baseline:.4g} (Table 1) -> {best[0]:.4g}")
-    return TuneResult(controller, method, seed, maxiter, gains, float(best[0]), baseline, nfev[0],
-                      len(history), wall, history)
+    # The params file holds 6 significant digits: report the cost of exactly those gains.
+    gains = {k: float(f"{v:.6g}") for k, v in to_gains(controller, best[1]).items()}
+    final = float(evaluate(controller, gains, scenarios)["cost"])
+    progress(f"tuner: done in {wall:.1f} s, {nfev[0]} evaluations: J {baseline:.4g} (Table 1) -> {final:.4g}")
+    return TuneResult(controller, method, seed, maxiter, gains, final, baseline, nfev[0],
+                      len(history), wall, history, tuple(scenarios))
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -333,7 +349,7 @@ def params_yaml(result: TuneResult, command: str = "") -> str:
     values: dict[str, object] = {"controller_type": result.controller}
     if result.controller == "rise_nn":
         values["nn.enabled"] = True
-    values.update({k: float(f"{v:.6g}") for k, v in result.gains.items()})
+    values.update({k: float(f"{v:.6g}") for k, v in result.gains.items()})  # already rounded by tune()
     tree: dict[str, Any] = {}
     for name, value in values.items():
         node = tree
@@ -344,7 +360,7 @@ def params_yaml(result: TuneResult, command: str = "") -> str:
     header = [
         f"# Tuned {result.controller} gains (hdd_tools.tuner, issue 7): Te = 50 us, {result.method}, seed "
         f"{result.seed}, maxiter {result.maxiter}.",
-        f"# Cost J over {', '.join(DEFAULT_SCENARIOS)}: Table 1 {result.baseline_cost:.4g} -> {result.cost:.4g} "
+        f"# Cost J over {', '.join(result.scenarios)}: Table 1 {result.baseline_cost:.4g} -> {result.cost:.4g} "
         f"({result.nfev} evaluations, {result.wall_time:.0f} s). See docs/tuning.md.",
     ]
     if command:
@@ -365,9 +381,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m hdd_tools.tuner",
                                      description="Tune PD or RISE-NN gains in process (Te = 50 us).")
     parser.add_argument("--controller", choices=tuple(SPACES), default="rise_nn")
-    parser.add_argument("--method", choices=("de", "nelder-mead"), default="de")
+    parser.add_argument("--method", choices=METHODS, default="de+nm")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--maxiter", type=int, default=20, help="generations (DE) / iterations (NM)")
+    parser.add_argument("--polish-iter", type=int, default=150, help="Nelder-Mead iterations after DE (de+nm)")
     parser.add_argument("--popsize", type=int, default=6, help="DE population = popsize x number of gains")
     parser.add_argument("--workers", type=int, default=1, help="processes evaluating a DE generation")
     parser.add_argument("--scenarios", default=",".join(DEFAULT_SCENARIOS),
@@ -378,7 +395,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     unknown = [s for s in scenarios if s not in SCENARIO_SET]
     if unknown:
         parser.error(f"unknown scenario(s) {', '.join(unknown)}")
-    result = tune(args.controller, args.method, args.seed, args.maxiter, args.popsize, scenarios, args.workers)
+    result = tune(args.controller, args.method, args.seed, args.maxiter, args.popsize, scenarios, args.workers,
+                  polish_iter=args.polish_iter)
     for k, v in result.gains.items():
         print(f"  {k} = {v:.6g}")
     if args.out:
