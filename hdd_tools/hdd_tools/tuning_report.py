@@ -337,7 +337,7 @@ LIMITS_NOTE = (
     "happens in presliding, where friction acts as a spring (s0 z = 0.1 N at 1 um, the holding command the "
     "controller must build, RISE through its integral) and a damper (s1 = 316 N s/m, M/s1 = 3.2 ms). (3) The "
     "50 us sampling: gains large enough to build the holding force fast leave the sampled loop's stability "
-    "margin (e.g. ks = a1 = 1e4 diverges on the step, `tests/unit/test_tuner.py`), and the sine gains of "
+    "margin (e.g. ks = a1 = 3e4 diverges on the step, `tests/unit/test_tuner.py`), and the sine gains of "
     "Table 1 are already past it. (4) One gain set for every scenario: the cost sums five scenarios, so the "
     "tuned set trades the step against the inertia +-80 %, disturbance and sine runs (the table above says "
     "what a gain set tuned for the step alone reaches). (5) The command level: the tuned sets touch 3 V for a few "
