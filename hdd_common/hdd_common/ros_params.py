@@ -74,6 +74,28 @@ def declare(node: Node, specs: Iterable[ParamSpec], defaults: dict[str, object] 
     return values
 
 
+def declare_checked(
+    node: Node,
+    physics_specs: Iterable[ParamSpec],
+    plumbing_specs: Iterable[ParamSpec],
+    validate_values: Callable[[Mapping[str, object]], list[str]],
+    defaults: dict[str, object] | None = None,
+) -> tuple[dict[str, object], dict[str, object]]:
+    """Declare a node's physics and plumbing parameters; StartupError naming any unknown or invalid one."""
+    plumbing_specs = tuple(plumbing_specs)
+    physics = declare(node, physics_specs, defaults)
+    plumbing = declare(node, plumbing_specs)
+    unknown = undeclared_overrides(node)
+    if unknown:
+        raise StartupError(f"unknown parameter(s) {', '.join(unknown)}; "
+                           f"see `ros2 param list {node.get_fully_qualified_name()}`")
+    reasons = validate_values(physics)
+    reasons += [r for spec in plumbing_specs if (r := spec.check(plumbing[spec.name])) is not None]
+    if reasons:
+        raise StartupError("; ".join(reasons))
+    return physics, plumbing
+
+
 def undeclared_overrides(node: Node) -> list[str]:
     """Names given on the command line or in a params file that the node does not know."""
     return sorted(name for name in node._parameter_overrides if not node.has_parameter(name))  # noqa: SLF001

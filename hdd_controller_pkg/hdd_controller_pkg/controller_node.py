@@ -29,14 +29,8 @@ class ControllerNode(Node):
         super().__init__("hdd_controller", **node_kwargs)
         self.done = Future()  # the controller runs until it is stopped (SIGINT/SIGTERM)
         preset = {"controller_type": controller_type} if controller_type else None
-        law = ros_params.declare(self, parameters.PARAMETERS, preset)
-        plumbing = ros_params.declare(self, parameters.NODE_PARAMETERS)
-        unknown = ros_params.undeclared_overrides(self)
-        if unknown:
-            raise StartupError(f"unknown parameter(s) {', '.join(unknown)}; see `ros2 param list /hdd_controller`")
-        reasons = parameters.validate_values(law)
-        if reasons:
-            raise StartupError("; ".join(reasons))
+        law, plumbing = ros_params.declare_checked(self, parameters.PARAMETERS, parameters.NODE_PARAMETERS,
+                                                   parameters.validate_values, preset)
         self.values = law
         self.executor_kind = str(plumbing["executor"])
         self.wait_for_recorder = bool(plumbing["wait_for_recorder"])

@@ -11,7 +11,7 @@ import sys
 import time
 
 from hdd_common import ros_params, topics
-from hdd_common.ros_runtime import StartupError, run_node
+from hdd_common.ros_runtime import run_node
 from hdd_common.sim_time import stamp_at
 from hdd_interfaces.msg import FaultEvent, Measurement, PlantState, VcmCommand
 from rclpy.node import Node
@@ -33,15 +33,8 @@ class PlantNode(Node):
     def __init__(self, **node_kwargs) -> None:
         super().__init__("hdd_plant", **node_kwargs)
         self.done = Future()
-        physics = ros_params.declare(self, parameters.PARAMETERS)
-        plumbing = ros_params.declare(self, parameters.NODE_PARAMETERS)
-        unknown = ros_params.undeclared_overrides(self)
-        if unknown:
-            raise StartupError(f"unknown parameter(s) {', '.join(unknown)}; see `ros2 param list /hdd_plant`")
-        reasons = parameters.validate_values(physics)
-        reasons += [r for spec in parameters.NODE_PARAMETERS if (r := spec.check(plumbing[spec.name])) is not None]
-        if reasons:
-            raise StartupError("; ".join(reasons))
+        physics, plumbing = ros_params.declare_checked(self, parameters.PARAMETERS, parameters.NODE_PARAMETERS,
+                                                       parameters.validate_values)
         self.values = physics
         self.executor_kind = str(plumbing["executor"])
         self.command_timeout = float(plumbing["command_timeout"])
