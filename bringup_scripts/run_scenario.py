@@ -3,6 +3,7 @@
 
     python bringup_scripts/run_scenario.py --scenario step --controller rise_nn -p rise.ks:=2000.0
     python bringup_scripts/run_scenario.py --params-file my.yaml --out output/runs/mine --no-record
+    python bringup_scripts/run_scenario.py --scenario step --controller pd --composed   # one process
 
 Parameters: the scenario file (hdd_tools/config/<scenario>.yaml), then each --params-file (ROS layout:
 `hdd_plant:` / `hdd_controller:` / `/**:` sections with `ros__parameters`), then each `-p [node:]name:=value`.
@@ -29,6 +30,10 @@ def main(argv: list[str] | None = None) -> int:
                         help="parameter override (repeatable)")
     parser.add_argument("--out", help="run directory (default output/runs/<scenario>_<controller>_Te<..>us)")
     parser.add_argument("--no-record", action="store_true", help="do not record a bag")
+    parser.add_argument("--composed", action="store_true",
+                        help="plant, controller and recorder as nodes of ONE process on one executor")
+    parser.add_argument("--executor", choices=("events", "single_threaded"), default="events",
+                        help="with --composed: the rclpy executor shared by the nodes (%(default)s)")
     parser.add_argument("--timeout", type=float, default=300.0, help="wall-time limit of the run [s]")
     args = parser.parse_args(argv)
     ensure_own_domain()
@@ -37,13 +42,21 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"run_scenario: {exc}", file=sys.stderr)
         return 2
-    run_dir = Path(args.out or Path("output") / "runs" / cfg.name())
+    run_dir = Path(args.out or Path("output") / "runs" / (cfg.name() + ("_composed" if args.composed else "")))
     if (run_dir / "bag").exists() and not args.no_record:
         print(f"run_scenario: {run_dir / 'bag'} exists; choose another --out or remove it", file=sys.stderr)
         return 2
-    print(f"running {cfg.name()}: {cfg.num_samples} samples, bag {'off' if args.no_record else run_dir / 'bag'}")
+    layout = "composed, one process" if args.composed else "separate processes"
+    print(f"running {cfg.name()} ({layout}): {cfg.num_samples} samples, "
+          f"bag {'off' if args.no_record else run_dir / 'bag'}")
     try:
-        result = run_graph(cfg, run_dir, record=not args.no_record, timeout=args.timeout)
+        if args.composed:
+            from hdd_tools.composed import run_composed
+
+            result = run_composed(cfg, run_dir, record=not args.no_record, timeout=args.timeout,
+                                  executor_kind=args.executor)
+        else:
+            result = run_graph(cfg, run_dir, record=not args.no_record, timeout=args.timeout)
     except RunFailed as exc:
         print(f"run_scenario: FAILED: {exc}", file=sys.stderr)
         return 1
