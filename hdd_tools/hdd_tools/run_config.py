@@ -113,8 +113,7 @@ def parse_override(text: str) -> tuple[list[str], str, object]:
     targets = [n for n, specs in _SPECS.items() if name in specs]
     if not targets:
         raise ConfigError(f"-p {text!r}: no node has a parameter {name!r}")
-    if len(targets) > 1 and name != "sample_time":
-        pass  # u_max, wait_for_recorder, executor: both nodes have one of that name, both get it
+    # A name both nodes declare (sample_time, u_max, executor, ...) goes to both.
     return targets, name, value
 
 
