@@ -32,8 +32,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
+from hdd_common.params_file import dump_params_file
 from hdd_tools import metrics
 from hdd_tools.run_config import CONTROLLER_NODE, ConfigError, RunConfig, build_run_config
 from hdd_tools.simulator import Trajectory, simulate
@@ -350,13 +350,6 @@ def params_yaml(result: TuneResult, command: str = "") -> str:
     if result.controller == "rise_nn":
         values["nn.enabled"] = True
     values.update({k: float(f"{v:.6g}") for k, v in result.gains.items()})  # already rounded by tune()
-    tree: dict[str, Any] = {}
-    for name, value in values.items():
-        node = tree
-        *groups, leaf = name.split(".")
-        for g in groups:
-            node = node.setdefault(g, {})
-        node[leaf] = value
     header = [
         f"# Tuned {result.controller} gains (hdd_tools.tuner, issue 7): Te = 50 us, {result.method}, seed "
         f"{result.seed}, maxiter {result.maxiter}.",
@@ -366,8 +359,7 @@ def params_yaml(result: TuneResult, command: str = "") -> str:
     if command:
         header.append(f"# Made by: {command}")
     header.append("# Use: python bringup_scripts/run_scenario.py --scenario step --params-file <this file>")
-    body = yaml.safe_dump({CONTROLLER_NODE: {"ros__parameters": tree}}, sort_keys=False, default_flow_style=False)
-    return "\n".join(header) + "\n" + body
+    return "\n".join(header) + "\n" + dump_params_file({CONTROLLER_NODE: values})
 
 
 def write_params(result: TuneResult, path: Path, command: str = "") -> Path:
