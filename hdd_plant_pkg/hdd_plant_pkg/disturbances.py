@@ -11,7 +11,23 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hdd_common.jit import jit
+
 INPUT_KINDS = ("none", "constant", "step", "sine")
+
+
+@jit
+def input_disturbance_at(kind: int, amplitude: float, start_time: float, frequency: float, t: float) -> float:
+    """w_in(t) for kind = INPUT_KINDS.index(name); the one implementation (InputDisturbance, the plant's RK4)."""
+    if kind == 0:
+        return 0.0
+    if kind == 1:
+        return amplitude
+    if t < start_time:
+        return 0.0
+    if kind == 2:
+        return amplitude
+    return amplitude * math.sin(2.0 * math.pi * frequency * (t - start_time))
 
 
 @dataclass(frozen=True, slots=True)
@@ -28,17 +44,13 @@ class InputDisturbance:
         if self.kind not in INPUT_KINDS:
             raise ValueError(f"input disturbance kind must be one of {', '.join(INPUT_KINDS)}")
 
+    @property
+    def code(self) -> int:
+        """Index of ``kind`` in INPUT_KINDS (what input_disturbance_at takes)."""
+        return INPUT_KINDS.index(self.kind)
+
     def __call__(self, t: float) -> float:
-        kind = self.kind
-        if kind == "none":
-            return 0.0
-        if kind == "constant":
-            return self.amplitude
-        if t < self.start_time:
-            return 0.0
-        if kind == "step":
-            return self.amplitude
-        return self.amplitude * math.sin(2.0 * math.pi * self.frequency * (t - self.start_time))
+        return input_disturbance_at(self.code, self.amplitude, self.start_time, self.frequency, t)
 
 
 @dataclass(frozen=True, slots=True)

@@ -8,6 +8,20 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from hdd_common.jit import jit
+
+
+@jit
+def lugre_rates(v: float, z: float, sigma0: float, sigma1: float, sigma2: float, fc: float,
+                fs_minus_fc: float, inv_vs: float) -> tuple[float, float]:
+    """(z', F) at velocity v and deflection z: the one implementation of the model (plant, tests, tools).
+
+    Takes fs - fc and 1/vs precomputed (the plant calls it 4 times per RK4 step); g(v) = fc + (fs - fc) exp(-r^2)
+    with r = v * (1/vs)."""
+    r = v * inv_vs
+    z_dot = v - sigma0 * abs(v) * z / (fc + fs_minus_fc * math.exp(-r * r))
+    return z_dot, sigma0 * z + sigma1 * z_dot + sigma2 * v
+
 
 @dataclass(frozen=True, slots=True)
 class LuGre:
@@ -23,16 +37,21 @@ class LuGre:
 
     def g(self, v: float) -> float:
         """Stribeck curve g(v) [N]."""
-        r = v / self.vs
+        r = v * (1.0 / self.vs)
         return self.fc + (self.fs - self.fc) * math.exp(-r * r)
+
+    def rates(self, v: float, z: float) -> tuple[float, float]:
+        """(z', F): bristle deflection rate [m/s] and friction force [N] (see lugre_rates)."""
+        return lugre_rates(v, z, self.sigma0, self.sigma1, self.sigma2, self.fc, self.fs - self.fc,
+                           1.0 / self.vs)
 
     def z_dot(self, v: float, z: float) -> float:
         """Bristle deflection rate z' [m/s]."""
-        return v - self.sigma0 * abs(v) * z / self.g(v)
+        return self.rates(v, z)[0]
 
     def force(self, v: float, z: float) -> float:
         """Friction force F [N] at velocity v and deflection z."""
-        return self.sigma0 * z + self.sigma1 * self.z_dot(v, z) + self.sigma2 * v
+        return self.rates(v, z)[1]
 
     def steady_force(self, v: float) -> float:
         """Steady-state friction at constant velocity: g(v) sign(v) + s2 v."""

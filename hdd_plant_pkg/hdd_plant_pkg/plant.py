@@ -10,12 +10,46 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+from hdd_common.jit import jit
 from hdd_common.param_spec import merged_or_raise
 from hdd_common.saturation import sat
 from hdd_plant_pkg import parameters
-from hdd_plant_pkg.disturbances import InputDisturbance, MeasurementNoise, OutputPulse
-from hdd_plant_pkg.integrator import State, rk4_integrate3
-from hdd_plant_pkg.lugre import LuGre
+from hdd_plant_pkg.disturbances import InputDisturbance, MeasurementNoise, OutputPulse, input_disturbance_at
+from hdd_plant_pkg.integrator import State
+from hdd_plant_pkg.lugre import LuGre, lugre_rates
+
+
+@jit
+def vcm_integrate(q: float, v: float, z: float, u: float, t0: float, dt: float, substeps: int,
+                  p: tuple[float, float, float, float, float, float, float, float, float, float],
+                  w_kind: int) -> tuple[float, float, float]:
+    """(q, q', z) at t0 + dt from (q, q', z) at t0 with u held: ``substeps`` classical RK4 steps of
+    q' = v,  v' = (u + w_in(t) - F(v, z)) / M,  z' = LuGre z'(v, z).
+
+    p = (s0, s1, s2, fc, fs - fc, 1/vs, 1/M, w_in amplitude, start time, frequency); w_kind = InputDisturbance.code.
+    The same arithmetic, in the same order, as integrator.rk4_integrate on that right-hand side (tested), unrolled
+    because it is the plant's hot path (16 right-hand sides per sample)."""
+    s0, s1, s2, fc, fs_fc, inv_vs, inv_mass, w_amp, w_t0, w_f = p
+    h = dt / substeps
+    half = 0.5 * h
+    sixth = h / 6.0
+    for j in range(substeps):
+        t = t0 + j * h
+        zd1, f1 = lugre_rates(v, z, s0, s1, s2, fc, fs_fc, inv_vs)
+        a1 = (u + input_disturbance_at(w_kind, w_amp, w_t0, w_f, t) - f1) * inv_mass
+        q2, v2, z2 = q + half * v, v + half * a1, z + half * zd1
+        zd2, f2 = lugre_rates(v2, z2, s0, s1, s2, fc, fs_fc, inv_vs)
+        a2 = (u + input_disturbance_at(w_kind, w_amp, w_t0, w_f, t + half) - f2) * inv_mass
+        q3, v3, z3 = q + half * v2, v + half * a2, z + half * zd2
+        zd3, f3 = lugre_rates(v3, z3, s0, s1, s2, fc, fs_fc, inv_vs)
+        a3 = (u + input_disturbance_at(w_kind, w_amp, w_t0, w_f, t + half) - f3) * inv_mass
+        q4, v4, z4 = q + h * v3, v + h * a3, z + h * zd3
+        zd4, f4 = lugre_rates(v4, z4, s0, s1, s2, fc, fs_fc, inv_vs)
+        a4 = (u + input_disturbance_at(w_kind, w_amp, w_t0, w_f, t + h) - f4) * inv_mass
+        q = q + sixth * (v + 2.0 * v2 + 2.0 * v3 + v4)
+        v = v + sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        z = z + sixth * (zd1 + 2.0 * zd2 + 2.0 * zd3 + zd4)
+    return q, v, z
 
 
 @dataclass(slots=True)
@@ -60,11 +94,12 @@ class VcmPlant:
         self.w_in = input_disturbance if input_disturbance is not None else InputDisturbance()
         self.w_out = output_disturbance if output_disturbance is not None else OutputPulse()
         self.noise = noise if noise is not None else MeasurementNoise(0.0, 0)
-        lg = self.friction
-        # Constants of the hot path, precomputed once (friction and mass are fixed per plant).
-        self._s0, self._s1, self._s2 = lg.sigma0, lg.sigma1, lg.sigma2
-        self._fc, self._fs_fc, self._inv_vs = lg.fc, lg.fs - lg.fc, 1.0 / lg.vs
-        self._inv_mass = 1.0 / mass
+        lg, w = self.friction, self.w_in
+        # Constants of the hot path, packed once (friction, mass and w_in are fixed per plant).
+        self._kernel_params = (float(lg.sigma0), float(lg.sigma1), float(lg.sigma2), float(lg.fc),
+                               float(lg.fs - lg.fc), 1.0 / lg.vs, 1.0 / mass, float(w.amplitude),
+                               float(w.start_time), float(w.frequency))
+        self._w_kind = w.code
         self._k = 0
         self._x: State = (0.0, 0.0, 0.0)  # (q, q_dot, z): all initial conditions at the origin
         self._u_held = 0.0
@@ -80,14 +115,6 @@ class VcmPlant:
         """True state (q, q_dot, z) at t_k."""
         return self._x
 
-    def _derivative(self, t: float, q: float, v: float, z: float) -> tuple[float, float, float]:
-        # Inlined LuGre (instead of calling LuGre methods) because this runs 4*substeps times
-        # per sample; lugre.py stays the reference the tests check this against.
-        r = v * self._inv_vs
-        z_dot = v - self._s0 * abs(v) * z / (self._fc + self._fs_fc * math.exp(-r * r))
-        force = self._s0 * z + self._s1 * z_dot + self._s2 * v
-        return (v, (self._u_held + self.w_in(t) - force) * self._inv_mass, z_dot)
-
     def measure(self, k: int) -> PlantSample:
         """Measurement and true state of sample k (must be the plant's current sample)."""
         if k != self._k:
@@ -99,7 +126,8 @@ class VcmPlant:
             noise = self.noise(k)
             self._cached = PlantSample(
                 sample=k, t=t, y=q + w_out + noise, q=q, q_dot=v, z=z,
-                friction=self.friction.force(v, z), w_in=self.w_in(t), w_out=w_out,
+                friction=lugre_rates(v, z, *self._kernel_params[:6])[1],
+                w_in=input_disturbance_at(self._w_kind, *self._kernel_params[7:], t), w_out=w_out,
                 noise=noise, u_applied=self._u_held,
             )
         return self._cached
@@ -109,10 +137,9 @@ class VcmPlant:
         if not math.isfinite(u_command):
             raise ValueError(f"advance: command must be finite, got {u_command!r}")
         self._u_held = sat(float(u_command), self.u_max)
-        t0 = self._k * self.sample_time
-        self._x = rk4_integrate3(
-            self._derivative, t0, self._x, self.sample_time, self.substeps  # type: ignore[arg-type]
-        )
+        q, v, z = self._x
+        self._x = vcm_integrate(q, v, z, self._u_held, self._k * self.sample_time, self.sample_time,
+                                self.substeps, self._kernel_params, self._w_kind)
         self._k += 1
         self._cached = None
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hdd_plant_pkg.disturbances import InputDisturbance, MeasurementNoise, OutputPulse
-from hdd_plant_pkg.integrator import rk4_integrate, rk4_integrate3
+from hdd_plant_pkg.integrator import rk4_integrate
 from hdd_plant_pkg.lugre import LuGre
 from hdd_plant_pkg.parameters import (
     NOISE_STD_POWER_READING,
@@ -14,7 +14,7 @@ from hdd_plant_pkg.parameters import (
     defaults,
     validate_values,
 )
-from hdd_plant_pkg.plant import VcmPlant, make_plant
+from hdd_plant_pkg.plant import VcmPlant, make_plant, vcm_integrate
 
 
 def test_lugre_steady_friction_at_constant_velocity() -> None:
@@ -52,16 +52,23 @@ def test_rk4_matches_damped_spring() -> None:
     assert abs(x - exact) < 1e-9  # RK4 global error ~ h^4 = 1e-12 times a modest constant
 
 
-def test_unrolled_rk4_is_bit_identical_to_generic() -> None:
-    lg = LuGre()
+@pytest.mark.parametrize("w_in", [InputDisturbance(), InputDisturbance("constant", -3e-3),
+                                  InputDisturbance("step", 0.5, 2e-5), InputDisturbance("sine", 0.2, 1e-5, 3e3)])
+def test_plant_kernel_is_bit_identical_to_generic_rk4(w_in: InputDisturbance) -> None:
+    # vcm_integrate (the plant's unrolled, compiled RK4) against the generic RK4 on the same right-hand side
+    # built from LuGre.rates and InputDisturbance: same float operations, so equal to the last bit.
+    lg, mass, u = LuGre(), 1.8, 0.7
 
-    def f(t: float, q: float, v: float, z: float) -> tuple[float, float, float]:
-        zd = lg.z_dot(v, z)
-        return (v, 0.5 * math.sin(1e3 * t) - lg.force(v, z), zd)
+    def f(t: float, s: tuple[float, ...]) -> tuple[float, float, float]:
+        z_dot, force = lg.rates(s[1], s[2])
+        return (s[1], (u + w_in(t) - force) * (1.0 / mass), z_dot)
 
+    p = (lg.sigma0, lg.sigma1, lg.sigma2, lg.fc, lg.fs - lg.fc, 1.0 / lg.vs, 1.0 / mass,
+         w_in.amplitude, w_in.start_time, w_in.frequency)
     x = (1e-7, 2e-4, 3e-8)
-    generic = rk4_integrate(lambda t, s: f(t, *s), 0.0, x, 5e-5, 4)
-    assert rk4_integrate3(f, 0.0, x, 5e-5, 4) == generic
+    for t0 in (0.0, 1e-5, 5e-5):  # the step (2e-5) falls inside, before and after the interval
+        generic = rk4_integrate(f, t0, x, 5e-5, 4)
+        assert vcm_integrate(*x, u, t0, 5e-5, 4, p, w_in.code) == generic
 
 
 def test_input_disturbances() -> None:
