@@ -34,6 +34,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="plant, controller and recorder as nodes of ONE process on one executor")
     parser.add_argument("--executor", choices=("events", "single_threaded"), default="events",
                         help="with --composed: the rclpy executor shared by the nodes (%(default)s)")
+    parser.add_argument("--no-intra-process", action="store_true",
+                        help="with --composed: send the loop topics through the middleware too (default: in-process)")
     parser.add_argument("--timeout", type=float, default=300.0, help="wall-time limit of the run [s]")
     args = parser.parse_args(argv)
     ensure_own_domain()
@@ -54,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
             from hdd_tools.composed import run_composed
 
             result = run_composed(cfg, run_dir, record=not args.no_record, timeout=args.timeout,
-                                  executor_kind=args.executor)
+                                  executor_kind=args.executor, intra_process=not args.no_intra_process)
         else:
             result = run_graph(cfg, run_dir, record=not args.no_record, timeout=args.timeout)
     except RunFailed as exc:

@@ -30,6 +30,14 @@ def stamp_at(k: int, sample_time: float) -> tuple[int, int]:
     return divmod(total_ns, NS_PER_S)
 
 
+def stamper(sample_time: float):  # noqa: ANN201 - Callable[[int], tuple[int, int]]
+    """:func:`stamp_at` with Te fixed, for the per-sample path (Te in ns worked out once; k >= 0 not checked)."""
+    te_ns = sample_time_ns(sample_time)
+    if te_ns is None:
+        return lambda k: stamp_at(k, sample_time)
+    return lambda k: divmod(k * te_ns, NS_PER_S)
+
+
 def sample_at(sec: int, nanosec: int, sample_time: float) -> int:
     """Inverse of :func:`stamp_at`: the sample index nearest to the stamp."""
     total_ns = sec * NS_PER_S + nanosec

@@ -1,7 +1,8 @@
 """Controller node: answers each measurement y_k with the saturated VCM command u_k.
 
 `controller_type` selects the law (rise_nn or pd); the console scripts `rise_nn` and `pd` preset it. The laws
-live in controllers.py (RISE in rise.py, NN in nn.py, PD in pd.py); this file only moves messages.
+live in controllers.py (RISE in rise.py, NN in nn.py, PD in pd.py); this file only moves messages, as CDR bytes
+(hdd_common.wire) over raw DDS or, in composed mode, the intra-process bus (hdd_common.loop_transport).
 """
 from __future__ import annotations
 
@@ -9,7 +10,8 @@ import math
 import sys
 import time
 
-from hdd_common import ros_params, topics
+from hdd_common import ros_params, topics, wire
+from hdd_common.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription
 from hdd_common.ros_runtime import StartupError, run_node
 from hdd_interfaces.msg import ControllerState, FaultEvent, Measurement, VcmCommand
 from rclpy.node import Node
@@ -25,7 +27,8 @@ FAULT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
 PLANT_GONE_TIMEOUT = 2.0  # s: once running, exit when no plant publishes measurements for this long
 
 class ControllerNode(Node):
-    def __init__(self, controller_type: str | None = None, **node_kwargs) -> None:
+    def __init__(self, controller_type: str | None = None, bus: IntraProcessBus | None = None,
+                 **node_kwargs) -> None:
         super().__init__("hdd_controller", **node_kwargs)
         self.done = Future()  # the controller runs until it is stopped (SIGINT/SIGTERM)
         preset = {"controller_type": controller_type} if controller_type else None
@@ -35,19 +38,19 @@ class ControllerNode(Node):
         self.executor_kind = str(plumbing["executor"])
         self.wait_for_recorder = bool(plumbing["wait_for_recorder"])
         self.controller = make_controller(law)
+        make_controller(law).update(0, 0.0)  # a throwaway one: load the compiled kernels now, not in sample 0
         self.sample_time = float(law["sample_time"])
 
         qos = QoSProfile(depth=topics.LOCKSTEP_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
-        self.pub_cmd = self.create_publisher(VcmCommand, topics.COMMAND, qos)
-        self.pub_state = self.create_publisher(ControllerState, topics.CONTROLLER_STATE, qos)
-        self.sub_meas = self.create_subscription(Measurement, topics.MEASUREMENT, self._on_measurement, qos)
+        self.pub_cmd = LoopPublisher(self, VcmCommand, topics.COMMAND, qos, bus)
+        self.pub_state = LoopPublisher(self, ControllerState, topics.CONTROLLER_STATE, qos, bus)
+        self.sub_meas = create_loop_subscription(self, Measurement, topics.MEASUREMENT, self._on_measurement, qos,
+                                                 bus)
         self.pub_fault = self.create_publisher(FaultEvent, FAULT_TOPIC, FAULT_QOS)
         self.refused = 0  # non-finite measurements (answered with the last command, the law not updated)
         self.last_y: float | None = None  # last good measurement (held for a refused one)
         self.plant_seen_at: float | None = None  # last wall time a plant publisher was matched, once running
         self.plant_watch = self.create_timer(0.1, self._watch_plant)
-        self.msg_cmd, self.msg_state = VcmCommand(), ControllerState()
-        self.msg_cmd.sample_time = self.sample_time
         self.next_k: int | None = None  # first measurement received fixes the start
         # Runtime changes: validated when set, applied once at the start of the next sample.
         self.pending: dict[str, object] = {}
@@ -63,39 +66,41 @@ class ControllerNode(Node):
                 raise StartupError("no recorder subscribed to the command and controller-state topics")
             time.sleep(0.005)  # matching happens in the middleware's threads, not in this executor
 
-    def _on_measurement(self, msg: Measurement) -> None:
-        if msg.sample_time != self.sample_time:
+    def _on_measurement(self, data: bytes) -> None:
+        try:
+            sec, nanosec, k, sample_time, y = wire.decode_or_fallback(data, wire.decode_measurement, Measurement)
+        except ValueError as exc:
+            self.ignored += 1
+            self.get_logger().warning(f"unreadable measurement ignored: {exc}", throttle_duration_sec=1.0)
+            return
+        stamp = (sec, nanosec)
+        if sample_time != self.sample_time:
             self.get_logger().error(
-                f"sample_time mismatch: controller {self.sample_time:g} s, plant {msg.sample_time:g} s; "
+                f"sample_time mismatch: controller {self.sample_time:g} s, plant {sample_time:g} s; "
                 "give both nodes the same sample_time")
             if not self.done.done():
                 # One command carrying our sample time, so that the plant refuses the pair too.
-                self.msg_cmd.stamp, self.msg_cmd.sample = msg.stamp, msg.sample
-                self.pub_cmd.publish(self.msg_cmd)
+                self.pub_cmd.publish(wire.encode_vcm_command(sec, nanosec, k, self.sample_time, 0.0, 0.0, False))
                 self.done.set_result(2)
             return
-        k = msg.sample
         if self.next_k is not None and k != self.next_k:
             if k < self.next_k:
                 self.ignored += 1  # stale or duplicated: never computed twice
                 return
             # Ahead: the plant ran samples with its safe command while we were silent (a stall longer than its
             # command_timeout). The law cannot skip samples: start it again at k.
-            self._fault(k, msg.stamp, "measurement_gap", "restart",
+            self._fault(k, stamp, "measurement_gap", "restart",
                         f"samples {self.next_k}..{k - 1} ran without this controller; law restarted at {k}")
             self.controller = make_controller(self.values)
             self.next_k, self.last_y = None, None
-        y = msg.y
         if not math.isfinite(y):
             self.refused += 1
             if self.last_y is None:  # nothing to hold yet: answer zero, start at the next good measurement
-                c = self.msg_cmd
-                c.stamp, c.sample, c.u, c.u_raw, c.saturated = msg.stamp, k, 0.0, 0.0, False
-                self.pub_cmd.publish(c)
-                self._fault(k, msg.stamp, "bad_measurement", "zero", f"measurement y = {y!r} refused")
+                self.pub_cmd.publish(wire.encode_vcm_command(sec, nanosec, k, self.sample_time, 0.0, 0.0, False))
+                self._fault(k, stamp, "bad_measurement", "zero", f"measurement y = {y!r} refused")
                 return
             # The law sees the last good measurement instead (its samples stay contiguous, its state finite).
-            self._fault(k, msg.stamp, "bad_measurement", "hold",
+            self._fault(k, stamp, "bad_measurement", "hold",
                         f"measurement y = {y!r} refused; the law gets the last good y = {self.last_y:g}")
             y = self.last_y
         if self.next_k is None:
@@ -105,12 +110,12 @@ class ControllerNode(Node):
             self._apply_pending(k)
         out = self.controller.update(k, y)
         self.next_k, self.last_y = k + 1, y
-        self._publish(msg, out)
+        self._publish(sec, nanosec, k, out)
 
-    def _fault(self, k: int, stamp, kind: str, action: str, detail: str) -> None:  # noqa: ANN001
+    def _fault(self, k: int, stamp: tuple[int, int] | None, kind: str, action: str, detail: str) -> None:
         ev = FaultEvent()
         if stamp is not None:
-            ev.stamp = stamp
+            ev.stamp.sec, ev.stamp.nanosec = stamp
         ev.sample, ev.node, ev.kind, ev.action, ev.detail = k, "hdd_controller", kind, action, detail
         ev.ignored, ev.refused = self.ignored, self.refused
         self.pub_fault.publish(ev)
@@ -139,16 +144,13 @@ class ControllerNode(Node):
         self.controller = retuned(self.controller, self.values)
         self.get_logger().info(f"sample {k}: applied " + ", ".join(f"{n}={v!r}" for n, v in changes.items()))
 
-    def _publish(self, meas: Measurement, out: ControlOutput) -> None:
-        c = self.msg_cmd
-        c.stamp, c.sample, c.u, c.u_raw, c.saturated = meas.stamp, meas.sample, out.u, out.u_raw, out.saturated
-        self.pub_cmd.publish(c)  # the command first: the plant waits on it, the state is only recorded
-        s = self.msg_state
-        s.stamp, s.sample, s.controller_type = meas.stamp, meas.sample, out.controller_type
-        s.qd, s.qd_dot, s.qd_ddot, s.y = out.qd, out.qd_dot, out.qd_ddot, out.y
-        s.e1, s.e1_dot, s.e2, s.mu, s.nn_output = out.e1, out.e1_dot, out.e2, out.mu, out.nn_output
-        s.weight_norm, s.weights, s.u_raw, s.u = out.weight_norm, out.weights, out.u_raw, out.u
-        self.pub_state.publish(s)
+    def _publish(self, sec: int, nanosec: int, k: int, out: ControlOutput) -> None:
+        # The command first: the plant waits on it, the state is only recorded.
+        self.pub_cmd.publish(wire.encode_vcm_command(sec, nanosec, k, self.sample_time, out.u, out.u_raw,
+                                                     out.saturated))
+        self.pub_state.publish(wire.encode_controller_state(
+            sec, nanosec, k, out.controller_type, out.qd, out.qd_dot, out.qd_ddot, out.y, out.e1, out.e1_dot,
+            out.e2, out.mu, out.nn_output, out.weight_norm, out.weights, out.u_raw, out.u))
 
 
 def _main(controller_type: str | None, args: list[str] | None) -> int:

@@ -1,8 +1,9 @@
 """Plant node: owns simulated time and steps the VCM model in lock-step with the controller.
 
-Per sample k: publish /clock = t_k, the plant state and the measurement y_k; wait for the command answering
+Per sample k: publish /clock = t_k, the measurement y_k and the plant state; wait for the command answering
 sample k; advance the model over [t_k, t_k+1) with it held; repeat until `num_samples` measurements are
-answered, then exit 0. The equations live in plant.py; this file only moves messages.
+answered, then exit 0. The equations live in plant.py; this file only moves messages, as CDR bytes
+(hdd_common.wire) over raw DDS or, in composed mode, the intra-process bus (hdd_common.loop_transport).
 """
 from __future__ import annotations
 
@@ -10,9 +11,10 @@ import math
 import sys
 import time
 
-from hdd_common import ros_params, topics
+from hdd_common import ros_params, topics, wire
+from hdd_common.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription
 from hdd_common.ros_runtime import run_node
-from hdd_common.sim_time import stamp_at
+from hdd_common.sim_time import stamp_at, stamper
 from hdd_interfaces.msg import FaultEvent, Measurement, PlantState, VcmCommand
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -30,7 +32,7 @@ EXIT_FAULT_STOP = 4  # the run was stopped by a fault (safe action stop, or no c
 EXIT_FAULT_COMPLETE = 5  # every sample was run, but faults happened (safe commands applied on some samples)
 
 class PlantNode(Node):
-    def __init__(self, **node_kwargs) -> None:
+    def __init__(self, bus: IntraProcessBus | None = None, **node_kwargs) -> None:
         super().__init__("hdd_plant", **node_kwargs)
         self.done = Future()
         physics, plumbing = ros_params.declare_checked(self, parameters.PARAMETERS, parameters.NODE_PARAMETERS,
@@ -45,18 +47,21 @@ class PlantNode(Node):
         self.recovery_timeout = float(plumbing["fault.recovery_timeout"])
         self.command_limit = float(plumbing["fault.command_limit"])
         self.plant = make_plant(physics)
+        warm = make_plant(physics)  # a throwaway plant: load the compiled kernels now, not in sample 0 (~0.3 s)
+        warm.measure(0)
+        warm.advance(0.0)
         self.sample_time = float(physics["sample_time"])
         self.num_samples = int(physics["num_samples"])
 
         qos = QoSProfile(depth=topics.LOCKSTEP_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
-        self.pub_clock = self.create_publisher(Clock, topics.CLOCK, qos)
-        self.pub_state = self.create_publisher(PlantState, topics.PLANT_STATE, qos)
-        self.pub_meas = self.create_publisher(Measurement, topics.MEASUREMENT, qos)
-        self.sub_cmd = self.create_subscription(VcmCommand, topics.COMMAND, self._on_command, qos)
+        self.pub_clock = LoopPublisher(self, Clock, topics.CLOCK, qos, bus)
+        self.pub_state = LoopPublisher(self, PlantState, topics.PLANT_STATE, qos, bus)
+        self.pub_meas = LoopPublisher(self, Measurement, topics.MEASUREMENT, qos, bus)
+        self.sub_cmd = create_loop_subscription(self, VcmCommand, topics.COMMAND, self._on_command, qos, bus)
         self.pub_fault = self.create_publisher(FaultEvent, FAULT_TOPIC, FAULT_QOS)
-        # Messages are reused every sample: no per-sample allocation beyond what rclpy does.
-        self.msg_clock, self.msg_state, self.msg_meas = Clock(), PlantState(), Measurement()
-        self.msg_meas.sample_time = self.sample_time
+        if bus is not None:
+            bus.attach(self)
+        self._stamp = stamper(self.sample_time)
 
         self.k = 0  # sample whose command we wait for
         self.ignored = 0  # stale, duplicated or out-of-order commands
@@ -161,32 +166,34 @@ class PlantNode(Node):
         self.fault_since = None
 
     def _publish(self, s: PlantSample) -> None:
-        sec, nanosec = stamp_at(s.sample, self.sample_time)
-        for msg in (self.msg_clock.clock, self.msg_state.stamp, self.msg_meas.stamp):
-            msg.sec, msg.nanosec = sec, nanosec
-        self.pub_clock.publish(self.msg_clock)  # first: the recorder's sim-time log stamps follow /clock
-        self.msg_meas.sample, self.msg_meas.y = s.sample, s.y
-        self.pub_meas.publish(self.msg_meas)  # then y, so the controller starts one publish earlier (+6 %)
-        st = self.msg_state  # the true state is only recorded: off the critical path
-        st.sample, st.q, st.q_dot, st.z, st.friction = s.sample, s.q, s.q_dot, s.z, s.friction
-        st.w_in, st.w_out, st.noise, st.u_applied = s.w_in, s.w_out, s.noise, s.u_applied
-        self.pub_state.publish(st)
+        k = s.sample
+        sec, nanosec = self._stamp(k)
+        self.pub_clock.publish(wire.encode_clock(sec, nanosec))  # first: the recorder's sim-time log stamps
+        self.pub_meas.publish(wire.encode_measurement(sec, nanosec, k, self.sample_time, s.y))  # then y (+6 %)
+        self.pub_state.publish(wire.encode_plant_state(  # the true state is only recorded: off the critical path
+            sec, nanosec, k, s.q, s.q_dot, s.z, s.friction, s.w_in, s.w_out, s.noise, s.u_applied))
 
-    def _on_command(self, msg: VcmCommand) -> None:
-        if not self.started or msg.sample != self.k or self.done.done():
+    def _on_command(self, data: bytes) -> None:
+        try:
+            _sec, _nanosec, sample, sample_time, u = wire.decode_or_fallback(data, wire.decode_vcm_command,
+                                                                             VcmCommand)
+        except ValueError as exc:
+            self.ignored += 1
+            self.get_logger().warning(f"unreadable command ignored: {exc}", throttle_duration_sec=1.0)
+            return
+        if not self.started or sample != self.k or self.done.done():
             self.ignored += 1  # never applied twice, never applied early
-            if self.fault_since is not None and msg.sample < self.k:
+            if self.fault_since is not None and sample < self.k:
                 # A (restarted) controller is working through measurements already run with the safe command:
                 # stop advancing so that it catches up with the sample we wait on.
                 self.fault_paused_until = time.monotonic() + self.command_timeout
             return
-        if msg.sample_time != self.sample_time:
-            self._finish(2, f"sample_time mismatch: plant {self.sample_time:g} s, controller {msg.sample_time:g} s;"
+        if sample_time != self.sample_time:
+            self._finish(2, f"sample_time mismatch: plant {self.sample_time:g} s, controller {sample_time:g} s;"
                          " give both nodes the same sample_time")
             return
         if self.fault_since is not None:
             self._leave_fault()
-        u = msg.u
         if not (math.isfinite(u) and abs(u) <= self.command_limit * float(self.values["u_max"])):
             self.refused += 1
             self._fault("bad_command", self.safe_action,

@@ -2,8 +2,11 @@
 
 The same node classes as the multi-process graph, each with its own parameters (``parameter_overrides`` built from
 the RunConfig, ``use_global_arguments=False`` so no node sees another's command line), on a private rclpy context.
-Messages still go through the middleware (rclpy has no intra-process path), but no process boundary and no
-second executor: the bare one-process EventsExecutor ping-pong is ~5x the two-process one on this machine.
+By default the loop topics travel intra-process (hdd_common.loop_transport.IntraProcessBus, rclpy's counterpart of
+rclcpp's use_intra_process_comms): the bytes go from publisher to in-process subscribers without the middleware,
+and on DDS too whenever something outside the process subscribes. Parameters, services, /parameter_events,
+/rosout and /hdd/fault stay on DDS. ``intra_process=False`` sends the loop topics through the middleware as well
+(the bare one-process ping-pong limit applies then).
 
 Start-up order matters with one executor: the controller blocks in its first callback until the recorder has
 subscribed to its topics, so the recorder is created first and the plant only once the recorder holds the
@@ -34,12 +37,13 @@ def _recorder_args(bag: Path, info: Path, samples: int) -> list[str]:
 
 
 def run_composed(cfg: RunConfig, run_dir: Path, record: bool = True, timeout: float = 300.0,
-                 executor_kind: str = "events") -> RunResult:
+                 executor_kind: str = "events", intra_process: bool = True) -> RunResult:
     """Run one config with all nodes in this process; the bag (when recording) is ``run_dir/bag``.
 
     Raises RunFailed (like run_graph) when a node fails to start, the plant stops with a non-zero code, the
     run times out, or the bag does not hold one message per sample on every loop topic."""
     import rclpy
+    from hdd_common.loop_transport import IntraProcessBus
     from hdd_common.ros_runtime import StartupError
     from hdd_controller_pkg.controller_node import ControllerNode
     from hdd_plant_pkg.plant_node import PlantNode
@@ -60,6 +64,7 @@ def run_composed(cfg: RunConfig, run_dir: Path, record: bool = True, timeout: fl
     context = rclpy.Context()
     rclpy.init(args=[], context=context)
     common = {"context": context, "use_global_arguments": False}
+    bus = IntraProcessBus() if intra_process else None
     nodes: list = []
     recorder = controller = plant = None
     executor = None
@@ -76,10 +81,10 @@ def run_composed(cfg: RunConfig, run_dir: Path, record: bool = True, timeout: fl
             executor = SingleThreadedExecutor(context=context)
         try:
             if record:
-                recorder = RecorderNode(parse_args(_recorder_args(bag, info, cfg.num_samples)), **common)  # type: ignore[arg-type]
+                recorder = RecorderNode(parse_args(_recorder_args(bag, info, cfg.num_samples)), bus=bus, **common)  # type: ignore[arg-type]
                 nodes.append(recorder)
                 executor.add_node(recorder)
-            controller = ControllerNode(None, parameter_overrides=_overrides(ctrl_values), **common)
+            controller = ControllerNode(None, bus=bus, parameter_overrides=_overrides(ctrl_values), **common)
             nodes.append(controller)
             executor.add_node(controller)
             if recorder is not None:
@@ -88,7 +93,7 @@ def run_composed(cfg: RunConfig, run_dir: Path, record: bool = True, timeout: fl
                     if time.monotonic() > deadline:
                         raise RunFailed("composed: the recorder never subscribed to the controller's topics")
                     executor.spin_once(timeout_sec=0.02)
-            plant = PlantNode(parameter_overrides=_overrides(plant_values), **common)
+            plant = PlantNode(bus=bus, parameter_overrides=_overrides(plant_values), **common)
             nodes.append(plant)
             executor.add_node(plant)
         except StartupError as exc:

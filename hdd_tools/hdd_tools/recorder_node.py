@@ -21,6 +21,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
+from hdd_common.loop_transport import IntraProcessBus
 from hdd_common import topics
 from hdd_common.ros_runtime import StartupError, run_node
 from hdd_tools.bag import BagError, BagWriter
@@ -67,8 +68,10 @@ def _qos_dict(qos: QoSProfile) -> dict:
 
 
 class RecorderNode(Node):
-    def __init__(self, args: argparse.Namespace, **node_kwargs) -> None:
+    def __init__(self, args: argparse.Namespace, bus: IntraProcessBus | None = None, **node_kwargs) -> None:
+        """``bus``: composed mode — topics with an in-process publisher on the bus are taken from it, not DDS."""
         super().__init__("rosbag2_recorder", **node_kwargs)
+        self.bus = bus
         self.done = Future()  # records until SIGINT/SIGTERM
         self.executor_kind = args.executor
         self.args = args
@@ -125,6 +128,10 @@ class RecorderNode(Node):
                           else DurabilityPolicy.VOLATILE)
             qos = QoSProfile(depth=topics.RECORDER_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                              durability=durability)
+            if self.bus is not None and self.bus.serves(name):
+                self.subscriptions_by_topic[name] = self.bus.subscribe(name, self._writer_for(name))
+                self.get_logger().info(f"Subscribed to topic '{name}' (intra-process)")
+                continue
             self.subscriptions_by_topic[name] = self.create_subscription(
                 msg_type, name, self._writer_for(name), qos, raw=True)
             self.get_logger().info(f"Subscribed to topic '{name}'")

@@ -1,0 +1,157 @@
+"""How the loop nodes move their per-sample messages: serialized CDR bytes (hdd_common.wire), over DDS or in-process.
+
+Multi-process graph: a LoopPublisher publishes the bytes raw on DDS and loop subscriptions are raw DDS
+subscriptions (no rclpy message objects on the hot path).
+
+Composed mode (all nodes in one process): rclpy has no intra-process transport, so the nodes share an
+IntraProcessBus, rclpy's counterpart of rclcpp's ``use_intra_process_comms``: a message published on a loop topic
+is handed to the in-process subscribers of that topic without the middleware, and goes on DDS too only while a
+subscriber outside the process is matched (checked every EXTERNAL_CHECK_PERIOD publishes, so an outside subscriber
+sees the topic from within ~1000 samples of matching). The DDS publishers exist either way, so the graph (topic
+names, types, QoS) looks the same from outside.
+
+Delivery is queued, never nested, so every subscriber sees each topic's messages in publish order and a callback
+finishes all its publishes before the next delivery: a publish only appends to the queue. The pump runs in a timer
+callback of the executor (re-armed by a publish made outside the pump), hands out queued messages in order (what
+the callbacks publish joins the queue) until it is empty, and every PUMP_SLICE_S gives the executor its turn
+(parameter services, timers) by re-arming the timer.
+"""
+from __future__ import annotations
+
+import time
+from collections import deque
+from collections.abc import Callable
+from typing import Any
+
+EXTERNAL_CHECK_PERIOD = 1024  # publishes between two get_subscription_count() calls (~2 us each)
+PUMP_SLICE_S = 0.01  # longest run of deliveries before the executor gets its turn
+
+Callback = Callable[[bytes], None]
+
+
+class IntraProcessBus:
+    """In-process delivery of serialized loop messages between the nodes of one process (one executor)."""
+
+    def __init__(self) -> None:
+        self._subscribers: dict[str, list[Callback]] = {}
+        self._publishers: dict[str, int] = {}
+        self._queue: deque[tuple[list[Callback], bytes]] = deque()
+        self._pumping = False
+        self._resume_timer: Any = None
+        self.delivered = 0
+
+    def attach(self, node: Any) -> None:
+        """Give the bus the node whose timer runs the pump (call once, any node on the executor; until then
+        publishes are delivered at once, nested)."""
+        if self._resume_timer is None:
+            self._resume_timer = node.create_timer(1e-5, self._resume)
+            self._resume_timer.cancel()
+
+    def serves(self, topic: str) -> bool:
+        """True when an in-process publisher of ``topic`` is on the bus."""
+        return self._publishers.get(topic, 0) > 0
+
+    def subscribers(self, topic: str) -> list[Callback]:
+        """The live list of in-process callbacks of ``topic`` (shared, so later subscribers are seen)."""
+        return self._subscribers.setdefault(topic, [])
+
+    def add_publisher(self, topic: str) -> None:
+        self._publishers[topic] = self._publishers.get(topic, 0) + 1
+
+    def remove_publisher(self, topic: str) -> None:
+        self._publishers[topic] = max(self._publishers.get(topic, 0) - 1, 0)
+
+    def subscribe(self, topic: str, callback: Callback) -> BusSubscription:
+        self.subscribers(topic).append(callback)
+        return BusSubscription(self, topic, callback)
+
+    def publish(self, subscribers: list[Callback], data: bytes) -> None:
+        """Queue ``data`` for ``subscribers`` (a list from :meth:`subscribers`); outside the pump, wake it."""
+        if subscribers:
+            self._queue.append((subscribers, data))
+            if not self._pumping:
+                if self._resume_timer is None:
+                    self._pump()
+                elif self._resume_timer.is_canceled():
+                    self._resume_timer.reset()
+
+    def _resume(self) -> None:
+        self._resume_timer.cancel()
+        if not self._pumping:
+            self._pump()
+
+    def _pump(self) -> None:
+        self._pumping = True
+        queue = self._queue
+        deadline = time.monotonic() + PUMP_SLICE_S
+        n = 0
+        try:
+            while queue:
+                subscribers, data = queue.popleft()
+                for callback in subscribers:
+                    callback(data)
+                n += 1
+                if not n & 63 and time.monotonic() > deadline:
+                    break
+        finally:
+            self.delivered += n
+            self._pumping = False
+        if queue and self._resume_timer is not None:
+            self._resume_timer.reset()
+
+
+class BusSubscription:
+    """What a loop node keeps of an in-process subscription (the parts of rclpy's Subscription it uses)."""
+
+    def __init__(self, bus: IntraProcessBus, topic: str, callback: Callback) -> None:
+        self.bus, self.topic, self.callback = bus, topic, callback
+
+    def get_publisher_count(self) -> int:
+        return self.bus._publishers.get(self.topic, 0)  # noqa: SLF001 - the bus's own bookkeeping
+
+    def destroy(self) -> None:
+        subs = self.bus.subscribers(self.topic)
+        if self.callback in subs:
+            subs.remove(self.callback)
+
+
+class LoopPublisher:
+    """Publishes the serialized messages of one loop topic: raw on DDS, and to the bus in composed mode."""
+
+    def __init__(self, node: Any, msg_type: type, topic: str, qos: Any, bus: IntraProcessBus | None = None) -> None:
+        self.topic = topic
+        self.publisher = node.create_publisher(msg_type, topic, qos)
+        self._bus = bus
+        self._local: list[Callback] = bus.subscribers(topic) if bus is not None else []
+        self._external = True
+        self._countdown = 0
+        if bus is not None:
+            bus.add_publisher(topic)
+
+    def publish(self, data: bytes) -> None:
+        bus = self._bus
+        if bus is None:
+            self.publisher.publish(data)  # bytes: rclpy publishes them raw
+            return
+        self._countdown -= 1
+        if self._countdown <= 0:
+            self._external = self.publisher.get_subscription_count() > 0
+            self._countdown = EXTERNAL_CHECK_PERIOD
+        if self._external:
+            self.publisher.publish(data)
+        bus.publish(self._local, data)
+
+    def get_subscription_count(self) -> int:
+        """Matched subscribers: on DDS plus in-process."""
+        return self.publisher.get_subscription_count() + len(self._local)
+
+    def wait_for_all_acked(self, timeout: Any) -> bool:
+        return self.publisher.wait_for_all_acked(timeout)
+
+
+def create_loop_subscription(node: Any, msg_type: type, topic: str, callback: Callback, qos: Any,
+                             bus: IntraProcessBus | None = None) -> Any:
+    """A raw DDS subscription delivering ``bytes``, or an in-process one on ``bus`` (composed mode)."""
+    if bus is not None:
+        return bus.subscribe(topic, callback)
+    return node.create_subscription(msg_type, topic, callback, qos, raw=True)
