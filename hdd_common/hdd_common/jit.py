@@ -14,11 +14,22 @@ from typing import TypeVar
 F = TypeVar("F", bound=Callable)
 
 try:
+    from numba import config as _numba_config
     from numba import njit as _njit
 except ImportError:  # a plain Jazzy install without python3-numba: same code, interpreted
     _njit = None
 
-ENABLED = _njit is not None
+ENABLED = _njit is not None and not _numba_config.DISABLE_JIT
+"""True when the kernels run compiled."""
+
+
+def numba_version() -> str:
+    """The installed numba's version ("" without numba)."""
+    if _njit is None:
+        return ""
+    import numba
+
+    return str(numba.__version__)
 
 
 def jit(fn: F) -> F:

@@ -197,6 +197,10 @@ def run_info(cfg: RunConfig, mode: str) -> dict[str, str]:
         info["rclpy_version"] = version("ros-jazzy-rclpy")
     except Exception:  # noqa: BLE001 - a normal Jazzy install has no such distribution name
         info["rclpy_version"] = "system"
+    from hdd_common import jit
+
+    # The kernels give bit-identical results either way; recorded so a speed figure can be traced.
+    info["numba_version"] = jit.numba_version() if jit.ENABLED else "none (kernels interpreted)"
     # repr() of a float round-trips exactly; strings are stored as they are.
     info.update({f"plant.{k}": v if isinstance(v, str) else repr(v) for k, v in cfg.plant.items()})
     info.update({f"controller.{k}": v if isinstance(v, str) else repr(v) for k, v in cfg.controller.items()})

@@ -1,0 +1,124 @@
+"""IntraProcessBus / LoopPublisher (composed mode's in-process delivery) with stand-ins for rclpy's objects."""
+from __future__ import annotations
+
+from hdd_common import loop_transport
+from hdd_common.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription
+
+
+class FakeTimer:
+    def __init__(self, callback) -> None:  # noqa: ANN001
+        self.callback, self.canceled, self.resets = callback, False, 0
+
+    def cancel(self) -> None:
+        self.canceled = True
+
+    def is_canceled(self) -> bool:
+        return self.canceled
+
+    def reset(self) -> None:
+        self.canceled, self.resets = False, self.resets + 1
+
+    def fire(self) -> None:  # what the executor does when the armed timer is due
+        assert not self.canceled
+        self.callback()
+
+
+class FakeDdsPublisher:
+    def __init__(self, topic: str) -> None:
+        self.topic, self.sent, self.external = topic, [], 0
+
+    def publish(self, data: bytes) -> None:
+        self.sent.append(data)
+
+    def get_subscription_count(self) -> int:
+        return self.external
+
+
+class FakeNode:
+    def __init__(self) -> None:
+        self.timers: list[FakeTimer] = []
+        self.publishers: dict[str, FakeDdsPublisher] = {}
+
+    def create_timer(self, period: float, callback) -> FakeTimer:  # noqa: ANN001
+        self.timers.append(FakeTimer(callback))
+        return self.timers[-1]
+
+    def create_publisher(self, msg_type, topic: str, qos) -> FakeDdsPublisher:  # noqa: ANN001
+        self.publishers[topic] = FakeDdsPublisher(topic)
+        return self.publishers[topic]
+
+
+def _ping_pong(n: int):  # noqa: ANN202
+    """A two-topic lock-step on the bus: 'plant' answers each command with the next measurement and a state."""
+    bus, node = IntraProcessBus(), FakeNode()
+    bus.attach(node)
+    meas, state = LoopPublisher(node, object, "/m", None, bus), LoopPublisher(node, object, "/s", None, bus)
+    cmd = LoopPublisher(node, object, "/c", None, bus)
+    log: list[tuple[str, bytes]] = []
+
+    def plant_publish(k: int) -> None:
+        meas.publish(b"m%d" % k)
+        state.publish(b"s%d" % k)  # published after y, inside the same callback
+
+    def on_cmd(data: bytes) -> None:
+        k = int(data[1:]) + 1
+        if k < n:
+            plant_publish(k)
+
+    create_loop_subscription(node, object, "/m", lambda d: cmd.publish(b"c" + d[1:]), None, bus)
+    create_loop_subscription(node, object, "/c", on_cmd, None, bus)
+    for topic in ("/m", "/s", "/c"):
+        create_loop_subscription(node, object, topic, lambda d, t=topic: log.append((t, d)), None, bus)
+    return bus, node, plant_publish, log
+
+
+def test_bus_delivers_in_publish_order_without_nesting() -> None:
+    bus, node, plant_publish, log = _ping_pong(5)
+    timer = node.timers[0]
+    plant_publish(0)  # outside the pump: only queued, the timer is armed
+    assert log == [] and not timer.canceled
+    timer.fire()
+    # A callback's publishes all come before what its subscribers publish in answer: s0 before c0.
+    expected = []
+    for k in range(5):
+        expected += [("/m", b"m%d" % k), ("/s", b"s%d" % k), ("/c", b"c%d" % k)]
+    assert log == expected
+    assert timer.canceled  # queue empty: the pump sleeps until the next outside publish
+
+
+def test_pump_gives_the_executor_its_turn(monkeypatch) -> None:  # noqa: ANN001
+    monkeypatch.setattr(loop_transport, "PUMP_SLICE_S", 0.0)  # every check of the clock ends the slice
+    bus, node, plant_publish, log = _ping_pong(1000)
+    timer = node.timers[0]
+    plant_publish(0)
+    timer.fire()
+    assert 0 < len(log) < 3000 and not timer.canceled  # stopped early and re-armed itself
+    slices = 1
+    while not timer.canceled:
+        timer.fire()
+        slices += 1
+    assert len(log) == 3000 and slices > 10
+    assert [d for t, d in log if t == "/c"] == [b"c%d" % k for k in range(1000)]  # none lost, none doubled
+
+
+def test_loop_publisher_goes_on_dds_only_for_outside_subscribers() -> None:
+    bus, node = IntraProcessBus(), FakeNode()
+    pub = LoopPublisher(node, object, "/m", None, bus)
+    dds = node.publishers["/m"]
+    got: list[bytes] = []
+    create_loop_subscription(node, object, "/m", got.append, None, bus)  # no timer: delivered at once
+    pub.publish(b"a")
+    assert got == [b"a"] and dds.sent == []
+    dds.external = 1  # an outside subscriber matches: seen at the next check
+    for i in range(loop_transport.EXTERNAL_CHECK_PERIOD):
+        pub.publish(b"%d" % i)
+    assert dds.sent and dds.sent[-1] == b"%d" % (loop_transport.EXTERNAL_CHECK_PERIOD - 1)
+    assert len(got) == 1 + loop_transport.EXTERNAL_CHECK_PERIOD
+    assert pub.get_subscription_count() == 2  # one outside + one in-process
+
+
+def test_without_bus_it_is_plain_raw_dds() -> None:
+    node = FakeNode()
+    pub = LoopPublisher(node, object, "/m", None, None)
+    pub.publish(b"x")
+    assert node.publishers["/m"].sent == [b"x"]
