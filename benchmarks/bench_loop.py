@@ -5,10 +5,11 @@
 
 Measures (each once, one after the other, never two at once):
   * bare rclpy ping-pong (std_msgs/Float64 each way, wait for each reply): two processes and one process,
-    EventsExecutor, reliable and best effort: round trips/s, latency p50/p99, CPU;
+    EventsExecutor, reliable and best effort, message objects; and reliable with serialized bytes (raw=True
+    subscriptions, bytes published), which is how our loop nodes move messages: round trips/s, latency p50/p99, CPU;
   * our plant-controller lock-step: two processes (no recorder), three processes (recording), composed in one
-    process with and without the recorder (hdd_tools.composed): samples/s, sample period p50/p99 from the bag's
-    receive times (recording runs), CPU;
+    process with and without the recorder, loop topics intra-process (the default) and through DDS
+    (hdd_tools.composed): samples/s, sample period p50/p99 from the bag's receive times (recording runs), CPU;
   * the in-process simulator for one run and the batch simulator for 1000 runs;
   * hdd_tools.bag.read_series on the largest bag of the run vs rosbags' AnyReader deserialising the same bag.
 Prints a table (our figure, the limit it is compared with, the ratio) and writes JSON (benchmarks/results.json).
@@ -41,7 +42,7 @@ def _qos(reliability: str):  # noqa: ANN202
     return QoSProfile(depth=10, reliability=rel)
 
 
-def _ponger_node(context, reliability: str):  # noqa: ANN001, ANN202
+def _ponger_node(context, reliability: str, raw: bool = False):  # noqa: ANN001, ANN202
     from rclpy.node import Node
     from std_msgs.msg import Float64
 
@@ -50,32 +51,35 @@ def _ponger_node(context, reliability: str):  # noqa: ANN001, ANN202
     node.pings = 0
     node.cpu = [None, None]
 
-    def on_ping(msg: Float64) -> None:
+    def on_ping(msg: Float64 | bytes) -> None:  # bytes with raw=True: published back raw
         if node.pings == 0:
             node.cpu[0] = time.process_time()
         node.pings += 1
         node.cpu[1] = time.process_time()
         pub.publish(msg)
 
-    node.sub = node.create_subscription(Float64, PING, on_ping, _qos(reliability))
+    node.sub = node.create_subscription(Float64, PING, on_ping, _qos(reliability), raw=raw)
     node.pub = pub
     return node
 
 
-def ponger_main(reliability: str, count: int) -> int:
+def ponger_main(reliability: str, count: int, raw: bool = False) -> int:
     """Child process of the two-process ping-pong: answer `count` pings (or until SIGTERM), print CPU JSON."""
     import rclpy
     from rclpy.experimental import EventsExecutor
 
     context = rclpy.Context()
     rclpy.init(args=[], context=context)
-    node = _ponger_node(context, reliability)
+    node = _ponger_node(context, reliability, raw)
     ex = EventsExecutor(context=context)
     ex.add_node(node)
     deadline = time.monotonic() + 120
     try:
         while context.ok() and node.pings < count and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.2)
+        linger = time.monotonic() + 0.5  # let the last reply reach the pinger before this node goes away
+        while context.ok() and time.monotonic() < linger:
+            ex.spin_once(timeout_sec=0.05)
     except KeyboardInterrupt:
         pass
     finally:
@@ -87,8 +91,8 @@ def ponger_main(reliability: str, count: int) -> int:
     return 0
 
 
-def ping_pong(layout: str, reliability: str, n: int, warmup: int = 300) -> dict:
-    """Round trips/s, latency p50/p99 [us] and CPU [% of one core] of the bare ping-pong."""
+def ping_pong(layout: str, reliability: str, n: int, warmup: int = 300, raw: bool = False) -> dict:
+    """Round trips/s, latency p50/p99 [us] and CPU [% of one core] of the bare ping-pong (``raw``: bytes)."""
     import rclpy
     from rclpy.experimental import EventsExecutor
     from rclpy.node import Node
@@ -99,7 +103,7 @@ def ping_pong(layout: str, reliability: str, n: int, warmup: int = 300) -> dict:
     if layout == "two_process":
         env = dict(os.environ)
         child = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--_ponger", reliability,
-                                  str(n + warmup)], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env,
+                                  str(n + warmup), "raw" if raw else "typed"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env,
                                  text=True, start_new_session=True)
     context = rclpy.Context()
     rclpy.init(args=[], context=context)
@@ -107,7 +111,7 @@ def ping_pong(layout: str, reliability: str, n: int, warmup: int = 300) -> dict:
     ex = EventsExecutor(context=context)
     ponger = None
     if layout == "one_process":
-        ponger = _ponger_node(context, reliability)
+        ponger = _ponger_node(context, reliability, raw)
         ex.add_node(ponger)
     pub = node.create_publisher(Float64, PING, _qos(reliability))
     lat = np.zeros(n)
@@ -115,11 +119,15 @@ def ping_pong(layout: str, reliability: str, n: int, warmup: int = 300) -> dict:
              "last": time.monotonic()}
     done = Future()
     msg = Float64()
+    if raw:
+        from rclpy.serialization import serialize_message
+
+        payload = serialize_message(msg)
 
     def send() -> None:
         state["t_send"] = time.perf_counter_ns()
         state["last"] = time.monotonic()
-        pub.publish(msg)
+        pub.publish(payload if raw else msg)
 
     def on_pong(_m: Float64) -> None:
         now = time.perf_counter_ns()
@@ -133,7 +141,8 @@ def ping_pong(layout: str, reliability: str, n: int, warmup: int = 300) -> dict:
             state["t1"], state["cpu1"] = time.perf_counter(), time.process_time()
             done.set_result(True)
             return
-        msg.data = float(i)
+        if not raw:
+            msg.data = float(i)
         send()
 
     def watchdog() -> None:  # a best-effort message may be lost: send again
@@ -141,7 +150,7 @@ def ping_pong(layout: str, reliability: str, n: int, warmup: int = 300) -> dict:
             state["resent"] += 1
             send()
 
-    node.create_subscription(Float64, PONG, on_pong, _qos(reliability))
+    node.create_subscription(Float64, PONG, on_pong, _qos(reliability), raw=raw)
     node.create_timer(0.1, watchdog)
     ex.add_node(node)
     try:
@@ -200,8 +209,8 @@ def lock_step(layout: str, controller: str, samples: int, record: bool, tmp: Pat
     cfg = build_run_config("step", controller, overrides=[f"num_samples:={samples}"])
     run_dir = tmp / f"{layout}_{controller}_{'rec' if record else 'norec'}"
     c0, t0 = os.times(), time.perf_counter()
-    if layout == "composed":
-        result = run_composed(cfg, run_dir, record=record, timeout=600)
+    if layout.startswith("composed"):
+        result = run_composed(cfg, run_dir, record=record, timeout=600, intra_process=layout == "composed")
     else:
         result = run_graph(cfg, run_dir, record=record, timeout=600)
     wall = time.perf_counter() - t0
@@ -272,24 +281,29 @@ def table(res: dict) -> list[tuple[str, str, str, str]]:
         rows.append((f"bare ping-pong {key}", f"{_fmt(v['round_trips_per_s'])} rt/s, p50 {_fmt(v['p50_us'])} us, "
                      f"p99 {_fmt(v['p99_us'])} us, CPU {_fmt(v['cpu_pct'])}%"
                      + (f"+{_fmt(v['peer_cpu_pct'])}%" if v.get("peer_cpu_pct") is not None else ""), "-", "-"))
-    limits = {"two_process": pp["two_process_reliable"]["round_trips_per_s"],
-              "three_process": pp["two_process_reliable"]["round_trips_per_s"],
-              "composed": pp["one_process_reliable"]["round_trips_per_s"]}
+    two, one = pp["two_process_reliable"]["round_trips_per_s"], pp["one_process_reliable"]["round_trips_per_s"]
+    two_raw = pp.get("two_process_reliable_raw", {}).get("round_trips_per_s")
+    one_raw = pp.get("one_process_reliable_raw", {}).get("round_trips_per_s")
+    # layout -> (limit, its name, the raw-bytes ping-pong of the same layout)
+    limits = {"two": (two, "2-proc reliable ping-pong", two_raw), "three": (two, "2-proc reliable ping-pong", two_raw),
+              "composed": (one, "1-proc reliable ping-pong", one_raw),
+              "composed-dds": (one, "1-proc reliable ping-pong", one_raw)}
     for key, v in res["lock_step"].items():
         if "error" in v:
             rows.append((f"lock-step {key}", "FAILED: " + v["error"][:80], "-", "-"))
             continue
-        layout = key.split("_")[0] if not key.startswith("three") else "three_process"
-        layout = "two_process" if key.startswith("two") else layout
-        limit = limits[layout]
+        limit, limit_name, raw_limit = limits[key.split("_")[0]]
         extra = (f", period p50 {_fmt(v['period_p50_us'])} us p99 {_fmt(v['period_p99_us'])} us"
                  if "period_p50_us" in v else "")
+        raw_ratio = f" ({v['samples_per_s'] / raw_limit:.2f} of raw-bytes ping-pong)" if raw_limit else ""
         rows.append((f"lock-step {key}", f"{_fmt(v['samples_per_s'])} samples/s{extra}, "
                      f"CPU {_fmt(v['cpu_pct_of_one_core_incl_startup'])}%",
-                     f"{_fmt(limit)} rt/s ({'1-proc' if layout == 'composed' else '2-proc'} reliable ping-pong)",
-                     f"{v['samples_per_s'] / limit:.3f}"))
+                     f"{_fmt(limit)} rt/s ({limit_name})", f"{v['samples_per_s'] / limit:.3f}{raw_ratio}"))
     for key, v in res["lock_step"].items():
-        if key.startswith("composed") and key.endswith("_rec") and "error" not in v:
+        if key.startswith("two_process") and "error" not in v:
+            rows.append((f"target: {key} >= 0.90 x 2-proc ping-pong", _fmt(v["samples_per_s"]),
+                         f"{_fmt(0.9 * two)} (0.90 x {_fmt(two)})", f"{v['samples_per_s'] / two:.3f}"))
+        if key.startswith("composed_") and key.endswith("_rec") and "error" not in v:
             rows.append((f"target: {key} >= 20,000 samples/s", _fmt(v["samples_per_s"]), "20,000",
                          f"{v['samples_per_s'] / 20000:.3f}"))
     sims = res["simulators"]
@@ -310,9 +324,9 @@ def table(res: dict) -> list[tuple[str, str, str, str]]:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] == "--_ponger":
-        return ponger_main(argv[1], int(argv[2]))
+        return ponger_main(argv[1], int(argv[2]), argv[3] == "raw")
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--samples", type=int, default=8000, help="lock-step samples per run (%(default)s)")
+    parser.add_argument("--samples", type=int, default=20000, help="lock-step samples per run (%(default)s)")
     parser.add_argument("--round-trips", type=int, default=8000, help="ping-pong round trips (%(default)s)")
     parser.add_argument("--runs", type=int, default=1000, help="batch-simulator runs (%(default)s)")
     parser.add_argument("--quick", action="store_true", help="short runs (a smoke test of the suite)")
@@ -329,15 +343,16 @@ def main(argv: list[str] | None = None) -> int:
                              "time": time.strftime("%Y-%m-%d %H:%M:%S")},
                  "args": vars(args), "ping_pong": {}, "lock_step": {}}
     for layout in ("two_process", "one_process"):
-        for rel in ("reliable", "best_effort"):
-            key = f"{layout}_{rel}"
+        for rel, raw in (("reliable", False), ("best_effort", False), ("reliable", True)):
+            key = f"{layout}_{rel}" + ("_raw" if raw else "")
             print(f"ping-pong {key} ...", file=sys.stderr, flush=True)
-            res["ping_pong"][key] = ping_pong(layout, rel, args.round_trips)
+            res["ping_pong"][key] = ping_pong(layout, rel, args.round_trips, raw=raw)
     with tempfile.TemporaryDirectory(prefix="bench_loop_") as tmp_name:
         tmp = Path(tmp_name)
         for controller in ("pd", "rise_nn"):
             for key, layout, record in (("two_process", "graph", False), ("three_process", "graph", True),
-                                        ("composed", "composed", False), ("composed", "composed", True)):
+                                        ("composed", "composed", False), ("composed", "composed", True),
+                                        ("composed-dds", "composed-dds", False), ("composed-dds", "composed-dds", True)):
                 name = f"{key}_{controller}_{'rec' if record else 'norec'}"
                 print(f"lock-step {name} ...", file=sys.stderr, flush=True)
                 try:
