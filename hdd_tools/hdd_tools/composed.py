@@ -111,7 +111,9 @@ def run_composed(cfg: RunConfig, run_dir: Path, record: bool = True, timeout: fl
         if code != 0:
             raise RunFailed(f"composed: plant stopped with code {code} at sample {samples}")
         if recorder is not None:
-            # The recorder stops by itself once it holds every sample of every loop topic.
+            # The recorder stops by itself once it holds every sample of every loop topic (of the samples run:
+            # a run can be ended early by a num_samples change).
+            recorder.expect(samples)
             grace = time.monotonic() + max(deadline - time.monotonic(), 5.0)
             while not recorder.done.done() and time.monotonic() < grace:
                 executor.spin_until_future_complete(recorder.done, timeout_sec=0.5)

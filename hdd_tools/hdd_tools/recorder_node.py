@@ -96,6 +96,7 @@ class RecorderNode(Node):
         self.subscriptions_by_topic: dict[str, object] = {}
         self.sim_time_ns = 0
         self.count = 0
+        self.expect_samples = int(args.expect_samples)
         self.loop_counts = dict.fromkeys((*topics.LOOP_TOPICS, topics.CLOCK), 0)  # /clock too: the bag is checked for it
         self.get_logger().info(f"Recording to '{out}'")
         self._discover()
@@ -140,8 +141,7 @@ class RecorderNode(Node):
         write = self.writer.write
         use_sim = self.args.use_sim_time
         is_clock = topic == topics.CLOCK
-        expect = self.args.expect_samples
-        counts = self.loop_counts if expect > 0 and topic in self.loop_counts else None
+        counts = self.loop_counts if self.expect_samples > 0 and topic in self.loop_counts else None
 
         def on_message(data: bytes) -> None:
             # No MessageInfo: rclpy 7.1's EventsExecutor fails ("null argument to internal routine") on raw
@@ -155,10 +155,20 @@ class RecorderNode(Node):
             self.count += 1
             if counts is not None:
                 counts[topic] += 1
-                if counts[topic] >= expect and all(c >= expect for c in counts.values()) and not self.done.done():
-                    self.done.set_result(0)
+                if counts[topic] >= self.expect_samples:
+                    self._check_complete()
 
         return on_message
+
+    def expect(self, samples: int) -> None:
+        """Stop once every loop topic has ``samples`` messages (a run that ended early: fewer than planned)."""
+        self.expect_samples = samples
+        self._check_complete()
+
+    def _check_complete(self) -> None:
+        n = self.expect_samples
+        if n > 0 and not self.done.done() and all(c >= n for c in self.loop_counts.values()):
+            self.done.set_result(0)
 
     def close(self) -> None:
         self.writer.close()

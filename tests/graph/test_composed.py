@@ -33,3 +33,50 @@ def test_composed_without_recording_runs_every_sample(ros_domain, tmp_path):
     cfg = build_run_config("step", "pd", overrides=["num_samples:=200"])
     result = run_composed(cfg, tmp_path / "run", record=False, timeout=60)
     assert result.bag is None and result.samples_per_second > 0
+
+
+def test_composed_loop_takes_parameter_changes_while_running(ros_domain, tmp_path):
+    """The intra-process pump gives the executor its turn: `ros2 param` from another process reaches the nodes
+    of a running composed loop; the change acts once, from one sample on, and a refused value leaves it alone."""
+    import subprocess
+    import threading
+    import time
+
+    from hdd_tools.simulator import simulate
+
+    def ros2_param(*args: str) -> subprocess.CompletedProcess:
+        for _ in range(3):  # a service answer can time out while the 2 cores are busy: ask again (idempotent)
+            answer = subprocess.run(["ros2", "param", *args], capture_output=True, text=True, timeout=60)
+            if answer.returncode == 0 and (answer.stdout.strip() or "Setting parameter failed" in answer.stderr):
+                return answer
+        return answer
+
+    cfg = build_run_config("step", "pd", overrides=["num_samples:=2000000"])
+    result: dict = {}
+    thread = threading.Thread(target=lambda: result.update(run=run_composed(cfg, tmp_path / "run", timeout=120)))
+    thread.start()
+    try:
+        deadline = time.monotonic() + 60
+        while ros2_param("get", "/hdd_plant", "num_samples").returncode != 0:
+            assert time.monotonic() < deadline, "composed nodes never answered"
+        time.sleep(0.5)  # running by now (the plant starts as soon as the recorder is subscribed)
+        refused = ros2_param("set", "/hdd_controller", "pd.kp", "-1.0")
+        accepted = ros2_param("set", "/hdd_controller", "pd.kp", "1.0e+07")
+        ended = ros2_param("set", "/hdd_plant", "num_samples", "1")  # ends the run at the next sample
+    finally:
+        thread.join(120)
+    assert "run" in result, "the composed run did not finish"
+    assert "Setting parameter failed: Parameter pd.kp out of range" in refused.stderr, refused.stdout + refused.stderr
+    assert accepted.stdout.strip() == "Set parameter successful", accepted.stdout + accepted.stderr
+    assert ended.stdout.strip() == "Set parameter successful", ended.stdout + ended.stderr
+    s = read_series(result["run"].bag)
+    u = s["/hdd/command"]["u"]
+    n = len(u)
+    assert 1000 < n < 2000000  # ended early by the change, after running a while
+    assert np.array_equal(s["/hdd/command"]["sample"], np.arange(n))
+    plant, ctrl = cfg.physics()
+    before = simulate(plant, ctrl, n).u
+    k = int(np.argmax(u != before))
+    assert 0 < k and u[k] != before[k]  # the change acted from sample k (found from the commands)
+    after = simulate(plant, ctrl, n, changes={k: ({}, {"pd.kp": 1.0e7})}).u
+    assert np.allclose(u, after, rtol=1e-12, atol=0.0)  # ... exactly once; everything else as simulated
