@@ -12,14 +12,17 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Protocol
 
+import numpy as np
+
 from hdd_common.param_spec import merged_or_raise
-from hdd_common.saturation import sat
 from hdd_controller_pkg import parameters
 from hdd_controller_pkg.derivative import FilteredDifference
 from hdd_controller_pkg.nn import NnFeedforward, RbfNetwork, grid_centres
 from hdd_controller_pkg.pd import PdFeedback
 from hdd_controller_pkg.reference import Reference
 from hdd_controller_pkg.rise import RiseFeedback
+
+_isfinite = math.isfinite
 
 
 @dataclass(slots=True)
@@ -68,22 +71,12 @@ class _SampledBase:
         self._last: ControlOutput | None = None
         self.bumpless_target: float | None = None  # command the next update must reproduce (switch)
 
-    def _errors(self, k: int, y: float) -> tuple[float, float, float, float, float] | None:
-        if self._last_k is not None and k != self._last_k + 1:
-            if k == self._last_k:
-                return None
-            raise ValueError(f"update({k}) out of order: expected sample {self._last_k + 1}")
-        if not math.isfinite(y):
-            raise ValueError(f"update({k}): measurement must be finite, got {y!r}")
-        self._last_k = k
-        qd, qd_dot, qd_ddot = self.reference(k * self.sample_time)
-        e1 = qd - y
-        e1_dot = qd_dot - self.derivative.update(y)
-        return qd, qd_dot, qd_ddot, e1, e1_dot
-
-    def _finish(self, out: ControlOutput) -> ControlOutput:
-        self._last = out
-        return out
+    def _out_of_order(self, k: int) -> ControlOutput:
+        """The answer to a sample k that is not the next one: the last output again, or ValueError."""
+        if k == self._last_k:
+            assert self._last is not None
+            return self._last
+        raise ValueError(f"update({k}) out of order: expected sample {self._last_k + 1}")  # type: ignore[operator]
 
 
 class RiseNnController(_SampledBase):
@@ -99,30 +92,51 @@ class RiseNnController(_SampledBase):
         self.rise = rise
         self.nn = nn
         self.nn_enabled = nn_enabled
+        # NN off: W stays as it is, so its report (W, tuple(W), |W|) is made once
+        self._frozen_report: tuple[np.ndarray | None, tuple[float, ...], float] = (None, (), 0.0)
 
     def update(self, k: int, y: float) -> ControlOutput:
         """Command for measurement y_k."""
-        errors = self._errors(k, y)
-        if errors is None:
-            assert self._last is not None
-            return self._last
-        qd, qd_dot, qd_ddot, e1, e1_dot = errors
+        # The per-sample path with its small steps written out: each call saved is ~0.1 us of the 50 us sample.
+        last_k = self._last_k
+        if last_k is not None and k != last_k + 1:
+            return self._out_of_order(k)
+        if not _isfinite(y):
+            raise ValueError(f"update({k}): measurement must be finite, got {y!r}")
+        self._last_k = k
+        qd, qd_dot, qd_ddot = self.reference.at(k * self.sample_time)
+        e1 = qd - y
+        e1_dot = qd_dot - self.derivative.update(y)
         e2 = e1_dot + self.alpha1 * e1
+        nn = self.nn
         if self.bumpless_target is not None:
             # First sample after a switch: the RISE integral absorbs the difference, so u_k = u_(k-1).
-            self.rise.reseed(self.bumpless_target - (self.nn.output if self.nn_enabled else 0.0), e2)
+            self.rise.reseed(self.bumpless_target - (nn.output if self.nn_enabled else 0.0), e2)
             self.bumpless_target = None
         mu = self.rise.update(e2)
         if self.nn_enabled:
-            f_hat = self.nn.update(qd, qd_dot, qd_ddot, e2)
-            w = self.nn.last_weights
+            f_hat = nn.update(qd, qd_dot, qd_ddot, e2)
+            weights = tuple(nn.last_weights.tolist())
+            norm = nn.last_weight_norm
         else:
-            f_hat, w = 0.0, self.nn.weights
+            f_hat, w = 0.0, nn.weights
+            reported, weights, norm = self._frozen_report
+            if w is not reported:
+                weights, norm = tuple(w.tolist()), nn.weight_norm(w)
+                self._frozen_report = (w, weights, norm)
         u_raw = f_hat + mu
-        u = sat(u_raw, self.u_max)
-        return self._finish(ControlOutput(
-            self.controller_type, qd, qd_dot, qd_ddot, y, e1, e1_dot, e2, mu, f_hat,
-            math.sqrt(float(w @ w)), tuple(w.tolist()), u_raw, u, abs(u_raw) > self.u_max))
+        # hdd_common.saturation.sat written out, with its two comparisons telling abs(u_raw) > u_max too
+        u_max = self.u_max
+        if u_raw > u_max:
+            u, saturated = u_max, True
+        elif u_raw < -u_max:
+            u, saturated = -u_max, True
+        else:
+            u, saturated = u_raw, False
+        out = self._last = ControlOutput(
+            self.controller_type, qd, qd_dot, qd_ddot, y, e1, e1_dot, e2, mu, f_hat, norm, weights, u_raw, u,
+            saturated)
+        return out
 
 
 class PdController(_SampledBase):
@@ -139,22 +153,36 @@ class PdController(_SampledBase):
 
     def update(self, k: int, y: float) -> ControlOutput:
         """Command for measurement y_k."""
-        errors = self._errors(k, y)
-        if errors is None:
-            assert self._last is not None
-            return self._last
-        qd, qd_dot, qd_ddot, e1, e1_dot = errors
-        mu = self.pd.update(e1, e1_dot)
+        last_k = self._last_k
+        if last_k is not None and k != last_k + 1:
+            return self._out_of_order(k)
+        if not _isfinite(y):
+            raise ValueError(f"update({k}): measurement must be finite, got {y!r}")
+        self._last_k = k
+        qd, qd_dot, qd_ddot = self.reference.at(k * self.sample_time)
+        e1 = qd - y
+        e1_dot = qd_dot - self.derivative.update(y)
+        pd = self.pd
+        mu = pd.kp * e1 + pd.kd * e1_dot  # PdFeedback.update written out (the call is ~10 % of a PD sample)
         if self.bumpless_target is not None:
             # PD has no state to absorb a switch: start from the last command and let the offset decay.
             self.offset = self.bumpless_target - mu
             self.bumpless_target = None
-        mu += self.offset
-        self.offset *= self.offset_decay
-        u = sat(mu, self.u_max)
-        return self._finish(ControlOutput(
-            self.controller_type, qd, qd_dot, qd_ddot, y, e1, e1_dot, 0.0, mu, 0.0, 0.0, (),
-            mu, u, abs(mu) > self.u_max))
+        offset = self.offset
+        mu += offset  # also when 0.0: -0.0 + 0.0 is +0.0
+        if offset != 0.0:
+            self.offset = offset * self.offset_decay  # (a zero offset stays itself)
+        # hdd_common.saturation.sat written out, with its two comparisons telling abs(mu) > u_max too
+        u_max = self.u_max
+        if mu > u_max:
+            u, saturated = u_max, True
+        elif mu < -u_max:
+            u, saturated = -u_max, True
+        else:
+            u, saturated = mu, False
+        out = self._last = ControlOutput(
+            self.controller_type, qd, qd_dot, qd_ddot, y, e1, e1_dot, 0.0, mu, 0.0, 0.0, (), mu, u, saturated)
+        return out
 
 
 def make_controller(values: Mapping[str, object]) -> RiseNnController | PdController:
@@ -193,6 +221,7 @@ def retuned(old: RiseNnController | PdController, values: Mapping[str, object]) 
         new.rise._e2_0, new.rise.integral = old.rise._e2_0, old.rise.integral  # noqa: SLF001
         if new.nn.network.size == old.nn.network.size:
             new.nn.weights, new.nn.last_weights, new.nn.output = old.nn.weights, old.nn.last_weights, old.nn.output
+            new.nn.last_weight_norm = old.nn.last_weight_norm
     elif isinstance(old, PdController) and isinstance(new, PdController):
         new.offset = old.offset
     elif old._last is not None:  # noqa: SLF001

@@ -33,8 +33,10 @@ class FilteredDifference:
 
     def update(self, y: float) -> float:
         """Feed y_k, return the filtered derivative estimate v_k."""
-        if self._previous is not None:
-            slope = (y - self._previous) / self.sample_time
-            self._value = self.pole * self._value + (1.0 - self.pole) * slope
+        previous = self._previous
         self._previous = y
-        return self._value
+        if previous is None:
+            return self._value
+        pole = self.pole
+        value = self._value = pole * self._value + (1.0 - pole) * ((y - previous) / self.sample_time)
+        return value

@@ -22,6 +22,10 @@ Choices (the paper gives no K, kappa, centres or widths):
   tracking is unchanged. kappa = 0 lets F_hat ramp for ever (W stops moving but F_hat integrates
   W.sigma, the RISE integral cancelling it): 0.9 V after 100 ms at K = 5e6; kappa = 1e-4 stops
   that. Te K kappa (= 0.025) must be < 1 or the sampled leakage diverges (a parameter check).
+
+Per sample the compiled kernels of hdd_controller_pkg.kernels do the work (sigma, W . sigma, the W update, |W|)
+in numpy's own summation order, so they give the numpy expressions' bits; the numpy expressions below remain
+for what the kernels do not reproduce (networks of 32+ weights, i.e. neurons >= 4, another BLAS) and without numba.
 """
 
 from __future__ import annotations
@@ -30,6 +34,9 @@ import itertools
 import math
 
 import numpy as np
+
+from hdd_common.jit import ENABLED as _JIT_ENABLED
+from hdd_controller_pkg import kernels
 
 
 def grid_centres(neurons: int, span: float, dims: int = 3) -> np.ndarray:
@@ -46,13 +53,16 @@ class RbfNetwork:
     def __init__(self, centres: np.ndarray, width: float) -> None:
         if not width > 0.0:
             raise ValueError(f"RBF width must be > 0, got {width!r}")
-        self.centres = np.asarray(centres, dtype=float)
+        self.centres = np.ascontiguousarray(centres, dtype=float)
         self.width = width
         self._inv_two_w2 = 1.0 / (2.0 * width * width)
         self._out = np.empty(self.centres.shape[0] + 1)
         self._out[0] = 1.0
         self._cached_x: tuple[float, ...] | None = None
         self._cached = self._out
+        # Whether the compiled kernels do the per-sample work: when numba runs and they give numpy's bits here
+        # (kernels.matches_numpy). Otherwise the numpy expressions (interpreted, numpy is the faster of the two).
+        self.compiled: bool = _JIT_ENABLED and self.centres.shape[1:] == (3,) and kernels.matches_numpy(self.size)
 
     @property
     def size(self) -> int:
@@ -61,13 +71,17 @@ class RbfNetwork:
 
     def features(self, x: tuple[float, ...]) -> np.ndarray:
         """sigma(x) = [1, rbf_1(x) .. rbf_L(x)] (a fresh array)."""
-        # One-entry cache: after a step the reference, hence x, is the same every sample (profiled: the RBF
-        # evaluation was ~22% of a RISE-NN step). Same values, so trajectories stay bit-identical.
+        # One-entry cache: after a step the reference, hence x, is the same every sample. Same values, so
+        # trajectories stay bit-identical.
         if x == self._cached_x:
             return self._cached.copy()
-        d = self.centres - np.asarray(x, dtype=float)
-        out = self._out.copy()
-        out[1:] = np.exp(-np.einsum("ij,ij->i", d, d) * self._inv_two_w2)
+        if self.compiled:
+            out = np.empty(self.size)
+            kernels.rbf_features(self.centres, self._inv_two_w2, float(x[0]), float(x[1]), float(x[2]), out)
+        else:
+            d = self.centres - np.asarray(x, dtype=float)
+            out = self._out.copy()
+            out[1:] = np.exp(-np.einsum("ij,ij->i", d, d) * self._inv_two_w2)
         self._cached_x, self._cached = x, out.copy()
         return out
 
@@ -86,16 +100,59 @@ class NnFeedforward:
         if min(scales) <= 0.0 or not all(math.isfinite(s) for s in scales):
             raise ValueError(f"NN input scales must be finite and > 0, got {scales}")
         self.network = network
+        self._work = kernels.work_vector(network.size)  # nn_step's copy of the scalars below (kept by the setters)
+        self._work[kernels.W_INV_TWO_W2] = network._inv_two_w2  # noqa: SLF001
         self.sample_time = sample_time
         self.gain = gain
         self.kappa = kappa
         self.scales = scales
         self.reset()
 
+    @property
+    def sample_time(self) -> float:
+        """Te [s]."""
+        return self._sample_time
+
+    @sample_time.setter
+    def sample_time(self, value: float) -> None:
+        self._sample_time = value
+        self._work[kernels.W_TE] = value
+
+    @property
+    def gain(self) -> float:
+        """Adaptation gain K."""
+        return self._gain
+
+    @gain.setter
+    def gain(self, value: float) -> None:
+        self._gain = value
+        self._work[kernels.W_GAIN] = value
+
+    @property
+    def kappa(self) -> float:
+        """Leakage kappa."""
+        return self._kappa
+
+    @kappa.setter
+    def kappa(self, value: float) -> None:
+        self._kappa = value
+        self._work[kernels.W_KAPPA] = value
+
+    @property
+    def scales(self) -> tuple[float, float, float]:
+        """Input scales (s_q, s_v, s_a)."""
+        return self._scales
+
+    @scales.setter
+    def scales(self, value: tuple[float, float, float]) -> None:
+        self._scales = value
+        self._work[kernels.W_SCALE_Q:kernels.W_SCALE_A + 1] = value
+
     def reset(self) -> None:
         """W = 0, F_hat = 0."""
         self.weights = np.zeros(self.network.size)
         self.last_weights = self.weights  # W_k of the latest update (what is reported)
+        self.last_weight_norm = 0.0  # |W_k| of the latest update
         self.output = 0.0
 
     def inputs(self, qd: float, qd_dot: float, qd_ddot: float) -> tuple[float, float, float]:
@@ -103,14 +160,28 @@ class NnFeedforward:
         sq, sv, sa = self.scales
         return (qd / sq, qd_dot / sv, qd_ddot / sa)
 
+    def weight_norm(self, w: np.ndarray) -> float:
+        """|w| = sqrt(w . w), summed as numpy's ``w @ w``."""
+        if self.network.compiled:
+            return math.sqrt(kernels.blas_dot(w, w))
+        return math.sqrt(float(w @ w))
+
     def update(self, qd: float, qd_dot: float, qd_ddot: float, e2: float) -> float:
-        """Return F_hat_k (and leave W_k in ``weights`` for reporting), then advance to k+1."""
+        """Return F_hat_k (and leave W_k in ``last_weights``, |W_k| in ``last_weight_norm``), then advance to k+1."""
         f_hat = self.output
         w = self.weights
-        sigma = self.network.features(self.inputs(qd, qd_dot, qd_ddot))
-        te = self.sample_time
-        self.output = f_hat + te * float(w @ sigma)
+        net = self.network
         # New array (not in place) so a caller holding the W_k reported for this sample keeps it.
-        self.weights = w + (te * self.gain) * (sigma * e2 - self.kappa * w)
+        if net.compiled:
+            w_next = np.empty(w.shape[0])
+            self.output, ww = kernels.nn_step(net.centres, self._work, w, w_next, qd, qd_dot, qd_ddot, e2, f_hat)
+            self.last_weight_norm = math.sqrt(ww)
+        else:
+            te = self._sample_time
+            sigma = net.features(self.inputs(qd, qd_dot, qd_ddot))
+            self.output = f_hat + te * float(w @ sigma)
+            w_next = w + (te * self._gain) * (sigma * e2 - self._kappa * w)
+            self.last_weight_norm = math.sqrt(float(w @ w))
+        self.weights = w_next
         self.last_weights = w
         return f_hat

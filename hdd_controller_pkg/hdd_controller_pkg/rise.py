@@ -36,12 +36,15 @@ class RiseFeedback:
 
     def update(self, e2: float) -> float:
         """mu_k for the current e2_k, then advance the integral to I_{k+1}."""
-        if self._e2_0 is None:
-            self._e2_0 = e2
+        e2_0 = self._e2_0
+        if e2_0 is None:
+            self._e2_0 = e2_0 = e2
         gain = self.ks + 1.0
-        mu = gain * (e2 - self._e2_0) + self.integral
-        self.integral += self.sample_time * (gain * self.alpha2 * e2 + self.beta1 * sign(e2))
-        return mu
+        integral = self.integral
+        # sign(e2) written out (a call per sample saved); same value, NaN included (0.0)
+        self.integral = integral + self.sample_time * (
+            gain * self.alpha2 * e2 + self.beta1 * (1.0 if e2 > 0.0 else (-1.0 if e2 < 0.0 else 0.0)))
+        return gain * (e2 - e2_0) + integral
 
     def reseed(self, mu: float, e2: float) -> None:
         """Set the state so that the next ``update(e2)`` returns exactly ``mu`` (bumpless switch).

@@ -130,3 +130,50 @@ def test_controller_parameters() -> None:
     w = 2 * math.pi * 100.0
     assert scales == pytest.approx((2e-6, 2e-6 * w, 2e-6 * w * w))
     assert nn_scales({**d, "reference.target": 0.0})[0] == 1e-6  # non-zero fallback
+
+
+def test_reference_at_is_the_call_with_the_products_in_order() -> None:
+    for a, f in ((2e-6, 100.0), (-1.5e-6, 333.0)):
+        ref = Reference("sine", amplitude=a, frequency=f)
+        for t in (0.0, 1.3e-3, 7.7e-3, 0.2):
+            w = 2.0 * math.pi * f
+            s = math.sin(w * t)
+            expected = (a * s, a * w * math.cos(w * t), -a * w * w * s)  # the formula as written before
+            assert ref.at(t) == ref(t) == expected
+            assert [math.copysign(1.0, v) for v in ref.at(t)] == [math.copysign(1.0, v) for v in expected]
+    # The derived products are not parameters: equality, hashing and repr see the five fields only.
+    assert Reference("sine") == Reference("sine") and hash(Reference("sine")) == hash(Reference("sine"))
+    assert "_w" not in repr(Reference("sine"))
+    step = Reference("step", 1e-6, 2e-3)
+    assert step.at(1.9e-3) == (0.0, 0.0, 0.0) and step.at(2e-3) == (1e-6, 0.0, 0.0)
+
+
+def test_rise_nn_controller_reports_w_k_and_never_rewrites_it() -> None:
+    ctrl = make_controller({"reference.type": "sine"})
+    assert isinstance(ctrl, RiseNnController)
+    held = []
+    for k in range(60):
+        out = ctrl.update(k, 1e-7 * math.sin(k))
+        w_k = ctrl.nn.last_weights
+        assert out.weights == tuple(w_k.tolist()) and all(type(v) is float for v in out.weights)
+        assert out.weight_norm == math.sqrt(float(w_k @ w_k))
+        assert ctrl.nn.weights is not w_k  # W_{k+1} is a new array
+        held.append((w_k, w_k.copy()))
+    assert any(a.any() for a, _ in held)
+    assert all(a.tobytes() == b.tobytes() for a, b in held)
+    off = make_controller({"nn.enabled": False})
+    outs = [off.update(k, 0.0) for k in range(3)]
+    assert outs[0].weights == (0.0,) * 28 and outs[2].nn_output == 0.0 and outs[2].weight_norm == 0.0
+
+
+def test_saturation_flags_match_sat() -> None:
+    from hdd_common.saturation import sat
+
+    for y in (0.0, 0.9e-6, 1e-6, 1.1e-6, 1.3e-6, 5e-6, -5e-6):
+        pd = make_controller({"controller_type": "pd"})
+        out = pd.update(0, y)
+        assert out.u == sat(out.u_raw, 3.0) and out.saturated == (abs(out.u_raw) > 3.0)
+        rise = make_controller({"u_max": 1e-3})
+        rise.update(0, y)
+        out = rise.update(1, y)
+        assert out.u == sat(out.u_raw, 1e-3) and out.saturated == (abs(out.u_raw) > 1e-3)
