@@ -5,7 +5,8 @@ import math
 
 import numpy as np
 import pytest
-from hdd_tools.batch_simulator import simulate_batch
+from hdd_tools import batch_simulator
+from hdd_tools.batch_simulator import pcg64_states, simulate_batch
 from hdd_tools.run_config import build_run_config
 from hdd_tools.simulator import simulate
 
@@ -74,11 +75,49 @@ def test_noise_of_each_run_is_its_own_seed_stream_across_blocks():
         assert np.array_equal(bt.noise[i], simulate(*run).noise)
 
 
-def test_workers_split_gives_the_same_rows():
+def test_workers_split_gives_the_same_rows(monkeypatch):
+    monkeypatch.setattr(batch_simulator, "MIN_RUNS_PER_WORKER", 1)  # fork even for 6 runs
     runs = _runs("step", "rise_nn", [[f"noise.seed:={s}"] for s in range(6)])
     one, two = simulate_batch(runs), simulate_batch(runs, workers=2)
     for name in ("y", "u", "e2", "final_weights"):
         assert np.array_equal(getattr(one, name), getattr(two, name))
+
+
+def test_chunks_and_workers_give_the_rows_of_one_chunk(monkeypatch):
+    # Interleaved kinds (PD, RISE-NN, RISE with the NN off) with per-run references and disturbances: simulated
+    # sorted by kind in chunks, possibly in two processes, and put back in the callers' order.
+    monkeypatch.setattr(batch_simulator, "MIN_RUNS_PER_WORKER", 1)
+    kinds = [("pd", []), ("rise_nn", []), ("rise_nn", ["nn.enabled:=false"]), ("rise_nn", ["rise.ks:=900.0"]),
+             ("pd", ["pd.kp:=1.5e7"])]
+    runs = [build_run_config(("step", "sine", "disturbance")[i % 3], ctl,
+                             overrides=[f"num_samples:={N}", f"noise.seed:={i}", *extra]).physics()
+            for i, (ctl, extra) in enumerate(kinds * 3)]
+    one = simulate_batch(runs, keep_weights=True)
+    for kw in ({"chunk": 2}, {"chunk": 3, "workers": 2}, {"chunk": 1, "workers": 3}):
+        other = simulate_batch(runs, keep_weights=True, **kw)
+        for name in (*SERIES, "final_weights", "weights", "diverged_at"):
+            assert np.array_equal(getattr(one, name), getattr(other, name)), (kw, name)
+        assert other.controller_type == one.controller_type
+
+
+def test_vectorised_seeding_equals_numpy_pcg64():
+    seeds = [*range(300), 2**31 - 1, 2**31, 2**32 - 1, 2**32, 2**63 + 5, 123456789]
+    assert pcg64_states(seeds) == [np.random.PCG64(s).state for s in seeds]
+
+
+def test_a_failing_worker_is_reported(monkeypatch):
+    monkeypatch.setattr(batch_simulator, "MIN_RUNS_PER_WORKER", 1)
+    real = batch_simulator._simulate_chunk
+
+    def fail_in_child(P, R, a, b, keep_weights):
+        if a > 0:
+            raise FloatingPointError("boom")
+        real(P, R, a, b, keep_weights)
+
+    monkeypatch.setattr(batch_simulator, "_simulate_chunk", fail_in_child)
+    runs = _runs("step", "pd", [[f"noise.seed:={s}"] for s in range(4)])
+    with pytest.raises(RuntimeError, match="FloatingPointError: boom"):
+        simulate_batch(runs, workers=2)
 
 
 def test_batch_refuses_mixed_sample_times():

@@ -1,0 +1,71 @@
+#!/usr/bin/env python3
+"""Plant samples per second of the batch simulator (simulate_batch) per controller, batch size and workers.
+
+    source bringup_scripts/env.sh && python benchmarks/bench_batch.py
+    source bringup_scripts/env.sh && python benchmarks/bench_batch.py --batch-sizes 1000 4096 8192 \
+        --workers 1 2 --samples 400 --repeat 3 [--chunks 2048 4096] [--controllers pd rise_nn]
+
+Each row: step scenario, ``runs`` runs differing in noise.seed, ``samples`` samples each, best of ``repeat`` calls
+(one warm-up call per row first). samples/s = runs * samples / wall seconds; ``ratio`` is that over the issue-5
+target of 1,000,000 samples/s; ``cpu/s`` is the same over CPU seconds (this process + its forked workers), steadier
+than wall time when the shared machine is busy (with workers=1 the two agree on an idle machine). Not a test: speed
+is reported, not asserted.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import time
+
+from hdd_tools.batch_simulator import DEFAULT_CHUNK, simulate_batch
+from hdd_tools.run_config import build_run_config
+
+TARGET = 1_000_000
+
+
+def _cpu() -> float:
+    """CPU seconds of this process and its waited-for children (the forked workers)."""
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def measure(controller: str, runs: int, samples: int, workers: int, chunk: int | None, repeat: int) -> dict:
+    base = build_run_config("step", controller, overrides=[f"num_samples:={samples}"]).physics()
+    batch = [({**base[0], "noise.seed": s}, base[1]) for s in range(runs)]
+    simulate_batch(batch[: min(runs, 64)], workers=1, chunk=chunk)  # imports, caches
+    wall = cpu = float("inf")
+    for _ in range(repeat):
+        c0, t0 = _cpu(), time.perf_counter()
+        simulate_batch(batch, workers=workers, chunk=chunk)
+        wall, cpu = min(wall, time.perf_counter() - t0), min(cpu, _cpu() - c0)
+    total = runs * samples
+    return {"wall_s": wall, "samples_per_s": total / wall, "cpu_samples_per_s": total / cpu}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--batch-sizes", type=int, nargs="+", default=[1000, 4096, 8192], metavar="RUNS")
+    parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--controllers", nargs="+", default=["pd", "rise_nn"], choices=["pd", "rise_nn"])
+    parser.add_argument("--samples", type=int, default=400, help="samples per run")
+    parser.add_argument("--chunks", type=int, nargs="+", default=[None],
+                        help=f"runs per chunk to compare (default: simulate_batch's, {DEFAULT_CHUNK})")
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args()
+    print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(f"{'controller':10s} {'runs':>6s} {'workers':>7s} {'chunk':>6s} {'wall s':>8s} {'samples/s':>11s} "
+          f"{'ratio':>6s} {'cpu/s':>11s}")
+    for controller in args.controllers:
+        for runs in args.batch_sizes:
+            for workers in args.workers:
+                for chunk in args.chunks:
+                    r = measure(controller, runs, args.samples, workers, chunk, args.repeat)
+                    print(f"{controller:10s} {runs:6d} {workers:7d} {chunk or DEFAULT_CHUNK:6d} {r['wall_s']:8.3f} "
+                          f"{r['samples_per_s']:11,.0f} {r['samples_per_s'] / TARGET:6.2f} "
+                          f"{r['cpu_samples_per_s']:11,.0f}", flush=True)
+    print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+
+
+if __name__ == "__main__":
+    main()
