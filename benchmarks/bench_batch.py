@@ -4,6 +4,9 @@
     source bringup_scripts/env.sh && python benchmarks/bench_batch.py
     source bringup_scripts/env.sh && python benchmarks/bench_batch.py --batch-sizes 1000 4096 8192 \
         --workers 1 2 --samples 400 --repeat 3 [--chunks 2048 4096] [--controllers pd rise_nn]
+    # another version for a before/after table (its simulate_batch(runs, workers=) is called, chunk= only if given):
+    git show REV:hdd_tools/hdd_tools/batch_simulator.py > /tmp/batch_before.py
+    python benchmarks/bench_batch.py --module /tmp/batch_before.py
 
 Each row: step scenario, ``runs`` runs differing in noise.seed, ``samples`` samples each, best of ``repeat`` calls
 (one warm-up call per row first). samples/s = runs * samples / wall seconds; ``ratio`` is that over the issue-5
@@ -14,8 +17,10 @@ is reported, not asserted.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
 import resource
+import sys
 import time
 
 from hdd_tools.batch_simulator import DEFAULT_CHUNK, simulate_batch
@@ -30,14 +35,16 @@ def _cpu() -> float:
     return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
-def measure(controller: str, runs: int, samples: int, workers: int, chunk: int | None, repeat: int) -> dict:
+def measure(sim, controller: str, runs: int, samples: int, workers: int, chunk: int | None,  # noqa: ANN001
+            repeat: int) -> dict:
     base = build_run_config("step", controller, overrides=[f"num_samples:={samples}"]).physics()
     batch = [({**base[0], "noise.seed": s}, base[1]) for s in range(runs)]
-    simulate_batch(batch[: min(runs, 64)], workers=1, chunk=chunk)  # imports, caches
+    kw = {} if chunk is None else {"chunk": chunk}
+    sim(batch[: min(runs, 64)], workers=1, **kw)  # imports, caches
     wall = cpu = float("inf")
     for _ in range(repeat):
         c0, t0 = _cpu(), time.perf_counter()
-        simulate_batch(batch, workers=workers, chunk=chunk)
+        sim(batch, workers=workers, **kw)
         wall, cpu = min(wall, time.perf_counter() - t0), min(cpu, _cpu() - c0)
     total = runs * samples
     return {"wall_s": wall, "samples_per_s": total / wall, "cpu_samples_per_s": total / cpu}
@@ -52,7 +59,15 @@ def main() -> None:
     parser.add_argument("--chunks", type=int, nargs="+", default=[None],
                         help=f"runs per chunk to compare (default: simulate_batch's, {DEFAULT_CHUNK})")
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--module", help="time simulate_batch of this batch_simulator.py instead of the installed")
     args = parser.parse_args()
+    sim = simulate_batch
+    if args.module:
+        spec = importlib.util.spec_from_file_location("batch_simulator_under_test", args.module)
+        mod = sys.modules[spec.name] = importlib.util.module_from_spec(spec)  # type: ignore[union-attr,arg-type]
+        spec.loader.exec_module(mod)  # type: ignore[union-attr]
+        sim = mod.simulate_batch
+        print(f"simulate_batch from {args.module}")
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     print(f"{'controller':10s} {'runs':>6s} {'workers':>7s} {'chunk':>6s} {'wall s':>8s} {'samples/s':>11s} "
           f"{'ratio':>6s} {'cpu/s':>11s}")
@@ -60,8 +75,9 @@ def main() -> None:
         for runs in args.batch_sizes:
             for workers in args.workers:
                 for chunk in args.chunks:
-                    r = measure(controller, runs, args.samples, workers, chunk, args.repeat)
-                    print(f"{controller:10s} {runs:6d} {workers:7d} {chunk or DEFAULT_CHUNK:6d} {r['wall_s']:8.3f} "
+                    r = measure(sim, controller, runs, args.samples, workers, chunk, args.repeat)
+                    chunk_text = "-" if args.module and chunk is None else str(chunk or DEFAULT_CHUNK)
+                    print(f"{controller:10s} {runs:6d} {workers:7d} {chunk_text:>6s} {r['wall_s']:8.3f} "
                           f"{r['samples_per_s']:11,.0f} {r['samples_per_s'] / TARGET:6.2f} "
                           f"{r['cpu_samples_per_s']:11,.0f}", flush=True)
     print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")

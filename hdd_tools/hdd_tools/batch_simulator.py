@@ -438,6 +438,9 @@ def _plan(runs: Sequence[RunValues], num_samples: int | None) -> tuple[_Plan, li
 
 
 # ------------------------------------------------------------------------------------------------ one chunk
+_NOISE_RUNS, _NOISE_SAMPLES = 256, 8192  # noise drawn in blocks of runs x samples
+
+
 def _fill_noise(P: _Plan, R: _Records, a: int, b: int) -> None:
     """R.noise[:, a:b] = MeasurementNoise(std, seed)(k) of every run (one PCG64 stream per run, drawn in order)."""
     n = P.n
@@ -453,8 +456,8 @@ def _fill_noise(P: _Plan, R: _Records, a: int, b: int) -> None:
     gen = np.random.Generator(bitgen)
     # Drawing n values at once equals MeasurementNoise's blocks of 4096 drawn in sequence (the stream is the same).
     # Blocks of 256 runs x up to 8192 samples: the transposing copy into the (samples, runs) record stays in cache.
-    nr = 256
-    nb = min(n, 8192)
+    nr = _NOISE_RUNS
+    nb = min(n, _NOISE_SAMPLES)
     for r0 in range(0, drawn.size, nr):
         runs = drawn[r0:r0 + nr]
         cols = runs if runs[-1] - runs[0] + 1 != runs.size else slice(int(runs[0]), int(runs[-1]) + 1)
@@ -547,7 +550,7 @@ def _simulate_chunk(P: _Plan, R: _Records, a: int, b: int, keep_weights: bool) -
     capture_friction = not _FORCE_DIVIDES  # stage 1 of sub-step 0 is LuGre.force(v_k, z_k) itself
 
     def stage(st: tuple, w: np.ndarray, f_out: np.ndarray) -> None:
-        v_z, v, z, av, zd, vd, z_av, zd_v = st
+        _, v, z, av, zd, vd, z_av, zd_v = st  # (the (v, z) pair is for the stage state)
         # r = v (1/vs); z' = v - s0 |v| z / (fc + (fs-fc) exp(-r r)); F = s0 z + s1 z' + s2 v; v' = (w - F) / M
         # (IEEE + and * are commutative, so operand order inside one operation does not matter.)
         mul(v, inv_vs, Rr)

@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from hdd_plant_pkg.disturbances import MeasurementNoise
 from hdd_tools import batch_simulator
 from hdd_tools.batch_simulator import pcg64_states, simulate_batch
 from hdd_tools.run_config import build_run_config
@@ -73,6 +74,20 @@ def test_noise_of_each_run_is_its_own_seed_stream_across_blocks():
     bt = simulate_batch(runs)
     for i, run in enumerate(runs):
         assert np.array_equal(bt.noise[i], simulate(*run).noise)
+
+
+def test_noise_drawn_in_blocks_of_runs_and_samples_is_each_runs_stream(monkeypatch):
+    # Blocks of 2 runs x 7 samples (instead of 256 x 8192): each run's generator state carries over between
+    # sample blocks, and runs without noise (std 0) in between draw nothing.
+    monkeypatch.setattr(batch_simulator, "_NOISE_RUNS", 2)
+    monkeypatch.setattr(batch_simulator, "_NOISE_SAMPLES", 7)
+    extra = [["noise.seed:=3"], ["noise.seed:=4", "noise.std:=0.0"], ["noise.seed:=5", "noise.std:=2e-9"],
+             ["noise.seed:=6"], ["noise.seed:=2"]]
+    runs = [build_run_config("step", "pd", overrides=["num_samples:=30", *o]).physics() for o in extra]
+    bt = simulate_batch(runs)
+    for i, (plant, _) in enumerate(runs):
+        noise = MeasurementNoise(float(plant["noise.std"]), int(plant["noise.seed"]))
+        assert np.array_equal(bt.noise[i], [noise(k) for k in range(30)])
 
 
 def test_workers_split_gives_the_same_rows(monkeypatch):
