@@ -23,7 +23,7 @@ import resource
 import sys
 import time
 
-from hdd_tools.batch_simulator import DEFAULT_CHUNK, simulate_batch
+from hdd_tools.batch_simulator import DEFAULT_CHUNK, DEFAULT_CHUNK_NN, simulate_batch
 from hdd_tools.run_config import build_run_config
 
 TARGET = 1_000_000
@@ -57,7 +57,8 @@ def main() -> None:
     parser.add_argument("--controllers", nargs="+", default=["pd", "rise_nn"], choices=["pd", "rise_nn"])
     parser.add_argument("--samples", type=int, default=400, help="samples per run")
     parser.add_argument("--chunks", type=int, nargs="+", default=[None],
-                        help=f"runs per chunk to compare (default: simulate_batch's, {DEFAULT_CHUNK})")
+                        help=f"runs per chunk to compare (default: simulate_batch's, {DEFAULT_CHUNK} for PD, "
+                             f"{DEFAULT_CHUNK_NN} for RISE-NN)")
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--module", help="time simulate_batch of this batch_simulator.py instead of the installed")
     args = parser.parse_args()
@@ -76,7 +77,8 @@ def main() -> None:
             for workers in args.workers:
                 for chunk in args.chunks:
                     r = measure(sim, controller, runs, args.samples, workers, chunk, args.repeat)
-                    chunk_text = "-" if args.module and chunk is None else str(chunk or DEFAULT_CHUNK)
+                    default = "-" if args.module else str(DEFAULT_CHUNK_NN if controller == "rise_nn" else DEFAULT_CHUNK)
+                    chunk_text = default if chunk is None else str(chunk)
                     print(f"{controller:10s} {runs:6d} {workers:7d} {chunk_text:>6s} {r['wall_s']:8.3f} "
                           f"{r['samples_per_s']:11,.0f} {r['samples_per_s'] / TARGET:6.2f} "
                           f"{r['cpu_samples_per_s']:11,.0f}", flush=True)

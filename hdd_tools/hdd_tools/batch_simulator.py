@@ -15,9 +15,9 @@ and bit-identity wherever np.exp is libm's exp).
 
 How it is fast (benchmarks/bench_batch.py measures it):
 
-* runs are simulated in chunks of ``chunk`` runs (default DEFAULT_CHUNK = 4096: the fixed ~1 us of a numpy call is
-  spread over many runs while a chunk's ~50 (runs,) buffers stay in L2/L3), each chunk of one controller kind (PD,
-  RISE, RISE-NN: no np.where in the loop; mixed batches are simulated sorted by kind and put back in order);
+* runs are simulated in chunks of ``chunk`` runs (default 8192, 4096 for RISE-NN: the fixed ~1 us of a numpy call
+  is spread over many runs while a chunk's buffers stay in L2/L3), each chunk of one controller kind (PD, RISE,
+  RISE-NN: no np.where in the loop; mixed batches are simulated sorted by kind and put back in order);
 * every numpy call writes into a preallocated buffer (``out=``); constants equal over a chunk are 0-d arrays (the
   cheapest operand); the RK4 stages keep their rows in one array so that equal operations on adjacent rows
   ((z, |v|) * s0, (z', v) * (s1, s2), 2 K2 and 2 K3) are one call; all views are made once per chunk;
@@ -53,9 +53,11 @@ from hdd_plant_pkg.plant import make_plant
 RunValues = tuple[Mapping[str, object], Mapping[str, object]]
 
 # Runs per chunk. Per numpy call the fixed cost (~1 us) is amortised over the chunk, while the ~50 (N,) buffers
-# (and a RISE-NN chunk's three (N, L+1) weight arrays) should stay in cache: 4096 was the best of 1024..8192 here
-# for both controllers (benchmarks/bench_batch.py --chunks), 2048 and 8192 within ~10 %.
-DEFAULT_CHUNK = 4096
+# (and a RISE-NN chunk's three (N, L+1) weight arrays) should stay in cache. Best of 1024..16384 here
+# (benchmarks/bench_batch.py --chunks): 8192 for PD (2.83M samples/s vs 2.45M at 4096 and 2.52M at 16384) and
+# 3072-4096 for RISE-NN (1.77M vs 1.71M at 6144 and 1.70M at 8192).
+DEFAULT_CHUNK = 8192  # PD and RISE with the NN off
+DEFAULT_CHUNK_NN = 4096  # RISE-NN
 
 # workers > 1 forks only when every worker gets at least this many runs: below it the smaller chunks cost nearly
 # as much per numpy call as whole ones, and the fork, the shared-memory page faults and the two processes sharing
@@ -770,14 +772,14 @@ def simulate_batch(runs: Sequence[RunValues], num_samples: int | None = None,
     """Run every (plant_values, controller_values) of ``runs`` for ``num_samples`` (default: the runs' common
     plant num_samples) and return all trajectories; row i equals ``simulate(*runs[i], num_samples)``.
 
-    ``chunk``: runs simulated together (default DEFAULT_CHUNK); ``workers`` > 1 splits the runs over that many
+    ``chunk``: runs simulated together (default DEFAULT_CHUNK, DEFAULT_CHUNK_NN for RISE-NN runs); ``workers`` > 1 splits the runs over that many
     processes (this one and forked children writing into shared memory), each getting at least
     MIN_RUNS_PER_WORKER runs (fewer workers otherwise). Neither changes any value."""
     if not runs:
         raise ValueError("simulate_batch needs at least one run")
-    chunk = DEFAULT_CHUNK if chunk is None else int(chunk)
-    if chunk < 1:
+    if chunk is not None and int(chunk) < 1:
         raise ValueError(f"chunk must be >= 1, got {chunk}")
+    chunk = None if chunk is None else int(chunk)
     P, ctrls, order = _plan(runs, num_samples)
     N, n = P.N, P.n
     workers = max(1, min(int(workers), N // max(1, MIN_RUNS_PER_WORKER)))
@@ -792,7 +794,8 @@ def simulate_batch(runs: Sequence[RunValues], num_samples: int | None = None,
         for sa, sb in segments:
             lo, hi = max(sa, wa), min(sb, wb)
             if hi > lo:
-                part += _chunks(int(lo), int(hi), chunk)
+                size = chunk or (DEFAULT_CHUNK_NN if P.kind[sa] == _NN else DEFAULT_CHUNK)
+                part += _chunks(int(lo), int(hi), size)
         parts.append(part)
     if workers > 1:
         _run_forked(P, R, parts, keep_weights)
