@@ -10,7 +10,7 @@ Measures (each once, one after the other, never two at once):
   * our plant-controller lock-step: two processes (no recorder), three processes (recording), composed in one
     process with and without the recorder, loop topics intra-process (the default) and through DDS
     (hdd_tools.composed): samples/s, sample period p50/p99 from the bag's receive times (recording runs), CPU;
-  * the in-process simulator for one run and the batch simulator for 1000 runs;
+  * the in-process simulator for one run and the batch simulator for 4096 runs (1 and 2 workers);
   * hdd_tools.bag.read_series on the largest bag of the run vs rosbags' AnyReader deserialising the same bag.
 Prints a table (our figure, the limit it is compared with, the ratio) and writes JSON (benchmarks/results.json).
 The machine has 2 cores shared with other work: compare ratios within one run, and repeat.
@@ -328,12 +328,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--samples", type=int, default=20000, help="lock-step samples per run (%(default)s)")
     parser.add_argument("--round-trips", type=int, default=8000, help="ping-pong round trips (%(default)s)")
-    parser.add_argument("--runs", type=int, default=1000, help="batch-simulator runs (%(default)s)")
+    parser.add_argument("--runs", type=int, default=4096,
+                        help="batch-simulator runs (%(default)s: the batch simulator's chunk; bench_batch.py sweeps)")
     parser.add_argument("--quick", action="store_true", help="short runs (a smoke test of the suite)")
     parser.add_argument("--json", default=str(HERE / "results.json"), help="output JSON (%(default)s)")
     args = parser.parse_args(argv)
     if args.quick:
-        args.samples, args.round_trips, args.runs = 1000, 1000, 100
+        args.samples, args.round_trips, args.runs = 1000, 1000, 256
     from hdd_tools.ros_domain import ensure_own_domain
 
     domain = ensure_own_domain()

@@ -47,7 +47,6 @@ import numpy as np
 
 from hdd_controller_pkg.controllers import PdController, RiseNnController, make_controller
 from hdd_plant_pkg import parameters as plant_parameters
-from hdd_plant_pkg.lugre import LuGre
 from hdd_plant_pkg.plant import make_plant
 
 RunValues = tuple[Mapping[str, object], Mapping[str, object]]
@@ -235,30 +234,6 @@ def _build_controllers(values: list[Mapping[str, object]]) -> list:
             by_id[id(vals)] = ctrl
         out.append(ctrl)
     return out
-
-
-def _force_divides_by_vs() -> bool:
-    """Whether LuGre.force forms r = v / vs (else v * (1/vs), the plant's own RK4 form)."""
-    lg = LuGre(vs=3e-3)
-    divides = multiplies = True
-    for j in range(1, 200):
-        v, z = j * 1.37e-4, 1e-6
-        by_div, by_mul = v / lg.vs, v * (1.0 / lg.vs)
-        if by_div == by_mul:
-            continue
-        got = lg.force(v, z)
-        for r, ok in ((by_div, "d"), (by_mul, "m")):
-            zd = v - lg.sigma0 * abs(v) * z / (lg.fc + (lg.fs - lg.fc) * math.exp(-r * r))
-            f = lg.sigma0 * z + lg.sigma1 * zd + lg.sigma2 * v
-            if f != got:
-                if ok == "d":
-                    divides = False
-                else:
-                    multiplies = False
-    return divides and not multiplies
-
-
-_FORCE_DIVIDES = _force_divides_by_vs()
 
 
 # ------------------------------------------------------------------------------------------------- the plan
@@ -549,7 +524,6 @@ def _simulate_chunk(P: _Plan, R: _Records, a: int, b: int, keep_weights: bool) -
     T0, T1, U0, U1 = T[0], T[1], Ub[0], Ub[1]
     u_held = np.empty(Nc)
     w_bufs = [np.empty(Nc) for _ in range(3)]
-    capture_friction = not _FORCE_DIVIDES  # stage 1 of sub-step 0 is LuGre.force(v_k, z_k) itself
 
     def stage(st: tuple, w: np.ndarray, f_out: np.ndarray) -> None:
         _, v, z, av, zd, vd, z_av, zd_v = st  # (the (v, z) pair is for the stage state)
@@ -689,7 +663,8 @@ def _simulate_chunk(P: _Plan, R: _Records, a: int, b: int, keep_weights: bool) -
                 add(u_held, wk[1], wb)
                 add(u_held, wk[2], wc)
             copyto(ST[0][0], xin_vz)
-            stage(ST[0], wa, FR[k] if (j == 0 and capture_friction) else F)
+            # Stage 1 of sub-step 0 evaluates LuGre at (v_k, z_k): that is the recorded friction of sample k.
+            stage(ST[0], wa, FR[k] if j == 0 else F)
             for s, coef, w in ((1, half, wb), (2, half, wb), (3, h_arr, wc)):
                 vz = ST[s][0]
                 mul(KVZ[s - 1], coef, vz)
@@ -706,12 +681,6 @@ def _simulate_chunk(P: _Plan, R: _Records, a: int, b: int, keep_weights: bool) -
             xin, xin_vz = XT, XT_vz
     if kind == _NN:
         R.final_w[a:b] = W
-    if not capture_friction:  # LuGre.force with r = v / vs, over the whole chunk
-        V, Z = R.state[:, 0, a:b], R.state[:, 1, a:b]
-        rr = V / P.consts["vs"][a:b]
-        g = P.consts["fc"][a:b] + P.consts["fs_fc"][a:b] * np.exp(-rr * rr)
-        zdot = V - P.consts["s0"][a:b] * np.abs(V) * Z / g
-        FR[...] = P.consts["s0"][a:b] * Z + P.consts["s1"][a:b] * zdot + P.consts["s2"][a:b] * V
 
 
 def _chunks(a: int, b: int, chunk: int) -> list[tuple[int, int]]:
