@@ -1,13 +1,15 @@
 """How the loop nodes move their per-sample messages: serialized CDR bytes (hdd_common.wire), over DDS or in-process.
 
 Multi-process graph: a LoopPublisher publishes the bytes raw on DDS and loop subscriptions are raw DDS
-subscriptions (no rclpy message objects on the hot path).
+subscriptions (no rclpy message objects on the hot path). A recorded-only topic nobody subscribes to (the states and
+/clock when nothing records) is neither encoded nor published: ``wanted()`` re-checks the matched readers every
+EXTERNAL_CHECK_PERIOD samples, so a late subscriber is served from within ~1000 samples. The lock-step topics
+(measurement, command) always go out.
 
 Composed mode (all nodes in one process): rclpy has no intra-process transport, so the nodes share an
 IntraProcessBus, rclpy's counterpart of rclcpp's ``use_intra_process_comms``: a message published on a loop topic
 is handed to the in-process subscribers of that topic without the middleware, and goes on DDS too only while a
-subscriber outside the process is matched (checked every EXTERNAL_CHECK_PERIOD publishes, so an outside subscriber
-sees the topic from within ~1000 samples of matching). The DDS publishers exist either way, so the graph (topic
+subscriber outside the process is matched (the same EXTERNAL_CHECK_PERIOD re-check). The DDS publishers exist either way, so the graph (topic
 names, types, QoS) looks the same from outside.
 
 Delivery is queued, never nested, so every subscriber sees each topic's messages in publish order and a callback
@@ -118,8 +120,13 @@ class BusSubscription:
 class LoopPublisher:
     """Publishes the serialized messages of one loop topic: raw on DDS, and to the bus in composed mode."""
 
-    def __init__(self, node: Any, msg_type: type, topic: str, qos: Any, bus: IntraProcessBus | None = None) -> None:
+    def __init__(self, node: Any, msg_type: type, topic: str, qos: Any, bus: IntraProcessBus | None = None,
+                 lock_step: bool = False) -> None:
+        """``lock_step``: a topic the loop itself runs on (measurement, command): over DDS it is always sent, so a
+        (re)started peer gets it at once; the re-check skips only recorded-only topics and, in composed mode,
+        the DDS copy of everything."""
         self.topic = topic
+        self._always = lock_step and bus is None
         self.publisher = node.create_publisher(msg_type, topic, qos)
         self._bus = bus
         self._local: list[Callback] = bus.subscribers(topic) if bus is not None else []
@@ -128,18 +135,23 @@ class LoopPublisher:
         if bus is not None:
             bus.add_publisher(topic)
 
-    def publish(self, data: bytes) -> None:
-        bus = self._bus
-        if bus is None:
-            self.publisher.publish(data)  # bytes: rclpy publishes them raw
-            return
+    def wanted(self) -> bool:
+        """True when a publish now would reach anyone: a matched reader outside the bus (re-checked every
+        EXTERNAL_CHECK_PERIOD calls) or an in-process subscriber. Call it before encoding a message."""
         self._countdown -= 1
         if self._countdown <= 0:
+            # A publish with no matched reader sends nothing but still costs rclpy ~4 us (and, on 2 cores, CPU
+            # the peer's middleware threads need): the nodes skip encoding and publishing while nobody listens.
             self._external = self.publisher.get_subscription_count() > 0
             self._countdown = EXTERNAL_CHECK_PERIOD
-        if self._external:
-            self.publisher.publish(data)
-        bus.publish(self._local, data)
+        return self._external or self._always or bool(self._local)
+
+    def publish(self, data: bytes) -> None:
+        """Send ``data`` to the readers :meth:`wanted` found: raw on DDS, and to the bus in composed mode."""
+        if self._external or self._always:
+            self.publisher.publish(data)  # bytes: rclpy publishes them raw
+        if self._bus is not None:
+            self._bus.publish(self._local, data)
 
     def get_subscription_count(self) -> int:
         """Matched subscribers: on DDS plus in-process."""

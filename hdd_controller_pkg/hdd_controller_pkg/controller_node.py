@@ -42,7 +42,7 @@ class ControllerNode(Node):
         self.sample_time = float(law["sample_time"])
 
         qos = QoSProfile(depth=topics.LOCKSTEP_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
-        self.pub_cmd = LoopPublisher(self, VcmCommand, topics.COMMAND, qos, bus)
+        self.pub_cmd = LoopPublisher(self, VcmCommand, topics.COMMAND, qos, bus, lock_step=True)
         self.pub_state = LoopPublisher(self, ControllerState, topics.CONTROLLER_STATE, qos, bus)
         self.sub_meas = create_loop_subscription(self, Measurement, topics.MEASUREMENT, self._on_measurement, qos,
                                                  bus)
@@ -146,11 +146,13 @@ class ControllerNode(Node):
 
     def _publish(self, sec: int, nanosec: int, k: int, out: ControlOutput) -> None:
         # The command first: the plant waits on it, the state is only recorded.
-        self.pub_cmd.publish(wire.encode_vcm_command(sec, nanosec, k, self.sample_time, out.u, out.u_raw,
-                                                     out.saturated))
-        self.pub_state.publish(wire.encode_controller_state(
-            sec, nanosec, k, out.controller_type, out.qd, out.qd_dot, out.qd_ddot, out.y, out.e1, out.e1_dot,
-            out.e2, out.mu, out.nn_output, out.weight_norm, out.weights, out.u_raw, out.u))
+        if self.pub_cmd.wanted():
+            self.pub_cmd.publish(wire.encode_vcm_command(sec, nanosec, k, self.sample_time, out.u, out.u_raw,
+                                                         out.saturated))
+        if self.pub_state.wanted():
+            self.pub_state.publish(wire.encode_controller_state(
+                sec, nanosec, k, out.controller_type, out.qd, out.qd_dot, out.qd_ddot, out.y, out.e1, out.e1_dot,
+                out.e2, out.mu, out.nn_output, out.weight_norm, out.weights, out.u_raw, out.u))
 
 
 def _main(controller_type: str | None, args: list[str] | None) -> int:

@@ -56,7 +56,7 @@ class PlantNode(Node):
         qos = QoSProfile(depth=topics.LOCKSTEP_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
         self.pub_clock = LoopPublisher(self, Clock, topics.CLOCK, qos, bus)
         self.pub_state = LoopPublisher(self, PlantState, topics.PLANT_STATE, qos, bus)
-        self.pub_meas = LoopPublisher(self, Measurement, topics.MEASUREMENT, qos, bus)
+        self.pub_meas = LoopPublisher(self, Measurement, topics.MEASUREMENT, qos, bus, lock_step=True)
         self.sub_cmd = create_loop_subscription(self, VcmCommand, topics.COMMAND, self._on_command, qos, bus)
         self.pub_fault = self.create_publisher(FaultEvent, FAULT_TOPIC, FAULT_QOS)
         if bus is not None:
@@ -168,10 +168,13 @@ class PlantNode(Node):
     def _publish(self, s: PlantSample) -> None:
         k = s.sample
         sec, nanosec = self._stamp(k)
-        self.pub_clock.publish(wire.encode_clock(sec, nanosec))  # first: the recorder's sim-time log stamps
-        self.pub_meas.publish(wire.encode_measurement(sec, nanosec, k, self.sample_time, s.y))  # then y (+6 %)
-        self.pub_state.publish(wire.encode_plant_state(  # the true state is only recorded: off the critical path
-            sec, nanosec, k, s.q, s.q_dot, s.z, s.friction, s.w_in, s.w_out, s.noise, s.u_applied))
+        if self.pub_clock.wanted():  # first: the recorder's sim-time log stamps follow /clock
+            self.pub_clock.publish(wire.encode_clock(sec, nanosec))
+        if self.pub_meas.wanted():  # then y, so the controller starts before the state is sent (+6 %)
+            self.pub_meas.publish(wire.encode_measurement(sec, nanosec, k, self.sample_time, s.y))
+        if self.pub_state.wanted():  # the true state is only recorded: off the critical path
+            self.pub_state.publish(wire.encode_plant_state(
+                sec, nanosec, k, s.q, s.q_dot, s.z, s.friction, s.w_in, s.w_out, s.noise, s.u_applied))
 
     def _on_command(self, data: bytes) -> None:
         try:

@@ -56,16 +56,20 @@ def _ping_pong(n: int):  # noqa: ANN202
     cmd = LoopPublisher(node, object, "/c", None, bus)
     log: list[tuple[str, bytes]] = []
 
+    def send(pub: LoopPublisher, data: bytes) -> None:
+        if pub.wanted():
+            pub.publish(data)
+
     def plant_publish(k: int) -> None:
-        meas.publish(b"m%d" % k)
-        state.publish(b"s%d" % k)  # published after y, inside the same callback
+        send(meas, b"m%d" % k)
+        send(state, b"s%d" % k)  # published after y, inside the same callback
 
     def on_cmd(data: bytes) -> None:
         k = int(data[1:]) + 1
         if k < n:
             plant_publish(k)
 
-    create_loop_subscription(node, object, "/m", lambda d: cmd.publish(b"c" + d[1:]), None, bus)
+    create_loop_subscription(node, object, "/m", lambda d: send(cmd, b"c" + d[1:]), None, bus)
     create_loop_subscription(node, object, "/c", on_cmd, None, bus)
     for topic in ("/m", "/s", "/c"):
         create_loop_subscription(node, object, topic, lambda d, t=topic: log.append((t, d)), None, bus)
@@ -101,24 +105,44 @@ def test_pump_gives_the_executor_its_turn(monkeypatch) -> None:  # noqa: ANN001
     assert [d for t, d in log if t == "/c"] == [b"c%d" % k for k in range(1000)]  # none lost, none doubled
 
 
+def _send(pub: LoopPublisher, data: bytes) -> bool:
+    if pub.wanted():
+        pub.publish(data)
+        return True
+    return False
+
+
 def test_loop_publisher_goes_on_dds_only_for_outside_subscribers() -> None:
     bus, node = IntraProcessBus(), FakeNode()
-    pub = LoopPublisher(node, object, "/m", None, bus)
+    pub = LoopPublisher(node, object, "/m", None, bus, lock_step=True)  # lock-step or not: same on the bus
     dds = node.publishers["/m"]
     got: list[bytes] = []
     create_loop_subscription(node, object, "/m", got.append, None, bus)  # no timer: delivered at once
-    pub.publish(b"a")
+    _send(pub, b"a")
     assert got == [b"a"] and dds.sent == []
     dds.external = 1  # an outside subscriber matches: seen at the next check
     for i in range(loop_transport.EXTERNAL_CHECK_PERIOD):
-        pub.publish(b"%d" % i)
+        _send(pub, b"%d" % i)
     assert dds.sent and dds.sent[-1] == b"%d" % (loop_transport.EXTERNAL_CHECK_PERIOD - 1)
     assert len(got) == 1 + loop_transport.EXTERNAL_CHECK_PERIOD
     assert pub.get_subscription_count() == 2  # one outside + one in-process
 
 
-def test_without_bus_it_is_plain_raw_dds() -> None:
+def test_unsubscribed_recorded_only_topic_is_skipped_until_a_reader_matches() -> None:
     node = FakeNode()
-    pub = LoopPublisher(node, object, "/m", None, None)
-    pub.publish(b"x")
-    assert node.publishers["/m"].sent == [b"x"]
+    state = LoopPublisher(node, object, "/s", None, None)
+    dds = node.publishers["/s"]
+    assert not _send(state, b"0")  # nobody listens: not even encoded by the node
+    for i in range(1, loop_transport.EXTERNAL_CHECK_PERIOD):
+        assert not _send(state, b"%d" % i)
+    dds.external = 1
+    assert _send(state, b"late")  # found at the next re-check
+    assert dds.sent == [b"late"]
+
+
+def test_lock_step_topic_always_goes_out_over_dds() -> None:
+    node = FakeNode()
+    meas = LoopPublisher(node, object, "/m", None, None, lock_step=True)
+    for i in range(3):  # no reader matched (a controller restarting): still sent, so it gets y at once
+        assert _send(meas, b"%d" % i)
+    assert node.publishers["/m"].sent == [b"0", b"1", b"2"]
