@@ -247,6 +247,33 @@ def simulators(samples: int, runs: int, batch_samples: int) -> dict:
     return out
 
 
+def interpreted_simulator(samples: int) -> dict:
+    """The in-process simulator with the kernels interpreted (NUMBA_DISABLE_JIT=1), in a child process."""
+    code = ("import sys, time; from hdd_tools.run_config import build_run_config; "
+            "from hdd_tools.simulator import simulate\n"
+            "for c in ('pd', 'rise_nn'):\n"
+            f"    cfg = build_run_config('step', c, overrides=['num_samples:={samples}'])\n"
+            "    t0 = time.perf_counter(); simulate(*cfg.physics())\n"
+            f"    print(c, {samples} / (time.perf_counter() - t0))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600, check=True,
+                         env={**os.environ, "NUMBA_DISABLE_JIT": "1"}).stdout
+    return {f"simulator_{c}_interpreted": {"samples_per_s": float(r)} for c, r in (ln.split() for ln in
+                                                                                  out.splitlines())}
+
+
+def bag_writer(n: int = 100_000) -> dict:
+    """us per message: our BagWriter.write vs mcap's Writer.add_message (benchmarks/bench_bag_writer.py)."""
+    sys.path.insert(0, str(HERE))
+    import bench_bag_writer as bw
+
+    payload = bytes(84)  # a PlantState
+    with tempfile.TemporaryDirectory() as tmp:
+        ours = min((bw.bench_bag_writer(bw.BagWriter, n, payload, Path(tmp), "none")[0] for _ in range(3)),
+                   key=lambda c: c.cpu)
+        theirs = min((bw.bench_mcap(n, payload, Path(tmp), "none") for _ in range(3)), key=lambda c: c.cpu)
+    return {"ours_us": ours.cpu, "mcap_writer_us": theirs.cpu, "messages": n}
+
+
 def readers(bag: Path, repeat: int = 3) -> dict:
     from hdd_tools.bag import read_series
     from rosbags.highlevel import AnyReader
@@ -311,8 +338,19 @@ def table(res: dict) -> list[tuple[str, str, str, str]]:
         if key.startswith("batch"):
             rows.append((f"{key} ({v['runs']} runs x {v['samples']})", f"{_fmt(v['samples_per_s'])} samples/s",
                          "1,000,000 (target)", f"{v['samples_per_s'] / 1e6:.3f}"))
-        else:
+        elif not key.endswith("_interpreted"):
             rows.append((key + " (1 run)", f"{_fmt(v['samples_per_s'])} samples/s", "-", "-"))
+    for key, v in sims.items():
+        if key.endswith("_interpreted"):
+            compiled = sims[key.replace("_interpreted", "")]["samples_per_s"]
+            rows.append((f"{key.replace('_interpreted', '')}: compiled kernels vs NUMBA_DISABLE_JIT=1",
+                         f"{_fmt(compiled)} samples/s", f"{_fmt(v['samples_per_s'])} samples/s (interpreted)",
+                         f"{compiled / v['samples_per_s']:.1f}x faster"))
+    w = res.get("bag_writer")
+    if w:
+        rows.append((f"BagWriter.write vs mcap Writer.add_message ({w['messages']} msgs, CPU)",
+                     f"{w['ours_us']:.2f} us/msg", f"{w['mcap_writer_us']:.2f} us/msg (mcap)",
+                     f"{w['mcap_writer_us'] / w['ours_us']:.1f}x faster"))
     r = res.get("readers")
     if r:
         rows.append((f"read_series vs rosbags AnyReader ({r['messages']} msgs, {r['bag_bytes'] / 1e6:.1f} MB)",
@@ -363,6 +401,9 @@ def main(argv: list[str] | None = None) -> int:
                     res["lock_step"][name] = {"error": str(exc)[:300]}
         print("simulators ...", file=sys.stderr, flush=True)
         res["simulators"] = simulators(20000 if not args.quick else 2000, args.runs, 400)
+        res["simulators"].update(interpreted_simulator(20000 if not args.quick else 2000))
+        print("bag writer ...", file=sys.stderr, flush=True)
+        res["bag_writer"] = bag_writer(100_000 if not args.quick else 10_000)
         bags = [v["bag"] for k, v in res["lock_step"].items() if v.get("bag") and "rise_nn" in k]
         if bags:
             big = Path(bags[-1])

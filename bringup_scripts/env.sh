@@ -96,6 +96,13 @@ if hdd_setup; then
   # Keep discovery on this machine; each test picks its own ROS_DOMAIN_ID.
   export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
   export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
+  # numba compiles the per-sample kernels into __pycache__ on first use: do it here, once per change of their sources.
+  _hdd_kernels=$(_hdd_hash_of "$_hdd_repo"/hdd_plant_pkg/hdd_plant_pkg/*.py "$_hdd_repo"/hdd_controller_pkg/hdd_controller_pkg/*.py \
+    "$_hdd_repo"/hdd_common/hdd_common/jit.py "$_hdd_repo/requirements/project.txt")
+  if [ "$_hdd_kernels" != "$(cat "$_hdd_venv/.hdd-kernels" 2>/dev/null)" ]; then
+    "$_hdd_venv/bin/python" -m hdd_tools.jit_warmup && echo "$_hdd_kernels" > "$_hdd_venv/.hdd-kernels"
+  fi
+  unset _hdd_kernels
   HDD_ENV_OK=1
 else
   _hdd_log "set-up failed"

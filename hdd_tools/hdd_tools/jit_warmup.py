@@ -1,0 +1,29 @@
+"""Compile (or load from numba's cache) every per-sample kernel once: ``python -m hdd_tools.jit_warmup``.
+
+env.sh runs it after set-up whenever the kernels' sources change, so that the first node of a fresh clone does not
+spend seconds compiling inside its start-up (each node also loads the cached kernels before its first sample).
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+
+def main() -> int:
+    from hdd_common import jit
+    from hdd_tools.run_config import build_run_config
+    from hdd_tools.simulator import simulate
+
+    if not jit.ENABLED:
+        print("[hdd-setup] numba not available: kernels run interpreted", file=sys.stderr)
+        return 0
+    t0 = time.perf_counter()
+    for scenario in ("step", "sine", "disturbance"):  # every input-disturbance and reference path
+        for controller in ("pd", "rise_nn"):
+            simulate(*build_run_config(scenario, controller, overrides=["num_samples:=20"]).physics())
+    print(f"[hdd-setup] kernels compiled/loaded in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
