@@ -100,6 +100,8 @@ class VcmPlant:
                                float(lg.fs - lg.fc), 1.0 / lg.vs, 1.0 / mass, float(w.amplitude),
                                float(w.start_time), float(w.frequency))
         self._w_kind = w.code
+        self._lugre_params = self._kernel_params[:6]
+        self._w_params = (self._w_kind, *self._kernel_params[7:])
         self._k = 0
         self._x: State = (0.0, 0.0, 0.0)  # (q, q_dot, z): all initial conditions at the origin
         self._u_held = 0.0
@@ -124,12 +126,10 @@ class VcmPlant:
             q, v, z = self._x
             w_out = self.w_out(t)
             noise = self.noise(k)
+            # Positional (sample, t, y, q, q_dot, z, friction, w_in, w_out, noise, u_applied): the per-sample path.
             self._cached = PlantSample(
-                sample=k, t=t, y=q + w_out + noise, q=q, q_dot=v, z=z,
-                friction=lugre_rates(v, z, *self._kernel_params[:6])[1],
-                w_in=input_disturbance_at(self._w_kind, *self._kernel_params[7:], t), w_out=w_out,
-                noise=noise, u_applied=self._u_held,
-            )
+                k, t, q + w_out + noise, q, v, z, lugre_rates(v, z, *self._lugre_params)[1],
+                input_disturbance_at(*self._w_params, t), w_out, noise, self._u_held)
         return self._cached
 
     def advance(self, u_command: float) -> None:

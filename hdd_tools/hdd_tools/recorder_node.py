@@ -14,6 +14,7 @@ import argparse
 import json
 import re
 import sys
+import struct
 from time import time_ns
 from datetime import datetime
 
@@ -65,6 +66,9 @@ def _qos_dict(qos: QoSProfile) -> dict:
     reliability = "best_effort" if qos.reliability == ReliabilityPolicy.BEST_EFFORT else "reliable"
     durability = "transient_local" if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL else "volatile"
     return qos_profile(depth=int(qos.depth), reliability=reliability, durability=durability, history=history)
+
+
+_CLOCK_STAMP = struct.Struct("<iI")
 
 
 class RecorderNode(Node):
@@ -138,27 +142,31 @@ class RecorderNode(Node):
             self.get_logger().info(f"Subscribed to topic '{name}'")
 
     def _writer_for(self, topic: str):  # noqa: ANN202 - a callback closure
+        # Called for every message (5 per loop sample): everything that can be is bound here, once.
         write = self.writer.write
         use_sim = self.args.use_sim_time
-        is_clock = topic == topics.CLOCK
-        counts = self.loop_counts if self.expect_samples > 0 and topic in self.loop_counts else None
+        counted = topic in self.loop_counts
+        counts = self.loop_counts
+        stamp = _CLOCK_STAMP.unpack_from
 
         def on_message(data: bytes) -> None:
             # No MessageInfo: rclpy 7.1's EventsExecutor fails ("null argument to internal routine") on raw
             # subscriptions whose callback takes it. Receive time is taken here instead.
             now = time_ns()
-            if is_clock and use_sim:
-                # builtin_interfaces/Time after the 4-byte CDR header: int32 sec, uint32 nanosec (little endian)
-                sec = int.from_bytes(data[4:8], "little", signed=True)
-                self.sim_time_ns = sec * 1_000_000_000 + int.from_bytes(data[8:12], "little")
             write(topic, data, self.sim_time_ns if use_sim else now, now)
             self.count += 1
-            if counts is not None:
-                counts[topic] += 1
-                if counts[topic] >= self.expect_samples:
+            if counted:
+                n = counts[topic] = counts[topic] + 1
+                if n == self.expect_samples:
                     self._check_complete()
 
-        return on_message
+        def on_clock(data: bytes) -> None:
+            # builtin_interfaces/Time after the 4-byte CDR header: int32 sec, uint32 nanosec (little endian)
+            sec, nanosec = stamp(data, 4)
+            self.sim_time_ns = sec * 1_000_000_000 + nanosec
+            on_message(data)
+
+        return on_clock if topic == topics.CLOCK and use_sim else on_message
 
     def expect(self, samples: int) -> None:
         """Stop once every loop topic has ``samples`` messages (a run that ended early: fewer than planned)."""
