@@ -15,6 +15,7 @@ from typing import Protocol
 import numpy as np
 
 from hdd_common.param_spec import merged_or_raise
+from hdd_common.saturation import sat
 from hdd_controller_pkg import parameters
 from hdd_controller_pkg.derivative import FilteredDifference
 from hdd_controller_pkg.nn import NnFeedforward, RbfNetwork, grid_centres
@@ -71,6 +72,19 @@ class _SampledBase:
         self._last: ControlOutput | None = None
         self.bumpless_target: float | None = None  # command the next update must reproduce (switch)
 
+    def _errors(self, k: int, y: float) -> tuple[float, float, float, float, float] | None:
+        """(qd, qd', qd'', e1, e1') of sample k, advancing the velocity estimate; None when k repeats the last
+        sample (its answer is the last output); ValueError for any other order or a non-finite y."""
+        last_k = self._last_k
+        if last_k is not None and k != last_k + 1:
+            self._out_of_order(k)
+            return None
+        if not _isfinite(y):
+            raise ValueError(f"update({k}): measurement must be finite, got {y!r}")
+        self._last_k = k
+        qd, qd_dot, qd_ddot = self.reference.at(k * self.sample_time)
+        return qd, qd_dot, qd_ddot, qd - y, qd_dot - self.derivative.update(y)
+
     def _out_of_order(self, k: int) -> ControlOutput:
         """The answer to a sample k that is not the next one: the last output again, or ValueError."""
         if k == self._last_k:
@@ -97,16 +111,10 @@ class RiseNnController(_SampledBase):
 
     def update(self, k: int, y: float) -> ControlOutput:
         """Command for measurement y_k."""
-        # The per-sample path with its small steps written out: each call saved is ~0.1 us of the 50 us sample.
-        last_k = self._last_k
-        if last_k is not None and k != last_k + 1:
-            return self._out_of_order(k)
-        if not _isfinite(y):
-            raise ValueError(f"update({k}): measurement must be finite, got {y!r}")
-        self._last_k = k
-        qd, qd_dot, qd_ddot = self.reference.at(k * self.sample_time)
-        e1 = qd - y
-        e1_dot = qd_dot - self.derivative.update(y)
+        errors = self._errors(k, y)
+        if errors is None:
+            return self._last  # type: ignore[return-value]
+        qd, qd_dot, qd_ddot, e1, e1_dot = errors
         e2 = e1_dot + self.alpha1 * e1
         nn = self.nn
         if self.bumpless_target is not None:
@@ -125,17 +133,9 @@ class RiseNnController(_SampledBase):
                 weights, norm = tuple(w.tolist()), nn.weight_norm(w)
                 self._frozen_report = (w, weights, norm)
         u_raw = f_hat + mu
-        # hdd_common.saturation.sat written out, with its two comparisons telling abs(u_raw) > u_max too
-        u_max = self.u_max
-        if u_raw > u_max:
-            u, saturated = u_max, True
-        elif u_raw < -u_max:
-            u, saturated = -u_max, True
-        else:
-            u, saturated = u_raw, False
         out = self._last = ControlOutput(
-            self.controller_type, qd, qd_dot, qd_ddot, y, e1, e1_dot, e2, mu, f_hat, norm, weights, u_raw, u,
-            saturated)
+            self.controller_type, qd, qd_dot, qd_ddot, y, e1, e1_dot, e2, mu, f_hat, norm, weights, u_raw,
+            sat(u_raw, self.u_max), abs(u_raw) > self.u_max)
         return out
 
 
@@ -153,17 +153,11 @@ class PdController(_SampledBase):
 
     def update(self, k: int, y: float) -> ControlOutput:
         """Command for measurement y_k."""
-        last_k = self._last_k
-        if last_k is not None and k != last_k + 1:
-            return self._out_of_order(k)
-        if not _isfinite(y):
-            raise ValueError(f"update({k}): measurement must be finite, got {y!r}")
-        self._last_k = k
-        qd, qd_dot, qd_ddot = self.reference.at(k * self.sample_time)
-        e1 = qd - y
-        e1_dot = qd_dot - self.derivative.update(y)
-        pd = self.pd
-        mu = pd.kp * e1 + pd.kd * e1_dot  # PdFeedback.update written out (the call is ~10 % of a PD sample)
+        errors = self._errors(k, y)
+        if errors is None:
+            return self._last  # type: ignore[return-value]
+        qd, qd_dot, qd_ddot, e1, e1_dot = errors
+        mu = self.pd.update(e1, e1_dot)
         if self.bumpless_target is not None:
             # PD has no state to absorb a switch: start from the last command and let the offset decay.
             self.offset = self.bumpless_target - mu
@@ -172,16 +166,9 @@ class PdController(_SampledBase):
         mu += offset  # also when 0.0: -0.0 + 0.0 is +0.0
         if offset != 0.0:
             self.offset = offset * self.offset_decay  # (a zero offset stays itself)
-        # hdd_common.saturation.sat written out, with its two comparisons telling abs(mu) > u_max too
-        u_max = self.u_max
-        if mu > u_max:
-            u, saturated = u_max, True
-        elif mu < -u_max:
-            u, saturated = -u_max, True
-        else:
-            u, saturated = mu, False
         out = self._last = ControlOutput(
-            self.controller_type, qd, qd_dot, qd_ddot, y, e1, e1_dot, 0.0, mu, 0.0, 0.0, (), mu, u, saturated)
+            self.controller_type, qd, qd_dot, qd_ddot, y, e1, e1_dot, 0.0, mu, 0.0, 0.0, (), mu,
+            sat(mu, self.u_max), abs(mu) > self.u_max)
         return out
 
 

@@ -13,5 +13,5 @@ class PdFeedback:
     kd: float
 
     def update(self, e1: float, e1_dot: float) -> float:
-        """PD output [V] (PdController.update writes this line out: keep the two alike)."""
+        """PD output [V]."""
         return self.kp * e1 + self.kd * e1_dot

@@ -41,9 +41,7 @@ class RiseFeedback:
             self._e2_0 = e2_0 = e2
         gain = self.ks + 1.0
         integral = self.integral
-        # sign(e2) written out (a call per sample saved); same value, NaN included (0.0)
-        self.integral = integral + self.sample_time * (
-            gain * self.alpha2 * e2 + self.beta1 * (1.0 if e2 > 0.0 else (-1.0 if e2 < 0.0 else 0.0)))
+        self.integral = integral + self.sample_time * (gain * self.alpha2 * e2 + self.beta1 * sign(e2))
         return gain * (e2 - e2_0) + integral
 
     def reseed(self, mu: float, e2: float) -> None:
