@@ -19,11 +19,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("-p", "--param", action="append", default=[], metavar="[NODE:]NAME:=VALUE",
                         help="override applied to every run (repeatable)")
     parser.add_argument("--force", action="store_true", help="re-run even where an identical bag exists")
+    parser.add_argument("--composed", action="store_true",
+                        help="run each scenario's nodes in one process (intra-process loop topics); same bags")
     args = parser.parse_args(argv)
     ensure_own_domain()
     out = Path(args.out)
     try:
-        scores = run_study(out, args.param, force=args.force)
+        scores = run_study(out, args.param, force=args.force, composed=args.composed)
     except (ConfigError, RunFailed) as exc:
         print(f"run_paper_study: FAILED: {exc}", file=sys.stderr)
         return 1

@@ -37,13 +37,15 @@ def _recorder_args(bag: Path, info: Path, samples: int) -> list[str]:
 
 
 def run_composed(cfg: RunConfig, run_dir: Path, record: bool = True, timeout: float = 300.0,
-                 executor_kind: str = "events", intra_process: bool = True) -> RunResult:
+                 executor_kind: str = "events", intra_process: bool = True, quiet: bool = False) -> RunResult:
     """Run one config with all nodes in this process; the bag (when recording) is ``run_dir/bag``.
 
     Raises RunFailed (like run_graph) when a node fails to start, the plant stops with a non-zero code, the
     run times out, or the bag does not hold one message per sample on every loop topic."""
     import rclpy
     from hdd_common.loop_transport import IntraProcessBus
+    import rclpy.logging
+    from rclpy.logging import LoggingSeverity
     from hdd_common.ros_runtime import StartupError
     from hdd_controller_pkg.controller_node import ControllerNode
     from hdd_plant_pkg.plant_node import PlantNode
@@ -61,6 +63,9 @@ def run_composed(cfg: RunConfig, run_dir: Path, record: bool = True, timeout: fl
     ctrl_values["wait_for_recorder"] = record
     plant_values["executor"] = ctrl_values["executor"] = executor_kind
 
+    for name in ("rosbag2_recorder", "hdd_controller", "hdd_plant"):
+        # quiet: warnings and errors only (the study runs 16 of these; the multi-process graph logs to files)
+        rclpy.logging.set_logger_level(name, LoggingSeverity.WARN if quiet else LoggingSeverity.INFO)
     context = rclpy.Context()
     rclpy.init(args=[], context=context)
     common = {"context": context, "use_global_arguments": False}
@@ -95,6 +100,7 @@ def run_composed(cfg: RunConfig, run_dir: Path, record: bool = True, timeout: fl
                     executor.spin_once(timeout_sec=0.02)
             plant = PlantNode(bus=bus, parameter_overrides=_overrides(plant_values), **common)
             nodes.append(plant)
+
             executor.add_node(plant)
         except StartupError as exc:
             raise RunFailed(f"composed: a node failed to start: {exc}") from None

@@ -49,7 +49,7 @@ def study_configs(overrides: list[str] | None = None) -> list[tuple[str, RunConf
     return runs
 
 
-def _reusable(run_dir: Path, cfg: RunConfig) -> bool:
+def _reusable(run_dir: Path, cfg: RunConfig, mode: str) -> bool:
     # A clean checkout's bag made with the same parameters is the same run (deterministic): reuse it.
     info_file, bag = run_dir / "run_info.json", run_dir / "bag" / "metadata.yaml"
     if not (info_file.exists() and bag.exists()) or project_version().endswith("-dirty"):
@@ -58,19 +58,21 @@ def _reusable(run_dir: Path, cfg: RunConfig) -> bool:
         old = json.loads(info_file.read_text())
     except ValueError:
         return False
-    new = run_info(cfg, mode="node_graph")
-    keys = [k for k in new if k.startswith(("plant.", "controller.")) or k == "project_version"]
+    new = run_info(cfg, mode=mode)
+    keys = [k for k in new if k.startswith(("plant.", "controller.")) or k in ("project_version", "mode")]
     return all(old.get(k) == new[k] for k in keys)
 
 
 def run_study(out: Path, overrides: list[str] | None = None, force: bool = False,
-              progress: Callable[[str], None] = print) -> list[dict[str, Any]]:
+              progress: Callable[[str], None] = print, composed: bool = False) -> list[dict[str, Any]]:
+    """``composed``: each run's nodes in one process (hdd_tools.composed), else separate processes."""
     runs = study_configs(overrides)
+    mode = "composed" if composed else "node_graph"
     scores = []
     for i, (label, cfg) in enumerate(runs, 1):
         run_dir = out / "runs" / cfg.name()
         prefix = f"[{i:2d}/{len(runs)}] {cfg.scenario:<11} {cfg.controller_type:<7} Te={float(cfg.plant['sample_time'])*1e6:g} us"
-        if not force and _reusable(run_dir, cfg):
+        if not force and _reusable(run_dir, cfg, mode):
             progress(f"{prefix}: unchanged, reusing {run_dir / 'bag'}")
         else:
             if run_dir.exists():
@@ -78,7 +80,12 @@ def run_study(out: Path, overrides: list[str] | None = None, force: bool = False
 
                 shutil.rmtree(run_dir)
             t0 = time.monotonic()
-            result: RunResult = run_graph(cfg, run_dir, record=True, timeout=600)
+            if composed:
+                from hdd_tools.composed import run_composed
+
+                result: RunResult = run_composed(cfg, run_dir, record=True, timeout=600, quiet=True)
+            else:
+                result = run_graph(cfg, run_dir, record=True, timeout=600)
             progress(f"{prefix}: {cfg.num_samples} samples in {time.monotonic() - t0:.1f} s "
                      f"({result.samples_per_second:.0f} samples/s lock-step)")
         score = score_bag(run_dir / "bag")
