@@ -251,15 +251,16 @@ class PlantNode(Node):
         self.done.set_result(code)
 
     def _drain(self, timeout: float = 3.0) -> None:
-        """Before exiting, let the recorder acknowledge what we published: a lagging recorder would otherwise lose
-        the last samples with our writers (seen with 8 loops at once). Only the recorder reads the plant state and
-        /clock, and they are published before each measurement, so their acknowledgement stands for it; the
-        controller acknowledges measurements only at the next heartbeat (seconds). Bounded: a dead reader never
-        acknowledges."""
+        """Before exiting, let every reader acknowledge what we published: a lagging recorder would otherwise lose
+        the last samples with our writers (seen with 8 loops at once, and in an 85k-sample run ended early whose last
+        846 measurements never reached the recorder while state and /clock did). The measurement writer too when
+        recording: its acknowledgements can lag those of the recorded-only writers (the controller's come with the
+        next heartbeat, ~1.3 s on average). Bounded: a dead reader never acknowledges."""
         from rclpy.duration import Duration
 
         end = time.monotonic() + timeout
-        for pub in (self.pub_fault, self.pub_state, self.pub_clock):
+        writers = (self.pub_fault, self.pub_state, self.pub_clock) + ((self.pub_meas,) if self.wait_for_recorder else ())
+        for pub in writers:
             left = end - time.monotonic()
             if left <= 0:
                 break
