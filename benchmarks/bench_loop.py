@@ -218,6 +218,7 @@ def lock_step(layout: str, controller: str, samples: int, record: bool, tmp: Pat
     cpu_s = (c1.user - c0.user + c1.system - c0.system + c1.children_user - c0.children_user
              + c1.children_system - c0.children_system)
     out = {"samples_per_s": result.samples_per_second, "wall_s": wall,
+           "round_trip_p50_us": result.round_trip_us[0], "round_trip_p99_us": result.round_trip_us[1],
            "cpu_pct_of_one_core_incl_startup": cpu_s / wall * 100.0, "bag": str(result.bag) if result.bag else None}
     if result.bag:
         out.update(_bag_latency(result.bag))
@@ -320,8 +321,8 @@ def table(res: dict) -> list[tuple[str, str, str, str]]:
             rows.append((f"lock-step {key}", "FAILED: " + v["error"][:80], "-", "-"))
             continue
         limit, limit_name, raw_limit = limits[key.split("_")[0]]
-        extra = (f", period p50 {_fmt(v['period_p50_us'])} us p99 {_fmt(v['period_p99_us'])} us"
-                 if "period_p50_us" in v else "")
+        extra = (f", round trip p50 {_fmt(v['round_trip_p50_us'])} us p99 {_fmt(v['round_trip_p99_us'])} us"
+                 if "round_trip_p50_us" in v else "")
         raw_ratio = f" ({v['samples_per_s'] / raw_limit:.2f} of raw-bytes ping-pong)" if raw_limit else ""
         rows.append((f"lock-step {key}", f"{_fmt(v['samples_per_s'])} samples/s{extra}, "
                      f"CPU {_fmt(v['cpu_pct_of_one_core_incl_startup'])}%",

@@ -10,8 +10,10 @@ from __future__ import annotations
 import math
 import sys
 import time
+from array import array
 
 from hdd_common import ros_params, topics, wire
+from hdd_common.histogram import histogram_percentiles
 from hdd_common.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription
 from hdd_common.ros_runtime import run_node
 from hdd_common.sim_time import stamp_at, stamper
@@ -29,6 +31,7 @@ FAULT_TOPIC = "/hdd/fault"
 FAULT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 EXIT_FAULT_STOP = 4  # the run was stopped by a fault (safe action stop, or no controller within recovery_timeout)
+ROUND_TRIP_BINS = 100_000  # 1-us bins of the round-trip histogram (0.1 s)
 EXIT_FAULT_COMPLETE = 5  # every sample was run, but faults happened (safe commands applied on some samples)
 
 class PlantNode(Node):
@@ -76,6 +79,10 @@ class PlantNode(Node):
         self.ready_ticks = 0
         self.t_wait = time.monotonic()
         self.t_run0 = 0.0
+        # Lock-step round trip (measurement k published -> command k received) in 1-us bins, the last bin for >= 0.1 s:
+        # bounded memory whatever the run length; percentiles at the end.
+        self.round_trip_hist = array("q", bytes(8 * (ROUND_TRIP_BINS + 1)))
+        self._t_meas = 0
         self.watchdog = self.create_timer(0.05, self._watchdog)
         # Runtime changes: validated when set, applied once between advancing sample k and measuring k+1.
         self.pending: dict[str, object] = {}
@@ -172,6 +179,7 @@ class PlantNode(Node):
             self.pub_clock.publish(wire.encode_clock(sec, nanosec))
         if self.pub_meas.wanted():  # then y, so the controller starts before the state is sent (+6 %)
             self.pub_meas.publish(wire.encode_measurement(sec, nanosec, k, self.sample_time, s.y))
+            self._t_meas = time.perf_counter_ns()
         if self.pub_state.wanted():  # the true state is only recorded: off the critical path
             self.pub_state.publish(wire.encode_plant_state(
                 sec, nanosec, k, s.q, s.q_dot, s.z, s.friction, s.w_in, s.w_out, s.noise, s.u_applied))
@@ -197,6 +205,7 @@ class PlantNode(Node):
             return
         if self.fault_since is not None:
             self._leave_fault()
+        self.round_trip_hist[min((time.perf_counter_ns() - self._t_meas) // 1000, ROUND_TRIP_BINS)] += 1
         if not (math.isfinite(u) and abs(u) <= self.command_limit * float(self.values["u_max"])):
             self.refused += 1
             self._fault("bad_command", self.safe_action,
@@ -218,10 +227,17 @@ class PlantNode(Node):
         if self.k >= self.num_samples:
             rate = self.k / max(self.t_wait - self.t_run0, 1e-9)
             code = EXIT_FAULT_COMPLETE if self.fault_events else 0
-            self._finish(code, f"run complete: {self.k} samples, {rate:.0f} samples/s, {self.ignored} commands "
-                         f"ignored, {self.refused} refused, {self.fault_events} fault events")
+            p50, p99 = self.round_trip_percentiles()
+            self._finish(code, f"run complete: {self.k} samples, {rate:.0f} samples/s, round trip p50 {p50:.0f} us "
+                         f"p99 {p99:.0f} us, {self.ignored} commands ignored, {self.refused} refused, "
+                         f"{self.fault_events} fault events")
             return
         self._publish(self.plant.measure(self.k))
+
+    def round_trip_percentiles(self) -> tuple[float, float]:
+        """(p50, p99) [us] of measurement-published -> command-received over the run (nan before any)."""
+        p50, p99 = histogram_percentiles(self.round_trip_hist, (0.5, 0.99))
+        return p50, p99
 
     def _apply_pending(self) -> None:
         changes = dict(self.pending)

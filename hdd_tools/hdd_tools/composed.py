@@ -114,6 +114,7 @@ def run_composed(cfg: RunConfig, run_dir: Path, record: bool = True, timeout: fl
         code = int(plant.done.result())
         samples = int(plant.k)
         rate = samples / max(plant.t_wait - plant.t_run0, 1e-9)
+        round_trip = plant.round_trip_percentiles()
         if code != 0:
             raise RunFailed(f"composed: plant stopped with code {code} at sample {samples}")
         if recorder is not None:
@@ -147,4 +148,4 @@ def run_composed(cfg: RunConfig, run_dir: Path, record: bool = True, timeout: fl
         context.try_shutdown()
     if bag is not None:
         _check_bag(bag, samples)
-    return RunResult(cfg, run_dir, bag, wall, rate, {"composed": code})
+    return RunResult(cfg, run_dir, bag, wall, rate, {"composed": code}, round_trip_us=round_trip)

@@ -13,6 +13,7 @@ killed child left in /dev/shm are removed (`fastdds shm clean`).
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -70,6 +71,7 @@ class RunResult:
     samples_per_second: float
     exit_codes: dict[str, int] = field(default_factory=dict)
     restarts: int = 0  # controller restarts (restart_controller)
+    round_trip_us: tuple[float, float] = (math.nan, math.nan)  # p50, p99: measurement published -> command received
 
 
 class GraphRun:
@@ -222,7 +224,7 @@ class GraphRun:
         if bag is not None:
             _check_bag(bag, samples, with_gaps=codes["plant"] != 0)
         rate = _rate_from_log(plant.log)
-        return RunResult(cfg, self.run_dir, bag, wall, rate, codes, self.restarts)
+        return RunResult(cfg, self.run_dir, bag, wall, rate, codes, self.restarts, _round_trip_from_log(plant.log))
 
 
 SHM = Path("/dev/shm")
@@ -333,6 +335,18 @@ def _rate_from_log(log: Path) -> float:
             except (IndexError, ValueError):
                 break
     return float("nan")
+
+
+def _round_trip_from_log(log: Path) -> tuple[float, float]:
+    # "... samples/s, round trip p50 A us p99 B us, ..."
+    for line in reversed(log.read_text(errors="replace").splitlines()):
+        if "round trip p50 " in line:
+            try:
+                p50, rest = line.split("round trip p50 ")[1].split(" us p99 ")
+                return float(p50), float(rest.split(" us")[0])
+            except (IndexError, ValueError):
+                break
+    return math.nan, math.nan
 
 
 def run_graph(cfg: RunConfig, run_dir: Path, record: bool = True, timeout: float = 300.0) -> RunResult:

@@ -107,3 +107,12 @@ def test_params_file_bad(tmp_path, text: str, fragment: str) -> None:
 def test_params_file_missing(tmp_path) -> None:
     with pytest.raises(ParamsFileError, match="not found"):
         load_params_file(tmp_path / "nope.yaml")
+
+
+def test_histogram_percentiles_hand_worked() -> None:
+    from hdd_common.histogram import histogram_percentiles
+
+    # 10 values: 4 in [0,1), 5 in [2,3), 1 in [9,10). Median: the 5th value lies in bin 2; p99 (9.9th) in bin 9.
+    counts = [4, 0, 5, 0, 0, 0, 0, 0, 0, 1]
+    assert histogram_percentiles(counts, (0.4, 0.5, 0.9, 0.99)) == [0.5, 2.5, 2.5, 9.5]
+    assert all(math.isnan(x) for x in histogram_percentiles([0, 0], (0.5,)))
