@@ -150,8 +150,13 @@ class LoopPublisher:
         """Send ``data`` to the readers :meth:`wanted` found: raw on DDS, and to the bus in composed mode."""
         if self._external or self._always:
             self.publisher.publish(data)  # bytes: rclpy publishes them raw
-        if self._bus is not None:
-            self._bus.publish(self._local, data)
+        bus = self._bus
+        if bus is not None:
+            if bus._pumping:  # noqa: SLF001 - the hot case of IntraProcessBus.publish, without the call
+                if self._local:
+                    bus._queue.append((self._local, data))  # noqa: SLF001
+            else:
+                bus.publish(self._local, data)
 
     def get_subscription_count(self) -> int:
         """Matched subscribers: on DDS plus in-process."""

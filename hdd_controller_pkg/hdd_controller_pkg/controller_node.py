@@ -68,7 +68,10 @@ class ControllerNode(Node):
 
     def _on_measurement(self, data: bytes) -> None:
         try:
-            sec, nanosec, k, sample_time, y = wire.decode_or_fallback(data, wire.decode_measurement, Measurement)
+            try:
+                sec, nanosec, k, sample_time, y = wire.decode_measurement(data)
+            except ValueError:  # not our layout (big-endian, XCDR2...): rclpy reads it
+                sec, nanosec, k, sample_time, y = wire.decode_or_fallback(data, wire.decode_measurement, Measurement)
         except ValueError as exc:
             self.ignored += 1
             self.get_logger().warning(f"unreadable measurement ignored: {exc}", throttle_duration_sec=1.0)

@@ -186,8 +186,11 @@ class PlantNode(Node):
 
     def _on_command(self, data: bytes) -> None:
         try:
-            _sec, _nanosec, sample, sample_time, u = wire.decode_or_fallback(data, wire.decode_vcm_command,
-                                                                             VcmCommand)
+            try:
+                _sec, _nanosec, sample, sample_time, u = wire.decode_vcm_command(data)
+            except ValueError:  # not our layout (big-endian, XCDR2...): rclpy reads it
+                _sec, _nanosec, sample, sample_time, u = wire.decode_or_fallback(data, wire.decode_vcm_command,
+                                                                                 VcmCommand)
         except ValueError as exc:
             self.ignored += 1
             self.get_logger().warning(f"unreadable command ignored: {exc}", throttle_duration_sec=1.0)
