@@ -276,7 +276,7 @@ def test_sigint_to_the_bringup_stops_every_process(ros_domain, tmp_path):
 
 # --- bad messages ----------------------------------------------------------------------------------------------
 _FAKE_CONTROLLER = textwrap.dedent('''
-    import math, sys, time
+    import math, struct, sys, time
     import rclpy
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from hdd_interfaces.msg import FaultEvent, Measurement, PlantState, VcmCommand
@@ -293,6 +293,11 @@ _FAKE_CONTROLLER = textwrap.dedent('''
         k = m.sample
         if k in bad:
             cmd(k, bad[k]); return
+        if k == 10:
+            pub.publish(bytes([0, 1, 0, 0]) + bytes([255]) * 5)  # unreadable CDR (truncated): ignored, counted
+        if k == 12:  # the same command as big-endian CDR (another RMW's layout): decoded through rclpy, applied
+            be = struct.pack(">4siIQddd?3x", bytes(4), 0, 0, 12, 5e-5, 0.3, 0.3, False)
+            pub.publish(be); return
         if k == 6:
             cmd(5, 0.2)  # stale
         if k == 8:
@@ -311,6 +316,7 @@ _FAKE_CONTROLLER = textwrap.dedent('''
         rclpy.spin_once(node, timeout_sec=0.05)
     print("STATES", len(states), all(math.isfinite(s.q) and math.isfinite(s.q_dot) for s in states))
     print("APPLIED", [round(s.u_applied, 3) for s in states[:8]])
+    print("APPLIED13", round(states[13].u_applied, 3))
     for e in events:
         print("EVENT", e.kind, e.action, e.sample, e.refused, e.ignored)
 ''')
@@ -331,7 +337,9 @@ def test_bad_commands_refused_counted_and_plant_stays_finite(ros_domain, tmp_pat
             fake.kill()
     assert plant.returncode == 5, plant.stderr
     assert "run complete: 30 samples" in plant.stderr and "3 refused" in plant.stderr, plant.stderr
-    assert "3 commands ignored" in plant.stderr, plant.stderr  # stale, early, duplicate: never applied
+    assert "4 commands ignored" in plant.stderr, plant.stderr  # stale, early, duplicate, unreadable: never applied
+    assert "unreadable command ignored" in plant.stderr, plant.stderr
+    assert "APPLIED13 0.3" in out, out  # the big-endian command of sample 12 was read and applied
     assert "STATES 30 True" in out, out
     # u_applied of sample k is the command applied over [t_(k-1), t_k): zero for the refused samples 2, 3, 4
     assert "APPLIED [0.0, 0.2, 0.2, 0.0, 0.0, 0.0, 0.2, 0.2]" in out, out
