@@ -12,6 +12,7 @@
   <exec_depend>hdd_common</exec_depend>
   <exec_depend>hdd_plant_pkg</exec_depend>
   <exec_depend>hdd_controller_pkg</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

@@ -40,7 +40,6 @@ class IntraProcessBus:
         self._queue: deque[tuple[list[Callback], bytes]] = deque()
         self._pumping = False
         self._resume_timer: Any = None
-        self.delivered = 0
 
     def attach(self, node: Any) -> None:
         """Give the bus the node whose timer runs the pump (call once, any node on the executor; until then
@@ -59,9 +58,6 @@ class IntraProcessBus:
 
     def add_publisher(self, topic: str) -> None:
         self._publishers[topic] = self._publishers.get(topic, 0) + 1
-
-    def remove_publisher(self, topic: str) -> None:
-        self._publishers[topic] = max(self._publishers.get(topic, 0) - 1, 0)
 
     def subscribe(self, topic: str, callback: Callback) -> BusSubscription:
         self.subscribers(topic).append(callback)
@@ -96,7 +92,6 @@ class IntraProcessBus:
                 if not n & 63 and time.monotonic() > deadline:
                     break
         finally:
-            self.delivered += n
             self._pumping = False
         if queue and self._resume_timer is not None:
             self._resume_timer.reset()
@@ -110,11 +105,6 @@ class BusSubscription:
 
     def get_publisher_count(self) -> int:
         return self.bus._publishers.get(self.topic, 0)  # noqa: SLF001 - the bus's own bookkeeping
-
-    def destroy(self) -> None:
-        subs = self.bus.subscribers(self.topic)
-        if self.callback in subs:
-            subs.remove(self.callback)
 
 
 class LoopPublisher:
@@ -150,13 +140,8 @@ class LoopPublisher:
         """Send ``data`` to the readers :meth:`wanted` found: raw on DDS, and to the bus in composed mode."""
         if self._external or self._always:
             self.publisher.publish(data)  # bytes: rclpy publishes them raw
-        bus = self._bus
-        if bus is not None:
-            if bus._pumping:  # noqa: SLF001 - the hot case of IntraProcessBus.publish, without the call
-                if self._local:
-                    bus._queue.append((self._local, data))  # noqa: SLF001
-            else:
-                bus.publish(self._local, data)
+        if self._bus is not None:
+            self._bus.publish(self._local, data)
 
     def get_subscription_count(self) -> int:
         """Matched subscribers: on DDS plus in-process."""

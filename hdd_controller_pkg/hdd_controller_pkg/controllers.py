@@ -12,8 +12,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Protocol
 
-import numpy as np
-
 from hdd_common.param_spec import merged_or_raise
 from hdd_common.saturation import sat
 from hdd_controller_pkg import parameters
@@ -22,9 +20,6 @@ from hdd_controller_pkg.nn import NnFeedforward, RbfNetwork, grid_centres
 from hdd_controller_pkg.pd import PdFeedback
 from hdd_controller_pkg.reference import Reference
 from hdd_controller_pkg.rise import RiseFeedback
-
-_isfinite = math.isfinite
-
 
 @dataclass(slots=True)
 class ControlOutput:
@@ -79,7 +74,7 @@ class _SampledBase:
         if last_k is not None and k != last_k + 1:
             self._out_of_order(k)
             return None
-        if not _isfinite(y):
+        if not math.isfinite(y):
             raise ValueError(f"update({k}): measurement must be finite, got {y!r}")
         self._last_k = k
         qd, qd_dot, qd_ddot = self.reference.at(k * self.sample_time)
@@ -106,8 +101,6 @@ class RiseNnController(_SampledBase):
         self.rise = rise
         self.nn = nn
         self.nn_enabled = nn_enabled
-        # NN off: W stays as it is, so its report (W, tuple(W), |W|) is made once
-        self._frozen_report: tuple[np.ndarray | None, tuple[float, ...], float] = (None, (), 0.0)
 
     def update(self, k: int, y: float) -> ControlOutput:
         """Command for measurement y_k."""
@@ -128,10 +121,7 @@ class RiseNnController(_SampledBase):
             norm = nn.last_weight_norm
         else:
             f_hat, w = 0.0, nn.weights
-            reported, weights, norm = self._frozen_report
-            if w is not reported:
-                weights, norm = tuple(w.tolist()), nn.weight_norm(w)
-                self._frozen_report = (w, weights, norm)
+            weights, norm = tuple(w.tolist()), nn.weight_norm(w)
         u_raw = f_hat + mu
         out = self._last = ControlOutput(
             self.controller_type, qd, qd_dot, qd_ddot, y, e1, e1_dot, e2, mu, f_hat, norm, weights, u_raw,
@@ -162,10 +152,8 @@ class PdController(_SampledBase):
             # PD has no state to absorb a switch: start from the last command and let the offset decay.
             self.offset = self.bumpless_target - mu
             self.bumpless_target = None
-        offset = self.offset
-        mu += offset  # also when 0.0: -0.0 + 0.0 is +0.0
-        if offset != 0.0:
-            self.offset = offset * self.offset_decay  # (a zero offset stays itself)
+        mu += self.offset
+        self.offset *= self.offset_decay
         out = self._last = ControlOutput(
             self.controller_type, qd, qd_dot, qd_ddot, y, e1, e1_dot, 0.0, mu, 0.0, 0.0, (), mu,
             sat(mu, self.u_max), abs(mu) > self.u_max)

@@ -31,8 +31,8 @@ FAULT_TOPIC = "/hdd/fault"
 FAULT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 EXIT_FAULT_STOP = 4  # the run was stopped by a fault (safe action stop, or no controller within recovery_timeout)
-ROUND_TRIP_BINS = 100_000  # 1-us bins of the round-trip histogram (0.1 s)
 EXIT_FAULT_COMPLETE = 5  # every sample was run, but faults happened (safe commands applied on some samples)
+ROUND_TRIP_BINS = 100_000  # 1-us bins of the round-trip histogram (0.1 s)
 
 class PlantNode(Node):
     def __init__(self, bus: IntraProcessBus | None = None, **node_kwargs) -> None:
@@ -240,7 +240,7 @@ class PlantNode(Node):
     def round_trip_percentiles(self) -> tuple[float, float]:
         """(p50, p99) [us] of measurement-published -> command-received over the run (nan before any)."""
         p50, p99 = histogram_percentiles(self.round_trip_hist, (0.5, 0.99))
-        return p50, p99
+        return (p50, p99)
 
     def _apply_pending(self) -> None:
         changes = dict(self.pending)

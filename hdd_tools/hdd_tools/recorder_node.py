@@ -14,16 +14,16 @@ import argparse
 import json
 import re
 import sys
-import struct
 from time import time_ns
 from datetime import datetime
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
+from rosgraph_msgs.msg import Clock
 
 from hdd_common.loop_transport import IntraProcessBus
-from hdd_common import topics
+from hdd_common import topics, wire
 from hdd_common.ros_runtime import StartupError, run_node
 from hdd_tools.bag import BagError, BagWriter
 from hdd_tools.bag.metadata import qos_profile
@@ -66,9 +66,6 @@ def _qos_dict(qos: QoSProfile) -> dict:
     reliability = "best_effort" if qos.reliability == ReliabilityPolicy.BEST_EFFORT else "reliable"
     durability = "transient_local" if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL else "volatile"
     return qos_profile(depth=int(qos.depth), reliability=reliability, durability=durability, history=history)
-
-
-_CLOCK_STAMP = struct.Struct("<iI")
 
 
 class RecorderNode(Node):
@@ -147,7 +144,6 @@ class RecorderNode(Node):
         use_sim = self.args.use_sim_time
         counted = topic in self.loop_counts
         counts = self.loop_counts
-        stamp = _CLOCK_STAMP.unpack_from
 
         def on_message(data: bytes) -> None:
             # No MessageInfo: rclpy 7.1's EventsExecutor fails ("null argument to internal routine") on raw
@@ -161,9 +157,11 @@ class RecorderNode(Node):
                     self._check_complete()
 
         def on_clock(data: bytes) -> None:
-            # builtin_interfaces/Time after the 4-byte CDR header: int32 sec, uint32 nanosec (little endian)
-            sec, nanosec = stamp(data, 4)
-            self.sim_time_ns = sec * 1_000_000_000 + nanosec
+            try:
+                sec, nanosec = wire.decode_or_fallback(data, wire.decode_clock, Clock)
+                self.sim_time_ns = sec * 1_000_000_000 + nanosec
+            except ValueError:  # unreadable: still recorded, at the last simulated time
+                pass
             on_message(data)
 
         return on_clock if topic == topics.CLOCK and use_sim else on_message
