@@ -158,7 +158,10 @@ class RecorderNode(Node):
 
         def on_clock(data: bytes) -> None:
             try:
-                sec, nanosec = wire.decode_or_fallback(data, wire.decode_clock, Clock)
+                try:
+                    sec, nanosec = wire.decode_clock(data)
+                except ValueError:  # not our layout (big-endian, XCDR2...): rclpy reads it
+                    sec, nanosec = wire.decode_or_fallback(data, wire.decode_clock, Clock)
                 self.sim_time_ns = sec * 1_000_000_000 + nanosec
             except ValueError:  # unreadable: still recorded, at the last simulated time
                 pass
