@@ -50,6 +50,7 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
         print(f"{name}: invalid ROS arguments: {_first_line(exc)}", file=sys.stderr)
         return 2
     node = None
+    executor = None
     code = 0
     try:
         node = factory()
@@ -70,6 +71,14 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 0 if node is None else int(getattr(node, "interrupted_exit_code", 0))
     finally:
+        if executor is not None:
+            # Stop the executor (the EventsExecutor's own thread runs the timers) before the node goes away rather
+            # than at interpreter exit: the suspected cause of an occasional SIGABRT after SIGINT (2 of 3 full runs).
+            try:
+                executor.remove_node(node)
+                executor.shutdown(timeout_sec=1.0)
+            except Exception:  # noqa: BLE001 - a context already shut down: nothing left to stop
+                pass
         if node is not None:
             close = getattr(node, "close", None)
             if close is not None:

@@ -42,7 +42,8 @@ def test_ros2_run_starts_the_controller_with_its_type(ros_domain, executable):
         _wait_for_line(proc, f"{executable} controller ready")
     finally:
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(15) == 0
+        code = proc.wait(15)
+        assert code == 0, proc.stdout.read()
 
 
 @pytest.mark.parametrize(
