@@ -23,8 +23,8 @@ import resource
 import sys
 import time
 
-from hdd_tools.batch_simulator import DEFAULT_CHUNK, DEFAULT_CHUNK_NN, simulate_batch
-from hdd_tools.run_config import build_run_config
+from hdd_tools.engine.batch_simulator import DEFAULT_CHUNK, DEFAULT_CHUNK_NN, simulate_batch
+from hdd_tools.engine.run_config import build_run_config
 
 TARGET = 1_000_000
 

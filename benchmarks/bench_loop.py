@@ -9,7 +9,7 @@ Measures (each once, one after the other, never two at once):
     subscriptions, bytes published), which is how our loop nodes move messages: round trips/s, latency p50/p99, CPU;
   * our plant-controller lock-step: two processes (no recorder), three processes (recording), composed in one
     process with and without the recorder, loop topics intra-process (the default) and through DDS
-    (hdd_tools.composed): samples/s, sample period p50/p99 from the bag's receive times (recording runs), CPU;
+    (hdd_tools.rostools.composed): samples/s, sample period p50/p99 from the bag's receive times (recording runs), CPU;
   * the in-process simulator for one run and the batch simulator for 4096 runs (1 and 2 workers);
   * hdd_tools.bag.read_series on the largest bag of the run vs rosbags' AnyReader deserialising the same bag.
 Prints a table (our figure, the limit it is compared with, the ratio) and writes JSON (benchmarks/results.json).
@@ -202,9 +202,9 @@ def _bag_latency(bag: Path) -> dict:
 
 
 def lock_step(layout: str, controller: str, samples: int, record: bool, tmp: Path) -> dict:
-    from hdd_tools.composed import run_composed
-    from hdd_tools.graph_runner import run_graph
-    from hdd_tools.run_config import build_run_config
+    from hdd_tools.rostools.composed import run_composed
+    from hdd_tools.rostools.graph_runner import run_graph
+    from hdd_tools.engine.run_config import build_run_config
 
     cfg = build_run_config("step", controller, overrides=[f"num_samples:={samples}"])
     run_dir = tmp / f"{layout}_{controller}_{'rec' if record else 'norec'}"
@@ -227,9 +227,9 @@ def lock_step(layout: str, controller: str, samples: int, record: bool, tmp: Pat
 
 # ----------------------------------------------------------------------------------------- simulators
 def simulators(samples: int, runs: int, batch_samples: int) -> dict:
-    from hdd_tools.batch_simulator import simulate_batch
-    from hdd_tools.run_config import build_run_config
-    from hdd_tools.simulator import simulate
+    from hdd_tools.engine.batch_simulator import simulate_batch
+    from hdd_tools.engine.run_config import build_run_config
+    from hdd_tools.engine.simulator import simulate
 
     out: dict = {}
     for controller in ("pd", "rise_nn"):
@@ -250,8 +250,8 @@ def simulators(samples: int, runs: int, batch_samples: int) -> dict:
 
 def interpreted_simulator(samples: int) -> dict:
     """The in-process simulator with the kernels interpreted (NUMBA_DISABLE_JIT=1), in a child process."""
-    code = ("import sys, time; from hdd_tools.run_config import build_run_config; "
-            "from hdd_tools.simulator import simulate\n"
+    code = ("import sys, time; from hdd_tools.engine.run_config import build_run_config; "
+            "from hdd_tools.engine.simulator import simulate\n"
             "for c in ('pd', 'rise_nn'):\n"
             f"    cfg = build_run_config('step', c, overrides=['num_samples:={samples}'])\n"
             "    t0 = time.perf_counter(); simulate(*cfg.physics())\n"
@@ -374,7 +374,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.quick:
         args.samples, args.round_trips, args.runs = 1000, 1000, 256
-    from hdd_tools.ros_domain import ensure_own_domain
+    from hdd_tools.rostools.ros_domain import ensure_own_domain
 
     domain = ensure_own_domain()
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")

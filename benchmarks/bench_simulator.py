@@ -12,10 +12,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from hdd_tools.graph_runner import run_graph
-from hdd_tools.ros_domain import ensure_own_domain
-from hdd_tools.run_config import build_run_config
-from hdd_tools.simulator import simulate
+from hdd_tools.rostools.graph_runner import run_graph
+from hdd_tools.rostools.ros_domain import ensure_own_domain
+from hdd_tools.engine.run_config import build_run_config
+from hdd_tools.engine.simulator import simulate
 
 
 def main() -> None:

@@ -76,8 +76,8 @@ _hdd_ensure_ros2_command() {
   # Our `ros2` (run, bag, param verbs) only where the real ros2cli is absent.
   local shim="$_hdd_venv/bin/ros2"
   if "$_hdd_venv/bin/python" -c 'import ros2cli' 2>/dev/null; then rm -f "$shim"; return 0; fi
-  if [ ! -x "$shim" ]; then
-    printf '#!/bin/sh\nexec "%s" -m hdd_tools.ros2cli_lite "$@"\n' "$_hdd_venv/bin/python" > "$shim"
+  if ! grep -qs "hdd_tools.rostools.ros2cli_lite" "$shim"; then
+    printf '#!/bin/sh\nexec "%s" -m hdd_tools.rostools.ros2cli_lite "$@"\n' "$_hdd_venv/bin/python" > "$shim"
     chmod +x "$shim"
   fi
 }
@@ -100,7 +100,7 @@ if hdd_setup; then
   _hdd_kernels=$(_hdd_hash_of "$_hdd_repo"/hdd_plant_pkg/hdd_plant_pkg/*.py "$_hdd_repo"/hdd_controller_pkg/hdd_controller_pkg/*.py \
     "$_hdd_repo"/hdd_common/hdd_common/jit.py "$_hdd_repo/requirements/project.txt")
   if [ "$_hdd_kernels" != "$(cat "$_hdd_venv/.hdd-kernels" 2>/dev/null)" ]; then
-    "$_hdd_venv/bin/python" -m hdd_tools.jit_warmup && echo "$_hdd_kernels" > "$_hdd_venv/.hdd-kernels"
+    "$_hdd_venv/bin/python" -m hdd_tools.engine.jit_warmup && echo "$_hdd_kernels" > "$_hdd_venv/.hdd-kernels"
   fi
   unset _hdd_kernels
   HDD_ENV_OK=1

@@ -7,10 +7,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from hdd_tools.graph_runner import RunFailed
-from hdd_tools.ros_domain import ensure_own_domain
-from hdd_tools.run_config import ConfigError
-from hdd_tools.study import run_study, table2_markdown, write_report
+from hdd_tools.rostools.graph_runner import RunFailed
+from hdd_tools.rostools.ros_domain import ensure_own_domain
+from hdd_tools.engine.run_config import ConfigError
+from hdd_tools.evaluation.study import run_study, table2_markdown, write_report
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -16,9 +16,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from hdd_tools.graph_runner import RunFailed, run_graph
-from hdd_tools.ros_domain import ensure_own_domain
-from hdd_tools.run_config import SCENARIOS, ConfigError, build_run_config
+from hdd_tools.rostools.graph_runner import RunFailed, run_graph
+from hdd_tools.rostools.ros_domain import ensure_own_domain
+from hdd_tools.engine.run_config import SCENARIOS, ConfigError, build_run_config
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
           f"bag {'off' if args.no_record else run_dir / 'bag'}")
     try:
         if args.composed:
-            from hdd_tools.composed import run_composed
+            from hdd_tools.rostools.composed import run_composed
 
             result = run_composed(cfg, run_dir, record=not args.no_record, timeout=args.timeout,
                                   executor_kind=args.executor, intra_process=not args.no_intra_process)

@@ -9,7 +9,7 @@ import os
 from collections.abc import Iterator
 
 import pytest
-from hdd_tools.ros_domain import take_free_domain
+from hdd_tools.rostools.ros_domain import take_free_domain
 
 
 @pytest.fixture

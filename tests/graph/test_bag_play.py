@@ -1,4 +1,4 @@
-"""`ros2 bag play` (hdd_tools.player_node through the ros2cli_lite `bag` verb) against a raw subscriber.
+"""`ros2 bag play` (hdd_tools.rostools.player_node through the ros2cli_lite `bag` verb) against a raw subscriber.
 
 A bag of CDR Measurement / VcmCommand messages is written with BagWriter; the player runs in a subprocess (its own
 ROS_DOMAIN_ID from the `ros_domain` fixture) and a raw, reliable keep-all subscriber in this process must receive
@@ -112,7 +112,7 @@ def _play(*args: str, timeout: float = 30.0) -> subprocess.CompletedProcess:
     env = dict(os.environ, HDD_FORCE_ROS2CLI_LITE="1")
     env["PYTHONPATH"] = os.pathsep.join(
         [str(REPO / "hdd_tools"), *filter(None, [env.get("PYTHONPATH")])])
-    return subprocess.run([sys.executable, "-m", "hdd_tools.ros2cli_lite", "bag", "play", *args],
+    return subprocess.run([sys.executable, "-m", "hdd_tools.rostools.ros2cli_lite", "bag", "play", *args],
                           env=env, capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL)
 
 
@@ -224,7 +224,7 @@ def test_truncated_bag_plays_what_was_read(tmp_path: Path, receiver_factory) -> 
 
 
 def test_playback_qos_rebuilt_from_recorded_offers() -> None:
-    from hdd_tools.player_node import adapt_offered_qos
+    from hdd_tools.rostools.player_node import adapt_offered_qos
 
     fastdds_remote = qos_profile(depth=0, history="unknown")
     qos, notes = adapt_offered_qos([fastdds_remote])
@@ -241,7 +241,7 @@ def test_playback_qos_rebuilt_from_recorded_offers() -> None:
 def test_topic_selection_options(recorded) -> None:
     from types import SimpleNamespace
 
-    from hdd_tools.player_node import build_parser, select_topics
+    from hdd_tools.rostools.player_node import build_parser, select_topics
 
     fake = SimpleNamespace(topics={"/clock": None, MEAS: None, CMD: None, "/hdd/plant_state": None})
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 from hdd_tools.bag import read_series
-from hdd_tools.composed import run_composed
-from hdd_tools.graph_runner import run_graph
-from hdd_tools.run_config import build_run_config
+from hdd_tools.rostools.composed import run_composed
+from hdd_tools.rostools.graph_runner import run_graph
+from hdd_tools.engine.run_config import build_run_config
 
 N = 400
 
@@ -42,7 +42,7 @@ def test_composed_loop_takes_parameter_changes_while_running(ros_domain, tmp_pat
     import threading
     import time
 
-    from hdd_tools.simulator import simulate
+    from hdd_tools.engine.simulator import simulate
 
     def ros2_param(*args: str) -> subprocess.CompletedProcess:
         for _ in range(3):  # a service answer can time out while the 2 cores are busy: ask again (idempotent)

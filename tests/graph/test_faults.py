@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 from hdd_tools.bag import open_bag, read_series
 from hdd_tools.bag.reindex import reindex
-from hdd_tools.graph_runner import GraphRun, RunFailed, shm_in_use, shm_names
-from hdd_tools.run_config import build_run_config
+from hdd_tools.rostools.graph_runner import GraphRun, RunFailed, shm_in_use, shm_names
+from hdd_tools.engine.run_config import build_run_config
 
 REPO = Path(__file__).resolve().parents[2]
 FAULT = "/hdd/fault"
@@ -418,8 +418,8 @@ def test_bad_plant_parameters_refused_in_one_line(ros_domain, tmp_path, args, ex
 
 # --- parallel runs ---------------------------------------------------------------------------------------------
 def test_eight_parallel_runs_on_distinct_domains_equal_the_simulator(tmp_path):
-    from hdd_tools.ros_domain import take_free_domain
-    from hdd_tools.simulator import simulate
+    from hdd_tools.rostools.ros_domain import take_free_domain
+    from hdd_tools.engine.simulator import simulate
 
     n = 200
     domains = [take_free_domain() for _ in range(8)]
@@ -502,7 +502,7 @@ def test_controller_killed_with_zero_action(ros_domain, tmp_path):
 
 @slow
 def test_eight_parallel_runs_equal_the_same_runs_one_at_a_time(tmp_path):
-    from hdd_tools.ros_domain import take_free_domain
+    from hdd_tools.rostools.ros_domain import take_free_domain
 
     n = 200
     cfgs = [build_run_config("step", ("pd", "rise_nn")[i % 2], overrides=[f"num_samples:={n}",

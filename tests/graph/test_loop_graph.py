@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from hdd_tools.bag import read_series
-from hdd_tools.graph_runner import run_graph
-from hdd_tools.run_config import build_run_config
-from hdd_tools.simulator import simulate
+from hdd_tools.rostools.graph_runner import run_graph
+from hdd_tools.engine.run_config import build_run_config
+from hdd_tools.engine.simulator import simulate
 
 N = 400
 

@@ -11,8 +11,8 @@ import time
 import numpy as np
 import pytest
 import yaml
-from hdd_tools.graph_runner import run_graph
-from hdd_tools.run_config import build_run_config
+from hdd_tools.rostools.graph_runner import run_graph
+from hdd_tools.engine.run_config import build_run_config
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
@@ -22,7 +22,7 @@ LOOP = ("/hdd/measurement", "/hdd/command", "/hdd/plant_state", "/hdd/controller
 
 @pytest.fixture(scope="module")
 def real_bag(tmp_path_factory):
-    from hdd_tools.ros_domain import take_free_domain
+    from hdd_tools.rostools.ros_domain import take_free_domain
 
     domain, fd = take_free_domain()
     os.environ["ROS_DOMAIN_ID"] = str(domain)
@@ -81,7 +81,7 @@ def test_mcap_ros2_decodes_the_real_bag_and_its_records(real_bag):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_finalises_the_recording(ros_domain, tmp_path, sig):
     bag = tmp_path / "bag"
-    rec = subprocess.Popen([sys.executable, "-m", "hdd_tools.recorder_node", "/chatter", "-o", str(bag)],
+    rec = subprocess.Popen([sys.executable, "-m", "hdd_tools.rostools.recorder_node", "/chatter", "-o", str(bag)],
                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     pub = subprocess.Popen([sys.executable, "-c", (
         "import rclpy, time\nfrom std_msgs.msg import String\nrclpy.init()\nn = rclpy.create_node('talker')\n"

@@ -15,9 +15,9 @@ import time
 import numpy as np
 import pytest
 from hdd_tools.bag import open_bag, read_series
-from hdd_tools.graph_runner import run_graph
-from hdd_tools.run_config import build_run_config
-from hdd_tools.simulator import simulate
+from hdd_tools.rostools.graph_runner import run_graph
+from hdd_tools.engine.run_config import build_run_config
+from hdd_tools.engine.simulator import simulate
 from rcl_interfaces.msg import ParameterEvent
 from rclpy.serialization import deserialize_message
 
@@ -40,7 +40,7 @@ def _applied(log: str) -> list[tuple[int, dict[str, object]]]:
 
 @pytest.fixture(scope="module")
 def tuned_run(tmp_path_factory):
-    from hdd_tools.ros_domain import take_free_domain
+    from hdd_tools.rostools.ros_domain import take_free_domain
     import os
 
     domain, fd = take_free_domain()
@@ -153,7 +153,7 @@ def test_the_bag_records_the_parameter_events(tuned_run):
 
 def test_the_scorer_reports_segments_between_changes(tuned_run):
     from hdd_tools.bag import open_bag
-    from hdd_tools.segments import segment_scores
+    from hdd_tools.evaluation.segments import segment_scores
 
     _, run, _ = tuned_run
     segments = segment_scores(open_bag(run.bag))

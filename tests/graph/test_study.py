@@ -6,7 +6,7 @@ import json
 import math
 from pathlib import Path
 
-from hdd_tools.study import run_study
+from hdd_tools.evaluation.study import run_study
 
 RECORDED = Path(__file__).resolve().parents[2] / "docs" / "results" / "scores.json"
 

@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 from hdd_plant_pkg.disturbances import MeasurementNoise
-from hdd_tools import batch_simulator
-from hdd_tools.batch_simulator import pcg64_states, simulate_batch
-from hdd_tools.run_config import build_run_config
-from hdd_tools.simulator import simulate
+from hdd_tools.engine import batch_simulator
+from hdd_tools.engine.batch_simulator import pcg64_states, simulate_batch
+from hdd_tools.engine.run_config import build_run_config
+from hdd_tools.engine.simulator import simulate
 
 SERIES = ("y", "q", "q_dot", "z", "friction", "w_in", "w_out", "noise", "u", "u_raw", "qd", "e1", "e2", "mu",
           "nn_output", "weight_norm", "saturated")

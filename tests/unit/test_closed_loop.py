@@ -1,10 +1,10 @@
-"""hdd_tools.simulator: closed-loop runs in process (Te = 50 us, 20 ms unless stated)."""
+"""hdd_tools.engine.simulator: closed-loop runs in process (Te = 50 us, 20 ms unless stated)."""
 
 import numpy as np
 import pytest
 
 from hdd_controller_pkg.parameters import table1_gains
-from hdd_tools.simulator import Trajectory, simulate
+from hdd_tools.engine.simulator import Trajectory, simulate
 
 
 def step_metrics(tr: Trajectory, target: float = 1e-6) -> tuple[float, float]:

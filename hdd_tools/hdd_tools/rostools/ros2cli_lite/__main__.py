@@ -1,4 +1,4 @@
-"""Entry point: `python -m hdd_tools.ros2cli_lite VERB ...`, installed as `ros2` where ros2cli is absent."""
+"""Entry point: `python -m hdd_tools.rostools.ros2cli_lite VERB ...`, installed as `ros2` where ros2cli is absent."""
 from __future__ import annotations
 
 import argparse
@@ -9,9 +9,9 @@ import sys
 
 # verb -> (module, one-line help); modules are imported only when used, to keep `ros2 run` start-up short.
 VERBS: dict[str, tuple[str, str]] = {
-    "run": ("hdd_tools.ros2cli_lite.run", "Run a package specific executable"),
-    "bag": ("hdd_tools.ros2cli_lite.bag", "Various rosbag related sub-commands"),
-    "param": ("hdd_tools.ros2cli_lite.param", "Various param related sub-commands"),
+    "run": ("hdd_tools.rostools.ros2cli_lite.run", "Run a package specific executable"),
+    "bag": ("hdd_tools.rostools.ros2cli_lite.bag", "Various rosbag related sub-commands"),
+    "param": ("hdd_tools.rostools.ros2cli_lite.param", "Various param related sub-commands"),
 }
 
 

@@ -13,10 +13,10 @@ from pathlib import Path
 from typing import Any
 
 from hdd_tools.bag import read_series
-from hdd_tools.graph_runner import RunResult, run_graph
-from hdd_tools.plots import plot_scenario
-from hdd_tools.run_config import SCENARIOS, RunConfig, build_run_config, project_version, run_info
-from hdd_tools.scorer import PAPER_TABLE2, score_bag
+from hdd_tools.rostools.graph_runner import RunResult, run_graph
+from hdd_tools.evaluation.plots import plot_scenario
+from hdd_tools.engine.run_config import SCENARIOS, RunConfig, build_run_config, project_version, run_info
+from hdd_tools.evaluation.scorer import PAPER_TABLE2, score_bag
 
 PAPER_TE = 5e-5
 SAMPLE_TIMES = {"sampled": 5e-5, "quasi_continuous": 5e-6}
@@ -65,7 +65,7 @@ def _reusable(run_dir: Path, cfg: RunConfig, mode: str) -> bool:
 
 def run_study(out: Path, overrides: list[str] | None = None, force: bool = False,
               progress: Callable[[str], None] = print, composed: bool = False) -> list[dict[str, Any]]:
-    """``composed``: each run's nodes in one process (hdd_tools.composed), else separate processes."""
+    """``composed``: each run's nodes in one process (hdd_tools.rostools.composed), else separate processes."""
     runs = study_configs(overrides)
     mode = "composed" if composed else "node_graph"
     scores = []
@@ -81,7 +81,7 @@ def run_study(out: Path, overrides: list[str] | None = None, force: bool = False
                 shutil.rmtree(run_dir)
             t0 = time.monotonic()
             if composed:
-                from hdd_tools.composed import run_composed
+                from hdd_tools.rostools.composed import run_composed
 
                 result: RunResult = run_composed(cfg, run_dir, record=True, timeout=600, quiet=True)
             else:

@@ -14,10 +14,10 @@ from typing import Any
 
 import numpy as np
 
-from hdd_tools.run_config import build_run_config, project_version
-from hdd_tools.scorer import PAPER_TABLE2, score_bag
-from hdd_tools.simulator import simulate
-from hdd_tools.tuner import (DEFAULT_SCENARIOS, SAMPLE_TIME, SCENARIO_SET, TABLE1, UNSETTLED_MS, W_NORM_MAX, W_OS,
+from hdd_tools.engine.run_config import build_run_config, project_version
+from hdd_tools.evaluation.scorer import PAPER_TABLE2, score_bag
+from hdd_tools.engine.simulator import simulate
+from hdd_tools.evaluation.tuner import (DEFAULT_SCENARIOS, SAMPLE_TIME, SCENARIO_SET, TABLE1, UNSETTLED_MS, W_NORM_MAX, W_OS,
                              W_SAT, W_U, TuneResult, score_trajectory)
 
 VERIFY_SCENARIOS = ("sine", "step", "disturbance", "inertia", "inertia_minus")
@@ -64,7 +64,7 @@ def verify(controller: str, params_file: Path, run_root: Path, overrides: Sequen
     each run's wall time (a run here takes ~2 s), including the wait for the recorder to finish by itself."""
     import shutil
 
-    from hdd_tools.graph_runner import RunFailed, run_graph
+    from hdd_tools.rostools.graph_runner import RunFailed, run_graph
 
     out: dict[str, Any] = {}
     for label in scenarios:
@@ -234,7 +234,7 @@ def write_report(path: Path, command: str, results: dict[str, TuneResult], table
           "hdd_tools/config/tuned_rise_nn.yaml`).", "",
           "## Summary", "", *_summary(table1, verified), "",
           "## Cost", "",
-          "In-process simulator (`hdd_tools/hdd_tools/tuner.py`), search in log10 of each gain, cost summed over the "
+          "In-process simulator (`hdd_tools/hdd_tools/evaluation/tuner.py`), search in log10 of each gain, cost summed over the "
           f"scenarios {', '.join(DEFAULT_SCENARIOS)} (windows "
           + ", ".join(f"{s} {SCENARIO_SET[s].tune_samples * SAMPLE_TIME * 1e3:g} ms" for s in DEFAULT_SCENARIOS)
           + "), each term in ms:", "",

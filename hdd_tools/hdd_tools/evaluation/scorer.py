@@ -1,6 +1,6 @@
 """Score recorded runs (rosbag2 MCAP bags) with the paper's servo metrics.
 
-Usage: ``python -m hdd_tools.scorer BAG [BAG ...] [--json] [--markdown OUT] [--band 0.05]
+Usage: ``python -m hdd_tools.evaluation.scorer BAG [BAG ...] [--json] [--markdown OUT] [--band 0.05]
 [--paper]``. Exit status: 0 scored, 1 bad input (one line on stderr), 2 a bag was truncated
 (scored up to its last complete chunk, said on stderr).
 
@@ -51,7 +51,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from . import metrics
-from .bag import Bag, BagError, open_bag, read_series
+from hdd_tools.bag import Bag, BagError, open_bag, read_series
 
 CONTROLLER_STATE = "hdd_interfaces/msg/ControllerState"
 PLANT_STATE = "hdd_interfaces/msg/PlantState"
@@ -256,7 +256,7 @@ def _json_safe(value: Any) -> Any:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """CLI entry point; returns the exit status (0 ok, 1 bad input, 2 truncated)."""
-    parser = argparse.ArgumentParser(prog="python -m hdd_tools.scorer", description=__doc__
+    parser = argparse.ArgumentParser(prog="python -m hdd_tools.evaluation.scorer", description=__doc__
                                      and __doc__.splitlines()[0])
     parser.add_argument("bags", nargs="+", metavar="BAG", help="bag directories or .mcap files")
     parser.add_argument("--json", action="store_true", help="print JSON instead of Markdown")
@@ -277,7 +277,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             scores.append(score_bag(path, args.band, tuple(args.energy_window)
                                     if args.energy_window else None))
             if args.segments:
-                from hdd_tools.segments import segment_scores
+                from hdd_tools.evaluation.segments import segment_scores
 
                 scores[-1]["segments"] = segment_scores(open_bag(path))
         except BagError as exc:
@@ -292,7 +292,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     else:
         print(markdown, end="")
         if args.segments:
-            from hdd_tools.segments import segments_markdown
+            from hdd_tools.evaluation.segments import segments_markdown
 
             for s in scores:
                 print(f"\nSegments of {s['bag']}:\n\n" + segments_markdown(s["segments"]), end="")

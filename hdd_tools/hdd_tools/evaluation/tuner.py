@@ -18,7 +18,7 @@ Cost (lower is better), summed over the scenarios of the set, each term in milli
 * Bounded NN weights: P_weights = 100 ms x (max |W| / W_NORM_MAX - 1) when max |W| > W_NORM_MAX = 100.
 * A gain set the controller rejects (e.g. Te K kappa >= 1) costs INVALID = 1e4.
 
-Usage: ``python -m hdd_tools.tuner --controller rise_nn --seed 1 --maxiter 20 --out hdd_tools/config/tuned_rise_nn.yaml``
+Usage: ``python -m hdd_tools.evaluation.tuner --controller rise_nn --seed 1 --maxiter 20 --out hdd_tools/config/tuned_rise_nn.yaml``
 """
 from __future__ import annotations
 
@@ -34,9 +34,9 @@ from typing import Any
 import numpy as np
 
 from hdd_common.params_file import dump_params_file
-from hdd_tools import metrics
-from hdd_tools.run_config import CONTROLLER_NODE, ConfigError, RunConfig, build_run_config
-from hdd_tools.simulator import Trajectory, simulate
+from hdd_tools.evaluation import metrics
+from hdd_tools.engine.run_config import CONTROLLER_NODE, ConfigError, RunConfig, build_run_config
+from hdd_tools.engine.simulator import Trajectory, simulate
 
 SAMPLE_TIME = 5e-5  # the realistic, sampled case
 METHODS = ("de", "nelder-mead", "de+nm")
@@ -351,7 +351,7 @@ def params_yaml(result: TuneResult, command: str = "") -> str:
         values["nn.enabled"] = True
     values.update({k: float(f"{v:.6g}") for k, v in result.gains.items()})  # already rounded by tune()
     header = [
-        f"# Tuned {result.controller} gains (hdd_tools.tuner, issue 7): Te = 50 us, {result.method}, seed "
+        f"# Tuned {result.controller} gains (hdd_tools.evaluation.tuner, issue 7): Te = 50 us, {result.method}, seed "
         f"{result.seed}, maxiter {result.maxiter}.",
         f"# Cost J over {', '.join(result.scenarios)}: Table 1 {result.baseline_cost:.4g} -> {result.cost:.4g} "
         f"({result.nfev} evaluations, {result.wall_time:.0f} s). See docs/tuning.md.",
@@ -370,7 +370,7 @@ def write_params(result: TuneResult, path: Path, command: str = "") -> Path:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m hdd_tools.tuner",
+    parser = argparse.ArgumentParser(prog="python -m hdd_tools.evaluation.tuner",
                                      description="Tune PD or RISE-NN gains in process (Te = 50 us).")
     parser.add_argument("--controller", choices=tuple(SPACES), default="rise_nn")
     parser.add_argument("--method", choices=METHODS, default="de+nm")
@@ -392,7 +392,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     for k, v in result.gains.items():
         print(f"  {k} = {v:.6g}")
     if args.out:
-        cmd = "python -m hdd_tools.tuner " + " ".join(argv if argv is not None else sys.argv[1:])
+        cmd = "python -m hdd_tools.evaluation.tuner " + " ".join(argv if argv is not None else sys.argv[1:])
         print(f"wrote {write_params(result, Path(args.out), cmd)}")
     return 0
 

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from hdd_common.topics import CLOCK, LOOP_TOPICS, MEASUREMENT, PLANT_STATE
-from hdd_tools.run_config import RunConfig, run_info
+from hdd_tools.engine.run_config import RunConfig, run_info
 
 
 class RunFailed(RuntimeError):
@@ -150,7 +150,7 @@ class GraphRun:
         bag = None
         if self.record:
             bag = self.run_dir / "bag"
-            recorder = self._start("recorder", [sys.executable, "-m", "hdd_tools.recorder_node", "-a",
+            recorder = self._start("recorder", [sys.executable, "-m", "hdd_tools.rostools.recorder_node", "-a",
                                                 "-o", str(bag), "--use-sim-time", "--run-info", str(info),
                                                 "--expect-samples", str(cfg.num_samples)])
         controller_cmd = [executable("hdd_controller_pkg", "controller"), *ros_args]
@@ -222,7 +222,7 @@ class GraphRun:
             meaning = f" ({EXIT_MEANING[failed[name]]})" if name == "plant" and failed[name] in EXIT_MEANING else ""
             raise RunFailed(f"{name} exited with code {failed[name]}{meaning}: {proc.last_lines()}", codes, bag)
         if bag is not None:
-            _check_bag(bag, samples, with_gaps=codes["plant"] != 0)
+            check_bag(bag, samples, with_gaps=codes["plant"] != 0)
         rate = _rate_from_log(plant.log)
         return RunResult(cfg, self.run_dir, bag, wall, rate, codes, self.restarts, _round_trip_from_log(plant.log))
 
@@ -304,7 +304,7 @@ def _wait_until_idle(popen: subprocess.Popen, max_wait: float, quiet: float = 0.
             return
 
 
-def _check_bag(bag: Path, samples: int, with_gaps: bool = False) -> None:
+def check_bag(bag: Path, samples: int, with_gaps: bool = False) -> None:
     """Nothing lost: every loop topic holds exactly one message per sample (with_gaps: the plant's topics do, the
     controller's may miss the samples run with the safe command)."""
     from hdd_tools.bag import open_bag

@@ -97,7 +97,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _connect(cli, args):
     """Wait for the node (Node not found otherwise) and give a ParamClient for it."""
-    from hdd_tools.ros2cli_lite.param_api import CliError, ParamClient, get_absolute_node_name, wait_for_node
+    from hdd_tools.rostools.ros2cli_lite.param_api import CliError, ParamClient, get_absolute_node_name, wait_for_node
 
     node_name = get_absolute_node_name(args.node_name)
     if not wait_for_node(cli.node, node_name, args.include_hidden_nodes, args.spin_time + args.timeout):
@@ -128,7 +128,7 @@ def _value_label(pvalue):
 
 
 def verb_get(cli, args) -> int:
-    from hdd_tools.ros2cli_lite.param_api import CliError
+    from hdd_tools.rostools.ros2cli_lite.param_api import CliError
 
     client = _connect(cli, args)
     names = args.parameter_names
@@ -169,7 +169,7 @@ def verb_set(cli, args) -> int:
     from rcl_interfaces.msg import Parameter
     from rclpy.parameter import get_parameter_value
 
-    from hdd_tools.ros2cli_lite.param_api import CliError
+    from hdd_tools.rostools.ros2cli_lite.param_api import CliError
 
     items = args.params_and_values
     if len(items) % 2:
@@ -198,7 +198,7 @@ def verb_delete(cli, args) -> int:
 
 
 def print_descriptor(descriptor) -> None:
-    from hdd_tools.ros2cli_lite.param_api import TYPE_STRINGS
+    from hdd_tools.rostools.ros2cli_lite.param_api import TYPE_STRINGS
 
     print("Parameter name:", descriptor.name)
     print("  Type:", TYPE_STRINGS.get(descriptor.type, descriptor.type))
@@ -226,7 +226,7 @@ def verb_describe(cli, args) -> int:
 
 
 def verb_list(cli, args) -> int:
-    from hdd_tools.ros2cli_lite.param_api import TYPE_STRINGS, CliError, ParamClient, get_node_names
+    from hdd_tools.rostools.ros2cli_lite.param_api import TYPE_STRINGS, CliError, ParamClient, get_node_names
 
     try:
         regex = re.compile(args.filter) if args.filter is not None else None
@@ -275,7 +275,7 @@ def _insert_dict(dictionary: dict, key: str, value) -> None:
 def verb_dump(cli, args) -> int:
     from rclpy.parameter import parameter_value_to_python
 
-    from hdd_tools.ros2cli_lite.param_api import CliError
+    from hdd_tools.rostools.ros2cli_lite.param_api import CliError
 
     if not os.path.isdir(args.output_dir):
         raise CliError(f"'{args.output_dir}' is not a valid directory.")
@@ -303,7 +303,7 @@ def verb_load(cli, args) -> int:
     from hdd_common.params_file import ParamsFileError, load_params_file
     from rclpy.parameter import Parameter
 
-    from hdd_tools.ros2cli_lite.param_api import CliError
+    from hdd_tools.rostools.ros2cli_lite.param_api import CliError
 
     # Read with PyYAML's own types. rclpy's parameter_dict_from_yaml_file re-parses str(value), which turns a
     # dumped 2.0e-06 into the string '2e-06' and makes a dump unloadable.
@@ -338,7 +338,7 @@ def main(argv: list[str]) -> int:
     if not args._verb:
         parser.print_help()
         return 0
-    from hdd_tools.ros2cli_lite.param_api import CliError, CliNode
+    from hdd_tools.rostools.ros2cli_lite.param_api import CliError, CliNode
 
     try:
         with CliNode() as cli:

@@ -13,7 +13,7 @@ import numpy as np
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-from hdd_tools import metrics
+from hdd_tools.evaluation import metrics
 from hdd_tools.bag import Bag, read_series
 
 PARAMETER_EVENTS = "/parameter_events"

@@ -1,4 +1,4 @@
-"""Compile (or load from numba's cache) every per-sample kernel once: ``python -m hdd_tools.jit_warmup``.
+"""Compile (or load from numba's cache) every per-sample kernel once: ``python -m hdd_tools.engine.jit_warmup``.
 
 env.sh runs it after set-up whenever the kernels' sources change, so that the first node of a fresh clone does not
 spend seconds compiling inside its start-up (each node also loads the cached kernels before its first sample).
@@ -11,8 +11,8 @@ import time
 
 def main() -> int:
     from hdd_common import jit
-    from hdd_tools.run_config import build_run_config
-    from hdd_tools.simulator import simulate
+    from hdd_tools.engine.run_config import build_run_config
+    from hdd_tools.engine.simulator import simulate
 
     if not jit.ENABLED:
         print("[hdd-setup] numba not available: kernels run interpreted", file=sys.stderr)

@@ -12,7 +12,7 @@ Start-up order matters with one executor: the controller blocks in its first cal
 subscribed to its topics, so the recorder is created first and the plant only once the recorder holds the
 controller's topics; the plant then waits (in its watchdog timer) until the recorder has its own topics too.
 
-    from hdd_tools.composed import run_composed
+    from hdd_tools.rostools.composed import run_composed
     result = run_composed(build_run_config("step", "pd"), Path("output/runs/composed"))
 """
 from __future__ import annotations
@@ -22,8 +22,8 @@ import time
 from pathlib import Path
 
 from hdd_common import topics
-from hdd_tools.graph_runner import RunFailed, RunResult, _check_bag
-from hdd_tools.run_config import RunConfig, run_info
+from hdd_tools.rostools.graph_runner import RunFailed, RunResult, check_bag
+from hdd_tools.engine.run_config import RunConfig, run_info
 
 
 def _overrides(values: dict[str, object]) -> list:
@@ -49,7 +49,7 @@ def run_composed(cfg: RunConfig, run_dir: Path, record: bool = True, timeout: fl
     from hdd_common.ros_runtime import StartupError
     from hdd_controller_pkg.controller_node import ControllerNode
     from hdd_plant_pkg.plant_node import PlantNode
-    from hdd_tools.recorder_node import RecorderNode, parse_args
+    from hdd_tools.rostools.recorder_node import RecorderNode, parse_args
 
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -147,5 +147,5 @@ def run_composed(cfg: RunConfig, run_dir: Path, record: bool = True, timeout: fl
             node.destroy_node()
         context.try_shutdown()
     if bag is not None:
-        _check_bag(bag, samples)
+        check_bag(bag, samples)
     return RunResult(cfg, run_dir, bag, wall, rate, {"composed": code}, round_trip_us=round_trip)

@@ -74,7 +74,7 @@ def config_dir() -> Path:
             pass
     except ImportError:
         pass
-    return Path(__file__).resolve().parent.parent / "config"
+    return Path(__file__).resolve().parents[2] / "config"
 
 
 def scenario_file(scenario: str) -> Path:
@@ -167,7 +167,7 @@ def build_run_config(scenario: str = "step", controller_type: str | None = None,
 
 def project_version(repo: Path | None = None) -> str:
     """git revision of the source tree (with -dirty), or 'unknown' outside a checkout."""
-    repo = repo or Path(__file__).resolve().parents[2]
+    repo = repo or Path(__file__).resolve().parents[3]
     try:
         out = subprocess.run(["git", "-C", str(repo), "describe", "--always", "--dirty", "--abbrev=12"],
                              capture_output=True, text=True, timeout=5, check=True)

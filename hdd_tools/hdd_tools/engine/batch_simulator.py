@@ -2,14 +2,14 @@
 
 Same equations, in the same floating-point order, as plant.py / lugre.py / controllers.py (RK4 with the same
 sub-steps, noise drawn per run from its seed exactly as MeasurementNoise does), so each row equals a single run of
-:func:`hdd_tools.simulator.simulate`. Everything that depends only on time (reference, NN features sigma_k,
+:func:`hdd_tools.engine.simulator.simulate`. Everything that depends only on time (reference, NN features sigma_k,
 disturbances) is computed once per distinct parameter set with the scalar code itself; the per-step work is
 elementwise numpy arithmetic (IEEE-identical to the scalar Python arithmetic) plus np.exp (libm's exp on this
 machine: no AVX-512, so bit-identical to math.exp) and the NN dot products through np.vecdot (per run the same
 ddot kernel as ``w @ sigma``). Measured: equal to single runs to the last bit (the tests require 1e-9 relative,
 and bit-identity wherever np.exp is libm's exp).
 
-    from hdd_tools.batch_simulator import simulate_batch
+    from hdd_tools.engine.batch_simulator import simulate_batch
     runs = [build_run_config("step", "pd", overrides=[f"noise.seed:={s}"]).physics() for s in range(1000)]
     bt = simulate_batch(runs)          # bt.y.shape == (1000, 400)
 

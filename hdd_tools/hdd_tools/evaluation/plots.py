@@ -15,7 +15,7 @@ matplotlib.use("Agg")  # files only; no display on CI or the simulation host
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .bag.cdr import Columns  # noqa: E402
+from hdd_tools.bag.cdr import Columns  # noqa: E402
 
 Series = Mapping[str, Columns]
 _STYLE = {"pd": ("tab:blue", "PD"), "rise_nn": ("tab:red", "RISE-NN")}

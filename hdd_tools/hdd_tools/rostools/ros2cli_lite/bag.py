@@ -2,8 +2,8 @@
 
 Each verb module is imported only when used (rclpy's import is slow; `info` needs no rclpy at all):
 - info   -> hdd_tools.bag.info.main
-- play   -> hdd_tools.player_node.main
-- record -> hdd_tools.recorder_node.main
+- play   -> hdd_tools.rostools.player_node.main
+- record -> hdd_tools.rostools.recorder_node.main
 - reindex -> hdd_tools.bag.reindex.main (rebuilds a recorder-killed bag from its complete chunks)
 """
 from __future__ import annotations
@@ -15,8 +15,8 @@ import sys
 # verb -> (module, one-line help as ros2bag prints it)
 BAG_VERBS: dict[str, tuple[str, str]] = {
     "info": ("hdd_tools.bag.info", "Print information about a bag to the screen"),
-    "play": ("hdd_tools.player_node", "Play back ROS data from a bag"),
-    "record": ("hdd_tools.recorder_node", "Record ROS data to a bag"),
+    "play": ("hdd_tools.rostools.player_node", "Play back ROS data from a bag"),
+    "record": ("hdd_tools.rostools.recorder_node", "Record ROS data to a bag"),
     "reindex": ("hdd_tools.bag.reindex", "Reconstruct metadata file for a bag"),
 }
 
