@@ -8,10 +8,10 @@ _hdd_venv="${HDD_VENV:-$_hdd_repo/.venv}"
 
 _hdd_log() { printf '[hdd-setup] %s\n' "$*" >&2; }
 
-_hdd_hash_of() {  # content hash of the given files (missing files hash as their name)
-  local f
+_hdd_hash_of() {  # content hash of the given files (missing files hash as their name; not their paths, so that
+  local f           # two clones sharing one HDD_VENV agree)
   for f in "$@"; do
-    if [ -f "$f" ]; then sha256sum "$f"; else echo "missing $f"; fi
+    if [ -f "$f" ]; then sha256sum < "$f"; else echo "missing ${f#"$_hdd_repo"/}"; fi
   done | sha256sum | cut -d' ' -f1
 }
 

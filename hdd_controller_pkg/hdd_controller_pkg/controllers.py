@@ -1,8 +1,9 @@
-"""Sampled controllers behind one interface: RISE + NN feedforward, and PD.
+"""The sampled controllers (RISE + NN feedforward, PD, PID) behind one interface.
 
-Each owns its Reference and FilteredDifference; ``update(k, y_k)`` returns everything the
-ControllerState / VcmCommand messages carry. Samples must arrive in order (k, k+1, ...);
-repeating the last k returns the same output without touching the state.
+``update(k, y_k)`` returns everything the ControllerState / VcmCommand messages carry. Samples must arrive in order
+(k, k+1, ...); repeating the last k returns the same output without touching the state. The arithmetic is the
+controller kernel's (hdd_controller_pkg.kernels), run as a batch of one; this module packs parameters into the
+kernel's vector, hands state over on a run-time change, and checks the protocol.
 """
 
 from __future__ import annotations
@@ -10,16 +11,17 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Protocol
+
+import numpy as np
 
 from hdd_common.param_spec import merged_or_raise
-from hdd_common.saturation import sat
+from hdd_controller_pkg import kernels as K
 from hdd_controller_pkg import parameters
-from hdd_controller_pkg.derivative import FilteredDifference
-from hdd_controller_pkg.nn import NnFeedforward, RbfNetwork, grid_centres
-from hdd_controller_pkg.pd import PdFeedback
+from hdd_controller_pkg.anti_windup import ANTI_WINDUP_STRATEGIES
+from hdd_controller_pkg.derivative import filter_pole
+from hdd_controller_pkg.nn import grid_centres
 from hdd_controller_pkg.reference import Reference
-from hdd_controller_pkg.rise import RiseFeedback
+
 
 @dataclass(slots=True)
 class ControlOutput:
@@ -42,163 +44,112 @@ class ControlOutput:
     saturated: bool
 
 
-class Controller(Protocol):
-    """What the controller node and the in-process simulator drive."""
+def pack_parameters(values: Mapping[str, object]) -> np.ndarray:
+    """The kernel's parameter vector (layout kernels.C_*) for a validated, complete flat parameter dict."""
+    f = lambda name: float(values[name])  # type: ignore[arg-type]  # noqa: E731 - ints are accepted for floats
+    te = f("sample_time")
+    reference = Reference(str(values["reference.type"]), f("reference.target"), f("reference.step_time"),
+                          f("reference.amplitude"), f("reference.frequency"))
+    centres = grid_centres(int(values["nn.neurons"]), f("nn.span"))  # type: ignore[call-overload]
+    width = f("nn.width")
+    n = centres.shape[0] + 1
+    cp = np.zeros(K.parameter_size(n))
+    cp[K.C_LAW] = K.LAWS.index(str(values["controller_type"]))
+    cp[K.C_TE], cp[K.C_U_MAX] = te, f("u_max")
+    cp[K.C_REF_KIND:K.C_REF_MAWW + 1] = reference.kernel_arguments()
+    cp[K.C_POLE] = filter_pole(te, f("derivative_cutoff_hz"))
+    cp[K.C_KP], cp[K.C_KD] = f("pd.kp"), f("pd.kd")
+    cp[K.C_OFFSET_DECAY] = math.exp(-te / f("bumpless_time_constant"))
+    cp[K.C_ALPHA1], cp[K.C_RISE_GAIN] = f("rise.alpha1"), f("rise.ks") + 1.0
+    cp[K.C_ALPHA2], cp[K.C_BETA1] = f("rise.alpha2"), f("rise.beta1")
+    cp[K.C_PID_KP:K.C_PID_KFF + 1] = (f("pid.kp"), f("pid.ki"), f("pid.kd"), f("pid.kff"))
+    cp[K.C_AW] = ANTI_WINDUP_STRATEGIES.index(str(values["anti_windup.strategy"]))
+    cp[K.C_AW_TT] = f("anti_windup.tracking_time_constant")
+    cp[K.C_I_MIN], cp[K.C_I_MAX] = f("anti_windup.integral_min"), f("anti_windup.integral_max")
+    cp[K.C_NN_ENABLED] = bool(values["nn.enabled"])
+    cp[K.C_NN_K], cp[K.C_NN_KAPPA] = f("nn.K"), f("nn.kappa")
+    cp[K.C_SQ:K.C_SA + 1] = parameters.nn_scales(values)
+    cp[K.C_INV_TWO_W2] = 1.0 / (2.0 * width * width)
+    cp[K.C_NN_SIZE] = n
+    cp[K.C_CENTRES:] = centres.ravel()
+    return cp
 
-    sample_time: float
+
+class SampledController:
+    """One controller run: the kernel's parameter and state vectors, and the sample bookkeeping."""
+
+    def __init__(self, values: Mapping[str, object]) -> None:
+        self.values = dict(values)
+        self.controller_type = str(values["controller_type"])
+        self.sample_time = float(values["sample_time"])  # type: ignore[arg-type]
+        self.u_max = float(values["u_max"])  # type: ignore[arg-type]
+        self.parameters = pack_parameters(values)
+        self.nn_size = int(self.parameters[K.C_NN_SIZE])
+        self._reports_weights = self.controller_type == "rise_nn"
+        # Batches of one: (1, n) views are what the batch kernel takes.
+        self._cp = self.parameters.reshape(1, -1)
+        self._cs = K.initial_state(self.nn_size).reshape(1, -1)
+        self._out = np.zeros((1, len(K.OUTPUT_FIELDS)))
+        self._w = np.zeros((1, self.nn_size))
+        self._y = np.zeros(1)
+        self._last_k: int | None = None
+        self._last: ControlOutput | None = None
+
+    @property
+    def state(self) -> np.ndarray:
+        """The kernel's state vector (layout kernels.X_*), a copy."""
+        return self._cs[0].copy()
+
+    @property
+    def last_output(self) -> ControlOutput | None:
+        """The latest output (None before the first sample)."""
+        return self._last
 
     def update(self, k: int, y: float) -> ControlOutput:
         """Command for measurement y_k of sample k."""
-        ...
-
-
-class _SampledBase:
-    """Shared sample bookkeeping, reference and velocity estimate."""
-
-    controller_type = ""
-
-    def __init__(self, sample_time: float, u_max: float, reference: Reference,
-                 derivative: FilteredDifference) -> None:
-        self.sample_time = sample_time
-        self.u_max = u_max
-        self.reference = reference
-        self.derivative = derivative
-        self._last_k: int | None = None
-        self._last: ControlOutput | None = None
-        self.bumpless_target: float | None = None  # command the next update must reproduce (switch)
-
-    def _errors(self, k: int, y: float) -> tuple[float, float, float, float, float] | None:
-        """(qd, qd', qd'', e1, e1') of sample k, advancing the velocity estimate; None when k repeats the last
-        sample (its answer is the last output); ValueError for any other order or a non-finite y."""
         last_k = self._last_k
         if last_k is not None and k != last_k + 1:
-            self._out_of_order(k)
-            return None
+            if k == last_k:
+                return self._last  # type: ignore[return-value]
+            raise ValueError(f"update({k}) out of order: expected sample {last_k + 1}")
         if not math.isfinite(y):
             raise ValueError(f"update({k}): measurement must be finite, got {y!r}")
+        self._y[0] = y
+        K.control_update_batch(self._cp, self._cs, float(k), self._y, self._out, self._w)
         self._last_k = k
-        qd, qd_dot, qd_ddot = self.reference.at(k * self.sample_time)
-        return qd, qd_dot, qd_ddot, qd - y, qd_dot - self.derivative.update(y)
-
-    def _out_of_order(self, k: int) -> ControlOutput:
-        """The answer to a sample k that is not the next one: the last output again, or ValueError."""
-        if k == self._last_k:
-            assert self._last is not None
-            return self._last
-        raise ValueError(f"update({k}) out of order: expected sample {self._last_k + 1}")  # type: ignore[operator]
-
-
-class RiseNnController(_SampledBase):
-    """u = F_hat + mu (eq. 21): RISE feedback (eq. 16) plus optional NN feedforward."""
-
-    controller_type = "rise_nn"
-
-    def __init__(self, sample_time: float, u_max: float, reference: Reference,
-                 derivative: FilteredDifference, alpha1: float, rise: RiseFeedback,
-                 nn: NnFeedforward, nn_enabled: bool = True) -> None:
-        super().__init__(sample_time, u_max, reference, derivative)
-        self.alpha1 = alpha1
-        self.rise = rise
-        self.nn = nn
-        self.nn_enabled = nn_enabled
-
-    def update(self, k: int, y: float) -> ControlOutput:
-        """Command for measurement y_k."""
-        errors = self._errors(k, y)
-        if errors is None:
-            return self._last  # type: ignore[return-value]
-        qd, qd_dot, qd_ddot, e1, e1_dot = errors
-        e2 = e1_dot + self.alpha1 * e1
-        nn = self.nn
-        if self.bumpless_target is not None:
-            # First sample after a switch: the RISE integral absorbs the difference, so u_k = u_(k-1).
-            self.rise.reseed(self.bumpless_target - (nn.output if self.nn_enabled else 0.0), e2)
-            self.bumpless_target = None
-        mu = self.rise.update(e2)
-        if self.nn_enabled:
-            f_hat = nn.update(qd, qd_dot, qd_ddot, e2)
-            weights = tuple(nn.last_weights.tolist())
-            norm = nn.last_weight_norm
-        else:
-            f_hat, w = 0.0, nn.weights
-            weights, norm = tuple(w.tolist()), nn.weight_norm(w)
-        u_raw = f_hat + mu
-        out = self._last = ControlOutput(
-            self.controller_type, qd, qd_dot, qd_ddot, y, e1, e1_dot, e2, mu, f_hat, norm, weights, u_raw,
-            sat(u_raw, self.u_max), abs(u_raw) > self.u_max)
+        qd, qd_dot, qd_ddot, y_, e1, e1_dot, e2, mu, nn, norm, u_raw, u, saturated = self._out[0].tolist()
+        weights = tuple(self._w[0].tolist()) if self._reports_weights else ()
+        out = self._last = ControlOutput(self.controller_type, qd, qd_dot, qd_ddot, y_, e1, e1_dot, e2, mu, nn, norm,
+                                         weights, u_raw, u, saturated != 0.0)
         return out
 
+    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """The (1, C) parameter and (1, X) state arrays the kernels step (the engine's loop steps them in place)."""
+        return self._cp, self._cs
 
-class PdController(_SampledBase):
-    """u = Kp e1 + Kd e1' (saturated); e2, nn_output are 0 and weights empty."""
-
-    controller_type = "pd"
-
-    def __init__(self, sample_time: float, u_max: float, reference: Reference,
-                 derivative: FilteredDifference, pd: PdFeedback, bumpless_time_constant: float = 1e-3) -> None:
-        super().__init__(sample_time, u_max, reference, derivative)
-        self.pd = pd
-        self.offset = 0.0
-        self.offset_decay = math.exp(-sample_time / bumpless_time_constant)
-
-    def update(self, k: int, y: float) -> ControlOutput:
-        """Command for measurement y_k."""
-        errors = self._errors(k, y)
-        if errors is None:
-            return self._last  # type: ignore[return-value]
-        qd, qd_dot, qd_ddot, e1, e1_dot = errors
-        mu = self.pd.update(e1, e1_dot)
-        if self.bumpless_target is not None:
-            # PD has no state to absorb a switch: start from the last command and let the offset decay.
-            self.offset = self.bumpless_target - mu
-            self.bumpless_target = None
-        mu += self.offset
-        self.offset *= self.offset_decay
-        out = self._last = ControlOutput(
-            self.controller_type, qd, qd_dot, qd_ddot, y, e1, e1_dot, 0.0, mu, 0.0, 0.0, (), mu,
-            sat(mu, self.u_max), abs(mu) > self.u_max)
-        return out
+    def continue_from(self, old: SampledController) -> None:
+        """Take over ``old``'s run from its next sample (see :func:`retuned`)."""
+        K.continue_state(self._cs[0], old._cs[0], old.controller_type == self.controller_type,  # noqa: SLF001
+                         old.nn_size == self.nn_size)
+        last_k = int(self._cs[0, K.X_LAST_K])
+        self._last_k = None if last_k < 0 else last_k
+        self._last = old._last  # noqa: SLF001 - same class
 
 
-def make_controller(values: Mapping[str, object]) -> RiseNnController | PdController:
-    """Build the controller named by ``controller_type`` from a flat parameter dict."""
-    p = merged_or_raise(parameters.PARAMETERS, values, parameters.CHECKS)
-    f = lambda name: float(p[name])  # noqa: E731 - ints are accepted for float parameters
-    te = f("sample_time")
-    reference = Reference(str(p["reference.type"]), f("reference.target"),
-                          f("reference.step_time"), f("reference.amplitude"),
-                          f("reference.frequency"))
-    derivative = FilteredDifference(te, f("derivative_cutoff_hz"))
-    if p["controller_type"] == "pd":
-        return PdController(te, f("u_max"), reference, derivative,
-                            PdFeedback(f("pd.kp"), f("pd.kd")), f("bumpless_time_constant"))
-    network = RbfNetwork(grid_centres(int(p["nn.neurons"]), f("nn.span")),  # type: ignore[call-overload]
-                         f("nn.width"))
-    nn = NnFeedforward(network, te, f("nn.K"), f("nn.kappa"), parameters.nn_scales(p))
-    rise = RiseFeedback(te, f("rise.ks"), f("rise.alpha2"), f("rise.beta1"))
-    return RiseNnController(te, f("u_max"), reference, derivative, f("rise.alpha1"), rise, nn,
-                            bool(p["nn.enabled"]))
+def make_controller(values: Mapping[str, object]) -> SampledController:
+    """Build the controller named by ``controller_type`` from a flat parameter dict (missing names: defaults)."""
+    return SampledController(merged_or_raise(parameters.PARAMETERS, values, parameters.CHECKS))
 
 
-def retuned(old: RiseNnController | PdController, values: Mapping[str, object]) -> RiseNnController | PdController:
+def retuned(old: SampledController, values: Mapping[str, object]) -> SampledController:
     """The controller for `values`, continuing `old`'s run from its next sample.
 
-    Sample bookkeeping and the velocity estimate continue; RISE's integral, e2_0 and the NN's weights and output
-    carry over when the law stays RISE-NN (a changed gain then acts from the next sample on). A change of
-    controller_type is bumpless: the new law's first command equals the old law's last one (RISE through its
-    integral, PD through an offset decaying with `bumpless_time_constant`).
+    Sample bookkeeping and the velocity estimate continue. With the same law, its state carries over (RISE's
+    e2_0 and integral, the PID's integral, the PD offset; the NN's weights and output when the network keeps its
+    size), so a changed gain acts from the next sample on. A change of controller_type is bumpless: the new law
+    starts fresh and its first command equals the old law's last one (RISE and PID through their integral, PD
+    through an offset decaying with `bumpless_time_constant`).
     """
     new = make_controller(values)
-    new._last_k, new._last = old._last_k, old._last  # noqa: SLF001 - same class family, state hand-over
-    new.derivative._previous = old.derivative._previous  # noqa: SLF001
-    new.derivative._value = old.derivative._value  # noqa: SLF001
-    if isinstance(old, RiseNnController) and isinstance(new, RiseNnController):
-        new.rise._e2_0, new.rise.integral = old.rise._e2_0, old.rise.integral  # noqa: SLF001
-        if new.nn.network.size == old.nn.network.size:
-            new.nn.weights, new.nn.last_weights, new.nn.output = old.nn.weights, old.nn.last_weights, old.nn.output
-            new.nn.last_weight_norm = old.nn.last_weight_norm
-    elif isinstance(old, PdController) and isinstance(new, PdController):
-        new.offset = old.offset
-    elif old._last is not None:  # noqa: SLF001
-        new.bumpless_target = old._last.u  # noqa: SLF001
+    new.continue_from(old)
     return new

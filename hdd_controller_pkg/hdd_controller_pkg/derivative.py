@@ -8,17 +8,31 @@ from __future__ import annotations
 
 import math
 
+from hdd_common.jit import jit
+
+
+def filter_pole(sample_time: float, cutoff_hz: float) -> float:
+    """a = exp(-2 pi fc Te); cutoff_hz <= 0 or inf disables the filter (a = 0)."""
+    if not sample_time > 0.0:
+        raise ValueError(f"sample_time must be > 0, got {sample_time!r}")
+    if cutoff_hz <= 0.0 or math.isinf(cutoff_hz):
+        return 0.0
+    return math.exp(-2.0 * math.pi * cutoff_hz * sample_time)
+
+
+@jit
+def filtered_difference(pole: float, sample_time: float, previous: float, y: float, value: float) -> float:
+    """v_k from v_{k-1} = value, y_{k-1} = previous and y_k: the one implementation (kernels, FilteredDifference)."""
+    return pole * value + (1.0 - pole) * ((y - previous) / sample_time)
+
 
 class FilteredDifference:
-    """Filtered backward difference; cutoff_hz <= 0 or inf disables the filter (a = 0)."""
+    """Filtered backward difference of a scalar signal (a convenience around filtered_difference)."""
 
     def __init__(self, sample_time: float, cutoff_hz: float) -> None:
-        if not sample_time > 0.0:
-            raise ValueError(f"sample_time must be > 0, got {sample_time!r}")
         self.sample_time = sample_time
         self.cutoff_hz = cutoff_hz
-        no_filter = cutoff_hz <= 0.0 or math.isinf(cutoff_hz)
-        self.pole = 0.0 if no_filter else math.exp(-2.0 * math.pi * cutoff_hz * sample_time)
+        self.pole = filter_pole(sample_time, cutoff_hz)
         self.reset()
 
     def reset(self) -> None:
@@ -33,10 +47,7 @@ class FilteredDifference:
 
     def update(self, y: float) -> float:
         """Feed y_k, return the filtered derivative estimate v_k."""
-        previous = self._previous
-        self._previous = y
-        if previous is None:
-            return self._value
-        pole = self.pole
-        value = self._value = pole * self._value + (1.0 - pole) * ((y - previous) / self.sample_time)
-        return value
+        previous, self._previous = self._previous, y
+        if previous is not None:
+            self._value = filtered_difference(self.pole, self.sample_time, previous, y, self._value)
+        return self._value

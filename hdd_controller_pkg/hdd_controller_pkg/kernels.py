@@ -1,131 +1,169 @@
-"""Compiled per-sample kernels of the RBF feedforward (hdd_common.jit; nn.py runs them when numba does).
+"""The controller's per-sample kernel: the one implementation of every control law's sample step.
 
-They reproduce, operation for operation, what the numpy expressions of nn.py compute on this platform, so
-switching between the two changes no bit of any trajectory:
+A run's controller is two float vectors: its parameters ``cp`` (layout ``C_*``; the RBF centres at the end) and its
+state ``cs`` (layout ``X_*``; the NN weights W and features sigma at the end). ``control_update`` computes u_k from
+y_k for one run; ``control_update_batch`` does it for every row of (runs, ...) arrays, so a single run (the node,
+the in-process simulator) is a batch of one and a batch row is the same arithmetic as the run alone.
 
-* ``np.einsum("ij,ij->i", d, d)`` for 3-D inputs runs numpy's baseline (SSE, 2 double lanes, multiply then
-  add, no FMA) ``sum_of_products_contig_contig_outstride0_two`` loop: lane 0 takes d0 and d2, lane 1 takes d1
-  (the missing fourth element is loaded as 0), then lane 0 + lane 1, added to the zeroed output:
-  ``0.0 + ((d0*d0 + d2*d2) + d1*d1)`` (the leading 0.0 changes nothing: a sum of squares is never -0.0).
-* ``float(w @ sigma)`` is numpy's ``DOUBLE_dot``: ``0.0 + cblas_ddot(n, w, 1, sigma, 1)``. OpenBLAS' x86-64
-  ddot (Haswell/Zen kernel, picked on this AVX2 machine) runs its 16-wide block kernel on the first n & -16
-  elements: four 4-lane FMA accumulators starting at 0, so with a single block (16 <= n < 32) each lane holds
-  one product; the lanes are folded as (upper half + lower half) per accumulator, acc0+acc1, acc2+acc3, their
-  sum, then the two remaining lanes (haddpd). The other elements follow one by one, multiply then add.
-  For n >= 32 the accumulators would take fused multiply-adds, which plain arithmetic cannot reproduce, so
-  :func:`blas_dot_order_supported` is False there and nn.py keeps numpy for those (neurons >= 4) networks.
-* ``np.exp`` is libm's exp on a machine without AVX-512, as math.exp (CPython and numba alike).
+Per sample: the reference (reference.py), the filtered velocity estimate (derivative.py), e1 = qd - y,
+e1' = qd' - v, then the law:
 
-:func:`matches_numpy` checks all of that against numpy itself on random data (nn.py uses the kernels only when
-it holds), so another BLAS kernel or numpy build makes the code fall back rather than drift.
+* PD (pd.py): u = Kp e1 + Kd e1' (+ a decaying offset after a bumpless switch);
+* RISE-NN (rise.py, nn.py): e2 = e1' + alpha1 e1, u = F_hat + mu, RISE's integral with anti-windup;
+* PID: u = Kp e1 + I + Kd e1' + Kff qd'', I_{k+1} = I_k + Te Ki e1 with anti-windup (anti_windup.py).
 """
 from __future__ import annotations
-
-import functools
-import math
 
 import numpy as np
 
 from hdd_common.jit import jit
+from hdd_common.saturation import sat
+from hdd_controller_pkg.anti_windup import integral_next
+from hdd_controller_pkg.derivative import filtered_difference
+from hdd_controller_pkg.nn import dot, nn_update
+from hdd_controller_pkg.pd import pd_law
+from hdd_controller_pkg.reference import reference_at
+from hdd_controller_pkg.rise import rise_output, rise_rate
 
-BLOCK = 16  # OpenBLAS ddot block length (4 AVX2 registers x 4 doubles)
+LAW_PD, LAW_RISE_NN, LAW_PID = range(3)
+LAWS = ("pd", "rise_nn", "pid")  # index = the law code in C_LAW
+
+# Parameter vector. Reference: kind code, target, step time, amplitude, w, a w, -a w w. Derivative filter pole.
+# PD: Kp, Kd, decay of the bumpless offset per sample. RISE: alpha1, ks + 1, alpha2, beta1. PID: Kp, Ki, Kd, Kff.
+# Anti-windup: strategy code, tracking time constant, integral limits. NN: enabled, K, kappa, input scales,
+# 1/(2 w^2), weights (L + 1); the 3 L centre coordinates follow at C_CENTRES.
+(C_LAW, C_TE, C_U_MAX, C_REF_KIND, C_REF_TARGET, C_REF_STEP_TIME, C_REF_AMP, C_REF_W, C_REF_AW, C_REF_MAWW,
+ C_POLE, C_KP, C_KD, C_OFFSET_DECAY, C_ALPHA1, C_RISE_GAIN, C_ALPHA2, C_BETA1, C_PID_KP, C_PID_KI, C_PID_KD,
+ C_PID_KFF, C_AW, C_AW_TT, C_I_MIN, C_I_MAX, C_NN_ENABLED, C_NN_K, C_NN_KAPPA, C_SQ, C_SV, C_SA, C_INV_TWO_W2,
+ C_NN_SIZE, C_CENTRES) = range(35)
+
+# State vector: the last sample index (-1 before the first) and its command, the derivative filter (has y_{k-1},
+# y_{k-1}, v), RISE (has e2_0, e2_0), the integral (RISE's or the PID's), the PD offset, a pending bumpless switch
+# and its target command, F_hat, the sigma cache (valid, x0, x1, x2); W (L + 1) at X_W, sigma (L + 1) after it.
+(X_LAST_K, X_LAST_U, X_HAS_PREVIOUS, X_PREVIOUS, X_VELOCITY, X_HAS_E2_0, X_E2_0, X_INTEGRAL, X_OFFSET, X_BUMPLESS,
+ X_BUMPLESS_TARGET, X_F_HAT, X_CACHE, X_W) = (0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 16)
+
+# Output row: what ControlOutput / ControllerState.msg / VcmCommand.msg carry (the weights W_k go to their own row).
+(O_QD, O_QD_DOT, O_QD_DDOT, O_Y, O_E1, O_E1_DOT, O_E2, O_MU, O_NN, O_W_NORM, O_U_RAW, O_U, O_SATURATED) = range(13)
+OUTPUT_FIELDS = ("qd", "qd_dot", "qd_ddot", "y", "e1", "e1_dot", "e2", "mu", "nn_output", "weight_norm", "u_raw",
+                 "u", "saturated")
 
 
-def blas_dot_order_supported(n: int) -> bool:
-    """True when :func:`blas_dot` reproduces ``float(a @ b)`` for length n (at most one 16-element block)."""
-    return 0 <= n < 2 * BLOCK
+def parameter_size(nn_size: int) -> int:
+    """Length of a parameter vector for networks of ``nn_size`` weights (L + 1)."""
+    return C_CENTRES + 3 * max(nn_size - 1, 0)
+
+
+def state_size(nn_size: int) -> int:
+    """Length of a state vector for networks of ``nn_size`` weights."""
+    return X_W + 2 * nn_size
+
+
+def continue_state(new, old, same_law: bool, same_network: bool) -> None:  # type: ignore[no-untyped-def]
+    """Hand a run's controller state ``old`` over to the state ``new`` of its retuned controller (see
+    controllers.retuned): the sample count, last command and velocity estimate always; the law's own state with the
+    same law (the NN's with the same network size); else a bumpless switch to the last command."""
+    new[X_LAST_K:X_VELOCITY + 1] = old[X_LAST_K:X_VELOCITY + 1]
+    if same_law:
+        new[X_HAS_E2_0:X_BUMPLESS_TARGET + 1] = old[X_HAS_E2_0:X_BUMPLESS_TARGET + 1]
+        if same_network:
+            new[X_F_HAT:] = old[X_F_HAT:]
+    elif old[X_LAST_K] >= 0.0:
+        new[X_BUMPLESS] = 1.0
+        new[X_BUMPLESS_TARGET] = old[X_LAST_U]
+
+
+def initial_state(nn_size: int) -> np.ndarray:
+    """The state before the first sample."""
+    cs = np.zeros(state_size(nn_size))
+    cs[X_LAST_K] = -1.0
+    return cs
 
 
 @jit
-def blas_dot(a, b):  # type: ignore[no-untyped-def]
-    """float(a @ b) for 1-D float64 arrays of equal length n < 32, in OpenBLAS' summation order."""
-    n = a.shape[0]
-    dot = 0.0
-    i = 0
-    if n >= 16:
-        # One block: lane j of accumulator r holds a[4r+j]*b[4r+j] (an FMA into 0: the rounded product).
-        h0 = (a[0] * b[0] + a[2] * b[2]) + (a[4] * b[4] + a[6] * b[6])
-        h1 = (a[1] * b[1] + a[3] * b[3]) + (a[5] * b[5] + a[7] * b[7])
-        h2 = (a[8] * b[8] + a[10] * b[10]) + (a[12] * b[12] + a[14] * b[14])
-        h3 = (a[9] * b[9] + a[11] * b[11]) + (a[13] * b[13] + a[15] * b[15])
-        dot = (h0 + h2) + (h1 + h3)
-        i = 16
-    while i < n:
-        dot += b[i] * a[i]
-        i += 1
-    return 0.0 + dot
+def control_update(cp, cs, k: float, y: float, out, w_k) -> None:  # type: ignore[no-untyped-def]
+    """u_k for y_k of sample k: fill ``out`` (layout O_*) and ``w_k`` (the NN weights W_k reported), advance cs."""
+    te = cp[C_TE]
+    u_max = cp[C_U_MAX]
+    qd, qd_dot, qd_ddot = reference_at(int(cp[C_REF_KIND]), cp[C_REF_TARGET], cp[C_REF_STEP_TIME], cp[C_REF_AMP],
+                                       cp[C_REF_W], cp[C_REF_AW], cp[C_REF_MAWW], k * te)
+    v = cs[X_VELOCITY]
+    if cs[X_HAS_PREVIOUS] != 0.0:
+        v = filtered_difference(cp[C_POLE], te, cs[X_PREVIOUS], y, v)
+        cs[X_VELOCITY] = v
+    cs[X_PREVIOUS] = y
+    cs[X_HAS_PREVIOUS] = 1.0
+    cs[X_LAST_K] = k
+    e1 = qd - y
+    e1_dot = qd_dot - v
+    law = int(cp[C_LAW])
+    e2 = 0.0
+    f_hat = 0.0
+    w_norm = 0.0
+    n = int(cp[C_NN_SIZE])
+    w = cs[X_W:X_W + n]
+    if law == LAW_PD:
+        mu = pd_law(cp[C_KP], cp[C_KD], e1, e1_dot)
+        if cs[X_BUMPLESS] != 0.0:
+            # PD has no state to absorb a switch: start from the last command and let the offset decay.
+            cs[X_OFFSET] = cs[X_BUMPLESS_TARGET] - mu
+            cs[X_BUMPLESS] = 0.0
+        mu += cs[X_OFFSET]
+        cs[X_OFFSET] = cs[X_OFFSET] * cp[C_OFFSET_DECAY]
+        u_raw = mu
+    elif law == LAW_RISE_NN:
+        e2 = e1_dot + cp[C_ALPHA1] * e1
+        gain = cp[C_RISE_GAIN]
+        nn_on = cp[C_NN_ENABLED] != 0.0
+        if cs[X_HAS_E2_0] == 0.0:
+            cs[X_E2_0] = e2
+            cs[X_HAS_E2_0] = 1.0
+        if cs[X_BUMPLESS] != 0.0:
+            # First sample after a switch: the RISE integral absorbs the difference, so u_k = u_(k-1).
+            target = cs[X_BUMPLESS_TARGET] - (cs[X_F_HAT] if nn_on else 0.0)
+            cs[X_INTEGRAL] = target - gain * (e2 - cs[X_E2_0])
+            cs[X_BUMPLESS] = 0.0
+        mu = rise_output(gain, e2, cs[X_E2_0], cs[X_INTEGRAL])
+        if nn_on:
+            f_hat = cs[X_F_HAT]
+            f_next, ww = nn_update(cp[C_CENTRES:], cp[C_INV_TWO_W2], qd / cp[C_SQ], qd_dot / cp[C_SV],
+                                   qd_ddot / cp[C_SA], te, cp[C_NN_K], cp[C_NN_KAPPA], e2, f_hat, w,
+                                   cs[X_W + n:X_W + 2 * n], cs[X_CACHE:X_CACHE + 4], w_k)
+            cs[X_F_HAT] = f_next
+            w_norm = np.sqrt(ww)
+        else:
+            for i in range(n):
+                w_k[i] = w[i]
+            w_norm = np.sqrt(dot(w, w))
+        u_raw = f_hat + mu
+        cs[X_INTEGRAL] = integral_next(cs[X_INTEGRAL], te, rise_rate(gain, cp[C_ALPHA2], cp[C_BETA1], e2), u_raw,
+                                       sat(u_raw, u_max), int(cp[C_AW]), cp[C_AW_TT], cp[C_I_MIN], cp[C_I_MAX])
+    else:
+        proportional = cp[C_PID_KP] * e1 + cp[C_PID_KD] * e1_dot + cp[C_PID_KFF] * qd_ddot
+        if cs[X_BUMPLESS] != 0.0:
+            cs[X_INTEGRAL] = cs[X_BUMPLESS_TARGET] - proportional
+            cs[X_BUMPLESS] = 0.0
+        mu = proportional + cs[X_INTEGRAL]
+        u_raw = mu
+        cs[X_INTEGRAL] = integral_next(cs[X_INTEGRAL], te, cp[C_PID_KI] * e1, u_raw, sat(u_raw, u_max),
+                                       int(cp[C_AW]), cp[C_AW_TT], cp[C_I_MIN], cp[C_I_MAX])
+    out[O_QD] = qd
+    out[O_QD_DOT] = qd_dot
+    out[O_QD_DDOT] = qd_ddot
+    out[O_Y] = y
+    out[O_E1] = e1
+    out[O_E1_DOT] = e1_dot
+    out[O_E2] = e2
+    out[O_MU] = mu
+    out[O_NN] = f_hat
+    out[O_W_NORM] = w_norm
+    out[O_U_RAW] = u_raw
+    out[O_U] = cs[X_LAST_U] = sat(u_raw, u_max)
+    out[O_SATURATED] = 1.0 if abs(u_raw) > u_max else 0.0
 
 
 @jit
-def rbf_features(centres, inv_two_w2, x0, x1, x2, out):  # type: ignore[no-untyped-def]
-    """out = [1, exp(-||x - c_i||^2 inv_two_w2) ...] for the (L, 3) centres, in nn.RbfNetwork's numpy order."""
-    out[0] = 1.0
-    for i in range(centres.shape[0]):
-        d0 = centres[i, 0] - x0
-        d1 = centres[i, 1] - x1
-        d2 = centres[i, 2] - x2
-        out[i + 1] = math.exp(-(0.0 + ((d0 * d0 + d2 * d2) + d1 * d1)) * inv_two_w2)
-
-
-# Layout of nn_step's work vector (an NnFeedforward's own): the scalars (one array costs less to pass than seven
-# floats), then a one-entry cache of sigma: after a step the reference, hence x, stays the same every sample and
-# the L exps need not be redone (same values either way).
-W_SCALE_Q, W_SCALE_V, W_SCALE_A, W_INV_TWO_W2, W_TE, W_GAIN, W_KAPPA, W_CACHED, W_X0, W_X1, W_X2, W_SIGMA = range(12)
-
-
-def work_vector(size: int) -> np.ndarray:
-    """A zeroed nn_step work vector for networks of ``size`` weights (sigma cache empty)."""
-    return np.zeros(W_SIGMA + size)
-
-
-@jit
-def nn_step(centres, work, w, w_next, qd, qd_dot, qd_ddot, e2, f_hat):  # type: ignore[no-untyped-def]
-    """One NnFeedforward sample: fill w_next = W_{k+1} from w = W_k; return (F_hat_{k+1}, W_k . W_k).
-
-    x = (qd/s_q, qd'/s_v, qd''/s_a), sigma = rbf_features(x), F_hat_{k+1} = F_hat_k + Te (W_k . sigma),
-    W_{k+1} = W_k + (Te K) (sigma e2 - kappa W_k), each element as numpy computes it; work as W_* above.
-    """
-    n = w.shape[0]
-    sigma = work[W_SIGMA:W_SIGMA + n]
-    x0 = qd / work[W_SCALE_Q]
-    x1 = qd_dot / work[W_SCALE_V]
-    x2 = qd_ddot / work[W_SCALE_A]
-    if not (work[W_CACHED] != 0.0 and x0 == work[W_X0] and x1 == work[W_X1] and x2 == work[W_X2]):
-        rbf_features(centres, work[W_INV_TWO_W2], x0, x1, x2, sigma)
-        work[W_CACHED] = 1.0
-        work[W_X0] = x0
-        work[W_X1] = x1
-        work[W_X2] = x2
-    te = work[W_TE]
-    f_next = f_hat + te * blas_dot(w, sigma)
-    ww = blas_dot(w, w)
-    c = te * work[W_GAIN]
-    kappa = work[W_KAPPA]
-    for i in range(n):
-        w_next[i] = w[i] + c * (sigma[i] * e2 - kappa * w[i])
-    return f_next, ww
-
-
-@functools.lru_cache(maxsize=None)
-def matches_numpy(n: int, trials: int = 64) -> bool:
-    """Whether the kernels give numpy's bits for networks with n weights, checked on random data."""
-    if not blas_dot_order_supported(n):
-        return False
-    rng = np.random.default_rng(20240607 + n)
-    centres = rng.uniform(-1.5, 1.5, size=(max(n - 1, 0), 3))
-    inv_two_w2 = 1.0 / (2.0 * 0.5 * 0.5)
-    out = np.empty(n)
-    for _ in range(trials):
-        a = rng.normal(size=n) * 10.0 ** rng.uniform(-4.0, 4.0, size=n)
-        b = rng.uniform(0.0, 1.0, size=n) * 10.0 ** rng.uniform(-3.0, 3.0, size=n)
-        if blas_dot(a, b) != float(a @ b) or blas_dot(a, a) != float(a @ a):
-            return False
-        x = rng.normal(size=3) * 10.0 ** rng.uniform(-2.0, 0.5, size=3)
-        d = centres - x
-        ref = np.empty(n)
-        ref[0] = 1.0
-        ref[1:] = np.exp(-np.einsum("ij,ij->i", d, d) * inv_two_w2)
-        rbf_features(centres, inv_two_w2, float(x[0]), float(x[1]), float(x[2]), out)
-        if out.tobytes() != ref.tobytes():
-            return False
-    return True
+def control_update_batch(cp, cs, k: float, y, out, w_k) -> None:  # type: ignore[no-untyped-def]
+    """control_update for every run (rows of (runs, ...) arrays; y is (runs,))."""
+    for i in range(cs.shape[0]):
+        control_update(cp[i], cs[i], k, y[i], out[i], w_k[i])

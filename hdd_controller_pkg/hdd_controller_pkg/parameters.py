@@ -11,9 +11,10 @@ import math
 from collections.abc import Mapping
 
 from hdd_common.param_spec import ParamSpec, defaults_of, validate
+from hdd_controller_pkg.anti_windup import ANTI_WINDUP_STRATEGIES
 from hdd_controller_pkg.reference import REFERENCE_TYPES
 
-CONTROLLER_TYPES = ("rise_nn", "pd")
+CONTROLLER_TYPES = ("rise_nn", "pd", "pid")
 
 # Derivative filter default: off (0). With the default noise (9.5e-11 m) a filter only adds
 # phase lag: at 3 kHz the PD 5 % settling time grows from 7.5 to 8.1 ms and RISE-NN max|u| from
@@ -56,6 +57,16 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     _gain("rise.alpha2", "RISE alpha2", "1/s"),
     _gain("rise.ks", "RISE ks", "V s/m"),
     _gain("rise.beta1", "RISE beta1 (sign term)", "V"),
+    ParamSpec("pid.kp", 2e7, "PID proportional gain", "V/m", min=0.0),
+    ParamSpec("pid.ki", 2e9, "PID integral gain (I_{k+1} = I_k + Te Ki e1)", "V/(m s)", min=0.0),
+    ParamSpec("pid.kd", 1e3, "PID derivative gain (on the filtered velocity estimate)", "V s/m", min=0.0),
+    ParamSpec("pid.kff", 0.0, "PID acceleration feed-forward (u += Kff qd'')", "V s^2/m", min=0.0),
+    ParamSpec("anti_windup.strategy", "none", "anti-windup of the integral (RISE and PID); none is the paper's",
+              choices=ANTI_WINDUP_STRATEGIES),
+    ParamSpec("anti_windup.tracking_time_constant", 1e-3, "back_calculation: tracking time constant Tt", "s",
+              min=0.0, min_exclusive=True),
+    ParamSpec("anti_windup.integral_min", -3.0, "clamp: lower limit of the integral", "V"),
+    ParamSpec("anti_windup.integral_max", 3.0, "clamp: upper limit of the integral", "V"),
     ParamSpec("nn.enabled", True, "add the NN feedforward to the RISE command"),
     ParamSpec("nn.K", 5e6, "NN adaptation gain K (K = K I)", "", min=0.0),
     ParamSpec("nn.kappa", 1e-4, "NN sigma-modification leakage kappa", "", min=0.0),
@@ -97,6 +108,9 @@ def _consistency(values: Mapping[str, object]) -> list[str]:
     if leak >= 1.0:
         reasons.append(f"nn.kappa: sample_time*nn.K*nn.kappa = {leak:g} must be < 1 "
                        "(sampled weight leakage unstable)")
+    i_min, i_max = float(values["anti_windup.integral_min"]), float(values["anti_windup.integral_max"])  # type: ignore[arg-type]
+    if not i_min <= i_max:
+        reasons.append(f"anti_windup.integral_min: {i_min:g} must be <= anti_windup.integral_max {i_max:g}")
     return reasons
 
 

@@ -2,16 +2,10 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from hdd_common.jit import jit
 
 
-@dataclass(slots=True)
-class PdFeedback:
-    """Stateless PD law; the derivative comes from the caller's filtered difference."""
-
-    kp: float
-    kd: float
-
-    def update(self, e1: float, e1_dot: float) -> float:
-        """PD output [V]."""
-        return self.kp * e1 + self.kd * e1_dot
+@jit
+def pd_law(kp: float, kd: float, e1: float, e1_dot: float) -> float:
+    """PD output [V]; the derivative is the caller's filtered difference."""
+    return kp * e1 + kd * e1_dot

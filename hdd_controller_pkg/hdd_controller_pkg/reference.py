@@ -5,9 +5,21 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from hdd_common.jit import jit
+
 REFERENCE_TYPES = ("step", "sine")
 
-_sin, _cos = math.sin, math.cos
+
+@jit
+def reference_at(kind: int, target: float, step_time: float, amplitude: float, w: float, aw: float, maww: float,
+                 t: float) -> tuple[float, float, float]:
+    """(qd, qd', qd'') at t for kind = REFERENCE_TYPES.index(name): the one implementation (Reference, kernels).
+
+    w = 2 pi f, aw = a w and maww = -a w w are precomputed (Reference does it)."""
+    if kind == 0:
+        return (target if t >= step_time else 0.0), 0.0, 0.0
+    s = math.sin(w * t)
+    return amplitude * s, aw * math.cos(w * t), maww * s
 
 
 @dataclass(frozen=True, slots=True)
@@ -35,13 +47,17 @@ class Reference:
         object.__setattr__(self, "_aw", a * w)
         object.__setattr__(self, "_maww", -a * w * w)
 
+    @property
+    def code(self) -> int:
+        """Index of ``kind`` in REFERENCE_TYPES (what reference_at takes)."""
+        return REFERENCE_TYPES.index(self.kind)
+
+    def kernel_arguments(self) -> tuple[int, float, float, float, float, float, float]:
+        """reference_at's arguments before t."""
+        return self.code, self.target, self.step_time, self.amplitude, self._w, self._aw, self._maww
+
     def at(self, t: float) -> tuple[float, float, float]:
-        """(qd, qd_dot, qd_ddot) at time t (``reference.at(t)`` is ``reference(t)``, minus the instance-call cost)."""
-        if self.kind == "step":
-            return (self.target if t >= self.step_time else 0.0), 0.0, 0.0
-        w = self._w
-        s = _sin(w * t)
-        # a*s, (a*w)*cos(w t), ((-a*w)*w)*s: the roundings of a * w * cos(w * t) and -a * w * w * s
-        return self.amplitude * s, self._aw * _cos(w * t), self._maww * s
+        """(qd, qd_dot, qd_ddot) at time t."""
+        return reference_at(*self.kernel_arguments(), t)
 
     __call__ = at

@@ -1,4 +1,4 @@
-"""VCM plant of the HDD servo loop: LuGre friction, RK4 integration, disturbances (no ROS)."""
+"""VCM plant of the HDD servo loop: LuGre friction, RK4 integration, disturbances, compiled kernels (no ROS)."""
 
 from hdd_plant_pkg.plant import PlantSample, VcmPlant, make_plant
 

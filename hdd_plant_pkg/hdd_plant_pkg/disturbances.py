@@ -53,6 +53,14 @@ class InputDisturbance:
         return input_disturbance_at(self.code, self.amplitude, self.start_time, self.frequency, t)
 
 
+@jit
+def output_pulse_at(amplitude: float, time: float, width: float, t: float) -> float:
+    """w_out(t): ``amplitude`` on [time, time + width), else 0; the one implementation (OutputPulse, the kernels)."""
+    if amplitude != 0.0 and time <= t < time + width:
+        return amplitude
+    return 0.0
+
+
 @dataclass(frozen=True, slots=True)
 class OutputPulse:
     """w_out(t): rectangular pulse of ``amplitude`` [m] on [time, time + width)."""
@@ -62,9 +70,21 @@ class OutputPulse:
     width: float = 0.25e-3
 
     def __call__(self, t: float) -> float:
-        if self.amplitude != 0.0 and self.time <= t < self.time + self.width:
-            return self.amplitude
-        return 0.0
+        return output_pulse_at(self.amplitude, self.time, self.width, t)
+
+
+def noise_generator(seed: int) -> np.random.Generator:
+    """The measurement noise's generator of one run: numpy's PCG64 seeded with the run's own seed."""
+    return np.random.Generator(np.random.PCG64(seed))
+
+
+def noise_draws(rng: np.random.Generator, std: float, count: int) -> np.ndarray:
+    """The next ``count`` noise samples of a run's stream: std * standard normal, drawn by numpy's generator.
+
+    numpy's Generator.standard_normal keeps no state between calls besides the bit generator's, so draws of
+    any sizes in sequence give the same stream (tests/unit/test_plant.py checks it): a run's noise does not depend
+    on the block size of the node or on the batch it is in."""
+    return rng.standard_normal(count) * std
 
 
 @dataclass(slots=True)
@@ -86,7 +106,7 @@ class MeasurementNoise:
         self._restart()
 
     def _restart(self) -> None:
-        self._rng = np.random.Generator(np.random.PCG64(self.seed))
+        self._rng = noise_generator(self.seed)
         self._base = 0
         self._buf = []
 
@@ -99,5 +119,5 @@ class MeasurementNoise:
         while k >= self._base + len(self._buf):
             self._base += len(self._buf)
             # tolist() converts to Python floats once per block: the hot path stays numpy-free.
-            self._buf = (self._rng.standard_normal(self.block) * self.std).tolist()
+            self._buf = noise_draws(self._rng, self.std, self.block).tolist()
         return self._buf[k - self._base]

@@ -1,7 +1,8 @@
 """VCM plant M q'' + F(q', z) = sat(u) + w_in(t), measured as y = q + w_out + noise.
 
 Lock-step protocol: ``measure(k)`` returns y_k at t_k = k Te; the controller answers u_k;
-``advance(u_k)`` integrates [t_k, t_{k+1}) with u_k held (zero-order hold).
+``advance(u_k)`` integrates [t_k, t_{k+1}) with u_k held (zero-order hold). The arithmetic is the plant kernels'
+(hdd_plant_pkg.kernels), run as a batch of one; this class adds the protocol checks and the noise stream.
 """
 
 from __future__ import annotations
@@ -10,46 +11,12 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from hdd_common.jit import jit
+import numpy as np
+
 from hdd_common.param_spec import merged_or_raise
-from hdd_common.saturation import sat
-from hdd_plant_pkg import parameters
-from hdd_plant_pkg.disturbances import InputDisturbance, MeasurementNoise, OutputPulse, input_disturbance_at
-from hdd_plant_pkg.integrator import State
-from hdd_plant_pkg.lugre import LuGre, lugre_rates
-
-
-@jit
-def vcm_integrate(q: float, v: float, z: float, u: float, t0: float, dt: float, substeps: int,
-                  p: tuple[float, float, float, float, float, float, float, float, float, float],
-                  w_kind: int) -> tuple[float, float, float]:
-    """(q, q', z) at t0 + dt from (q, q', z) at t0 with u held: ``substeps`` classical RK4 steps of
-    q' = v,  v' = (u + w_in(t) - F(v, z)) / M,  z' = LuGre z'(v, z).
-
-    p = (s0, s1, s2, fc, fs - fc, 1/vs, 1/M, w_in amplitude, start time, frequency); w_kind = InputDisturbance.code.
-    The same arithmetic, in the same order, as integrator.rk4_integrate on that right-hand side (tested), unrolled
-    because it is the plant's hot path (16 right-hand sides per sample)."""
-    s0, s1, s2, fc, fs_fc, inv_vs, inv_mass, w_amp, w_t0, w_f = p
-    h = dt / substeps
-    half = 0.5 * h
-    sixth = h / 6.0
-    for j in range(substeps):
-        t = t0 + j * h
-        zd1, f1 = lugre_rates(v, z, s0, s1, s2, fc, fs_fc, inv_vs)
-        a1 = (u + input_disturbance_at(w_kind, w_amp, w_t0, w_f, t) - f1) * inv_mass
-        q2, v2, z2 = q + half * v, v + half * a1, z + half * zd1
-        zd2, f2 = lugre_rates(v2, z2, s0, s1, s2, fc, fs_fc, inv_vs)
-        a2 = (u + input_disturbance_at(w_kind, w_amp, w_t0, w_f, t + half) - f2) * inv_mass
-        q3, v3, z3 = q + half * v2, v + half * a2, z + half * zd2
-        zd3, f3 = lugre_rates(v3, z3, s0, s1, s2, fc, fs_fc, inv_vs)
-        a3 = (u + input_disturbance_at(w_kind, w_amp, w_t0, w_f, t + half) - f3) * inv_mass
-        q4, v4, z4 = q + h * v3, v + h * a3, z + h * zd3
-        zd4, f4 = lugre_rates(v4, z4, s0, s1, s2, fc, fs_fc, inv_vs)
-        a4 = (u + input_disturbance_at(w_kind, w_amp, w_t0, w_f, t + h) - f4) * inv_mass
-        q = q + sixth * (v + 2.0 * v2 + 2.0 * v3 + v4)
-        v = v + sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-        z = z + sixth * (zd1 + 2.0 * zd2 + 2.0 * zd3 + zd4)
-    return q, v, z
+from hdd_plant_pkg import kernels, parameters
+from hdd_plant_pkg.disturbances import InputDisturbance, MeasurementNoise, OutputPulse
+from hdd_plant_pkg.lugre import LuGre
 
 
 @dataclass(slots=True)
@@ -67,6 +34,20 @@ class PlantSample:
     w_out: float
     noise: float
     u_applied: float
+
+
+def pack_parameters(*, sample_time: float, substeps: int, mass: float, friction: LuGre, u_max: float,
+                    input_disturbance: InputDisturbance, output_disturbance: OutputPulse) -> np.ndarray:
+    """The kernels' parameter vector (layout kernels.P_*) of one plant."""
+    pp = np.zeros(kernels.PLANT_PARAMS)
+    lg, w, wo = friction, input_disturbance, output_disturbance
+    pp[kernels.P_TE], pp[kernels.P_SUBSTEPS] = sample_time, substeps
+    pp[kernels.P_S0:kernels.P_INV_VS + 1] = (lg.sigma0, lg.sigma1, lg.sigma2, lg.fc, lg.fs - lg.fc, 1.0 / lg.vs)
+    pp[kernels.P_INV_M] = 1.0 / mass
+    pp[kernels.P_W_KIND:kernels.P_W_F + 1] = (w.code, w.amplitude, w.start_time, w.frequency)
+    pp[kernels.P_WOUT_AMP:kernels.P_WOUT_W + 1] = (wo.amplitude, wo.time, wo.width)
+    pp[kernels.P_U_MAX] = u_max
+    return pp
 
 
 class VcmPlant:
@@ -94,17 +75,16 @@ class VcmPlant:
         self.w_in = input_disturbance if input_disturbance is not None else InputDisturbance()
         self.w_out = output_disturbance if output_disturbance is not None else OutputPulse()
         self.noise = noise if noise is not None else MeasurementNoise(0.0, 0)
-        lg, w = self.friction, self.w_in
-        # Constants of the hot path, packed once (friction, mass and w_in are fixed per plant).
-        self._kernel_params = (float(lg.sigma0), float(lg.sigma1), float(lg.sigma2), float(lg.fc),
-                               float(lg.fs - lg.fc), 1.0 / lg.vs, 1.0 / mass, float(w.amplitude),
-                               float(w.start_time), float(w.frequency))
-        self._w_kind = w.code
-        self._lugre_params = self._kernel_params[:6]
-        self._w_params = (self._w_kind, *self._kernel_params[7:])
+        self.parameters = pack_parameters(
+            sample_time=sample_time, substeps=substeps, mass=mass, friction=self.friction, u_max=u_max,
+            input_disturbance=self.w_in, output_disturbance=self.w_out)
+        # Batches of one: (1, n) views are what the batch kernels take.
+        self._pp = self.parameters.reshape(1, -1)
+        self._ps = kernels.initial_state().reshape(1, -1)
+        self._row = np.zeros((1, len(kernels.MEASUREMENT_FIELDS)))
+        self._noise = np.zeros(1)
+        self._u = np.zeros(1)
         self._k = 0
-        self._x: State = (0.0, 0.0, 0.0)  # (q, q_dot, z): all initial conditions at the origin
-        self._u_held = 0.0
         self._cached: PlantSample | None = None
 
     @property
@@ -113,34 +93,43 @@ class VcmPlant:
         return self._k
 
     @property
-    def state(self) -> State:
+    def state(self) -> tuple[float, float, float]:
         """True state (q, q_dot, z) at t_k."""
-        return self._x
+        s = self._ps[0]
+        return float(s[kernels.S_Q]), float(s[kernels.S_V]), float(s[kernels.S_Z])
+
+    @property
+    def state_vector(self) -> np.ndarray:
+        """The kernels' state vector (layout kernels.S_*), a copy."""
+        return self._ps[0].copy()
 
     def measure(self, k: int) -> PlantSample:
         """Measurement and true state of sample k (must be the plant's current sample)."""
         if k != self._k:
             raise ValueError(f"measure({k}) out of order: the plant is at sample {self._k}")
         if self._cached is None:
-            t = k * self.sample_time
-            q, v, z = self._x
-            w_out = self.w_out(t)
-            noise = self.noise(k)
-            # Positional (sample, t, y, q, q_dot, z, friction, w_in, w_out, noise, u_applied): the per-sample path.
-            self._cached = PlantSample(
-                k, t, q + w_out + noise, q, v, z, lugre_rates(v, z, *self._lugre_params)[1],
-                input_disturbance_at(*self._w_params, t), w_out, noise, self._u_held)
+            self._noise[0] = self.noise(k)
+            kernels.plant_measure_batch(self._pp, self._ps, self._noise, self._row)
+            self._cached = PlantSample(k, *self._row[0].tolist())
         return self._cached
 
     def advance(self, u_command: float) -> None:
         """Hold sat(u_command) over [t_k, t_{k+1}) and integrate to sample k+1."""
         if not math.isfinite(u_command):
             raise ValueError(f"advance: command must be finite, got {u_command!r}")
-        self._u_held = sat(float(u_command), self.u_max)
-        q, v, z = self._x
-        self._x = vcm_integrate(q, v, z, self._u_held, self._k * self.sample_time, self.sample_time,
-                                self.substeps, self._kernel_params, self._w_kind)
+        self._u[0] = u_command
+        kernels.plant_advance_batch(self._pp, self._ps, self._u)
         self._k += 1
+        self._cached = None
+
+    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """The (1, P) parameter and (1, S) state arrays the kernels step (the engine's loop steps them in place)."""
+        return self._pp, self._ps
+
+    def continue_from(self, old: VcmPlant) -> None:
+        """Take over ``old``'s run: its state (q, q', z, held command, sample index)."""
+        self._ps[:] = old._ps  # noqa: SLF001 - same class
+        self._k = int(self._ps[0, kernels.S_K])
         self._cached = None
 
 
@@ -172,5 +161,5 @@ def retuned(old: VcmPlant, values: Mapping[str, object]) -> VcmPlant:
     Called between `advance(u_k)` and `measure(k+1)`, so a change acts from the next sample on.
     """
     new = make_plant(values)
-    new._k, new._x, new._u_held = old._k, old._x, old._u_held  # noqa: SLF001 - state hand-over
+    new.continue_from(old)
     return new

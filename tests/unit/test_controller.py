@@ -5,13 +5,25 @@ import math
 import numpy as np
 import pytest
 
-from hdd_controller_pkg.controllers import PdController, RiseNnController, make_controller
+from hdd_controller_pkg.anti_windup import AW_NONE, integral_next
+from hdd_controller_pkg.controllers import make_controller
 from hdd_controller_pkg.derivative import FilteredDifference
-from hdd_controller_pkg.nn import NnFeedforward, RbfNetwork, grid_centres
+from hdd_controller_pkg.nn import grid_centres, nn_update, rbf_features
 from hdd_controller_pkg.parameters import defaults, nn_scales, table1_gains, validate_values
-from hdd_controller_pkg.pd import PdFeedback
+from hdd_controller_pkg.pd import pd_law
 from hdd_controller_pkg.reference import Reference
-from hdd_controller_pkg.rise import RiseFeedback
+from hdd_controller_pkg.rise import rise_output, rise_rate
+
+
+def _rise_sequence(e2s: list[float], te: float = 5e-5, ks: float = 1850.0, alpha2: float = 1500.0,
+                   beta1: float = 1.0) -> list[float]:
+    """mu_k of the sampled RISE law (no saturation, no anti-windup) for a sequence of e2_k."""
+    integral, mus = 0.0, []
+    for e2 in e2s:
+        mus.append(rise_output(ks + 1.0, e2, e2s[0], integral))
+        integral = integral_next(integral, te, rise_rate(ks + 1.0, alpha2, beta1, e2), 0.0, 0.0, AW_NONE, 1.0,
+                                 0.0, 0.0)
+    return mus
 
 
 def test_reference_step_and_sine_derivatives() -> None:
@@ -44,51 +56,60 @@ def test_filtered_difference_ramp_slope() -> None:
 
 
 def test_rise_hand_worked_sequence() -> None:
-    rise = RiseFeedback(5e-5, ks=1850.0, alpha2=1500.0, beta1=1.0)
-    mu = [rise.update(e2) for e2 in (1e-3, 2e-3, -1e-3, 0.5e-3)]
+    mu = _rise_sequence([1e-3, 2e-3, -1e-3, 0.5e-3])
     # I1 = 5e-5*(1851*1500*1e-3 + 1) = 0.138875;  mu1 = 1851*(2e-3 - 1e-3) + I1 = 1.989875
     # I2 = I1 + 5e-5*(1851*1500*2e-3 + 1) = 0.416575;  mu2 = 1851*(-2e-3) + I2 = -3.285425
     # I3 = I2 + 5e-5*(-1851*1500*1e-3 - 1) = 0.2777;  mu3 = 1851*(-0.5e-3) + I3 = -0.6478
     assert mu == pytest.approx([0.0, 1.989875, -3.285425, -0.6478], rel=1e-12, abs=1e-15)
 
 
-def test_rise_reseed_is_bumpless() -> None:
-    rise = RiseFeedback(5e-5, 1850.0, 1500.0, 1.0)
-    rise.reseed(0.7, 2e-4)  # before the first sample
-    assert rise.update(2e-4) == pytest.approx(0.7)
-    rise.reseed(-1.2, 5e-4)  # mid-run, e2_0 kept
-    assert rise.e2_initial == 2e-4
-    assert rise.update(5e-4) == pytest.approx(-1.2)
-
-
 def test_rbf_values_at_known_points() -> None:
     centres = grid_centres(3, 1.0)
     assert centres.shape == (27, 3) and centres[0].tolist() == [-1.0, -1.0, -1.0]
-    net = RbfNetwork(centres, 0.5)
-    sigma = net.features((0.0, 0.0, 0.0))
-    assert sigma.shape == (28,) and sigma[0] == 1.0
+    sigma = np.empty(28)
+    rbf_features(centres.ravel(), 1.0 / (2 * 0.25), 0.0, 0.0, 0.0, sigma)
+    assert sigma[0] == 1.0
     assert sigma[1 + 13] == 1.0  # centre (0, 0, 0)
     assert sigma[1] == pytest.approx(math.exp(-3.0 / (2 * 0.25)))  # corner, ||x-c||^2 = 3
-    assert net.features((1.0, 0.0, 0.0))[1 + 22] == 1.0  # centre (1, 0, 0) is index 22
+    rbf_features(centres.ravel(), 1.0 / (2 * 0.25), 1.0, 0.0, 0.0, sigma)
+    assert sigma[1 + 22] == 1.0  # centre (1, 0, 0) is index 22
 
 
 def test_nn_update_hand_worked() -> None:
-    net = RbfNetwork(np.zeros((1, 3)), 1.0)
-    nn = NnFeedforward(net, sample_time=1e-3, gain=10.0, kappa=0.5, scales=(1e-6, 1e-3, 1.0))
-    r = math.exp(-0.5)  # x = (1e-6/1e-6, 0, 0) -> ||x - 0||^2 = 1, 2 w^2 = 2
-    assert nn.update(1e-6, 0.0, 0.0, 2.0) == 0.0  # F_hat_0 = 0
+    r = math.exp(-0.5)  # one centre at 0, x = (1, 0, 0) -> ||x - 0||^2 = 1, 2 w^2 = 2
+    w, sigma, cache, w_k = np.zeros(2), np.zeros(2), np.zeros(4), np.zeros(2)
+    f1, ww = nn_update(np.zeros(3), 0.5, 1.0, 0.0, 0.0, 1e-3, 10.0, 0.5, 2.0, 0.0, w, sigma, cache, w_k)
     # W1 = Te K (sigma e2 - kappa W0) = 0.01 * 2 * [1, r];  F_hat_1 = F_hat_0 + Te W0.sigma = 0
-    assert nn.weights.tolist() == pytest.approx([0.02, 0.02 * r])
-    assert nn.update(1e-6, 0.0, 0.0, 0.0) == 0.0
+    assert (f1, ww) == (0.0, 0.0) and w.tolist() == pytest.approx([0.02, 0.02 * r])
+    f2, ww = nn_update(np.zeros(3), 0.5, 1.0, 0.0, 0.0, 1e-3, 10.0, 0.5, 0.0, f1, w, sigma, cache, w_k)
     # F_hat_2 = Te W1.sigma = 1e-3 (0.02 + 0.02 r^2);  W2 = W1 (1 - Te K kappa) = 0.995 W1
-    assert nn.output == pytest.approx(1e-3 * (0.02 + 0.02 * r * r))
-    assert nn.weights.tolist() == pytest.approx([0.0199, 0.0199 * r])
+    assert f2 == pytest.approx(1e-3 * (0.02 + 0.02 * r * r)) and ww == pytest.approx(0.02 ** 2 * (1 + r * r))
+    assert w.tolist() == pytest.approx([0.0199, 0.0199 * r]) and w_k.tolist() == pytest.approx([0.02, 0.02 * r])
+
+
+def test_nn_against_numpy_reference() -> None:
+    # An independent numpy transcription of eqs. 18-19; numpy sums in its own (CPU-dependent) order, so the two
+    # agree to rounding, not bit for bit.
+    rng = np.random.default_rng(5)
+    centres = grid_centres(3, 1.0)
+    inv = 1.0 / (2 * 0.5 ** 2)
+    w, sigma, cache, w_k = np.zeros(28), np.zeros(28), np.zeros(4), np.zeros(28)
+    w_ref, f, f_ref = np.zeros(28), 0.0, 0.0
+    for _ in range(200):
+        x, e2 = rng.uniform(-1.2, 1.2, 3), float(rng.normal()) * 1e-3
+        s_ref = np.concatenate([[1.0], np.exp(-np.sum((centres - x) ** 2, axis=1) * inv)])
+        f, _ = nn_update(centres.ravel(), inv, *x.tolist(), 5e-5, 5e6, 1e-4, e2, f, w, sigma, cache, w_k)
+        f_ref = f_ref + 5e-5 * float(w_ref @ s_ref)
+        w_ref = w_ref + 5e-5 * 5e6 * (s_ref * e2 - 1e-4 * w_ref)
+        np.testing.assert_allclose(sigma, s_ref, rtol=1e-14, atol=0)
+    np.testing.assert_allclose(w, w_ref, rtol=1e-12, atol=1e-300)
+    assert f == pytest.approx(f_ref, rel=1e-11)
 
 
 def test_pd_hand_worked_and_saturation() -> None:
-    assert PdFeedback(2e7, 1e3).update(1e-7, 1e-4) == pytest.approx(2.1)
+    assert pd_law(2e7, 1e3, 1e-7, 1e-4) == pytest.approx(2.1)
     ctrl = make_controller({"controller_type": "pd"})
-    assert isinstance(ctrl, PdController)
+    assert ctrl.controller_type == "pd"
     first = ctrl.update(0, 0.0)  # e1 = 1 um -> Kp e1 = 20 V
     assert (first.u_raw, first.u, first.saturated) == (pytest.approx(20.0), 3.0, True)
     assert first.weights == () and first.e2 == 0.0
@@ -101,7 +122,7 @@ def test_pd_hand_worked_and_saturation() -> None:
 
 def test_rise_nn_controller_first_samples() -> None:
     ctrl = make_controller({})
-    assert isinstance(ctrl, RiseNnController)
+    assert ctrl.controller_type == "rise_nn"
     out0 = ctrl.update(0, 0.0)
     assert out0.mu == 0.0 and out0.u == 0.0 and out0.nn_output == 0.0
     assert out0.e2 == pytest.approx(1500.0 * 1e-6)  # e1' = 0 at k = 0
@@ -149,18 +170,17 @@ def test_reference_at_is_the_call_with_the_products_in_order() -> None:
 
 
 def test_rise_nn_controller_reports_w_k_and_never_rewrites_it() -> None:
+    from hdd_controller_pkg import kernels
+
     ctrl = make_controller({"reference.type": "sine"})
-    assert isinstance(ctrl, RiseNnController)
-    held = []
     for k in range(60):
+        w_k = ctrl.state[kernels.X_W:kernels.X_W + 28]  # W_k before the update of sample k
         out = ctrl.update(k, 1e-7 * math.sin(k))
-        w_k = ctrl.nn.last_weights
         assert out.weights == tuple(w_k.tolist()) and all(type(v) is float for v in out.weights)
-        assert out.weight_norm == math.sqrt(float(w_k @ w_k))
-        assert ctrl.nn.weights is not w_k  # W_{k+1} is a new array
-        held.append((w_k, w_k.copy()))
-    assert any(a.any() for a, _ in held)
-    assert all(a.tobytes() == b.tobytes() for a, b in held)
+        assert out.weight_norm == pytest.approx(math.sqrt(float(w_k @ w_k)), rel=1e-14, abs=1e-300)
+        w_next = ctrl.state[kernels.X_W:kernels.X_W + 28]
+        assert out.e2 == 0.0 or not np.array_equal(w_next, w_k)  # W_{k+1} moved on, W_k as reported stays
+    assert any(out.weights)
     off = make_controller({"nn.enabled": False})
     outs = [off.update(k, 0.0) for k in range(3)]
     assert outs[0].weights == (0.0,) * 28 and outs[2].nn_output == 0.0 and outs[2].weight_norm == 0.0

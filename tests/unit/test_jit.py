@@ -1,47 +1,58 @@
-"""The compiled kernels compute exactly what their Python source computes (one implementation, two speeds)."""
+"""The compiled engine computes exactly what its Python source computes (one implementation, two speeds).
+
+A child process runs the same runs with NUMBA_DISABLE_JIT=1 (every kernel interpreted, numba's prange a range) and
+its trajectories must equal the compiled ones bit for bit.
+"""
 from __future__ import annotations
 
-import math
-import random
+import os
+import subprocess
+import sys
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from hdd_common import jit
-from hdd_plant_pkg.disturbances import input_disturbance_at
-from hdd_plant_pkg.lugre import lugre_rates
-from hdd_plant_pkg.plant import vcm_integrate
+from hdd_tools.engine.run_config import build_run_config
+from hdd_tools.engine.simulator import simulate
 
 pytestmark = pytest.mark.skipif(not jit.ENABLED, reason="numba not installed or NUMBA_DISABLE_JIT=1")
 
+CASES = [("step", "pd", []), ("sine", "rise_nn", []), ("disturbance", "rise_nn", ["nn.enabled:=false"]),
+         ("inertia", "pid", ["anti_windup.strategy:=back_calculation"]),
+         ("sine", "rise_nn", ["anti_windup.strategy:=conditional_integration", "noise.std:=1e-8"]),
+         ("disturbance", "pid", ["anti_windup.strategy:=clamp", "input_disturbance.kind:=sine",
+                                 "input_disturbance.frequency:=300.0"])]
+FIELDS = ("y", "q", "q_dot", "z", "friction", "w_in", "w_out", "u", "u_raw", "e2", "mu", "nn_output", "weight_norm")
 
-def _py(fn):  # noqa: ANN001, ANN202 - numba keeps the Python function as .py_func
-    return fn.py_func
+CHILD = """
+import sys, numpy as np
+from hdd_tools.engine.run_config import build_run_config
+from hdd_tools.engine.simulator import simulate
+from hdd_tools.engine.batch_simulator import simulate_batch
+cases = {cases!r}
+out = {{}}
+runs = [build_run_config(s, c, overrides=["num_samples:=300", *o]).physics() for s, c, o in cases]
+for i, run in enumerate(runs):
+    tr = simulate(*run)
+    for f in {fields!r}:
+        out[f"{{i}}_{{f}}"] = getattr(tr, f)
+bt = simulate_batch(runs[:2])
+out["batch_y"] = bt.y
+np.savez(sys.argv[1], **out)
+"""
 
 
-def test_lugre_rates_compiled_equals_python() -> None:
-    rng = random.Random(3)
-    args = (1e5, math.sqrt(1e5), 0.4, 1.0, 0.5, 1e3)
-    for _ in range(500):
-        v, z = rng.uniform(-0.05, 0.05) * rng.choice((1e-6, 1e-3, 1.0)), rng.uniform(-2e-5, 2e-5)
-        assert lugre_rates(v, z, *args) == _py(lugre_rates)(v, z, *args)
-
-
-def test_input_disturbance_compiled_equals_python() -> None:
-    rng = random.Random(4)
-    for _ in range(500):
-        kind, t = rng.randrange(4), rng.uniform(0.0, 0.1)
-        assert input_disturbance_at(kind, -3e-3, 0.02, 250.0, t) == _py(input_disturbance_at)(kind, -3e-3, 0.02,
-                                                                                               250.0, t)
-
-
-def test_plant_kernel_compiled_equals_python() -> None:
-    # The Python source calls the compiled lugre_rates / input_disturbance_at; with NUMBA_DISABLE_JIT those
-    # are Python too (tests/unit/test_plant.py then checks it against the generic RK4 as well).
-    rng = random.Random(5)
-    p = (1e5, math.sqrt(1e5), 0.4, 1.0, 0.5, 1e3, 1.0 / 1.8, -3e-3, 1e-3, 500.0)
-    for _ in range(300):
-        x = (rng.uniform(-1e-6, 1e-6), rng.uniform(-1e-2, 1e-2), rng.uniform(-1e-5, 1e-5))
-        u, t0, kind = rng.uniform(-3.0, 3.0), rng.uniform(0.0, 2e-3), rng.randrange(4)
-        for substeps in (1, 4):
-            assert vcm_integrate(*x, u, t0, 5e-5, substeps, p, kind) == _py(vcm_integrate)(*x, u, t0, 5e-5,
-                                                                                             substeps, p, kind)
+def test_whole_runs_compiled_equal_interpreted(tmp_path: Path) -> None:
+    target = tmp_path / "interpreted.npz"
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
+    subprocess.run([sys.executable, "-c", CHILD.format(cases=CASES, fields=FIELDS), str(target)], env=env,
+                   check=True, timeout=600)
+    ref = np.load(target)
+    runs = [build_run_config(s, c, overrides=["num_samples:=300", *o]).physics() for s, c, o in CASES]
+    for i, run in enumerate(runs):
+        tr = simulate(*run)
+        for f in FIELDS:
+            assert np.array_equal(getattr(tr, f), ref[f"{i}_{f}"]), f"case {CASES[i]} field {f}"
+    assert np.isfinite(ref["batch_y"]).all()

@@ -5,8 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from hdd_plant_pkg.disturbances import InputDisturbance, MeasurementNoise, OutputPulse
-from hdd_plant_pkg.integrator import rk4_integrate
+from scipy.integrate import solve_ivp
+
+from hdd_plant_pkg.disturbances import InputDisturbance, MeasurementNoise, OutputPulse, noise_draws, noise_generator
 from hdd_plant_pkg.lugre import LuGre
 from hdd_plant_pkg.parameters import (
     NOISE_STD_POWER_READING,
@@ -14,14 +15,15 @@ from hdd_plant_pkg.parameters import (
     defaults,
     validate_values,
 )
-from hdd_plant_pkg.plant import VcmPlant, make_plant, vcm_integrate
+from hdd_plant_pkg.plant import VcmPlant, make_plant
 
 
 def test_lugre_steady_friction_at_constant_velocity() -> None:
     lg = LuGre()
     v = 2e-3
-    # Integrate z' at constant v for 100 ms (time constant g/(s0 v) ~ 6 ms) from z = 0.
-    (z,) = rk4_integrate(lambda t, x: (lg.z_dot(v, x[0]),), 0.0, (0.0,), 0.1, 10_000)
+    # Integrate z' at constant v for 100 ms (time constant g/(s0 v) ~ 6 ms) from z = 0 (scipy, tight tolerances).
+    sol = solve_ivp(lambda t, x: [lg.z_dot(v, x[0])], (0.0, 0.1), [0.0], method="DOP853", rtol=1e-12, atol=1e-20)
+    z = float(sol.y[0, -1])
     expected = lg.g(v) + lg.sigma2 * v  # g(v) sign(v) + s2 v
     assert z == pytest.approx(lg.g(v) / lg.sigma0, rel=1e-9)
     assert lg.force(v, z) == pytest.approx(expected, rel=1e-9)
@@ -44,31 +46,42 @@ def test_lugre_presliding_is_a_spring() -> None:
     assert plant.measure(2000).friction == pytest.approx(0.01, rel=1e-6)
 
 
-def test_rk4_matches_damped_spring() -> None:
-    k, c = 100.0, 2.0
-    (x, xd) = rk4_integrate(lambda t, s: (s[1], -k * s[0] - c * s[1]), 0.0, (1.0, 0.0), 1.0, 1000)
-    wd = math.sqrt(k - c * c / 4.0)
-    exact = math.exp(-1.0) * (math.cos(wd) + math.sin(wd) / wd)
-    assert abs(x - exact) < 1e-9  # RK4 global error ~ h^4 = 1e-12 times a modest constant
+def _plant_vs_solve_ivp(w_in: InputDisturbance, substeps: int) -> np.ndarray:
+    """Largest |plant - scipy| of (q, q', z) over a run of held commands that leaves presliding and comes back."""
+    lg, mass, te = LuGre(), 1.8, 5e-5
+    plant = VcmPlant(mass=mass, input_disturbance=w_in, substeps=substeps)
+    x, worst, fastest = np.zeros(3), np.zeros(3), 0.0
+    for k, u in enumerate([2.5] * 40 + [-2.5] * 40):
+        def rhs(t: float, s: np.ndarray, u: float = u) -> list[float]:
+            z_dot, force = lg.rates(float(s[1]), float(s[2]))
+            return [s[1], (u + w_in(t) - force) / mass, z_dot]
+
+        sol = solve_ivp(rhs, (k * te, (k + 1) * te), x, method="DOP853", rtol=1e-13, atol=[1e-20, 1e-17, 1e-20])
+        x = sol.y[:, -1]
+        plant.measure(k)
+        plant.advance(u)
+        worst = np.maximum(worst, np.abs(np.array(plant.state) - x))
+        fastest = max(fastest, abs(float(x[1])))
+    assert fastest > lg.vs  # the head did slide through the Stribeck velocity and back: all of g(v) exercised
+    return worst
 
 
-@pytest.mark.parametrize("w_in", [InputDisturbance(), InputDisturbance("constant", -3e-3),
-                                  InputDisturbance("step", 0.5, 2e-5), InputDisturbance("sine", 0.2, 1e-5, 3e3)])
-def test_plant_kernel_is_bit_identical_to_generic_rk4(w_in: InputDisturbance) -> None:
-    # vcm_integrate (the plant's unrolled, compiled RK4) against the generic RK4 on the same right-hand side
-    # built from LuGre.rates and InputDisturbance: same float operations, so equal to the last bit.
-    lg, mass, u = LuGre(), 1.8, 0.7
+@pytest.mark.parametrize("w_in", [InputDisturbance(), InputDisturbance("sine", 0.2, 1e-3, 800.0)])
+def test_plant_against_solve_ivp(w_in: InputDisturbance) -> None:
+    # An independent oracle: the same ODE (M q'' = u + w_in(t) - F(q', z), LuGre z') integrated by scipy's DOP853
+    # at tight tolerances, interval by interval with the plant's held command (q ~ 4 um, q' ~ 1 mm/s here).
+    worst = _plant_vs_solve_ivp(w_in, 4)
+    assert worst[0] < 1e-12 and worst[1] < 2e-9 and worst[2] < 1e-11, worst
+    # and it converges: 4x finer sub-steps cut the error at least 3x (RK4's h^4 is capped here by the kink of |v|
+    # in z' at each reversal)
+    assert (_plant_vs_solve_ivp(w_in, 16) < worst / 3).all()
 
-    def f(t: float, s: tuple[float, ...]) -> tuple[float, float, float]:
-        z_dot, force = lg.rates(s[1], s[2])
-        return (s[1], (u + w_in(t) - force) * (1.0 / mass), z_dot)
 
-    p = (lg.sigma0, lg.sigma1, lg.sigma2, lg.fc, lg.fs - lg.fc, 1.0 / lg.vs, 1.0 / mass,
-         w_in.amplitude, w_in.start_time, w_in.frequency)
-    x = (1e-7, 2e-4, 3e-8)
-    for t0 in (0.0, 1e-5, 5e-5):  # the step (2e-5) falls inside, before and after the interval
-        generic = rk4_integrate(f, t0, x, 5e-5, 4)
-        assert vcm_integrate(*x, u, t0, 5e-5, 4, p, w_in.code) == generic
+def test_noise_stream_does_not_depend_on_block_sizes() -> None:
+    whole = noise_draws(noise_generator(11), 2e-8, 10_000)
+    rng = noise_generator(11)
+    parts = np.concatenate([noise_draws(rng, 2e-8, m) for m in (1, 7, 4096, 3000, 2896)])
+    assert np.array_equal(whole, parts)
 
 
 def test_input_disturbances() -> None:

@@ -18,9 +18,16 @@ def main() -> int:
         print("[hdd-setup] numba not available: kernels run interpreted", file=sys.stderr)
         return 0
     t0 = time.perf_counter()
+    from hdd_controller_pkg.controllers import make_controller
+    from hdd_plant_pkg.plant import make_plant
+
     for scenario in ("step", "sine", "disturbance"):  # every input-disturbance and reference path
-        for controller in ("pd", "rise_nn"):
-            simulate(*build_run_config(scenario, controller, overrides=["num_samples:=20"]).physics())
+        for controller in ("pd", "rise_nn", "pid"):
+            plant_values, controller_values = build_run_config(scenario, controller,
+                                                               overrides=["num_samples:=20"]).physics()
+            simulate(plant_values, controller_values)  # the engine's loop
+            plant, law = make_plant(plant_values), make_controller(controller_values)  # the nodes' batches of one
+            plant.advance(law.update(0, plant.measure(0).y).u)
     print(f"[hdd-setup] kernels compiled/loaded in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
     return 0
 

@@ -1,6 +1,7 @@
-"""In-process lock-step simulation: the same loop the node graph runs, without ROS.
+"""In-process lock-step simulation of one run: the engine's compiled loop (a batch of one) without ROS.
 
-for k in range(N): s = plant.measure(k); out = ctrl.update(k, s.y); plant.advance(out.u)
+for k in range(N): s = plant.measure(k); out = ctrl.update(k, s.y); plant.advance(out.u) -- the nodes' loop,
+with the same kernels, so a run here equals the node graph's bit for bit.
 """
 
 from __future__ import annotations
@@ -13,12 +14,15 @@ import numpy as np
 from hdd_controller_pkg.controllers import make_controller
 from hdd_controller_pkg.controllers import retuned as retuned_controller
 from hdd_controller_pkg.parameters import defaults as controller_defaults
+from hdd_plant_pkg.disturbances import noise_draws, noise_generator
 from hdd_plant_pkg.parameters import defaults as plant_defaults
 from hdd_plant_pkg.plant import make_plant
 from hdd_plant_pkg.plant import retuned as retuned_plant
+from hdd_tools.engine.loop import run_loop
+from hdd_tools.engine.records import Records
 
-_SERIES = ("t", "y", "q", "q_dot", "z", "friction", "w_in", "w_out", "noise")
-_CONTROL = ("u", "u_raw", "qd", "e1", "e2", "mu", "nn_output", "weight_norm")
+PLANT_SERIES = ("t", "y", "q", "q_dot", "z", "friction", "w_in", "w_out", "noise")
+CONTROL_SERIES = ("u", "u_raw", "qd", "e1", "e2", "mu", "nn_output", "weight_norm")
 
 
 @dataclass(slots=True)
@@ -44,7 +48,7 @@ class Trajectory:
     mu: np.ndarray
     nn_output: np.ndarray
     weight_norm: np.ndarray
-    weights: np.ndarray  # shape (N, L+1); (N, 0) for PD
+    weights: np.ndarray  # shape (N, L+1); (N, 0) when no RISE-NN law ran
     saturated: np.ndarray
 
 
@@ -58,7 +62,7 @@ def simulate(
 
     ``changes`` maps a sample k to (plant changes, controller changes) applied as the nodes apply a
     parameter set at run time: the plant's between advancing sample k-1 and measuring k, the
-    controller's just before it computes u_k."""
+    controller's just before it computes u_k. ValueError at the first non-finite measurement (as the node)."""
     te_plant = float(plant_values.get("sample_time", plant_defaults()["sample_time"]))  # type: ignore[arg-type]
     te_ctrl = float(controller_values.get("sample_time", controller_defaults()["sample_time"]))  # type: ignore[arg-type]
     if te_plant != te_ctrl:
@@ -69,33 +73,37 @@ def simulate(
             if num_samples is None else num_samples)
     if n < 1:
         raise ValueError(f"num_samples must be >= 1, got {n}")
-    rows_p: list[tuple[float, ...]] = []
-    rows_c: list[tuple[float, ...]] = []
-    weights: list[tuple[float, ...]] = []
-    saturated: list[bool] = []
     plant_values, controller_values = dict(plant_values), dict(controller_values)
-    for k in range(n):
-        if changes and k in changes:
-            plant_change, controller_change = changes[k]
-            if plant_change:
-                plant_values.update(plant_change)
-                plant = retuned_plant(plant, plant_values)
-            if controller_change:
-                controller_values.update(controller_change)
-                ctrl = retuned_controller(ctrl, controller_values)
-        s = plant.measure(k)
-        out = ctrl.update(k, s.y)
-        plant.advance(out.u)
-        rows_p.append((s.t, s.y, s.q, s.q_dot, s.z, s.friction, s.w_in, s.w_out, s.noise))
-        rows_c.append((out.u, out.u_raw, out.qd, out.e1, out.e2, out.mu, out.nn_output,
-                       out.weight_norm))
-        weights.append(out.weights)
-        saturated.append(out.saturated)
-    p = np.array(rows_p).T
-    c = np.array(rows_c).T
-    return Trajectory(
-        ctrl.controller_type, te_plant,
-        **dict(zip(_SERIES, p)), **dict(zip(_CONTROL, c)),
-        weights=np.array(weights, dtype=float).reshape(n, -1) if weights[0] else np.zeros((n, 0)),
-        saturated=np.array(saturated, dtype=bool),
-    )
+    changes = dict(changes or {})
+    records = Records.allocate(1, n, ctrl.nn_size, keep_weights=True)
+    noise = np.zeros((1, n))
+    laws = {ctrl.controller_type}
+    edges = sorted({0, n, *(k for k in changes if 0 <= k < n)})
+    for k0, k1 in zip(edges[:-1], edges[1:]):
+        plant_change, controller_change = changes.get(k0, ({}, {}))
+        if plant_change:
+            plant_values.update(plant_change)
+            plant = retuned_plant(plant, plant_values)
+        if controller_change:
+            controller_values.update(controller_change)
+            new = retuned_controller(ctrl, controller_values)
+            if new.nn_size != ctrl.nn_size:
+                raise ValueError(f"sample {k0}: simulate() cannot change the network size (nn.neurons) mid-run")
+            ctrl = new
+            laws.add(ctrl.controller_type)
+        if plant.noise.std != 0.0:
+            noise[0, k0:k1] = noise_draws(noise_generator(plant.noise.seed), plant.noise.std, k1)[k0:k1]
+        else:
+            noise[0, k0:k1] = 0.0
+        pp, ps = plant.kernel_arrays()
+        cp, cs = ctrl.kernel_arrays()
+        run_loop(pp, ps, cp, cs, noise, k0, k1, records.meas, records.ctrl, records.weights, True,
+                 records.diverged_at)
+        if records.diverged_at[0] >= 0:
+            k = int(records.diverged_at[0])
+            raise ValueError(f"update({k}): measurement must be finite, got {records.meas[0, k, 1]!r}")
+    series = {name: records.plant_series(name)[0] for name in PLANT_SERIES}
+    series.update({name: records.control_series(name)[0] for name in CONTROL_SERIES})
+    weights = records.weights[0] if "rise_nn" in laws else np.zeros((n, 0))
+    return Trajectory(ctrl.controller_type, te_plant, **series, weights=weights,
+                      saturated=records.control_series("saturated")[0] != 0.0)
