@@ -3,11 +3,14 @@
 <package format="3">
   <name>hdd_common</name>
   <version>0.1.0</version>
-  <description>Shared pure-Python helpers of the HDD servo loop: parameter specs, params files, saturation, simulated time.</description>
+  <description>Shared helpers of the HDD servo loop. Pure Python: parameter specs, params files, saturation, simulated time, the jit switch. rclpy glue for the nodes: ros_runtime, ros_params, loop_transport, wire (these import rclpy).</description>
   <maintainer email="maintainers@hdd-servo.example.org">HDD servo maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>python3-numba</exec_depend>
   <test_depend>python3-pytest</test_depend>
 

@@ -17,7 +17,7 @@ setup(
     zip_safe=True,
     maintainer="HDD servo maintainers",
     maintainer_email="maintainers@hdd-servo.example.org",
-    description="Shared pure-Python helpers of the HDD servo loop: parameter specs, params files, saturation, simulated time.",
+    description="Shared helpers of the HDD servo loop: pure-Python parameter specs, params files, saturation, simulated time, jit switch; rclpy glue for the nodes (ros_runtime, ros_params, loop_transport, wire).",
     license="Apache-2.0",
     entry_points={"console_scripts": []},
 )

@@ -3,7 +3,7 @@
 <package format="3">
   <name>hdd_tools</name>
   <version>0.1.0</version>
-  <description>Tools of the HDD servo loop: in-process simulator, MCAP recorder and player, scorer, plots, ros2 command fallback.</description>
+  <description>Tools of the HDD servo loop: the simulation engine (in-process and batch runs), rosbag2/MCAP I/O, evaluation (scorer, study, tuner, sweeps, reports) and ROS tooling (recorder, player, ros2 command fallback, graph runner, composed mode).</description>
   <maintainer email="maintainers@hdd-servo.example.org">HDD servo maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -13,9 +13,15 @@
   <exec_depend>hdd_plant_pkg</exec_depend>
   <exec_depend>hdd_controller_pkg</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
+  <!-- From PyPI (no rosdep key; requirements/project.txt pins them): mcap, mcap-ros2-support (bag reading),
+       control (margins), dask, distributed, pyarrow, tqdm (sweeps), foxglove-sdk (live view). -->
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -1,4 +1,8 @@
-"""Shared pure-Python helpers of the HDD servo project (no ROS imports)."""
+"""Shared helpers of the HDD servo project.
+
+Pure Python (no ROS imports; the math packages use only these): param_spec, params_file, saturation, sim_time, jit,
+histogram, topics. rclpy glue for the nodes (these import rclpy): ros_runtime, ros_params, loop_transport, wire.
+"""
 
 from hdd_common.param_spec import ParamSpec, validate
 from hdd_common.saturation import sat

@@ -73,10 +73,14 @@ def nn_update(centres, inv_two_w2: float, x0: float, x1: float, x2: float, te: f
         cache[1] = x0
         cache[2] = x1
         cache[3] = x2
-    f_next = f_hat + te * dot(w, sigma)
-    ww = dot(w, w)
+    # One pass: W_k . sigma and W_k . W_k (each summed left to right, as dot does) and the update of W.
     c = te * gain
+    w_sigma = 0.0
+    ww = 0.0
     for i in range(w.shape[0]):
-        w_k[i] = w[i]
-        w[i] = w[i] + c * (sigma[i] * e2 - kappa * w[i])
-    return f_next, ww
+        wi = w[i]
+        w_sigma += wi * sigma[i]
+        ww += wi * wi
+        w_k[i] = wi
+        w[i] = wi + c * (sigma[i] * e2 - kappa * wi)
+    return f_hat + te * w_sigma, ww

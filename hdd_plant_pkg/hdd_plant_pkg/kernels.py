@@ -1,8 +1,9 @@
 """The plant's per-sample kernels: the one implementation of the VCM + LuGre + disturbances sample step.
 
-A run's plant is two float vectors: its parameters ``pp`` (layout ``P_*``) and its state ``ps`` (layout ``S_*``).
-The functions below step one run; the ``*_batch`` kernels step every row of (runs, ...) arrays, so a single run (a
-node, the in-process simulator) is a batch of one and a batch row is the same arithmetic as the run alone.
+A batch of runs is two arrays: their parameters ``pp`` (P, N) (layout ``P_*``: one row per parameter, one column
+per run) and their states ``ps`` (S, N) (layout ``S_*``). The kernels step the runs [lo, hi) of a batch, so a single
+run (a node, the in-process simulator) is a batch of one and a batch column is the same arithmetic as the run
+alone.
 Lock-step protocol: ``measure`` gives y_k at t_k = k Te; the controller answers u_k; ``advance`` holds sat(u_k)
 over [t_k, t_{k+1}) and integrates it with ``substeps`` classical RK4 steps of
 q' = v,  v' = (u + w_in(t) - F(v, z)) / M,  z' = LuGre z'(v, z).
@@ -29,80 +30,86 @@ M_T, M_Y, M_Q, M_V, M_Z, M_FRICTION, M_W_IN, M_W_OUT, M_NOISE, M_U_APPLIED = ran
 MEASUREMENT_FIELDS = ("t", "y", "q", "q_dot", "z", "friction", "w_in", "w_out", "noise", "u_applied")
 
 
+# Scratch rows of plant_advance_batch: per run, the RK4 stages' velocities, deflections and their rates.
+(W_T0, W_U, W_V2, W_V3, W_V4, W_Z2, W_Z3, W_Z4, W_A1, W_A2, W_A3, W_A4, W_ZD1, W_ZD2, W_ZD3, W_ZD4) = range(16)
+PLANT_WORK = 16
+
+
 @jit
-def vcm_integrate(pp, q: float, v: float, z: float, u: float, t0: float) -> tuple[float, float, float]:
-    """(q, q', z) at t0 + Te from (q, q', z) at t0 with u held: P_SUBSTEPS classical RK4 steps (unrolled: the
-    plant's hot path, 16 right-hand sides per sample)."""
-    s0, s1, s2, fc, fs_fc, inv_vs = pp[P_S0], pp[P_S1], pp[P_S2], pp[P_FC], pp[P_FS_FC], pp[P_INV_VS]
-    inv_mass = pp[P_INV_M]
-    w_kind, w_amp, w_t0, w_f = int(pp[P_W_KIND]), pp[P_W_AMP], pp[P_W_T0], pp[P_W_F]
-    substeps = int(pp[P_SUBSTEPS])
-    h = pp[P_TE] / substeps
-    half = 0.5 * h
-    sixth = h / 6.0
+def _stage(pp, ps, work, lo: int, hi: int, v_row: int, z_row: int, dt_stage: float, zd_row: int, a_row: int,  # type: ignore[no-untyped-def]
+           next_v: int, next_z: int, step: float, sub: float) -> None:
+    """One RK4 stage for runs [lo, hi): (z', F) at the stage's (v, z) (rows of ``work``; -1: the state itself),
+    a = (u + w_in(t) - F) / M at t = t0 + sub h + dt_stage h, and the next stage's v + step h a, z + step h z'."""
+    for i in range(lo, hi):
+        h = pp[P_TE, i] / pp[P_SUBSTEPS, i]
+        v = ps[S_V, i] if v_row < 0 else work[v_row, i]
+        z = ps[S_Z, i] if z_row < 0 else work[z_row, i]
+        zd, f = lugre_rates(v, z, pp[P_S0, i], pp[P_S1, i], pp[P_S2, i], pp[P_FC, i], pp[P_FS_FC, i], pp[P_INV_VS, i])
+        t = work[W_T0, i] + sub * h
+        if dt_stage != 0.0:
+            t = t + dt_stage * h
+        a = (work[W_U, i] + input_disturbance_at(int(pp[P_W_KIND, i]), pp[P_W_AMP, i], pp[P_W_T0, i],
+                                                 pp[P_W_F, i], t) - f) * pp[P_INV_M, i]
+        work[zd_row, i] = zd
+        work[a_row, i] = a
+        if next_v >= 0:
+            work[next_v, i] = ps[S_V, i] + (step * h) * a
+            work[next_z, i] = ps[S_Z, i] + (step * h) * zd
+
+
+@jit
+def plant_advance_batch(pp, ps, u, work, lo: int, hi: int) -> None:  # type: ignore[no-untyped-def]
+    """Hold sat(u_i) over [t_k, t_{k+1}) and integrate runs [lo, hi) to sample k+1: P_SUBSTEPS classical RK4 steps
+    of q' = v, v' = (u + w_in(t) - F(v, z)) / M, z' = LuGre z'(v, z) each (pp: (P, N), ps: (S, N), u: (N,), work:
+    (PLANT_WORK, N) scratch). The stages are loops over the runs, so that the runs' independent chains of exps and
+    divisions overlap in the CPU; each run's arithmetic is that of the run alone."""
+    substeps = 0
+    for i in range(lo, hi):
+        work[W_U, i] = sat(u[i], pp[P_U_MAX, i])
+        work[W_T0, i] = ps[S_K, i] * pp[P_TE, i]
+        substeps = max(substeps, int(pp[P_SUBSTEPS, i]))
     for j in range(substeps):
-        t = t0 + j * h
-        zd1, f1 = lugre_rates(v, z, s0, s1, s2, fc, fs_fc, inv_vs)
-        a1 = (u + input_disturbance_at(w_kind, w_amp, w_t0, w_f, t) - f1) * inv_mass
-        q2, v2, z2 = q + half * v, v + half * a1, z + half * zd1
-        zd2, f2 = lugre_rates(v2, z2, s0, s1, s2, fc, fs_fc, inv_vs)
-        a2 = (u + input_disturbance_at(w_kind, w_amp, w_t0, w_f, t + half) - f2) * inv_mass
-        q3, v3, z3 = q + half * v2, v + half * a2, z + half * zd2
-        zd3, f3 = lugre_rates(v3, z3, s0, s1, s2, fc, fs_fc, inv_vs)
-        a3 = (u + input_disturbance_at(w_kind, w_amp, w_t0, w_f, t + half) - f3) * inv_mass
-        q4, v4, z4 = q + h * v3, v + h * a3, z + h * zd3
-        zd4, f4 = lugre_rates(v4, z4, s0, s1, s2, fc, fs_fc, inv_vs)
-        a4 = (u + input_disturbance_at(w_kind, w_amp, w_t0, w_f, t + h) - f4) * inv_mass
-        q = q + sixth * (v + 2.0 * v2 + 2.0 * v3 + v4)
-        v = v + sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-        z = z + sixth * (zd1 + 2.0 * zd2 + 2.0 * zd3 + zd4)
-    return q, v, z
+        # half h = 0.5 h and h: the stage offsets of t and the state steps (step * h is 0.5 * h or 1.0 * h).
+        _stage(pp, ps, work, lo, hi, -1, -1, 0.0, W_ZD1, W_A1, W_V2, W_Z2, 0.5, float(j))
+        _stage(pp, ps, work, lo, hi, W_V2, W_Z2, 0.5, W_ZD2, W_A2, W_V3, W_Z3, 0.5, float(j))
+        _stage(pp, ps, work, lo, hi, W_V3, W_Z3, 0.5, W_ZD3, W_A3, W_V4, W_Z4, 1.0, float(j))
+        _stage(pp, ps, work, lo, hi, W_V4, W_Z4, 1.0, W_ZD4, W_A4, -1, -1, 1.0, float(j))
+        for i in range(lo, hi):
+            sixth = (pp[P_TE, i] / pp[P_SUBSTEPS, i]) / 6.0
+            v = ps[S_V, i]
+            ps[S_Q, i] = ps[S_Q, i] + sixth * (v + 2.0 * work[W_V2, i] + 2.0 * work[W_V3, i] + work[W_V4, i])
+            ps[S_V, i] = v + sixth * (work[W_A1, i] + 2.0 * work[W_A2, i] + 2.0 * work[W_A3, i] + work[W_A4, i])
+            ps[S_Z, i] = ps[S_Z, i] + sixth * (work[W_ZD1, i] + 2.0 * work[W_ZD2, i] + 2.0 * work[W_ZD3, i]
+                                               + work[W_ZD4, i])
+    for i in range(lo, hi):
+        ps[S_U_HELD, i] = work[W_U, i]
+        ps[S_K, i] = ps[S_K, i] + 1.0
 
 
 @jit
-def plant_measure(pp, ps, noise: float, out) -> None:  # type: ignore[no-untyped-def]
-    """Fill ``out`` (layout M_*) with the measurement y_k = q + w_out + noise_k and the true state at t_k."""
-    t = ps[S_K] * pp[P_TE]
-    q, v, z = ps[S_Q], ps[S_V], ps[S_Z]
-    w_out = output_pulse_at(pp[P_WOUT_AMP], pp[P_WOUT_T], pp[P_WOUT_W], t)
-    out[M_T] = t
-    out[M_Y] = q + w_out + noise
-    out[M_Q] = q
-    out[M_V] = v
-    out[M_Z] = z
-    out[M_FRICTION] = lugre_rates(v, z, pp[P_S0], pp[P_S1], pp[P_S2], pp[P_FC], pp[P_FS_FC], pp[P_INV_VS])[1]
-    out[M_W_IN] = input_disturbance_at(int(pp[P_W_KIND]), pp[P_W_AMP], pp[P_W_T0], pp[P_W_F], t)
-    out[M_W_OUT] = w_out
-    out[M_NOISE] = noise
-    out[M_U_APPLIED] = ps[S_U_HELD]
+def plant_measure_batch(pp, ps, noise, out, k: int, lo: int, hi: int) -> None:  # type: ignore[no-untyped-def]
+    """The measurement rows of runs [lo, hi) at their sample: out[i, k] (layout M_*) = t_k, y_k = q + w_out +
+    noise[i, k], the true state, the friction, the disturbances and the held command (pp: (P, N), ps: (S, N),
+    noise: (N, n), out: (N, n, 10))."""
+    for i in range(lo, hi):
+        row = out[i, k]
+        t = ps[S_K, i] * pp[P_TE, i]
+        q, v, z = ps[S_Q, i], ps[S_V, i], ps[S_Z, i]
+        w_out = output_pulse_at(pp[P_WOUT_AMP, i], pp[P_WOUT_T, i], pp[P_WOUT_W, i], t)
+        nz = noise[i, k]
+        row[M_T] = t
+        row[M_Y] = q + w_out + nz
+        row[M_Q] = q
+        row[M_V] = v
+        row[M_Z] = z
+        row[M_FRICTION] = lugre_rates(v, z, pp[P_S0, i], pp[P_S1, i], pp[P_S2, i], pp[P_FC, i], pp[P_FS_FC, i],
+                                      pp[P_INV_VS, i])[1]
+        row[M_W_IN] = input_disturbance_at(int(pp[P_W_KIND, i]), pp[P_W_AMP, i], pp[P_W_T0, i], pp[P_W_F, i], t)
+        row[M_W_OUT] = w_out
+        row[M_NOISE] = nz
+        row[M_U_APPLIED] = ps[S_U_HELD, i]
 
 
-@jit
-def plant_advance(pp, ps, u: float) -> None:  # type: ignore[no-untyped-def]
-    """Hold sat(u) over [t_k, t_{k+1}) and integrate the state to sample k+1."""
-    u_held = sat(u, pp[P_U_MAX])
-    q, v, z = vcm_integrate(pp, ps[S_Q], ps[S_V], ps[S_Z], u_held, ps[S_K] * pp[P_TE])
-    ps[S_Q] = q
-    ps[S_V] = v
-    ps[S_Z] = z
-    ps[S_U_HELD] = u_held
-    ps[S_K] = ps[S_K] + 1.0
-
-
-@jit
-def plant_measure_batch(pp, ps, noise, out) -> None:  # type: ignore[no-untyped-def]
-    """plant_measure for every run (rows of (runs, ...) arrays; noise is (runs,))."""
-    for i in range(ps.shape[0]):
-        plant_measure(pp[i], ps[i], noise[i], out[i])
-
-
-@jit
-def plant_advance_batch(pp, ps, u) -> None:  # type: ignore[no-untyped-def]
-    """plant_advance for every run (u is (runs,))."""
-    for i in range(ps.shape[0]):
-        plant_advance(pp[i], ps[i], u[i])
-
-
-def initial_state() -> np.ndarray:
-    """A plant state at rest at the origin, sample 0 (all initial conditions zero)."""
-    return np.zeros(PLANT_STATE)
+def initial_state(runs: int = 1) -> np.ndarray:
+    """(S, runs) plant states at rest at the origin, sample 0 (all initial conditions zero)."""
+    return np.zeros((PLANT_STATE, runs))

@@ -78,11 +78,12 @@ class VcmPlant:
         self.parameters = pack_parameters(
             sample_time=sample_time, substeps=substeps, mass=mass, friction=self.friction, u_max=u_max,
             input_disturbance=self.w_in, output_disturbance=self.w_out)
-        # Batches of one: (1, n) views are what the batch kernels take.
-        self._pp = self.parameters.reshape(1, -1)
-        self._ps = kernels.initial_state().reshape(1, -1)
-        self._row = np.zeros((1, len(kernels.MEASUREMENT_FIELDS)))
-        self._noise = np.zeros(1)
+        # A batch of one: (P, 1) parameters, (S, 1) state, one-sample records.
+        self._pp = self.parameters.reshape(-1, 1)
+        self._ps = kernels.initial_state(1)
+        self._work = np.zeros((kernels.PLANT_WORK, 1))
+        self._row = np.zeros((1, 1, len(kernels.MEASUREMENT_FIELDS)))
+        self._noise = np.zeros((1, 1))
         self._u = np.zeros(1)
         self._k = 0
         self._cached: PlantSample | None = None
@@ -95,22 +96,22 @@ class VcmPlant:
     @property
     def state(self) -> tuple[float, float, float]:
         """True state (q, q_dot, z) at t_k."""
-        s = self._ps[0]
+        s = self._ps[:, 0]
         return float(s[kernels.S_Q]), float(s[kernels.S_V]), float(s[kernels.S_Z])
 
     @property
     def state_vector(self) -> np.ndarray:
         """The kernels' state vector (layout kernels.S_*), a copy."""
-        return self._ps[0].copy()
+        return self._ps[:, 0].copy()
 
     def measure(self, k: int) -> PlantSample:
         """Measurement and true state of sample k (must be the plant's current sample)."""
         if k != self._k:
             raise ValueError(f"measure({k}) out of order: the plant is at sample {self._k}")
         if self._cached is None:
-            self._noise[0] = self.noise(k)
-            kernels.plant_measure_batch(self._pp, self._ps, self._noise, self._row)
-            self._cached = PlantSample(k, *self._row[0].tolist())
+            self._noise[0, 0] = self.noise(k)
+            kernels.plant_measure_batch(self._pp, self._ps, self._noise, self._row, 0, 0, 1)
+            self._cached = PlantSample(k, *self._row[0, 0].tolist())
         return self._cached
 
     def advance(self, u_command: float) -> None:
@@ -118,18 +119,18 @@ class VcmPlant:
         if not math.isfinite(u_command):
             raise ValueError(f"advance: command must be finite, got {u_command!r}")
         self._u[0] = u_command
-        kernels.plant_advance_batch(self._pp, self._ps, self._u)
+        kernels.plant_advance_batch(self._pp, self._ps, self._u, self._work, 0, 1)
         self._k += 1
         self._cached = None
 
     def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        """The (1, P) parameter and (1, S) state arrays the kernels step (the engine's loop steps them in place)."""
+        """The (P, 1) parameter and (S, 1) state arrays the kernels step (the engine's loop steps them in place)."""
         return self._pp, self._ps
 
     def continue_from(self, old: VcmPlant) -> None:
         """Take over ``old``'s run: its state (q, q', z, held command, sample index)."""
         self._ps[:] = old._ps  # noqa: SLF001 - same class
-        self._k = int(self._ps[0, kernels.S_K])
+        self._k = int(self._ps[kernels.S_K, 0])
         self._cached = None
 
 

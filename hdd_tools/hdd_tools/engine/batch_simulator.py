@@ -23,6 +23,7 @@ from hdd_controller_pkg import kernels as ck
 from hdd_tools.engine.loop import run_loop
 from hdd_tools.engine.packing import RunValues, pack_runs
 from hdd_tools.engine.records import Records
+from hdd_tools.engine.simulator import CONTROL_SERIES, PLANT_SERIES, Trajectory
 
 
 @dataclass(slots=True)
@@ -58,6 +59,13 @@ class BatchTrajectory:
     def num_runs(self) -> int:
         return self.y.shape[0]
 
+    def row(self, i: int) -> Trajectory:
+        """Run i as a Trajectory (views of the batch's arrays; weights only with keep_weights)."""
+        series = {name: getattr(self, name)[i] for name in (*PLANT_SERIES[1:], *CONTROL_SERIES)}
+        weights = self.weights[i] if self.weights is not None else np.zeros((self.t.size, 0))
+        return Trajectory(self.controller_type[i], self.sample_time, self.t, **series, weights=weights,
+                          saturated=self.saturated[i])
+
 
 def simulate_batch(runs: Sequence[RunValues], num_samples: int | None = None,
                    keep_weights: bool = False, workers: int = 1) -> BatchTrajectory:
@@ -74,7 +82,7 @@ def simulate_batch(runs: Sequence[RunValues], num_samples: int | None = None,
     set_threads(int(workers))
     cs = packed.controller_state
     run_loop(packed.plant_parameters, packed.plant_state, packed.controller_parameters, cs, packed.noise(), 0, n,
-             records.meas, records.ctrl, records.weights, keep_weights, records.diverged_at)
+             *records.loop_arguments(keep_weights))
     records.mark_diverged()
     p, c = records.plant_series, records.control_series
     final_w = cs[:, ck.X_W:ck.X_W + packed.nn_size].copy()

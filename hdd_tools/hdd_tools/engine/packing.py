@@ -30,8 +30,8 @@ def _key(values: Mapping[str, object], skip: str = "") -> tuple:
 class PackedRuns:
     """Stacked vectors of N runs: parameters and initial states (rows = runs) and what the records need."""
 
-    plant_parameters: np.ndarray  # (N, PLANT_PARAMS)
-    plant_state: np.ndarray  # (N, PLANT_STATE)
+    plant_parameters: np.ndarray  # (PLANT_PARAMS, N): one column per run
+    plant_state: np.ndarray  # (PLANT_STATE, N)
     controller_parameters: np.ndarray  # (N, C)
     controller_state: np.ndarray  # (N, X)
     controller_types: list[str]
@@ -43,7 +43,7 @@ class PackedRuns:
 
     @property
     def num_runs(self) -> int:
-        return self.plant_state.shape[0]
+        return self.plant_state.shape[1]
 
     def noise(self) -> np.ndarray:
         """(N, n) noise of every run, each drawn from its own seed (zeros where std = 0, as a single run)."""
@@ -55,7 +55,7 @@ class PackedRuns:
 
 def pack_runs(runs: Sequence[RunValues], num_samples: int | None = None) -> PackedRuns:
     """Validate and stack ``runs``; ValueError naming the run for a bad one or for runs that cannot share a batch
-    (every run needs the same sample time, number of samples and NN size)."""
+    (every run needs the same sample time, RK4 sub-steps, number of samples and NN size)."""
     if not runs:
         raise ValueError("a batch needs at least one run")
     plants: dict[tuple, VcmPlant] = {}
@@ -87,6 +87,9 @@ def pack_runs(runs: Sequence[RunValues], num_samples: int | None = None) -> Pack
     te = {p.sample_time for p in chosen_p} | {c.sample_time for c in chosen_c}
     if len(te) != 1:
         raise ValueError(f"sample_time mismatch in the batch: {sorted(te)} s (plant and controller, every run)")
+    substeps = {p.substeps for p in chosen_p}
+    if len(substeps) != 1:
+        raise ValueError(f"runs of a batch need the same substeps, got {sorted(substeps)}")
     if len(lengths) != 1:
         raise ValueError(f"runs of a batch need the same num_samples, got {sorted(lengths)}")
     n = lengths.pop()
@@ -98,7 +101,7 @@ def pack_runs(runs: Sequence[RunValues], num_samples: int | None = None) -> Pack
     nn_size = sizes.pop()
     N = len(runs)
     return PackedRuns(
-        np.array([p.parameters for p in chosen_p]), np.zeros((N, plant_kernels.PLANT_STATE)),
+        np.ascontiguousarray(np.array([p.parameters for p in chosen_p]).T), plant_kernels.initial_state(N),
         np.array([c.parameters for c in chosen_c]), np.tile(controller_kernels.initial_state(nn_size), (N, 1)),
         [c.controller_type for c in chosen_c], np.array([p.noise.std for p in chosen_p], dtype=float),
         seeds, te.pop(), n, nn_size)

@@ -97,8 +97,7 @@ def simulate(
             noise[0, k0:k1] = 0.0
         pp, ps = plant.kernel_arrays()
         cp, cs = ctrl.kernel_arrays()
-        run_loop(pp, ps, cp, cs, noise, k0, k1, records.meas, records.ctrl, records.weights, True,
-                 records.diverged_at)
+        run_loop(pp, ps, cp, cs, noise, k0, k1, *records.loop_arguments(keep_weights=True))
         if records.diverged_at[0] >= 0:
             k = int(records.diverged_at[0])
             raise ValueError(f"update({k}): measurement must be finite, got {records.meas[0, k, 1]!r}")

@@ -50,8 +50,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from . import metrics
 from hdd_tools.bag import Bag, BagError, open_bag, read_series
+from hdd_tools.evaluation.run_metrics import RunSetting, run_metrics
 
 CONTROLLER_STATE = "hdd_interfaces/msg/ControllerState"
 PLANT_STATE = "hdd_interfaces/msg/PlantState"
@@ -121,10 +121,6 @@ def _topic_of(bag: Bag, type_name: str) -> str | None:
     return next((t.name for t in bag.topics.values() if t.type == type_name), None)
 
 
-def _ms(seconds: float) -> float:
-    return seconds * 1e3
-
-
 def score_bag(
     bag: Bag | str | os.PathLike[str],
     band: float = 0.05,
@@ -151,56 +147,18 @@ def score_bag(
     controller = info.get("controller_type") or str(cs["controller_type"][0])
     ref_type = info.get("controller.reference.type", "step")
     scenario = info.get("scenario", "sine" if ref_type == "sine" else "step")
-    t_step = _float(info, "controller.reference.step_time", 0.0)
-    target = _float(info, "controller.reference.target", float(qd[-1]))
-    d_amp = _float(info, "plant.output_disturbance.amplitude", 0.0)
-    t_d = _float(info, "plant.output_disturbance.time")
-    disturbed = d_amp != 0.0 and math.isfinite(t_d)
-
+    setting = RunSetting(
+        ref_type, _float(info, "controller.reference.step_time", 0.0),
+        _float(info, "controller.reference.target", float(qd[-1])),
+        _float(info, "controller.reference.amplitude", float(np.max(np.abs(qd)))),
+        _float(info, "controller.reference.frequency", 0.0), _float(info, "plant.output_disturbance.amplitude", 0.0),
+        _float(info, "plant.output_disturbance.time"))
     out: dict[str, Any] = {
         "bag": str(opened.path), "truncated": opened.truncated, "scenario": scenario,
         "controller": controller, "seed": info.get("seed"), "reference": ref_type,
         "samples": int(t.size), "band": band,
     }
-    i0 = int(np.searchsorted(t, t_step))
-    y0 = float(output[min(i0, t.size - 1)])
-    step = target - y0
-    if ref_type == "sine":
-        amp = _float(info, "controller.reference.amplitude", float(np.max(np.abs(qd))))
-        freq = _float(info, "controller.reference.frequency")
-        settle = {b: metrics.band_entry_time(t, e1, b * abs(amp), t_step) for b in (band, .05, .02)}
-        after_period = t >= t_step + (1.0 / freq if freq > 0 else 0.0)
-        out["overshoot_pct"] = 100.0 * metrics.max_abs(e1[after_period]) / abs(amp)
-    else:
-        settle = {b: metrics.settling_time(t, output, target, b, t_step, y0)
-                  for b in (band, .05, .02)}
-        before = t < t_d if disturbed else np.ones(t.shape, dtype=bool)
-        out["overshoot_pct"] = metrics.max_overshoot(output[before & (t >= t_step)], y0, target)
-    out["settling_ms"] = _ms(settle[band])
-    out["settling_5pct_ms"] = _ms(settle[0.05])
-    out["settling_2pct_ms"] = _ms(settle[0.02])
-    if disturbed:
-        scale = step if step != 0 else d_amp
-        # The impulse is added to the measurement only (y = q + w_out): recovery and peak are those of the
-        # head itself, q, which the controller pushes away while it reacts to the measured jump.
-        out["recovery_ms"] = _ms(metrics.recovery_time(t, head, target, t_d, band, scale))
-        dev = np.abs(head[t >= t_d] - target)
-        out["disturbance_peak_pct"] = 100.0 * metrics.max_abs(dev) / abs(scale)
-        out["disturbance_time_ms"] = _ms(t_d)
-
-    window = energy_window or (float(t[0]), float(t[-1]))
-    out["max_abs_u"] = metrics.max_abs(u)
-    out["energy"] = metrics.energy(u, window, t)
-    out["energy_window_ms"] = [_ms(window[0]), _ms(window[1])]
-    out["rms_error_um"] = metrics.rms(e1) * 1e6
-    out["peak_error_um"] = metrics.peak_error(e1) * 1e6
-    t_settled = t_step + settle[0.05]
-    pes_end = t_d if disturbed else float(t[-1])
-    if math.isfinite(t_settled) and t_settled < pes_end:
-        out["pes_3sigma_um"] = metrics.pes_3sigma(e1, t, (t_settled, pes_end)) * 1e6
-        out["pes_window_ms"] = [_ms(t_settled), _ms(pes_end)]
-    else:
-        out["pes_3sigma_um"] = float("nan")
+    out.update(run_metrics(setting, t, e1, u, output, head, band, energy_window))
     return out
 
 

@@ -27,16 +27,19 @@ import math
 import sys
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from hdd_common.params_file import dump_params_file
-from hdd_tools.evaluation import metrics
 from hdd_tools.engine.run_config import CONTROLLER_NODE, ConfigError, RunConfig, build_run_config
-from hdd_tools.engine.simulator import Trajectory, simulate
+from hdd_controller_pkg import parameters as controller_parameters
+from hdd_controller_pkg.parameters import validate_values
+from hdd_tools.engine.batch_simulator import simulate_batch
+from hdd_tools.engine.simulator import Trajectory
+from hdd_tools.evaluation.run_metrics import RunSetting, run_metrics
 
 SAMPLE_TIME = 5e-5  # the realistic, sampled case
 METHODS = ("de", "nelder-mead", "de+nm")
@@ -116,40 +119,9 @@ def gain_overrides(gains: dict[str, object]) -> list[str]:
 
 
 def score_trajectory(cfg: RunConfig, tr: Trajectory, band: float = 0.05) -> dict[str, float]:
-    """The scorer's metrics (score_bag) computed from an in-process Trajectory: settling_ms, overshoot_pct,
-    [recovery_ms, disturbance_peak_pct], max_abs_u, energy; same formulas, same signals (output = q + w_out)."""
-    c, p = cfg.controller, cfg.plant
-    t, e1, u = tr.t, tr.e1, tr.u
-    head = tr.q
-    output = tr.q + tr.w_out
-    ref_type = str(c["reference.type"])
-    t_step = float(c["reference.step_time"])  # type: ignore[arg-type]
-    target = float(c["reference.target"])  # type: ignore[arg-type]
-    d_amp = float(p["output_disturbance.amplitude"])  # type: ignore[arg-type]
-    t_d = float(p["output_disturbance.time"])  # type: ignore[arg-type]
-    disturbed = d_amp != 0.0 and math.isfinite(t_d)
-    out: dict[str, float] = {}
-    i0 = int(np.searchsorted(t, t_step))
-    y0 = float(output[min(i0, t.size - 1)])
-    step = target - y0
-    if ref_type == "sine":
-        amp = float(c["reference.amplitude"])  # type: ignore[arg-type]
-        freq = float(c["reference.frequency"])  # type: ignore[arg-type]
-        settle = metrics.band_entry_time(t, e1, band * abs(amp), t_step)
-        after_period = t >= t_step + (1.0 / freq if freq > 0 else 0.0)
-        out["overshoot_pct"] = 100.0 * metrics.max_abs(e1[after_period]) / abs(amp)
-    else:
-        settle = metrics.settling_time(t, output, target, band, t_step, y0)
-        before = t < t_d if disturbed else np.ones(t.shape, dtype=bool)
-        out["overshoot_pct"] = metrics.max_overshoot(output[before & (t >= t_step)], y0, target)
-    out["settling_ms"] = settle * 1e3
-    if disturbed:
-        scale = step if step != 0 else d_amp
-        out["recovery_ms"] = metrics.recovery_time(t, head, target, t_d, band, scale) * 1e3
-        out["disturbance_peak_pct"] = 100.0 * metrics.max_abs(np.abs(head[t >= t_d] - target)) / abs(scale)
-    out["max_abs_u"] = metrics.max_abs(u)
-    out["energy"] = metrics.energy(u)
-    return out
+    """The scorer's metrics (run_metrics, which score_bag runs on a bag) of an in-process Trajectory: the same
+    extraction on the same signals (output = q + w_out, head = q)."""
+    return run_metrics(RunSetting.of(cfg.controller, cfg.plant), tr.t, tr.e1, tr.u, tr.q + tr.w_out, tr.q, band)
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -196,41 +168,69 @@ def scenario_terms(ts: TuningScenario, cfg: RunConfig, tr: Trajectory) -> dict[s
     return {**terms, **{f"m.{k}": v for k, v in m.items()}, "m.max_weight_norm": wmax}
 
 
-def evaluate(controller: str, gains: dict[str, object], scenarios: Sequence[str] = DEFAULT_SCENARIOS,
-             full_length: bool = False) -> dict[str, Any]:
-    """Run every scenario in process; {'cost': J, 'scenarios': {label: terms}}. INVALID if the gains are rejected."""
-    result: dict[str, Any] = {"cost": 0.0, "scenarios": {}}
+def evaluate_population(controller: str, population: Sequence[dict[str, object]],
+                        scenarios: Sequence[str] = DEFAULT_SCENARIOS, full_length: bool = False,
+                        workers: int = 1) -> list[dict[str, Any]]:
+    """The cost of every gain set of ``population``, each scenario's runs in one batch of the engine (a batch row
+    equals the run alone, so a candidate's cost does not depend on the others): a list of
+    {'cost': J, 'scenarios': {label: terms}}; INVALID (with 'error') for a gain set the controller rejects or a run
+    that diverges."""
+    results: list[dict[str, Any]] = [{"cost": 0.0, "scenarios": {}} for _ in population]
     for label in scenarios:
         ts = SCENARIO_SET[label]
-        try:
-            cfg = scenario_config(ts, controller, gains, None if full_length else ts.tune_samples)
-        except ConfigError as exc:
-            return {"cost": INVALID, "scenarios": {}, "error": str(exc)}
-        plant, ctrl = cfg.physics()
+        live = [i for i, r in enumerate(results) if r["cost"] != INVALID]
+        base = scenario_config(ts, controller, {}, None if full_length else ts.tune_samples)
+        configs: dict[int, RunConfig] = {}
+        for i in live:
+            # The scenario's config with the candidate's gains, checked as build_run_config checks an override.
+            values = {**base.controller, **population[i]}
+            reasons = validate_values({s.name: values[s.name] for s in controller_parameters.PARAMETERS})
+            if reasons:
+                results[i] = {"cost": INVALID, "scenarios": {}, "error": "; ".join(reasons)}
+            else:
+                configs[i] = replace(base, controller=values)
+        if not configs:
+            continue
+        order = list(configs)
         with np.errstate(all="ignore"):
-            try:
-                tr = simulate(plant, ctrl)
-            except (FloatingPointError, OverflowError, ValueError) as exc:
-                return {"cost": INVALID, "scenarios": {}, "error": f"{label}: {exc}"}
-        terms = scenario_terms(ts, cfg, tr)
-        result["scenarios"][label] = terms
-        result["cost"] += terms["total"]
-    return result
+            batch = simulate_batch([configs[i].physics() for i in order], workers=workers)
+        for row, i in enumerate(order):
+            if batch.diverged_at[row] >= 0:
+                results[i] = {"cost": INVALID, "scenarios": {},
+                              "error": f"{label}: measurement not finite at sample {int(batch.diverged_at[row])}"}
+                continue
+            terms = scenario_terms(ts, configs[i], batch.row(row))
+            results[i]["scenarios"][label] = terms
+            results[i]["cost"] += terms["total"]
+    return results
+
+
+def evaluate(controller: str, gains: dict[str, object], scenarios: Sequence[str] = DEFAULT_SCENARIOS,
+             full_length: bool = False) -> dict[str, Any]:
+    """The cost of one gain set: {'cost': J, 'scenarios': {label: terms}} (INVALID if the gains are rejected)."""
+    return evaluate_population(controller, [gains], scenarios, full_length)[0]
 
 
 @dataclass
 class Cost:
-    """Picklable J(x) over log10 gains (for scipy and for a process pool)."""
+    """J(x) over log10 gains; called with a (D, S) array (scipy's vectorized form) it evaluates the S candidates
+    in one batch per scenario."""
 
     controller: str
     scenarios: tuple[str, ...] = DEFAULT_SCENARIOS
     fixed: dict[str, object] = field(default_factory=dict)  # e.g. {"nn.enabled": False}
+    workers: int = 1  # threads of the batch engine
 
     def gains(self, x: Sequence[float]) -> dict[str, object]:
         return {**to_gains(self.controller, x), **self.fixed}
 
-    def __call__(self, x: Sequence[float]) -> float:
-        return float(evaluate(self.controller, self.gains(x), self.scenarios)["cost"])
+    def __call__(self, x: Sequence[float] | np.ndarray) -> float | np.ndarray:
+        xs = np.asarray(x, dtype=float)
+        if xs.ndim == 1:
+            return float(evaluate(self.controller, self.gains(xs), self.scenarios)["cost"])
+        costs = evaluate_population(self.controller, [self.gains(col) for col in xs.T], self.scenarios,
+                                    workers=self.workers)
+        return np.array([c["cost"] for c in costs])
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -261,7 +261,7 @@ def tune(controller: str, method: str = "de", seed: int = 1, maxiter: int = 20, 
     then Nelder-Mead for ``polish_iter`` iterations from the DE best. Same seed and budget -> same result."""
     from scipy.optimize import differential_evolution, minimize
 
-    cost = Cost(controller, tuple(scenarios))
+    cost = Cost(controller, tuple(scenarios), workers=workers)
     x0 = to_x(controller, TABLE1[controller])
     baseline = cost(x0)
     progress(f"tuner: {controller}, {method}, seed {seed}, maxiter {maxiter}, scenarios {', '.join(scenarios)}; "
@@ -270,7 +270,6 @@ def tune(controller: str, method: str = "de", seed: int = 1, maxiter: int = 20, 
     nfev = [0]
     history: list[tuple[int, int, float]] = []
     best = [baseline, x0]
-    pool = None
 
     def counted(x: Sequence[float]) -> float:
         nfev[0] += 1
@@ -289,48 +288,32 @@ def tune(controller: str, method: str = "de", seed: int = 1, maxiter: int = 20, 
         report(intermediate_result.x, float(intermediate_result.fun))
 
     res = None
-    try:
-        if method in ("de", "de+nm"):
-            kwargs: dict[str, Any] = {}
-            if workers > 1:
-                import multiprocessing
+    if method in ("de", "de+nm"):
+        def population_cost(xs: np.ndarray) -> np.ndarray:  # (D, S) -> (S,): one batch per scenario
+            nfev[0] += xs.shape[1]
+            return cost(xs)  # type: ignore[return-value]
 
-                pool = multiprocessing.get_context("fork").Pool(workers)
-
-                def mapper(func: Callable[[Any], float], xs: Any) -> list[float]:
-                    xs = list(xs)
-                    nfev[0] += len(xs)
-                    return pool.map(func, xs)
-
-                kwargs["workers"] = mapper
-                func: Callable[[Any], float] = cost
-            else:
-                func = counted
-            res = differential_evolution(
-                func, bounds(controller), seed=seed, maxiter=maxiter, popsize=popsize, tol=0.0, atol=0.0,
-                polish=False, updating="deferred", init="latinhypercube", x0=x0, mutation=(0.5, 1.0),
-                recombination=0.7, callback=callback, **kwargs)
-        elif method != "nelder-mead":
-            raise ValueError(f"unknown method {method!r}, must be one of {', '.join(METHODS)}")
-        if res is not None and res.fun < best[0]:
+        res = differential_evolution(
+            population_cost, bounds(controller), seed=seed, maxiter=maxiter, popsize=popsize, tol=0.0,
+            atol=0.0, polish=False, updating="deferred", vectorized=True, init="latinhypercube", x0=x0,
+            mutation=(0.5, 1.0), recombination=0.7, callback=callback)
+    elif method != "nelder-mead":
+        raise ValueError(f"unknown method {method!r}, must be one of {', '.join(METHODS)}")
+    if res is not None and res.fun < best[0]:
+        best[0], best[1] = float(res.fun), np.array(res.x)
+    if method in ("nelder-mead", "de+nm"):
+        start = x0 if method == "nelder-mead" else best[1]
+        iters = maxiter if method == "nelder-mead" else polish_iter
+        if method == "de+nm":
+            progress(f"tuner: Nelder-Mead polish from the DE best, {iters} iterations")
+        upper = np.array([hi for _, hi in bounds(controller)])
+        step = np.where(start + 0.3 <= upper, 0.3, -0.3)  # stay inside the box (log10 units)
+        res = minimize(counted, start, method="Nelder-Mead", bounds=bounds(controller),
+                       options={"maxiter": iters, "xatol": 1e-4, "fatol": 1e-6, "initial_simplex":
+                                np.vstack([start, start + np.diag(step)])},
+                       callback=callback)
+        if res.fun < best[0]:
             best[0], best[1] = float(res.fun), np.array(res.x)
-        if method in ("nelder-mead", "de+nm"):
-            start = x0 if method == "nelder-mead" else best[1]
-            iters = maxiter if method == "nelder-mead" else polish_iter
-            if method == "de+nm":
-                progress(f"tuner: Nelder-Mead polish from the DE best, {iters} iterations")
-            upper = np.array([hi for _, hi in bounds(controller)])
-            step = np.where(start + 0.3 <= upper, 0.3, -0.3)  # stay inside the box (log10 units)
-            res = minimize(counted, start, method="Nelder-Mead", bounds=bounds(controller),
-                           options={"maxiter": iters, "xatol": 1e-4, "fatol": 1e-6, "initial_simplex":
-                                    np.vstack([start, start + np.diag(step)])},
-                           callback=callback)
-            if res.fun < best[0]:
-                best[0], best[1] = float(res.fun), np.array(res.x)
-    finally:
-        if pool is not None:
-            pool.close()
-            pool.join()
     wall = time.monotonic() - t0
     # The params file holds 6 significant digits: report the cost of exactly those gains.
     gains = {k: float(f"{v:.6g}") for k, v in to_gains(controller, best[1]).items()}
@@ -378,7 +361,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--maxiter", type=int, default=20, help="generations (DE) / iterations (NM)")
     parser.add_argument("--polish-iter", type=int, default=150, help="Nelder-Mead iterations after DE (de+nm)")
     parser.add_argument("--popsize", type=int, default=6, help="DE population = popsize x number of gains")
-    parser.add_argument("--workers", type=int, default=1, help="processes evaluating a DE generation")
+    parser.add_argument("--workers", type=int, default=1, help="threads of the batch engine evaluating a generation")
     parser.add_argument("--scenarios", default=",".join(DEFAULT_SCENARIOS),
                         help=f"comma-separated subset of {', '.join(SCENARIO_SET)}")
     parser.add_argument("--out", help="write the tuned gains as a ROS params file here")
