@@ -1,0 +1,103 @@
+"""Position-error-signal scoring as the HDD benchmark does it (example1/evperf.m, PES_PlotTD.m, PESEval.m).
+
+From a PES sequence (any plant, any unit): skip the transient, reshape the complete revolutions into
+revolutions x sectors; RPE (repeatable position error) is the per-sector mean over revolutions, NRPE the rest.
+    NRPE 3 sigma = 3 sqrt(mean over sectors of the per-sector variance (N-1))     (PES_PlotTD.m line 43, evperf 75)
+    RPE p-p      = max(RPE) - min(RPE)                                              (PES_PlotTD.m line 41)
+    total 3 sigma = 3 std(PES) (N-1), TPE p-p = max(PES) - min(PES)                 (PESEval.m line 59; PES_PlotTD 42)
+Scores are in % of the track pitch when the PES is given in tracks (evperf.m line 69: PES * 1e2).
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+FloatArray = NDArray[np.float64]
+
+TRANSIENT_SECONDS = 10e-3
+"""evperf.m line 68: only samples at t >= 10 ms are scored."""
+PERCENT_PER_TRACK = 1e2
+
+
+def transient_samples(sample_time: float, transient: float = TRANSIENT_SECONDS) -> int:
+    """Number of samples with k Ts < transient (264 at the benchmark's 26.4 kHz and 10 ms)."""
+    if not (math.isfinite(sample_time) and sample_time > 0.0):
+        raise ValueError(f"sample time must be finite and > 0, got {sample_time!r}")
+    if not (math.isfinite(transient) and transient >= 0.0):
+        raise ValueError(f"transient must be finite and >= 0, got {transient!r}")
+    return max(0, math.ceil(transient / sample_time - 1e-9))
+
+
+@dataclass(frozen=True)
+class PesScore:
+    """Scores of one run (in the unit of the PES times ``scale``; % of track pitch by default)."""
+
+    nrpe_3sigma: float
+    rpe_pp: float
+    total_3sigma: float
+    tpe_pp: float
+    revolutions: int
+    rpe: FloatArray  # per sector of the scored window (sector 0 = first scored sample)
+    nrpe_sigma_per_sector: FloatArray
+
+
+def score_pes(pes: ArrayLike, sectors_per_revolution: int, skip: int = 0, scale: float = PERCENT_PER_TRACK
+              ) -> PesScore:
+    """Score a PES sequence: drop the first ``skip`` samples, multiply by ``scale``, use the complete
+    revolutions for RPE and NRPE (PES_PlotTD.m lines 24-43) and every scored sample for the total 3 sigma and TPE."""
+    x = np.asarray(pes, dtype=np.float64)
+    if x.ndim != 1:
+        raise ValueError(f"PES must be a 1-D sequence, got shape {x.shape}")
+    if isinstance(sectors_per_revolution, bool) or not isinstance(sectors_per_revolution, int) \
+            or sectors_per_revolution < 1:
+        raise ValueError(f"sectors per revolution must be an integer >= 1, got {sectors_per_revolution!r}")
+    if isinstance(skip, bool) or not isinstance(skip, int) or skip < 0:
+        raise ValueError(f"skip must be an integer >= 0, got {skip!r}")
+    scored = x[skip:] * scale
+    revolutions = scored.size // sectors_per_revolution
+    if revolutions < 2:
+        raise ValueError(f"need at least 2 complete revolutions of {sectors_per_revolution} samples after "
+                         f"skipping {skip}, got {scored.size} samples")
+    if not np.all(np.isfinite(scored)):
+        raise ValueError("PES contains NaN or infinite values (an unstable loop?)")
+    table = scored[:revolutions * sectors_per_revolution].reshape(revolutions, sectors_per_revolution)
+    rpe = table.mean(axis=0)
+    nrpe_sigma = (table - rpe).std(axis=0, ddof=1)
+    return PesScore(
+        nrpe_3sigma=3.0 * math.sqrt(float(np.mean(nrpe_sigma ** 2))),
+        rpe_pp=float(rpe.max() - rpe.min()),
+        total_3sigma=3.0 * float(scored.std(ddof=1)),
+        tpe_pp=float(scored.max() - scored.min()),
+        revolutions=revolutions,
+        rpe=rpe,
+        nrpe_sigma_per_sector=nrpe_sigma,
+    )
+
+
+@dataclass(frozen=True)
+class PesSummary:
+    """Mean and worst (largest) of each score over plant variations, as the benchmark's problem statement asks
+    (example1/00Readme.txt: "all variation models, evaluate the mean and the worst value")."""
+
+    count: int
+    nrpe_3sigma_mean: float
+    nrpe_3sigma_worst: float
+    rpe_pp_mean: float
+    rpe_pp_worst: float
+    total_3sigma_mean: float
+    total_3sigma_worst: float
+
+
+def summarise(scores: Sequence[PesScore]) -> PesSummary:
+    """Mean and worst over the given runs (one per variation)."""
+    if len(scores) == 0:
+        raise ValueError("no scores to summarise")
+    nrpe = np.array([s.nrpe_3sigma for s in scores])
+    rpe = np.array([s.rpe_pp for s in scores])
+    total = np.array([s.total_3sigma for s in scores])
+    return PesSummary(len(scores), float(nrpe.mean()), float(nrpe.max()), float(rpe.mean()), float(rpe.max()),
+                      float(total.mean()), float(total.max()))
