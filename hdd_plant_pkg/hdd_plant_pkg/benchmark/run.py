@@ -35,6 +35,8 @@ class BenchmarkRun:
 
 def benchmark_disturbances(values: Mapping[str, object], seed: int, n: int) -> BenchmarkDisturbances:
     """The four sequences for n samples; a disabled one is all zeros (its stream is not drawn)."""
+    if isinstance(n, bool) or not isinstance(n, int) or n < 0:
+        raise ValueError(f"number of samples must be an integer >= 0, got {n!r}")
     v = validated(values)
     dist = DISTURBANCE_SETS[int(v["benchmark.parameter_set"])]  # type: ignore[arg-type]
     factor = int(v["benchmark.input_rate_factor"])  # type: ignore[arg-type]
