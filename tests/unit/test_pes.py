@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from hdd_tools.evaluation.pes import score_pes, summarise, transient_samples
+from hdd_tools.evaluation.pes import pes_psd, score_pes, summarise, transient_samples
 
 SECTORS = 220
 TS = 60.0 / 7200.0 / SECTORS
@@ -100,3 +100,29 @@ def test_bad_inputs_are_refused_with_a_reason() -> None:
         transient_samples(0.0)
     with pytest.raises(ValueError, match="no scores"):
         summarise([])
+
+
+def test_psd_of_white_noise_is_flat_at_twice_the_variance_times_ts() -> None:
+    sigma = 0.02
+    x = np.random.Generator(np.random.PCG64(5)).standard_normal(16384 * 20) * sigma
+    f, psd = pes_psd(x, TS)
+    assert f[1] == pytest.approx(1 / (TS * 16384)) and f[-1] == pytest.approx(0.5 / TS)
+    assert np.mean(psd[1:-1]) == pytest.approx(2 * sigma ** 2 * TS, rel=0.01)
+    assert np.sum(psd[1:-1]) * f[1] == pytest.approx(sigma ** 2, rel=0.01)
+
+
+def test_psd_matches_scipy_welch_with_the_same_window() -> None:
+    import scipy.signal as sig
+
+    t = np.arange(8192 * 6) * TS
+    x = 0.1 * np.sin(2 * math.pi * 1234.5 * t) + np.random.Generator(np.random.PCG64(6)).standard_normal(t.size) * 1e-3
+    f, psd = pes_psd(x, TS, 8192)
+    window = sig.windows.hann(8192 + 2)[1:-1]  # MATLAB hanning(N)
+    f_ref, psd_ref = sig.welch(x, fs=1 / TS, window=window, noverlap=4096, detrend=False, scaling="density")
+    assert np.array_equal(f, f_ref) or f == pytest.approx(f_ref, rel=1e-12)
+    # PES_FFT.m normalises by 3N/8 instead of the exact window energy and does not halve DC/Nyquist: O(1/N) apart.
+    assert psd[1:-1] == pytest.approx(psd_ref[1:-1], rel=1e-3)
+    with pytest.raises(ValueError, match="even"):
+        pes_psd(x, TS, 1001)
+    with pytest.raises(ValueError, match="at least nfft"):
+        pes_psd(x[:100], TS, 8192)

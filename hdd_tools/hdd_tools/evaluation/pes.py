@@ -101,3 +101,31 @@ def summarise(scores: Sequence[PesScore]) -> PesSummary:
     total = np.array([s.total_3sigma for s in scores])
     return PesSummary(len(scores), float(nrpe.mean()), float(nrpe.max()), float(rpe.mean()), float(rpe.max()),
                       float(total.mean()), float(total.max()))
+
+
+PSD_FFT_LENGTH = 16384
+"""PESEval.m line 22: NFFT of the PES spectrum."""
+
+
+def pes_psd(pes: ArrayLike, sample_time: float, nfft: int = PSD_FFT_LENGTH) -> tuple[FloatArray, FloatArray]:
+    """One-sided power spectral density of a PES as PES_FFT.m computes it (lines 31-45, option 'psd'): MATLAB's
+    hanning(nfft) (no zero end points), 50 % overlap, segments averaged, |FFT/(nfft/2)|^2/2 / dF / (3/8).
+    Returns (frequencies 0..Fs/2 [Hz], PSD [unit^2/Hz]); sum(PSD) dF is about the variance."""
+    x = np.asarray(pes, dtype=np.float64)
+    if x.ndim != 1:
+        raise ValueError(f"PES must be a 1-D sequence, got shape {x.shape}")
+    if isinstance(nfft, bool) or not isinstance(nfft, int) or nfft < 2 or nfft % 2:
+        raise ValueError(f"nfft must be an even integer >= 2, got {nfft!r}")
+    if not (math.isfinite(sample_time) and sample_time > 0.0):
+        raise ValueError(f"sample time must be finite and > 0, got {sample_time!r}")
+    segments = (x.size // nfft) * 2 - 1
+    if segments < 1:
+        raise ValueError(f"need at least nfft = {nfft} samples, got {x.size}")
+    half = nfft // 2
+    window = 0.5 * (1.0 - np.cos(2.0 * math.pi * np.arange(1, nfft + 1) / (nfft + 1)))
+    power = np.zeros(half + 1)
+    for i in range(segments):
+        spectrum = np.fft.fft(window * x[half * i:half * i + nfft])[:half + 1]
+        power += np.abs(spectrum / half) ** 2 / 2.0
+    df = 1.0 / (sample_time * nfft)
+    return df * np.arange(half + 1), power / segments / df / (3.0 / 8.0)
