@@ -134,6 +134,34 @@ def format_results(results: Sequence[VariationResult]) -> str:
     return "\n".join(lines)
 
 
+def plot_summary(results: Sequence[VariationResult], path: str, title: str) -> None:
+    """evperf.m's two summary plots (lines 94-114): NRPE 3 sigma and RPE p-p per model, one line per loop gain."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    gains = sorted({r.loop_gain for r in results}, key=lambda g: (g != 1.0, -g))
+    for gain, style in zip(gains, ("r*-", "go-", "bs-")):
+        rows = [r for r in results if r.loop_gain == gain]
+        models = [r.model + 1 for r in rows]
+        label = "nominal loop gain" if gain == 1.0 else f"loop gain {100 * (gain - 1):+.0f} %"
+        axes[0].plot(models, [r.score.nrpe_3sigma for r in rows], style, label=label)
+        axes[1].plot(models, [r.score.rpe_pp for r in rows], style, label=label)
+    for ax, name in zip(axes, ("NRPE 3 sigma [% track]", "RPE p-p [% track]")):
+        ax.set_xlabel("model number")
+        ax.set_ylabel(name)
+        ax.grid(True)
+        ax.legend()
+    axes[0].set_ylim(7, 10)  # evperf.m's axis ranges (lines 100, 111)
+    axes[1].set_ylim(10, 14)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.ArgumentDefaultsHelpFormatter)
@@ -142,6 +170,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("-s", "--seed", type=int, default=1)
     parser.add_argument("--only", choices=DISTURBANCES, default=None, help="keep only this disturbance")
     parser.add_argument("--variations", type=int, nargs="*", default=None, help="indices (default: all)")
+    parser.add_argument("--figure", default=None, help="write evperf.m's summary plots to this PNG")
     args = parser.parse_args(argv)
     if args.revolutions < 4:
         parser.error(f"--revolutions must be >= 4, got {args.revolutions}")
@@ -155,6 +184,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"benchmark_reference: {exc}", file=sys.stderr)
         return 2
     print(format_results(results))
+    if args.figure:
+        plot_summary(results, args.figure, f"HDD benchmark v{args.parameter_set}, example PID + notch controller, "
+                                           f"{args.revolutions} revolutions, seed {args.seed}")
     return 0
 
 
