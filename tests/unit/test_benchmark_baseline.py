@@ -22,7 +22,7 @@ from hdd_plant_pkg.benchmark import benchmark_run, discrete_plant, num_variation
 from hdd_plant_pkg.benchmark.parameter_sets import SAMPLE_TIME as TS
 from hdd_tools.evaluation.benchmark_reference import (
     closed_loop_state_space,
-    loop_transfer,
+    main_crossover,
     main,
     run_reference,
     simulate_loop,
@@ -80,14 +80,9 @@ def test_baseline_loop_is_stable_on_every_variation(param_set: int) -> None:
 
 
 def test_baseline_crossover_is_followdemo_design_target() -> None:
-    import control
-
-    L = loop_transfer(discrete_plant(1, 0))
-    gm, pm, _, w_pc, w_gc, _ = control.stability_margins(control.ss(L.A, L.B, L.C, L.D, TS), returnall=True)
-    f_gc = np.asarray(w_gc) / (2 * math.pi)
-    main_crossing = int(np.flatnonzero((f_gc > 300) & (f_gc < 2000))[0])
-    assert f_gc[main_crossing] == pytest.approx(1000.0, rel=0.05)  # Freq_zc = 1000 Hz, followdemo.m line 63
-    assert np.asarray(pm)[main_crossing] > 45.0
+    f_gc, pm, f_pc, gm = main_crossover(discrete_plant(1, 0))
+    assert f_gc == pytest.approx(1000.0, rel=0.05)  # Freq_zc = 1000 Hz, followdemo.m line 63
+    assert pm > 45.0 and gm > 3.0 and f_pc > f_gc
 
 
 def test_short_reference_run_lands_in_evperf_plot_ranges() -> None:

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from hdd_common.jit import jit
 from hdd_common.lti import StateSpace, lti_output, lti_state_update, lti_step, series
 from hdd_controller_pkg.benchmark_baseline import baseline_controller, error_to_command
-from hdd_plant_pkg.benchmark import benchmark_run, num_variations
+from hdd_plant_pkg.benchmark import benchmark_run, discrete_plant, num_variations
 from hdd_plant_pkg.benchmark.parameter_sets import SAMPLE_TIME
 from hdd_tools.evaluation.pes import PesScore, PesSummary, score_pes, summarise, transient_samples
 
@@ -93,6 +93,22 @@ def loop_transfer(plant: StateSpace, sample_time: float = SAMPLE_TIME) -> StateS
     """Open loop error -> position, L = P C (SISO at Ts: the controller's two half-sample commands feed the
     plant's two inputs), for margins with the negative-feedback convention."""
     return series(error_to_command(sample_time), plant)
+
+
+def main_crossover(plant: StateSpace, sample_time: float = SAMPLE_TIME, above_hz: float = 300.0
+                   ) -> tuple[float, float, float, float]:
+    """(gain-crossover frequency [Hz], phase margin [deg], first phase-crossover frequency [Hz], its gain margin
+    [dB]) of L = P C, from python-control's stability_margins; the gain crossing is the first above ``above_hz``
+    (below it the 90 Hz pivot mode makes the loop gain graze 1)."""
+    import control
+
+    L = loop_transfer(plant, sample_time)
+    gm, pm, _, w_pc, w_gc, _ = control.stability_margins(control.ss(L.A, L.B, L.C, L.D, sample_time),
+                                                          returnall=True)
+    f_gc, f_pc = np.asarray(w_gc) / (2 * np.pi), np.asarray(w_pc) / (2 * np.pi)
+    i = int(np.flatnonzero(f_gc > above_hz)[0])
+    j = int(np.flatnonzero(f_pc > above_hz)[0])
+    return float(f_gc[i]), float(np.asarray(pm)[i]), float(f_pc[j]), float(20 * np.log10(np.asarray(gm)[j]))
 
 
 @dataclass(frozen=True)
@@ -171,6 +187,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--only", choices=DISTURBANCES, default=None, help="keep only this disturbance")
     parser.add_argument("--variations", type=int, nargs="*", default=None, help="indices (default: all)")
     parser.add_argument("--figure", default=None, help="write evperf.m's summary plots to this PNG")
+    parser.add_argument("--margins", action="store_true", help="also print the loop's crossover and margins")
     args = parser.parse_args(argv)
     if args.revolutions < 4:
         parser.error(f"--revolutions must be >= 4, got {args.revolutions}")
@@ -184,6 +201,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"benchmark_reference: {exc}", file=sys.stderr)
         return 2
     print(format_results(results))
+    if args.margins:
+        for r in results:
+            f_gc, pm, f_pc, gm = main_crossover(discrete_plant(args.parameter_set, r.variation))
+            print(f"variation {r.variation}: crossover {f_gc:.1f} Hz, phase margin {pm:.1f} deg; "
+                  f"phase crossover {f_pc:.1f} Hz, gain margin {gm:.2f} dB")
     if args.figure:
         plot_summary(results, args.figure, f"HDD benchmark v{args.parameter_set}, example PID + notch controller, "
                                            f"{args.revolutions} revolutions, seed {args.seed}")
