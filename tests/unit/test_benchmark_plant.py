@@ -307,3 +307,21 @@ def test_bad_parameter_values_are_refused_with_a_reason() -> None:
     assert validated({"benchmark.parameter_set": 2, "benchmark.variation": 53})["benchmark.variation"] == 53
     with pytest.raises(ValueError, match="number of samples"):
         benchmark_run({}, 0, 1, -5)
+
+
+@pytest.mark.skipif("HDD_BENCHMARK_MAT" not in __import__("os").environ,
+                    reason="set HDD_BENCHMARK_MAT to the benchmark's mainPlantData.mat (macs-lab/NSS-HDD-Benchmark)")
+def test_tables_equal_the_benchmarks_own_mainplantdata_mat() -> None:
+    # mainPlantData.mat in the benchmark repository is HDDBench.m's output for parameter set 2 (following + seek).
+    import os
+
+    import scipy.io
+
+    mat = scipy.io.loadmat(os.environ["HDD_BENCHMARK_MAT"], squeeze_me=True, struct_as_record=False)
+    for key, seek in (("PlantData", False), ("PlantDataSeek", True)):
+        data = mat[key]
+        models = resonance_models(2, seek)
+        for field, attr in (("MechFn", "frequency_hz"), ("MechZeta", "damping"), ("MechGain", "gain")):
+            ours = np.array([[getattr(mode, attr) for mode in row] for row in models])
+            assert np.array_equal(ours, getattr(data, field)), (key, field)
+        assert (data.Ts, data.Tu, data.Td, data.Tp, data.Kf) == (TS, TS / 2, INPUT_DELAY, TRACK_PITCH, 1.0)
