@@ -325,3 +325,15 @@ def test_tables_equal_the_benchmarks_own_mainplantdata_mat() -> None:
             ours = np.array([[getattr(mode, attr) for mode in row] for row in models])
             assert np.array_equal(ours, getattr(data, field)), (key, field)
         assert (data.Ts, data.Tu, data.Td, data.Tp, data.Kf) == (TS, TS / 2, INPUT_DELAY, TRACK_PITCH, 1.0)
+
+
+def test_levels_and_gains_scale_their_own_disturbance_only() -> None:
+    base = benchmark_run({}, 0, 21, 1000).disturbances
+    scaled = benchmark_run({"benchmark.sensor_noise.sigma": 3.0e-2, "benchmark.force_noise.sigma": 0.5e-4,
+                            "benchmark.flutter.gain": 2.0, "benchmark.rro.gain": 0.0}, 0, 21, 1000).disturbances
+    assert scaled.sensor == pytest.approx(2.0 * base.sensor, rel=1e-14)
+    assert scaled.force == pytest.approx(0.5 * base.force, rel=1e-14)
+    assert scaled.flutter == pytest.approx(2.0 * base.flutter, rel=1e-12)
+    assert not scaled.rro.any()
+    no_written_in = benchmark_run({"benchmark.rro.written_in": False}, 0, 21, 1000).disturbances
+    assert base.rro - no_written_in.rro == pytest.approx(np.resize(np.array(RRO_SEQUENCE), 1000), abs=1e-15)

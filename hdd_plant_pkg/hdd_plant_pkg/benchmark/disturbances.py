@@ -53,22 +53,26 @@ def _check_count(n: int) -> None:
         raise ValueError(f"number of samples must be an integer >= 0, got {n!r}")
 
 
-def sensor_noise(dist: DisturbanceParameterSet, n: int, seed: int, gain: float = 1.0) -> FloatArray:
-    """Sensor noise at the PES [track] (SetSensorNoise.m line 27): AmpSensorNoise * whitenoise(N, Ts)."""
+def sensor_noise(dist: DisturbanceParameterSet, n: int, seed: int, sigma: float | None = None) -> FloatArray:
+    """Sensor noise at the PES [track] (SetSensorNoise.m line 27): AmpSensorNoise * whitenoise(N, Ts), with
+    AmpSensorNoise = sigma * scl (sigma: the file's 1.5e-2 track unless given)."""
     _check_count(n)
-    return white_noise(stream(seed, dist.seed_sensor), n, SAMPLE_TIME) * (gain * dist.sensor_noise_sigma * psd_scale())
+    level = dist.sensor_noise_sigma if sigma is None else sigma
+    return white_noise(stream(seed, dist.seed_sensor), n, SAMPLE_TIME) * (level * psd_scale())
 
 
 def force_noise(dist: DisturbanceParameterSet, n: int, seed: int, input_rate_factor: int = 2,
-                gain: float = 1.0) -> FloatArray:
+                sigma: float | None = None) -> FloatArray:
     """Force noise at the plant input [A], shape (n, factor): sample j of row k acts over the j-th plant-input
-    period of PES sample k (SetForceDist.m line 31: AmpForceDist * whitenoise(N, Tu) at Tu = Ts/factor)."""
+    period of PES sample k (SetForceDist.m line 31: AmpForceDist * whitenoise(N, Tu) at Tu = Ts/factor), with
+    AmpForceDist = sigma * scl (sigma: the file's 1.0e-4 A at the PES rate unless given)."""
     _check_count(n)
     if isinstance(input_rate_factor, bool) or not isinstance(input_rate_factor, int) or input_rate_factor < 1:
         raise ValueError(f"input rate factor must be an integer >= 1, got {input_rate_factor!r}")
     tu = SAMPLE_TIME / input_rate_factor
     noise = white_noise(stream(seed, dist.seed_force), n * input_rate_factor, tu)
-    return (noise * (gain * dist.force_noise_sigma * psd_scale())).reshape(n, input_rate_factor)
+    level = dist.force_noise_sigma if sigma is None else sigma
+    return (noise * (level * psd_scale())).reshape(n, input_rate_factor)
 
 
 def flutter_mode_filter(frequency_hz: float, damping: float, peak: float) -> StateSpace:

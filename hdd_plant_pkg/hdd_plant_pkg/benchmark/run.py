@@ -40,8 +40,8 @@ def benchmark_disturbances(values: Mapping[str, object], seed: int, n: int) -> B
     v = validated(values)
     dist = DISTURBANCE_SETS[int(v["benchmark.parameter_set"])]  # type: ignore[arg-type]
     factor = int(v["benchmark.input_rate_factor"])  # type: ignore[arg-type]
-    sigma_force = float(v["benchmark.force_noise.sigma"]) / dist.force_noise_sigma  # type: ignore[arg-type]
-    sigma_sensor = float(v["benchmark.sensor_noise.sigma"]) / dist.sensor_noise_sigma  # type: ignore[arg-type]
+    sigma_force = float(v["benchmark.force_noise.sigma"])  # type: ignore[arg-type]
+    sigma_sensor = float(v["benchmark.sensor_noise.sigma"])  # type: ignore[arg-type]
     zeros = np.zeros(n)
     return BenchmarkDisturbances(
         force=force_noise(dist, n, seed, factor, sigma_force) if v["benchmark.force_noise.enabled"]
