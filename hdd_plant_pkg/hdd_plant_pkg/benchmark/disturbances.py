@@ -85,7 +85,8 @@ def flutter_mode_filter(frequency_hz: float, damping: float, peak: float) -> Sta
 
 def flutter(dist: DisturbanceParameterSet, n: int, seed: int, gain: float = 1.0) -> FloatArray:
     """Disk flutter and suspension modes at the PES [track]: the sum over modes of unit-PSD white noise at Ts
-    through each mode filter, from rest (SetFlutterDist.m lines 40-48; lsim's ZOH of the white-noise input)."""
+    through each mode filter, from rest (SetFlutterDist.m lines 40-48, lsim; here the exact ZOH, each noise
+    sample held over Ts)."""
     _check_count(n)
     total = np.zeros(n)
     scl = psd_scale()

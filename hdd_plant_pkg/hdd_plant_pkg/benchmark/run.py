@@ -49,8 +49,8 @@ def benchmark_disturbances(values: Mapping[str, object], seed: int, n: int) -> B
         sensor=sensor_noise(dist, n, seed, sigma_sensor) if v["benchmark.sensor_noise.enabled"] else zeros,
         flutter=flutter(dist, n, seed, float(v["benchmark.flutter.gain"]))  # type: ignore[arg-type]
         if v["benchmark.flutter.enabled"] else zeros,
-        rro=rro(dist, n, seed, float(v["benchmark.rro.gain"]), bool(v["benchmark.rro.written_in"]))  # type: ignore[arg-type]
-        if v["benchmark.rro.enabled"] else zeros,
+        rro=rro(dist, n, seed, float(v["benchmark.rro.gain"]),  # type: ignore[arg-type]
+                bool(v["benchmark.rro.written_in"])) if v["benchmark.rro.enabled"] else zeros,
     )
 
 
