@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
-"""The main job: the paper's four scenarios with PD and RISE-NN through the node graph, recorded, scored,
-plotted and written up beside Table 2 (in output/study/report.md unless --out says otherwise)."""
+"""The main job: the paper's four scenarios (and the ones beyond it) with PD and RISE-NN through the node graph,
+recorded, scored, plotted and written up beside all 32 Table 2 cells with the stability margins of each loop (in
+output/study/report.md unless --out says otherwise). --readme also rewrites README.md's Table 2 block from it."""
 from __future__ import annotations
 
 import argparse
@@ -21,6 +22,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--force", action="store_true", help="re-run even where an identical bag exists")
     parser.add_argument("--composed", action="store_true",
                         help="run each scenario's nodes in one process (intra-process loop topics); same bags")
+    parser.add_argument("--readme", action="store_true",
+                        help="then rewrite the Table 2 block of README.md from the report")
     args = parser.parse_args(argv)
     ensure_own_domain()
     out = Path(args.out)
@@ -36,6 +39,10 @@ def main(argv: list[str] | None = None) -> int:
     print()
     print(table2_markdown(scores))
     print(f"report: {report}")
+    if args.readme:
+        from update_readme_table import update_readme
+
+        print(f"updated {update_readme(report)}")
     return 0
 
 

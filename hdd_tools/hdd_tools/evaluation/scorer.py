@@ -51,48 +51,30 @@ from typing import Any, Sequence
 import numpy as np
 
 from . import metrics
+from .table2 import PAPER_TABLE2, paper_value_for_key  # noqa: F401 - PAPER_TABLE2 re-exported
 from hdd_tools.bag import Bag, BagError, open_bag, read_series
 
 CONTROLLER_STATE = "hdd_interfaces/msg/ControllerState"
 PLANT_STATE = "hdd_interfaces/msg/PlantState"
 
-# Table 2 of the paper: settling (recovery for disturbance) [ms], overshoot [%], max |u|, E.
-PAPER_TABLE2: dict[str, dict[str, dict[str, float]]] = {
-    "sine": {
-        "pd": {"settling_ms": 2.85, "overshoot_pct": 40.0, "max_abs_u": 3.0, "energy": 311.0},
-        "rise_nn": {"settling_ms": 1.62, "overshoot_pct": 25.0, "max_abs_u": 3.0, "energy": 538.0},
-    },
-    "step": {
-        "pd": {"settling_ms": 5.55, "overshoot_pct": 50.0, "max_abs_u": 3.0, "energy": 303.0},
-        "rise_nn": {"settling_ms": 2.33, "overshoot_pct": 1.5, "max_abs_u": 1.07, "energy": 43.44},
-    },
-    "disturbance": {
-        "pd": {"recovery_ms": 3.2, "overshoot_pct": 9.5, "max_abs_u": 3.0, "energy": 384.0},
-        "rise_nn": {"recovery_ms": 2.7, "overshoot_pct": 15.0, "max_abs_u": 1.5, "energy": 120.0},
-    },
-    "inertia": {  # 80 % inertia error
-        "pd": {"settling_ms": 9.8, "overshoot_pct": 62.0, "max_abs_u": 3.0, "energy": 483.0},
-        "rise_nn": {"settling_ms": 5.6, "overshoot_pct": 15.0, "max_abs_u": 1.5, "energy": 77.66},
-    },
-}
-
-# Markdown rows: (label, score key, paper key or None).
-ROWS: list[tuple[str, str, str | None]] = [
-    ("scenario", "scenario", None),
-    ("controller", "controller", None),
-    ("samples", "samples", None),
-    ("settling time (band) [ms]", "settling_ms", "settling_ms"),
-    ("settling time 5 % [ms]", "settling_5pct_ms", None),
-    ("settling time 2 % [ms]", "settling_2pct_ms", None),
-    ("overshoot [%]", "overshoot_pct", "overshoot_pct"),
-    ("recovery time [ms]", "recovery_ms", "recovery_ms"),
-    ("disturbance peak [% of step]", "disturbance_peak_pct", None),
-    ("max abs u [V]", "max_abs_u", "max_abs_u"),
-    ("energy E = sum abs u", "energy", "energy"),
-    ("energy window [ms]", "energy_window_ms", None),
-    ("RMS error [um]", "rms_error_um", None),
-    ("peak error [um]", "peak_error_um", None),
-    ("PES 3 sigma [um]", "pes_3sigma_um", None),
+# Markdown rows: (label, score key); the paper's value beside a cell comes from table2 (the one definition of
+# which score is compared with which Table 2 cell).
+ROWS: list[tuple[str, str]] = [
+    ("scenario", "scenario"),
+    ("controller", "controller"),
+    ("samples", "samples"),
+    ("settling time (band) [ms]", "settling_ms"),
+    ("settling time 5 % [ms]", "settling_5pct_ms"),
+    ("settling time 2 % [ms]", "settling_2pct_ms"),
+    ("overshoot [%]", "overshoot_pct"),
+    ("recovery time [ms]", "recovery_ms"),
+    ("disturbance peak [% of step]", "disturbance_peak_pct"),
+    ("max abs u [V]", "max_abs_u"),
+    ("energy E = sum abs u", "energy"),
+    ("energy window [ms]", "energy_window_ms"),
+    ("RMS error [um]", "rms_error_um"),
+    ("peak error [um]", "peak_error_um"),
+    ("PES 3 sigma [um]", "pes_3sigma_um"),
 ]
 
 
@@ -214,29 +196,17 @@ def _fmt(value: Any) -> str:
     return str(value)
 
 
-def _paper_value(score: dict[str, Any], key: str | None) -> float | None:
-    if key is None:
-        return None
-    paper = PAPER_TABLE2.get(str(score.get("scenario")), {}).get(str(score.get("controller")), {})
-    if key == "overshoot_pct" and score.get("scenario") == "disturbance":
-        return paper.get(key)  # compared with the disturbance peak row too
-    return paper.get(key)
-
-
 def to_markdown(scores: list[dict[str, Any]], paper: bool = False) -> str:
     """One Markdown table, one column per bag; with ``paper`` Table 2's value in brackets."""
     names = [Path(s["bag"]).name + (" (truncated)" if s.get("truncated") else "") for s in scores]
     lines = ["| metric | " + " | ".join(names) + " |", "|---" * (len(scores) + 1) + "|"]
-    for label, key, paper_key in ROWS:
+    for label, key in ROWS:
         if all(key not in s for s in scores):
             continue
         cells = []
         for s in scores:
             cell = _fmt(s.get(key))
-            ref_key = paper_key
-            if key == "disturbance_peak_pct" and s.get("scenario") == "disturbance":
-                ref_key = "overshoot_pct"
-            ref = _paper_value(s, ref_key) if paper else None
+            ref = paper_value_for_key(str(s.get("scenario")), str(s.get("controller")), key) if paper else None
             cells.append(f"{cell} (paper {ref:g})" if ref is not None else cell)
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

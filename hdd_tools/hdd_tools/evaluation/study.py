@@ -1,5 +1,8 @@
-"""The paper's study through the node graph: 4 scenarios x {PD, RISE-NN} x {Te = 50 us, quasi-continuous},
-one bag per run, scored from the bags, plotted, and written up beside the paper's Table 2 (no rclpy here).
+"""The paper's study through the node graph: the paper's four scenarios and the ones beyond it x {PD, RISE-NN} x
+{Te = 50 us, quasi-continuous Te/10} x the configurations (the paper's; RISE with anti-windup once the controller
+has ``rise.anti_windup``; the NN off on the scenarios beyond the paper), one bag per run, scored from the bags,
+plotted, and written up beside every one of the paper's 32 Table 2 cells, with the stability margins of each
+scenario's linearised loop (no rclpy here).
 
 Energy E = sum |u_k| depends on how many samples a run has; runs at Te/10 report E * Te/50us so that every
 E in the table is on the paper's 50 us sample grid (see docs/paper-readings.md).
@@ -7,45 +10,84 @@ E in the table is on the paper's 50 us sample grid (see docs/paper-readings.md).
 from __future__ import annotations
 
 import json
+import math
+import shutil
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from hdd_controller_pkg.parameters import PARAMETERS as CONTROLLER_PARAMETERS
 from hdd_tools.bag import read_series
+from hdd_tools.engine.run_config import RunConfig, project_version, run_info
+from hdd_tools.evaluation import margins, table2
+from hdd_tools.evaluation.plots import Trace, plot_scenario
+from hdd_tools.evaluation.scorer import score_bag
+from hdd_tools.evaluation.study_scenarios import EXTRA_SCENARIOS, PAPER_SCENARIOS, STUDY_SCENARIOS, study_config
 from hdd_tools.rostools.graph_runner import RunResult, run_graph
-from hdd_tools.evaluation.plots import plot_scenario
-from hdd_tools.engine.run_config import SCENARIOS, RunConfig, build_run_config, project_version, run_info
-from hdd_tools.evaluation.scorer import PAPER_TABLE2, score_bag
 
 PAPER_TE = 5e-5
 SAMPLE_TIMES = {"sampled": 5e-5, "quasi_continuous": 5e-6}
-CONTROLLERS = ("pd", "rise_nn")
-# Table 2 rows per scenario: (label, our score key, paper key)
-TABLE_ROWS = {
-    "sine": [("settling time [ms]", "settling_ms", "settling_ms"), ("max overshoot [%]", "overshoot_pct",
-             "overshoot_pct"), ("max abs u [V]", "max_abs_u", "max_abs_u"), ("energy E", "energy_50us", "energy")],
-    "step": [("settling time 5% [ms]", "settling_ms", "settling_ms"), ("max overshoot [%]", "overshoot_pct",
-             "overshoot_pct"), ("max abs u [V]", "max_abs_u", "max_abs_u"), ("energy E", "energy_50us", "energy")],
-    "disturbance": [("recovery time [ms]", "recovery_ms", "recovery_ms"),
-                    ("max overshoot after impulse [% of step]", "disturbance_peak_pct", "overshoot_pct"),
-                    ("max abs u [V]", "max_abs_u", "max_abs_u"), ("energy E", "energy_50us", "energy")],
-    "inertia": [("settling time 5% [ms]", "settling_ms", "settling_ms"), ("max overshoot [%]", "overshoot_pct",
-                "overshoot_pct"), ("max abs u [V]", "max_abs_u", "max_abs_u"), ("energy E", "energy_50us", "energy")],
-}
+SAMPLING_NAMES = {"sampled": "50 us", "quasi_continuous": "5 us"}
+CONTROLLERS = table2.CONTROLLERS
+ANTI_WINDUP_PARAMETER = "rise.anti_windup"
+ANTI_WINDUP_STRATEGY = "conditional_integration"  # the strategy issue 12 measured
 
 
-def study_configs(overrides: list[str] | None = None) -> list[tuple[str, RunConfig]]:
-    """(sampling label, config) for every run of the study."""
+@dataclass(frozen=True)
+class Configuration:
+    """A set of overrides the study runs on top of each scenario file."""
+
+    name: str  # 'paper', 'anti_windup', 'nn_off'
+    title: str
+    suffix: str  # appended to the run name
+    overrides: tuple[str, ...] = ()
+    controllers: tuple[str, ...] = CONTROLLERS
+    scenarios: tuple[str, ...] = STUDY_SCENARIOS
+
+
+def has_anti_windup() -> bool:
+    """True when the controller declares rise.anti_windup (after the engine's anti-windup is merged)."""
+    return any(spec.name == ANTI_WINDUP_PARAMETER for spec in CONTROLLER_PARAMETERS)
+
+
+def configurations() -> list[Configuration]:
+    """The study's configurations; the anti-windup one only when the controller has the parameter (PD has no
+    integral: it runs in the paper's configuration only)."""
+    configs = [Configuration("paper", "as in the paper (no anti-windup)", "")]
+    if has_anti_windup():
+        configs.append(Configuration("anti_windup", f"RISE with anti-windup ({ANTI_WINDUP_STRATEGY})", "_aw",
+                                     (f"{ANTI_WINDUP_PARAMETER}:={ANTI_WINDUP_STRATEGY}",), ("rise_nn",)))
+    configs.append(Configuration("nn_off", "RISE with the NN off", "_nn_off", ("nn.enabled:=false",),
+                                 ("rise_nn",), tuple(EXTRA_SCENARIOS)))
+    return configs
+
+
+@dataclass(frozen=True)
+class StudyRun:
+    sampling: str
+    configuration: Configuration
+    cfg: RunConfig
+
+    @property
+    def name(self) -> str:
+        return self.cfg.name() + self.configuration.suffix
+
+
+def study_configs(overrides: list[str] | None = None) -> list[StudyRun]:
+    """Every run of the study."""
     runs = []
-    for label, te in SAMPLE_TIMES.items():
-        for scenario in SCENARIOS:
-            base = build_run_config(scenario, "pd", overrides=overrides)
-            samples = round(base.num_samples * PAPER_TE / te)  # same simulated duration at every Te
-            for controller in CONTROLLERS:
-                cfg = build_run_config(scenario, controller, overrides=[
-                    *(overrides or []), f"sample_time:={te!r}", f"num_samples:={samples}"])
-                runs.append((label, cfg))
+    for configuration in configurations():
+        for label, te in SAMPLE_TIMES.items():
+            for scenario in configuration.scenarios:
+                base = study_config(scenario, "pd", overrides)
+                samples = round(base.num_samples * PAPER_TE / te)  # same simulated duration at every Te
+                for controller in configuration.controllers:
+                    cfg = study_config(scenario, controller, [
+                        *(overrides or []), *configuration.overrides, f"sample_time:={te!r}",
+                        f"num_samples:={samples}"])
+                    runs.append(StudyRun(label, configuration, cfg))
     return runs
 
 
@@ -64,20 +106,21 @@ def _reusable(run_dir: Path, cfg: RunConfig, mode: str) -> bool:
 
 
 def run_study(out: Path, overrides: list[str] | None = None, force: bool = False,
-              progress: Callable[[str], None] = print, composed: bool = False) -> list[dict[str, Any]]:
+              progress: Callable[[str], None] = print, composed: bool = False,
+              runs: Sequence[StudyRun] | None = None) -> list[dict[str, Any]]:
     """``composed``: each run's nodes in one process (hdd_tools.rostools.composed), else separate processes."""
-    runs = study_configs(overrides)
+    runs = list(runs) if runs is not None else study_configs(overrides)
     mode = "composed" if composed else "node_graph"
     scores = []
-    for i, (label, cfg) in enumerate(runs, 1):
-        run_dir = out / "runs" / cfg.name()
-        prefix = f"[{i:2d}/{len(runs)}] {cfg.scenario:<11} {cfg.controller_type:<7} Te={float(cfg.plant['sample_time'])*1e6:g} us"
+    for i, run in enumerate(runs, 1):
+        cfg = run.cfg
+        run_dir = out / "runs" / run.name
+        prefix = (f"[{i:2d}/{len(runs)}] {cfg.scenario:<11} {cfg.controller_type:<7} "
+                  f"Te={float(cfg.plant['sample_time']) * 1e6:g} us {run.configuration.name}")
         if not force and _reusable(run_dir, cfg, mode):
             progress(f"{prefix}: unchanged, reusing {run_dir / 'bag'}")
         else:
             if run_dir.exists():
-                import shutil
-
                 shutil.rmtree(run_dir)
             t0 = time.monotonic()
             if composed:
@@ -89,13 +132,18 @@ def run_study(out: Path, overrides: list[str] | None = None, force: bool = False
             progress(f"{prefix}: {cfg.num_samples} samples in {time.monotonic() - t0:.1f} s "
                      f"({result.samples_per_second:.0f} samples/s lock-step)")
         score = score_bag(run_dir / "bag")
-        te = float(cfg.plant["sample_time"])
+        te = float(cfg.plant["sample_time"])  # type: ignore[arg-type]
         score["energy_50us"] = score["energy"] * te / PAPER_TE
-        score["sampling"] = label
+        score["sampling"] = run.sampling
         score["sample_time_us"] = te * 1e6
-        score["run"] = cfg.name()
+        score["configuration"] = run.configuration.name
+        score["run"] = run.name
         scores.append(score)
     return scores
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# The report
 
 
 def _cell(value: Any) -> str:
@@ -108,48 +156,156 @@ def _cell(value: Any) -> str:
     return str(value)
 
 
+def _versus(value: float | None, paper: float) -> str:
+    """'7.5 (+35 %)'; bold when more than 10 % away from the paper."""
+    if value is None:
+        return "-"
+    if not math.isfinite(value):
+        return "**never**"
+    d = table2.relative_difference(value, paper)
+    text = f"{_cell(value)} ({100 * d:+.0f} %)"
+    return f"**{text}**" if table2.differs(value, paper) else text
+
+
+def _index(scores: list[dict[str, Any]]) -> dict[tuple[str, str, str, str], dict[str, Any]]:
+    return {(s["scenario"], s["controller"], s["sampling"], s.get("configuration", "paper")): s for s in scores}
+
+
+def _columns(scores: list[dict[str, Any]]) -> list[tuple[str, str, str]]:
+    """(sampling, configuration, header) of our columns: the paper's configuration, then anti-windup if run."""
+    configs = ["paper"] + (["anti_windup"] if any(s.get("configuration") == "anti_windup" for s in scores) else [])
+    return [(sampling, c, SAMPLING_NAMES[sampling] + (" anti-windup" if c == "anti_windup" else ""))
+            for c in configs for sampling in SAMPLE_TIMES]
+
+
+def _lookup(by: dict[tuple[str, str, str, str], dict[str, Any]], scenario: str, controller: str, sampling: str,
+            configuration: str) -> dict[str, Any]:
+    # PD has no integral: its anti-windup column is its paper run.
+    got = by.get((scenario, controller, sampling, configuration))
+    return got if got is not None else by.get((scenario, controller, sampling, "paper"), {})
+
+
 def table2_markdown(scores: list[dict[str, Any]]) -> str:
-    by = {(s["scenario"], s["controller"], s["sampling"]): s for s in scores}
-    lines = []
-    for scenario in SCENARIOS:
-        lines += [f"### {scenario}", "",
-                  "| metric | PD Te=50us | PD quasi-cont. | PD paper | RISE-NN Te=50us | RISE-NN quasi-cont. "
-                  "| RISE-NN paper |", "|---|---|---|---|---|---|---|"]
-        for label, key, paper_key in TABLE_ROWS[scenario]:
-            cells = []
-            for controller in CONTROLLERS:
-                for sampling in SAMPLE_TIMES:
-                    cells.append(_cell(by.get((scenario, controller, sampling), {}).get(key)))
-                cells.append(_cell(PAPER_TABLE2[scenario][controller].get(paper_key)))
-            lines.append(f"| {label} | " + " | ".join(cells) + " |")
-        lines.append("")
-    return "\n".join(lines)
+    """The 32 Table 2 cells, one row each: the paper's value, ours per sampling (and anti-windup), the difference in
+    % (bold beyond 10 %) and a one-line reason for every cell that differs."""
+    by, columns = _index(scores), _columns(scores)
+    lines = ["| scenario | metric | controller | paper | " + " | ".join(h for _s, _c, h in columns)
+             + " | why it differs (> 10 %) |", "|---" * (5 + len(columns)) + "|"]
+    for cell in table2.cells():
+        values = [cell.row.ours(_lookup(by, cell.scenario, cell.controller, s, c)) for s, c, _h in columns]
+        why = table2.reason(cell) if any(table2.differs(v, cell.paper) for v in values) else ""
+        lines.append(f"| {cell.scenario} | {cell.row.label} | {table2.CONTROLLER_NAMES[cell.controller]} | "
+                     f"{cell.paper:g} | " + " | ".join(_versus(v, cell.paper) for v in values) + f" | {why} |")
+    return "\n".join(lines) + "\n"
 
 
-def write_report(out: Path, scores: list[dict[str, Any]], command: str) -> Path:
+def agreement_summary(scores: list[dict[str, Any]]) -> list[str]:
+    """How many of the 32 cells are within 10 % of the paper, per column."""
+    by, lines = _index(scores), []
+    for sampling, configuration, header in _columns(scores):
+        close = [c for c in table2.cells()
+                 if not table2.differs(c.row.ours(_lookup(by, c.scenario, c.controller, sampling, configuration)),
+                                       c.paper)]
+        lines.append(f"- {header}: {len(close)} of 32 cells within 10 % of the paper ("
+                     + ", ".join(f"{table2.CONTROLLER_NAMES[k]} {sum(c.controller == k for c in close)}/16"
+                                 for k in CONTROLLERS) + ").")
+    return lines
+
+
+TABLE2_BEGIN = "<!-- table2:begin (generated from the study report by bringup_scripts/update_readme_table.py) -->"
+TABLE2_END = "<!-- table2:end -->"
+
+
+def nn_markdown(scores: list[dict[str, Any]], scenario: str) -> list[str]:
+    """NN on vs off on a scenario beyond the paper, and a plain verdict."""
+    by = _index(scores)
+    keys = (("settling_ms", "settling [ms]"), ("overshoot_pct", "peak abs e1 after 1 period [% of A]"),
+            ("rms_error_um", "RMS error [um]"), ("peak_error_um", "peak error [um]"), ("max_abs_u", "max abs u [V]"),
+            ("energy_50us", "E (50 us grid)"))
+    lines = ["| sampling | metric | PD | RISE, NN on | RISE, NN off | NN on vs off |", "|---|---|---|---|---|---|"]
+    verdicts, reductions = [], []
+    for sampling in SAMPLE_TIMES:
+        pd = by.get((scenario, "pd", sampling, "paper"), {})
+        on = by.get((scenario, "rise_nn", sampling, "paper"), {})
+        off = by.get((scenario, "rise_nn", sampling, "nn_off"), {})
+        for key, label in keys:
+            a, b = on.get(key), off.get(key)
+            rel = (f"{100 * (a - b) / b:+.2f} %" if isinstance(a, float) and isinstance(b, float) and b
+                   and math.isfinite(a) and math.isfinite(b) else "-")
+            lines.append(f"| {SAMPLING_NAMES[sampling]} | {label} | {_cell(pd.get(key))} | {_cell(a)} | "
+                         f"{_cell(b)} | {rel} |")
+        a, b = on.get("rms_error_um"), off.get("rms_error_um")
+        if isinstance(a, float) and isinstance(b, float) and b > 0:
+            reductions.append(100 * (b - a) / b)
+            verdicts.append(f"at {SAMPLING_NAMES[sampling]} the NN changes the RMS tracking error by "
+                            f"{-reductions[-1]:+.2f} % ({_cell(b)} um off -> {_cell(a)} um on)")
+    helps = any(r > NN_BENEFIT_PCT for r in reductions)
+    verdict = (("The NN helps here: " if helps else
+                f"The NN brings no benefit here (no RMS error reduction above {NN_BENEFIT_PCT:g} %): ")
+               + "; ".join(verdicts) + ".") if verdicts else "NN on/off runs missing."
+    return [*lines, "", verdict]
+
+
+NN_BENEFIT_PCT = 5.0  # an RMS error reduction smaller than this is not called a benefit
+
+
+def _u_max(score: dict[str, Any]) -> float | None:
+    """The run's actuator limit, from the run information stored beside its bag."""
+    try:
+        info = json.loads((Path(score["bag"]).parent / "run_info.json").read_text())
+        return float(info["plant.u_max"])
+    except (OSError, KeyError, ValueError):
+        return None
+
+
+def write_report(out: Path, scores: list[dict[str, Any]], command: str,
+                 margin_overrides: Sequence[str] = ()) -> Path:
+    """output/study/report.md with figures: the 32 cells, then each scenario with its margins and figures."""
     figures = out / "figures"
     figures.mkdir(parents=True, exist_ok=True)
-    for sampling in SAMPLE_TIMES:
-        for scenario in SCENARIOS:
-            series = {s["controller"]: read_series(Path(s["bag"]))
-                      for s in scores if s["scenario"] == scenario and s["sampling"] == sampling}
-            te = SAMPLE_TIMES[sampling] * 1e6
-            plot_scenario(series, figures / f"{scenario}_{sampling}.png",
-                          f"{scenario}: PD vs RISE-NN, Te = {te:g} us ({sampling.replace('_', '-')})")
     (out / "scores.json").write_text(json.dumps(scores, indent=1, default=str))
     report = out / "report.md"
+    aw = "anti-windup" if any(s.get("configuration") == "anti_windup" for s in scores) else None
     lines = [
         "# The paper's study through the node graph", "",
         f"Made by `{command}` at project version `{project_version()}`. Every number below is read back from "
-        "the run's MCAP bag (`runs/<run>/bag`) by the scorer; 'quasi-cont.' runs plant and controller at "
-        "Te/10 = 5 us. Energy E is on the paper's 50 us grid (sum |u_k| x Te/50us) over the whole run. "
-        "Readings of the paper behind each choice: docs/paper-readings.md.", "",
-        table2_markdown(scores), "## Figures", "",
+        "the run's MCAP bag (`runs/<run>/bag`) by the scorer; '5 us' runs plant and controller at Te/10 "
+        "(quasi-continuous). Energy E is on the paper's 50 us grid (sum |u_k| x Te/50us) over the whole run. "
+        "Readings of the paper behind each choice: docs/paper-readings.md; the margins: docs/margins.md.", "",
+        "## All 32 Table 2 cells", "",
+        "Ours beside the paper's, with (ours - paper) / paper; **bold** = more than 10 % away. "
+        + (f"The '{aw}' columns run RISE with `{ANTI_WINDUP_PARAMETER}:={ANTI_WINDUP_STRATEGY}` (PD has no integral: "
+           "its anti-windup columns are its paper runs). " if aw else
+           "No anti-windup columns: this controller has no `rise.anti_windup` parameter. ")
+        + "Every metric is lower-is-better.", "",
+        TABLE2_BEGIN, "", table2_markdown(scores), *agreement_summary(scores), "", TABLE2_END, "",
     ]
-    for sampling in SAMPLE_TIMES:
-        for scenario in SCENARIOS:
-            lines.append(f"![{scenario} {sampling}](figures/{scenario}_{sampling}.png)")
-    lines += ["", "## Runs", "", "| run | samples | settling 5% [ms] | settling 2% [ms] | RMS error [um] "
+    for scenario in STUDY_SCENARIOS:
+        present = [s for s in scores if s["scenario"] == scenario]
+        if not present:
+            continue
+        lines += [f"## {scenario}", ""]
+        if scenario in EXTRA_SCENARIOS:
+            lines += [f"Beyond the paper: {EXTRA_SCENARIOS[scenario]}.", "", *nn_markdown(scores, scenario), ""]
+        lines += ["Stability margins of the linearised presliding loop (`python -m hdd_tools.evaluation.margins "
+                  f"--scenario {scenario}`; {margins.NOT_LINEARISED}):", "", margins.MARGINS_HEADER]
+        for controller in CONTROLLERS:
+            lines += margins.margins_rows(scenario, controller,
+                                          margins.scenario_margins(scenario, controller, margin_overrides))
+        lines.append("")
+        for sampling in SAMPLE_TIMES:
+            runs = sorted((s for s in present if s["sampling"] == sampling),
+                          key=lambda s: (s["controller"], s.get("configuration", "paper")))
+            if not runs:
+                continue
+            traces = [Trace(s["controller"], s.get("configuration", "paper"), read_series(Path(s["bag"])), s)
+                      for s in runs]
+            png = figures / f"{scenario}_{sampling}.png"
+            plot_scenario(traces, png, f"{scenario}, Te = {SAMPLE_TIMES[sampling] * 1e6:g} us",
+                          step=runs[0].get("reference") == "step", u_max=_u_max(runs[0]))
+            lines.append(f"![{scenario} {sampling}](figures/{png.name})")
+        lines.append("")
+    lines += ["## Runs", "", "| run | samples | settling 5% [ms] | settling 2% [ms] | RMS error [um] "
               "| PES 3 sigma [um] |", "|---|---|---|---|---|---|"]
     for s in scores:
         lines.append(f"| {s['run']} | {s['samples']} | {_cell(s.get('settling_5pct_ms'))} | "
@@ -157,3 +313,7 @@ def write_report(out: Path, scores: list[dict[str, Any]], command: str) -> Path:
                      f"{_cell(s.get('pes_3sigma_um'))} |")
     report.write_text("\n".join(lines) + "\n")
     return report
+
+
+__all__ = ["PAPER_SCENARIOS", "STUDY_SCENARIOS", "Configuration", "StudyRun", "configurations", "study_configs",
+           "run_study", "table2_markdown", "write_report"]

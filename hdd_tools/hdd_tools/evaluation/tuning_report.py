@@ -15,7 +15,8 @@ from typing import Any
 import numpy as np
 
 from hdd_tools.engine.run_config import build_run_config, project_version
-from hdd_tools.evaluation.scorer import PAPER_TABLE2, score_bag
+from hdd_tools.evaluation import table2
+from hdd_tools.evaluation.scorer import score_bag
 from hdd_tools.engine.simulator import simulate
 from hdd_tools.evaluation.tuner import (DEFAULT_SCENARIOS, SAMPLE_TIME, SCENARIO_SET, TABLE1, UNSETTLED_MS, W_NORM_MAX, W_OS,
                              W_SAT, W_U, TuneResult, score_trajectory)
@@ -23,16 +24,6 @@ from hdd_tools.evaluation.tuner import (DEFAULT_SCENARIOS, SAMPLE_TIME, SCENARIO
 VERIFY_SCENARIOS = ("sine", "step", "disturbance", "inertia", "inertia_minus")
 COMPARED = ("settling_ms", "overshoot_pct", "recovery_ms", "disturbance_peak_pct", "max_abs_u", "energy")
 AGREEMENT_TOL = 1e-9
-# Table 2 rows per scenario: (label, our key, paper key)
-ROWS = {
-    "disturbance": [("recovery time [ms]", "recovery_ms", "recovery_ms"),
-                    ("peak after impulse [% of step]", "disturbance_peak_pct", "overshoot_pct"),
-                    ("max abs u [V]", "max_abs_u", "max_abs_u"), ("energy E", "energy", "energy")],
-}
-_STEP_ROWS = [("settling time 5% [ms]", "settling_ms", "settling_ms"), ("overshoot [%]", "overshoot_pct",
-              "overshoot_pct"), ("max abs u [V]", "max_abs_u", "max_abs_u"), ("energy E", "energy", "energy")]
-for _s in ("sine", "step", "inertia", "inertia_minus"):
-    ROWS[_s] = _STEP_ROWS
 TITLES = {"sine": "sine (2 um, 100 Hz)", "step": "step (1 um)", "disturbance": "disturbance (w_in, impulse at 40 ms)",
           "inertia": "inertia +80 %", "inertia_minus": "inertia -80 % (not in the paper)",
           "step_u1.07": "step (1 um) with u_max = 1.07 V (the paper's RISE-NN max abs u)"}
@@ -176,38 +167,47 @@ def _verdict(value: float | None, paper: float | None) -> str:
         return "-"
     if not math.isfinite(value):
         return "missed (never settles)"
-    rounded = float(f"{value:.3g}")
-    if rounded <= paper:
+    if table2.met(value, paper):
         return "met"
     return f"missed by +{_fmt(value - paper)} (+{100 * (value - paper) / paper:.0f} %)"
 
 
-def _paper(label: str, controller: str, key: str) -> float | None:
+def _cell(label: str, controller: str, row: table2.Row) -> table2.Cell | None:
+    """The Table 2 cell of a verification scenario (None for one beyond the paper)."""
     scenario = SCENARIO_SET[label].scenario if label != "inertia_minus" else None
-    if scenario is None:
-        return None
-    return PAPER_TABLE2.get(scenario, {}).get(controller, {}).get(key)
+    paper = table2.paper_value(scenario, controller, row) if scenario else None
+    return table2.Cell(scenario, controller, row, paper) if scenario and paper is not None else None
 
 
-def _summary(table1: dict[str, dict[str, Any]], verified: dict[str, dict[str, Any]]) -> list[str]:
+def _rows(label: str) -> tuple[table2.Row, ...]:
+    return table2.rows_of(SCENARIO_SET[label].scenario if label != "inertia_minus" else "inertia_minus")
+
+
+def summary_lines(table1: dict[str, dict[str, Any]], verified: dict[str, dict[str, Any]]) -> list[str]:
     lines = []
     for c, name in (("rise_nn", "RISE-NN"), ("pd", "PD")):
         counts = {"t1": 0, "tu": 0, "n": 0}
-        missed = []
+        missed, left_out = [], []
         for label in VERIFY_SCENARIOS:
-            for row, key, pkey in ROWS[label]:
-                paper = _paper(label, c, pkey)
-                if paper is None:
+            for row in _rows(label):
+                cell = _cell(label, c, row)
+                if cell is None:
+                    continue
+                if not cell.can_fail:
+                    left_out.append(f"{label} {row.label.split(' [')[0]}")
                     continue
                 counts["n"] += 1
-                counts["t1"] += _verdict(table1[c][label].get(key), paper) == "met"
-                v = verified[c][label]["graph"].get(key)
-                if _verdict(v, paper) == "met":
+                counts["t1"] += table2.met(row.ours(table1[c][label]), cell.paper)
+                v = row.ours(verified[c][label]["graph"])
+                if table2.met(v, cell.paper):
                     counts["tu"] += 1
                 else:
-                    missed.append(f"{label} {row.split(' [')[0]} ({_fmt(v)} vs {_fmt(paper)})")
-        lines.append(f"- {name}: Table 2 cells met with the Table 1 gains {counts['t1']}/{counts['n']}, with the tuned "
-                     f"gains {counts['tu']}/{counts['n']}; still missed: " + ("; ".join(missed) or "none") + ".")
+                    missed.append(f"{label} {row.label.split(' [')[0]} ({_fmt(v)} vs {_fmt(cell.paper)})")
+        lines.append(f"- {name}: of the {counts['n']} Table 2 cells it could fail, met with the Table 1 gains "
+                     f"{counts['t1']}/{counts['n']}, with the tuned gains {counts['tu']}/{counts['n']}; still missed: "
+                     + ("; ".join(missed) or "none") + ". Left out: " + (", ".join(left_out) or "none")
+                     + (f" (the paper's value is u_max = {table2.PAPER_U_MAX:g} V, which every run meets)"
+                        if left_out else "") + ".")
     return lines
 
 
@@ -232,7 +232,7 @@ def write_report(path: Path, command: str, results: dict[str, TuneResult], table
           "case); the tuned gains are in `hdd_tools/config/tuned_pd.yaml` and `hdd_tools/config/tuned_rise_nn.yaml`"
           " (use: `python bringup_scripts/run_scenario.py --scenario step --params-file "
           "hdd_tools/config/tuned_rise_nn.yaml`).", "",
-          "## Summary", "", *_summary(table1, verified), "",
+          "## Summary", "", *summary_lines(table1, verified), "",
           "## Cost", "",
           "In-process simulator (`hdd_tools/hdd_tools/evaluation/tuner.py`), search in log10 of each gain, cost summed over the "
           f"scenarios {', '.join(DEFAULT_SCENARIOS)} (windows "
@@ -263,7 +263,8 @@ def write_report(path: Path, command: str, results: dict[str, TuneResult], table
     L += ["", "## Paper vs Table 1 gains vs tuned (Table 2 cells)", "",
           "'Table 1' = the study's configuration (scenario files: Table 1 step gains, sine gains on the sine run); "
           "'tuned' = the tuned params file on every scenario, through the node graph and scored from the bag. "
-          "'met' means <= the paper's value (every Table 2 metric is lower-is-better). E is sum |u_k| over our "
+          "'met' means <= the paper's value (every Table 2 metric is lower-is-better); a max abs u cell whose paper "
+          "value is the actuator limit u_max cannot be missed and is not counted. E is sum |u_k| over our "
           "whole run (30-60 ms, see docs/paper-readings.md), so its comparison with the paper's unknown window "
           "is indicative only. Our sine overshoot is the tracking error after the first period (the paper does "
           "not define it).", ""]
@@ -276,14 +277,16 @@ def write_report(path: Path, command: str, results: dict[str, TuneResult], table
             sep += "---|"
         L += [head, sep]
         for label in VERIFY_SCENARIOS:
-            for row, key, pkey in ROWS[label]:
-                paper = _paper(label, c, pkey)
-                t1 = table1[c][label].get(key)
-                tu = verified[c][label]["graph"].get(key)
-                cells = [TITLES[label], row, _fmt(paper), _fmt(t1), _verdict(t1, paper), _fmt(tu),
-                         _verdict(tu, paper)]
+            for row in _rows(label):
+                cell = _cell(label, c, row)
+                paper = cell.paper if cell else None
+                t1, tu = row.ours(table1[c][label]), row.ours(verified[c][label]["graph"])
+                v1, vu = _verdict(t1, paper), _verdict(tu, paper)
+                if cell is not None and not cell.can_fail:
+                    v1 = vu = "(cannot fail: paper = u_max)"
+                cells = [TITLES[label], row.label, _fmt(paper), _fmt(t1), v1, _fmt(tu), vu]
                 if c == "rise_nn":
-                    cells.append(_fmt(nn_off[label]["graph"].get(key)))
+                    cells.append(_fmt(row.ours(nn_off[label]["graph"])))
                 L.append("| " + " | ".join(cells) + " |")
         L.append("")
     L += ["## In-process vs node graph", "",
