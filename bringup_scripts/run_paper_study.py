@@ -35,7 +35,8 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("run_paper_study: interrupted; every process stopped", file=sys.stderr)
         return 130
-    report = write_report(out, scores, "bash bringup_scripts/run_paper_study.sh " + " ".join(argv or sys.argv[1:]))
+    report = write_report(out, scores, "bash bringup_scripts/run_paper_study.sh " + " ".join(argv or sys.argv[1:]),
+                          margin_overrides=args.param)
     print()
     print(table2_markdown(scores))
     print(f"report: {report}")

@@ -60,6 +60,7 @@ class LoopMargins:
     delay_margin_samples: float  # delay margin / Te (nan for the continuous loop)
     stable: bool
     pole_radius: float  # max |z| (sampled) or max Re(s) [1/s] (continuous)
+    time_constant_s: float  # of the slowest closed-loop pole: -Te / ln max|z|, or -1 / max Re(s) (inf if unstable)
     poles: tuple[complex, ...]
 
     def as_json(self) -> dict[str, object]:
@@ -156,11 +157,15 @@ def loop_margins(loop: control.TransferFunction) -> LoopMargins:
     radius = float(np.max(np.abs(poles))) if sampled else float(np.max(poles.real))
     stable = radius < 1.0 if sampled else radius < 0.0
     te = float(loop.dt) if sampled else None
+    if not stable:
+        tau = math.inf
+    else:
+        tau = -te / math.log(radius) if te else -1.0 / radius
     return LoopMargins(
         sample_time=te, gain_margin=upper, gain_margin_db=20 * math.log10(upper) if math.isfinite(upper) else math.inf,
         lower_gain_margin=lower, phase_margin_deg=pm, crossover_hz=wgc / (2 * math.pi),
         delay_margin_s=delay if stable else 0.0, delay_margin_samples=(delay if stable else 0.0) / te if te else math.nan,
-        stable=bool(stable), pole_radius=radius, poles=tuple(complex(p) for p in poles))
+        stable=bool(stable), pole_radius=radius, time_constant_s=tau, poles=tuple(complex(p) for p in poles))
 
 
 def config_margins(plant_values: Mapping[str, object], controller_values: Mapping[str, object],
@@ -206,12 +211,13 @@ def margins_rows(scenario: str, controller: str, margins: Sequence[LoopMargins])
         lower = f", down to x{_fmt(m.lower_gain_margin)}" if m.lower_gain_margin > 0 else ""
         rows.append(f"| {scenario} | {controller} | {sampling_label(m.sample_time)} | x{_fmt(m.gain_margin)} "
                     f"({_fmt(m.gain_margin_db)} dB){lower} | {_fmt(m.phase_margin_deg)} | {_fmt(m.crossover_hz)} | "
-                    f"{delay} | {'stable' if m.stable else '**unstable**'} ({radius}) |")
+                    f"{delay} | {'stable' if m.stable else '**unstable**'} ({radius}) | "
+                    f"{_fmt(m.time_constant_s * 1e3)} |")
     return rows
 
 
 MARGINS_HEADER = ("| scenario | controller | sampling | gain margin | phase margin [deg] | crossover [Hz] | "
-                  "delay margin | closed loop (poles) |\n|---|---|---|---|---|---|---|---|")
+                  "delay margin | closed loop (poles) | slowest pole's time constant [ms] |\n|---|---|---|---|---|---|---|---|---|")
 
 
 def margins_table(scenarios: Sequence[str], controllers: Sequence[str] = LINEAR_CONTROLLERS,

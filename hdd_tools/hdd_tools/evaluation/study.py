@@ -287,8 +287,10 @@ def write_report(out: Path, scores: list[dict[str, Any]], command: str,
         lines += [f"## {scenario}", ""]
         if scenario in EXTRA_SCENARIOS:
             lines += [f"Beyond the paper: {EXTRA_SCENARIOS[scenario]}.", "", *nn_markdown(scores, scenario), ""]
+        sliding = (" The head slides in this scenario: these presliding margins hold only near its velocity "
+                   "reversals." if scenario in EXTRA_SCENARIOS else "")
         lines += ["Stability margins of the linearised presliding loop (`python -m hdd_tools.evaluation.margins "
-                  f"--scenario {scenario}`; {margins.NOT_LINEARISED}):", "", margins.MARGINS_HEADER]
+                  f"--scenario {scenario}`; {margins.NOT_LINEARISED}).{sliding}", "", margins.MARGINS_HEADER]
         for controller in CONTROLLERS:
             lines += margins.margins_rows(scenario, controller,
                                           margins.scenario_margins(scenario, controller, margin_overrides))
