@@ -100,6 +100,14 @@ def test_controller_tf_is_the_controller_code(values):
     assert u == pytest.approx(expected, rel=1e-7, abs=1e-9 * np.max(np.abs(expected)))
 
 
+@pytest.mark.skipif("pid" not in margins.LINEAR_CONTROLLERS, reason="this controller package has no pid type yet")
+@pytest.mark.parametrize("cutoff", [0.0, 3000.0])
+def test_pid_tf_is_the_controller_code(cutoff):
+    values = {**controller_defaults(), "controller_type": "pid", "pid.kp": 2e7, "pid.ki": 2e9, "pid.kd": 1e3,
+              "derivative_cutoff_hz": cutoff}
+    test_controller_tf_is_the_controller_code(values)
+
+
 def test_presliding_plant_is_the_plant_for_small_moves():
     # The nonlinear VCM + LuGre plant (RK4) driven by small held commands follows the ZOH of the presliding
     # spring + damper (scipy's ZOH, independent of python-control): the LuGre term s0 |v| z / g is ~s0 z / fs

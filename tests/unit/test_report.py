@@ -67,9 +67,9 @@ def test_every_differing_recorded_cell_has_a_reason():
 def test_anti_windup_columns_follow_the_parameter(monkeypatch):
     names = [c.name for c in study.configurations()]
     assert ("anti_windup" in names) == study.has_anti_windup()
-    monkeypatch.setattr(study, "has_anti_windup", lambda: True)
+    monkeypatch.setattr(study, "ANTI_WINDUP_PARAMETER", "anti_windup.strategy")
     aw = {c.name: c for c in study.configurations()}["anti_windup"]
-    assert aw.controllers == ("rise_nn",) and aw.overrides == ("rise.anti_windup:=conditional_integration",)
+    assert aw.controllers == ("rise_nn",) and aw.overrides == ("anti_windup.strategy:=conditional_integration",)
     scores = _recorded()
     extra = [{**s, "configuration": "anti_windup", "settling_ms": 5.0} for s in scores
              if s["controller"] == "rise_nn"]
@@ -78,6 +78,8 @@ def test_anti_windup_columns_follow_the_parameter(monkeypatch):
     sine_rise = next(line for line in md.splitlines() if line.startswith("| sine | settling") and "RISE" in line)
     assert sine_rise.count("5 (+209 %)") == 2  # the anti-windup columns show the anti-windup runs
     assert "50 us anti-windup" not in study.table2_markdown(scores)
+    monkeypatch.setattr(study, "ANTI_WINDUP_PARAMETER", None)
+    assert "anti_windup" not in [c.name for c in study.configurations()]
 
 
 def test_study_runs_are_named_uniquely():

@@ -11,7 +11,8 @@ The loop (docs/margins.md):
 * Controller, as its discrete transfer function from e1 = r - y to u (derivative.py, pd.py, rise.py):
   velocity estimate D(z) = (1 - a)(1 - 1/z) / (Te (1 - a/z)), a = exp(-2 pi fc Te) (a = 0 unfiltered);
   PD: C = kp + kd D;  RISE, its linear part: C = (ks + 1)(D + a1)(1 + a2 Te / (z - 1)) (the left-rectangle
-  integral I_{k+1} = I_k + Te (ks + 1) a2 e2_k). Left out: RISE's beta1 sign(e2) term (not linear: a relay whose
+  integral I_{k+1} = I_k + Te (ks + 1) a2 e2_k); PID (when the controller has it): C = kp + kd D + ki Te / (z - 1)
+  (its Kff qd'' is feed-forward, outside the loop). Left out: RISE's beta1 sign(e2) term (not linear: a relay whose
   describing-function gain grows without bound as e2 -> 0), the NN feedforward (an adaptive, time-varying
   second integrator of e2), the e2_0 offset (a constant, no effect on stability) and the saturation.
 * Continuous reference (Te -> 0): D(s) = s wc / (s + wc) (s unfiltered), the integral a2 / s.
@@ -37,7 +38,10 @@ from dataclasses import asdict, dataclass
 import control
 import numpy as np
 
-LINEAR_CONTROLLERS = ("pd", "rise_nn")
+from hdd_controller_pkg.parameters import CONTROLLER_TYPES
+
+# The controller types with a linear model here (pid once the controller package has it).
+LINEAR_CONTROLLERS = tuple(c for c in ("pd", "rise_nn", "pid") if c in CONTROLLER_TYPES)
 NOT_LINEARISED = ("RISE's beta1 sign(e2) term, the NN feedforward, the e2_0 offset and the saturation are left "
                   "out: the margins are those of RISE's linear part")
 
@@ -109,6 +113,12 @@ def controller_tf(controller_values: Mapping[str, object], sample_time: float | 
         else:
             integral = control.tf([a2 * sample_time], [1.0, -1.0], sample_time)
         return gain * (d + f("rise.alpha1")) * (1 + integral)
+    if kind == "pid" and kind in LINEAR_CONTROLLERS:
+        if sample_time is None:
+            integral = control.tf([f("pid.ki")], [1.0, 0.0])
+        else:
+            integral = control.tf([f("pid.ki") * sample_time], [1.0, -1.0], sample_time)
+        return f("pid.kp") + f("pid.kd") * d + integral
     raise MarginsError(f"no linear model of controller_type {kind!r} (have {', '.join(LINEAR_CONTROLLERS)})")
 
 
@@ -220,7 +230,7 @@ MARGINS_HEADER = ("| scenario | controller | sampling | gain margin | phase marg
                   "delay margin | closed loop (poles) | slowest pole's time constant [ms] |\n|---|---|---|---|---|---|---|---|---|")
 
 
-def margins_table(scenarios: Sequence[str], controllers: Sequence[str] = LINEAR_CONTROLLERS,
+def margins_table(scenarios: Sequence[str], controllers: Sequence[str] = ("pd", "rise_nn"),
                   overrides: Sequence[str] = ()) -> str:
     """Markdown table of every (scenario, controller) loop at Te, Te/10 and continuous."""
     lines = [MARGINS_HEADER]

@@ -1,6 +1,6 @@
 """The paper's study through the node graph: the paper's four scenarios and the ones beyond it x {PD, RISE-NN} x
 {Te = 50 us, quasi-continuous Te/10} x the configurations (the paper's; RISE with anti-windup once the controller
-has ``rise.anti_windup``; the NN off on the scenarios beyond the paper), one bag per run, scored from the bags,
+has an anti-windup parameter; the NN off on the scenarios beyond the paper), one bag per run, scored from the bags,
 plotted, and written up beside every one of the paper's 32 Table 2 cells, with the stability margins of each
 scenario's linearised loop (no rclpy here).
 
@@ -31,7 +31,9 @@ PAPER_TE = 5e-5
 SAMPLE_TIMES = {"sampled": 5e-5, "quasi_continuous": 5e-6}
 SAMPLING_NAMES = {"sampled": "50 us", "quasi_continuous": "5 us"}
 CONTROLLERS = table2.CONTROLLERS
-ANTI_WINDUP_PARAMETER = "rise.anti_windup"
+# The anti-windup parameter of the controller, under either name it was planned with; None before it exists.
+ANTI_WINDUP_PARAMETER = next((name for name in ("anti_windup.strategy", "rise.anti_windup")
+                              if any(spec.name == name for spec in CONTROLLER_PARAMETERS)), None)
 ANTI_WINDUP_STRATEGY = "conditional_integration"  # the strategy issue 12 measured
 
 
@@ -48,8 +50,8 @@ class Configuration:
 
 
 def has_anti_windup() -> bool:
-    """True when the controller declares rise.anti_windup (after the engine's anti-windup is merged)."""
-    return any(spec.name == ANTI_WINDUP_PARAMETER for spec in CONTROLLER_PARAMETERS)
+    """True when the controller declares an anti-windup parameter (after the engine's anti-windup is merged)."""
+    return ANTI_WINDUP_PARAMETER is not None
 
 
 def configurations() -> list[Configuration]:
@@ -276,7 +278,7 @@ def write_report(out: Path, scores: list[dict[str, Any]], command: str,
         "Ours beside the paper's, with (ours - paper) / paper; **bold** = more than 10 % away. "
         + (f"The '{aw}' columns run RISE with `{ANTI_WINDUP_PARAMETER}:={ANTI_WINDUP_STRATEGY}` (PD has no integral: "
            "its anti-windup columns are its paper runs). " if aw else
-           "No anti-windup columns: this controller has no `rise.anti_windup` parameter. ")
+           "No anti-windup columns: this controller has no anti-windup parameter. ")
         + "Every metric is lower-is-better.", "",
         TABLE2_BEGIN, "", table2_markdown(scores), *agreement_summary(scores), "", TABLE2_END, "",
     ]
