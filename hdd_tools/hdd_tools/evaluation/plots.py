@@ -121,7 +121,7 @@ def plot_scenario(traces: Sequence[Trace], out_png: str | os.PathLike[str], titl
         if step and not bad:
             _step_markers(ax_y, tr, cs, len(kept_e) - 1)
         if has_weights and cs["weights"].size and np.any(cs["weights"]):
-            _weights(axes[3], tr, cs, t_ms)
+            _weights(axes[3], tr, cs, t_ms, drawn=not bad)
             if not bad:
                 kept_w.append(np.asarray(cs["weights"], dtype=float).ravel())
                 kept_w.append(np.asarray(cs["weight_norm"], dtype=float))
@@ -186,10 +186,15 @@ def _step_markers(ax: Any, tr: Trace, cs: Columns, slot: int) -> None:
                 color=tr.colour, fontsize=7, ha="right", va="top")
 
 
-def _weights(ax: Any, tr: Trace, cs: Columns, t_ms: np.ndarray) -> None:
-    """Each weight thin, their norm |W| thick, labelled with its final and largest value."""
+def _weights(ax: Any, tr: Trace, cs: Columns, t_ms: np.ndarray, drawn: bool = True) -> None:
+    """Each weight thin, their norm |W| thick, labelled with its final and largest value; an unstable run's
+    weights are only named (their growth would hide the others)."""
     w = np.asarray(cs["weights"], dtype=float)
     norm = np.asarray(cs["weight_norm"], dtype=float) if "weight_norm" in cs else np.linalg.norm(w, axis=1)
+    if not drawn:
+        ax.plot([], [], color=tr.colour, lw=2.0, ls="-.",
+                label=f"{tr.label}: not drawn (unstable run, |W| up to {np.nanmax(norm):.3g})")
+        return
     ax.plot(t_ms, w, color=tr.colour, lw=0.5, alpha=0.6)
     ax.plot(t_ms, norm, color=tr.colour, lw=2.0,
             label=f"{tr.label} |W| (final {norm[-1]:.3g}, max {np.nanmax(norm):.3g}); thin: the "

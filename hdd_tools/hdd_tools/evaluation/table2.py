@@ -138,11 +138,11 @@ REASONS: dict[tuple[str, str, str], str] = {
     ("sine", "pd", "overshoot_pct"): "our overshoot is the error after the first period; the paper's probably "
                                       "includes the start-up transient (not defined in the paper)",
     ("sine", "pd", "energy"): "E depends on the window: our run is 40 ms, the paper's window is not given",
-    ("sine", "rise_nn", "settling_ms"): "at 50 us without anti-windup the integral winds up while u is saturated "
-                                         "and the run diverges; the linear loop has 2.7 deg of phase margin "
-                                         "(margins table)",
-    ("sine", "rise_nn", "overshoot_pct"): "same definition issue as PD; at 50 us without anti-windup: windup, "
-                                           "divergence",
+    ("sine", "rise_nn", "settling_ms"): "at 50 us without anti-windup the integral winds up under saturation and "
+                                         "the run diverges; with it the run settles, slowly: the linear loop has "
+                                         "2.7 deg of phase margin and a 14 ms slowest pole (docs/margins.md)",
+    ("sine", "rise_nn", "overshoot_pct"): "same definition issue as PD (the error after the first period); at "
+                                           "50 us without anti-windup: windup, divergence",
     ("sine", "rise_nn", "energy"): "window not given; at 50 us without anti-windup the diverging run sits at 3 V",
     ("step", "pd", "settling_ms"): "matches at Te/10; at 50 us the sampling delay costs damping (PM 9.9 vs 16 deg)",
     ("step", "pd", "overshoot_pct"): "at 50 us the sampling delay costs damping (PM 9.9 deg vs 16.1 at Te/10)",
@@ -159,9 +159,11 @@ REASONS: dict[tuple[str, str, str], str] = {
                                                     "0.25 ms measured pulse kicks PD's derivative to 3 V",
     ("disturbance", "pd", "energy"): "E over our 60 ms run; the paper's window is not given",
     ("disturbance", "rise_nn", "recovery_ms"): "the impulse's shape and width are not given (ours: 0.3 um, 0.25 ms, "
-                                                "measured only); ours recovers sooner",
+                                                "measured only); ours recovers sooner, with anti-windup sooner still "
+                                                "(the integral no longer winds up during the 3 V kick)",
     ("disturbance", "rise_nn", "disturbance_peak_pct"): "impulse shape not given; the unfiltered derivative turns "
-                                                         "the measured jump into a 3 V kick",
+                                                         "the measured jump into a 3 V kick (anti-windup: a smaller "
+                                                         "swing after it)",
     ("disturbance", "rise_nn", "max_abs_u"): "the 0.3 um measured jump over one sample is a 6 mm/s velocity spike "
                                               "times (ks+1): saturated for a sample",
     ("disturbance", "rise_nn", "energy"): "E over our 60 ms run includes the holding command",
