@@ -4,6 +4,9 @@
 # Stribeck dip twice per period, and 20 um > fs/s0 = 15 um of bristle deflection. u_max = 20 V so that the
 # actuator is not the limit (peak inertial + friction force ~2.5 N, but the start from rest asks for more: with
 # u_max = 3 V RISE's integral winds up and the run diverges, with or without the NN). Table 1 step gains, 200 ms.
+# Measured (in process, Te = 50 us, RMS e1 over 100-200 ms): NN off 75.95 nm; NN on (K = 5e6, the default)
+# 75.74 nm; K = 2e7, kappa = 1e-5: 75.15 nm; K = 5e7: 73.97 nm; K = 1e8, kappa = 1e-6: 72.62 nm (-4.4 %, with
+# |F_hat| up to 3.2 V). The RISE integral already cancels the friction the NN could learn.
 hdd_plant:
   ros__parameters:
     num_samples: 4000

@@ -148,7 +148,8 @@ def loop_margins(loop: control.TransferFunction) -> LoopMargins:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the fall-back from the 'poly' to the 'frd' method is expected here
         gms, pms, _sm, _wpc, wgcs, _wms = control.stability_margins(loop, returnall=True)
-    gms = [float(g) for g in np.atleast_1d(gms) if math.isfinite(g) and g > 0]
+    # A "margin" below 1e-6 is the numerical trace of an undamped resonance (|L| infinite there), not a margin.
+    gms = [float(g) for g in np.atleast_1d(gms) if math.isfinite(g) and g > 1e-6]
     if sampled:
         # The Nyquist frequency (z = -1) is the edge of python-control's search, and a loop whose phase is -180 deg
         # exactly there (any real L(-1) < 0) is missed by it: check it directly.
@@ -262,7 +263,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(json.dumps(out, indent=1))
         else:
             print(margins_table(scenarios, controllers, args.param), end="")
-            print(f"\n(RISE-NN: {NOT_LINEARISED}.)")
+            if "rise_nn" in controllers:
+                print(f"\n(RISE-NN: {NOT_LINEARISED}.)")
     except (ConfigError, MarginsError) as exc:
         print(f"margins: error: {exc}", file=sys.stderr)
         return 1
