@@ -268,13 +268,16 @@ def write_report(out: Path, scores: list[dict[str, Any]], command: str,
     (out / "scores.json").write_text(json.dumps(scores, indent=1, default=str))
     report = out / "report.md"
     aw = "anti-windup" if any(s.get("configuration") == "anti_windup" for s in scores) else None
+    version = project_version()
+    stale = ([f"**Not a committed state: `{version}` has uncommitted changes (or is no git checkout); regenerate at a clean HEAD before "
+              "committing this report.**", ""] if version.endswith("-dirty") or version == "unknown" else [])
     lines = [
         "# The paper's study through the node graph", "",
-        f"Made by `{command}` at project version `{project_version()}`. Every number below is read back from "
+        f"Made by `{command}` at project version `{version}`. Every number below is read back from "
         "the run's MCAP bag (`runs/<run>/bag`) by the scorer; '5 us' runs plant and controller at Te/10 "
         "(quasi-continuous). Energy E is on the paper's 50 us grid (sum |u_k| x Te/50us) over the whole run. "
         "Readings of the paper behind each choice: docs/paper-readings.md; the margins: docs/margins.md.", "",
-        "## All 32 Table 2 cells", "",
+        *stale, "## All 32 Table 2 cells", "",
         "Ours beside the paper's, with (ours - paper) / paper; **bold** = more than 10 % away. "
         + (f"The '{aw}' columns run RISE with `{ANTI_WINDUP_PARAMETER}:={ANTI_WINDUP_STRATEGY}` (PD has no integral: "
            "its anti-windup columns are its paper runs). " if aw else
