@@ -18,7 +18,8 @@ The loop (docs/margins.md):
 * Continuous reference (Te -> 0): D(s) = s wc / (s + wc) (s unfiltered), the integral a2 / s.
 
 Margins are those of the open loop L = C P broken at the plant input (python-control's stability_margins):
-gain margin (x, and dB; also the lower one of a conditionally stable loop), phase margin, the gain-crossover frequency, the delay margin = PM / w_c (an extra
+gain margin (x, and dB; also the lower one of a conditionally stable loop), phase margin, the gain-crossover
+frequency, the delay margin = PM / w_c (an extra
 pure delay the loop tolerates, in seconds and in samples) and the closed-loop poles (z-plane for a sampled loop:
 stable iff all |z| < 1; s-plane for the continuous one: stable iff all Re s < 0).
 
@@ -175,7 +176,8 @@ def loop_margins(loop: control.TransferFunction) -> LoopMargins:
     return LoopMargins(
         sample_time=te, gain_margin=upper, gain_margin_db=20 * math.log10(upper) if math.isfinite(upper) else math.inf,
         lower_gain_margin=lower, phase_margin_deg=pm, crossover_hz=wgc / (2 * math.pi),
-        delay_margin_s=delay if stable else 0.0, delay_margin_samples=(delay if stable else 0.0) / te if te else math.nan,
+        delay_margin_s=delay if stable else 0.0,
+        delay_margin_samples=(delay if stable else 0.0) / te if te else math.nan,
         stable=bool(stable), pole_radius=radius, time_constant_s=tau, poles=tuple(complex(p) for p in poles))
 
 
@@ -228,7 +230,8 @@ def margins_rows(scenario: str, controller: str, margins: Sequence[LoopMargins])
 
 
 MARGINS_HEADER = ("| scenario | controller | sampling | gain margin | phase margin [deg] | crossover [Hz] | "
-                  "delay margin | closed loop (poles) | slowest pole's time constant [ms] |\n|---|---|---|---|---|---|---|---|---|")
+                  "delay margin | closed loop (poles) | slowest pole's time constant [ms] |\n"
+                  + "|---" * 9 + "|")
 
 
 def margins_table(scenarios: Sequence[str], controllers: Sequence[str] = ("pd", "rise_nn"),
@@ -258,7 +261,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     controllers = [args.controller] if args.controller else list(LINEAR_CONTROLLERS)
     try:
         if args.json:
-            out = [{"scenario": s, "controller": c, "margins": [m.as_json() for m in scenario_margins(s, c, args.param)]}
+            out = [{"scenario": s, "controller": c,
+                    "margins": [m.as_json() for m in scenario_margins(s, c, args.param)]}
                    for s in scenarios for c in controllers]
             print(json.dumps(out, indent=1))
         else:

@@ -269,8 +269,9 @@ def write_report(out: Path, scores: list[dict[str, Any]], command: str,
     report = out / "report.md"
     aw = "anti-windup" if any(s.get("configuration") == "anti_windup" for s in scores) else None
     version = project_version()
-    stale = ([f"**Not a committed state: `{version}` has uncommitted changes (or is no git checkout); regenerate at a clean HEAD before "
-              "committing this report.**", ""] if version.endswith("-dirty") or version == "unknown" else [])
+    stale = ([f"**Not a committed state: `{version}` has uncommitted changes (or is no git checkout); "
+              "regenerate at a clean HEAD before committing this report.**", ""]
+             if version.endswith("-dirty") or version == "unknown" else [])
     lines = [
         "# The paper's study through the node graph", "",
         f"Made by `{command}` at project version `{version}`. Every number below is read back from "
