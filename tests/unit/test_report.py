@@ -70,7 +70,7 @@ def test_anti_windup_columns_follow_the_parameter(monkeypatch):
     monkeypatch.setattr(study, "ANTI_WINDUP_PARAMETER", "anti_windup.strategy")
     aw = {c.name: c for c in study.configurations()}["anti_windup"]
     assert aw.controllers == ("rise_nn",) and aw.overrides == ("anti_windup.strategy:=conditional_integration",)
-    scores = _recorded()
+    scores = [s for s in _recorded() if s.get("configuration", "paper") != "anti_windup"]
     extra = [{**s, "configuration": "anti_windup", "settling_ms": 5.0} for s in scores
              if s["controller"] == "rise_nn"]
     md = study.table2_markdown(scores + extra)
