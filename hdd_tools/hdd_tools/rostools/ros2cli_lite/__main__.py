@@ -12,6 +12,9 @@ VERBS: dict[str, tuple[str, str]] = {
     "run": ("hdd_tools.rostools.ros2cli_lite.run", "Run a package specific executable"),
     "bag": ("hdd_tools.rostools.ros2cli_lite.bag", "Various rosbag related sub-commands"),
     "param": ("hdd_tools.rostools.ros2cli_lite.param", "Various param related sub-commands"),
+    "topic": ("hdd_tools.rostools.ros2cli_lite.topic", "Various topic related sub-commands"),
+    "node": ("hdd_tools.rostools.ros2cli_lite.node", "Various node related sub-commands"),
+    "daemon": ("hdd_tools.rostools.ros2cli_lite.daemon", "Various daemon related sub-commands"),
 }
 
 
@@ -28,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
         return real_main()
     parser = argparse.ArgumentParser(
         prog="ros2",
-        description="ros2 is an extensible command-line tool for ROS 2 (this project's subset: run, bag, param).",
+        description="ros2 is an extensible command-line tool for ROS 2 (this project's subset: run, bag, param, topic, node, daemon).",
     )
     sub = parser.add_subparsers(title="Commands", dest="_verb", metavar="")
     for name, (_, help_text) in VERBS.items():

@@ -1,6 +1,7 @@
 """`ros2 param VERB ...` without ros2cli: list, get, set, describe, dump, load, delete, printing what ros2param (Jazzy)
-prints. Each run makes one short-lived hidden node, waits for the target node to appear in the graph and calls its
-standard parameter services (param_api.py).
+prints. Each call runs in the ros2cli_lite daemon when one is running (daemon.py; the first call spawns it), else on
+a short-lived hidden node (strategy.py); it waits for the target node to appear in the graph and calls its standard
+parameter services (param_api.py).
 
 Exit codes as ros2cli: 0 on success; 1 with the message on stderr where ros2param's verb returns a string or raises
 RuntimeError (`Node not found`, `Parameter not set`, unreachable services); argparse usage errors exit 2; Ctrl-C
@@ -12,7 +13,6 @@ from __future__ import annotations
 import argparse
 import os
 import re
-import signal
 import sys
 import time
 
@@ -37,8 +37,7 @@ def _common(parser: argparse.ArgumentParser, *, node: str | None = "required", t
                              "running daemon)")
     parser.add_argument("-s", "--use-sim-time", action="store_true", default=False,
                         help="Enable ROS simulation time (accepted for compatibility; unused)")
-    parser.add_argument("--no-daemon", action="store_true", help="Do not spawn nor use an already running daemon "
-                        "(this implementation never uses one)")
+    parser.add_argument("--no-daemon", action="store_true", help="Do not spawn nor use an already running daemon")
     if node == "required":
         parser.add_argument("node_name", help="Name of the ROS node")
     elif node == "optional":
@@ -97,12 +96,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _connect(cli, args):
     """Wait for the node (Node not found otherwise) and give a ParamClient for it."""
-    from hdd_tools.rostools.ros2cli_lite.param_api import CliError, ParamClient, get_absolute_node_name, wait_for_node
+    from hdd_tools.rostools.ros2cli_lite.param_api import CliError, get_absolute_node_name, wait_for_node
 
     node_name = get_absolute_node_name(args.node_name)
     if not wait_for_node(cli.node, node_name, args.include_hidden_nodes, args.spin_time + args.timeout):
         raise CliError("Node not found")
-    return ParamClient(cli, node_name, args.service_timeout)
+    return cli.param_client(node_name, args.service_timeout)
 
 
 def _value_label(pvalue):
@@ -226,7 +225,7 @@ def verb_describe(cli, args) -> int:
 
 
 def verb_list(cli, args) -> int:
-    from hdd_tools.rostools.ros2cli_lite.param_api import TYPE_STRINGS, CliError, ParamClient, get_node_names
+    from hdd_tools.rostools.ros2cli_lite.param_api import TYPE_STRINGS, CliError, get_node_names
 
     try:
         regex = re.compile(args.filter) if args.filter is not None else None
@@ -235,17 +234,18 @@ def verb_list(cli, args) -> int:
     if args.node_name:
         clients = [_connect(cli, args)]
     else:
-        # Daemon-less discovery: spin_time as ros2cli's DirectNode, longer (up to --timeout) while nothing shows up.
+        # Discovery: spin_time since the CLI node started (as ros2cli's DirectNode; nothing in a warm daemon), longer
+        # (up to --timeout) while nothing shows up.
+        cli.wait_age(args.spin_time)
         start = time.monotonic()
         while True:
-            time.sleep(0.05)
             services = {name for name, _ in cli.node.get_service_names_and_types()}
             nodes = [n for n in sorted(set(get_node_names(cli.node, args.include_hidden_nodes)))
                      if f"{n.full_name}/list_parameters" in services]
-            waited = time.monotonic() - start
-            if (nodes and waited >= args.spin_time) or waited >= args.spin_time + args.timeout:
+            if nodes or time.monotonic() - start >= args.timeout:
                 break
-        clients = [ParamClient(cli, n.full_name, args.service_timeout) for n in nodes]
+            time.sleep(0.05)
+        clients = [cli.param_client(n.full_name, args.service_timeout) for n in nodes]
     for client in clients:
         try:
             names = sorted(client.list(args.param_prefixes))
@@ -332,19 +332,25 @@ def verb_load(cli, args) -> int:
     return 0
 
 
+def absolute_paths(request: dict) -> None:
+    """Paths relative to the caller's cwd, for the daemon (dump's '.' means stdout and stays)."""
+    if request.get("parameter_file"):
+        request["parameter_file"] = os.path.abspath(request["parameter_file"])
+    if request.get("output_dir") not in (None, "."):
+        request["output_dir"] = os.path.abspath(request["output_dir"])
+
+
+def run(cli, args) -> int:
+    """Run the parsed verb on a CLI node (direct or in the daemon); CliError for a user-facing failure."""
+    return globals()[f"verb_{args._verb}"](cli, args)
+
+
 def main(argv: list[str]) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not args._verb:
         parser.print_help()
         return 0
-    from hdd_tools.rostools.ros2cli_lite.param_api import CliError, CliNode
+    from hdd_tools.rostools.ros2cli_lite.strategy import run_verb
 
-    try:
-        with CliNode() as cli:
-            return globals()[f"verb_{args._verb}"](cli, args)
-    except CliError as exc:
-        print(exc, file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        return int(signal.SIGINT)
+    return run_verb(__name__, argv, args)

@@ -1,13 +1,16 @@
-"""Helpers of `ros2 param` (see param.py): the short-lived CLI node, node discovery and parameter service calls.
+"""Helpers of the graph verbs (param.py, topic.py, node.py): the CLI node, node discovery and parameter calls.
 
 Mirrors ros2cli's DirectNode + ros2node.api (get_node_names, wait_for_node) + ros2param.api (Jazzy), calling the
 remote node's standard parameter services through rclpy.parameter_client.AsyncParameterClient.
+The CLI node's executor spins in a background thread, so that callers only wait for futures: the same code serves
+one direct call (one short-lived node) and many concurrent requests in the daemon (daemon.py, one long-lived node).
 Errors a user can cause are raised as CliError(message): param.main prints the message to stderr and returns 1,
 as ros2cli does with a verb's returned string or a RuntimeError.
 """
 from __future__ import annotations
 
 import os
+import threading
 import time
 from dataclasses import dataclass
 
@@ -16,6 +19,7 @@ from rcl_interfaces.msg import ParameterType
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter_client import AsyncParameterClient
+from rclpy.signals import SignalHandlerOptions
 
 HIDDEN_NODE_PREFIX = "_"  # rclpy.node.HIDDEN_NODE_PREFIX
 
@@ -73,56 +77,90 @@ def wait_for_node(node, full_name: str, include_hidden_nodes: bool, timeout: flo
             return True
         if time.monotonic() >= deadline:
             return False
-        time.sleep(0.05)
+        time.sleep(0.01)
 
 
 class CliNode:
-    """Context manager: rclpy initialised on a fresh context and one hidden node without parameter services."""
+    """Context manager: rclpy on a fresh context, one hidden node without parameter services, spun in a thread."""
 
-    def __init__(self) -> None:
+    def __init__(self, name_prefix: str = "_ros2cli_lite") -> None:
         self.context = Context()
         self.node = None
+        self.name = f"{name_prefix}_{os.getpid()}"
+        self.started = time.monotonic()
+        self._clients: dict[str, ParamClient] = {}
+        self._clients_lock = threading.Lock()
 
     def __enter__(self):
-        rclpy.init(args=[], context=self.context)
+        rclpy.init(args=[], context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node(
-            f"_ros2cli_lite_{os.getpid()}", context=self.context,
-            start_parameter_services=False, enable_rosout=False)
+            self.name, context=self.context, start_parameter_services=False, enable_rosout=False)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        self._spinner = threading.Thread(target=self._spin, name="ros2cli_lite_spin", daemon=True)
+        self._spinner.start()
         return self
 
+    def _spin(self) -> None:
+        while self.context.ok():
+            try:
+                self.executor.spin_once(timeout_sec=0.1)
+            except Exception:  # noqa: BLE001 - the context was shut down under us: stop spinning
+                if not self.context.ok():
+                    return
+                raise
+
+    def wait_age(self, seconds: float) -> None:
+        """Give discovery `seconds` since this node started (ros2cli's --spin-time); no wait in a warm daemon."""
+        left = self.started + seconds - time.monotonic()
+        if left > 0:
+            time.sleep(left)
+
+    def param_client(self, node_name: str, service_timeout: float | None) -> ParamClient:
+        """One ParamClient per remote node and CLI node (the daemon reuses its clients' discovered services)."""
+        with self._clients_lock:
+            client = self._clients.get(node_name)
+            if client is None:
+                client = self._clients[node_name] = ParamClient(self, node_name)
+        return client.with_timeout(service_timeout)
+
     def __exit__(self, *exc) -> None:
+        rclpy.try_shutdown(context=self.context)
+        self._spinner.join(timeout=2.0)
         self.executor.shutdown()
         self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
 
 
 class ParamClient:
-    """ros2param.api's call_* functions for one remote node (AsyncParameterClient + spin until done)."""
+    """ros2param.api's call_* functions for one remote node (AsyncParameterClient; the CLI node spins)."""
 
     def __init__(self, cli: CliNode, node_name: str, service_timeout: float | None = None) -> None:
         self.cli = cli
         self.node_name = node_name
         self.service_timeout = service_timeout
         self.client = AsyncParameterClient(cli.node, node_name)
-        self._ready = False
 
-    def _wait_ready(self) -> None:  # ros2param.api.busy_wait_client: up to 5 s for the services to match
-        if self._ready:
-            return
+    def with_timeout(self, service_timeout: float | None) -> ParamClient:
+        """This client (same rclpy clients) with another per-call timeout."""
+        other = ParamClient.__new__(ParamClient)
+        other.cli, other.node_name, other.client = self.cli, self.node_name, self.client
+        other.service_timeout = service_timeout
+        return other
+
+    def _wait_ready(self) -> None:
+        # ros2param.api's busy_wait: up to 5 s for the services to be discovered, polled (not a fixed spin)
         deadline = time.monotonic() + 5.0
         while not self.client.services_are_ready():
             if time.monotonic() >= deadline:
                 raise CliError("Could not reach parameter services")
-            self.cli.executor.spin_once(timeout_sec=0.05)
-        self._ready = True
+            time.sleep(0.005)
 
     def _call(self, what: str, make_future):
         self._wait_ready()
         future = make_future()
-        self.cli.executor.spin_until_future_complete(future, timeout_sec=self.service_timeout)
-        if not future.done():
+        done = threading.Event()
+        future.add_done_callback(lambda _f: done.set())
+        if not done.wait(self.service_timeout):
             future.cancel()
             raise CliError(f"Exception while calling {what} service of node '{self.node_name}': "
                            f"no response within {self.service_timeout} s")

@@ -1,0 +1,254 @@
+"""The ros2cli_lite daemon, after ros2cli's `ros2 daemon`: one long-lived hidden node that keeps the discovered graph,
+so that `ros2 param|topic|node` calls skip rclpy's import, init and discovery (the real daemon serves XML-RPC on a
+port per domain; this one a Unix socket per domain and environment).
+
+- The first graph verb that finds no daemon runs direct and spawns one (`python -m ...daemon serve`, own session,
+  no stdio); later calls send their parsed arguments as JSON and get (exit code, stdout, stderr) back.
+- One socket per ROS_DOMAIN_ID, discovery settings, RMW and code location (two checkouts never share a daemon):
+  /tmp/hdd-ros2cli-lite-<uid>/<key>.sock, with a flock'ed <key>.lock so only one daemon serves a key.
+- Requests run concurrently, one thread each, on the same node (its executor spins in its own thread); each
+  request's print() output is captured per thread.
+- It exits after HDD_ROS2_DAEMON_IDLE seconds without a request (default 600; ros2cli's waits 2 h) or on
+  `ros2 daemon stop`.
+
+`ros2 daemon start|stop|status` print what ros2cli prints. This module imports no rclpy unless it serves.
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import fcntl
+import hashlib
+import importlib
+import io
+import json
+import os
+import socket
+import subprocess
+import sys
+import threading
+import time
+import traceback
+
+PROTOCOL = 1
+DEFAULT_IDLE_S = 600.0
+_ENV_KEYS = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS", "ROS_LOCALHOST_ONLY",
+             "RMW_IMPLEMENTATION", "FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
+
+
+def _paths() -> tuple[str, str, str]:
+    """(socket, lock file, log file) for this environment."""
+    folder = f"/tmp/hdd-ros2cli-lite-{os.getuid()}"
+    os.makedirs(folder, mode=0o700, exist_ok=True)
+    env = "|".join(os.environ.get(k, "") for k in _ENV_KEYS)
+    where = os.path.dirname(os.path.abspath(__file__))
+    digest = hashlib.sha1(f"{PROTOCOL}|{env}|{where}|{sys.executable}".encode()).hexdigest()[:12]
+    stem = os.path.join(folder, f"domain{os.environ.get('ROS_DOMAIN_ID', '0')}-{digest}")
+    return stem + ".sock", stem + ".lock", stem + ".log"
+
+
+def _exchange(message: dict, timeout: float | None = None) -> dict | None:
+    """Send one request, return the reply; None when no daemon listens."""
+    path = _paths()[0]
+    sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    try:
+        sock.settimeout(2.0)
+        try:
+            sock.connect(path)
+        except (FileNotFoundError, ConnectionRefusedError, socket.timeout):
+            return None
+        sock.settimeout(timeout)
+        sock.sendall(json.dumps(message).encode())
+        sock.shutdown(socket.SHUT_WR)
+        data = b"".join(iter(lambda: sock.recv(65536), b""))
+    except (BrokenPipeError, ConnectionResetError):
+        return None
+    finally:
+        sock.close()
+    if not data:
+        return None  # the daemon died or stopped while answering: the caller runs direct
+    return json.loads(data)
+
+
+def request(module_name: str, args: dict) -> dict | None:
+    """Run a verb in the daemon: {"rc", "out", "err"}, or None when no daemon is running."""
+    return _exchange({"op": "run", "protocol": PROTOCOL, "module": module_name, "args": args})
+
+
+def is_running() -> bool:
+    reply = _exchange({"op": "ping", "protocol": PROTOCOL}, timeout=5.0)
+    return bool(reply and reply.get("ok"))
+
+
+def spawn() -> None:
+    """Start a daemon in the background (its own session, no stdio); returns at once."""
+    log = _paths()[2]
+    with open(log, "ab") as out:
+        subprocess.Popen([sys.executable, "-m", "hdd_tools.rostools.ros2cli_lite.daemon", "serve"],
+                         stdin=subprocess.DEVNULL, stdout=out, stderr=subprocess.STDOUT,
+                         start_new_session=True, close_fds=True)
+
+
+class _PerThreadStream(io.TextIOBase):
+    """sys.stdout/sys.stderr of the daemon: each request thread's print() goes to that request's buffer."""
+
+    def __init__(self, fallback) -> None:  # noqa: ANN001 - a text stream
+        self.local = threading.local()
+        self.fallback = fallback
+
+    def write(self, text: str) -> int:
+        buffer = getattr(self.local, "buffer", None)
+        (buffer if buffer is not None else self.fallback).write(text)
+        return len(text)
+
+    def flush(self) -> None:
+        if getattr(self.local, "buffer", None) is None:
+            self.fallback.flush()
+
+    @contextlib.contextmanager
+    def capture(self):  # noqa: ANN201
+        self.local.buffer = io.StringIO()
+        try:
+            yield self.local.buffer
+        finally:
+            self.local.buffer = None
+
+
+class Server:
+    def __init__(self, cli, idle_timeout: float) -> None:  # noqa: ANN001 - a param_api.CliNode
+        self.cli = cli
+        self.idle_timeout = idle_timeout
+        self.active = 0
+        self.last = time.monotonic()
+        self.lock = threading.Lock()
+        self.stopping = threading.Event()
+        self.out = _PerThreadStream(sys.stdout)
+        self.err = _PerThreadStream(sys.stderr)
+
+    def run_verb(self, message: dict) -> dict:
+        from hdd_tools.rostools.ros2cli_lite.param_api import CliError
+
+        with self.out.capture() as out, self.err.capture() as err:
+            try:
+                module = importlib.import_module(message["module"])
+                rc = int(module.run(self.cli, argparse.Namespace(**message["args"])) or 0)
+            except CliError as exc:
+                print(exc, file=sys.stderr)
+                rc = 1
+            except Exception as exc:  # noqa: BLE001 - one line to the user, the traceback to the daemon's log
+                print(f"ros2 daemon: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+                self.err.fallback.write(traceback.format_exc())
+                rc = 1
+            return {"rc": rc, "out": out.getvalue(), "err": err.getvalue()}
+
+    def handle(self, conn: socket.socket) -> None:
+        try:
+            data = b"".join(iter(lambda: conn.recv(65536), b""))
+            message = json.loads(data)
+            if message.get("protocol") != PROTOCOL:
+                reply = {"rc": 1, "out": "", "err": "ros2 daemon: protocol mismatch; run `ros2 daemon stop`\n"}
+            elif message.get("op") == "ping":
+                reply = {"ok": True, "pid": os.getpid()}
+            elif message.get("op") == "stop":
+                reply = {"ok": True}
+                self.stopping.set()
+            else:
+                reply = self.run_verb(message)
+            conn.sendall(json.dumps(reply).encode())
+        except (OSError, ValueError, KeyError) as exc:
+            self.err.fallback.write(f"request failed: {exc}\n")
+        finally:
+            conn.close()
+            with self.lock:
+                self.active -= 1
+                self.last = time.monotonic()
+
+    def serve(self, listener: socket.socket) -> None:
+        listener.settimeout(0.5)
+        while not self.stopping.is_set():
+            try:
+                conn, _ = listener.accept()
+            except socket.timeout:
+                with self.lock:
+                    if self.active == 0 and time.monotonic() - self.last > self.idle_timeout:
+                        return
+                continue
+            with self.lock:
+                self.active += 1
+            conn.settimeout(None)
+            threading.Thread(target=self.handle, args=(conn,), daemon=True).start()
+
+
+def serve(idle_timeout: float) -> int:
+    path, lock_path, _ = _paths()
+    lock_fd = os.open(lock_path, os.O_CREAT | os.O_RDWR, 0o600)
+    try:
+        fcntl.flock(lock_fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        return 0  # another daemon serves this key
+    from hdd_tools.rostools.ros2cli_lite.param_api import CliNode
+
+    with CliNode("_ros2cli_daemon") as cli:
+        server = Server(cli, idle_timeout)
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(path)
+        listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+        listener.bind(path)
+        listener.listen(64)
+        sys.stdout, sys.stderr = server.out, server.err
+        print(f"ros2cli_lite daemon {os.getpid()} serving {path}", file=sys.stderr)
+        try:
+            server.serve(listener)
+        finally:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(path)
+            listener.close()
+            sys.stdout, sys.stderr = server.out.fallback, server.err.fallback
+    os.close(lock_fd)
+    return 0
+
+
+def main(argv: list[str]) -> int:
+    """`ros2 daemon start|stop|status` (ros2cli's messages)."""
+    parser = argparse.ArgumentParser(prog="ros2 daemon", description="Various daemon related sub-commands")
+    sub = parser.add_subparsers(title="Commands", dest="_verb", metavar="")
+    sub.add_parser("start", help="Start the daemon if it isn't running")
+    sub.add_parser("status", help="Output the status of the daemon")
+    sub.add_parser("stop", help="Stop the daemon if it is running")
+    serve_parser = sub.add_parser("serve")  # what spawn() runs
+    serve_parser.add_argument("--idle-timeout", type=float,
+                              default=float(os.environ.get("HDD_ROS2_DAEMON_IDLE", DEFAULT_IDLE_S)))
+    args = parser.parse_args(argv)
+    if args._verb == "serve":
+        return serve(args.idle_timeout)
+    if args._verb == "status":
+        print("The daemon is running" if is_running() else "The daemon is not running")
+        return 0
+    if args._verb == "start":
+        if is_running():
+            print("The daemon is already running")
+            return 0
+        spawn()
+        deadline = time.monotonic() + 20.0
+        while not is_running():
+            if time.monotonic() > deadline:
+                print(f"The daemon did not start (see {_paths()[2]})", file=sys.stderr)
+                return 1
+            time.sleep(0.05)
+        print("The daemon has been started")
+        return 0
+    if args._verb == "stop":
+        if _exchange({"op": "stop", "protocol": PROTOCOL}, timeout=5.0) is None:
+            print("The daemon is not running")
+            return 0
+        deadline = time.monotonic() + 10.0
+        while os.path.exists(_paths()[0]) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        print("The daemon has been stopped")
+        return 0
+    parser.print_help()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

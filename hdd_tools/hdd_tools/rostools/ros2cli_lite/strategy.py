@@ -1,0 +1,62 @@
+"""How a graph verb (param, topic, node) runs, after ros2cli.node.strategy.NodeStrategy: through the daemon when one
+is running, else on a direct (short-lived) CLI node, spawning the daemon for the next call. `--no-daemon` runs
+direct and spawns nothing.
+
+A verb module provides `build_parser()`, `run(cli, args) -> int` (raising CliError for user-facing failures) and
+optionally absolute_paths(request_dict) (makes path arguments absolute before the daemon, which has its own cwd,
+sees them) and DIRECT_VERBS (verbs that stream for a long time, e.g. `topic echo`: always direct).
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import signal
+import sys
+
+
+def add_strategy_arguments(parser: argparse.ArgumentParser) -> None:
+    """ros2cli.node.strategy.add_arguments."""
+    parser.add_argument("--spin-time", type=float, default=0.5,
+                        help="Spin time in seconds to wait for discovery (only applies when not using an already "
+                             "running daemon)")
+    parser.add_argument("-s", "--use-sim-time", action="store_true", default=False,
+                        help="Enable ROS simulation time (accepted for compatibility; unused)")
+    parser.add_argument("--no-daemon", action="store_true", help="Do not spawn nor use an already running daemon")
+
+
+def run_direct(module_name: str, args: argparse.Namespace) -> int:
+    """Run the verb on a fresh CLI node in this process; exit codes as ros2cli (1 on CliError, 2 on Ctrl-C)."""
+    from hdd_tools.rostools.ros2cli_lite.param_api import CliError, CliNode
+
+    module = importlib.import_module(module_name)
+    try:
+        with CliNode() as cli:
+            return int(module.run(cli, args) or 0)
+    except CliError as exc:
+        print(exc, file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return int(signal.SIGINT)
+
+
+def run_verb(module_name: str, argv: list[str], args: argparse.Namespace) -> int:
+    """Daemon if running (or direct, spawning it), direct with --no-daemon or for a DIRECT_VERBS verb."""
+    module = importlib.import_module(module_name)
+    direct = getattr(args, "no_daemon", False) or getattr(args, "_verb", None) in getattr(module, "DIRECT_VERBS", ())
+    if not direct:
+        from hdd_tools.rostools.ros2cli_lite import daemon
+
+        request = dict(vars(args))
+        if hasattr(module, "absolute_paths"):
+            module.absolute_paths(request)
+        try:
+            reply = daemon.request(module_name, request)
+        except KeyboardInterrupt:
+            return int(signal.SIGINT)
+        if reply is not None:
+            sys.stdout.write(reply["out"])
+            sys.stdout.flush()
+            sys.stderr.write(reply["err"])
+            return int(reply["rc"])
+        daemon.spawn()  # for the next call; this one runs direct, as ros2cli does
+    return run_direct(module_name, args)
