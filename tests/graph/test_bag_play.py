@@ -224,18 +224,18 @@ def test_truncated_bag_plays_what_was_read(tmp_path: Path, receiver_factory) -> 
 
 
 def test_playback_qos_rebuilt_from_recorded_offers() -> None:
-    from hdd_tools.rostools.player_node import adapt_offered_qos
+    from hdd_tools.rostools.player_node import UNKNOWN_DEPTH, adapt_offered_qos
 
     fastdds_remote = qos_profile(depth=0, history="unknown")
     qos, notes = adapt_offered_qos([fastdds_remote])
     assert (qos.history, qos.depth, qos.reliability, qos.durability) == (
-        HistoryPolicy.KEEP_LAST, 10, ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE) and not notes
+        HistoryPolicy.KEEP_LAST, UNKNOWN_DEPTH, ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE) and not notes
     qos, _ = adapt_offered_qos([qos_profile(depth=200, durability="transient_local")])
     assert (qos.depth, qos.durability) == (200, DurabilityPolicy.TRANSIENT_LOCAL)
     qos, notes = adapt_offered_qos([qos_profile(), qos_profile(reliability="best_effort")], "/t")
     assert qos.reliability == ReliabilityPolicy.BEST_EFFORT and len(notes) == 1
     qos, _ = adapt_offered_qos([])
-    assert (qos.depth, qos.reliability) == (10, ReliabilityPolicy.RELIABLE)
+    assert (qos.depth, qos.reliability) == (UNKNOWN_DEPTH, ReliabilityPolicy.RELIABLE)
 
 
 def test_topic_selection_options(recorded) -> None:

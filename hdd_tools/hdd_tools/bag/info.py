@@ -1,7 +1,9 @@
 """``ros2 bag info`` for our MCAP bags, in the layout of rosbag2 Jazzy's ``format_bag_meta_data``.
 
 Times use rosbag2's nanosecond formatting (``<sec>.<9 digits>``, local time for Start/End),
-sizes its binary units with one decimal, topics are listed by name.
+sizes its binary units with one decimal, topics are listed by name. A bag whose log times are simulated time
+(recorded with ``--use-sim-time``: custom_data ``log_time: simulated``, or stamps within the first year of the epoch
+for bags without it) shows Start/End as seconds of simulated time instead of a 1970 date.
 """
 
 from __future__ import annotations
@@ -40,6 +42,22 @@ def format_time_point(ns: int) -> str:
     return f"{date} {time.strftime('%H:%M:%S', local)}.{frac:09d} ({_seconds(ns)})"
 
 
+SIMULATED_LOG_TIME = "simulated"  # custom_data["log_time"] written by the recorder with --use-sim-time
+_ONE_YEAR_NS = 365 * 86400 * 1_000_000_000
+
+
+def is_simulated_time(bag: Bag) -> bool:
+    """Are the bag's log times simulated time (/clock) rather than wall-clock time?"""
+    if "log_time" in bag.custom_data:
+        return bag.custom_data["log_time"] == SIMULATED_LOG_TIME
+    return bag.message_count > 0 and bag.end_ns < _ONE_YEAR_NS
+
+
+def format_simulated_time_point(ns: int) -> str:
+    """``<sec.nnnnnnnnn> s simulated time (sec.nnnnnnnnn)``: rosbag2's layout, no calendar date."""
+    return f"{_seconds(ns)} s simulated time ({_seconds(ns)})"
+
+
 def format_info(bag: Bag) -> str:
     """The text ``ros2 bag info`` prints for ``bag`` (starts with an empty line, as rosbag2)."""
     lines = [""]
@@ -50,8 +68,9 @@ def format_info(bag: Bag) -> str:
     lines.append("Storage id:        " + bag.storage_id)
     lines.append("ROS Distro:        " + bag.ros_distro)
     lines.append("Duration:          " + _seconds(bag.duration_ns) + "s")
-    lines.append("Start:             " + format_time_point(bag.start_ns))
-    lines.append("End:               " + format_time_point(bag.end_ns))
+    point = format_simulated_time_point if is_simulated_time(bag) else format_time_point
+    lines.append("Start:             " + point(bag.start_ns))
+    lines.append("End:               " + point(bag.end_ns))
     lines.append(f"Messages:          {bag.message_count}")
     topics = [
         f"Topic: {t.name} | Type: {t.type} | Count: {t.count} | "

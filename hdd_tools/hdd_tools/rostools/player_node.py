@@ -2,7 +2,7 @@
 
 Follows ros2bag's `play` verb (Jazzy): node `rosbag2_player`, the recorded serialized (CDR) messages published raw
 in log-time order, spaced by their log-time differences divided by `--rate`; QoS rebuilt from the recorded
-`offered_qos_profiles` like rosbag2 (keep-last with the recorded depth, or 10 when the depth is 0/unknown as
+`offered_qos_profiles` like rosbag2 (keep-last with the recorded depth, or UNKNOWN_DEPTH when the depth is 0/unknown as
 Fast-DDS reports for remote publishers; the recorded reliability and durability, best effort / volatile when the
 recorded publishers disagree).
 
@@ -10,9 +10,10 @@ Differences from rosbag2, all documented in `--help`:
 - no std_srvs / rosbag2_interfaces here, so no `~/pause`, `~/resume`, ... services. Pause/resume: SPACE on a
   terminal (also CURSOR_RIGHT play next, CURSOR_UP/DOWN rate +-10%), or `kill -USR1 <pid>` toggles pause from
   anywhere (the way to resume a `--start-paused` player whose stdin is not a terminal);
-- `--wait-for-subscribers TIMEOUT` (extension): before the first message, wait up to TIMEOUT seconds until every
-  played topic has at least one matched subscription. Without it the player waits 0.5 s after creating its
-  publishers, for discovery;
+- before the first message it waits until every played topic has a matched subscription (so that `ros2 bag record
+  -a` started before it records everything): by default up to 2 s while no topic has one (nobody listening: it
+  plays then), and while some have, until all have, at most 5 s, or once no new one matched for 1 s; `--wait-for-subscribers TIMEOUT` (extension) sets one limit instead,
+  0 does not wait. rosbag2 publishes at once; its `--delay` (sleep before each loop) exists here too;
 - after the last message it waits (up to 2 s, or `--wait-for-all-acked` ms) until reliable subscribers
   acknowledged everything, so that a short playback is not cut off by the process exit;
 - `--read-ahead-queue-size`, `--disable-loan-message`, `--storage-config-file` are accepted and ignored (the bag is
@@ -36,8 +37,14 @@ from dataclasses import dataclass, field
 from typing import Any, Sequence
 
 PROG = "ros2 bag play"
-DEFAULT_DISCOVERY_WAIT_S = 0.5
-DEFAULT_ACK_WAIT_S = 2.0
+DEFAULT_SUBSCRIBER_WAIT_S = 5.0  # some played topic has a subscriber: wait this long for the others
+DEFAULT_NOBODY_WAIT_S = 2.0  # no played topic has a subscriber: give discovery this long, then play
+DEFAULT_SETTLE_S = 1.0  # ... or play once no further subscription matched for this long
+DEFAULT_ACK_WAIT_S = 10.0
+# Playback depth when the recorded one is 0/unknown (Fast-DDS reports remote publishers so). rosbag2 takes 10; a
+# reliable keep-last writer drops what its history cannot hold until acknowledged, and a simulated-time bag played
+# at rate 2 sends thousands of messages per second (10 lost ~7 % of a 2000-sample loop bag to a recorder here).
+UNKNOWN_DEPTH = 10000
 _INFINITE = (9223372036, 854775807)
 
 
@@ -77,7 +84,7 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
         prog=prog,
         description="Play back ROS data from a bag.",
         epilog="Keyboard controls (stdin a terminal): SPACE pause/resume, CURSOR_RIGHT play next message (paused), "
-        "CURSOR_UP/CURSOR_DOWN rate +/-10%%. No pause/resume services here (no std_srvs): `kill -USR1 <pid>` "
+        "CURSOR_UP/CURSOR_DOWN rate +/-10%. No pause/resume services here (no std_srvs): `kill -USR1 <pid>` "
         "toggles pause, e.g. to resume a --start-paused player without a terminal. Exit: 0 done or stopped by "
         "SIGINT/SIGTERM, 1 bad input, 2 bad arguments or truncated bag (played up to its last complete chunk).",
     )
@@ -111,8 +118,7 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
                    "be positive (bare flag: 40 Hz). Defaults to not publishing. If specified, /clock topic in "
                    "the bag file is excluded to publish.")
     p.add_argument("-d", "--delay", type=_positive_float, default=0.0,
-                   help="Sleep duration before play (loops are not affected), in seconds. Negative durations "
-                   "invalid.")
+                   help="Sleep duration before play (each loop), in seconds. Negative durations invalid.")
     p.add_argument("--playback-duration", type=float, default=-1.0,
                    help="Playback duration (bag time), in seconds. Negative durations mark an infinite playback. "
                    "Default is %(default)s.")
@@ -135,7 +141,8 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
                    "for RELIABLE publishers. Default: wait at most 2 s.")
     p.add_argument("--wait-for-subscribers", type=_not_negative_float, default=None, metavar="TIMEOUT",
                    help="(hdd_tools extension) Before playing, wait up to TIMEOUT seconds until every played "
-                   "topic has a matched subscription. Default: wait 0.5 s for discovery.")
+                   "topic has a matched subscription; 0: no wait. Default: up to 2 s while no topic has one; "
+                   "while some have, until all have (at most 5 s, or 1 s after the last new match).")
     p.add_argument("--disable-loan-message", action="store_true", help="Accepted for compatibility; no effect.")
     p.add_argument("--message-order", default="received", choices=["received", "sent"],
                    help="The reference to use for bag message chronological ordering. Choices: reception "
@@ -197,7 +204,7 @@ def qos_from_dict(d: dict[str, Any]):  # noqa: ANN201 - rclpy.qos.QoSProfile
     depth = int(n.get("depth") or 0)
     if kwargs.get("history") != HistoryPolicy.KEEP_ALL:
         kwargs["history"] = HistoryPolicy.KEEP_LAST
-        kwargs["depth"] = depth if depth > 0 else 10
+        kwargs["depth"] = depth if depth > 0 else UNKNOWN_DEPTH
     for key in ("deadline", "lifespan", "liveliness_lease_duration"):
         dur = _duration(n.get(key))
         if dur is not None:
@@ -215,11 +222,11 @@ def adapt_offered_qos(profiles: list[dict[str, Any]], topic: str = "") -> tuple[
 
     warnings: list[str] = []
     if not profiles:
-        return QoSProfile(depth=10), warnings
+        return QoSProfile(depth=UNKNOWN_DEPTH), warnings
     rel = {str(p.get("reliability", "reliable")).lower() for p in profiles}
     dur = {str(p.get("durability", "volatile")).lower() for p in profiles}
     hist = {str(p.get("history", "keep_last")).lower() for p in profiles}
-    depth = max([int(p.get("depth") or 0) for p in profiles] + [0]) or 10
+    depth = max([int(p.get("depth") or 0) for p in profiles] + [0]) or UNKNOWN_DEPTH
     rel = {"reliable" if r in ("system_default", "unknown", "best_available") else r for r in rel}
     dur = {"volatile" if r in ("system_default", "unknown", "best_available") else r for r in dur}
     if rel == {"reliable"}:
@@ -455,18 +462,29 @@ class Player:
     # -- waiting
 
     def wait_for_discovery(self) -> None:
+        """Until every played topic has a matched subscription, within the limits of --wait-for-subscribers."""
         timeout = self.args.wait_for_subscribers
-        if timeout is None:
-            self.controls.stop.wait(DEFAULT_DISCOVERY_WAIT_S)
-            return
-        deadline = time.monotonic() + timeout
+        start = changed = time.monotonic()
+        last: dict[str, int] = {}
         while not self.controls.stop.is_set():
-            waiting = [p.topic_name for p in self.publishers.values() if p.get_subscription_count() == 0]
+            counts = {p.topic_name: p.get_subscription_count() for p in self.publishers.values()}
+            if counts != last:
+                last, changed = counts, time.monotonic()
+            waiting = [name for name, count in counts.items() if count == 0]
             if not waiting:
-                self.controls.stop.wait(0.1)  # let the subscriber side match our writer too
+                self.controls.stop.wait(0.25)  # let the subscriber side match our writer too
                 return
-            if time.monotonic() >= deadline:
-                self.log.warn("No subscriber after %.1f s on: %s" % (timeout, " ".join(waiting)))
+            now = time.monotonic()
+            waited = now - start
+            if timeout is not None:
+                limit = timeout
+            elif len(waiting) < len(counts):  # some are listened to: until all are, or no new match for a while
+                limit = min(DEFAULT_SUBSCRIBER_WAIT_S, max(DEFAULT_NOBODY_WAIT_S, changed - start + DEFAULT_SETTLE_S))
+            else:
+                limit = DEFAULT_NOBODY_WAIT_S
+            if waited >= limit:
+                if len(waiting) < len(counts) or timeout:
+                    self.log.warn("No subscriber after %.1f s on: %s" % (waited, " ".join(waiting)))
                 return
             self.controls.stop.wait(0.02)
 
@@ -521,7 +539,9 @@ class Player:
     # -- playback
 
     def play_once(self) -> bool:
-        """One pass over the messages; False when stopped."""
+        """One pass over the messages (after --delay); False when stopped."""
+        if self.args.delay and self.controls.stop.wait(self.args.delay):
+            return False
         self.clock.jump(self.base_ns)
         period = 1.0 / self.args.clock if self.args.clock else None
         next_tick = time.monotonic()
@@ -568,8 +588,6 @@ class Player:
 
     def run(self) -> None:
         self.wait_for_discovery()
-        if self.args.delay and not self.controls.stop.is_set():
-            self.controls.stop.wait(self.args.delay)
         if self.clock.paused:
             self.log.info("Playback paused: press SPACE (terminal) or send SIGUSR1 "
                           f"(kill -USR1 {os.getpid()}) to resume.")

@@ -4,6 +4,12 @@ It polls the graph, subscribes raw (serialized CDR, no deserialisation) to each 
 shows its type, and appends what arrives to a BagWriter. Reliable subscriptions with a deep history: nothing is
 dropped at the loop's rate. SIGINT/SIGTERM finalise the bag (summary, metadata.yaml).
 
+A loop recording (`--expect-samples N`, as graph_runner and composed start it) leaves out the parameter
+declarations nodes publish on /parameter_events at start-up (events with new parameters only, before the first
+/clock sample): whether a recorder in another process hears them depends on discovery timing (it missed the
+controller's, never the composed run's), and the run's parameters are stored as run information anyway. Every
+change and deletion is recorded, and so is everything from the first sample on: both layouts record the same.
+
 Run information (`--run-info FILE.json`, a flat string map: scenario, seed, versions, every node parameter)
 is stored both as the MCAP metadata record `run_info` (written first, so it survives a crash) and in
 metadata.yaml's custom_data.
@@ -30,6 +36,19 @@ from hdd_tools.bag.metadata import qos_profile
 
 # ROS 2 topics every `-a` recording skips, as rosbag2 does for its own hidden/service topics.
 _SKIP_ALL = re.compile(r"^/(_|.*/_action/)")
+PARAMETER_EVENTS = "/parameter_events"
+
+
+def _only_declarations(data: bytes) -> bool:
+    """A ParameterEvent that declares parameters and changes or deletes none."""
+    from rcl_interfaces.msg import ParameterEvent
+    from rclpy.serialization import deserialize_message
+
+    try:
+        event = deserialize_message(data, ParameterEvent)
+    except Exception:  # noqa: BLE001 - unreadable: record it, as any other message
+        return False
+    return bool(event.new_parameters) and not event.changed_parameters and not event.deleted_parameters
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
@@ -50,7 +69,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                         help="rclpy executor (%(default)s)")
     parser.add_argument("--expect-samples", type=int, default=0, metavar="N",
                         help="(this project) stop by itself once each loop topic has N messages, so that "
-                        "nothing still in flight is cut off")
+                        "nothing still in flight is cut off; start-up parameter declarations are not recorded")
     parser.add_argument("--max-cache-size", type=int, default=0, help="Accepted for compatibility; ignored.")
     args = parser.parse_args(argv)
     if not args.all and not args.topics:
@@ -93,6 +112,8 @@ class RecorderNode(Node):
             self.writer.add_metadata("run_info", run_info)
         for key, value in run_info.items():
             self.writer.set_custom_data(key, value)
+        if args.use_sim_time:  # `ros2 bag info` then shows simulated seconds, not a 1970 date
+            self.writer.set_custom_data("log_time", "simulated")
         self.wanted = set(args.topics)
         self.subscriptions_by_topic: dict[str, object] = {}
         self.sim_time_ns = 0
@@ -167,7 +188,16 @@ class RecorderNode(Node):
                 pass
             on_message(data)
 
-        return on_clock if topic == topics.CLOCK and use_sim else on_message
+        def on_parameter_event(data: bytes) -> None:
+            if counts[topics.CLOCK] == 0 and _only_declarations(data):
+                return  # a start-up declaration: heard or not depending on discovery (see the module docstring)
+            on_message(data)
+
+        if topic == topics.CLOCK and use_sim:
+            return on_clock
+        if topic == PARAMETER_EVENTS and self.expect_samples > 0:
+            return on_parameter_event
+        return on_message
 
     def expect(self, samples: int) -> None:
         """Stop once every loop topic has ``samples`` messages (a run that ended early: fewer than planned)."""
