@@ -8,8 +8,9 @@ port per domain; this one a Unix socket per domain and environment).
   /tmp/hdd-ros2cli-lite-<uid>/<key>.sock, with a flock'ed <key>.lock so only one daemon serves a key.
 - Requests run concurrently, one thread each, on the same node (its executor spins in its own thread); each
   request's print() output is captured per thread.
-- It exits after HDD_ROS2_DAEMON_IDLE seconds without a request (default 600; ros2cli's waits 2 h) or on
-  `ros2 daemon stop`.
+- It exits after HDD_ROS2_DAEMON_IDLE seconds without a request (default 600; ros2cli's waits 2 h), on
+  `ros2 daemon stop`, and, when its domain was locked by a run or test when it started
+  (hdd_tools.rostools.ros_domain), as soon as that lock is released: nothing is left behind by a test.
 
 `ros2 daemon start|stop|status` print what ros2cli prints. This module imports no rclpy unless it serves.
 """
@@ -114,9 +115,27 @@ class _PerThreadStream(io.TextIOBase):
             self.local.buffer = None
 
 
+def _domain_lock_is_free() -> bool:
+    """Is the ros_domain lock of our ROS_DOMAIN_ID free (no run or test holds the domain)?"""
+    path = f"/tmp/hdd-ros-domain-{os.environ.get('ROS_DOMAIN_ID', '0')}.lock"
+    try:
+        fd = os.open(path, os.O_RDWR)
+    except OSError:
+        return True
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        fcntl.flock(fd, fcntl.LOCK_UN)
+        return True
+    except OSError:
+        return False
+    finally:
+        os.close(fd)
+
+
 class Server:
     def __init__(self, cli, idle_timeout: float) -> None:  # noqa: ANN001 - a param_api.CliNode
         self.cli = cli
+        self.domain_was_locked = not _domain_lock_is_free()
         self.idle_timeout = idle_timeout
         self.active = 0
         self.last = time.monotonic()
@@ -170,8 +189,11 @@ class Server:
                 conn, _ = listener.accept()
             except socket.timeout:
                 with self.lock:
-                    if self.active == 0 and time.monotonic() - self.last > self.idle_timeout:
+                    idle = self.active == 0
+                    if idle and time.monotonic() - self.last > self.idle_timeout:
                         return
+                if idle and self.domain_was_locked and _domain_lock_is_free():
+                    return  # the run or test that held our domain has ended
                 continue
             with self.lock:
                 self.active += 1
