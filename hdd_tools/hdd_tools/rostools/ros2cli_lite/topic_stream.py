@@ -158,14 +158,16 @@ def verb_hz(cli, args) -> int:  # noqa: ANN001
     from hdd_tools.rostools.ros2cli_lite.param_api import CliError
 
     node = cli.node
-    msg_class = _message_class(wait_for_type(cli, args.topic_name, args.spin_time))
     check = None
-    if args.filter_expr:
+    if args.filter_expr:  # checked before waiting for the topic
         try:
             code = compile(args.filter_expr, "<filter>", "eval")
         except SyntaxError as exc:
             raise CliError(f"Invalid filter expression '{args.filter_expr}': {exc.msg}") from None
         check = lambda m: eval(code, {}, {"m": m})  # noqa: E731, S307 - ros2topic's --filter is a Python expression
+    if not args.topic_name.startswith("/"):
+        args.topic_name = "/" + args.topic_name
+    msg_class = _message_class(wait_for_type(cli, args.topic_name, args.spin_time))
     clock = Clock(clock_type=ClockType.SYSTEM_TIME) if args.use_wtime else node.get_clock()
     meter = RateMeter(args.window_size)
 
