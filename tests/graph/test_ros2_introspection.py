@@ -54,6 +54,12 @@ def loop(tmp_path_factory):
         while not (log.exists() and "starting" in log.read_text(errors="replace")):
             assert time.monotonic() < deadline and thread.is_alive(), "the loop did not start"
             time.sleep(0.1)
+        # A participant busy with the lock-step loop answers discovery late on a loaded machine (seconds): wait
+        # until the daemon's graph holds both nodes and every loop topic (the event), then test.
+        subprocess.run(_cmd("daemon", "start"), env=env, capture_output=True, timeout=60)
+        while not _discovered(env):
+            assert time.monotonic() < deadline + 60, "the daemon never discovered the loop"
+            time.sleep(0.2)
         yield env
     finally:
         subprocess.run(_cmd("param", "set", "/hdd_plant", "num_samples", "1", "--no-daemon"), env=env,
@@ -68,6 +74,12 @@ def loop(tmp_path_factory):
     assert "run" in result, "the loop did not end cleanly after num_samples:=1"
 
 
+def _discovered(env) -> bool:
+    nodes = subprocess.run(_cmd("node", "list"), env=env, capture_output=True, text=True, timeout=60).stdout
+    names = subprocess.run(_cmd("topic", "list"), env=env, capture_output=True, text=True, timeout=60).stdout
+    return nodes.split() == ["/hdd_controller", "/hdd_plant"] and all(t in names.split() for t in LOOP_TYPES)
+
+
 def ros2(env, *args: str, timeout: float = 60.0) -> subprocess.CompletedProcess:
     result = subprocess.run(_cmd(*args), env=env, capture_output=True, text=True, timeout=timeout,
                             stdin=subprocess.DEVNULL)
@@ -76,18 +88,24 @@ def ros2(env, *args: str, timeout: float = 60.0) -> subprocess.CompletedProcess:
 
 
 def test_node_list_direct_and_through_the_daemon(loop):
-    direct = ros2(loop, "node", "list", "--no-daemon", "--spin-time", "2")
-    assert (direct.returncode, direct.stdout) == (0, "/hdd_controller\n/hdd_plant\n"), direct.stderr
-    assert ros2(loop, "daemon", "start").stdout in ("The daemon has been started\n", "The daemon is already running\n")
+    assert ros2(loop, "daemon", "start").stdout == "The daemon is already running\n"  # started by the fixture
     assert ros2(loop, "daemon", "status").stdout == "The daemon is running\n"
     warm = ros2(loop, "node", "list")
-    assert warm.stdout == direct.stdout  # the daemon's node is hidden
+    assert (warm.returncode, warm.stdout) == (0, "/hdd_controller\n/hdd_plant\n")  # the daemon's node is hidden
+    # A direct call discovers the graph itself within --spin-time: a busy plant may answer late, so a few tries.
+    for _ in range(5):
+        direct = ros2(loop, "node", "list", "--no-daemon", "--spin-time", "2")
+        assert direct.returncode == 0 and direct.stdout in ("/hdd_controller\n/hdd_plant\n", "/hdd_controller\n",
+                                                            "/hdd_plant\n", ""), direct.stdout
+        if direct.stdout == warm.stdout:
+            break
+    assert direct.stdout == warm.stdout
     assert "/_ros2cli_daemon_" in ros2(loop, "node", "list", "-a").stdout
     assert ros2(loop, "node", "list", "-c").stdout == "2\n"
 
 
 def test_topic_list_with_types(loop):
-    result = ros2(loop, "topic", "list", "-t", "--spin-time", "2")
+    result = ros2(loop, "topic", "list", "-t")
     assert result.returncode == 0, result.stderr
     listed = dict(line.split(" ", 1) for line in result.stdout.splitlines())
     for name, type_name in LOOP_TYPES.items():

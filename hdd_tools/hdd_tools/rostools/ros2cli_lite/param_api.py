@@ -10,6 +10,7 @@ as ros2cli does with a verb's returned string or a RuntimeError.
 from __future__ import annotations
 
 import os
+import sys
 import threading
 import time
 from dataclasses import dataclass
@@ -88,7 +89,7 @@ class CliNode:
         self.node = None
         self.name = f"{name_prefix}_{os.getpid()}"
         self.started = time.monotonic()
-        self._clients: dict[str, ParamClient] = {}
+        self._clients: dict[str, AsyncParameterClient] = {}
         self._clients_lock = threading.Lock()
 
     def __enter__(self):
@@ -105,10 +106,10 @@ class CliNode:
         while self.context.ok():
             try:
                 self.executor.spin_once(timeout_sec=0.1)
-            except Exception:  # noqa: BLE001 - the context was shut down under us: stop spinning
+            except Exception as exc:  # noqa: BLE001 - a failing callback must not stop the spinning (and the daemon)
                 if not self.context.ok():
-                    return
-                raise
+                    return  # shut down under us
+                print(f"ros2cli_lite: a callback failed: {type(exc).__name__}: {exc}", file=sys.__stderr__)
 
     def wait_age(self, seconds: float) -> None:
         """Give discovery `seconds` since this node started (ros2cli's --spin-time); no wait in a warm daemon."""
@@ -117,12 +118,13 @@ class CliNode:
             time.sleep(left)
 
     def param_client(self, node_name: str, service_timeout: float | None) -> ParamClient:
-        """One ParamClient per remote node and CLI node (the daemon reuses its clients' discovered services)."""
+        """A ParamClient for a remote node; its rclpy clients are made once per node and reused (the daemon keeps
+        their discovered services)."""
         with self._clients_lock:
             client = self._clients.get(node_name)
             if client is None:
-                client = self._clients[node_name] = ParamClient(self, node_name)
-        return client.with_timeout(service_timeout)
+                client = self._clients[node_name] = AsyncParameterClient(self.node, node_name)
+        return ParamClient(self, node_name, client, service_timeout)
 
     def __exit__(self, *exc) -> None:
         rclpy.try_shutdown(context=self.context)
@@ -134,18 +136,12 @@ class CliNode:
 class ParamClient:
     """ros2param.api's call_* functions for one remote node (AsyncParameterClient; the CLI node spins)."""
 
-    def __init__(self, cli: CliNode, node_name: str, service_timeout: float | None = None) -> None:
+    def __init__(self, cli: CliNode, node_name: str, client: AsyncParameterClient,
+                 service_timeout: float | None = None) -> None:
         self.cli = cli
         self.node_name = node_name
+        self.client = client
         self.service_timeout = service_timeout
-        self.client = AsyncParameterClient(cli.node, node_name)
-
-    def with_timeout(self, service_timeout: float | None) -> ParamClient:
-        """This client (same rclpy clients) with another per-call timeout."""
-        other = ParamClient.__new__(ParamClient)
-        other.cli, other.node_name, other.client = self.cli, self.node_name, self.client
-        other.service_timeout = service_timeout
-        return other
 
     def _wait_ready(self) -> None:
         # ros2param.api's busy_wait: up to 5 s for the services to be discovered, polled (not a fixed spin)
