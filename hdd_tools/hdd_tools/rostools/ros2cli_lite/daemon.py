@@ -25,11 +25,9 @@ import io
 import json
 import os
 import socket
-import subprocess
 import sys
 import threading
 import time
-import traceback
 
 PROTOCOL = 1
 DEFAULT_IDLE_S = 600.0
@@ -83,6 +81,8 @@ def is_running() -> bool:
 
 def spawn() -> None:
     """Start a daemon in the background (its own session, no stdio); returns at once."""
+    import subprocess
+
     log = _paths()[2]
     with open(log, "ab") as out:
         subprocess.Popen([sys.executable, "-m", "hdd_tools.rostools.ros2cli_lite.daemon", "serve"],
@@ -155,6 +155,8 @@ class Server:
                 print(exc, file=sys.stderr)
                 rc = 1
             except Exception as exc:  # noqa: BLE001 - one line to the user, the traceback to the daemon's log
+                import traceback
+
                 print(f"ros2 daemon: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
                 self.err.fallback.write(traceback.format_exc())
                 rc = 1

@@ -16,8 +16,6 @@ import re
 import sys
 import time
 
-import yaml
-
 VERBS = {
     "delete": "Delete parameter",
     "describe": "Show descriptive information about declared parameters",
@@ -273,6 +271,7 @@ def _insert_dict(dictionary: dict, key: str, value) -> None:
 
 
 def verb_dump(cli, args) -> int:
+    import yaml  # here, not at the top: a daemon client imports this module only to parse its arguments
     from rclpy.parameter import parameter_value_to_python
 
     from hdd_tools.rostools.ros2cli_lite.param_api import CliError
