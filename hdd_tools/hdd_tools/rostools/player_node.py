@@ -12,10 +12,12 @@ Differences from rosbag2, all documented in `--help`:
   anywhere (the way to resume a `--start-paused` player whose stdin is not a terminal);
 - before the first message it waits until every played topic has a matched subscription (so that `ros2 bag record
   -a` started before it records everything): by default up to 2 s while no topic has one (nobody listening: it
-  plays then), and while some have, until all have, at most 5 s, or once no new one matched for 1 s; `--wait-for-subscribers TIMEOUT` (extension) sets one limit instead,
-  0 does not wait. rosbag2 publishes at once; its `--delay` (sleep before each loop) exists here too;
-- after the last message it waits (up to 2 s, or `--wait-for-all-acked` ms) until reliable subscribers
-  acknowledged everything, so that a short playback is not cut off by the process exit;
+  plays then), and while some have, until all have, at most 5 s, or once no new one matched for 1 s;
+  `--wait-for-subscribers TIMEOUT` (extension) sets one limit instead, 0 does not wait. rosbag2 publishes at once;
+  its `--delay` (sleep before each loop) exists here too;
+- after the last message it waits (up to 10 s, or `--wait-for-all-acked` ms) until reliable subscribers
+  acknowledged everything, so that a short playback is not cut off by the process exit (Fast-DDS repairs a lost
+  sample only after a heartbeat, every 3 s);
 - `--read-ahead-queue-size`, `--disable-loan-message`, `--storage-config-file` are accepted and ignored (the bag is
   read into memory at start); only the `mcap` storage exists.
 
@@ -138,7 +140,7 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     p.add_argument("--wait-for-all-acked", type=_not_negative_int, default=-1, metavar="TIMEOUT",
                    help="Wait until all published messages are acknowledged by all subscribers or until the "
                    "timeout elapses in millisecond before play is terminated. 0 means wait forever. Valid only "
-                   "for RELIABLE publishers. Default: wait at most 2 s.")
+                   "for RELIABLE publishers. Default: wait at most 10 s.")
     p.add_argument("--wait-for-subscribers", type=_not_negative_float, default=None, metavar="TIMEOUT",
                    help="(hdd_tools extension) Before playing, wait up to TIMEOUT seconds until every played "
                    "topic has a matched subscription; 0: no wait. Default: up to 2 s while no topic has one; "
