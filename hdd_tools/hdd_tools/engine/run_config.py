@@ -176,21 +176,34 @@ def project_version(repo: Path | None = None) -> str:
         return "unknown"
 
 
-def run_info(cfg: RunConfig, mode: str) -> dict[str, str]:
-    """The flat string map stored in each bag (MCAP metadata `run_info` and custom_data)."""
-    import numpy
-
+def run_description(cfg: RunConfig) -> dict[str, str]:
+    """The run's own keys of run_info (scenario, controller, seed, every parameter), without the environment:
+    what the scorer reads, cheap enough to build for every run of a sweep."""
     info = {
         "scenario": cfg.scenario,
         "controller_type": cfg.controller_type,
         "seed": str(cfg.plant["noise.seed"]),
         "sample_time": repr(cfg.plant["sample_time"]),
+    }
+    # repr() of a float round-trips exactly; strings are stored as they are.
+    info.update({f"plant.{k}": v if isinstance(v, str) else repr(v) for k, v in cfg.plant.items()})
+    info.update({f"controller.{k}": v if isinstance(v, str) else repr(v) for k, v in cfg.controller.items()})
+    return info
+
+
+def run_info(cfg: RunConfig, mode: str) -> dict[str, str]:
+    """The flat string map stored in each bag (MCAP metadata `run_info` and custom_data)."""
+    import numpy
+
+    description = run_description(cfg)
+    info = {k: description[k] for k in ("scenario", "controller_type", "seed", "sample_time")}
+    info.update({
         "mode": mode,
         "project_version": project_version(),
         "ros_distro": "jazzy",
         "python_version": platform.python_version(),
         "numpy_version": numpy.__version__,
-    }
+    })
     try:
         from importlib.metadata import version
 
@@ -201,7 +214,5 @@ def run_info(cfg: RunConfig, mode: str) -> dict[str, str]:
 
     # The kernels give bit-identical results either way; recorded so a speed figure can be traced.
     info["numba_version"] = jit.numba_version() if jit.ENABLED else "none (kernels interpreted)"
-    # repr() of a float round-trips exactly; strings are stored as they are.
-    info.update({f"plant.{k}": v if isinstance(v, str) else repr(v) for k, v in cfg.plant.items()})
-    info.update({f"controller.{k}": v if isinstance(v, str) else repr(v) for k, v in cfg.controller.items()})
+    info.update({k: v for k, v in description.items() if k.startswith(("plant.", "controller."))})
     return info

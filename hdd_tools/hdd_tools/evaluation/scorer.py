@@ -140,15 +140,33 @@ def score_bag(
     ps_topic = _topic_of(opened, PLANT_STATE)
     series = read_series(opened, [x for x in (cs_topic, ps_topic) if x])
     cs = series[cs_topic]
-    t, e1, u = cs["t"], cs["e1"], cs["u"]
-    output, qd = cs["y"], cs["qd"]
-    head = output  # where the head really is: q when the plant state is recorded
-    if ps_topic and series[ps_topic]["t"].shape == t.shape:
-        head = series[ps_topic]["q"]
-        output = head + series[ps_topic]["w_out"]
-
+    plant = series[ps_topic] if ps_topic and series[ps_topic]["t"].shape == cs["t"].shape else None
     info = run_info(opened)
-    controller = info.get("controller_type") or str(cs["controller_type"][0])
+    if not info.get("controller_type"):
+        info["controller_type"] = str(cs["controller_type"][0])
+    out: dict[str, Any] = {"bag": str(opened.path), "truncated": opened.truncated}
+    out.update(score_signals(cs["t"], cs["e1"], cs["u"], cs["y"], cs["qd"], info,
+                             None if plant is None else plant["q"], None if plant is None else plant["w_out"],
+                             band, energy_window))
+    return out
+
+
+def score_signals(
+    t: np.ndarray, e1: np.ndarray, u: np.ndarray, y: np.ndarray, qd: np.ndarray, info: dict[str, str],
+    q: np.ndarray | None = None, w_out: np.ndarray | None = None, band: float = 0.05,
+    energy_window: tuple[float, float] | None = None,
+) -> dict[str, Any]:
+    """The metrics of one run from its series (what the ControllerState and PlantState topics carry) and its
+    run-info keys (module docstring): score_bag's scoring without the bag, e.g. for a row of simulate_batch.
+
+    ``q`` and ``w_out`` (plant state) are optional: without them the output is the measured y."""
+    output = y
+    head = output  # where the head really is: q when the plant state is known
+    if q is not None and w_out is not None:
+        head = q
+        output = head + w_out
+
+    controller = info.get("controller_type", "")
     ref_type = info.get("controller.reference.type", "step")
     scenario = info.get("scenario", "sine" if ref_type == "sine" else "step")
     t_step = _float(info, "controller.reference.step_time", 0.0)
@@ -158,8 +176,7 @@ def score_bag(
     disturbed = d_amp != 0.0 and math.isfinite(t_d)
 
     out: dict[str, Any] = {
-        "bag": str(opened.path), "truncated": opened.truncated, "scenario": scenario,
-        "controller": controller, "seed": info.get("seed"), "reference": ref_type,
+        "scenario": scenario, "controller": controller, "seed": info.get("seed"), "reference": ref_type,
         "samples": int(t.size), "band": band,
     }
     i0 = int(np.searchsorted(t, t_step))
