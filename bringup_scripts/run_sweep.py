@@ -55,7 +55,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--plant-variations", default="paper",
                    help=f"comma-separated, of: {', '.join(PLANT_VARIATIONS)} (default: %(default)s)")
     p.add_argument("--seeds", default="1", help="N (noise seeds 1..N), a:b or a,b,c (default: %(default)s)")
-    p.add_argument("--inertia-error", metavar="SPEC", help="start:stop:count, a,b,c or a value")
+    p.add_argument("--inertia-error", metavar="SPEC", help="start:stop:count, start:stop, a,b,c or a value")
     p.add_argument("--lugre", metavar="NAME=SPEC", action="append", default=[],
                    help=f"a LuGre parameter axis, NAME in {', '.join(LUGRE_PARAMETERS)} (repeatable)")
     p.add_argument("--gain-scale", metavar="SPEC", help="relative factor on all of the controller's gains")

@@ -32,9 +32,9 @@ def small_plan(**kw) -> SweepPlan:
 def test_axis_and_seed_syntax():
     assert parse_axis("inertia_error", "-0.5:0.8:5").values == (-0.5, -0.175, 0.15, 0.475, 0.8)
     assert parse_axis("gain_scale", "0.9,1.1").values == (0.9, 1.1)
-    assert parse_axis("lugre.fs", "1.2").values == (1.2,)
+    assert parse_axis("lugre.fs", "1.2").values == (1.2,) and parse_axis("lugre.fs", "1.8:1.2").bounds == (1.2, 1.8)
     assert parse_seeds("3") == (1, 2, 3) and parse_seeds("4:6") == (4, 5, 6) and parse_seeds("7,9") == (7, 9)
-    for bad in ("a:b:c", "1:2", "1:2:0", "nan", "x"):
+    for bad in ("a:b:c", "1:2:3:4", "1:2:0", "nan", "x", ""):
         with pytest.raises(ConfigError, match="inertia_error"):
             parse_axis("inertia_error", bad)
     for bad in ("0", "-1,2", "x", "1,1"):

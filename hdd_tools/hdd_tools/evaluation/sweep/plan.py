@@ -48,14 +48,15 @@ class Axis:
 
 
 def parse_axis(name: str, text: str) -> Axis:
-    """``start:stop:count`` (evenly spaced, both ends included), ``a,b,c`` or one value."""
+    """``start:stop:count`` (evenly spaced, both ends included), ``start:stop`` (the two ends: the bounds of a random
+    sample), ``a,b,c`` or one value."""
     where = f"{name} {text!r}"
     try:
         if ":" in text:
             parts = text.split(":")
-            if len(parts) != 3:
-                raise ConfigError(f"{where}: expected start:stop:count")
-            start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
+            if len(parts) not in (2, 3):
+                raise ConfigError(f"{where}: expected start:stop:count or start:stop")
+            start, stop, count = float(parts[0]), float(parts[1]), int(parts[2]) if len(parts) == 3 else 2
             if count < 1:
                 raise ConfigError(f"{where}: count must be >= 1")
             # 12 significant digits: -0.5:0.8:5 gives 0.15 (as typed), not linspace's 0.15000000000000002
@@ -63,7 +64,7 @@ def parse_axis(name: str, text: str) -> Axis:
         else:
             values = tuple(float(v) for v in text.split(","))
     except ValueError:
-        raise ConfigError(f"{where}: expected start:stop:count, a,b,c or a number") from None
+        raise ConfigError(f"{where}: expected start:stop:count, start:stop, a,b,c or a number") from None
     if not all(np.isfinite(values)):
         raise ConfigError(f"{where}: values must be finite")
     return Axis(name, values)

@@ -6,7 +6,6 @@ diverged: such runs are counted, and are the worst of all.
 """
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Any
@@ -110,7 +109,7 @@ def plot_spectra(spectra: dict[str, tuple[np.ndarray, np.ndarray, str]], out_png
     ax.set_ylabel("RMS amplitude of e1 [um]")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(loc="lower left", fontsize=8)
-    ax.set_title("error spectrum of the worst run (Hann window, whole record)")
+    ax.set_title("error spectrum of each controller's worst run (Hann window, whole record)")
     fig.tight_layout()
     fig.savefig(out_png, dpi=120)
     plt.close(fig)
@@ -164,14 +163,14 @@ def write_report(results: Path, out_dir: Path, metric: str | None = None) -> Pat
         f"{table.num_rows} runs = {len(plan.get('plant_variations', []))} plant variation(s) "
         f"({', '.join(plan.get('plant_variations', []))}) x "
         + (f"{plan['random']} random points (seed {plan['random_seed']})" if plan.get("random")
-           else f"{table.num_rows // max(1, len(plan.get('plant_variations', [1])) * len(plan.get('controllers', [1])) * len(plan.get('seeds', [1])))} grid point(s)")
+           else f"{math.prod(len(v) for v in plan.get('axes', {}).values())} grid point(s)")
         + f" x {len(plan.get('controllers', []))} controllers x {len(plan.get('seeds', []))} seed(s); "
         f"{int(table.column('num_samples')[0].as_py())} samples each; {diverged} diverged.", "",
         "Axes: " + (", ".join(f"{a} in [{min(v):g}, {max(v):g}]" + ("" if plan.get("random") else f" ({len(v)} values)")
                               for a, v in plan.get("axes", {}).items()) or "none")
         + (f"; `gain_scale` multiplies {', '.join('/'.join(g) for g in _gains_note())}." if GAIN_SCALE in axes else ".")
         + (f" Every run also has: `{' '.join(plan['overrides'])}`." if plan.get("overrides") else ""), "",
-        f"Ran on {info.get('scheduler', '?')} with {info.get('workers', '?')} worker(s), {info.get('tasks', '?')} tasks: "
+        f"Ran on {'the embedded LocalCluster' if info.get('scheduler') == 'embedded' else info.get('scheduler', '?')} with {info.get('workers', '?')} worker(s), {info.get('tasks', '?')} tasks: "
         f"{info.get('wall_time_s', math.nan):.2f} s, {info.get('samples_per_second', math.nan):,.0f} samples/s.", "",
         f"## Statistics per controller (main metric: {metric})", "",
         "Percentiles and worst over the runs that settled; \"not settled / NaN\" counts the others.", "",
@@ -188,7 +187,10 @@ def write_report(results: Path, out_dir: Path, metric: str | None = None) -> Pat
         lines.append(f"| {LABELS.get(c, c)} | {r['row']} | {r['seed']} | "
                      + " | ".join(_fmt(r[a]) for a in axes) + f" | {_fmt(r[metric])} | "
                      f"`python bringup_scripts/run_sweep.py --rerun {results} --row {r['row']}` |")
-    lines += ["", "![error spectrum of the worst runs](figures/worst_error_spectrum.png)", ""]
+    resolution = float(next(iter(worst.values()))["f"][1])  # 1 / record length
+    lines += ["", "![error spectrum of the worst runs](figures/worst_error_spectrum.png)", "",
+              f"Spectrum: RMS amplitude per bin of the tracking error e1 over the whole record (Hann window, "
+              f"scipy.signal.periodogram), {resolution:.3g} Hz bins.", ""]
     if INERTIA_ERROR in axes and not plan.get("random"):
         lines += [f"## {metric} by inertia error (mean / worst over the other axes and seeds)", "",
                   by_axis_table(table, INERTIA_ERROR, metric), ""]
@@ -219,6 +221,3 @@ def by_axis_table(table: pa.Table, axis: str, metric: str) -> str:
         lines.append(f"| {v:g} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
-
-def info_json(results: Path) -> str:
-    return json.dumps(read_results(results)[1], indent=1)

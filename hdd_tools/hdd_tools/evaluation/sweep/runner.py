@@ -51,18 +51,25 @@ def dask_client(address: str | None = None, workers: int | None = None, timeout:
         return
     n = workers or os.cpu_count() or 1
     with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                      silence_logs=logging.WARNING) as cluster, Client(cluster) as client:
+                      silence_logs=logging.CRITICAL) as cluster, Client(cluster) as client:
         yield client
 
 
 def batches(specs: Sequence[RunSpec], batch_size: int) -> list[list[RunSpec]]:
-    return [list(specs[i:i + batch_size]) for i in range(0, len(specs), batch_size)]
+    """Batches of at most ``batch_size`` runs, each of one plant variation and one controller: the batch simulator
+    runs one chunk per controller kind (its per-sample cost is nearly fixed per chunk), and a plant variation may
+    change what every run of a batch must share (sample time, number of samples)."""
+    groups: dict[tuple[str, str], list[RunSpec]] = {}
+    for spec in specs:
+        groups.setdefault((spec.plant_variation, spec.controller), []).append(spec)
+    return [group[i:i + batch_size] for group in groups.values() for i in range(0, len(group), batch_size)]
 
 
 def default_batch_size(runs: int, workers: int) -> int:
-    """Enough tasks to keep every worker busy and the progress bar moving (>= 4 per worker), each at most 4096
-    runs (the batch simulator's chunk), at least 16 (a task's fixed cost: scheduling, config building)."""
-    return max(16, min(4096, math.ceil(runs / max(1, 4 * workers))))
+    """About two tasks per worker: a batch's cost per step is nearly fixed up to thousands of runs (numpy calls
+    over all its runs at once), so fewer, bigger batches are faster; two per worker keep the progress bar moving
+    and let a fast worker take over. At most 4096 runs (the batch simulator's chunk for RISE-NN), at least 16."""
+    return max(16, min(4096, math.ceil(runs / max(1, 2 * workers))))
 
 
 @dataclass
