@@ -48,8 +48,15 @@ def joined_negative_specs(argv: list[str]) -> list[str]:
     return out
 
 
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        # One line and the bad-input status (argparse's own is 2, this script's "the sweep failed").
+        print(f"run_sweep: error: {message} (see --help)", file=sys.stderr)
+        sys.exit(EXIT_BAD_INPUT)
+
+
 def parse_args(argv: list[str]) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="run_sweep.py", description=__doc__.splitlines()[0])
+    p = _Parser(prog="run_sweep.py", description=__doc__.splitlines()[0])
     p.add_argument("--scenario", default="step", choices=SCENARIOS, help="scenario file (default: %(default)s)")
     p.add_argument("--controllers", default="pd,rise_nn", help="comma-separated (default: %(default)s)")
     p.add_argument("--plant-variations", default="paper",
@@ -130,6 +137,10 @@ def sweep(args: argparse.Namespace, argv: list[str]) -> int:
     from hdd_tools.evaluation.sweep.results import write_results
     from hdd_tools.evaluation.sweep.runner import SweepError, dask_client, run_sweep, scheduler_address
 
+    from hdd_tools.evaluation.sweep.tasks import METRICS
+
+    if args.metric is not None and args.metric not in METRICS:
+        raise ConfigError(f"--metric {args.metric!r}: must be one of {', '.join(METRICS)}")
     plan = make_plan(args)
     runs = len(plan.runs())
     address = scheduler_address(args.scheduler)

@@ -164,6 +164,9 @@ def test_cli_refuses_bad_input_in_one_line(tmp_path):
         (["--lugre", "mu=1:2:2"], "--lugre 'mu=1:2:2'"),
         (["--seeds", "0"], "seeds"),
         (["--controllers", "pd,lqr"], "unknown controller 'lqr'"),
+        (["--metric", "nrpe"], "--metric 'nrpe'"),
+        (["-p", "noise.seed:=4"], "noise.seed is an axis of the sweep"),
+        (["--plant-variations", "paper,nss"], "unknown plant variation 'nss'"),
         (["--rerun", str(tmp_path / "none.parquet"), "--row", "1"], "no such file"),
     ]
     for args, message in cases:
@@ -172,5 +175,8 @@ def test_cli_refuses_bad_input_in_one_line(tmp_path):
         lines = out.stderr.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("run_sweep: error:") and message in lines[0], out.stderr
     assert not (tmp_path / "results.parquet").exists()
-    out = run_cli("--rerun", "x.parquet")
-    assert out.returncode == 2 and "--rerun and --row go together" in out.stderr
+    for args, message in ((["--rerun", "x.parquet"], "--rerun and --row go together"),
+                          (["--random", "-3"], "--random must be >= 0"), (["--seeds"], "expected one argument"),
+                          (["--scenario", "ramp"], "invalid choice: 'ramp'")):
+        out = run_cli(*args)
+        assert out.returncode == 1 and out.stderr.count("\n") == 1 and message in out.stderr, (args, out.stderr)
