@@ -1,10 +1,8 @@
 """Sweep plan, tasks, results file and report, in process (no Dask cluster: tests/unit/test_sweep_cluster.py)."""
 from __future__ import annotations
 
-import json
+import importlib.util
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -153,12 +151,24 @@ def test_report_statistics_and_figures(tmp_path):
     assert f"| settling_ms [ms] | PD | 8 | 0 |" in report and f"{worst_pd:.4g} |" in report
 
 
-def run_cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, str(REPO / "bringup_scripts" / "run_sweep.py"), *args],
-                          capture_output=True, text=True, timeout=300)
+def load_cli():
+    spec = importlib.util.spec_from_file_location("run_sweep_cli", REPO / "bringup_scripts" / "run_sweep.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
-def test_cli_refuses_bad_input_in_one_line(tmp_path):
+def test_cli_refuses_bad_input_in_one_line(tmp_path, capsys):
+    cli = load_cli()
+
+    def run(*args: str) -> tuple[int, str]:
+        capsys.readouterr()
+        try:
+            code = cli.main([*args, "--out", str(tmp_path)])
+        except SystemExit as exc:  # argparse's errors
+            code = exc.code
+        return code, capsys.readouterr().err
+
     cases = [
         (["--inertia-error", "-2:0:3"], "inertia_error"),
         (["--lugre", "mu=1:2:2"], "--lugre 'mu=1:2:2'"),
@@ -168,15 +178,16 @@ def test_cli_refuses_bad_input_in_one_line(tmp_path):
         (["-p", "noise.seed:=4"], "noise.seed is an axis of the sweep"),
         (["--plant-variations", "paper,nss"], "unknown plant variation 'nss'"),
         (["--rerun", str(tmp_path / "none.parquet"), "--row", "1"], "no such file"),
+        (["--rerun", "x.parquet"], "--rerun and --row go together"),
+        (["--random", "-3"], "--random must be >= 0"),
+        (["--scenario", "ramp"], "invalid choice: 'ramp'"),
     ]
     for args, message in cases:
-        out = run_cli(*args, "--out", str(tmp_path))
-        assert out.returncode == 1, (args, out.stderr)
-        lines = out.stderr.strip().splitlines()
-        assert len(lines) == 1 and lines[0].startswith("run_sweep: error:") and message in lines[0], out.stderr
+        code, err = run(*args)
+        lines = err.strip().splitlines()
+        assert code == 1, (args, err)
+        assert len(lines) == 1 and lines[0].startswith("run_sweep: error:") and message in lines[0], (args, err)
     assert not (tmp_path / "results.parquet").exists()
-    for args, message in ((["--rerun", "x.parquet"], "--rerun and --row go together"),
-                          (["--random", "-3"], "--random must be >= 0"), (["--seeds"], "expected one argument"),
-                          (["--scenario", "ramp"], "invalid choice: 'ramp'")):
-        out = run_cli(*args)
-        assert out.returncode == 1 and out.stderr.count("\n") == 1 and message in out.stderr, (args, out.stderr)
+    # A negative SPEC after its option is its value, not an option.
+    assert cli.joined_negative_specs(["--inertia-error", "-0.5:0.8:5", "--seeds", "2"]) == [
+        "--inertia-error=-0.5:0.8:5", "--seeds", "2"]

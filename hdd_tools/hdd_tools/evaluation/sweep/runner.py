@@ -32,16 +32,17 @@ def scheduler_address(address: str | None) -> str | None:
 
 
 @contextmanager
-def dask_client(address: str | None = None, workers: int | None = None, timeout: float = 30.0) -> Iterator:
+def dask_client(address: str | None = None, workers: int | None = None, timeout: float | None = None) -> Iterator:
     """A distributed.Client on ``address``, or on an embedded LocalCluster of ``workers`` processes (default: one
-    per core) with one thread each. The embedded cluster is closed on exit; a user's cluster is left running."""
+    per core) with one thread each. The embedded cluster is closed on exit; a user's cluster is left running.
+    ``timeout``: seconds to reach the scheduler (default: Dask's distributed.comm.timeouts.connect, 30 s)."""
     import logging
 
     from distributed import Client, LocalCluster
 
     if address:
         try:
-            client = Client(address, timeout=timeout)
+            client = Client(address, **({} if timeout is None else {"timeout": timeout}))
         except (OSError, TimeoutError) as exc:
             raise SweepError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
         try:
