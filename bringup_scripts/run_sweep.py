@@ -9,7 +9,8 @@
     python bringup_scripts/run_sweep.py --rerun output/sweep/results.parquet --row 17 [--composed]
 
 Without --scheduler (and DASK_SCHEDULER_ADDRESS) an embedded LocalCluster runs one worker per core, one thread
-each. Exit status: 0 done, 1 bad input (one line on stderr), 2 the sweep failed, 3 a re-run differs from its row.
+each. Exit status: 0 done, 1 bad input (one line on stderr), 2 the sweep failed, 3 a re-run differs from its row,
+130 interrupted (Ctrl-C or SIGTERM: the embedded cluster is closed, nothing is written).
 See docs/sweeps.md.
 """
 from __future__ import annotations
@@ -17,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import shlex
+import signal
 import sys
 import time
 from pathlib import Path
@@ -26,7 +28,7 @@ from hdd_tools.evaluation.sweep.plan import (GAIN_SCALE, INERTIA_ERROR, LUGRE_PA
                                              SweepPlan, parse_axis, parse_seeds)
 from hdd_tools.evaluation.sweep.results import ResultsError
 
-EXIT_BAD_INPUT, EXIT_FAILED, EXIT_DIFFERS = 1, 2, 3
+EXIT_BAD_INPUT, EXIT_FAILED, EXIT_DIFFERS, EXIT_INTERRUPTED = 1, 2, 3, 130
 
 
 SPEC_OPTIONS = ("--inertia-error", "--gain-scale", "--lugre")
@@ -169,14 +171,24 @@ def sweep(args: argparse.Namespace, argv: list[str]) -> int:
     return 0
 
 
+def _interrupt(signum: int, _frame: object) -> None:
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     args = parse_args(argv)
+    previous = signal.signal(signal.SIGTERM, _interrupt)  # SIGTERM like Ctrl-C: the cluster is closed on the way out
     try:
         return rerun(args) if args.rerun is not None else sweep(args, argv)
     except (ConfigError, ResultsError) as exc:
         print(f"run_sweep: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("run_sweep: interrupted; no results written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

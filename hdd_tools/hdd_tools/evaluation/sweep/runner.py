@@ -43,6 +43,8 @@ def dask_client(address: str | None = None, workers: int | None = None, timeout:
     if address:
         try:
             client = Client(address, **({} if timeout is None else {"timeout": timeout}))
+        except ValueError as exc:  # what distributed says of 'foo' or 'tcp://host:port'
+            raise SweepError(f"bad Dask scheduler address {address!r}: {exc}") from None
         except (OSError, TimeoutError) as exc:
             raise SweepError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
         try:
