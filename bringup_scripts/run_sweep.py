@@ -16,7 +16,6 @@ See docs/sweeps.md.
 from __future__ import annotations
 
 import argparse
-import json
 import shlex
 import signal
 import sys

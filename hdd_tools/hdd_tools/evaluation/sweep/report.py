@@ -20,7 +20,7 @@ import pyarrow as pa  # noqa: E402
 from hdd_tools.engine.batch_simulator import simulate_batch  # noqa: E402
 from hdd_tools.evaluation.study import TABLE_ROWS  # noqa: E402
 
-from .plan import GAIN_SCALE, INERTIA_ERROR  # noqa: E402
+from .plan import GAIN_SCALE, GAINS, INERTIA_ERROR  # noqa: E402
 from .results import read_results, row_config, row_of  # noqa: E402
 from .tasks import METRICS, score_row  # noqa: E402
 
@@ -154,24 +154,9 @@ def write_report(results: Path, out_dir: Path, metric: str | None = None) -> Pat
     plot_spectra({c: (w["f"], w["amplitude"], f"row {w['record']['row']}, {metric} {_fmt(w['record'][metric])}")
                   for c, w in worst.items()}, figures / "worst_error_spectrum.png")
     shown = [metric, *(m for m in REPORT_METRICS if m != metric and np.isfinite(table.column(m).to_numpy()).any())]
-    diverged = int(np.sum(table.column("diverged_at").to_numpy() >= 0))
     axes = _axes_of(table)
     lines = [
-        f"# Monte-Carlo sweep: {scenario}", "",
-        f"Command: `{info.get('command', '?')}` (project {info.get('project_version', '?')}, "
-        f"{info.get('created', '?')}).", "",
-        f"{table.num_rows} runs = {len(plan.get('plant_variations', []))} plant variation(s) "
-        f"({', '.join(plan.get('plant_variations', []))}) x "
-        + (f"{plan['random']} random points (seed {plan['random_seed']})" if plan.get("random")
-           else f"{math.prod(len(v) for v in plan.get('axes', {}).values())} grid point(s)")
-        + f" x {len(plan.get('controllers', []))} controllers x {len(plan.get('seeds', []))} seed(s); "
-        f"{int(table.column('num_samples')[0].as_py())} samples each; {diverged} diverged.", "",
-        "Axes: " + (", ".join(f"{a} in [{min(v):g}, {max(v):g}]" + ("" if plan.get("random") else f" ({len(v)} values)")
-                              for a, v in plan.get("axes", {}).items()) or "none")
-        + (f"; `gain_scale` multiplies {', '.join('/'.join(g) for g in _gains_note())}." if GAIN_SCALE in axes else ".")
-        + (f" Every run also has: `{' '.join(plan['overrides'])}`." if plan.get("overrides") else ""), "",
-        f"Ran on {'the embedded LocalCluster' if info.get('scheduler') == 'embedded' else info.get('scheduler', '?')} with {info.get('workers', '?')} worker(s), {info.get('tasks', '?')} tasks: "
-        f"{info.get('wall_time_s', math.nan):.2f} s, {info.get('samples_per_second', math.nan):,.0f} samples/s.", "",
+        *header(table, info, axes),
         f"## Statistics per controller (main metric: {metric})", "",
         "Percentiles and worst over the runs that settled; \"not settled / NaN\" counts the others.", "",
         stats_table(table, shown),
@@ -199,10 +184,30 @@ def write_report(results: Path, out_dir: Path, metric: str | None = None) -> Pat
     return path
 
 
-def _gains_note() -> list[tuple[str, ...]]:
-    from .plan import GAINS
-
-    return list(GAINS.values())
+def header(table: pa.Table, info: dict[str, Any], axes: list[str]) -> list[str]:
+    """Title, command, what was swept and how fast it ran (from the results file's metadata)."""
+    plan = info.get("plan", {})
+    variations = plan.get("plant_variations", [])
+    points = (f"{plan['random']} random points (seed {plan['random_seed']})" if plan.get("random")
+              else f"{math.prod(len(v) for v in plan.get('axes', {}).values())} grid point(s)")
+    diverged = int(np.sum(table.column("diverged_at").to_numpy() >= 0))
+    ranges = [f"{a} in [{min(v):g}, {max(v):g}]" + ("" if plan.get("random") else f" ({len(v)} values)")
+              for a, v in plan.get("axes", {}).items()]
+    gains = "; ".join("/".join(g) for g in GAINS.values())
+    where = "the embedded LocalCluster" if info.get("scheduler") == "embedded" else info.get("scheduler", "?")
+    return [
+        f"# Monte-Carlo sweep: {table.column('scenario')[0].as_py()}", "",
+        f"Command: `{info.get('command', '?')}` (project {info.get('project_version', '?')}, "
+        f"{info.get('created', '?')}).", "",
+        f"{table.num_rows} runs = {len(variations)} plant variation(s) ({', '.join(variations)}) x {points} x "
+        f"{len(plan.get('controllers', []))} controllers x {len(plan.get('seeds', []))} seed(s); "
+        f"{int(table.column('num_samples')[0].as_py())} samples each; {diverged} diverged.", "",
+        "Axes: " + (", ".join(ranges) or "none")
+        + (f"; `gain_scale` multiplies {gains}." if GAIN_SCALE in axes else ".")
+        + (f" Every run also has: `{' '.join(plan['overrides'])}`." if plan.get("overrides") else ""), "",
+        f"Ran on {where} with {info.get('workers', '?')} worker(s), {info.get('tasks', '?')} tasks: "
+        f"{info.get('wall_time_s', math.nan):.2f} s, {info.get('samples_per_second', math.nan):,.0f} samples/s.", "",
+    ]
 
 
 def by_axis_table(table: pa.Table, axis: str, metric: str) -> str:
