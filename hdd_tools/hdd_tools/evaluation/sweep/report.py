@@ -18,7 +18,7 @@ import numpy as np  # noqa: E402
 import pyarrow as pa  # noqa: E402
 
 from hdd_tools.engine.batch_simulator import simulate_batch  # noqa: E402
-from hdd_tools.evaluation.study import TABLE_ROWS  # noqa: E402
+from hdd_tools.evaluation.table2 import rows_of  # noqa: E402
 
 from .plan import GAIN_SCALE, GAINS, INERTIA_ERROR  # noqa: E402
 from .results import read_results, row_config, row_of  # noqa: E402
@@ -35,7 +35,7 @@ REPORT_METRICS = ("settling_ms", "overshoot_pct", "recovery_ms", "disturbance_pe
 
 def main_metric(scenario: str) -> str:
     """The scenario's first row of the paper's Table 2 (settling time, recovery time for the disturbance)."""
-    return TABLE_ROWS[scenario][0][1]
+    return rows_of(scenario)[0].key
 
 
 def stats(values: np.ndarray) -> dict[str, float]:
