@@ -11,6 +11,7 @@ import sys
 import time
 
 from hdd_common import ros_params, topics, wire
+from hdd_common.commander_guard import TRUSTED, PublisherGuard, Verdict, publishers_of, settle_names
 from hdd_common.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription
 from hdd_common.ros_runtime import StartupError, run_node
 from hdd_interfaces.msg import ControllerState, FaultEvent, Measurement, VcmCommand
@@ -24,6 +25,7 @@ from hdd_controller_pkg.controllers import ControlOutput, make_controller, retun
 FAULT_TOPIC = "/hdd/fault"
 FAULT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)  # same as the plant's (docs/faults.md)
+EXIT_FAULT_STOP = 4  # stopped by a fault (a second publisher of measurements, fault.plant_action = stop)
 PLANT_GONE_TIMEOUT = 2.0  # s: once running, exit when no plant publishes measurements for this long
 
 class ControllerNode(Node):
@@ -57,6 +59,7 @@ class ControllerNode(Node):
         ros_params.change_validator(self, (*parameters.PARAMETERS, *parameters.NODE_PARAMETERS),
                                     parameters.validate_values, self.values, self.values, self.pending)
         self.ignored = 0
+        self._init_plant_guard(plumbing, bus)
         self.get_logger().info(f"{law['controller_type']} controller ready, Te = {self.sample_time:g} s")
 
     def _wait_for_recorder(self, timeout: float = 30.0) -> None:
@@ -77,6 +80,8 @@ class ControllerNode(Node):
             self.get_logger().warning(f"unreadable measurement ignored: {exc}", throttle_duration_sec=1.0)
             return
         stamp = (sec, nanosec)
+        if not self._measurement_trusted(k, stamp):
+            return
         if sample_time != self.sample_time:
             self.get_logger().error(
                 f"sample_time mismatch: controller {self.sample_time:g} s, plant {sample_time:g} s; "
@@ -115,16 +120,20 @@ class ControllerNode(Node):
         self.next_k, self.last_y = k + 1, y
         self._publish(sec, nanosec, k, out)
 
-    def _fault(self, k: int, stamp: tuple[int, int] | None, kind: str, action: str, detail: str) -> None:
+    def _fault(self, k: int, stamp: tuple[int, int] | None, kind: str, action: str, detail: str,
+               publishers: list[str] | None = None) -> None:
         ev = FaultEvent()
         if stamp is not None:
             ev.stamp.sec, ev.stamp.nanosec = stamp
         ev.sample, ev.node, ev.kind, ev.action, ev.detail = k, "hdd_controller", kind, action, detail
         ev.ignored, ev.refused = self.ignored, self.refused
+        ev.publishers = publishers or []
         self.pub_fault.publish(ev)
         self.get_logger().warning(f"fault {kind} at sample {k}: {detail} -> {action}")
 
     def _watch_plant(self) -> None:
+        if not self.done.done() and (self.next_k is not None or self.plant_guard.trusted is not None):
+            self._check_plants()  # also catches a replacement that kept the matched count
         if self.next_k is None or self.done.done():
             return
         now = time.monotonic()
@@ -134,6 +143,78 @@ class ControllerNode(Node):
             self._fault(self.next_k, None, "plant_gone", "exit",
                         f"no plant on {topics.MEASUREMENT} for {PLANT_GONE_TIMEOUT:g} s after sample {self.next_k - 1}")
             self.done.set_result(0)
+
+    # --- who sends measurements (docs/security.md): one trusted publisher of /hdd/measurement, decided by
+    # hdd_common.commander_guard; a second one (or a replacement) stops the controller or holds its last command
+    def _init_plant_guard(self, plumbing: dict[str, object], bus: IntraProcessBus | None) -> None:
+        self.plant_action = str(plumbing["fault.plant_action"])
+        self.plant_guard = PublisherGuard()
+        self.plant_bus_fed = bus is not None  # composed: measurements come over the bus, outsiders cannot reach us
+        self.plants_matched = -1
+        self.plant_guard_unsettled = False
+        self.plant_guard_last: tuple | None = None
+        self.plant_untrusted_k0: int | None = None  # first sample answered untrusted; None = trusted
+        self.held_command: tuple[float, float, bool] = (0.0, 0.0, False)  # (u, u_raw, saturated) last computed
+        self.measurements_untrusted = 0
+        self._fault_k, self._fault_stamp = 0, None
+
+    def _measurement_trusted(self, k: int, stamp: tuple[int, int]) -> bool:
+        """Per measurement (multi-process): look at the graph again when our reader matched or lost a writer. An
+        untrusted one is answered with the held command (hold) and never reaches the law."""
+        self._fault_k, self._fault_stamp = k, stamp
+        if not self.plant_bus_fed:
+            matched = self.sub_meas.get_publisher_count()
+            if matched != self.plants_matched or self.plant_guard_unsettled:
+                self._check_plants(matched)
+        if self.plant_untrusted_k0 is None and not self.done.done():
+            return True
+        self.measurements_untrusted += 1
+        if not self.done.done():
+            u, u_raw, saturated = self.held_command
+            self.pub_cmd.publish(wire.encode_vcm_command(stamp[0], stamp[1], k, self.sample_time, u, u_raw, saturated))
+        return False
+
+    def _judge_plants(self, matched: int | None = None) -> Verdict:
+        listed = publishers_of(self.get_publishers_info_by_topic(topics.MEASUREMENT))
+        if not self.plant_bus_fed:
+            matched = self.sub_meas.get_publisher_count() if matched is None else matched
+            self.plants_matched = matched
+        return self.plant_guard.check(listed, matched)
+
+    def _check_plants(self, matched: int | None = None) -> None:
+        verdict = self._judge_plants(matched)
+        if verdict.fault and not verdict.fully_named and verdict.key() != self.plant_guard_last:
+            # No measurement reaches the law while we wait here (in the executor's callback): name the publishers.
+            named = settle_names(self._judge_plants)
+            verdict = named if named.key() == verdict.key() else verdict
+        self.plant_guard_unsettled = verdict.unlisted > 0
+        if verdict.key() == self.plant_guard_last:
+            return
+        self.plant_guard_last = verdict.key()
+        if verdict.fault:
+            self._on_plant_untrusted(verdict)
+        elif verdict.kind == TRUSTED and self.plant_untrusted_k0 is not None:
+            self._fault(self._fault_k, self._fault_stamp, "publisher_trusted", "resume",
+                        f"{verdict.detail(topics.MEASUREMENT)} again; {self.measurements_untrusted} measurements "
+                        "answered with the held command", verdict.publishers())
+            self.plant_untrusted_k0 = None
+
+    def _on_plant_untrusted(self, verdict: Verdict) -> None:
+        detail = verdict.detail(topics.MEASUREMENT)
+        k, stamp = self._fault_k, self._fault_stamp
+        if self.plant_bus_fed:
+            self._fault(k, stamp, verdict.kind, "refuse", detail + "; outside publishers cannot reach this "
+                        "controller (loop topics intra-process)", verdict.publishers())
+            return
+        if self.plant_action == "stop":
+            self._fault(k, stamp, verdict.kind, "stop", detail + "; no further command", verdict.publishers())
+            self.get_logger().error(f"{detail}; stopped (fault.plant_action = stop)")
+            self.done.set_result(EXIT_FAULT_STOP)
+            return
+        if self.plant_untrusted_k0 is None:
+            self.plant_untrusted_k0 = k
+        self._fault(k, stamp, verdict.kind, "hold", f"{detail}; every measurement answered with u = "
+                    f"{self.held_command[0]:g} V, the law not updated", verdict.publishers())
 
     def close(self) -> None:
         # printed, not logged: the ROS context may already be shut down (SIGINT/SIGTERM)
@@ -148,6 +229,7 @@ class ControllerNode(Node):
         self.get_logger().info(f"sample {k}: applied " + ", ".join(f"{n}={v!r}" for n, v in changes.items()))
 
     def _publish(self, sec: int, nanosec: int, k: int, out: ControlOutput) -> None:
+        self.held_command = (out.u, out.u_raw, out.saturated)  # what an untrusted measurement is answered with
         # The command first: the plant waits on it, the state is only recorded.
         if self.pub_cmd.wanted():
             self.pub_cmd.publish(wire.encode_vcm_command(sec, nanosec, k, self.sample_time, out.u, out.u_raw,

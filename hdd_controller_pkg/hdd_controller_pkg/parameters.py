@@ -84,6 +84,12 @@ NODE_PARAMETERS = (
     ParamSpec("wait_for_recorder", False, "before answering sample 0, wait until a recorder subscribes to the "
               "command and controller-state topics", read_only=True),
     ParamSpec("executor", "events", "rclpy executor", choices=("events", "single_threaded"), read_only=True),
+    # Rogue measurement publishers (docs/security.md): the controller trusts the first plant it sees alone.
+    ParamSpec("fault.plant_action", "stop", "what the controller does when a second publisher of /hdd/measurement "
+              "appears or the trusted one is replaced (the law is not updated from then on): stop (exit, the plant "
+              "then applies its own safe action), or hold: answer every measurement with the last command computed "
+              "before the detection until the first plant is alone again",
+              choices=("stop", "hold"), read_only=True),
 )
 
 

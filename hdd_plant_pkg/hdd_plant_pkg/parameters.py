@@ -81,6 +81,15 @@ NODE_PARAMETERS = (
               min=0.0, min_exclusive=True),
     ParamSpec("fault.recovery_timeout", 10.0, "while in fault (hold/zero): wall time to wait for a controller "
               "to answer again before stopping the run", "s", min=0.0, min_exclusive=True),
+    # Rogue commanders (docs/security.md): the plant trusts the first publisher of /hdd/command it sees alone.
+    ParamSpec("fault.commander_action", "stop", "what the plant does when a second publisher of /hdd/command appears "
+              "or the trusted one is replaced (no command is applied from then on, since messages cannot be told "
+              "apart by sender): stop the run, or hold the last command applied before the detection while the "
+              "other publisher is there, and trust the first commander again once it is alone",
+              choices=("stop", "hold")),
+    ParamSpec("fault.accept_restarted_commander", True, "a new commander that appears after the trusted one was "
+              "silent for command_timeout (a restarted controller) becomes the trusted one (reported as a fault "
+              "event publisher_replaced, action accept); false: treat it as a rogue"),
     ParamSpec("fault.command_limit", 10.0, "commands with |u| > fault.command_limit * u_max (or not finite) are "
               "refused", "", min=1.0),
 )

@@ -13,6 +13,7 @@ import time
 from array import array
 
 from hdd_common import ros_params, topics, wire
+from hdd_common.commander_guard import TRUSTED, PublisherGuard, Verdict, publishers_of, settle_names
 from hdd_common.histogram import histogram_percentiles
 from hdd_common.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription
 from hdd_common.ros_runtime import run_node
@@ -65,6 +66,7 @@ class PlantNode(Node):
         if bus is not None:
             bus.attach(self)
         self._stamp = stamper(self.sample_time)
+        self._init_commander_guard(plumbing, bus)
 
         self.k = 0  # sample whose command we wait for
         self.ignored = 0  # stale, duplicated or out-of-order commands
@@ -104,7 +106,9 @@ class PlantNode(Node):
         if not self.started:
             # Matched on our side does not mean matched on the peer's: a reliable message sent in between is
             # lost (seen with 8 loops at once on 2 cores). Ready on two watchdog ticks in a row, 50 ms apart.
-            ready = self._peers_ready()
+            ready = self._peers_ready() and self._commanders_allow_start()
+            if self.done.done():
+                return
             self.ready_ticks = self.ready_ticks + 1 if ready else 0
             if ready and self.ready_ticks >= 2:
                 self.started = True
@@ -116,22 +120,132 @@ class PlantNode(Node):
                 self._finish(3, f"no controller on {topics.COMMAND} after {self.startup_timeout:g} s"
                              + (" (or no recorder)" if self.wait_for_recorder else ""))
             return
+        self._check_commanders()
+        if self.done.done():
+            return
         if self.fault_since is None and now - self.t_wait > self.command_timeout:
             self._enter_fault(now)
 
     # --- faults (docs/faults.md)
-    def _fault(self, kind: str, action: str, detail: str) -> None:
+    def _fault(self, kind: str, action: str, detail: str, publishers: list[str] | None = None) -> None:
         self.fault_events += 1
         ev = FaultEvent()
         ev.stamp.sec, ev.stamp.nanosec = stamp_at(self.k, self.sample_time)
         ev.sample, ev.node, ev.kind, ev.action, ev.detail = self.k, "hdd_plant", kind, action, detail
         ev.ignored, ev.refused = self.ignored, self.refused
+        ev.publishers = publishers or []
         self.pub_fault.publish(ev)
         text = f"fault {kind} at sample {self.k}: {detail} -> {action}"
         if action == "resume":  # rclpy refuses one call site logging at two severities
             self.get_logger().info(text)
         else:
             self.get_logger().warning(text)
+
+    # --- who commands the plant (docs/security.md): one trusted publisher of /hdd/command, decided by
+    # hdd_common.commander_guard; a second one (or a replacement) stops the run or holds the last command
+    def _init_commander_guard(self, plumbing: dict[str, object], bus: IntraProcessBus | None) -> None:
+        self.commander_action = str(plumbing["fault.commander_action"])
+        self.accept_restarted = bool(plumbing["fault.accept_restarted_commander"])
+        self.guard = PublisherGuard()
+        # Composed mode: commands come over the in-process bus, which no outside publisher reaches, so an outside
+        # publisher is reported and needs no action (its messages are refused by construction).
+        self.bus_fed = bus is not None
+        self.commanders_matched = -1  # writers our command reader had matched at the last look
+        self.guard_unsettled = False  # a matched writer the graph did not list yet: look again at every command
+        self.guard_last: tuple | None = None  # the last situation reported
+        self.untrusted_since: float | None = None  # wall time commands stopped being trusted; None = trusted
+        self.untrusted_k0 = 0
+        self.untrusted_refused = 0  # commands refused because their sender could not be trusted
+        self.held_u = 0.0  # command held while untrusted (fault.commander_action = hold)
+        self.untrusted_timer = None
+
+    def _command_trusted(self) -> bool:
+        """Per command (multi-process): look at the graph again when our reader matched or lost a writer, so a
+        rogue is caught at the first command after its writer matched ours (0.8 us per command otherwise)."""
+        if not self.bus_fed:
+            matched = self.sub_cmd.get_publisher_count()
+            if matched != self.commanders_matched or self.guard_unsettled:
+                self._check_commanders(matched)
+        if self.untrusted_since is None and not self.done.done():
+            return True
+        self.untrusted_refused += 1
+        return False
+
+    def _commanders_allow_start(self) -> bool:
+        self._check_commanders()
+        return self.untrusted_since is None and self.guard.trusted is not None
+
+    def _judge_commanders(self, matched: int | None = None) -> Verdict:
+        listed = publishers_of(self.get_publishers_info_by_topic(topics.COMMAND))
+        if not self.bus_fed:
+            matched = self.sub_cmd.get_publisher_count() if matched is None else matched
+            self.commanders_matched = matched
+        return self.guard.check(listed, matched)
+
+    def _check_commanders(self, matched: int | None = None) -> None:
+        if self.done.done():
+            return
+        verdict = self._judge_commanders(matched)
+        if verdict.fault and not verdict.fully_named and verdict.key() != self.guard_last:
+            # No command is applied while we wait here (we are in the executor's callback): name the publishers.
+            named = settle_names(self._judge_commanders)
+            verdict = named if named.key() == verdict.key() else verdict
+        self.guard_unsettled = verdict.unlisted > 0
+        if (verdict.fault and verdict.trusted is not None and self.fault_since is not None and self.accept_restarted
+                and len(verdict.others) == 1 and not verdict.unlisted):
+            # The trusted commander has been silent for command_timeout: take the newcomer as its restart.
+            self.guard.accept(verdict.others[0])
+            self._fault("publisher_replaced", "accept", verdict.detail(topics.COMMAND) + "; the trusted one was "
+                        f"silent for command_timeout, the new one is trusted from now on", verdict.publishers())
+            verdict = self._judge_commanders()
+        if verdict.key() == self.guard_last:
+            return
+        self.guard_last = verdict.key()
+        if verdict.fault:
+            self._on_untrusted(verdict)
+        elif verdict.kind == TRUSTED and self.untrusted_since is not None:
+            self._trust_again(verdict)
+
+    def _on_untrusted(self, verdict: Verdict) -> None:
+        detail = verdict.detail(topics.COMMAND)
+        if self.bus_fed:
+            self._fault(verdict.kind, "refuse", detail + "; outside publishers cannot reach this plant (loop topics "
+                        "intra-process)", verdict.publishers())
+            return
+        if self.commander_action == "stop":
+            self._fault(verdict.kind, "stop", detail, verdict.publishers())
+            self._finish(EXIT_FAULT_STOP, f"{detail}; stopped (fault.commander_action = stop)")
+            return
+        if self.untrusted_since is None:
+            self.untrusted_since, self.untrusted_k0, self.held_u = time.monotonic(), self.k, self.last_u
+            if self.started:
+                self.untrusted_timer = self.create_timer(self.fault_step_period, self._untrusted_step)
+        self._fault(verdict.kind, "hold", f"{detail}; every command refused, u = {self.held_u:g} V held until the "
+                    "trusted commander is alone", verdict.publishers())
+
+    def _trust_again(self, verdict: Verdict) -> None:
+        if self.untrusted_timer is not None:
+            self.untrusted_timer.cancel()
+            self.destroy_timer(self.untrusted_timer)
+            self.untrusted_timer = None
+        self._fault("publisher_trusted", "resume", f"{verdict.detail(topics.COMMAND)} again; samples "
+                    f"{self.untrusted_k0}..{self.k - 1} ran with u = {self.held_u:g} V held, "
+                    f"{self.untrusted_refused} commands refused", verdict.publishers())
+        self.untrusted_since = None
+        if self.started and self.fault_since is None:
+            self._advance(self.held_u)  # sample k was answered (and refused) already: a fresh one to answer
+
+    def _untrusted_step(self) -> None:
+        """While untrusted (hold): advance one sample with the held command, like the command-timeout fault."""
+        if self.done.done() or self.untrusted_since is None or self.fault_since is not None:
+            return  # (in command-timeout fault its own steps run; they never leave it while untrusted)
+        if time.monotonic() - self.untrusted_since > self.recovery_timeout:
+            detail = (f"commands untrusted since sample {self.untrusted_k0} for longer than fault.recovery_timeout "
+                      f"= {self.recovery_timeout:g} s")
+            self._fault("recovery_timeout", "stop", detail)
+            self._finish(EXIT_FAULT_STOP, detail)
+            return
+        self._advance(self.held_u)
 
     def _safe_u(self) -> float:
         return self.last_u if self.safe_action == "hold" else 0.0
@@ -195,6 +309,8 @@ class PlantNode(Node):
             self.ignored += 1
             self.get_logger().warning(f"unreadable command ignored: {exc}", throttle_duration_sec=1.0)
             return
+        if not self._command_trusted():
+            return
         if not self.started or sample != self.k or self.done.done():
             self.ignored += 1  # never applied twice, never applied early
             if self.fault_since is not None and sample < self.k:
@@ -248,7 +364,9 @@ class PlantNode(Node):
         for name in ("command_timeout", "startup_timeout"):
             if name in changes:
                 setattr(self, name, float(changes.pop(name)))
-        for name, attr, kind in (("fault.safe_action", "safe_action", str), ("fault.step_period",
+        for name, attr, kind in (("fault.commander_action", "commander_action", str),
+                                 ("fault.accept_restarted_commander", "accept_restarted", bool),
+                                 ("fault.safe_action", "safe_action", str), ("fault.step_period",
                                  "fault_step_period", float), ("fault.recovery_timeout", "recovery_timeout", float),
                                  ("fault.command_limit", "command_limit", float)):
             if name in changes:
@@ -266,6 +384,8 @@ class PlantNode(Node):
         self.watchdog.cancel()
         if self.fault_timer is not None:
             self.fault_timer.cancel()
+        if self.untrusted_timer is not None:
+            self.untrusted_timer.cancel()
         self._drain()
         self.done.set_result(code)
 
