@@ -127,8 +127,10 @@ class PlantNode(Node):
             self._enter_fault(now)
 
     # --- faults (docs/faults.md)
-    def _fault(self, kind: str, action: str, detail: str, publishers: list[str] | None = None) -> None:
-        self.fault_events += 1
+    def _fault(self, kind: str, action: str, detail: str, publishers: list[str] | None = None,
+               harmless: bool = False) -> None:
+        """``harmless``: reported, but no sample was affected (the run's exit code stays 0)."""
+        self.fault_events += 0 if harmless else 1
         ev = FaultEvent()
         ev.stamp.sec, ev.stamp.nanosec = stamp_at(self.k, self.sample_time)
         ev.sample, ev.node, ev.kind, ev.action, ev.detail = self.k, "hdd_plant", kind, action, detail
@@ -173,6 +175,8 @@ class PlantNode(Node):
 
     def _commanders_allow_start(self) -> bool:
         self._check_commanders()
+        if self.bus_fed:  # composed: the commander is the in-process controller whatever else is on the graph
+            return True
         return self.untrusted_since is None and self.guard.trusted is not None
 
     def _judge_commanders(self, matched: int | None = None) -> Verdict:
@@ -210,7 +214,7 @@ class PlantNode(Node):
         detail = verdict.detail(topics.COMMAND)
         if self.bus_fed:
             self._fault(verdict.kind, "refuse", detail + "; outside publishers cannot reach this plant (loop topics "
-                        "intra-process)", verdict.publishers())
+                        "intra-process)", verdict.publishers(), harmless=True)
             return
         if self.commander_action == "stop":
             self._fault(verdict.kind, "stop", detail, verdict.publishers())

@@ -311,3 +311,33 @@ def test_a_second_recorder_is_not_a_fault(ros_domain, tmp_path):
     assert np.array_equal(full["/hdd/command"]["sample"], np.arange(n))
     late = read_series(second)["/hdd/command"]["sample"]  # it heard the loop too, from some sample on
     assert late.size and np.array_equal(late, np.arange(late[0], late[0] + late.size))
+
+
+# --- composed mode ------------------------------------------------------------------------------------------------
+def test_composed_loop_reports_a_rogue_commander_it_cannot_hear(ros_domain, tmp_path):
+    """Composed: the loop topics travel intra-process, so an outside commander never reaches the plant; the plant
+    still sees it in the graph and reports it (action refuse), and the run completes with the controller's commands
+    only."""
+    from hdd_tools.rostools.composed import run_composed
+
+    rogue = Rogue(tmp_path, "commander", ROGUE_U)
+    try:
+        with pytest.raises(RunFailed, match="does not hold 3000 messages per loop topic: {'/hdd/command'"):
+            # the plant completes (code 0), but the recorder also holds the rogue's commands, so the runner's bag
+            # check refuses the run
+            run_composed(cfg_for(3000), tmp_path / "run", timeout=120, quiet=True)
+    finally:
+        rogue.stop()
+    bag = tmp_path / "run" / "bag"
+    events = faults(bag, "hdd_plant", guard_only=True)
+    assert events and {e.action for e in events} == {"refuse"}, events
+    assert any("/rogue_commander gid=" in p for e in events for p in e.publishers), events
+    series = read_series(bag)
+    assert rogue_commands(series).size > 0  # it did answer (the measurements go on DDS too for outside readers)
+    k, u = applied(series)
+    ctrl = series["/hdd/controller_state"]
+    assert k.size == 2999 and np.array_equal(u, ctrl["u"][:-1])  # every applied command is the controller's
+
+
+if __name__ == "__main__":  # the rogue itself: python tests/graph/test_rogue.py commander|measurement VALUE
+    exec(compile(ROGUE_SOURCE, "rogue", "exec"))
