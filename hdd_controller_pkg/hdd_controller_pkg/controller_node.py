@@ -199,6 +199,16 @@ class ControllerNode(Node):
                         "answered with the held command", verdict.publishers())
             self.plant_untrusted_k0 = None
 
+    def _wait_fault_acked(self, timeout: float = 3.0) -> None:
+        """Before exiting: let the readers of /hdd/fault (the recorder) acknowledge the event (bounded: a dead reader
+        never does); seen lost otherwise when the controller exits right after publishing it."""
+        from rclpy.duration import Duration
+
+        try:
+            self.pub_fault.wait_for_all_acked(Duration(nanoseconds=int(timeout * 1e9)))
+        except Exception:  # noqa: BLE001 - a context already shut down: nothing to wait for
+            pass
+
     def _on_plant_untrusted(self, verdict: Verdict) -> None:
         detail = verdict.detail(topics.MEASUREMENT)
         k, stamp = self._fault_k, self._fault_stamp
@@ -209,6 +219,7 @@ class ControllerNode(Node):
         if self.plant_action == "stop":
             self._fault(k, stamp, verdict.kind, "stop", detail + "; no further command", verdict.publishers())
             self.get_logger().error(f"{detail}; stopped (fault.plant_action = stop)")
+            self._wait_fault_acked()
             self.done.set_result(EXIT_FAULT_STOP)
             return
         if self.plant_untrusted_k0 is None:
