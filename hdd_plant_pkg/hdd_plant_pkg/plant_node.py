@@ -160,6 +160,7 @@ class PlantNode(Node):
         self.untrusted_refused = 0  # commands refused because their sender could not be trusted
         self.held_u = 0.0  # command held while untrusted (fault.commander_action = hold)
         self.untrusted_timer = None
+        self.replacement: tuple[str, list[str]] | None = None  # an accepted restart, told by controller_resumed
 
     def _command_trusted(self) -> bool:
         """Per command (multi-process): look at the graph again when our reader matched or lost a writer, so a
@@ -198,9 +199,12 @@ class PlantNode(Node):
         if (verdict.fault and verdict.trusted is not None and self.fault_since is not None and self.accept_restarted
                 and len(verdict.others) == 1 and not verdict.unlisted):
             # The trusted commander has been silent for command_timeout: take the newcomer as its restart.
+            # Logged now; the fault event is the controller_resumed one that follows (it names both publishers),
+            # so that a restart reads command_timeout -> controller_resumed as before (docs/faults.md).
             self.guard.accept(verdict.others[0])
-            self._fault("publisher_replaced", "accept", verdict.detail(topics.COMMAND) + "; the trusted one was "
-                        f"silent for command_timeout, the new one is trusted from now on", verdict.publishers())
+            self.replacement = (f"publisher_replaced: {verdict.detail(topics.COMMAND)}; the new one accepted (the "
+                                "trusted one was silent for command_timeout)", verdict.publishers())
+            self.get_logger().warning(f"fault {self.replacement[0]} at sample {self.k} -> accept")
             verdict = self._judge_commanders()
         if verdict.key() == self.guard_last:
             return
@@ -285,9 +289,11 @@ class PlantNode(Node):
             self.fault_timer.cancel()
             self.destroy_timer(self.fault_timer)
             self.fault_timer = None
+        note, publishers = self.replacement or ("", [])
+        self.replacement = None
         self._fault("controller_resumed", "resume",
                     f"controller answers again; samples {self.fault_k0}..{self.k - 1} ran with the safe command "
-                    f"({self.safe_action})")
+                    f"({self.safe_action})" + (f"; {note}" if note else ""), publishers)
         self.fault_since = None
 
     def _publish(self, s: PlantSample) -> None:
