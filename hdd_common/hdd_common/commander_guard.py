@@ -96,7 +96,8 @@ class Verdict:
     @property
     def fully_named(self) -> bool:
         """Every publisher concerned is listed with its node name."""
-        return not self.unlisted and all(p.named for p in self.others)
+        trusted_named = self.trusted is None or self.trusted.named
+        return trusted_named and not self.unlisted and all(p.named for p in self.others)
 
     def key(self) -> tuple:
         """Equal for two verdicts about the same situation, by GID (a node reports each situation once)."""
@@ -143,6 +144,8 @@ class PublisherGuard:
                 self.trusted = live[0]
                 return Verdict(TRUSTED, self.trusted)
             return Verdict(ABSENT, None, (), unlisted)  # one writer not listed yet: look again
+        if not self.trusted.named and self.trusted.gid in unique and unique[self.trusted.gid].named:
+            self.trusted = unique[self.trusted.gid]  # trusted before the graph knew its node's name
         others = tuple(p for p in live if p.gid != self.trusted.gid)
         present = len(others) < len(live)
         if present:

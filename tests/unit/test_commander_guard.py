@@ -98,3 +98,13 @@ def test_settle_names_waits_until_the_graph_names_the_rogue():
     assert v.kind == SECOND and not v.fully_named and 0.1 <= now[0] < 0.2
     info = SimpleNamespace(node_name="rogue", node_namespace="/", endpoint_gid=[1, 15, 187])
     assert publishers_of([info]) == [ROGUE]
+
+
+def test_a_publisher_trusted_before_its_name_was_known_gets_its_name():
+    from hdd_common.commander_guard import UNKNOWN_NAME
+
+    guard = PublisherGuard()
+    guard.check([Publisher(UNKNOWN_NAME, "_NODE_NAMESPACE_UNKNOWN_", CONTROLLER.gid)], 1)
+    assert not guard.trusted.named
+    v = guard.check([CONTROLLER, ROGUE], 2)
+    assert v.kind == SECOND and v.trusted == CONTROLLER and guard.trusted == CONTROLLER and v.fully_named
