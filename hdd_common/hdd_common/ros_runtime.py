@@ -1,12 +1,21 @@
 """Start-up and spin of the project's nodes (imports rclpy): one clear line and an exit code, never a traceback.
 
+Signals: SIGINT and SIGTERM are blocked in every thread before rclpy starts (the middleware's threads inherit the
+mask) and taken by one thread with sigwait, which asks the spin loop to stop. rclpy's own handlers are not
+installed: they raise KeyboardInterrupt wherever the main thread happens to be (inside destroy_node, in a
+`finally`), which printed tracebacks when a second signal came (`ros2 run` forwards SIGINT, so a Ctrl-C arrives
+twice). Any number of signals now gives one clean stop.
+
 Executor: rclpy's EventsExecutor where it exists (measured here: ~4.3k lock-step round trips/s between two
 processes against ~3k for the SingleThreadedExecutor, at half the CPU); the MultiThreadedExecutor is unusable
 for lock-step (< 20/s).
 """
 from __future__ import annotations
 
+import signal
 import sys
+import threading
+import time
 from collections.abc import Callable
 from typing import Protocol
 
@@ -14,6 +23,14 @@ import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+from hdd_common.node_cli import EXIT_USAGE, NodeUsage, handle_command_line, unused_arguments_message, user_arguments
+
+STOP_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
+SPIN_SLICE = 0.2  # s: the spin loop looks at the stop request at least this often (a wake() makes it sooner)
+DRAIN_QUIET = 0.25  # s: after a stop signal, a draining node stops once it made no progress for this long
+DRAIN_LIMIT = 5.0  # s: ... and at the latest after this long (a publisher that never stops)
 
 
 class RunnableNode(Protocol):
@@ -37,17 +54,72 @@ def make_executor(kind: str = "events"):  # noqa: ANN201 - rclpy has no common e
     return SingleThreadedExecutor()
 
 
-def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = None) -> int:
-    """rclpy.init, build the node, spin until its `done` future completes or SIGINT/SIGTERM; return exit code."""
-    argv = sys.argv if args is None else args
+class StopSignals:
+    """SIGINT/SIGTERM for the life of the process: blocked in every thread created from now on and taken by one
+    daemon thread; each sets `requested` and calls `wake` (the executor's). A signal delivered to a thread that
+    already existed goes to the Python-level handler, which does the same: never a KeyboardInterrupt."""
+
+    def __init__(self) -> None:
+        self.requested = threading.Event()
+        self.received = 0
+        self.wake: Callable[[], None] | None = None
+        for signum in STOP_SIGNALS:
+            signal.signal(signum, self._on_python_signal)
+        signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+        threading.Thread(target=self._take_signals, name="stop-signals", daemon=True).start()
+
+    def ignore_further(self) -> None:
+        """From now on ignore SIGINT/SIGTERM (main thread only): at interpreter exit Python puts its handlers back
+        to the default, and a late signal delivered to a thread that does not block it (one created before this
+        object, e.g. by an import) would then kill the process (exit -2, seen with 5 signals in a row)."""
+        for signum in STOP_SIGNALS:
+            signal.signal(signum, signal.SIG_IGN)
+
+    def _take_signals(self) -> None:
+        while True:
+            signal.sigwait(STOP_SIGNALS)
+            self._request()
+
+    def _on_python_signal(self, _signum: int, _frame: object) -> None:
+        self._request()
+
+    def _request(self) -> None:
+        self.received += 1
+        self.requested.set()
+        wake = self.wake
+        if wake is not None:
+            try:
+                wake()
+            except Exception:  # noqa: BLE001 - an executor already shut down needs no wake-up
+                pass
+
+
+def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = None,
+             usage: NodeUsage | None = None, drain_progress: Callable[[Node], int] | None = None) -> int:
+    """rclpy.init, build the node, spin until its `done` future completes or SIGINT/SIGTERM; return exit code.
+
+    usage: answer `--help` from it (without starting ROS). Arguments outside `--ros-args` are refused (exit 2).
+    drain_progress: a counter of work done (the recorder: messages written); after a stop signal the node keeps
+    spinning while it grows, so that what already arrived is not lost.
+    """
+    argv = list(sys.argv if args is None else args)
+    if usage is not None:
+        answered = handle_command_line(usage, argv)
+        if answered is not None:
+            return answered
+    elif user_arguments(argv):
+        print(unused_arguments_message(name, user_arguments(argv)), file=sys.stderr)
+        return EXIT_USAGE
     problem = _params_file_problem(argv)
     if problem:  # checked before rcl, which would log a multi-line parser error of its own
         print(f"{name}: {problem}", file=sys.stderr)
         return 2
+    stop = StopSignals()  # before rclpy.init: the middleware's threads must inherit the blocked mask
     try:
-        rclpy.init(args=argv)
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as exc:  # bad --ros-args (malformed params file, unknown flag) are refused by rcl here
         print(f"{name}: invalid ROS arguments: {_first_line(exc)}", file=sys.stderr)
+        stop.ignore_further()
         return 2
     node = None
     executor = None
@@ -56,21 +128,18 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
         node = factory()
         executor = make_executor(getattr(node, "executor_kind", "events"))
         executor.add_node(node)
-        # Always with a timeout: rclpy 7.1's EventsExecutor never fires timers when spun without one.
-        while rclpy.ok() and not node.done.done():  # SIGINT/SIGTERM shut the context down
-            try:
-                executor.spin_until_future_complete(node.done, timeout_sec=1.0)
-            except RCLError:
-                if rclpy.ok():
-                    raise
-                break  # the signal arrived while the executor was building its wait set
-        code = int(node.done.result()) if node.done.done() else 0
+        stop.wake = executor.wake
+        _spin(executor, node, stop.requested.is_set)
+        if not node.done.done() and drain_progress is not None:
+            _drain(executor, node, drain_progress)
+        code = int(node.done.result()) if node.done.done() else int(getattr(node, "interrupted_exit_code", 0))
     except StartupError as exc:
         print(f"{name}: {exc}", file=sys.stderr)
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 0 if node is None else int(getattr(node, "interrupted_exit_code", 0))
     finally:
+        stop.wake = None
         if executor is not None:
             # Stop the executor (the EventsExecutor's own thread runs the timers) before the node goes away rather
             # than at interpreter exit: the suspected cause of an occasional SIGABRT after SIGINT (2 of 3 full runs).
@@ -86,7 +155,36 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
             node.destroy_node()
         if rclpy.ok():
             rclpy.try_shutdown()
+        stop.ignore_further()
     return code
+
+
+def _spin(executor, node: Node, stopped: Callable[[], bool], timeout: float | None = None) -> None:  # noqa: ANN001
+    """Spin until the node is done, a stop is requested, the context is shut down, or `timeout` passes."""
+    end = None if timeout is None else time.monotonic() + timeout
+    # Always with a timeout: rclpy 7.1's EventsExecutor never fires timers when spun without one.
+    while rclpy.ok() and not node.done.done() and not stopped():
+        slice_ = SPIN_SLICE if end is None else min(SPIN_SLICE, end - time.monotonic())
+        if slice_ <= 0:
+            return
+        try:
+            executor.spin_until_future_complete(node.done, timeout_sec=slice_)
+        except RCLError:
+            if rclpy.ok():
+                raise
+            return  # the context was shut down while the executor was building its wait set
+
+
+def _drain(executor, node: Node, progress: Callable[[Node], int]) -> None:  # noqa: ANN001
+    """Keep spinning while `progress(node)` grows (bounded by DRAIN_LIMIT)."""
+    end = time.monotonic() + DRAIN_LIMIT
+    last = progress(node)
+    while time.monotonic() < end and not node.done.done():
+        _spin(executor, node, lambda: False, timeout=min(DRAIN_QUIET, end - time.monotonic()))
+        now = progress(node)
+        if now == last:
+            return
+        last = now
 
 
 def _params_file_problem(argv: list[str]) -> str | None:

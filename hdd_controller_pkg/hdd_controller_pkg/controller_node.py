@@ -12,6 +12,7 @@ import time
 
 from hdd_common import ros_params, topics, wire
 from hdd_common.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription
+from hdd_common.node_cli import NodeUsage, TopicUse
 from hdd_common.ros_runtime import StartupError, run_node
 from hdd_interfaces.msg import ControllerState, FaultEvent, Measurement, VcmCommand
 from rclpy.node import Node
@@ -137,7 +138,8 @@ class ControllerNode(Node):
 
     def close(self) -> None:
         # printed, not logged: the ROS context may already be shut down (SIGINT/SIGTERM)
-        print(f"[hdd_controller] stopped at sample {self.next_k}: {self.ignored} measurements ignored, "
+        where = "before its first sample" if self.next_k is None else f"after sample {self.next_k - 1}"
+        print(f"[hdd_controller] stopped {where}: {self.ignored} measurements ignored, "
               f"{self.refused} refused", file=sys.stderr)
 
     def _apply_pending(self, k: int) -> None:
@@ -158,23 +160,47 @@ class ControllerNode(Node):
                 out.e2, out.mu, out.nn_output, out.weight_norm, out.weights, out.u_raw, out.u))
 
 
-def _main(controller_type: str | None, args: list[str] | None) -> int:
-    return run_node("hdd_controller", lambda: ControllerNode(controller_type), args)
+def usage(executable: str, controller_type: str | None) -> NodeUsage:
+    """`--help` of `ros2 run hdd_controller_pkg <executable>`, generated from parameters.py."""
+    preset = (f"controller_type is preset to {controller_type} (a -p controller_type:=... still wins)."
+              if controller_type else "The law comes from the controller_type parameter (default rise_nn).")
+    program = f"ros2 run hdd_controller_pkg {executable}"
+    return NodeUsage(
+        program=program, node_name="hdd_controller",
+        summary="HDD servo controller: answers each measurement y_k with the saturated VCM command u_k, in "
+                "lock-step with the plant. " + preset,
+        parameter_groups=(("control-law parameters", parameters.PARAMETERS),
+                          ("node parameters", parameters.NODE_PARAMETERS)),
+        topics=(TopicUse("sub", topics.MEASUREMENT, "hdd_interfaces/msg/Measurement", "y_k from the plant"),
+                TopicUse("pub", topics.COMMAND, "hdd_interfaces/msg/VcmCommand", "u_k answering sample k"),
+                TopicUse("pub", topics.CONTROLLER_STATE, "hdd_interfaces/msg/ControllerState",
+                         "reference, errors, NN output (recorded)"),
+                TopicUse("pub", FAULT_TOPIC, "hdd_interfaces/msg/FaultEvent", "faults (transient local)")),
+        exit_codes=((0, "stopped by SIGINT/SIGTERM, or the plant went away after the run"),
+                    (2, "bad argument or parameter, sample_time mismatch with the plant, or no recorder "
+                        "(wait_for_recorder)")),
+        examples=(f"{program}", f"{program} --ros-args -p pd.kp:=3e7 -p u_max:=2.5",
+                  f"{program} --ros-args --params-file hdd_tools/config/step.yaml"))
+
+
+def _main(executable: str, controller_type: str | None, args: list[str] | None) -> int:
+    return run_node("hdd_controller", lambda: ControllerNode(controller_type), args,
+                    usage=usage(executable, controller_type))
 
 
 def main(args: list[str] | None = None) -> int:
     """`ros2 run hdd_controller_pkg controller`: the law comes from the controller_type parameter."""
-    return _main(None, args)
+    return _main("controller", None, args)
 
 
 def main_rise_nn(args: list[str] | None = None) -> int:
     """`ros2 run hdd_controller_pkg rise_nn`: controller_type preset to rise_nn."""
-    return _main("rise_nn", args)
+    return _main("rise_nn", "rise_nn", args)
 
 
 def main_pd(args: list[str] | None = None) -> int:
     """`ros2 run hdd_controller_pkg pd`: controller_type preset to pd."""
-    return _main("pd", args)
+    return _main("pd", "pd", args)
 
 
 if __name__ == "__main__":

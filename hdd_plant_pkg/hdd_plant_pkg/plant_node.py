@@ -15,6 +15,7 @@ from array import array
 from hdd_common import ros_params, topics, wire
 from hdd_common.histogram import histogram_percentiles
 from hdd_common.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription
+from hdd_common.node_cli import NodeUsage, TopicUse
 from hdd_common.ros_runtime import run_node
 from hdd_common.sim_time import stamp_at, stamper
 from hdd_interfaces.msg import FaultEvent, Measurement, PlantState, VcmCommand
@@ -32,6 +33,7 @@ FAULT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 EXIT_FAULT_STOP = 4  # the run was stopped by a fault (safe action stop, or no controller within recovery_timeout)
 EXIT_FAULT_COMPLETE = 5  # every sample was run, but faults happened (safe commands applied on some samples)
+WAITING_LOG_PERIOD = 5.0  # s: how often a plant waiting for its peers says so
 ROUND_TRIP_BINS = 100_000  # 1-us bins of the round-trip histogram (0.1 s)
 
 class PlantNode(Node):
@@ -84,11 +86,20 @@ class PlantNode(Node):
         self.round_trip_hist = array("q", bytes(8 * (ROUND_TRIP_BINS + 1)))
         self._t_meas = 0
         self.watchdog = self.create_timer(0.05, self._watchdog)
+        self._log_waiting(self.t_wait)
         # Runtime changes: validated when set, applied once between advancing sample k and measuring k+1.
         self.pending: dict[str, object] = {}
         ros_params.change_validator(self, (*parameters.PARAMETERS, *parameters.NODE_PARAMETERS),
                                     parameters.validate_values, self.values, {**self.values, **plumbing},
                                     self.pending)
+
+    def _log_waiting(self, now: float) -> None:
+        """Say what the plant waits for, at once and every WAITING_LOG_PERIOD (a plant alone is not hung)."""
+        self.next_waiting_log = now + WAITING_LOG_PERIOD
+        left = self.startup_timeout - (now - self.t_wait)
+        self.get_logger().info(f"waiting for a controller on {topics.COMMAND}"
+                               + (" and a recorder" if self.wait_for_recorder else "")
+                               + f" (startup_timeout: {left:.0f} s left)")
 
     # --- start-up: wait until every peer is matched, because a reliable message sent before matching is lost
     def _peers_ready(self) -> bool:
@@ -115,6 +126,8 @@ class PlantNode(Node):
             elif now - self.t_wait > self.startup_timeout:
                 self._finish(3, f"no controller on {topics.COMMAND} after {self.startup_timeout:g} s"
                              + (" (or no recorder)" if self.wait_for_recorder else ""))
+            elif now >= self.next_waiting_log:
+                self._log_waiting(now)
             return
         if self.fault_since is None and now - self.t_wait > self.command_timeout:
             self._enter_fault(now)
@@ -289,8 +302,34 @@ class PlantNode(Node):
                 break
 
 
+def usage() -> NodeUsage:
+    """`--help` of `ros2 run hdd_plant_pkg plant`, generated from parameters.py."""
+    program = "ros2 run hdd_plant_pkg plant"
+    return NodeUsage(
+        program=program, node_name="hdd_plant",
+        summary="HDD voice-coil-motor plant (LuGre friction, disturbances, noise). It owns simulated time: per "
+                "sample it publishes /clock and y_k, waits for the command answering k, advances the model, "
+                "and exits after num_samples samples.",
+        parameter_groups=(("plant parameters", parameters.PARAMETERS),
+                          ("node parameters", parameters.NODE_PARAMETERS)),
+        topics=(TopicUse("pub", topics.CLOCK, "rosgraph_msgs/msg/Clock", "simulated time t_k = k Te"),
+                TopicUse("pub", topics.MEASUREMENT, "hdd_interfaces/msg/Measurement", "y_k for the controller"),
+                TopicUse("pub", topics.PLANT_STATE, "hdd_interfaces/msg/PlantState", "true state (recorded)"),
+                TopicUse("sub", topics.COMMAND, "hdd_interfaces/msg/VcmCommand", "u_k from the controller"),
+                TopicUse("pub", FAULT_TOPIC, "hdd_interfaces/msg/FaultEvent", "faults (transient local)")),
+        exit_codes=((0, "every sample run, or stopped by SIGINT/SIGTERM"),
+                    (2, "bad argument or parameter, or sample_time mismatch with the controller"),
+                    (3, "no controller (or recorder) within startup_timeout"),
+                    (EXIT_FAULT_STOP, "stopped by a fault (safe action stop, or no controller within "
+                                      "fault.recovery_timeout)"),
+                    (EXIT_FAULT_COMPLETE, "every sample run, but faults happened (safe commands applied)")),
+        notes=("Faults and safe actions: docs/faults.md.",),
+        examples=(f"{program} --ros-args -p num_samples:=2000",
+                  f"{program} --ros-args --params-file hdd_tools/config/step.yaml"))
+
+
 def main(args: list[str] | None = None) -> int:
-    return run_node("hdd_plant", PlantNode, args)
+    return run_node("hdd_plant", PlantNode, args, usage=usage())
 
 
 if __name__ == "__main__":
