@@ -2,24 +2,40 @@
 """The slower fault tests (issue 6; docs/faults.md): every signal to every node, SIGTERM to the bringup at
 several moments, the zero safe action, and 8 parallel runs compared bit for bit with the same runs one at a time.
 
-    source bringup_scripts/env.sh && python bringup_scripts/run_fault_suite.py [pytest args]
+    source bringup_scripts/env.sh && python bringup_scripts/run_fault_suite.py [-- PYTEST_ARGS ...]
 
 It runs tests/graph/test_faults.py whole (the fast part runs in the normal suite too) with HDD_FAULT_SUITE=1,
 about 2-3 minutes on the 2-core machine. Exit code: pytest's.
 """
 from __future__ import annotations
 
+import argparse
 import os
 import subprocess
 import sys
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
+SUITE = REPO / "tests" / "graph" / "test_faults.py"
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        prog="run_fault_suite.py", description=__doc__.split("\n\n")[0],
+        epilog=f"Runs: python -m pytest -q {SUITE.relative_to(REPO)} [PYTEST_ARGS] with HDD_FAULT_SUITE=1. "
+        "Arguments after -- go to pytest (e.g. -- -k sigterm -x). Exit code: pytest's "
+        "(0 all passed, 1 some failed, 5 none selected).")
+    parser.add_argument("-k", metavar="EXPR", help="only the tests matching EXPR (pytest -k)")
+    parser.add_argument("-x", "--exitfirst", action="store_true", help="stop at the first failure (pytest -x)")
+    parser.add_argument("pytest_args", nargs="*", metavar="PYTEST_ARGS", help="further pytest arguments, after --")
+    return parser.parse_args(argv)
 
 
 def main(argv: list[str]) -> int:
+    args = parse_args(argv)
+    extra = [*(["-k", args.k] if args.k else []), *(["-x"] if args.exitfirst else []), *args.pytest_args]
     env = {**os.environ, "HDD_FAULT_SUITE": "1", "PYTEST_DISABLE_PLUGIN_AUTOLOAD": "1"}
-    cmd = [sys.executable, "-m", "pytest", "-q", str(REPO / "tests" / "graph" / "test_faults.py"), *argv]
+    cmd = [sys.executable, "-m", "pytest", "-q", str(SUITE), *extra]
     return subprocess.call(cmd, env=env, cwd=REPO)
 
 

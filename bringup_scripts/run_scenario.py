@@ -13,6 +13,7 @@ Run it in the project's environment: `source bringup_scripts/env.sh` first.
 from __future__ import annotations
 
 import argparse
+import gc
 import sys
 from pathlib import Path
 
@@ -71,4 +72,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    code = main()
+    gc.freeze()  # every process and file is closed: skip the interpreter's full collection at exit (~0.5 s)
+    sys.exit(code)

@@ -12,6 +12,7 @@ for lock-step (< 20/s).
 """
 from __future__ import annotations
 
+import gc
 import signal
 import sys
 import threading
@@ -156,6 +157,9 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
         if rclpy.ok():
             rclpy.try_shutdown()
         stop.ignore_further()
+    # Everything ROS owned is gone (destroy_node removed the participant and its shared-memory files): spare the
+    # interpreter the full garbage collection it runs at exit, 1.5-2.4 s of CPU measured for the plant (issue 16).
+    gc.freeze()
     return code
 
 

@@ -136,8 +136,17 @@ class ControllerNode(Node):
                         f"no plant on {topics.MEASUREMENT} for {PLANT_GONE_TIMEOUT:g} s after sample {self.next_k - 1}")
             self.done.set_result(0)
 
-    def close(self) -> None:
-        # printed, not logged: the ROS context may already be shut down (SIGINT/SIGTERM)
+    def close(self, drain_timeout: float = 1.0) -> None:
+        # Let a recorder acknowledge the last commands and states before the writers go (bounded: a dead reader
+        # never acknowledges). After SIGINT/SIGTERM the context is still up (ros_runtime handles the signals).
+        from rclpy.duration import Duration
+
+        for pub in (self.pub_cmd, self.pub_state):
+            try:
+                pub.wait_for_all_acked(Duration(nanoseconds=int(drain_timeout / 2 * 1e9)))
+            except Exception:  # noqa: BLE001 - a context already shut down: nothing to wait for
+                break
+        # printed, not logged: the ROS context may already be shut down
         where = "before its first sample" if self.next_k is None else f"after sample {self.next_k - 1}"
         print(f"[hdd_controller] stopped {where}: {self.ignored} measurements ignored, "
               f"{self.refused} refused", file=sys.stderr)

@@ -33,6 +33,9 @@ FAULT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 EXIT_FAULT_STOP = 4  # the run was stopped by a fault (safe action stop, or no controller within recovery_timeout)
 EXIT_FAULT_COMPLETE = 5  # every sample was run, but faults happened (safe commands applied on some samples)
+# s: drain bound of the measurement writer once the controller is silent (_drain); 3 heartbeat periods of a
+# bringup's writers (graph_runner.HEARTBEAT_PERIOD_NS)
+SILENT_CONTROLLER_DRAIN = 0.3
 WAITING_LOG_PERIOD = 5.0  # s: how often a plant waiting for its peers says so
 ROUND_TRIP_BINS = 100_000  # 1-us bins of the round-trip histogram (0.1 s)
 
@@ -78,6 +81,7 @@ class PlantNode(Node):
         self.fault_timer = None
         self.fault_paused_until = 0.0  # wall time until which fault steps wait for a catching-up controller
         self.started = False
+        self.controller_silent = False  # in fault for want of commands: its reader will not acknowledge anything
         self.ready_ticks = 0
         self.t_wait = time.monotonic()
         self.t_run0 = 0.0
@@ -150,6 +154,7 @@ class PlantNode(Node):
         return self.last_u if self.safe_action == "hold" else 0.0
 
     def _enter_fault(self, now: float) -> None:
+        self.controller_silent = True
         detail = f"no command for sample {self.k} within command_timeout = {self.command_timeout:g} s"
         self._fault("command_timeout", self.safe_action, detail)
         if self.safe_action == "stop":
@@ -184,6 +189,7 @@ class PlantNode(Node):
                     f"controller answers again; samples {self.fault_k0}..{self.k - 1} ran with the safe command "
                     f"({self.safe_action})")
         self.fault_since = None
+        self.controller_silent = False
 
     def _publish(self, s: PlantSample) -> None:
         k = s.sample
@@ -291,9 +297,17 @@ class PlantNode(Node):
         from rclpy.duration import Duration
 
         end = time.monotonic() + timeout
-        writers = (self.pub_fault, self.pub_state, self.pub_clock) + ((self.pub_meas,) if self.wait_for_recorder else ())
+        # The fault writer last: with one message in its history, its acknowledgement comes with its next periodic
+        # heartbeat; first it took the whole timeout and left none for the loop writers.
+        writers = ((self.pub_state, self.pub_clock) + ((self.pub_meas,) if self.wait_for_recorder else ())
+                   + (self.pub_fault,))
         for pub in writers:
             left = end - time.monotonic()
+            if pub is self.pub_meas and self.controller_silent:
+                # A dead controller's reader never acknowledges (it stays matched until its lease expires): the
+                # full timeout would only delay the end of the run (3 s of the 3.5 s after a killed controller).
+                # The recorder had command_timeout to receive the last measurement already.
+                left = min(left, SILENT_CONTROLLER_DRAIN)
             if left <= 0:
                 break
             try:

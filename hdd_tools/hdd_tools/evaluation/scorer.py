@@ -2,7 +2,8 @@
 
 Usage: ``python -m hdd_tools.evaluation.scorer BAG [BAG ...] [--json] [--markdown OUT] [--band 0.05]
 [--paper]``. Exit status: 0 scored, 1 bad input (one line on stderr), 2 a bag was truncated
-(scored up to its last complete chunk, said on stderr).
+(scored up to its last complete chunk, said on stderr) or a bad option (argparse's convention, one line).
+Columns are named after the runs (the directory holding `bag/`), with parents added until they differ.
 
 Run-info contract (what the recorder must store)
 -----------------------------------------------
@@ -223,9 +224,28 @@ def _paper_value(score: dict[str, Any], key: str | None) -> float | None:
     return paper.get(key)
 
 
+def column_labels(bag_paths: Sequence[str | Path]) -> list[str]:
+    """A column name per bag: its run's name (the directory holding a `bag/` directory or the .mcap), with as
+    many parent directories as it takes to tell the bags apart."""
+    trimmed = []
+    for path in bag_paths:
+        parts = list(Path(path).parts)
+        if len(parts) > 1 and parts[-1].endswith(".mcap"):
+            parts.pop()
+        if len(parts) > 1 and parts[-1] == "bag":  # the bringups' layout: <run dir>/bag
+            parts.pop()
+        trimmed.append(parts or [str(path)])
+    depth = 1
+    longest = max(len(parts) for parts in trimmed)
+    while depth < longest and len({tuple(parts[-depth:]) for parts in trimmed}) < len(trimmed):
+        depth += 1
+    return ["/".join(parts[-depth:]) for parts in trimmed]
+
+
 def to_markdown(scores: list[dict[str, Any]], paper: bool = False) -> str:
     """One Markdown table, one column per bag; with ``paper`` Table 2's value in brackets."""
-    names = [Path(s["bag"]).name + (" (truncated)" if s.get("truncated") else "") for s in scores]
+    labels = column_labels([s["bag"] for s in scores])
+    names = [label + (" (truncated)" if s.get("truncated") else "") for label, s in zip(labels, scores)]
     lines = ["| metric | " + " | ".join(names) + " |", "|---" * (len(scores) + 1) + "|"]
     for label, key, paper_key in ROWS:
         if all(key not in s for s in scores):
@@ -255,7 +275,7 @@ def _json_safe(value: Any) -> Any:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """CLI entry point; returns the exit status (0 ok, 1 bad input, 2 truncated)."""
+    """CLI entry point; returns the exit status (0 ok, 1 bad input, 2 truncated or bad option)."""
     parser = argparse.ArgumentParser(prog="python -m hdd_tools.evaluation.scorer", description=__doc__
                                      and __doc__.splitlines()[0])
     parser.add_argument("bags", nargs="+", metavar="BAG", help="bag directories or .mcap files")
@@ -271,6 +291,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not 0 < args.band < 1:
         parser.error("--band must be in (0, 1)")
+    # Checked before scoring, each as one line and exit 2 (like a bad --band, without the usage line).
+    if args.energy_window:
+        start, end = args.energy_window
+        if not (math.isfinite(start) and math.isfinite(end) and 0 <= start < end):
+            print(f"scorer: error: --energy-window START END needs 0 <= START < END [s], got {start:g} {end:g}",
+                  file=sys.stderr)
+            return 2
+    if args.markdown and not Path(args.markdown).parent.is_dir():
+        print(f"scorer: error: --markdown {args.markdown}: directory {Path(args.markdown).parent} does not exist",
+              file=sys.stderr)
+        return 2
     scores = []
     for path in args.bags:
         try:
@@ -297,7 +328,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             for s in scores:
                 print(f"\nSegments of {s['bag']}:\n\n" + segments_markdown(s["segments"]), end="")
     if args.markdown:
-        Path(args.markdown).write_text(markdown, encoding="utf-8")
+        try:
+            Path(args.markdown).write_text(markdown, encoding="utf-8")
+        except OSError as exc:
+            print(f"scorer: error: cannot write --markdown {args.markdown}: {exc.strerror}", file=sys.stderr)
+            return 1
     truncated = [s for s in scores if s["truncated"]]
     for s in truncated:
         print(f"scorer: warning: {s['bag']}: bag truncated: scored {s['samples']} samples up to "

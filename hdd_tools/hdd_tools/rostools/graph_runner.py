@@ -5,6 +5,11 @@ recording, the recorder), runs `num_samples` samples and exits. Then the control
 (rclpy turns it into a clean shutdown; the recorder finalises the bag). Every process started is stopped,
 whatever happens: on error, timeout, or SIGINT/SIGTERM to the caller. No rclpy import here.
 
+If the caller dies without stopping them (kill -9), the kernel sends each child SIGTERM (PR_SET_PDEATHSIG, set in
+the child before it runs the node): the nodes stop and the recorder finalises its bag. The signal comes when the
+thread that started the child ends, so a GraphRun must be run by a thread that outlives it (any thread that
+calls run() and waits for it does).
+
 Faults (docs/faults.md): the plant exits 4 when a fault stopped the run and 5 when it ran every sample but
 applied its safe action on some; both raise RunFailed (with the exit codes), unless `restart_controller` asked for
 the controller to be restarted when it dies, in which case a completed run (5) is a result. Shared-memory files a
@@ -12,6 +17,8 @@ killed child left in /dev/shm are removed (`fastdds shm clean`).
 """
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import json
 import math
 import os
@@ -20,6 +27,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -39,6 +47,39 @@ class RunFailed(RuntimeError):
 # Plant exit codes (hdd_plant_pkg.plant_node): what each non-zero code means, for the messages.
 EXIT_MEANING = {2: "refused its input", 3: "no controller at start-up", 4: "stopped by a fault",
                 5: "completed with faults (safe commands applied)"}
+
+
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
+_LIBC = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)  # loaded before any fork
+
+
+def die_with_parent(parent_pid: int) -> Callable[[], None]:
+    """A Popen preexec_fn: the child gets SIGTERM when its parent dies (also if it already died meanwhile)."""
+
+    def in_child() -> None:
+        _LIBC.prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+        if os.getppid() != parent_pid:  # the parent died between fork and prctl
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    return in_child
+
+
+# Fast-DDS profile of a run's processes (unless the user gives FASTRTPS_DEFAULT_PROFILES_FILE): a reliable writer's
+# periodic heartbeat is what makes its readers acknowledge the last messages, and the plant waits for those
+# acknowledgements before it exits (its drain). Fast-DDS's default period is 3 s: the plant's end took 1.5 s on
+# average, up to 3 s per writer; at 0.1 s it is immediate (measured in issue 16). Only the timing changes, not QoS.
+HEARTBEAT_PERIOD_NS = 100_000_000
+FASTDDS_PROFILE = f"""<?xml version="1.0" encoding="UTF-8" ?>
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <data_writer profile_name="hdd_run_writer" is_default_profile="true">
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>{HEARTBEAT_PERIOD_NS}</nanosec></heartbeatPeriod>
+      </times>
+    </data_writer>
+  </profiles>
+</dds>
+"""
 
 
 def executable(package: str, name: str) -> str:
@@ -103,7 +144,8 @@ class GraphRun:
         with open(log, "wb") as out:
             # Own session: a Ctrl-C in the terminal reaches us, and we stop the children in order.
             popen = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=self.env,
-                                     start_new_session=True, stdin=subprocess.DEVNULL)
+                                     start_new_session=True, stdin=subprocess.DEVNULL,
+                                     preexec_fn=die_with_parent(os.getpid()))
         proc = Process(name, popen, log)
         self.processes.append(proc)
         return proc
@@ -141,6 +183,10 @@ class GraphRun:
         self.run_dir.mkdir(parents=True, exist_ok=True)
         params = self.run_dir / "params.yaml"
         params.write_text(cfg.params_yaml())
+        if "FASTRTPS_DEFAULT_PROFILES_FILE" not in self.env:
+            profile = self.run_dir / "fastdds_profile.xml"
+            profile.write_text(FASTDDS_PROFILE)
+            self.env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(profile)
         info = self.run_dir / "run_info.json"
         info.write_text(json.dumps(run_info(cfg, mode="node_graph"), indent=1, sort_keys=True))
         ros_args = ["--ros-args", "--params-file", str(params)]
@@ -202,17 +248,18 @@ class GraphRun:
                     codes["recorder"] = recorder.popen.wait(max(deadline - time.monotonic(), 5.0))
                 except subprocess.TimeoutExpired:
                     pass
-            else:
-                # It will not stop by itself: let it drain what is still on its way. After a SIGKILLed peer,
-                # Fast-DDS delivers the rest only through reliable repairs (heartbeats every few seconds), so
-                # "idle" must last longer than a heartbeat period.
-                _wait_until_idle(recorder.popen, max_wait=20.0, quiet=3.5 if self.killed else 0.5)
+            # Otherwise it will not stop by itself, and nothing more is on its way from the plant: the plant exits
+            # only after its readers acknowledged what it published (its drain). Below, the controller is stopped
+            # first (it waits for its own acknowledgements), then the recorder, which writes what already arrived
+            # before finalising the bag (ros_runtime's drain). No waiting for the recorder to look idle: that took
+            # up to 20 s after a controller was killed (issue 16).
+        cleaner = start_shm_clean_tool(self.env) if self.killed else None
         for proc in reversed(self.processes):
             if proc is not plant and proc.name not in codes:
                 codes[proc.name] = self.stop(proc)
-        if self.killed:
+        if self.killed or cleaner is not None:
             self.killed = False
-            clean_shm(self.env, self.shm_before)
+            clean_shm(self.env, self.shm_before, cleaner)
         tolerated = {5} if self.restart_controller else set()
         failed = {name: code for name, code in codes.items() if code != 0
                   and not (name == "plant" and code in tolerated)}
@@ -254,20 +301,34 @@ def shm_in_use() -> set[str]:
     return used
 
 
-def clean_shm(env: dict[str, str] | None = None, before: set[str] | None = None) -> None:
+def start_shm_clean_tool(env: dict[str, str] | None = None) -> subprocess.Popen | None:
+    """Start `fastdds shm clean` (it removes only segments whose owner died: safe while other nodes still run)."""
+    tool = os.path.join(os.path.dirname(sys.executable), "fastdds")
+    if not os.path.exists(tool):
+        return None
+    try:
+        return subprocess.Popen([tool, "shm", "clean"], env=env, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL)
+    except OSError:
+        return None
+
+
+def clean_shm(env: dict[str, str] | None = None, before: set[str] | None = None,
+              tool: subprocess.Popen | None = None) -> None:
     """Remove the Fast-DDS shared-memory files a SIGKILLed child left behind.
 
-    `fastdds shm clean` removes the zombie data segments; it leaves the port segments (`fastrtps_port<N>` and
+    `fastdds shm clean` removes the zombie data segments (`tool`: one already started by start_shm_clean_tool,
+    which overlaps it with the stopping of the other nodes); it leaves the port segments (`fastrtps_port<N>` and
     their `sem.` mutexes) of a killed participant, so those created since `before` (the run's start) that no
     living process maps or holds open are removed too. Files of other runs in use are never touched.
     """
-    tool = os.path.join(os.path.dirname(sys.executable), "fastdds")
-    if os.path.exists(tool):
+    tool = tool or start_shm_clean_tool(env)
+    if tool is not None:
         try:
-            subprocess.run([tool, "shm", "clean"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                           stdin=subprocess.DEVNULL, timeout=30, check=False)
-        except (OSError, subprocess.SubprocessError):
-            pass
+            tool.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            tool.kill()
+            tool.wait()
     if before is None:
         return
     new = shm_names() - before
@@ -278,30 +339,6 @@ def clean_shm(env: dict[str, str] | None = None, before: set[str] | None = None)
             (SHM / name).unlink()
         except OSError:
             pass
-
-
-def _cpu_ticks(pid: int) -> int | None:
-    try:
-        with open(f"/proc/{pid}/stat", encoding="ascii") as f:
-            fields = f.read().rsplit(")", 1)[1].split()
-        return int(fields[11]) + int(fields[12])  # utime + stime
-    except (OSError, IndexError, ValueError):
-        return None
-
-
-def _wait_until_idle(popen: subprocess.Popen, max_wait: float, quiet: float = 0.5) -> None:
-    """Return once the process has used (almost) no CPU for `quiet` seconds, has exited, or after max_wait."""
-    end = time.monotonic() + max_wait
-    last, since = _cpu_ticks(popen.pid), time.monotonic()
-    while popen.poll() is None and time.monotonic() < end:
-        time.sleep(0.1)
-        now_ticks = _cpu_ticks(popen.pid)
-        if now_ticks is None or last is None:
-            return
-        if now_ticks - last > 2:  # busy (more than ~20 ms of CPU since the last quiet point)
-            last, since = now_ticks, time.monotonic()
-        elif time.monotonic() - since >= quiet:
-            return
 
 
 def check_bag(bag: Path, samples: int, with_gaps: bool = False) -> None:

@@ -33,7 +33,11 @@ _SKIP_ALL = re.compile(r"^/(_|.*/_action/)")
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog="ros2 bag record", description="Record ROS data to a bag (MCAP)")
+    parser = argparse.ArgumentParser(
+        prog="ros2 bag record", description="Record ROS data to a bag (MCAP)",
+        epilog="ROS arguments go after --ros-args. SIGINT/SIGTERM: what already arrived is written, then the bag "
+        "is finalised (summary, metadata.yaml). Exit codes: 0 recorded (stopped by a signal, or --expect-samples "
+        "reached); 2 bad argument or unusable output directory.")
     parser.add_argument("topics", nargs="*", help="Space-delimited list of topics to record.")
     parser.add_argument("-a", "--all", action="store_true", help="Record all topics.")
     parser.add_argument("-o", "--output", help="Destination of the bagfile to create, defaults to a timestamped "
@@ -191,7 +195,10 @@ def main(argv: list[str] | None = None) -> int:
         i = argv.index("--ros-args")
         argv, ros_args = argv[:i], argv[i:]
     args = parse_args(argv)
-    return run_node("ros2 bag record", lambda: RecorderNode(args), ["ros2_bag_record", *ros_args])
+    # After SIGINT/SIGTERM, what already arrived is written before the bag is closed (a bringup stops the recorder
+    # right after the plant, whose last samples may still sit in the subscriptions' queues).
+    return run_node("ros2 bag record", lambda: RecorderNode(args), ["ros2_bag_record", *ros_args],
+                    drain_progress=lambda node: node.count)
 
 
 if __name__ == "__main__":
