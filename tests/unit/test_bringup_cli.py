@@ -13,7 +13,7 @@ def test_fault_suite_help_is_its_own() -> None:
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0
     assert done.stdout.startswith("usage: run_fault_suite.py")
-    assert "HDD_FAULT_SUITE=1" in done.stdout and "pytest-warnings" not in done.stdout
+    assert "HDD_FAULT_SUITE=1" in done.stdout and "--collect-only" not in done.stdout
 
 
 def test_fault_suite_refuses_an_unknown_option() -> None:
