@@ -147,7 +147,7 @@ class ControllerNode(Node):
             except Exception:  # noqa: BLE001 - a context already shut down: nothing to wait for
                 break
         # printed, not logged: the ROS context may already be shut down
-        where = "before its first sample" if self.next_k is None else f"after sample {self.next_k - 1}"
+        where = "before its first sample" if self.next_k is None else f"at sample {self.next_k}"
         print(f"[hdd_controller] stopped {where}: {self.ignored} measurements ignored, "
               f"{self.refused} refused", file=sys.stderr)
 

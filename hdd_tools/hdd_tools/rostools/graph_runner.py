@@ -253,13 +253,12 @@ class GraphRun:
             # first (it waits for its own acknowledgements), then the recorder, which writes what already arrived
             # before finalising the bag (ros_runtime's drain). No waiting for the recorder to look idle: that took
             # up to 20 s after a controller was killed (issue 16).
-        cleaner = start_shm_clean_tool(self.env) if self.killed else None
         for proc in reversed(self.processes):
             if proc is not plant and proc.name not in codes:
                 codes[proc.name] = self.stop(proc)
-        if self.killed or cleaner is not None:
+        if self.killed:
             self.killed = False
-            clean_shm(self.env, self.shm_before, cleaner)
+            clean_shm(self.env, self.shm_before)
         tolerated = {5} if self.restart_controller else set()
         failed = {name: code for name, code in codes.items() if code != 0
                   and not (name == "plant" and code in tolerated)}
@@ -301,34 +300,20 @@ def shm_in_use() -> set[str]:
     return used
 
 
-def start_shm_clean_tool(env: dict[str, str] | None = None) -> subprocess.Popen | None:
-    """Start `fastdds shm clean` (it removes only segments whose owner died: safe while other nodes still run)."""
-    tool = os.path.join(os.path.dirname(sys.executable), "fastdds")
-    if not os.path.exists(tool):
-        return None
-    try:
-        return subprocess.Popen([tool, "shm", "clean"], env=env, stdout=subprocess.DEVNULL,
-                                stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL)
-    except OSError:
-        return None
-
-
-def clean_shm(env: dict[str, str] | None = None, before: set[str] | None = None,
-              tool: subprocess.Popen | None = None) -> None:
+def clean_shm(env: dict[str, str] | None = None, before: set[str] | None = None) -> None:
     """Remove the Fast-DDS shared-memory files a SIGKILLed child left behind.
 
-    `fastdds shm clean` removes the zombie data segments (`tool`: one already started by start_shm_clean_tool,
-    which overlaps it with the stopping of the other nodes); it leaves the port segments (`fastrtps_port<N>` and
+    `fastdds shm clean` removes the zombie data segments; it leaves the port segments (`fastrtps_port<N>` and
     their `sem.` mutexes) of a killed participant, so those created since `before` (the run's start) that no
     living process maps or holds open are removed too. Files of other runs in use are never touched.
     """
-    tool = tool or start_shm_clean_tool(env)
-    if tool is not None:
+    tool = os.path.join(os.path.dirname(sys.executable), "fastdds")
+    if os.path.exists(tool):
         try:
-            tool.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            tool.kill()
-            tool.wait()
+            subprocess.run([tool, "shm", "clean"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                           stdin=subprocess.DEVNULL, timeout=30, check=False)
+        except (OSError, subprocess.SubprocessError):
+            pass
     if before is None:
         return
     new = shm_names() - before

@@ -1,0 +1,115 @@
+#!/usr/bin/env python3
+"""How long a bringup takes to end after its controller is killed (issue 16). Not a test.
+
+    source bringup_scripts/env.sh && python benchmarks/bench_run_end.py [--runs 5]
+
+Each run: `run_scenario.py --scenario step --controller rise_nn -p num_samples:=400000
+-p hdd_plant:fault.safe_action:=stop -p hdd_plant:command_timeout:=0.5`; once the plant logs its first sample,
+the controller is SIGKILLed; measured from the moment the plant's log shows the fault (command_timeout) to the
+exit of run_scenario.py, and to the exits of the plant and the recorder. Also checks each bag against the fault
+event it holds (clock, measurement and plant state for samples 0..k). Prints p50 and max of the runs and the load
+average (the machine is shared: repeat, compare within one run).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from hdd_tools.bag import open_bag, read_series
+from hdd_tools.rostools.ros_domain import ensure_own_domain
+
+REPO = Path(__file__).resolve().parents[1]
+CMD = [sys.executable, str(REPO / "bringup_scripts" / "run_scenario.py"), "--scenario", "step", "--controller",
+       "rise_nn", "-p", "num_samples:=400000", "-p", "hdd_plant:fault.safe_action:=stop",
+       "-p", "hdd_plant:command_timeout:=0.5"]
+
+
+def _children(pid: int) -> dict[str, int]:
+    found = {}
+    for entry in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            with open(f"/proc/{entry}/stat", encoding="ascii", errors="replace") as f:
+                if int(f.read().rsplit(")", 1)[1].split()[1]) != pid:
+                    continue
+            with open(f"/proc/{entry}/cmdline", "rb") as f:
+                head = f.read().replace(b"\0", b" ").decode(errors="replace").split(" --")[0]
+        except (OSError, IndexError, ValueError):
+            continue
+        for name in ("recorder", "controller", "plant"):
+            if name in head:
+                found[name] = int(entry)
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat", encoding="ascii", errors="replace") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def one_run(run_dir: Path) -> dict[str, float]:
+    runner = subprocess.Popen([*CMD, "--out", str(run_dir)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              cwd=REPO)
+    log = run_dir / "logs" / "plant.log"
+    try:
+        while not (log.exists() and "starting" in log.read_text(errors="replace")):
+            if runner.poll() is not None:
+                raise RuntimeError("run_scenario ended before the plant started")
+            time.sleep(0.01)
+        while len(nodes := _children(runner.pid)) < 3:
+            time.sleep(0.01)
+        os.kill(nodes["controller"], signal.SIGKILL)
+        while "fault command_timeout" not in log.read_text(errors="replace"):
+            time.sleep(0.005)
+        t_fault = time.monotonic()
+        ends: dict[str, float] = {}
+        while runner.poll() is None:
+            for name in ("plant", "recorder"):
+                if name not in ends and not _alive(nodes[name]):
+                    ends[name] = time.monotonic() - t_fault
+            time.sleep(0.005)
+        ends["run_scenario"] = time.monotonic() - t_fault
+    finally:
+        if runner.poll() is None:
+            runner.kill()
+    bag = open_bag(run_dir / "bag")
+    k = int(read_series(bag, ["/hdd/fault"])["/hdd/fault"]["sample"][0])
+    counts = {name: info.count for name, info in bag.topics.items()}
+    ends["bag_complete"] = float(counts["/clock"] == counts["/hdd/measurement"] == counts["/hdd/plant_state"] == k + 1
+                                 and not bag.truncated)
+    # The controller answered samples 0..k-1 (the plant got those commands); how many the recorder missed.
+    ends["commands_missing"] = float(k - counts.get("/hdd/command", 0))
+    return ends
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--runs", type=int, default=5)
+    args = parser.parse_args(argv)
+    ensure_own_domain()
+    load0 = os.getloadavg()[0]
+    results = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(args.runs):
+            results.append(one_run(Path(tmp) / f"run{i}"))
+            print(f"run {i}: " + ", ".join(f"{k} {v:.2f}" for k, v in results[-1].items()), flush=True)
+    for key in ("plant", "recorder", "run_scenario"):
+        values = [r[key] for r in results if key in r]
+        print(f"fault -> {key} exit: p50 {statistics.median(values):.2f} s, max {max(values):.2f} s "
+              f"({len(values)} runs)")
+    print(f"bags complete: {sum(int(r['bag_complete']) for r in results)}/{len(results)}; "
+          f"load average {load0:.1f} -> {os.getloadavg()[0]:.1f} (2 cores)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
