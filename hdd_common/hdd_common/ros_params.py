@@ -13,6 +13,7 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.node import Node
 
 from hdd_common.param_spec import ParamSpec
+from hdd_common.params_file import integer_for_double_reason
 from hdd_common.ros_runtime import StartupError
 
 _TYPES = {
@@ -66,6 +67,9 @@ def declare(node: Node, specs: Iterable[ParamSpec], defaults: dict[str, object] 
         try:
             param = node.declare_parameter(spec.name, default, descriptor(spec))
         except InvalidParameterTypeException as exc:
+            given = _override_value(node, spec.name)
+            if isinstance(spec.default, float) and isinstance(given, int) and not isinstance(given, bool):
+                raise ParameterStartupError(integer_for_double_reason(spec.name, given)) from None
             raise ParameterStartupError(f"{spec.name}: wrong type, expected {type(spec.default).__name__} "
                                         f"({exc})") from None
         except InvalidParameterValueException as exc:
@@ -94,6 +98,11 @@ def declare_checked(
     if reasons:
         raise StartupError("; ".join(reasons))
     return physics, plumbing
+
+
+def _override_value(node: Node, name: str) -> object:
+    override = node._parameter_overrides.get(name)  # noqa: SLF001 - rclpy has no public view of its overrides
+    return None if override is None else override.value
 
 
 def undeclared_overrides(node: Node) -> list[str]:

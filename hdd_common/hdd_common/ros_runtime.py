@@ -91,14 +91,18 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
 
 def _params_file_problem(argv: list[str]) -> str | None:
     """Why a `--params-file` given in the ROS arguments cannot be used, or None."""
-    from hdd_common.params_file import ParamsFileError, load_params_file
+    from hdd_common.params_file import (GRAPH_NODES, ParamsFileError, load_params_file, unknown_section_reason,
+                                        unknown_sections)
 
     for i, arg in enumerate(argv[:-1]):
         if arg == "--params-file":
             try:
-                load_params_file(argv[i + 1])
+                sections = load_params_file(argv[i + 1])
             except ParamsFileError as exc:
                 return str(exc)
+            # rcl ignores a section no node matches; the bringup refuses it, and so does each node (a typo).
+            for section in unknown_sections(sections, GRAPH_NODES):
+                return unknown_section_reason(argv[i + 1], section, GRAPH_NODES)
     return None
 
 

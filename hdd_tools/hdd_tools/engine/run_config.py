@@ -4,7 +4,8 @@ The bringup scripts, the in-process simulator and the recorder's run information
 RunConfig, so a node-graph run and an in-process run with the same config use the same numbers.
 Scenario files are ROS params files under `hdd_tools/config/<scenario>.yaml` (sections hdd_plant and
 hdd_controller). Overrides are `name:=value` (routed to whichever node declares the name; `sample_time` to
-both) or `hdd_plant:name:=value` / `hdd_controller:name:=value`.
+both) or `hdd_plant:name:=value` / `hdd_controller:name:=value`. Files and values are read as rcl reads them
+(hdd_common.params_file) and refused where the nodes would refuse them (docs/parameters.md).
 """
 from __future__ import annotations
 
@@ -13,9 +14,10 @@ import subprocess
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
 from hdd_common.param_spec import ParamSpec, spec_map
-from hdd_common.params_file import ParamsFileError, dump_params_file, load_params_file, params_for_node
+from hdd_common.params_file import (GRAPH_NODES, ParamsFileError, dump_params_file, integer_for_double_reason,
+                                    load_params_file, params_for_node, parse_value_text, unknown_section_reason,
+                                    unknown_sections)
 from hdd_controller_pkg import parameters as controller_parameters
 from hdd_plant_pkg import parameters as plant_parameters
 
@@ -83,10 +85,10 @@ def scenario_file(scenario: str) -> Path:
     return config_dir() / f"{scenario}.yaml"
 
 
-def _coerce(spec: ParamSpec, value: object) -> object:
-    # Friendlier than the node: an integer for a floating-point parameter is taken as that float.
+def _checked_type(spec: ParamSpec, value: object, where: str) -> object:
+    # The nodes refuse an integer for a double (rclpy's declare_parameter does): so does every other path.
     if isinstance(spec.default, float) and isinstance(value, int) and not isinstance(value, bool):
-        return float(value)
+        raise ConfigError(f"{where}: {integer_for_double_reason(spec.name, value)}")
     return value
 
 
@@ -97,15 +99,9 @@ def parse_override(text: str) -> tuple[list[str], str, object]:
     key, raw = text.split(":=", 1)
     node, _, name = key.rpartition(":")
     try:
-        value = yaml.safe_load(raw) if raw.strip() else ""
-    except yaml.YAMLError:
-        value = raw
-    if isinstance(value, str):
-        # PyYAML (YAML 1.1) reads 1e-05 as a string; ROS's parser reads it as a double, and so do we.
-        try:
-            value = float(value)
-        except ValueError:
-            pass
+        value = parse_value_text(raw, f"-p {text!r}")  # as rcl reads `-p name:=value`: 1e-05 is a double
+    except ParamsFileError as exc:
+        raise ConfigError(str(exc)) from None
     if node:
         if node.lstrip("/") not in _SPECS:
             raise ConfigError(f"-p {text!r}: unknown node {node!r}, must be {PLANT_NODE} or {CONTROLLER_NODE}")
@@ -130,21 +126,19 @@ def build_run_config(scenario: str = "step", controller_type: str | None = None,
         raise ConfigError(str(exc)) from None
     values = {node: {name: spec.default for name, spec in specs.items()} for node, specs in _SPECS.items()}
     for where, tree in layers:
-        for section in tree:
-            if section.lstrip("/") not in _SPECS and section != "/**":
-                raise ConfigError(f"{where}: unknown node section {section!r}, expected {PLANT_NODE}, "
-                                  f"{CONTROLLER_NODE} or /**")
+        for section in unknown_sections(tree, GRAPH_NODES):
+            raise ConfigError(unknown_section_reason(where, section, GRAPH_NODES))
         for node, specs in _SPECS.items():
-            for name, value in params_for_node(tree, node).items():
+            for name, value in params_for_node(tree, "/" + node).items():
                 if name not in specs:
                     raise ConfigError(f"{where}: {node} has no parameter {name!r}")
-                values[node][name] = _coerce(specs[name], value)
+                values[node][name] = _checked_type(specs[name], value, where)
     for text in overrides or []:
         targets, name, value = parse_override(text)
         for node in targets:
             if name not in _SPECS[node]:
                 raise ConfigError(f"-p {text!r}: {node} has no parameter {name!r}")
-            values[node][name] = _coerce(_SPECS[node][name], value)
+            values[node][name] = _checked_type(_SPECS[node][name], value, f"-p {text!r}")
     if controller_type is not None:
         values[CONTROLLER_NODE]["controller_type"] = controller_type
     for node, specs in _SPECS.items():
