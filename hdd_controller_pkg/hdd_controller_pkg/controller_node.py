@@ -14,6 +14,7 @@ from hdd_common import ros_params, topics, wire
 from hdd_common.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription
 from hdd_common.ros_runtime import StartupError, run_node
 from hdd_interfaces.msg import ControllerState, FaultEvent, Measurement, VcmCommand
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
@@ -84,6 +85,8 @@ class ControllerNode(Node):
             if not self.done.done():
                 # One command carrying our sample time, so that the plant refuses the pair too.
                 self.pub_cmd.publish(wire.encode_vcm_command(sec, nanosec, k, self.sample_time, 0.0, 0.0, False))
+                # Exiting at once could take the unsent command with us: the plant would never learn why.
+                self.pub_cmd.wait_for_all_acked(Duration(seconds=5.0))
                 self.done.set_result(2)
             return
         if self.next_k is not None and k != self.next_k:

@@ -117,6 +117,13 @@ class PlantNode(Node):
                              + (" (or no recorder)" if self.wait_for_recorder else ""))
             return
         if self.fault_since is None and now - self.t_wait > self.command_timeout:
+            if self.k == 0:
+                # Start-up handshake: no sample is advanced, not even in fault hold, before the controller's
+                # answer to sample 0 (which carries its sample_time) has been checked; a slow start is no fault.
+                if now - self.t_wait > self.startup_timeout:
+                    self._finish(3, f"no answer to sample 0 on {topics.COMMAND} within startup_timeout = "
+                                    f"{self.startup_timeout:g} s")
+                return
             self._enter_fault(now)
 
     # --- faults (docs/faults.md)
@@ -195,16 +202,17 @@ class PlantNode(Node):
             self.ignored += 1
             self.get_logger().warning(f"unreadable command ignored: {exc}", throttle_duration_sec=1.0)
             return
+        if self.started and sample_time != self.sample_time and not self.done.done():
+            # Whatever its sample index (a stale one from a controller that started late included).
+            self._finish(2, f"sample_time mismatch: plant {self.sample_time:g} s, controller {sample_time:g} s;"
+                         " give both nodes the same sample_time")
+            return
         if not self.started or sample != self.k or self.done.done():
             self.ignored += 1  # never applied twice, never applied early
             if self.fault_since is not None and sample < self.k:
                 # A (restarted) controller is working through measurements already run with the safe command:
                 # stop advancing so that it catches up with the sample we wait on.
                 self.fault_paused_until = time.monotonic() + self.command_timeout
-            return
-        if sample_time != self.sample_time:
-            self._finish(2, f"sample_time mismatch: plant {self.sample_time:g} s, controller {sample_time:g} s;"
-                         " give both nodes the same sample_time")
             return
         if self.fault_since is not None:
             self._leave_fault()

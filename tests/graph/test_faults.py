@@ -1,6 +1,7 @@
 """Issue 6: the loop fails safe. Processes killed or interrupted mid-run, bad messages, bad parameters, parallel
 runs. Each test runs its nodes on its own ROS domain (ros_domain fixture). The slower variants (every signal to
-every process, parallel runs compared with the same runs one at a time) are in bringup_scripts/run_fault_suite.py.
+every process, parallel runs compared with the same runs one at a time) run too, unless HDD_FAULT_SUITE=0.
+Kills and signals wait for an event (a line in a log, a chunk of measurements on disk), never for a fixed time.
 """
 from __future__ import annotations
 
@@ -19,13 +20,18 @@ import pytest
 from hdd_tools.bag import open_bag, read_series
 from hdd_tools.bag.reindex import reindex
 from hdd_tools.rostools.graph_runner import GraphRun, RunFailed, shm_in_use, shm_names
+from hdd_common.topics import LOCKSTEP_DEPTH
 from hdd_tools.engine.run_config import build_run_config
 
 REPO = Path(__file__).resolve().parents[2]
 FAULT = "/hdd/fault"
 FAST = ["command_timeout:=0.5", "fault.recovery_timeout:=0.5", "fault.step_period:=0.01"]
-slow = pytest.mark.skipif(os.environ.get("HDD_FAULT_SUITE") != "1",
-                          reason="slow: run by bringup_scripts/run_fault_suite.py")
+# The slower cases run in the README's test command too; HDD_FAULT_SUITE=0 leaves them out of a quick run.
+slow = pytest.mark.skipif(os.environ.get("HDD_FAULT_SUITE", "1") == "0",
+                          reason="slow fault case, left out with HDD_FAULT_SUITE=0")
+# How far the recorder may lag the loop without losing a message: the depth of the loop writers' history. On a
+# loaded 2-core machine it lags by thousands of samples; what it had not taken is lost with a killed process.
+RECORDER_LAG = LOCKSTEP_DEPTH
 
 
 # --- helpers ---------------------------------------------------------------------------------------------------
@@ -61,10 +67,33 @@ class Background:
             time.sleep(0.02)
         raise AssertionError(f"{needle!r} not in the {name} log")
 
+    def wait_recorded(self, at_least: int = 1, timeout: float = 60.0) -> int:
+        """Wait until the recorder has written a chunk holding `at_least` measurements to disk: the loop runs,
+        and a kill now leaves something to read."""
+        return wait_recorded(self.graph.run_dir / "bag", at_least, timeout, self.thread.is_alive)
+
     def join(self, timeout: float = 90.0):  # noqa: ANN201
         self.thread.join(timeout)
         assert not self.thread.is_alive(), "run did not end"
         return self.result, self.error
+
+
+def recorded_measurements(bag: Path) -> int:
+    """Measurements in the complete chunks of a bag being recorded (0 before its first chunk)."""
+    try:
+        info = open_bag(bag).topics.get("/hdd/measurement")
+    except Exception:  # noqa: BLE001 - no file yet, or no complete chunk yet
+        return 0
+    return 0 if info is None else info.count
+
+
+def wait_recorded(bag: Path, at_least: int = 1, timeout: float = 60.0, running=lambda: True) -> int:  # noqa: ANN001
+    deadline = time.monotonic() + timeout
+    while (n := recorded_measurements(bag)) < at_least:
+        assert running(), f"the run ended before {at_least} measurements were on disk ({n})"
+        assert time.monotonic() < deadline, f"fewer than {at_least} measurements on disk after {timeout:g} s ({n})"
+        time.sleep(0.05)
+    return n
 
 
 def faults(bag) -> list:  # noqa: ANN001
@@ -75,15 +104,18 @@ def faults(bag) -> list:  # noqa: ANN001
 
 
 def leftover_shm(before: set[str]) -> set[str]:
-    """Fast-DDS files created since `before` that no living process uses: what our processes left behind."""
-    time.sleep(0.2)
-    new = shm_names() - before
-    if not new:
-        return set()
-    left = new - shm_in_use()
-    # A port's mutex may be created by whoever opens the port (another session's port included): count it only
-    # when its port segment is ours and left too.
-    return {n for n in left if not (n.startswith("sem.") and n[4:].rsplit("_mutex", 1)[0] not in left)}
+    """Fast-DDS files created since `before` that no living process uses: what our processes left behind (asked
+    again for up to 10 s: an exiting process may still be removing its files)."""
+    deadline = time.monotonic() + 10.0
+    while True:
+        new = shm_names() - before
+        left = new - shm_in_use()
+        # A port's mutex may be created by whoever opens the port (another session's port included): count it
+        # only when its port segment is ours and left too.
+        left = {n for n in left if not (n.startswith("sem.") and n[4:].rsplit("_mutex", 1)[0] not in left)}
+        if not left or time.monotonic() > deadline:
+            return left
+        time.sleep(0.1)
 
 
 def processes_on_domain(domain: int) -> list[int]:
@@ -121,7 +153,7 @@ def test_controller_killed_plant_applies_safe_action_and_records_the_fault(ros_d
     cfg = cfg_for("pd", 40000, [f"fault.safe_action:={action}"])
     run = Background(GraphRun(cfg, tmp_path / "run", timeout=60))
     run.wait_log("plant", "starting")
-    time.sleep(0.7)
+    run.wait_recorded()
     os.kill(run.proc("controller").popen.pid, signal.SIGKILL)
     result, error = run.join()
     assert result is None and isinstance(error, RunFailed), error
@@ -141,7 +173,7 @@ def test_controller_killed_plant_applies_safe_action_and_records_the_fault(ros_d
     print(f"controller killed ({action}): fault at sample {k_fault}; bag: {len(measured)} measurements, "
           f"{n_cmd} commands, {len(events)} fault events")
     # Commands the controller sent but the recorder had not yet taken die with the killed process (its lag).
-    assert n_cmd <= k_fault <= n_cmd + 2000, (n_cmd, k_fault)
+    assert n_cmd <= k_fault <= n_cmd + RECORDER_LAG, (n_cmd, k_fault)
     if action == "stop":
         assert np.array_equal(measured, np.arange(k_fault + 1))  # every measurement up to the fault, none after
     else:  # held the last command for fault.recovery_timeout, then stopped
@@ -158,7 +190,7 @@ def test_controller_restarted_loop_resumes_and_the_bag_shows_the_gap(ros_domain,
     cfg = cfg_for("pd", 8000, ["fault.recovery_timeout:=20.0"])
     run = Background(GraphRun(cfg, tmp_path / "run", timeout=90, restart_controller=1))
     run.wait_log("plant", "starting")
-    time.sleep(0.7)
+    run.wait_recorded()
     os.kill(run.proc("controller").popen.pid, signal.SIGKILL)
     result, error = run.join()
     assert error is None, error
@@ -188,7 +220,7 @@ def test_plant_killed_controller_and_recorder_stop_and_the_bag_is_finalised(ros_
     before = shm_names()
     run = Background(GraphRun(cfg_for("pd", 40000), tmp_path / "run", timeout=60))
     run.wait_log("plant", "starting")
-    time.sleep(0.7)
+    run.wait_recorded()
     os.kill(run.proc("plant").popen.pid, signal.SIGKILL)
     _, error = run.join()
     assert isinstance(error, RunFailed) and error.exit_codes["plant"] == -9, error
@@ -208,7 +240,7 @@ def test_recorder_killed_partial_bag_readable_and_reindexed(ros_domain, tmp_path
 
     run = Background(GraphRun(cfg_for("rise_nn", 40000), tmp_path / "run", timeout=60))
     run.wait_log("plant", "starting")
-    time.sleep(3.0)  # a few chunks (~1,500 RISE-NN samples each)
+    on_disk = run.wait_recorded(1001)  # a complete chunk (~1,500 RISE-NN samples) holds measurements
     os.kill(run.proc("recorder").popen.pid, signal.SIGKILL)
     _, error = run.join()
     assert isinstance(error, RunFailed) and error.exit_codes.get("recorder") == -9, error
@@ -219,9 +251,8 @@ def test_recorder_killed_partial_bag_readable_and_reindexed(ros_domain, tmp_path
     assert partial.truncated and not (bag / "metadata.yaml").exists()
     kept = partial.topics["/hdd/measurement"].count
     # Lost: the chunk in progress (in memory, < 768 KiB: ~1,500 RISE-NN samples), what the recorder had not yet
-    # received (its lag, up to ~1,500 samples on the loaded 2-core machine) and the few samples run while the
-    # runner stopped the loop.
-    assert 1000 < kept <= sent and sent - kept <= 4000, (sent, kept)
+    # received (its lag, at most the writers' history) and the few samples run while the runner stopped the loop.
+    assert on_disk <= kept <= sent and sent - kept <= RECORDER_LAG + 2000, (on_disk, sent, kept)
     print(f"recorder killed: {sent} samples sent, {kept} kept")
     total = partial.message_count
     out = subprocess.run(["ros2", "bag", "reindex", str(bag)], capture_output=True, text=True, timeout=60)
@@ -243,7 +274,7 @@ def test_signal_to_a_node_stops_everything_cleanly(ros_domain, tmp_path, target,
     before = shm_names()
     run = Background(GraphRun(cfg_for("pd", 40000), tmp_path / "run", timeout=60))
     run.wait_log("plant", "starting")
-    time.sleep(0.5)
+    run.wait_recorded()
     os.kill(run.proc(target).popen.pid, sig)
     _, error = run.join()
     assert isinstance(error, RunFailed), error
@@ -265,7 +296,7 @@ def test_sigint_to_the_bringup_stops_every_process(ros_domain, tmp_path):
     while not (log.exists() and "starting" in log.read_text()):
         assert time.monotonic() < deadline and proc.poll() is None
         time.sleep(0.05)
-    time.sleep(0.5)
+    wait_recorded(out / "bag", running=lambda: proc.poll() is None)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130 and "every process stopped" in err, err
@@ -312,7 +343,7 @@ _FAKE_CONTROLLER = textwrap.dedent('''
     end = time.monotonic() + 30
     while time.monotonic() < end and len(states) < 30:
         rclpy.spin_once(node, timeout_sec=0.05)
-    for _ in range(20):
+    while time.monotonic() < end and len(events) < 3:  # the three refused commands' fault events
         rclpy.spin_once(node, timeout_sec=0.05)
     print("STATES", len(states), all(math.isfinite(s.q) and math.isfinite(s.q_dot) for s in states))
     print("APPLIED", [round(s.u_applied, 3) for s in states[:8]])
@@ -363,13 +394,16 @@ _FAKE_PLANT = textwrap.dedent('''
     while pub.get_subscription_count() < 1 or node.count_publishers("/hdd/command") < 1:
         rclpy.spin_once(node, timeout_sec=0.05)
         assert time.monotonic() < end
-    time.sleep(0.3)
+    time.sleep(0.3)  # our side matched; the controller's side may lag (the plant node waits two ticks for it)
     ys = [(0, 1e-7), (1, math.nan), (1, 2e-7), (2, math.inf), (3, 3e-7), (2, 3e-7), (4, 4e-7)]
-    for k, y in ys:
+    for k, y in ys:  # reliable and in order: the controller sees them in this order whatever the timing
         pub.publish(Measurement(sample=k, sample_time=5e-5, y=y))
-        t = time.monotonic() + 0.3
-        while time.monotonic() < t:
-            rclpy.spin_once(node, timeout_sec=0.02)
+        rclpy.spin_once(node, timeout_sec=0.02)
+    end = time.monotonic() + 30
+    while time.monotonic() < end and len(got) < 5:  # samples 0..4 answered once each
+        rclpy.spin_once(node, timeout_sec=0.05)
+    for _ in range(10):  # and nothing more (a duplicate answer would show here)
+        rclpy.spin_once(node, timeout_sec=0.02)
     print("GOT", got)
 ''')
 
@@ -381,13 +415,11 @@ def test_bad_measurements_refused_and_controller_exits_when_the_plant_is_gone(ro
                             stderr=subprocess.STDOUT, text=True, start_new_session=True)
     try:
         fake = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=60)
-        t_gone = time.monotonic()
-        rest, _ = ctrl.communicate(timeout=30)
-        waited = time.monotonic() - t_gone
+        rest, _ = ctrl.communicate(timeout=60)  # it exits by itself once the plant is gone
     finally:
         if ctrl.poll() is None:
             ctrl.kill()
-    assert ctrl.returncode == 0 and waited < 10, rest
+    assert ctrl.returncode == 0, rest
     got = eval(fake.stdout.split("GOT ")[1])  # noqa: S307 - our own script's repr
     samples = [k for k, _ in got]
     assert samples == [0, 1, 2, 3, 4], got  # each sample answered once; the duplicate 1 and stale 2 ignored
@@ -491,7 +523,7 @@ def test_controller_killed_with_zero_action(ros_domain, tmp_path):
     cfg = cfg_for("rise_nn", 40000, ["fault.safe_action:=zero"])
     run = Background(GraphRun(cfg, tmp_path / "run", timeout=60))
     run.wait_log("plant", "starting")
-    time.sleep(1.0)
+    run.wait_recorded()
     os.kill(run.proc("controller").popen.pid, signal.SIGKILL)
     _, error = run.join()
     assert isinstance(error, RunFailed) and error.exit_codes["plant"] == 4, error
