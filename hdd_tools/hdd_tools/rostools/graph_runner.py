@@ -165,7 +165,10 @@ class GraphRun:
                 finished = other.name == "recorder" and other.popen.poll() == 0
                 if finished:
                     recorder_done = recorder_done or time.monotonic()
-                    finished = time.monotonic() - recorder_done < 6.0  # the plant drains for <= 3 s
+                    # The plant drains for <= 3 s; once it has logged the end of its run, wait for its exit
+                    # however long a loaded machine takes (seen > 6 s with 8 runs at a load of 12 on 2 cores).
+                    finished = (time.monotonic() - recorder_done < 6.0
+                                or "run complete" in plant.log.read_text(errors="replace"))
                 if other is not plant and other.popen.poll() is not None and not finished:
                     if other.popen.returncode == -signal.SIGKILL:
                         self.killed = True
