@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -103,12 +104,21 @@ def faults(bag) -> list:  # noqa: ANN001
     return [deserialize_message(d, FaultEvent) for d in open_bag(bag).raw(FAULT).data]
 
 
-def leftover_shm(before: set[str]) -> set[str]:
-    """Fast-DDS files created since `before` that no living process uses: what our processes left behind (asked
-    again for up to 10 s: an exiting process may still be removing its files)."""
+def _other_domains_port(name: str, domain: int) -> bool:
+    """A Fast-DDS port segment (or its mutex) that is not our domain's alone: the machine is shared with other
+    sessions, whose killed processes leave their own port files. A domain's ports are 7400 + 250 * domain + an
+    offset < 250; those below 7400 (7001, 7008: every participant here opens 7001, whatever its domain) are
+    shared by all domains and cannot be told apart."""
+    m = re.fullmatch(r"(?:sem\.)?fastrtps_port(\d+)(?:_mutex)?", name)
+    return m is not None and (int(m.group(1)) - 7400) // 250 != domain
+
+
+def leftover_shm(before: set[str], domain: int) -> set[str]:
+    """Fast-DDS files created since `before` that no living process uses: what our processes (on `domain`) left
+    behind (asked again for up to 10 s: an exiting process may still be removing its files)."""
     deadline = time.monotonic() + 10.0
     while True:
-        new = shm_names() - before
+        new = {n for n in shm_names() - before if not _other_domains_port(n, domain)}
         left = new - shm_in_use()
         # A port's mutex may be created by whoever opens the port (another session's port included): count it
         # only when its port segment is ours and left too.
@@ -181,7 +191,7 @@ def test_controller_killed_plant_applies_safe_action_and_records_the_fault(ros_d
         assert len(measured) > k_fault + 5 and np.array_equal(measured, np.arange(len(measured)))
         u_applied = series["/hdd/plant_state"]["u_applied"]  # command applied over [t_(k-1), t_k)
         assert np.all(u_applied[k_fault + 1:] == u_applied[k_fault])
-    assert not leftover_shm(before)
+    assert not leftover_shm(before, ros_domain)
     assert not processes_on_domain(ros_domain)
 
 
@@ -230,7 +240,7 @@ def test_plant_killed_controller_and_recorder_stop_and_the_bag_is_finalised(ros_
     counts = {t: i.count for t, i in open_bag(bag).topics.items()}
     assert counts["/hdd/measurement"] > 100 and counts["/hdd/command"] == counts["/hdd/measurement"]
     print(f"plant killed: bag {counts}")
-    assert not leftover_shm(before)
+    assert not leftover_shm(before, ros_domain)
     assert not processes_on_domain(ros_domain)
 
 
@@ -281,7 +291,7 @@ def test_signal_to_a_node_stops_everything_cleanly(ros_domain, tmp_path, target,
     assert finalised(tmp_path / "run" / "bag")
     print(f"{signal.Signals(sig).name} to {target}: {error}; exit codes {error.exit_codes}; bag "
           f"{ {t: i.count for t, i in open_bag(tmp_path / 'run' / 'bag').topics.items() if t.startswith('/hdd')} }")
-    assert not leftover_shm(before)
+    assert not leftover_shm(before, ros_domain)
     assert not processes_on_domain(ros_domain)
 
 
@@ -301,7 +311,7 @@ def test_sigint_to_the_bringup_stops_every_process(ros_domain, tmp_path):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130 and "every process stopped" in err, err
     assert finalised(out / "bag")
-    assert not leftover_shm(before)
+    assert not leftover_shm(before, ros_domain)
     assert not processes_on_domain(ros_domain)
 
 
@@ -514,7 +524,7 @@ def test_sigterm_to_the_bringup_at_any_moment(ros_domain, tmp_path, delay):
         assert proc.returncode == 130, err
     if (out / "bag").exists():
         assert finalised(out / "bag")
-    assert not leftover_shm(before)
+    assert not leftover_shm(before, ros_domain)
     assert not processes_on_domain(ros_domain)
 
 
