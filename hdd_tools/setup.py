@@ -23,5 +23,6 @@ setup(
         "recorder = hdd_tools.rostools.recorder_node:main",
         "player = hdd_tools.rostools.player_node:main",
         "score = hdd_tools.evaluation.scorer:main",
+        "live_view = hdd_tools.rostools.live_view.main:main",
     ]},
 )

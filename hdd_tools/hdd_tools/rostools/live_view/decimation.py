@@ -1,0 +1,56 @@
+"""Which messages the live view shows: every Nth sample of each loop topic, and batches for the plot page (no rclpy).
+
+A display needs a few hundred points per second, the loop makes thousands of samples per second: forwarding each
+Nth sample (by sample index, so all topics show the same samples) keeps the client and the browser fluid. The
+cost that matters for the loop, the delivery of every message to this process, is avoided by subscribing only
+while a client subscribes (node.py).
+"""
+from __future__ import annotations
+
+import math
+import struct
+
+from hdd_common import wire
+
+# Every loop message starts with the CDR header, stamp.sec, stamp.nanosec and the sample index (hdd_common.wire).
+_STAMP_AND_SAMPLE = struct.Struct("<iIQ")
+_STAMP = struct.Struct("<iI")
+
+
+def stamp_and_sample(data: bytes) -> tuple[int, int]:
+    """(stamp in ns, sample index) of a loop message's CDR bytes; ValueError when too short."""
+    try:
+        sec, nanosec, sample = _STAMP_AND_SAMPLE.unpack_from(data, 4)
+    except struct.error:
+        raise ValueError(f"loop message of {len(data)} bytes has no stamp and sample index") from None
+    return sec * 1_000_000_000 + nanosec, sample
+
+
+def clock_ns(data: bytes) -> int:
+    """Simulated time in ns of a rosgraph_msgs/Clock's CDR bytes (hdd_common.wire's layout)."""
+    sec, nanosec = wire.decode_clock(data)
+    return sec * 1_000_000_000 + nanosec
+
+
+class PlotBatch:
+    """Decimated (sample, t, r, y, e, u) points gathered between two sends to the plot page."""
+
+    FIELDS = ("sample", "t", "r", "y", "e", "u")
+
+    def __init__(self) -> None:
+        self.columns: dict[str, list] = {name: [] for name in self.FIELDS}
+
+    def add_controller_state(self, data: bytes) -> None:
+        """Add one /hdd/controller_state message: r = qd, y, e = e1 (= qd - y, the controller's own), u."""
+        state = wire.decode_controller_state(data)
+        sec, nanosec, sample, qd, y, e1, u = state[0], state[1], state[2], state[4], state[7], state[8], state[-1]
+        for name, value in zip(self.FIELDS, (sample, sec + nanosec * 1e-9, qd, y, e1, u)):
+            # JSON has no NaN or infinity: a non-finite value (a diverging loop) is sent as null, a gap in the plot
+            self.columns[name].append(value if math.isfinite(value) else None)
+
+    def take(self) -> dict | None:
+        """The gathered points as a JSON-ready dict (None when empty); starts a new batch."""
+        if not self.columns["sample"]:
+            return None
+        batch, self.columns = self.columns, {name: [] for name in self.FIELDS}
+        return batch

@@ -1,0 +1,192 @@
+"""The live view's rclpy node: loop topics -> Foxglove channels, decimated, subscribed only while a client watches.
+
+A ROS subscription of a loop topic exists only while some WebSocket client subscribes to its channel (or, for
+/hdd/controller_state, to the plot page's channel): with nobody watching the loop pays nothing. Subscriptions are
+best effort with a short queue, so a slow live view can never hold a reliable writer of the loop back (a best-effort
+reader matches a reliable writer). The CDR bytes are forwarded untouched, every ``decimation``-th sample, stamped
+with their simulated time; the server's time (Capability.Time) follows /clock, as foxglove_bridge does with
+use_sim_time. /parameter_events is forwarded to clients that subscribed to parameter updates.
+"""
+from __future__ import annotations
+
+import json
+import threading
+from collections.abc import Callable
+
+import foxglove
+from foxglove.websocket import Capability, ChannelView, Client
+from rcl_interfaces.msg import ParameterEvent
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
+
+from hdd_common import topics
+from hdd_tools.rostools.live_view.channels import PLOT_SCHEMA, PLOT_TOPIC, LOOP_TYPES, loop_channel_specs
+from hdd_tools.rostools.live_view.decimation import PlotBatch, clock_ns, stamp_and_sample
+from hdd_tools.rostools.live_view.parameters import ParameterBridge, to_foxglove
+
+NODE_NAME = "live_view"
+PLOT_PERIOD_S = 0.05  # the plot page gets a batch 20 times a second
+SYNC_PERIOD_S = 0.05  # how soon a client's (un)subscribe reaches the ROS subscriptions
+LIVE_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+def _msg_class(type_name: str) -> type:
+    package, _, name = type_name.partition("/msg/")
+    return getattr(__import__(f"{package}.msg", fromlist=[name]), name)
+
+
+class _Listener(foxglove.websocket.ServerListener):
+    """The WebSocket server's callbacks (run on the server's threads): bookkeeping and parameter calls only."""
+
+    def __init__(self, live: LiveViewNode) -> None:
+        self.live = live
+
+    def on_subscribe(self, client: Client, channel: ChannelView) -> None:
+        self.live.watch(channel.topic, +1)
+
+    def on_unsubscribe(self, client: Client, channel: ChannelView) -> None:
+        self.live.watch(channel.topic, -1)
+
+    def on_get_parameters(self, client: Client, param_names: list[str], request_id: str | None = None) -> list:
+        return self.live.parameters.get(param_names)
+
+    def on_set_parameters(self, client: Client, parameters: list, request_id: str | None = None) -> list:
+        return self.live.parameters.set(parameters)
+
+
+class LiveViewNode(Node):
+    """Streams the loop to Foxglove WebSocket clients; ``done`` never completes by itself (runs until a signal)."""
+
+    executor_kind = "events"
+
+    def __init__(self, host: str = "127.0.0.1", port: int = 8765, decimation: int = 25,
+                 topic_names: list[str] | None = None, on_ready: Callable[[LiveViewNode], None] | None = None,
+                 **node_kwargs) -> None:
+        super().__init__(NODE_NAME, **node_kwargs)
+        if decimation < 1:
+            raise ValueError(f"decimation must be >= 1, got {decimation}")
+        self.done = Future()
+        self.closers: list[Callable[[], None]] = []  # run by close(), e.g. the plot page's server
+        self.decimation = decimation
+        self.watchers: dict[str, int] = {}  # topic -> subscribed clients (channel subscriptions)
+        self.watch_lock = threading.Lock()
+        self.subscribed: dict[str, object] = {}  # topic -> ROS subscription
+        self.forwarded = dict.fromkeys(LOOP_TYPES, 0)
+        self.unreadable = 0
+        self.plot = PlotBatch()
+        self.latest_clock_ns: int | None = None
+        self.sent_clock_ns: int | None = None
+        self.fox_context = foxglove.Context()
+        self.channels = {spec.topic: foxglove.Channel(
+            spec.topic, schema=foxglove.Schema(name=spec.schema_name, encoding=spec.schema_encoding,
+                                               data=spec.schema_text.encode()),
+            message_encoding=spec.message_encoding, context=self.fox_context)
+            for spec in loop_channel_specs(topic_names)}
+        self.plot_channel = foxglove.Channel(PLOT_TOPIC, schema=PLOT_SCHEMA, context=self.fox_context)
+        params_node = Node(f"_{NODE_NAME}_parameters", context=self.context, start_parameter_services=False,
+                           enable_rosout=False)
+        self.parameters = ParameterBridge(params_node, self.warn_clients, exclude={self.get_fully_qualified_name()})
+        self.server = foxglove.start_server(
+            name="hdd servo loop (live view)", host=host, port=port, context=self.fox_context,
+            capabilities=[Capability.Parameters, Capability.Time], server_listener=_Listener(self))
+        self.create_subscription(ParameterEvent, "/parameter_events", self._on_parameter_event, 100)
+        self.create_timer(SYNC_PERIOD_S, self._sync_subscriptions)
+        self.create_timer(PLOT_PERIOD_S, self._flush)
+        self.get_logger().info(f"Foxglove WebSocket server on ws://{host}:{self.server.port} "
+                               f"(every {decimation}th sample of {', '.join(self.channels)})")
+        if on_ready is not None:
+            on_ready(self)
+
+    # --- client bookkeeping (server threads) ---------------------------------------------------------------
+
+    def watch(self, channel_topic: str, delta: int) -> None:
+        topic = topics.CONTROLLER_STATE if channel_topic == PLOT_TOPIC else channel_topic
+        with self.watch_lock:
+            key = (channel_topic, topic)
+            self.watchers[key] = max(self.watchers.get(key, 0) + delta, 0)
+
+    def warn_clients(self, text: str) -> None:
+        self.get_logger().warning(text)
+        self.server.publish_status(text, foxglove.StatusLevel.Warning)
+
+    # --- executor callbacks ------------------------------------------------------------------------------
+
+    def _sync_subscriptions(self) -> None:
+        with self.watch_lock:
+            wanted = {topic for (_, topic), n in self.watchers.items() if n > 0}
+        for topic in wanted - set(self.subscribed):
+            if topic in self.channels or topic == topics.CONTROLLER_STATE:
+                self.subscribed[topic] = self.create_subscription(
+                    _msg_class(LOOP_TYPES[topic]), topic, self._forwarder(topic), LIVE_QOS, raw=True)
+                self.get_logger().info(f"streaming {topic}")
+        for topic in set(self.subscribed) - wanted:
+            self.destroy_subscription(self.subscribed.pop(topic))
+            self.get_logger().info(f"stopped streaming {topic} (no client)")
+
+    def _forwarder(self, topic: str) -> Callable[[bytes], None]:
+        channel = self.channels.get(topic)
+        every = self.decimation
+        forwarded = self.forwarded
+        plot = topic == topics.CONTROLLER_STATE
+
+        if topic == topics.CLOCK:
+            count = [0]
+
+            def on_clock(data: bytes) -> None:
+                count[0] += 1
+                if count[0] % every:
+                    return
+                try:
+                    t_ns = clock_ns(data)
+                except ValueError:
+                    self.unreadable += 1
+                    return
+                self.latest_clock_ns = t_ns
+                channel.log(data, log_time=t_ns)
+                forwarded[topic] += 1
+
+            return on_clock
+
+        def on_message(data: bytes) -> None:
+            # Raw callback without MessageInfo (rclpy 7.1's EventsExecutor fails on raw ones that take it).
+            try:
+                t_ns, sample = stamp_and_sample(data)
+            except ValueError:
+                self.unreadable += 1
+                return
+            if sample % every:
+                return
+            if channel is not None:
+                channel.log(data, log_time=t_ns)
+                forwarded[topic] += 1
+            if plot:
+                try:
+                    self.plot.add_controller_state(data)
+                except ValueError:
+                    self.unreadable += 1
+
+        return on_message
+
+    def _flush(self) -> None:
+        batch = self.plot.take()
+        if batch is not None:
+            self.plot_channel.log(json.dumps(batch).encode(),
+                                  log_time=round(batch["t"][-1] * 1e9))
+        if self.latest_clock_ns is not None and self.latest_clock_ns != self.sent_clock_ns:
+            self.sent_clock_ns = self.latest_clock_ns
+            self.server.broadcast_time(self.latest_clock_ns)
+
+    def _on_parameter_event(self, event: ParameterEvent) -> None:
+        if event.node == self.get_fully_qualified_name():
+            return
+        changed = [to_foxglove(event.node, p.name, p.value) for p in (*event.new_parameters, *event.changed_parameters)]
+        if changed:
+            self.server.publish_parameter_values(changed)
+
+    def close(self) -> None:
+        for closer in self.closers:
+            closer()
+        self.server.stop()
+        self.parameters.close()
+        self.parameters.node.destroy_node()

@@ -1,0 +1,154 @@
+"""The live view against a running, recorded loop, through a real Foxglove WebSocket client.
+
+`ros2 run hdd_tools live_view` runs as its own process; a client speaking the Foxglove WebSocket protocol
+(hdd_tools.rostools.live_view.ws_client, on the `websockets` package) subscribes to every loop channel and to the
+plot page's channel while a multi-process PD run is recorded. Each message received is decoded with mcap_ros2's
+CDR decoder from the schema the server advertised (not with the project's own decoders) and compared with the
+bag of the same run at the same sample index. Through the Parameters capability the client sets pd.kd (applied:
+the controller's log says so) and a value out of range (refused with the node's own reason, value unchanged).
+"""
+from __future__ import annotations
+
+import math
+import threading
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rclpy")
+pytest.importorskip("foxglove")
+from mcap.records import Schema  # noqa: E402
+from mcap_ros2.decoder import DecoderFactory  # noqa: E402
+
+from hdd_tools.bag import read_series  # noqa: E402
+from hdd_tools.engine.run_config import build_run_config  # noqa: E402
+from hdd_tools.rostools.graph_runner import run_graph  # noqa: E402
+from hdd_tools.rostools.live_view.channels import LOOP_TYPES, PLOT_TOPIC  # noqa: E402
+from hdd_tools.rostools.live_view.launch import start_live_view  # noqa: E402
+from hdd_tools.rostools.live_view.parameters import split_name, to_ros  # noqa: E402
+from hdd_tools.rostools.live_view.ws_client import FoxgloveClient  # noqa: E402
+
+DECIMATION = 10
+N = 30000
+KD = "/hdd_controller.pd.kd"
+
+# topic -> fields compared with the bag (all fields of each message but the stamp, compared separately)
+FIELDS = {
+    "/hdd/measurement": ("sample", "sample_time", "y"),
+    "/hdd/command": ("sample", "sample_time", "u", "u_raw", "saturated"),
+    "/hdd/plant_state": ("sample", "q", "q_dot", "z", "friction", "w_in", "w_out", "noise", "u_applied"),
+    "/hdd/controller_state": ("sample", "qd", "qd_dot", "qd_ddot", "y", "e1", "e1_dot", "e2", "mu", "nn_output",
+                              "weight_norm", "u_raw", "u"),
+}
+
+
+def _decoders(client: FoxgloveClient) -> dict:
+    factory = DecoderFactory()
+    out = {}
+    for schema_id, topic in enumerate(LOOP_TYPES, start=1):  # the factory caches decoders by schema id
+        ch = client.channels[topic]
+        assert (ch["encoding"], ch["schemaEncoding"], ch["schemaName"]) == ("cdr", "ros2msg", LOOP_TYPES[topic])
+        out[topic] = factory.decoder_for("cdr", Schema(id=schema_id, data=ch["schema"].encode(), encoding="ros2msg",
+                                                       name=ch["schemaName"]))
+    return out
+
+
+def test_foxglove_client_gets_the_bags_values_and_sets_parameters(ros_domain, tmp_path):
+    live = start_live_view(tmp_path / "live_view.log", ["--port", "0", "--http-port", "-1",
+                                                         "--decimation", str(DECIMATION)])
+    outcome: dict = {}
+    try:
+        with FoxgloveClient(live.ws_url, timeout=60.0) as client:
+            client.subscribe([*LOOP_TYPES, PLOT_TOPIC])
+            decoders = _decoders(client)
+            cfg = build_run_config("step", "pd", overrides=[f"num_samples:={N}"])
+
+            def run() -> None:
+                try:
+                    outcome["result"] = run_graph(cfg, tmp_path / "run", record=True, timeout=600)
+                except BaseException as exc:  # noqa: BLE001 - reported by the test thread
+                    outcome["error"] = exc
+
+            runner = threading.Thread(target=run)
+            runner.start()
+            try:
+                # The loop runs: decimated controller states arrive.
+                client.wait_for(lambda: sum(m.topic == "/hdd/controller_state" for m in client.messages) >= 20,
+                                "controller states", timeout=180)
+                assert client.get_parameters([KD]) == {KD: 1000.0}
+                everything = client.get_parameters([])
+                assert "/hdd_plant.inertia" in everything and KD in everything
+                assert not any(name.startswith("/live_view.") for name in everything)
+                assert client.set_parameters({KD: 1500.0}) == {KD: 1500.0}
+                # Out of range: refused by the node, with its reason, and nothing changed.
+                assert client.set_parameters({KD: -5.0}) == {KD: 1500.0}
+                client.wait_for(lambda: any("out of range" in s["message"] for s in client.statuses),
+                                "status of the refused set")
+                assert client.get_parameters([KD]) == {KD: 1500.0}
+            finally:
+                while runner.is_alive():
+                    client.pump(0.2)
+                runner.join()
+            client.pump(1.0)  # the last batches in flight
+    finally:
+        assert live.stop() == 0, live.log.read_text()
+    if "error" in outcome:
+        raise outcome["error"]
+    result = outcome["result"]
+    controller_log = (tmp_path / "run" / "logs" / "controller.log").read_text()
+    assert "applied pd.kd=1500.0" in controller_log
+    assert "pd.kd=-5.0" not in controller_log.replace("value: -5.0", "")
+
+    series = read_series(result.bag)
+    received = {topic: [m for m in client.messages if m.topic == topic] for topic in (*LOOP_TYPES, PLOT_TOPIC)}
+    for topic, fields in FIELDS.items():
+        bag = series[topic]
+        assert len(received[topic]) >= 20, f"{topic}: only {len(received[topic])} messages"
+        row_of = {int(s): i for i, s in enumerate(bag["sample"])}
+        for message in received[topic]:
+            decoded = decoders[topic](message.payload)
+            assert decoded.sample % DECIMATION == 0
+            row = row_of[decoded.sample]
+            for name in fields:
+                assert getattr(decoded, name) == bag[name][row], (topic, name, decoded.sample)
+            stamp_ns = decoded.stamp.sec * 1_000_000_000 + decoded.stamp.nanosec
+            assert message.log_time == stamp_ns  # streamed at its simulated time
+            assert stamp_ns == bag["stamp.sec"][row] * 1_000_000_000 + bag["stamp.nanosec"][row]
+    clocks = set((series["/clock"]["clock.sec"] * 1_000_000_000 + series["/clock"]["clock.nanosec"]).tolist())
+    assert len(received["/clock"]) >= 20
+    for message in received["/clock"]:
+        decoded = decoders["/clock"](message.payload)
+        assert decoded.clock.sec * 1_000_000_000 + decoded.clock.nanosec in clocks
+
+    # The plot page's batches: r, y, e, u of the controller state at the same samples.
+    import json
+
+    ctrl = series["/hdd/controller_state"]
+    row_of = {int(s): i for i, s in enumerate(ctrl["sample"])}
+    points = 0
+    for message in received[PLOT_TOPIC]:
+        batch = json.loads(message.payload)
+        for k, t, r, y, e, u in zip(batch["sample"], batch["t"], batch["r"], batch["y"], batch["e"], batch["u"]):
+            row = row_of[k]
+            assert (r, y, e, u) == (ctrl["qd"][row], ctrl["y"][row], ctrl["e1"][row], ctrl["u"][row])
+            assert math.isclose(t, k * 5e-5, abs_tol=1e-9)
+            points += 1
+    assert points >= 20
+    # e is the controller's own e1 = r - y (an independent check of the page's third curve)
+    np.testing.assert_allclose(ctrl["e1"], ctrl["qd"] - ctrl["y"], atol=1e-15)
+
+
+def test_parameter_names_and_types():
+    assert split_name("/hdd_controller.pd.kd") == ("/hdd_controller", "pd.kd")
+    for bad in ("pd.kd", "/hdd_controller", "/hdd_controller.", ""):
+        with pytest.raises(ValueError, match="is not '/<node>.<parameter>'"):
+            split_name(bad)
+    from rclpy.parameter import Parameter
+
+    # JSON loses 3000.0 -> 3000: typed back like the node's current value
+    assert to_ros("pd.kd", 3000, 3).type_ == Parameter.Type.DOUBLE
+    assert to_ros("pd.kd", 3000, 3).value == 3000.0
+    assert to_ros("num_samples", 40.0, 2).value == 40 and to_ros("num_samples", 40.0, 2).type_ == Parameter.Type.INTEGER
+    assert to_ros("controller_type", "pd", 4).value == "pd"
+    # a bool stays a bool even for a double (the node refuses it with its own type message)
+    assert to_ros("pd.kd", True, 3).type_ == Parameter.Type.BOOL
