@@ -82,8 +82,27 @@ _hdd_ensure_ros2_command() {
   fi
 }
 
+_hdd_ensure_web() {
+  # The live view's plot page needs uPlot from npm (hdd_tools/web/package-lock.json). Optional: without npm the
+  # live view still streams to Foxglove, only the page is off. Stamp-checked, so it costs a hash when unchanged.
+  local web="$_hdd_repo/hdd_tools/web" want
+  want=$(_hdd_hash_of "$web/package-lock.json")
+  [ "$want" = "$(cat "$web/node_modules/.hdd-stamp" 2>/dev/null)" ] && return 0
+  if ! command -v npm >/dev/null 2>&1; then
+    _hdd_log "npm not found: the live view's plot page is off (apt-get install npm; Foxglove works without it)"
+    return 0
+  fi
+  _hdd_log "npm ci of the live view's page (hdd_tools/web)"
+  if (cd "$web" && npm ci --no-audit --no-fund --loglevel=error >/dev/null 2>&1); then
+    echo "$want" > "$web/node_modules/.hdd-stamp"
+  else
+    _hdd_log "npm ci failed in $web: the live view's plot page is off (Foxglove works without it)"
+  fi
+  return 0
+}
+
 hdd_setup() {
-  _hdd_ensure_venv && _hdd_ensure_build && _hdd_ensure_ros2_command
+  _hdd_ensure_venv && _hdd_ensure_build && _hdd_ensure_ros2_command && _hdd_ensure_web
 }
 
 if hdd_setup; then

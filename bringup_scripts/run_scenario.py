@@ -4,6 +4,8 @@
     python bringup_scripts/run_scenario.py --scenario step --controller rise_nn -p rise.ks:=2000.0
     python bringup_scripts/run_scenario.py --params-file my.yaml --out output/runs/mine --no-record
     python bringup_scripts/run_scenario.py --scenario step --controller pd --composed   # one process
+    python bringup_scripts/run_scenario.py --scenario step --controller pd --live -p num_samples:=400000
+        # + live view: Foxglove at ws://127.0.0.1:8765, plot page http://127.0.0.1:8080/ (docs/live-view.md)
 
 Parameters: the scenario file (hdd_tools/config/<scenario>.yaml), then each --params-file (ROS layout:
 `hdd_plant:` / `hdd_controller:` / `/**:` sections with `ros__parameters`), then each `-p [node:]name:=value`.
@@ -13,6 +15,7 @@ Run it in the project's environment: `source bringup_scripts/env.sh` first.
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 from pathlib import Path
 
@@ -36,6 +39,10 @@ def main(argv: list[str] | None = None) -> int:
                         help="with --composed: the rclpy executor shared by the nodes (%(default)s)")
     parser.add_argument("--no-intra-process", action="store_true",
                         help="with --composed: send the loop topics through the middleware too (default: in-process)")
+    parser.add_argument("--live", action="store_true",
+                        help="also run the live view (`ros2 run hdd_tools live_view`) while the loop runs")
+    parser.add_argument("--live-args", default="", metavar="'ARGS'",
+                        help="with --live: arguments of the live view, e.g. '--port 9000 --decimation 10'")
     parser.add_argument("--timeout", type=float, default=300.0, help="wall-time limit of the run [s]")
     args = parser.parse_args(argv)
     ensure_own_domain()
@@ -49,6 +56,16 @@ def main(argv: list[str] | None = None) -> int:
         print(f"run_scenario: {run_dir / 'bag'} exists; choose another --out or remove it", file=sys.stderr)
         return 2
     layout = "composed, one process" if args.composed else "separate processes"
+    live = None
+    if args.live:
+        from hdd_tools.rostools.live_view.launch import start_live_view
+
+        try:
+            live = start_live_view(run_dir / "logs" / "live_view.log", shlex.split(args.live_args))
+        except RuntimeError as exc:
+            print(f"run_scenario: {exc}", file=sys.stderr)
+            return 2
+        print(f"live view: Foxglove WebSocket {live.ws_url}" + (f", plot page {live.page_url}" if live.page_url else ""))
     print(f"running {cfg.name()} ({layout}): {cfg.num_samples} samples, "
           f"bag {'off' if args.no_record else run_dir / 'bag'}")
     try:
@@ -65,6 +82,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt as exc:
         print(f"run_scenario: interrupted ({exc}); every process stopped", file=sys.stderr)
         return 130
+    finally:
+        if live is not None:
+            live.stop()
     print(f"done in {result.wall_time:.2f} s, lock-step {result.samples_per_second:.0f} samples/s"
           + (f", bag {result.bag}" if result.bag else ""))
     return 0

@@ -16,7 +16,7 @@ function makeChart(el, title, series, unit) {
   const opts = {
     title: title,
     width: Math.max(window.innerWidth - 40, 400),
-    height: 190,
+    height: 150,
     scales: { x: { time: false } },
     axes: [{ label: "simulated time [s]" }, { label: unit }],
     series: [{ label: "t [s]" }].concat(series),
