@@ -6,6 +6,8 @@
     python bringup_scripts/run_scenario.py --scenario step --controller pd --composed   # one process
     python bringup_scripts/run_scenario.py --scenario step --controller pd --live -p num_samples:=400000
         # + live view: Foxglove at ws://127.0.0.1:8765, plot page http://127.0.0.1:8080/ (docs/live-view.md)
+    sudo -E python bringup_scripts/run_scenario.py --two-hosts   # plant and controller in two network namespaces
+        # joined by a veth pair, DDS over UDP only (root; docs/two-hosts.md)
 
 Parameters: the scenario file (hdd_tools/config/<scenario>.yaml), then each --params-file (ROS layout:
 `hdd_plant:` / `hdd_controller:` / `/**:` sections with `ros__parameters`), then each `-p [node:]name:=value`.
@@ -42,7 +44,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--live", action="store_true",
                         help="also run the live view (`ros2 run hdd_tools live_view`) while the loop runs")
     parser.add_argument("--live-args", default="", metavar="'ARGS'",
-                        help="with --live: arguments of the live view, e.g. '--port 9000 --decimation 10'")
+                        help="with --live: arguments of the live view, e.g. '--port 9000 --rate 50'")
+    parser.add_argument("--two-hosts", choices=("static", "subnet"), nargs="?", const="static",
+                        help="plant (and recorder) and controller in two network namespaces joined by a veth pair, "
+                        "DDS over UDPv4 only; discovery: ROS_STATIC_PEERS + SUBNET (static, the default) or "
+                        "SUBNET multicast only (needs root; docs/two-hosts.md)")
     parser.add_argument("--timeout", type=float, default=300.0, help="wall-time limit of the run [s]")
     args = parser.parse_args(argv)
     ensure_own_domain()
@@ -55,7 +61,13 @@ def main(argv: list[str] | None = None) -> int:
     if (run_dir / "bag").exists() and not args.no_record:
         print(f"run_scenario: {run_dir / 'bag'} exists; choose another --out or remove it", file=sys.stderr)
         return 2
+    if args.two_hosts and (args.composed or args.live):
+        print("run_scenario: --two-hosts runs separate processes; it does not combine with --composed or --live",
+              file=sys.stderr)
+        return 2
     layout = "composed, one process" if args.composed else "separate processes"
+    if args.two_hosts:
+        layout = f"two hosts: network namespaces, UDPv4, discovery {args.two_hosts}"
     live = None
     if args.live:
         from hdd_tools.rostools.live_view.launch import start_live_view
@@ -74,6 +86,15 @@ def main(argv: list[str] | None = None) -> int:
 
             result = run_composed(cfg, run_dir, record=not args.no_record, timeout=args.timeout,
                                   executor_kind=args.executor, intra_process=not args.no_intra_process)
+        elif args.two_hosts:
+            from hdd_tools.rostools.two_hosts import TwoHosts, TwoHostsError
+
+            try:
+                with TwoHosts(discovery=args.two_hosts) as hosts:
+                    result = run_graph(cfg, run_dir, record=not args.no_record, timeout=args.timeout, wrap=hosts.wrap)
+            except TwoHostsError as exc:
+                print(f"run_scenario: --two-hosts: {exc}", file=sys.stderr)
+                return 2
         else:
             result = run_graph(cfg, run_dir, record=not args.no_record, timeout=args.timeout)
     except RunFailed as exc:
@@ -85,7 +106,8 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if live is not None:
             live.stop()
-    print(f"done in {result.wall_time:.2f} s, lock-step {result.samples_per_second:.0f} samples/s"
+    print(f"done in {result.wall_time:.2f} s, lock-step {result.samples_per_second:.0f} samples/s, round trip p50 "
+          f"{result.round_trip_us[0]:.0f} us p99 {result.round_trip_us[1]:.0f} us"
           + (f", bag {result.bag}" if result.bag else ""))
     return 0
 

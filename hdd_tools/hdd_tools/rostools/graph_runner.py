@@ -20,6 +20,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -78,8 +79,12 @@ class GraphRun:
     """Context manager owning the processes of one run."""
 
     def __init__(self, cfg: RunConfig, run_dir: Path, record: bool = True, env: dict[str, str] | None = None,
-                 timeout: float = 300.0, restart_controller: int = 0) -> None:
+                 timeout: float = 300.0, restart_controller: int = 0,
+                 wrap: Callable[[str, list[str]], list[str]] | None = None) -> None:
+        """``wrap(name, cmd)``: the command that really starts process ``name`` (e.g. in a network namespace,
+        hdd_tools.rostools.two_hosts); it must exec the node, so that signals reach it."""
         self.cfg, self.run_dir, self.record, self.timeout = cfg, Path(run_dir), record, timeout
+        self.wrap = wrap
         self.restart_controller = restart_controller  # how many times a dead controller is started again
         self.restarts = 0
         self.killed = False  # some child died from SIGKILL: its shared-memory files need cleaning
@@ -100,6 +105,8 @@ class GraphRun:
             self.shm_before = shm_names()
         log = self.run_dir / "logs" / f"{name}.log"
         log.parent.mkdir(parents=True, exist_ok=True)
+        if self.wrap is not None:
+            cmd = self.wrap(name, cmd)
         with open(log, "wb") as out:
             # Own session: a Ctrl-C in the terminal reaches us, and we stop the children in order.
             popen = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=self.env,
@@ -349,7 +356,8 @@ def _round_trip_from_log(log: Path) -> tuple[float, float]:
     return math.nan, math.nan
 
 
-def run_graph(cfg: RunConfig, run_dir: Path, record: bool = True, timeout: float = 300.0) -> RunResult:
+def run_graph(cfg: RunConfig, run_dir: Path, record: bool = True, timeout: float = 300.0,
+              wrap: Callable[[str, list[str]], list[str]] | None = None) -> RunResult:
     """Run one config through the node graph; SIGINT/SIGTERM stop every process before re-raising."""
     previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
 
@@ -361,7 +369,7 @@ def run_graph(cfg: RunConfig, run_dir: Path, record: bool = True, timeout: float
         for sig in previous:
             signal.signal(sig, _interrupt)
     try:
-        with GraphRun(cfg, run_dir, record, timeout=timeout) as graph:
+        with GraphRun(cfg, run_dir, record, timeout=timeout, wrap=wrap) as graph:
             return graph.run()
     finally:
         if main_thread:

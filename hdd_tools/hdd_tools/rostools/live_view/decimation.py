@@ -1,9 +1,7 @@
-"""Which messages the live view shows: every Nth sample of each loop topic, and batches for the plot page (no rclpy).
+"""Reading the messages the live view shows (stamps, sample indices) and the plot page's batches (no rclpy).
 
-A display needs a few hundred points per second, the loop makes thousands of samples per second: forwarding each
-Nth sample (by sample index, so all topics show the same samples) keeps the client and the browser fluid. The
-cost that matters for the loop, the delivery of every message to this process, is avoided by subscribing only
-while a client subscribes (node.py).
+A display needs a few hundred points per second, the loop makes thousands of samples per second: node.py keeps
+the latest message of each topic and forwards it at the display rate (sample and hold).
 """
 from __future__ import annotations
 

@@ -1,9 +1,12 @@
 """The live view's rclpy node: loop topics -> Foxglove channels, decimated, subscribed only while a client watches.
 
 A ROS subscription of a loop topic exists only while some WebSocket client subscribes to its channel (or, for
-/hdd/controller_state, to the plot page's channel): with nobody watching the loop pays nothing. Subscriptions are
-best effort with a short queue, so a slow live view can never hold a reliable writer of the loop back (a best-effort
-reader matches a reliable writer). The CDR bytes are forwarded untouched, every ``decimation``-th sample, stamped
+/hdd/controller_state, to the plot page's channel): with nobody watching the loop pays nothing. Decimation for
+display is sample-and-hold at ``rate`` Hz: each reader is best effort with a history of one (it can never hold a
+reliable writer of the loop back, and DDS overwrites the held message in its own threads), its node is spun by no
+executor, and a timer takes the latest message of each reader ``rate`` times a second. So Python handles ``rate``
+messages per topic per second whatever the loop's rate (a callback per message cost the loop about a third of its
+rate on this 2-core machine, benchmarks/bench_live_view.py). The CDR bytes are forwarded untouched, stamped
 with their simulated time; the server's time (Capability.Time) follows /clock, as foxglove_bridge does with
 use_sim_time. /parameter_events is forwarded to clients that subscribed to parameter updates.
 """
@@ -28,7 +31,12 @@ from hdd_tools.rostools.live_view.parameters import ParameterBridge, to_foxglove
 NODE_NAME = "live_view"
 PLOT_PERIOD_S = 0.05  # the plot page gets a batch 20 times a second
 SYNC_PERIOD_S = 0.05  # how soon a client's (un)subscribe reaches the ROS subscriptions
-LIVE_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
+# Best effort (never holds a reliable writer of the loop back), and only the latest message is kept.
+LIVE_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+def _never_called(_data: bytes) -> None:
+    """Callback of the polled readers (their node is in no executor)."""
 
 
 def _msg_class(type_name: str) -> type:
@@ -60,15 +68,15 @@ class LiveViewNode(Node):
 
     executor_kind = "events"
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 8765, decimation: int = 25,
+    def __init__(self, host: str = "127.0.0.1", port: int = 8765, rate: float = 200.0,
                  topic_names: list[str] | None = None, on_ready: Callable[[LiveViewNode], None] | None = None,
                  **node_kwargs) -> None:
         super().__init__(NODE_NAME, **node_kwargs)
-        if decimation < 1:
-            raise ValueError(f"decimation must be >= 1, got {decimation}")
+        if not 0.1 <= rate <= 10000.0:
+            raise ValueError(f"rate must be 0.1-10000 Hz, got {rate}")
         self.done = Future()
         self.closers: list[Callable[[], None]] = []  # run by close(), e.g. the plot page's server
-        self.decimation = decimation
+        self.rate = rate
         self.watchers: dict[str, int] = {}  # topic -> subscribed clients (channel subscriptions)
         self.watch_lock = threading.Lock()
         self.subscribed: dict[str, object] = {}  # topic -> ROS subscription
@@ -84,6 +92,8 @@ class LiveViewNode(Node):
             message_encoding=spec.message_encoding, context=self.fox_context)
             for spec in loop_channel_specs(topic_names)}
         self.plot_channel = foxglove.Channel(PLOT_TOPIC, schema=PLOT_SCHEMA, context=self.fox_context)
+        self.readers = Node(f"_{NODE_NAME}_readers", context=self.context, start_parameter_services=False,
+                            enable_rosout=False)
         params_node = Node(f"_{NODE_NAME}_parameters", context=self.context, start_parameter_services=False,
                            enable_rosout=False)
         self.parameters = ParameterBridge(params_node, self.warn_clients, exclude={self.get_fully_qualified_name()})
@@ -93,8 +103,9 @@ class LiveViewNode(Node):
         self.create_subscription(ParameterEvent, "/parameter_events", self._on_parameter_event, 100)
         self.create_timer(SYNC_PERIOD_S, self._sync_subscriptions)
         self.create_timer(PLOT_PERIOD_S, self._flush)
+        self.create_timer(1.0 / rate, self._poll)
         self.get_logger().info(f"Foxglove WebSocket server on ws://{host}:{self.server.port} "
-                               f"(every {decimation}th sample of {', '.join(self.channels)})")
+                               f"({rate:g} messages/s at most per topic of {', '.join(self.channels)})")
         if on_ready is not None:
             on_ready(self)
 
@@ -117,56 +128,44 @@ class LiveViewNode(Node):
             wanted = {topic for (_, topic), n in self.watchers.items() if n > 0}
         for topic in wanted - set(self.subscribed):
             if topic in self.channels or topic == topics.CONTROLLER_STATE:
-                self.subscribed[topic] = self.create_subscription(
-                    _msg_class(LOOP_TYPES[topic]), topic, self._forwarder(topic), LIVE_QOS, raw=True)
+                # On the readers' node, which no executor spins: no callback per message, _poll takes the latest.
+                self.subscribed[topic] = self.readers.create_subscription(
+                    _msg_class(LOOP_TYPES[topic]), topic, _never_called, LIVE_QOS, raw=True)
                 self.get_logger().info(f"streaming {topic}")
         for topic in set(self.subscribed) - wanted:
-            self.destroy_subscription(self.subscribed.pop(topic))
+            self.readers.destroy_subscription(self.subscribed.pop(topic))
             self.get_logger().info(f"stopped streaming {topic} (no client)")
 
-    def _forwarder(self, topic: str) -> Callable[[bytes], None]:
-        channel = self.channels.get(topic)
-        every = self.decimation
-        forwarded = self.forwarded
-        plot = topic == topics.CONTROLLER_STATE
+    def _poll(self) -> None:
+        """Sample and hold: forward the latest message of each streamed topic (its reader keeps only that one)."""
+        for topic, sub in self.subscribed.items():
+            latest = None
+            with sub.handle:
+                while True:
+                    taken = sub.handle.take_message(sub.msg_type, True)
+                    if taken is None:
+                        break
+                    latest = taken[0]
+            if latest is not None:  # taken, so never sent twice
+                self._forward(topic, latest)
 
+    def _forward(self, topic: str, data: bytes) -> None:
+        try:
+            t_ns = clock_ns(data) if topic == topics.CLOCK else stamp_and_sample(data)[0]
+        except ValueError:
+            self.unreadable += 1
+            return
         if topic == topics.CLOCK:
-            count = [0]
-
-            def on_clock(data: bytes) -> None:
-                count[0] += 1
-                if count[0] % every:
-                    return
-                try:
-                    t_ns = clock_ns(data)
-                except ValueError:
-                    self.unreadable += 1
-                    return
-                self.latest_clock_ns = t_ns
-                channel.log(data, log_time=t_ns)
-                forwarded[topic] += 1
-
-            return on_clock
-
-        def on_message(data: bytes) -> None:
-            # Raw callback without MessageInfo (rclpy 7.1's EventsExecutor fails on raw ones that take it).
+            self.latest_clock_ns = t_ns
+        channel = self.channels.get(topic)
+        if channel is not None:
+            channel.log(data, log_time=t_ns)
+            self.forwarded[topic] += 1
+        if topic == topics.CONTROLLER_STATE:
             try:
-                t_ns, sample = stamp_and_sample(data)
+                self.plot.add_controller_state(data)
             except ValueError:
                 self.unreadable += 1
-                return
-            if sample % every:
-                return
-            if channel is not None:
-                channel.log(data, log_time=t_ns)
-                forwarded[topic] += 1
-            if plot:
-                try:
-                    self.plot.add_controller_state(data)
-                except ValueError:
-                    self.unreadable += 1
-
-        return on_message
 
     def _flush(self) -> None:
         batch = self.plot.take()
@@ -190,3 +189,4 @@ class LiveViewNode(Node):
         self.server.stop()
         self.parameters.close()
         self.parameters.node.destroy_node()
+        self.readers.destroy_node()
