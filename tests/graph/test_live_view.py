@@ -4,7 +4,8 @@
 (hdd_tools.rostools.live_view.ws_client, on the `websockets` package) subscribes to every loop channel and to the
 plot page's channel while a multi-process PD run is recorded. Each message received is decoded with mcap_ros2's
 CDR decoder from the schema the server advertised (not with the project's own decoders) and compared with the
-bag of the same run at the same sample index. Through the Parameters capability the client sets pd.kd (applied:
+bag of the same run at the same sample index; the live view forwards the latest message of each topic at most
+RATE times a second (sample and hold), so the client gets few of the samples, each newer than the last. Through the Parameters capability the client sets pd.kd (applied:
 the controller's log says so) and a value out of range (refused with the node's own reason, value unchanged).
 """
 from __future__ import annotations
@@ -28,7 +29,7 @@ from hdd_tools.rostools.live_view.launch import start_live_view  # noqa: E402
 from hdd_tools.rostools.live_view.parameters import split_name, to_ros  # noqa: E402
 from hdd_tools.rostools.live_view.ws_client import FoxgloveClient  # noqa: E402
 
-DECIMATION = 10
+RATE = 20.0  # Hz: the live view forwards the latest message of each topic at most this often
 N = 30000
 KD = "/hdd_controller.pd.kd"
 
@@ -55,7 +56,7 @@ def _decoders(client: FoxgloveClient) -> dict:
 
 def test_foxglove_client_gets_the_bags_values_and_sets_parameters(ros_domain, tmp_path):
     live = start_live_view(tmp_path / "live_view.log", ["--port", "0", "--http-port", "-1",
-                                                         "--decimation", str(DECIMATION)])
+                                                         "--rate", str(RATE)])
     outcome: dict = {}
     try:
         with FoxgloveClient(live.ws_url, timeout=60.0) as client:
@@ -105,9 +106,12 @@ def test_foxglove_client_gets_the_bags_values_and_sets_parameters(ros_domain, tm
         bag = series[topic]
         assert len(received[topic]) >= 20, f"{topic}: only {len(received[topic])} messages"
         row_of = {int(s): i for i, s in enumerate(bag["sample"])}
+        # decimated for display: at most RATE per second of the run, each newer than the one before
+        assert len(received[topic]) <= RATE * (result.wall_time + 5), (topic, len(received[topic]), result.wall_time)
+        samples = [decoders[topic](m.payload).sample for m in received[topic]]
+        assert all(b > a for a, b in zip(samples, samples[1:])), topic
         for message in received[topic]:
             decoded = decoders[topic](message.payload)
-            assert decoded.sample % DECIMATION == 0
             row = row_of[decoded.sample]
             for name in fields:
                 assert getattr(decoded, name) == bag[name][row], (topic, name, decoded.sample)

@@ -112,7 +112,7 @@ def _stop_group(proc: subprocess.Popen) -> None:
 
 
 def test_page_plots_r_y_e_u_of_a_running_loop_without_errors(ros_domain, tmp_path):
-    live = start_live_view(tmp_path / "live_view.log", ["--port", "0", "--http-port", "0", "--decimation", "10"])
+    live = start_live_view(tmp_path / "live_view.log", ["--port", "0", "--http-port", "0"])
     run_log = open(tmp_path / "run.log", "wb")
     run = subprocess.Popen([sys.executable, str(REPO / "bringup_scripts" / "run_scenario.py"), "--scenario", "step",
                             "--controller", "pd", "--no-record", "-p", "num_samples:=2000000",
@@ -129,7 +129,7 @@ def test_page_plots_r_y_e_u_of_a_running_loop_without_errors(ros_domain, tmp_pat
             devtools.call(f"{domain}.enable")
         devtools.call("Page.navigate", url=live.page_url)
         deadline = time.monotonic() + 240
-        while (devtools.evaluate("window.liveView ? window.liveView.points : -1") or 0) < 1500:
+        while (devtools.evaluate("window.liveView ? window.liveView.points : -1") or 0) < 400:
             assert run.poll() is None, (tmp_path / "run.log").read_text()
             assert time.monotonic() < deadline, f"page plotted {devtools.evaluate('JSON.stringify(window.liveView)')}"
             time.sleep(0.3)
