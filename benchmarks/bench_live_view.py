@@ -2,7 +2,7 @@
 """The loop's lock-step rate with the live view off and on (a Foxglove client subscribed to every channel).
 
     source bringup_scripts/env.sh && python benchmarks/bench_live_view.py [--samples 20000] [--rounds 3]
-        [--rate 200] [--no-record] [--composed]
+        [--rate 200] [--no-record] [--composed] [--channels all|plot]
 
 Each round runs the same PD step run twice, one after the other: without a live view, then with
 `ros2 run hdd_tools live_view` and a client (hdd_tools.rostools.live_view.ws_client) subscribed to the five loop
@@ -41,6 +41,8 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--rate", type=float, default=200.0, help="live view display rate [Hz]")
     parser.add_argument("--no-record", action="store_true", help="runs without the recorder")
+    parser.add_argument("--channels", choices=("all", "plot"), default="all",
+                        help="what the client subscribes to: every channel, or the plot page's only (%(default)s)")
     parser.add_argument("--composed", action="store_true", help="loop nodes composed in one process")
     args = parser.parse_args()
     ensure_own_domain()
@@ -55,7 +57,7 @@ def main() -> None:
             counts: dict[str, int] = {}
             try:
                 with FoxgloveClient(live.ws_url) as client:
-                    client.subscribe([*LOOP_TYPES, PLOT_TOPIC])
+                    client.subscribe([*LOOP_TYPES, PLOT_TOPIC] if args.channels == "all" else [PLOT_TOPIC])
 
                     def pump() -> None:
                         while not stop.is_set():
@@ -78,7 +80,8 @@ def main() -> None:
             print(f"round {i + 1}: off {off:.0f} samples/s, on {on:.0f} samples/s, on/off {on / off:.3f}, "
                   f"{sum(counts.values())} messages received by the client", flush=True)
     layout = "composed" if args.composed else "separate processes"
-    print(f"\n{layout}, {'recorded' if not args.no_record else 'not recorded'}, {args.samples} samples, "
+    print(f"\n{layout}, {'recorded' if not args.no_record else 'not recorded'}, client on {args.channels} channels, "
+          f"{args.samples} samples, "
           f"display rate {args.rate:g} Hz, {os.cpu_count()} CPUs")
     print("| round | live view off [samples/s] | on [samples/s] | on/off |\n|---|---|---|---|")
     for i, (off, on, ratio, _) in enumerate(rows, start=1):

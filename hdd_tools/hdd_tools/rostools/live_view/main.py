@@ -25,18 +25,26 @@ def _rate(text: str) -> float:
     return value
 
 
-def _port(text: str) -> int:
-    value = int(text)
-    if not -1 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"must be a port 0-65535 (0: any free one, -1: off), got {value}")
+def _port(text: str, allow_off: bool = True) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a port number: {text!r}") from None
+    if not (-1 if allow_off else 0) <= value <= 65535:
+        off = ", -1: off" if allow_off else ""
+        raise argparse.ArgumentTypeError(f"must be a port 0-65535 (0: any free one{off}), got {value}")
     return value
+
+
+def _ws_port(text: str) -> int:
+    return _port(text, allow_off=False)
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ros2 run hdd_tools live_view", description=__doc__.split("\n\n")[0],
                                      epilog=__doc__.split("\n\n", 1)[1], formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--host", default="127.0.0.1", help="address to listen on (%(default)s; 0.0.0.0: all)")
-    parser.add_argument("--port", type=_port, default=8765, help="Foxglove WebSocket port (%(default)s; 0: any free)")
+    parser.add_argument("--port", type=_ws_port, default=8765, help="Foxglove WebSocket port (%(default)s; 0: any free)")
     parser.add_argument("--http-port", type=_port, default=8080,
                         help="port of the plot page (%(default)s; 0: any free; -1: no page)")
     parser.add_argument("--rate", type=_rate, default=200.0,
@@ -69,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
             except (WebAssetsMissing, OSError) as exc:
                 node.close()
                 node.destroy_node()
-                raise StartupError(f"plot page: {exc}") from None
+                raise StartupError(f"plot page on {args.host}:{args.http_port}: {exc}") from None
             node.closers.append(web.shutdown)
             page = f", plot page http://{args.host}:{web.server_address[1]}/"
         print(f"live view ready: Foxglove WebSocket ws://{args.host}:{node.server.port}{page}", flush=True)

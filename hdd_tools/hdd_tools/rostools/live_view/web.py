@@ -29,7 +29,7 @@ def check_assets(root: Path = WEB_ROOT) -> None:
         raise WebAssetsMissing(f"{root / 'index.html'} not found (is --web-root the hdd_tools/web folder?)")
     if missing:
         raise WebAssetsMissing(f"uPlot is not installed under {root / 'node_modules'}: run "
-                               f"`npm ci --prefix {root}` (or bringup_scripts/setup_web.sh)")
+                               f"`npm ci --prefix {root}` (`source bringup_scripts/env.sh` does it when npm is installed)")
 
 
 class _Handler(SimpleHTTPRequestHandler):
