@@ -20,7 +20,7 @@ import threading
 from pathlib import Path
 
 from hdd_tools.engine.run_config import build_run_config
-from hdd_tools.rostools.graph_runner import run_graph
+from hdd_tools.rostools.graph_runner import RunFailed, run_graph
 from hdd_tools.rostools.live_view.channels import LOOP_TYPES, PLOT_TOPIC
 from hdd_tools.rostools.live_view.launch import start_live_view
 from hdd_tools.rostools.live_view.ws_client import FoxgloveClient
@@ -31,8 +31,8 @@ def one_run(cfg, out: Path, record: bool, composed: bool) -> float:  # noqa: ANN
     if composed:
         from hdd_tools.rostools.composed import run_composed
 
-        return run_composed(cfg, out, record=record, timeout=900, quiet=True).samples_per_second
-    return run_graph(cfg, out, record=record, timeout=900).samples_per_second
+        return run_composed(cfg, out, record=record, timeout=300, quiet=True).samples_per_second
+    return run_graph(cfg, out, record=record, timeout=300).samples_per_second
 
 
 def main() -> None:
@@ -50,7 +50,11 @@ def main() -> None:
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench_live_view_") as tmp:
         for i in range(args.rounds):
-            off = one_run(cfg, Path(tmp) / f"off{i}", not args.no_record, args.composed)
+            try:
+                off = one_run(cfg, Path(tmp) / f"off{i}", not args.no_record, args.composed)
+            except RunFailed as exc:  # e.g. a recorder that missed the start (not the live view's doing: it is off)
+                print(f"round {i + 1}: the run without live view failed ({exc}); round skipped", flush=True)
+                continue
             live = start_live_view(Path(tmp) / f"live{i}.log", ["--port", "0", "--http-port", "-1",
                                                                "--rate", str(args.rate)])
             stop = threading.Event()
