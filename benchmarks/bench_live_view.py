@@ -7,7 +7,8 @@
 Each round runs the same PD step run twice, one after the other: without a live view, then with
 `ros2 run hdd_tools live_view` and a client (hdd_tools.rostools.live_view.ws_client) subscribed to the five loop
 channels and the plot page's channel for the whole run. The figure is the plant's lock-step rate (samples/s, start-up
-excluded); the ratio on/off is taken within each round (the 2-core machine is shared: compare ratios, not rates).
+excluded), and the live view's own CPU use during the run with it (a steadier measure of its cost than the rate on
+a shared machine); the ratio on/off is taken within each round (the 2-core machine is shared: compare ratios, not rates).
 Target (issue 16): the rate drops by at most 10 %, i.e. on/off >= 0.90.
 """
 from __future__ import annotations
@@ -17,6 +18,7 @@ import os
 import statistics
 import tempfile
 import threading
+import time
 from pathlib import Path
 
 from hdd_tools.engine.run_config import build_run_config
@@ -25,6 +27,13 @@ from hdd_tools.rostools.live_view.channels import LOOP_TYPES, PLOT_TOPIC
 from hdd_tools.rostools.live_view.launch import start_live_view
 from hdd_tools.rostools.live_view.ws_client import FoxgloveClient
 from hdd_tools.rostools.ros_domain import ensure_own_domain
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process so far [s] (/proc/<pid>/stat)."""
+    with open(f"/proc/{pid}/stat", encoding="ascii") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def one_run(cfg, out: Path, record: bool, composed: bool) -> float:  # noqa: ANN001 - a RunConfig
@@ -72,7 +81,9 @@ def main() -> None:
                     pumper.start()
                     try:
                         stop.wait(0.5)  # the subscriptions reach the node (it syncs every 50 ms)
+                        cpu0, t0 = cpu_seconds(live.popen.pid), time.monotonic()
                         on = one_run(cfg, Path(tmp) / f"on{i}", not args.no_record, args.composed)
+                        cpu = (cpu_seconds(live.popen.pid) - cpu0) / (time.monotonic() - t0)
                     finally:
                         stop.set()
                         pumper.join()
@@ -80,18 +91,20 @@ def main() -> None:
                         counts[m.topic] = counts.get(m.topic, 0) + 1
             finally:
                 live.stop()
-            rows.append((off, on, on / off, sum(counts.values())))
+            rows.append((off, on, on / off, cpu))
             print(f"round {i + 1}: off {off:.0f} samples/s, on {on:.0f} samples/s, on/off {on / off:.3f}, "
-                  f"{sum(counts.values())} messages received by the client", flush=True)
+                  f"{sum(counts.values())} messages received by the client, live view CPU {100 * cpu:.0f} % of a core",
+                  flush=True)
     layout = "composed" if args.composed else "separate processes"
     print(f"\n{layout}, {'recorded' if not args.no_record else 'not recorded'}, client on {args.channels} channels, "
           f"{args.samples} samples, "
           f"display rate {args.rate:g} Hz, {os.cpu_count()} CPUs")
-    print("| round | live view off [samples/s] | on [samples/s] | on/off |\n|---|---|---|---|")
-    for i, (off, on, ratio, _) in enumerate(rows, start=1):
-        print(f"| {i} | {off:.0f} | {on:.0f} | {ratio:.3f} |")
+    print("| round | live view off [samples/s] | on [samples/s] | on/off | live view CPU [% of a core] |\n"
+          "|---|---|---|---|---|")
+    for i, (off, on, ratio, cpu) in enumerate(rows, start=1):
+        print(f"| {i} | {off:.0f} | {on:.0f} | {ratio:.3f} | {100 * cpu:.0f} |")
     print(f"| median | {statistics.median(r[0] for r in rows):.0f} | {statistics.median(r[1] for r in rows):.0f} | "
-          f"{statistics.median(r[2] for r in rows):.3f} |")
+          f"{statistics.median(r[2] for r in rows):.3f} | {100 * statistics.median(r[3] for r in rows):.0f} |")
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import threading
+import time
 from collections.abc import Callable
 
 import foxglove
@@ -29,6 +30,8 @@ from hdd_tools.rostools.live_view.decimation import PlotBatch, clock_ns, stamp_a
 from hdd_tools.rostools.live_view.parameters import ParameterBridge, to_foxglove
 
 NODE_NAME = "live_view"
+RECORDER_NODE = "rosbag2_recorder"  # hdd_tools.rostools.recorder_node's name
+RECORDER_GRACE_S = 10.0  # longest wait for a recorder to subscribe to a topic before the live view does
 PLOT_PERIOD_S = 0.05  # the plot page gets a batch 20 times a second
 SYNC_PERIOD_S = 0.05  # how soon a client's (un)subscribe reaches the ROS subscriptions
 # Best effort (never holds a reliable writer of the loop back), and only the latest message is kept.
@@ -80,6 +83,7 @@ class LiveViewNode(Node):
         self.watchers: dict[str, int] = {}  # topic -> subscribed clients (channel subscriptions)
         self.watch_lock = threading.Lock()
         self.subscribed: dict[str, object] = {}  # topic -> ROS subscription
+        self.pending_since: dict[str, float] = {}  # topic -> when it first waited for the recorder
         self.forwarded = dict.fromkeys(LOOP_TYPES, 0)
         self.unreadable = 0
         self.plot = PlotBatch()
@@ -127,14 +131,22 @@ class LiveViewNode(Node):
         with self.watch_lock:
             wanted = {topic for (_, topic), n in self.watchers.items() if n > 0}
         for topic in wanted - set(self.subscribed):
+            # Subscribe once the topic has a publisher (a loop node) and any recorder has subscribed first.
+            if self.count_publishers(topic) == 0 or self._recorder_pending(topic):
+                continue  # retried at the next sync
             if topic in self.channels or topic == topics.CONTROLLER_STATE:
                 # On the readers' node, which no executor spins: no callback per message, _poll takes the latest.
                 self.subscribed[topic] = self.readers.create_subscription(
                     _msg_class(LOOP_TYPES[topic]), topic, _never_called, LIVE_QOS, raw=True)
                 self.get_logger().info(f"streaming {topic}")
-        for topic in set(self.subscribed) - wanted:
+                self.pending_since.pop(topic, None)
+        for topic in list(self.subscribed):
+            if topic in wanted and self.count_publishers(topic) > 0:
+                continue
+            # No client, or the run is over: the next run's nodes get the same start-up order as without us.
             self.readers.destroy_subscription(self.subscribed.pop(topic))
-            self.get_logger().info(f"stopped streaming {topic} (no client)")
+            why = "no client" if topic not in wanted else "no publisher"
+            self.get_logger().info(f"stopped streaming {topic} ({why})")
 
     def _poll(self) -> None:
         """Sample and hold: forward the latest message of each streamed topic (its reader keeps only that one)."""
@@ -148,6 +160,17 @@ class LiveViewNode(Node):
                     latest = taken[0]
             if latest is not None:  # taken, so never sent twice
                 self._forward(topic, latest)
+
+    def _recorder_pending(self, topic: str) -> bool:
+        """True while a recorder is in the graph but not yet subscribed to ``topic``. The plant and the controller
+        start the loop once their topics have enough subscribers, counting any subscriber as the recorder: a
+        live view subscribed first would let the loop start before the recorder, and the bag would miss samples."""
+        if RECORDER_NODE not in self.get_node_names():
+            return False
+        since = self.pending_since.setdefault(topic, time.monotonic())
+        if time.monotonic() - since > RECORDER_GRACE_S:
+            return False  # a recorder that does not record this topic: do not wait for ever
+        return not any(info.node_name == RECORDER_NODE for info in self.get_subscriptions_info_by_topic(topic))
 
     def _forward(self, topic: str, data: bytes) -> None:
         try:
