@@ -1,7 +1,8 @@
 """Shared helpers of the HDD servo project.
 
 Pure Python (no ROS imports; the math packages use only these): param_spec, params_file, saturation, sim_time, jit,
-histogram, topics. rclpy glue for the nodes (these import rclpy): ros_runtime, ros_params, loop_transport, wire.
+lti, histogram, topics, commander_guard, node_cli. rclpy glue for the nodes (these import or drive rclpy):
+ros_runtime, ros_params, loop_transport, wire, recorder_match.
 """
 
 from hdd_common.param_spec import ParamSpec, validate

@@ -147,6 +147,10 @@ class LoopPublisher:
         """Matched subscribers: on DDS plus in-process."""
         return self.publisher.get_subscription_count() + len(self._local)
 
+    def local_subscription_count(self) -> int:
+        """In-process subscribers (composed mode)."""
+        return len(self._local)
+
     def wait_for_all_acked(self, timeout: Any) -> bool:
         return self.publisher.wait_for_all_acked(timeout)
 

@@ -14,6 +14,7 @@ from hdd_common import ros_params, topics, wire
 from hdd_common.commander_guard import TRUSTED, PublisherGuard, Verdict, publishers_of, settle_names
 from hdd_common.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription
 from hdd_common.node_cli import NodeUsage, TopicUse
+from hdd_common.recorder_match import recorder_reads
 from hdd_common.ros_runtime import StartupError, run_node
 from hdd_interfaces.msg import ControllerState, FaultEvent, Measurement, VcmCommand
 from rclpy.duration import Duration
@@ -66,7 +67,10 @@ class ControllerNode(Node):
 
     def _wait_for_recorder(self, timeout: float = 30.0) -> None:
         deadline = time.monotonic() + timeout
-        while (self.pub_cmd.get_subscription_count() < 2 or self.pub_state.get_subscription_count() < 1):
+        # The recorder itself, not just any reader (recorder_match's docstring).
+        while not (self.pub_cmd.get_subscription_count() >= 2
+                   and recorder_reads(self, self.pub_cmd, topics.COMMAND)
+                   and recorder_reads(self, self.pub_state, topics.CONTROLLER_STATE)):
             if time.monotonic() > deadline:
                 raise StartupError("no recorder subscribed to the command and controller-state topics")
             time.sleep(0.005)  # matching happens in the middleware's threads, not in this executor

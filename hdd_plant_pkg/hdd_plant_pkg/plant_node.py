@@ -17,6 +17,7 @@ from hdd_common.commander_guard import TRUSTED, PublisherGuard, Verdict, publish
 from hdd_common.histogram import histogram_percentiles
 from hdd_common.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription
 from hdd_common.node_cli import NodeUsage, TopicUse
+from hdd_common.recorder_match import recorder_reads
 from hdd_common.ros_runtime import run_node
 from hdd_common.sim_time import stamp_at, stamper
 from hdd_interfaces.msg import FaultEvent, Measurement, PlantState, VcmCommand
@@ -109,12 +110,13 @@ class PlantNode(Node):
 
     # --- start-up: wait until every peer is matched, because a reliable message sent before matching is lost
     def _peers_ready(self) -> bool:
-        rec = 1 if self.wait_for_recorder else 0
-        return (self.pub_meas.get_subscription_count() >= 1 + rec
-                and self.sub_cmd.get_publisher_count() >= 1
-                and self.pub_state.get_subscription_count() >= rec
-                and self.pub_clock.get_subscription_count() >= rec
-                and self.pub_fault.get_subscription_count() >= rec)
+        if not (self.pub_meas.get_subscription_count() >= 1 + self.wait_for_recorder
+                and self.sub_cmd.get_publisher_count() >= 1):
+            return False
+        # The recorder itself, not just any reader (recorder_match's docstring).
+        return not self.wait_for_recorder or all(recorder_reads(self, pub, topic) for pub, topic in (
+            (self.pub_meas, topics.MEASUREMENT), (self.pub_state, topics.PLANT_STATE),
+            (self.pub_clock, topics.CLOCK), (self.pub_fault, FAULT_TOPIC)))
 
     def _watchdog(self) -> None:
         now = time.monotonic()
