@@ -114,6 +114,9 @@ class SampledController:
             raise ValueError(f"update({k}) out of order: expected sample {last_k + 1}")
         if not math.isfinite(y):
             raise ValueError(f"update({k}): measurement must be finite, got {y!r}")
+        if self.controller_type in K.ENGINE_ONLY_LAWS:
+            raise ValueError(f"controller_type {self.controller_type} runs in the engine only (simulate, "
+                             "simulate_batch): its two commands per sample do not fit VcmCommand")
         self._y[0] = y
         K.control_update_batch(self._cp, self._cs, float(k), self._y, self._out, self._w)
         self._last_k = k

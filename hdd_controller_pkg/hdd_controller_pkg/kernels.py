@@ -11,12 +11,17 @@ e1' = qd' - v, then the law:
 * PD (pd.py): u = Kp e1 + Kd e1' (+ a decaying offset after a bumpless switch);
 * RISE-NN (rise.py, nn.py): e2 = e1' + alpha1 e1, u = F_hat + mu, RISE's integral with anti-windup;
 * PID: u = Kp e1 + I + Kd e1' + Kff qd'', I_{k+1} = I_k + Te Ki e1 with anti-windup (anti_windup.py).
+
+``baseline_update`` is the HDD benchmark's example controller (benchmark_baseline.py): a discrete state space from
+the error [track] to one command per plant input, stepped with hdd_common.lti.lti_step; it runs in the engine only
+(its two half-sample commands per sample do not fit VcmCommand).
 """
 from __future__ import annotations
 
 import numpy as np
 
 from hdd_common.jit import jit
+from hdd_common.lti import lti_step
 from hdd_common.saturation import sat
 from hdd_controller_pkg.anti_windup import integral_next
 from hdd_controller_pkg.derivative import filtered_difference
@@ -25,8 +30,9 @@ from hdd_controller_pkg.pd import pd_law
 from hdd_controller_pkg.reference import reference_at
 from hdd_controller_pkg.rise import rise_output, rise_rate
 
-LAW_PD, LAW_RISE_NN, LAW_PID = range(3)
-LAWS = ("pd", "rise_nn", "pid")  # index = the law code in C_LAW
+LAW_PD, LAW_RISE_NN, LAW_PID, LAW_BENCHMARK_BASELINE = range(4)
+LAWS = ("pd", "rise_nn", "pid", "benchmark_baseline")  # index = the law code in C_LAW
+ENGINE_ONLY_LAWS = ("benchmark_baseline",)
 
 # Parameter vector. Reference: kind code, target, step time, amplitude, w, a w, -a w w. Derivative filter pole.
 # PD: Kp, Kd, decay of the bumpless offset per sample. RISE: alpha1, ks + 1, alpha2, beta1. PID: Kp, Ki, Kd, Kff.
@@ -160,6 +166,33 @@ def control_update(cp, cs, k: float, y: float, out, w_k) -> None:  # type: ignor
     out[O_U_RAW] = u_raw
     out[O_U] = cs[X_LAST_U] = sat(u_raw, u_max)
     out[O_SATURATED] = 1.0 if abs(u_raw) > u_max else 0.0
+
+
+@jit
+def baseline_update(cp, cs, k: float, y: float, out, A, B, C, D, x, x_next, error, u, position_unit: float  # type: ignore[no-untyped-def]
+                    ) -> None:
+    """The benchmark baseline for y_k [m] of sample k: error = (qd - y) / position_unit [track] (qd = 0 in track
+    following), u (one command per plant input, [A]) = C x + D error, x <- A x + B error (lti_step; x_next, error
+    (1,): scratch). ``out`` gets the record (u = u_raw = the first command; no saturation: the benchmark's loop
+    has none)."""
+    qd, qd_dot, qd_ddot = reference_at(int(cp[C_REF_KIND]), cp[C_REF_TARGET], cp[C_REF_STEP_TIME], cp[C_REF_AMP],
+                                       cp[C_REF_W], cp[C_REF_AW], cp[C_REF_MAWW], k * cp[C_TE])
+    cs[X_LAST_K] = k
+    e1 = qd - y
+    error[0] = e1 / position_unit
+    lti_step(A, B, C, D, x, error, x_next, u)
+    for i in range(x.shape[0]):
+        x[i] = x_next[i]
+    for i in range(out.shape[0]):
+        out[i] = 0.0
+    out[O_QD] = qd
+    out[O_QD_DOT] = qd_dot
+    out[O_QD_DDOT] = qd_ddot
+    out[O_Y] = y
+    out[O_E1] = e1
+    out[O_MU] = u[0]
+    out[O_U_RAW] = u[0]
+    out[O_U] = cs[X_LAST_U] = u[0]
 
 
 @jit

@@ -14,7 +14,7 @@ from hdd_common.param_spec import ParamSpec, defaults_of, validate
 from hdd_controller_pkg.anti_windup import ANTI_WINDUP_STRATEGIES
 from hdd_controller_pkg.reference import REFERENCE_TYPES
 
-CONTROLLER_TYPES = ("rise_nn", "pd", "pid")
+CONTROLLER_TYPES = ("rise_nn", "pd", "pid", "benchmark_baseline")  # the last: engine only, HDD benchmark plant
 
 # Derivative filter default: off (0). With the default noise (9.5e-11 m) a filter only adds
 # phase lag: at 3 kHz the PD 5 % settling time grows from 7.5 to 8.1 ms and RISE-NN max|u| from

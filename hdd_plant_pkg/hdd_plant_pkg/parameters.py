@@ -27,12 +27,22 @@ import math
 from collections.abc import Mapping
 
 from hdd_common.param_spec import ParamSpec, defaults_of, validate
+from hdd_plant_pkg.benchmark import parameters as benchmark_parameters
+from hdd_plant_pkg.benchmark.parameter_sets import SAMPLE_TIME as BENCHMARK_SAMPLE_TIME
 from hdd_plant_pkg.disturbances import INPUT_KINDS
+
+PLANT_MODELS = ("lugre_vcm", "hdd_benchmark")
+"""lugre_vcm: the paper's VCM with LuGre friction (the parameters above the benchmark.* ones);
+hdd_benchmark: the IEEJ/NSS HDD benchmark's discrete LTI plant (docs/hdd-benchmark.md), its benchmark.* parameters.
+The benchmark's run length is num_samples (220 per revolution), so benchmark.revolutions is not a plant parameter."""
+BENCHMARK_RUN_LENGTH_PARAMETER = "benchmark.revolutions"
 
 NOISE_STD_VARIANCE_READING = math.sqrt(9e-9) * 1e-6  # variance 9e-9 um^2 -> 9.49e-11 m
 NOISE_STD_POWER_READING = math.sqrt(9e-9 / 5e-5) * 1e-6  # power 9e-9 um^2 at Te=50us -> 1.34e-8 m
 
 PARAMETERS: tuple[ParamSpec, ...] = (
+    ParamSpec("plant_model", "lugre_vcm", "plant: the paper's LuGre VCM or the IEEJ/NSS HDD benchmark "
+              "(then sample_time must be the benchmark's Ts)", "", choices=PLANT_MODELS, read_only=True),
     ParamSpec("sample_time", 5e-5, "lock-step sample time Te", "s", min=0.0, min_exclusive=True,
               read_only=True),
     ParamSpec("substeps", 4, "RK4 sub-steps per sample", "", min=1, max=10000),
@@ -60,6 +70,7 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("output_disturbance.amplitude", 0.0, "output pulse amplitude", "m"),
     ParamSpec("output_disturbance.time", 40e-3, "output pulse start", "s", min=0.0),
     ParamSpec("output_disturbance.width", 0.25e-3, "output pulse width", "s", min=0.0),
+    *(spec for spec in benchmark_parameters.PARAMETERS if spec.name != BENCHMARK_RUN_LENGTH_PARAMETER),
 )
 
 
@@ -95,7 +106,15 @@ def _consistency(values: Mapping[str, object]) -> list[str]:
     return reasons
 
 
-CHECKS = (_consistency,)
+def _benchmark_consistency(values: Mapping[str, object]) -> list[str]:
+    reasons = [reason for check in benchmark_parameters.CHECKS for reason in check(values)]
+    if values["plant_model"] == "hdd_benchmark" and values["sample_time"] != BENCHMARK_SAMPLE_TIME:
+        reasons.append(f"sample_time: plant_model hdd_benchmark runs at the benchmark's Ts = "
+                       f"{BENCHMARK_SAMPLE_TIME!r} s (7200 rpm, 220 sectors), got {values['sample_time']!r}")
+    return reasons
+
+
+CHECKS = (_consistency, _benchmark_consistency)
 
 
 def defaults() -> dict[str, object]:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -17,6 +18,9 @@ from hdd_common.param_spec import merged_or_raise
 from hdd_plant_pkg import kernels, parameters
 from hdd_plant_pkg.disturbances import InputDisturbance, MeasurementNoise, OutputPulse
 from hdd_plant_pkg.lugre import LuGre
+
+if TYPE_CHECKING:
+    from hdd_plant_pkg.benchmark.plant import BenchmarkPlant
 
 
 @dataclass(slots=True)
@@ -129,14 +133,21 @@ class VcmPlant:
 
     def continue_from(self, old: VcmPlant) -> None:
         """Take over ``old``'s run: its state (q, q', z, held command, sample index)."""
+        if not isinstance(old, VcmPlant):
+            raise ValueError("a run-time change cannot change plant_model")
         self._ps[:] = old._ps  # noqa: SLF001 - same class
         self._k = int(self._ps[kernels.S_K, 0])
         self._cached = None
 
 
-def make_plant(values: Mapping[str, object]) -> VcmPlant:
-    """Build a plant from a flat parameter dict (missing names take their defaults)."""
+def make_plant(values: Mapping[str, object]) -> VcmPlant | BenchmarkPlant:
+    """Build the plant named by ``plant_model`` from a flat parameter dict (missing names take their defaults)."""
     p = merged_or_raise(parameters.PARAMETERS, values, parameters.CHECKS)
+    if p["plant_model"] == "hdd_benchmark":
+        # Imported here: the benchmark plant's module builds on PlantSample of this one.
+        from hdd_plant_pkg.benchmark.plant import BenchmarkPlant  # noqa: PLC0415
+
+        return BenchmarkPlant(p)
     f = lambda name: float(p[name])  # noqa: E731 - ints are accepted for float parameters
     return VcmPlant(
         sample_time=f("sample_time"),
@@ -156,7 +167,7 @@ def make_plant(values: Mapping[str, object]) -> VcmPlant:
     )
 
 
-def retuned(old: VcmPlant, values: Mapping[str, object]) -> VcmPlant:
+def retuned(old: VcmPlant | BenchmarkPlant, values: Mapping[str, object]) -> VcmPlant | BenchmarkPlant:
     """The plant for `values`, continuing `old`'s state (q, q', z, held command, sample index).
 
     Called between `advance(u_k)` and `measure(k+1)`, so a change acts from the next sample on.

@@ -20,6 +20,8 @@ import numpy as np
 
 from hdd_common.jit import set_threads
 from hdd_controller_pkg import kernels as ck
+from hdd_plant_pkg.benchmark.parameter_sets import SAMPLE_TIME
+from hdd_tools.engine.benchmark_runs import is_benchmark, run_benchmark_batch
 from hdd_tools.engine.loop import run_loop
 from hdd_tools.engine.packing import RunValues, pack_runs
 from hdd_tools.engine.records import Records
@@ -54,6 +56,7 @@ class BatchTrajectory:
     final_weights: np.ndarray  # (N, L+1): W_n after the last sample (zeros for runs without the NN)
     weights: np.ndarray | None  # (N, n, L+1) W_k per sample when keep_weights=True
     diverged_at: np.ndarray  # (N,) first sample whose y is not finite (a single run raises there), -1 if none
+    commands: np.ndarray | None = None  # (N, n, m) hdd_benchmark runs: the command of each plant input per sample
 
     @property
     def num_runs(self) -> int:
@@ -63,8 +66,11 @@ class BatchTrajectory:
         """Run i as a Trajectory (views of the batch's arrays; weights only with keep_weights)."""
         series = {name: getattr(self, name)[i] for name in (*PLANT_SERIES[1:], *CONTROL_SERIES)}
         weights = self.weights[i] if self.weights is not None else np.zeros((self.t.size, 0))
+        if self.weights is not None and self.controller_type[i] != "rise_nn" and self.commands is not None:
+            weights = np.zeros((self.t.size, 0))  # as simulate() reports a run without the NN
         return Trajectory(self.controller_type[i], self.sample_time, self.t, **series, weights=weights,
-                          saturated=self.saturated[i])
+                          saturated=self.saturated[i],
+                          commands=None if self.commands is None else self.commands[i])
 
 
 def simulate_batch(runs: Sequence[RunValues], num_samples: int | None = None,
@@ -76,6 +82,10 @@ def simulate_batch(runs: Sequence[RunValues], num_samples: int | None = None,
     ``workers``: threads that take the runs in parallel; it changes no value."""
     if int(workers) < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
+    if runs and is_benchmark(runs[0][0]):
+        result = run_benchmark_batch(runs, num_samples, keep_weights, int(workers))
+        return _trajectories(result.records, result.controller_types, SAMPLE_TIME, result.controller_state,
+                             result.nn_size, keep_weights, result.commands)
     packed = pack_runs(runs, num_samples)
     N, n = packed.num_runs, packed.num_samples
     records = Records.allocate(N, n, packed.nn_size, keep_weights)
@@ -84,10 +94,16 @@ def simulate_batch(runs: Sequence[RunValues], num_samples: int | None = None,
     run_loop(packed.plant_parameters, packed.plant_state, packed.controller_parameters, cs, packed.noise(), 0, n,
              *records.loop_arguments(keep_weights))
     records.mark_diverged()
+    return _trajectories(records, packed.controller_types, packed.sample_time, cs, packed.nn_size, keep_weights)
+
+
+def _trajectories(records: Records, controller_types: list[str], sample_time: float, cs: np.ndarray, nn_size: int,
+                  keep_weights: bool, commands: np.ndarray | None = None) -> BatchTrajectory:
     p, c = records.plant_series, records.control_series
-    final_w = cs[:, ck.X_W:ck.X_W + packed.nn_size].copy()
+    n = records.meas.shape[1]
+    final_w = cs[:, ck.X_W:ck.X_W + nn_size].copy()
     return BatchTrajectory(
-        packed.controller_types, packed.sample_time, np.arange(n) * packed.sample_time, p("y"), p("q"), p("q_dot"),
+        controller_types, sample_time, np.arange(n) * sample_time, p("y"), p("q"), p("q_dot"),
         p("z"), p("friction"), p("w_in"), p("w_out"), p("noise"), c("u"), c("u_raw"), c("qd"), c("e1"), c("e2"),
         c("mu"), c("nn_output"), c("weight_norm"), c("saturated") != 0.0, final_w,
-        records.weights if keep_weights else None, records.diverged_at)
+        records.weights if keep_weights else None, records.diverged_at, commands)

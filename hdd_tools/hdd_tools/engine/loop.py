@@ -8,11 +8,21 @@ from __future__ import annotations
 
 import math
 
-from hdd_common.jit import jit_parallel, prange
-from hdd_controller_pkg.kernels import O_U, control_update
+from hdd_common.jit import jit, jit_parallel, prange
+from hdd_controller_pkg.kernels import C_LAW, LAW_BENCHMARK_BASELINE, O_U, baseline_update, control_update
+from hdd_plant_pkg.benchmark.kernels import benchmark_advance_batch, benchmark_measure_batch
 from hdd_plant_pkg.kernels import M_Y, plant_advance_batch, plant_measure_batch
 
 BLOCK = 512  # runs stepped together by one thread: their stage loops fill the CPU, their scratch stays in cache
+
+
+@jit
+def measured_finite(meas, diverged_at, i: int, k: int) -> bool:  # type: ignore[no-untyped-def]
+    """Whether run i's y_k is finite; if not, the run diverged at k (a single run raises there)."""
+    if math.isfinite(meas[i, k, M_Y]):
+        return True
+    diverged_at[i] = k
+    return False
 
 
 @jit_parallel
@@ -34,10 +44,49 @@ def run_loop(pp, ps, cp, cs, noise, k0: int, k1: int, meas, ctrl, weights, keep_
                 u[i] = 0.0
                 if diverged_at[i] >= 0:
                     continue
-                y = meas[i, k, M_Y]
-                if not math.isfinite(y):
-                    diverged_at[i] = k
+                if not measured_finite(meas, diverged_at, i, k):
                     continue
+                y = meas[i, k, M_Y]
                 control_update(cp[i], cs[i], float(k), y, ctrl[i, k], weights[i, k if keep_weights else 0])
                 u[i] = ctrl[i, k, O_U]
             plant_advance_batch(pp, ps, u, work, lo, hi)
+
+
+@jit_parallel
+def run_benchmark_loop(plant_measure, plant_advance, cp, cs, k0: int, k1: int, meas, ctrl, weights,  # type: ignore[no-untyped-def]
+                       keep_weights: bool, diverged_at, u, commands, baseline, baseline_state) -> None:
+    """Samples [k0, k1) of every run on the HDD benchmark plant, in the same order as run_loop (measure, control,
+    advance). plant_measure / plant_advance: the arrays of hdd_plant_pkg.benchmark.plant.BenchmarkBatch
+    (measure_arguments(), advance_arguments()); u (N, m): the commands of a sample, one per plant input (a
+    single-rate law's u repeated; the benchmark baseline's own m commands), kept in commands (N, n, m).
+    baseline = its (A, B, C, D), baseline_state = (x (N, nb), x_next (N, nb), error (N, 1))."""
+    C, D, Cv, x, zero_u, d_out, sensor, force, held, y1, track_pitch, sample_time = plant_measure
+    (A, B, x_a, x_next), (force_a, plant_input, held_a) = plant_advance
+    bA, bB, bC, bD = baseline
+    bx, bx_next, berror = baseline_state
+    n_runs = x.shape[0]
+    m = u.shape[1]
+    for b in prange((n_runs + BLOCK - 1) // BLOCK):
+        lo = b * BLOCK
+        hi = min(n_runs, lo + BLOCK)
+        for k in range(k0, k1):
+            benchmark_measure_batch(C, D, Cv, x, zero_u, d_out, sensor, force, held, y1, track_pitch, sample_time,
+                                    meas, k, k, lo, hi)
+            for i in range(lo, hi):
+                for j in range(m):
+                    u[i, j] = 0.0
+                if diverged_at[i] >= 0:
+                    continue
+                if not measured_finite(meas, diverged_at, i, k):
+                    continue
+                y = meas[i, k, M_Y]
+                if int(cp[i, C_LAW]) == LAW_BENCHMARK_BASELINE:
+                    baseline_update(cp[i], cs[i], float(k), y, ctrl[i, k], bA, bB, bC, bD, bx[i], bx_next[i],
+                                    berror[i], u[i], track_pitch)
+                else:
+                    control_update(cp[i], cs[i], float(k), y, ctrl[i, k], weights[i, k if keep_weights else 0])
+                    for j in range(m):
+                        u[i, j] = ctrl[i, k, O_U]
+                for j in range(m):
+                    commands[i, k, j] = u[i, j]
+            benchmark_advance_batch(A, B, x_a, x_next, u, force_a, plant_input, held_a, k, lo, hi)

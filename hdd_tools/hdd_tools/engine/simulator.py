@@ -18,6 +18,7 @@ from hdd_plant_pkg.disturbances import noise_draws, noise_generator
 from hdd_plant_pkg.parameters import defaults as plant_defaults
 from hdd_plant_pkg.plant import make_plant
 from hdd_plant_pkg.plant import retuned as retuned_plant
+from hdd_tools.engine.benchmark_runs import is_benchmark
 from hdd_tools.engine.loop import run_loop
 from hdd_tools.engine.records import Records
 
@@ -50,6 +51,7 @@ class Trajectory:
     weight_norm: np.ndarray
     weights: np.ndarray  # shape (N, L+1); (N, 0) when no RISE-NN law ran
     saturated: np.ndarray
+    commands: np.ndarray | None = None  # (N, m) on the hdd_benchmark plant: the command of each plant input
 
 
 def simulate(
@@ -62,7 +64,10 @@ def simulate(
 
     ``changes`` maps a sample k to (plant changes, controller changes) applied as the nodes apply a
     parameter set at run time: the plant's between advancing sample k-1 and measuring k, the
-    controller's just before it computes u_k. ValueError at the first non-finite measurement (as the node)."""
+    controller's just before it computes u_k. ValueError at the first non-finite measurement (as the node).
+    On plant_model hdd_benchmark: the benchmark engine's loop as a batch of one, without run-time changes."""
+    if is_benchmark(plant_values):
+        return _simulate_benchmark(plant_values, controller_values, num_samples, changes)
     te_plant = float(plant_values.get("sample_time", plant_defaults()["sample_time"]))  # type: ignore[arg-type]
     te_ctrl = float(controller_values.get("sample_time", controller_defaults()["sample_time"]))  # type: ignore[arg-type]
     if te_plant != te_ctrl:
@@ -106,3 +111,16 @@ def simulate(
     weights = records.weights[0] if "rise_nn" in laws else np.zeros((n, 0))
     return Trajectory(ctrl.controller_type, te_plant, **series, weights=weights,
                       saturated=records.control_series("saturated")[0] != 0.0)
+
+
+def _simulate_benchmark(plant_values: Mapping[str, object], controller_values: Mapping[str, object],
+                        num_samples: int | None, changes: Mapping[int, object] | None) -> Trajectory:
+    from hdd_tools.engine.batch_simulator import simulate_batch  # noqa: PLC0415 - it builds on this module
+
+    if changes:
+        raise ValueError("simulate(): run-time changes are not supported on plant_model hdd_benchmark")
+    bt = simulate_batch([(plant_values, controller_values)], num_samples, keep_weights=True)
+    if bt.diverged_at[0] >= 0:
+        k = int(bt.diverged_at[0])
+        raise ValueError(f"update({k}): measurement must be finite, got {bt.y[0, k]!r}")
+    return bt.row(0)

@@ -1,0 +1,163 @@
+"""The benchmark plant as runs of the engine: its arrays for a batch (``BenchmarkBatch``) and one run with the
+plant node's protocol (``BenchmarkPlant``: measure(k) / advance(u), like VcmPlant), both stepped by the kernels of
+hdd_plant_pkg.benchmark.kernels. Positions are in metres (tracks x TRACK_PITCH), so every controller and scorer of
+the project works on it unchanged; the PES in tracks is y / TRACK_PITCH.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from hdd_common.lti import StateSpace
+from hdd_plant_pkg import kernels as vcm_kernels
+from hdd_plant_pkg.benchmark import kernels
+from hdd_plant_pkg.benchmark import parameters as benchmark_parameters
+from hdd_plant_pkg.benchmark.model import discrete_plant, variation
+from hdd_plant_pkg.benchmark.parameter_sets import SAMPLE_TIME, TRACK_PITCH
+from hdd_plant_pkg.benchmark.run import benchmark_disturbances
+from hdd_plant_pkg.plant import PlantSample
+
+BENCHMARK_NAMES = frozenset(spec.name for spec in benchmark_parameters.PARAMETERS)
+
+
+def benchmark_values(plant_values: Mapping[str, object]) -> dict[str, object]:
+    """The benchmark.* entries of a plant parameter dict."""
+    return {name: value for name, value in plant_values.items() if name in BENCHMARK_NAMES}
+
+
+@lru_cache(maxsize=256)
+def _plant_of(param_set: int, index: int, factor: int, delay: float, seek: bool) -> tuple[StateSpace, np.ndarray]:
+    """(discrete plant, velocity read-out Cv) of a variation; built once per distinct model (expm)."""
+    plant = discrete_plant(param_set, index, factor, delay, seek)
+    cv = np.zeros((1, plant.num_states))
+    cv[0, 1:2 * len(variation(param_set, index, seek).modes):2] = 1.0  # states (x_i, x_i') per mode come first
+    return plant, cv
+
+
+@dataclass(slots=True)
+class BenchmarkBatch:
+    """N benchmark runs of n samples as the kernels' arrays (leading axis = run)."""
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    Cv: np.ndarray
+    x: np.ndarray
+    x_next: np.ndarray
+    d_out: np.ndarray  # (N, n) every output disturbance [track]
+    sensor: np.ndarray  # (N, n) its sensor-noise part [track]
+    force: np.ndarray  # (N, n, m) force noise [A]
+    held: np.ndarray  # (N,) first command of the last sample
+    plant_input: np.ndarray  # (N, m) scratch
+    y1: np.ndarray  # (N, 1) scratch
+    zero_u: np.ndarray  # (m,)
+
+    @property
+    def num_inputs(self) -> int:
+        return int(self.B.shape[2])
+
+    @classmethod
+    def from_values(cls, runs: Sequence[Mapping[str, object]], n: int) -> BenchmarkBatch:
+        """Arrays of the runs' plants (each a validated, complete plant parameter dict) for n samples; ValueError
+        when their models differ in size (parameter set and input_rate_factor must be the same for a batch)."""
+        models, outs, sensors, forces = [], [], [], []
+        for values in runs:
+            v = benchmark_parameters.validated(benchmark_values(values))
+            models.append(_plant_of(int(v["benchmark.parameter_set"]), int(v["benchmark.variation"]),  # type: ignore[call-overload]
+                                    int(v["benchmark.input_rate_factor"]), float(v["benchmark.input_delay"]),  # type: ignore[call-overload, arg-type]
+                                    bool(v["benchmark.seek_mode"])))
+            d = benchmark_disturbances(v, int(v["benchmark.seed"]), n)  # type: ignore[call-overload]
+            outs.append(d.output)
+            sensors.append(d.sensor)
+            forces.append(d.force)
+        shapes = {(p.A.shape, p.B.shape) for p, _ in models}
+        if len(shapes) != 1:
+            raise ValueError(f"benchmark runs of a batch need plants of one size (same benchmark.parameter_set and "
+                             f"input_rate_factor), got A, B shapes {sorted(shapes)}")
+        N, nx, m = len(models), models[0][0].num_states, models[0][0].num_inputs
+        stack = lambda arrays: np.ascontiguousarray(np.array(arrays, dtype=np.float64))  # noqa: E731
+        return cls(stack([p.A for p, _ in models]), stack([p.B for p, _ in models]), stack([p.C for p, _ in models]),
+                   stack([p.D for p, _ in models]), stack([cv for _, cv in models]), np.zeros((N, nx)),
+                   np.zeros((N, nx)), stack(outs).reshape(N, n), stack(sensors).reshape(N, n),
+                   stack(forces).reshape(N, n, m), np.zeros(N), np.zeros((N, m)), np.zeros((N, 1)), np.zeros(m))
+
+    def measure_arguments(self) -> tuple:
+        """benchmark_measure_batch's arguments before (meas, k, record, lo, hi)."""
+        return (self.C, self.D, self.Cv, self.x, self.zero_u, self.d_out, self.sensor, self.force, self.held,
+                self.y1, TRACK_PITCH, SAMPLE_TIME)
+
+    def advance_arguments(self) -> tuple:
+        """benchmark_advance_batch's arguments (A, B, x, x_next) and (force, plant_input, held) around u."""
+        return (self.A, self.B, self.x, self.x_next), (self.force, self.plant_input, self.held)
+
+
+class BenchmarkPlant:
+    """One benchmark run with VcmPlant's protocol: measure(k) gives y_k [m]; advance(u) holds u [A] on every
+    plant input (a single-rate controller); advance_commands(us) gives one command per input."""
+
+    def __init__(self, values: Mapping[str, object]) -> None:
+        self.values = dict(values)
+        self.sample_time = SAMPLE_TIME
+        self.num_samples = int(values["num_samples"])  # type: ignore[call-overload]
+        self.batch = BenchmarkBatch.from_values([values], self.num_samples)
+        self._meas = np.zeros((1, 1, len(vcm_kernels.MEASUREMENT_FIELDS)))
+        self._u = np.zeros((1, self.batch.num_inputs))
+        self._k = 0
+        self._cached: PlantSample | None = None
+
+    @property
+    def k(self) -> int:
+        """Index of the next sample to be measured."""
+        return self._k
+
+    @property
+    def num_inputs(self) -> int:
+        return self.batch.num_inputs
+
+    @property
+    def state_vector(self) -> np.ndarray:
+        """The plant's LTI state x (tracks, tracks/s, delayed inputs), a copy."""
+        return self.batch.x[0].copy()
+
+    def measure(self, k: int) -> PlantSample:
+        """Measurement and true state of sample k (must be the plant's current sample, < num_samples: the
+        disturbances are precomputed for the run)."""
+        if k != self._k:
+            raise ValueError(f"measure({k}) out of order: the plant is at sample {self._k}")
+        if k >= self.num_samples:
+            raise ValueError(f"measure({k}): the benchmark plant's disturbances end at num_samples = "
+                             f"{self.num_samples}")
+        if self._cached is None:
+            kernels.benchmark_measure_batch(*self.batch.measure_arguments(), self._meas, k, 0, 0, 1)
+            self._cached = PlantSample(k, *self._meas[0, 0].tolist())
+        return self._cached
+
+    def advance(self, u_command: float) -> None:
+        """Hold u_command [A] over [t_k, t_k+1) on every plant input and step to sample k+1."""
+        self.advance_commands([u_command] * self.num_inputs)
+
+    def advance_commands(self, commands: Sequence[float]) -> None:
+        """One command per plant input (input j acts over the j-th part of the sample)."""
+        if len(commands) != self.num_inputs or not all(math.isfinite(c) for c in commands):
+            raise ValueError(f"advance: need {self.num_inputs} finite commands, got {list(commands)!r}")
+        self._u[0] = commands
+        # The kernels index the disturbances by the sample: a batch of one at sample k.
+        (A, B, x, x_next), (force, plant_input, held) = self.batch.advance_arguments()
+        kernels.benchmark_advance_batch(A, B, x, x_next, self._u, force, plant_input, held, self._k, 0, 1)
+        self._k += 1
+        self._cached = None
+
+    def continue_from(self, old: BenchmarkPlant) -> None:
+        """Take over ``old``'s run (state, last command, sample index); the models must have the same size."""
+        if not isinstance(old, BenchmarkPlant) or old.batch.x.shape != self.batch.x.shape:
+            raise ValueError("a run-time change cannot change plant_model, benchmark.parameter_set or "
+                             "benchmark.input_rate_factor")
+        self.batch.x[:] = old.batch.x
+        self.batch.held[:] = old.batch.held
+        self._k = old.k
+        self._cached = None
