@@ -21,7 +21,8 @@ from hdd_plant_pkg import parameters as plant_parameters
 
 PLANT_NODE = "hdd_plant"
 CONTROLLER_NODE = "hdd_controller"
-SCENARIOS = ("sine", "step", "disturbance", "inertia")
+SCENARIOS = ("sine", "step", "disturbance", "inertia")  # the paper's: the study runs each
+OTHER_SCENARIOS = ("benchmark",)  # the HDD benchmark plant, track following (docs/hdd-benchmark.md)
 
 PLANT_SPECS: dict[str, ParamSpec] = spec_map((*plant_parameters.PARAMETERS, *plant_parameters.NODE_PARAMETERS))
 CONTROLLER_SPECS: dict[str, ParamSpec] = spec_map(
@@ -78,8 +79,8 @@ def config_dir() -> Path:
 
 
 def scenario_file(scenario: str) -> Path:
-    if scenario not in SCENARIOS:
-        raise ConfigError(f"unknown scenario {scenario!r}, must be one of {', '.join(SCENARIOS)}")
+    if scenario not in (*SCENARIOS, *OTHER_SCENARIOS):
+        raise ConfigError(f"unknown scenario {scenario!r}, must be one of {', '.join((*SCENARIOS, *OTHER_SCENARIOS))}")
     return config_dir() / f"{scenario}.yaml"
 
 

@@ -50,7 +50,9 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from hdd_plant_pkg.benchmark.parameter_sets import SECTORS_PER_REVOLUTION, TRACK_PITCH
 from hdd_tools.bag import Bag, BagError, open_bag, read_series
+from hdd_tools.evaluation.pes import score_pes, transient_samples
 from hdd_tools.evaluation.run_metrics import RunSetting, run_metrics
 
 CONTROLLER_STATE = "hdd_interfaces/msg/ControllerState"
@@ -125,10 +127,15 @@ def score_bag(
     bag: Bag | str | os.PathLike[str],
     band: float = 0.05,
     energy_window: tuple[float, float] | None = None,
+    pes: bool = False,
+    track_pitch: float = TRACK_PITCH,
+    sectors_per_revolution: int = SECTORS_PER_REVOLUTION,
 ) -> dict[str, Any]:
     """Compute the metrics of one run; see the module docstring for definitions and keys.
 
-    ``energy_window`` is ``(start, end)`` in seconds of simulated time (None: whole run)."""
+    ``energy_window`` is ``(start, end)`` in seconds of simulated time (None: whole run). ``pes``: also score
+    the position error signal as the HDD benchmark does (key "pes": NRPE 3 sigma, RPE p-p, total 3 sigma in % of
+    ``track_pitch`` [m], revolutions of ``sectors_per_revolution`` samples, the first 10 ms skipped)."""
     opened = bag if isinstance(bag, Bag) else open_bag(bag)
     cs_topic = _topic_of(opened, CONTROLLER_STATE)
     if cs_topic is None or opened.topics[cs_topic].count == 0:
@@ -159,7 +166,26 @@ def score_bag(
         "samples": int(t.size), "band": band,
     }
     out.update(run_metrics(setting, t, e1, u, output, head, band, energy_window))
+    if pes:
+        sample_time = _float(info, "plant.sample_time", float(t[1] - t[0]) if t.size > 1 else float("nan"))
+        out["pes"] = pes_of_run(cs["y"], qd, sample_time, track_pitch, sectors_per_revolution)
     return out
+
+
+def pes_of_run(y: np.ndarray, qd: np.ndarray, sample_time: float, track_pitch: float = TRACK_PITCH,
+               sectors_per_revolution: int = SECTORS_PER_REVOLUTION) -> dict[str, Any]:
+    """PES scores of a run: PES = (y - qd) / track_pitch [track], scored by evaluation.pes (ScoreError when the run
+    is too short or not finite)."""
+    if not (math.isfinite(track_pitch) and track_pitch > 0.0):
+        raise ScoreError(f"track pitch must be finite and > 0, got {track_pitch!r}")
+    try:
+        score = score_pes((y - qd) / track_pitch, sectors_per_revolution, transient_samples(sample_time))
+    except ValueError as exc:
+        raise ScoreError(f"PES scoring: {exc}") from None
+    return {"nrpe_3sigma_percent_track": score.nrpe_3sigma, "rpe_pp_percent_track": score.rpe_pp,
+            "total_3sigma_percent_track": score.total_3sigma, "tpe_pp_percent_track": score.tpe_pp,
+            "revolutions": score.revolutions, "track_pitch_m": track_pitch,
+            "sectors_per_revolution": sectors_per_revolution}
 
 
 def _fmt(value: Any) -> str:
@@ -197,7 +223,17 @@ def to_markdown(scores: list[dict[str, Any]], paper: bool = False) -> str:
             ref = _paper_value(s, ref_key) if paper else None
             cells.append(f"{cell} (paper {ref:g})" if ref is not None else cell)
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    if any("pes" in s for s in scores):
+        for label, key in PES_ROWS:
+            lines.append(f"| {label} | " + " | ".join(_fmt(s["pes"][key]) if "pes" in s else "" for s in scores)
+                         + " |")
     return "\n".join(lines) + "\n"
+
+
+PES_ROWS = (("PES NRPE 3 sigma [% track]", "nrpe_3sigma_percent_track"),
+            ("PES RPE p-p [% track]", "rpe_pp_percent_track"),
+            ("PES total 3 sigma [% track]", "total_3sigma_percent_track"),
+            ("PES revolutions scored", "revolutions"))
 
 
 def _json_safe(value: Any) -> Any:
@@ -224,16 +260,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--energy-window", type=float, nargs=2, metavar=("START", "END"),
                         help="energy window in seconds of run time (default: the whole run)")
     parser.add_argument("--paper", action="store_true", help="add the paper's Table 2 values")
+    parser.add_argument("--pes", action="store_true",
+                        help="also score the PES as the HDD benchmark does (NRPE 3 sigma, RPE p-p, %% of track)")
+    parser.add_argument("--track-pitch", type=float, default=TRACK_PITCH, help="track pitch for --pes [m]")
+    parser.add_argument("--sectors", type=int, default=SECTORS_PER_REVOLUTION,
+                        help="servo sectors per revolution for --pes")
     parser.add_argument("--segments", action="store_true",
                         help="also report metrics per segment between run-time parameter changes")
     args = parser.parse_args(argv)
     if not 0 < args.band < 1:
         parser.error("--band must be in (0, 1)")
+    if not (math.isfinite(args.track_pitch) and args.track_pitch > 0) or args.sectors < 1:
+        parser.error("--track-pitch must be > 0 and --sectors >= 1")
     scores = []
     for path in args.bags:
         try:
             scores.append(score_bag(path, args.band, tuple(args.energy_window)
-                                    if args.energy_window else None))
+                                    if args.energy_window else None, args.pes, args.track_pitch, args.sectors))
             if args.segments:
                 from hdd_tools.evaluation.segments import segment_scores
 

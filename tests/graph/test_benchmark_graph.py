@@ -1,0 +1,37 @@
+"""The HDD benchmark plant as real ROS 2 nodes (plant node with plant_model:=hdd_benchmark, the existing
+controller node with PD), recorded, compared with the in-process engine, and scored from the bag as the
+benchmark does (--pes)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hdd_plant_pkg.benchmark import SAMPLE_TIME, TRACK_PITCH
+from hdd_tools.bag import read_series
+from hdd_tools.engine.run_config import build_run_config
+from hdd_tools.engine.simulator import simulate
+from hdd_tools.evaluation.pes import score_pes, transient_samples
+from hdd_tools.evaluation.scorer import score_bag
+from hdd_tools.rostools.graph_runner import run_graph
+
+N = 220 * 4
+
+
+def test_benchmark_graph_equals_in_process_and_scores_pes_from_the_bag(ros_domain, tmp_path):
+    cfg = build_run_config("benchmark", "pd", overrides=[f"num_samples:={N}"])
+    result = run_graph(cfg, tmp_path / "run", record=True, timeout=180)
+    series = read_series(result.bag)
+    meas, cmd, state = series["/hdd/measurement"], series["/hdd/command"], series["/hdd/plant_state"]
+    for topic in (meas, cmd, state):
+        assert np.array_equal(topic["sample"], np.arange(N))
+    sim = simulate(*cfg.physics())
+    np.testing.assert_allclose(meas["y"], sim.y, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(state["q"], sim.q, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(cmd["u"], sim.u, rtol=1e-12, atol=0)
+    t = meas["stamp.sec"] + meas["stamp.nanosec"] * 1e-9
+    np.testing.assert_allclose(t, np.arange(N) * SAMPLE_TIME, atol=1e-9)
+    # PES scoring from the bag equals scoring the in-process PES (an independent path: pes.score_pes on arrays).
+    pes = score_bag(result.bag, pes=True)["pes"]
+    expected = score_pes(sim.y / TRACK_PITCH, 220, transient_samples(SAMPLE_TIME))
+    assert pes["nrpe_3sigma_percent_track"] == pytest.approx(expected.nrpe_3sigma, rel=1e-12)
+    assert pes["rpe_pp_percent_track"] == pytest.approx(expected.rpe_pp, rel=1e-12)
+    assert pes["revolutions"] == expected.revolutions == 2
