@@ -18,10 +18,13 @@ from hdd_plant_pkg.benchmark import kernels
 from hdd_plant_pkg.benchmark import parameters as benchmark_parameters
 from hdd_plant_pkg.benchmark.model import discrete_plant, variation
 from hdd_plant_pkg.benchmark.parameter_sets import SAMPLE_TIME, TRACK_PITCH
+from hdd_plant_pkg.benchmark.disturbances import BenchmarkDisturbances
 from hdd_plant_pkg.benchmark.run import benchmark_disturbances
 from hdd_plant_pkg.plant import PlantSample
 
 BENCHMARK_NAMES = frozenset(spec.name for spec in benchmark_parameters.PARAMETERS)
+MODEL_NAMES = frozenset(("benchmark.variation", "benchmark.input_delay", "benchmark.seek_mode"))
+"""The benchmark.* names that choose the plant model only (the disturbances depend on the others)."""
 
 
 def benchmark_values(plant_values: Mapping[str, object]) -> dict[str, object]:
@@ -66,12 +69,16 @@ class BenchmarkBatch:
         """Arrays of the runs' plants (each a validated, complete plant parameter dict) for n samples; ValueError
         when their models differ in size (parameter set and input_rate_factor must be the same for a batch)."""
         models, outs, sensors, forces = [], [], [], []
+        drawn: dict[tuple, BenchmarkDisturbances] = {}  # the disturbances do not depend on the plant model: draw once per set
         for values in runs:
             v = benchmark_parameters.validated(benchmark_values(values))
+            key = tuple(sorted((name, repr(value)) for name, value in v.items() if name not in MODEL_NAMES))
             models.append(_plant_of(int(v["benchmark.parameter_set"]), int(v["benchmark.variation"]),  # type: ignore[call-overload]
                                     int(v["benchmark.input_rate_factor"]), float(v["benchmark.input_delay"]),  # type: ignore[call-overload, arg-type]
                                     bool(v["benchmark.seek_mode"])))
-            d = benchmark_disturbances(v, int(v["benchmark.seed"]), n)  # type: ignore[call-overload]
+            if key not in drawn:
+                drawn[key] = benchmark_disturbances(v, int(v["benchmark.seed"]), n)  # type: ignore[call-overload]
+            d = drawn[key]
             outs.append(d.output)
             sensors.append(d.sensor)
             forces.append(d.force)

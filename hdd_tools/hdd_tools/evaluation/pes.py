@@ -129,3 +129,9 @@ def pes_psd(pes: ArrayLike, sample_time: float, nfft: int = PSD_FFT_LENGTH) -> t
         power += np.abs(spectrum / half) ** 2 / 2.0
     df = 1.0 / (sample_time * nfft)
     return df * np.arange(half + 1), power / segments / df / (3.0 / 8.0)
+
+
+def position_error_tracks(y: ArrayLike, reference: ArrayLike, track_pitch: float) -> FloatArray:
+    """The PES in tracks from a measured position y and its reference (both in metres): (y - reference) / pitch
+    (the benchmark's PES is the head's position error; example1's reference is 0)."""
+    return (np.asarray(y, dtype=np.float64) - np.asarray(reference, dtype=np.float64)) / track_pitch

@@ -52,7 +52,7 @@ import numpy as np
 
 from hdd_plant_pkg.benchmark.parameter_sets import SECTORS_PER_REVOLUTION, TRACK_PITCH
 from hdd_tools.bag import Bag, BagError, open_bag, read_series
-from hdd_tools.evaluation.pes import score_pes, transient_samples
+from hdd_tools.evaluation.pes import position_error_tracks, score_pes, transient_samples
 from hdd_tools.evaluation.run_metrics import RunSetting, run_metrics
 
 CONTROLLER_STATE = "hdd_interfaces/msg/ControllerState"
@@ -179,7 +179,8 @@ def pes_of_run(y: np.ndarray, qd: np.ndarray, sample_time: float, track_pitch: f
     if not (math.isfinite(track_pitch) and track_pitch > 0.0):
         raise ScoreError(f"track pitch must be finite and > 0, got {track_pitch!r}")
     try:
-        score = score_pes((y - qd) / track_pitch, sectors_per_revolution, transient_samples(sample_time))
+        score = score_pes(position_error_tracks(y, qd, track_pitch), sectors_per_revolution,
+                          transient_samples(sample_time))
     except ValueError as exc:
         raise ScoreError(f"PES scoring: {exc}") from None
     return {"nrpe_3sigma_percent_track": score.nrpe_3sigma, "rpe_pp_percent_track": score.rpe_pp,
