@@ -33,7 +33,7 @@ class ControllerNode(Node):
         self.done = Future()  # the controller runs until it is stopped (SIGINT/SIGTERM)
         preset = {"controller_type": controller_type} if controller_type else None
         law, plumbing = ros_params.declare_checked(self, parameters.PARAMETERS, parameters.NODE_PARAMETERS,
-                                                   parameters.validate_values, preset)
+                                                   parameters.validate_node_values, preset)
         self.values = law
         self.executor_kind = str(plumbing["executor"])
         self.wait_for_recorder = bool(plumbing["wait_for_recorder"])
@@ -55,7 +55,7 @@ class ControllerNode(Node):
         # Runtime changes: validated when set, applied once at the start of the next sample.
         self.pending: dict[str, object] = {}
         ros_params.change_validator(self, (*parameters.PARAMETERS, *parameters.NODE_PARAMETERS),
-                                    parameters.validate_values, self.values, self.values, self.pending)
+                                    parameters.validate_node_values, self.values, self.values, self.pending)
         self.ignored = 0
         self.get_logger().info(f"{law['controller_type']} controller ready, Te = {self.sample_time:g} s")
 

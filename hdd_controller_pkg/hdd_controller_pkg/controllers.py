@@ -114,7 +114,7 @@ class SampledController:
             raise ValueError(f"update({k}) out of order: expected sample {last_k + 1}")
         if not math.isfinite(y):
             raise ValueError(f"update({k}): measurement must be finite, got {y!r}")
-        if self.controller_type in K.ENGINE_ONLY_LAWS:
+        if self.controller_type in parameters.ENGINE_ONLY_TYPES:
             raise ValueError(f"controller_type {self.controller_type} runs in the engine only (simulate, "
                              "simulate_batch): its two commands per sample do not fit VcmCommand")
         self._y[0] = y

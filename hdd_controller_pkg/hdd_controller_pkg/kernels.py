@@ -32,7 +32,6 @@ from hdd_controller_pkg.rise import rise_output, rise_rate
 
 LAW_PD, LAW_RISE_NN, LAW_PID, LAW_BENCHMARK_BASELINE = range(4)
 LAWS = ("pd", "rise_nn", "pid", "benchmark_baseline")  # index = the law code in C_LAW
-ENGINE_ONLY_LAWS = ("benchmark_baseline",)
 
 # Parameter vector. Reference: kind code, target, step time, amplitude, w, a w, -a w w. Derivative filter pole.
 # PD: Kp, Kd, decay of the bumpless offset per sample. RISE: alpha1, ks + 1, alpha2, beta1. PID: Kp, Ki, Kd, Kff.

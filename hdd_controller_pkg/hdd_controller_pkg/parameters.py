@@ -141,3 +141,16 @@ def nn_scales(values: Mapping[str, object]) -> tuple[float, float, float]:
     return tuple(  # type: ignore[return-value]
         float(values[n]) or d for n, d in zip(names, derived)  # type: ignore[arg-type]
     )
+
+
+ENGINE_ONLY_TYPES = ("benchmark_baseline",)
+"""Laws the node cannot run: the HDD benchmark baseline gives two half-sample commands per sample, VcmCommand one."""
+
+
+def validate_node_values(values: Mapping[str, object]) -> list[str]:
+    """validate_values, and refuse the engine-only laws (the controller node's validator)."""
+    reasons = validate_values(values)
+    if values.get("controller_type") in ENGINE_ONLY_TYPES:
+        reasons.append(f"controller_type: {values['controller_type']} runs in the engine only (simulate, "
+                       "simulate_batch, benchmark_study): its two commands per sample do not fit VcmCommand")
+    return reasons
