@@ -1,8 +1,10 @@
 """The benchmark plant's per-sample kernels: a discrete LTI plant per run, stepped with hdd_common.lti's kernels.
 
 A batch of N runs is a set of arrays with one leading row per run (``BenchmarkBatch``): the plant matrices A (N, nx,
-nx), B (N, nx, m), C (N, 1, nx), D (N, 1, m), the velocity read-out Cv (N, 1, nx), the state x (N, nx) and the
-disturbance sequences precomputed per run from its seed (hdd_plant_pkg.benchmark.run.benchmark_disturbances).
+nx), B (N, nx, m), the read-out Cy (N, 2, nx) = (the plant's C; the velocity's) with Dy = 0 (N, 2, m), the state x
+(N, nx) and the disturbance sequences precomputed per run from its seed
+(hdd_plant_pkg.benchmark.run.benchmark_disturbances). Few arguments: the node calls these every sample, and numba's
+dispatch costs per argument.
 The order of one sample is the reference loop's (hdd_tools.evaluation.benchmark_reference.closed_loop_into):
 
     measure:  pes = C x + d_out[k]                [track];  y = pes * track pitch   [m]
@@ -15,33 +17,32 @@ from __future__ import annotations
 
 from hdd_common.jit import jit
 from hdd_common.lti import lti_output, lti_state_update
+from hdd_plant_pkg.benchmark.parameter_sets import SAMPLE_TIME, TRACK_PITCH
 from hdd_plant_pkg.kernels import M_FRICTION, M_NOISE, M_Q, M_T, M_U_APPLIED, M_V, M_W_IN, M_W_OUT, M_Y, M_Z
 
 
 @jit
-def benchmark_measure_batch(C, D, Cv, x, zero_u, d_out, sensor, force, held, y1, track_pitch: float,  # type: ignore[no-untyped-def]
-                            sample_time: float, meas, k: int, record: int, lo: int, hi: int) -> None:
+def benchmark_measure_batch(Cy, Dy, x, zero_u, output, force, held, y2, meas, k: int, record: int, lo: int,  # type: ignore[no-untyped-def]
+                            hi: int) -> None:
     """The measurement rows meas[i, record] of runs [lo, hi) at sample k (layout hdd_plant_pkg.kernels.M_*; the
-    engine's record = k, a node's one-sample record = 0), in metres:
-    y = (C x + d_out[k]) * track pitch, q = C x * track pitch, q' = Cv x * track pitch, w_in = force[k, 0] [A],
-    w_out = d_out[k] (every output disturbance) and noise = sensor[k] (its sensor-noise part) in metres,
-    u_applied = the first command held over the last sample; z = friction = 0 (no friction in this plant).
-    y1 (N, 1): scratch of lti_output."""
+    engine's record = k, a node's one-sample record = 0), in metres: y = (C x + output[k, 0]) * track pitch,
+    q = C x * track pitch, q' = Cv x * track pitch, w_in = force[k, 0] [A], w_out = output[k, 0] (every output
+    disturbance) and noise = output[k, 1] (its sensor-noise part) in metres, u_applied = the first command held
+    over the last sample; z = friction = 0 (no friction in this plant). y2 (N, 2): scratch of lti_output."""
     for i in range(lo, hi):
         row = meas[i, record]
-        lti_output(C[i], D[i], x[i], zero_u, y1[i])
-        position = y1[i, 0]
-        pes = position + d_out[i, k]
-        lti_output(Cv[i], D[i], x[i], zero_u, y1[i])
-        row[M_T] = float(k) * sample_time
-        row[M_Y] = pes * track_pitch
-        row[M_Q] = position * track_pitch
-        row[M_V] = y1[i, 0] * track_pitch
+        lti_output(Cy[i], Dy[i], x[i], zero_u, y2[i])
+        position = y2[i, 0]
+        pes = position + output[i, k, 0]
+        row[M_T] = float(k) * SAMPLE_TIME
+        row[M_Y] = pes * TRACK_PITCH
+        row[M_Q] = position * TRACK_PITCH
+        row[M_V] = y2[i, 1] * TRACK_PITCH
         row[M_Z] = 0.0
         row[M_FRICTION] = 0.0
         row[M_W_IN] = force[i, k, 0]
-        row[M_W_OUT] = d_out[i, k] * track_pitch
-        row[M_NOISE] = sensor[i, k] * track_pitch
+        row[M_W_OUT] = output[i, k, 0] * TRACK_PITCH
+        row[M_NOISE] = output[i, k, 1] * TRACK_PITCH
         row[M_U_APPLIED] = held[i]
 
 

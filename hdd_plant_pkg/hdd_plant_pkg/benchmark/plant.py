@@ -17,7 +17,7 @@ from hdd_plant_pkg import kernels as vcm_kernels
 from hdd_plant_pkg.benchmark import kernels
 from hdd_plant_pkg.benchmark import parameters as benchmark_parameters
 from hdd_plant_pkg.benchmark.model import discrete_plant, variation
-from hdd_plant_pkg.benchmark.parameter_sets import SAMPLE_TIME, TRACK_PITCH
+from hdd_plant_pkg.benchmark.parameter_sets import SAMPLE_TIME
 from hdd_plant_pkg.benchmark.disturbances import BenchmarkDisturbances
 from hdd_plant_pkg.benchmark.run import benchmark_disturbances
 from hdd_plant_pkg.plant import PlantSample
@@ -47,17 +47,15 @@ class BenchmarkBatch:
 
     A: np.ndarray
     B: np.ndarray
-    C: np.ndarray
-    D: np.ndarray
-    Cv: np.ndarray
+    Cy: np.ndarray  # (N, 2, nx): the plant's C (position [track]) and the velocity's [track/s]
+    Dy: np.ndarray  # (N, 2, m): zeros (the plant has no feed-through)
     x: np.ndarray
     x_next: np.ndarray
-    d_out: np.ndarray  # (N, n) every output disturbance [track]
-    sensor: np.ndarray  # (N, n) its sensor-noise part [track]
+    output: np.ndarray  # (N, n, 2): every output disturbance [track], its sensor-noise part [track]
     force: np.ndarray  # (N, n, m) force noise [A]
     held: np.ndarray  # (N,) first command of the last sample
     plant_input: np.ndarray  # (N, m) scratch
-    y1: np.ndarray  # (N, 1) scratch
+    y2: np.ndarray  # (N, 2) scratch
     zero_u: np.ndarray  # (m,)
 
     @property
@@ -82,21 +80,25 @@ class BenchmarkBatch:
             outs.append(d.output)
             sensors.append(d.sensor)
             forces.append(d.force)
+        if any(np.any(p.D != 0.0) for p, _ in models):
+            raise ValueError("the benchmark plant has a direct feed-through (D != 0): the loop would be algebraic")
         shapes = {(p.A.shape, p.B.shape) for p, _ in models}
         if len(shapes) != 1:
             raise ValueError(f"benchmark runs of a batch need plants of one size (same benchmark.parameter_set and "
                              f"input_rate_factor), got A, B shapes {sorted(shapes)}")
         N, nx, m = len(models), models[0][0].num_states, models[0][0].num_inputs
         stack = lambda arrays: np.ascontiguousarray(np.array(arrays, dtype=np.float64))  # noqa: E731
-        return cls(stack([p.A for p, _ in models]), stack([p.B for p, _ in models]), stack([p.C for p, _ in models]),
-                   stack([p.D for p, _ in models]), stack([cv for _, cv in models]), np.zeros((N, nx)),
-                   np.zeros((N, nx)), stack(outs).reshape(N, n), stack(sensors).reshape(N, n),
-                   stack(forces).reshape(N, n, m), np.zeros(N), np.zeros((N, m)), np.zeros((N, 1)), np.zeros(m))
+        output = np.zeros((N, n, 2))
+        output[:, :, 0] = np.array(outs).reshape(N, n)
+        output[:, :, 1] = np.array(sensors).reshape(N, n)
+        return cls(stack([p.A for p, _ in models]), stack([p.B for p, _ in models]),
+                   stack([np.vstack([p.C, cv]) for p, cv in models]), np.zeros((N, 2, m)), np.zeros((N, nx)),
+                   np.zeros((N, nx)), output, stack(forces).reshape(N, n, m), np.zeros(N), np.zeros((N, m)),
+                   np.zeros((N, 2)), np.zeros(m))
 
     def measure_arguments(self) -> tuple:
         """benchmark_measure_batch's arguments before (meas, k, record, lo, hi)."""
-        return (self.C, self.D, self.Cv, self.x, self.zero_u, self.d_out, self.sensor, self.force, self.held,
-                self.y1, TRACK_PITCH, SAMPLE_TIME)
+        return self.Cy, self.Dy, self.x, self.zero_u, self.output, self.force, self.held, self.y2
 
     def advance_arguments(self) -> tuple:
         """benchmark_advance_batch's arguments (A, B, x, x_next) and (force, plant_input, held) around u."""
@@ -116,6 +118,10 @@ class BenchmarkPlant:
         self._u = np.zeros((1, self.batch.num_inputs))
         self._k = 0
         self._cached: PlantSample | None = None
+        # The kernels' arguments, built once (the arrays are stepped in place): the node calls them every sample.
+        self._measure_args = self.batch.measure_arguments()
+        (A, B, x, x_next), (force, plant_input, held) = self.batch.advance_arguments()
+        self._advance_args = (A, B, x, x_next, self._u, force, plant_input, held)
 
     @property
     def k(self) -> int:
@@ -140,22 +146,27 @@ class BenchmarkPlant:
             raise ValueError(f"measure({k}): the benchmark plant's disturbances end at num_samples = "
                              f"{self.num_samples}")
         if self._cached is None:
-            kernels.benchmark_measure_batch(*self.batch.measure_arguments(), self._meas, k, 0, 0, 1)
+            kernels.benchmark_measure_batch(*self._measure_args, self._meas, k, 0, 0, 1)
             self._cached = PlantSample(k, *self._meas[0, 0].tolist())
         return self._cached
 
     def advance(self, u_command: float) -> None:
         """Hold u_command [A] over [t_k, t_k+1) on every plant input and step to sample k+1."""
-        self.advance_commands([u_command] * self.num_inputs)
+        if not math.isfinite(u_command):
+            raise ValueError(f"advance: command must be finite, got {u_command!r}")
+        self._u.fill(u_command)
+        self._step()
 
     def advance_commands(self, commands: Sequence[float]) -> None:
         """One command per plant input (input j acts over the j-th part of the sample)."""
         if len(commands) != self.num_inputs or not all(math.isfinite(c) for c in commands):
             raise ValueError(f"advance: need {self.num_inputs} finite commands, got {list(commands)!r}")
         self._u[0] = commands
+        self._step()
+
+    def _step(self) -> None:
         # The kernels index the disturbances by the sample: a batch of one at sample k.
-        (A, B, x, x_next), (force, plant_input, held) = self.batch.advance_arguments()
-        kernels.benchmark_advance_batch(A, B, x, x_next, self._u, force, plant_input, held, self._k, 0, 1)
+        kernels.benchmark_advance_batch(*self._advance_args, self._k, 0, 1)
         self._k += 1
         self._cached = None
 

@@ -20,7 +20,7 @@ from hdd_controller_pkg import kernels as ck
 from hdd_controller_pkg.benchmark_baseline import error_to_command
 from hdd_controller_pkg.controllers import SampledController, make_controller
 from hdd_plant_pkg import parameters as plant_parameters
-from hdd_plant_pkg.benchmark.parameter_sets import SAMPLE_TIME
+from hdd_plant_pkg.benchmark.parameter_sets import SAMPLE_TIME, TRACK_PITCH
 from hdd_plant_pkg.benchmark.plant import BenchmarkBatch
 from hdd_tools.engine.loop import run_benchmark_loop
 from hdd_tools.engine.records import Records
@@ -93,6 +93,6 @@ def run_benchmark_batch(runs: Sequence[tuple[Mapping[str, object], Mapping[str, 
     run_benchmark_loop(batch.measure_arguments(), batch.advance_arguments(), cp, cs, 0, n, records.meas,
                        records.ctrl, records.weights, keep_weights, records.diverged_at, np.zeros((N, m)), commands,
                        (baseline.A, baseline.B, baseline.C, baseline.D),
-                       (np.zeros((N, nb)), np.zeros((N, nb)), np.zeros((N, 1))))
+                       (np.zeros((N, nb)), np.zeros((N, nb)), np.zeros((N, 1))), TRACK_PITCH)
     records.mark_diverged()
     return BenchmarkResult(records, commands, [c.controller_type for c in controllers], cs, nn_size)

@@ -54,13 +54,15 @@ def run_loop(pp, ps, cp, cs, noise, k0: int, k1: int, meas, ctrl, weights, keep_
 
 @jit_parallel
 def run_benchmark_loop(plant_measure, plant_advance, cp, cs, k0: int, k1: int, meas, ctrl, weights,  # type: ignore[no-untyped-def]
-                       keep_weights: bool, diverged_at, u, commands, baseline, baseline_state) -> None:
+                       keep_weights: bool, diverged_at, u, commands, baseline, baseline_state,
+                       position_unit: float) -> None:
     """Samples [k0, k1) of every run on the HDD benchmark plant, in the same order as run_loop (measure, control,
     advance). plant_measure / plant_advance: the arrays of hdd_plant_pkg.benchmark.plant.BenchmarkBatch
     (measure_arguments(), advance_arguments()); u (N, m): the commands of a sample, one per plant input (a
     single-rate law's u repeated; the benchmark baseline's own m commands), kept in commands (N, n, m).
-    baseline = its (A, B, C, D), baseline_state = (x (N, nb), x_next (N, nb), error (N, 1))."""
-    C, D, Cv, x, zero_u, d_out, sensor, force, held, y1, track_pitch, sample_time = plant_measure
+    baseline = its (A, B, C, D), baseline_state = (x (N, nb), x_next (N, nb), error (N, 1)); position_unit: the
+    track pitch [m] (the baseline's error is in tracks)."""
+    Cy, Dy, x, zero_u, output, force, held, y2 = plant_measure
     (A, B, x_a, x_next), (force_a, plant_input, held_a) = plant_advance
     bA, bB, bC, bD = baseline
     bx, bx_next, berror = baseline_state
@@ -70,8 +72,7 @@ def run_benchmark_loop(plant_measure, plant_advance, cp, cs, k0: int, k1: int, m
         lo = b * BLOCK
         hi = min(n_runs, lo + BLOCK)
         for k in range(k0, k1):
-            benchmark_measure_batch(C, D, Cv, x, zero_u, d_out, sensor, force, held, y1, track_pitch, sample_time,
-                                    meas, k, k, lo, hi)
+            benchmark_measure_batch(Cy, Dy, x, zero_u, output, force, held, y2, meas, k, k, lo, hi)
             for i in range(lo, hi):
                 for j in range(m):
                     u[i, j] = 0.0
@@ -82,7 +83,7 @@ def run_benchmark_loop(plant_measure, plant_advance, cp, cs, k0: int, k1: int, m
                 y = meas[i, k, M_Y]
                 if int(cp[i, C_LAW]) == LAW_BENCHMARK_BASELINE:
                     baseline_update(cp[i], cs[i], float(k), y, ctrl[i, k], bA, bB, bC, bD, bx[i], bx_next[i],
-                                    berror[i], u[i], track_pitch)
+                                    berror[i], u[i], position_unit)
                 else:
                     control_update(cp[i], cs[i], float(k), y, ctrl[i, k], weights[i, k if keep_weights else 0])
                     for j in range(m):
