@@ -18,12 +18,13 @@ from pathlib import Path
 
 from hdd_tools.rostools.graph_runner import RunFailed, run_graph
 from hdd_tools.rostools.ros_domain import ensure_own_domain
-from hdd_tools.engine.run_config import SCENARIOS, ConfigError, build_run_config
+from hdd_tools.engine.run_config import OTHER_SCENARIOS, SCENARIOS, ConfigError, build_run_config
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--scenario", default="step", choices=SCENARIOS, help="paper scenario (%(default)s)")
+    parser.add_argument("--scenario", default="step", choices=(*SCENARIOS, *OTHER_SCENARIOS),
+                        help="paper scenario, or benchmark: the HDD benchmark plant (%(default)s)")
     parser.add_argument("--controller", choices=("rise_nn", "pd"), help="controller_type (default: from params)")
     parser.add_argument("--params-file", action="append", default=[], help="ROS params YAML (repeatable)")
     parser.add_argument("-p", "--param", action="append", default=[], metavar="[NODE:]NAME:=VALUE",

@@ -4,12 +4,14 @@ plant variations), with every disturbance and with each one alone.
 
     python -m hdd_tools.evaluation.benchmark_study --revolutions 100 --seed 1 --markdown table.md
 
-PD and RISE-NN run with hand-chosen gains for this plant (GAINS; docs/hdd-benchmark.md section 7 says how they
-were chosen): the paper plant's gains are for a 1 kg mass in metres and volts and are unstable here.
+PD and RISE-NN run with gains chosen for this plant by a coarse grid search (GAINS, from ``--grid pd`` and
+``--grid rise_nn``; cost: the worst NRPE 3 sigma over three variations): the paper plant's gains are for a 1 kg mass
+in metres and volts and are unstable here.
 """
 from __future__ import annotations
 
 import argparse
+import itertools
 import math
 import sys
 from collections.abc import Mapping, Sequence
@@ -94,6 +96,30 @@ def run_study(revolutions: int = 100, seed: int = 1, parameter_set: int = 1,
     return rows
 
 
+GRIDS: dict[str, dict[str, tuple[object, ...]]] = {
+    "pd": {"pd.kp": (5e3, 1e4, 2e4), "pd.kd": (2.0, 4.0, 8.0), "derivative_cutoff_hz": (0.0, 3000.0, 6000.0)},
+    "rise_nn": {"rise.alpha1": (1250.0,), "rise.ks": (3.0,), "rise.alpha2": (10.0, 100.0, 1000.0),
+                "rise.beta1": (0.0, 1e-3, 1e-2), "nn.enabled": (False, True), "derivative_cutoff_hz": (3000.0,)},
+}
+GRID_VARIATIONS = (0, 14, 24)  # nominal; model 5 at nominal gain; model 5 at -10 % gain
+GRID_REVOLUTIONS = 30
+
+
+def grid_search(controller: str, seed: int = 1, workers: int = 1) -> list[tuple[dict[str, object], list[float]]]:
+    """How GAINS were chosen: every gain set of GRIDS[controller] on GRID_VARIATIONS (parameter set 1, every
+    disturbance, GRID_REVOLUTIONS), NRPE 3 sigma per variation (inf: unstable), best (smallest worst) first."""
+    names = list(GRIDS[controller])
+    sets = [dict(zip(names, combo)) for combo in itertools.product(*GRIDS[controller].values())]
+    n = GRID_REVOLUTIONS * SECTORS_PER_REVOLUTION
+    runs = [(plant_values("all", v, 1, seed, n), controller_values(controller, {controller: g}))
+            for g in sets for v in GRID_VARIATIONS]
+    scores = score_runs(runs, workers)
+    per = len(GRID_VARIATIONS)
+    out = [(g, [math.inf if s is None else s.nrpe_3sigma for s in scores[i * per:(i + 1) * per]])
+           for i, g in enumerate(sets)]
+    return sorted(out, key=lambda item: max(item[1]))
+
+
 def format_table(rows: Sequence[StudyRow]) -> str:
     """Markdown: one line per (case, controller)."""
     lines = ["| disturbances | controller | NRPE 3σ mean | NRPE 3σ worst | RPE p-p mean | RPE p-p worst | "
@@ -119,11 +145,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--cases", nargs="+", choices=CASES, default=list(CASES))
     parser.add_argument("--workers", type=int, default=1, help="engine threads")
     parser.add_argument("--markdown", metavar="OUT", default=None, help="also write the table to OUT")
+    parser.add_argument("--grid", choices=tuple(GRIDS), default=None,
+                        help="instead: the grid search that chose this controller's GAINS")
     args = parser.parse_args(argv)
     if args.revolutions < 4:
         parser.error(f"--revolutions must be >= 4, got {args.revolutions}")
     if args.seed < 0 or args.workers < 1:
         parser.error("--seed must be >= 0 and --workers >= 1")
+    if args.grid:
+        print(f"{args.grid} on variations {list(GRID_VARIATIONS)}, {GRID_REVOLUTIONS} revolutions, seed {args.seed}: "
+              "NRPE 3 sigma [% track] per variation (inf: unstable), best worst case first")
+        for gains, nrpe in grid_search(args.grid, args.seed, args.workers):
+            print(f"{gains}  {[round(x, 3) for x in nrpe]}")
+        return 0
     rows = run_study(args.revolutions, args.seed, args.parameter_set, args.controllers, args.cases, args.workers)
     table = format_table(rows)
     print(f"HDD benchmark v{args.parameter_set}, {args.revolutions} revolutions, seed {args.seed}, "
