@@ -1,5 +1,5 @@
 # The IEEJ/NSS HDD benchmark plant (docs/hdd-benchmark.md), track following (reference 0), every disturbance on,
-# 10 revolutions of 220 sectors. PD gains hand-chosen for this plant (docs/hdd-benchmark.md section 7): stable on
+# 10 revolutions of 220 sectors. PD gains: the grid search's (docs/hdd-benchmark.md section 7), stable on
 # every variation of parameter set 1; the RISE-NN and PID defaults are the paper plant's and are not.
 hdd_plant:
   ros__parameters:

@@ -67,15 +67,16 @@ class BenchmarkBatch:
         """Arrays of the runs' plants (each a validated, complete plant parameter dict) for n samples; ValueError
         when their models differ in size (parameter set and input_rate_factor must be the same for a batch)."""
         models, outs, sensors, forces = [], [], [], []
-        drawn: dict[tuple, BenchmarkDisturbances] = {}  # the disturbances do not depend on the plant model: draw once per set
+        # The disturbances do not depend on the plant model: drawn once per distinct set.
+        drawn: dict[tuple, BenchmarkDisturbances] = {}
         for values in runs:
-            v = benchmark_parameters.validated(benchmark_values(values))
+            v: dict = benchmark_parameters.validated(benchmark_values(values))
             key = tuple(sorted((name, repr(value)) for name, value in v.items() if name not in MODEL_NAMES))
-            models.append(_plant_of(int(v["benchmark.parameter_set"]), int(v["benchmark.variation"]),  # type: ignore[call-overload]
-                                    int(v["benchmark.input_rate_factor"]), float(v["benchmark.input_delay"]),  # type: ignore[call-overload, arg-type]
+            models.append(_plant_of(int(v["benchmark.parameter_set"]), int(v["benchmark.variation"]),
+                                    int(v["benchmark.input_rate_factor"]), float(v["benchmark.input_delay"]),
                                     bool(v["benchmark.seek_mode"])))
             if key not in drawn:
-                drawn[key] = benchmark_disturbances(v, int(v["benchmark.seed"]), n)  # type: ignore[call-overload]
+                drawn[key] = benchmark_disturbances(v, int(v["benchmark.seed"]), n)
             d = drawn[key]
             outs.append(d.output)
             sensors.append(d.sensor)

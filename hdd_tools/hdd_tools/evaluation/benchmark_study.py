@@ -4,9 +4,9 @@ plant variations), with every disturbance and with each one alone.
 
     python -m hdd_tools.evaluation.benchmark_study --revolutions 100 --seed 1 --markdown table.md
 
-PD and RISE-NN run with gains chosen for this plant by a coarse grid search (GAINS, from ``--grid pd`` and
-``--grid rise_nn``; cost: the worst NRPE 3 sigma over three variations): the paper plant's gains are for a 1 kg mass
-in metres and volts and are unstable here.
+PD and RISE-NN run with gains tuned for this plant (GAINS): a coarse grid search (``--grid pd``, ``--grid rise_nn``)
+gave GRID_GAINS, the PES tuner (evaluation.pes_tuner) refined them; cost: the worst NRPE 3 sigma over three
+variations. The paper plant's gains are for a 1 kg mass in metres and volts and are unstable here.
 """
 from __future__ import annotations
 
@@ -27,12 +27,21 @@ from hdd_tools.evaluation.pes import PesScore, PesSummary, position_error_tracks
 DISTURBANCES = ("force_noise", "sensor_noise", "flutter", "rro")
 CASES = ("all", *DISTURBANCES)
 TRACK_FOLLOWING: dict[str, object] = {"sample_time": SAMPLE_TIME, "reference.type": "step", "reference.target": 0.0}
-GAINS: dict[str, dict[str, object]] = {
+GRID_GAINS: dict[str, dict[str, object]] = {
     "benchmark_baseline": {},
     "pd": {"pd.kp": 5.0e3, "pd.kd": 4.0, "derivative_cutoff_hz": 3000.0},
     "rise_nn": {"rise.alpha1": 1250.0, "rise.ks": 3.0, "rise.alpha2": 1000.0, "rise.beta1": 0.01,
                 "nn.enabled": True, "derivative_cutoff_hz": 3000.0},
 }
+"""The best of the grid search (``--grid``): the PES tuner's start."""
+GAINS: dict[str, dict[str, object]] = {
+    "benchmark_baseline": {},
+    "pd": {"pd.kp": 5145.827649, "pd.kd": 6.599102, "derivative_cutoff_hz": 1585.093501},
+    "rise_nn": {"rise.alpha1": 122.846509, "rise.ks": 9.03255, "rise.alpha2": 55.173322, "rise.beta1": 0.00536,
+                "nn.enabled": True, "derivative_cutoff_hz": 1092.596202},
+}
+"""The study's gains: from GRID_GAINS by the PES tuner (python -m hdd_tools.evaluation.pes_tuner --controller pd
+(rise_nn) --seed 1 --maxiter 12; docs/hdd-benchmark.md section 7)."""
 SAMPLES_PER_BATCH = 2_000_000  # runs x samples of one engine batch: bounds the records' memory (~0.4 GB)
 UNSTABLE_PES_TRACKS = 10.0  # a run whose |PES| exceeds 10 tracks is counted unstable (no score)
 
@@ -72,7 +81,8 @@ def score_runs(runs: Sequence[tuple[dict[str, object], dict[str, object]]], work
         bt = simulate_batch(runs[lo:lo + per_batch], workers=workers)
         for i in range(bt.num_runs):
             pes = position_error_tracks(bt.y[i], bt.qd[i], TRACK_PITCH)
-            stable = bt.diverged_at[i] < 0 and np.all(np.isfinite(pes)) and np.max(np.abs(pes)) < UNSTABLE_PES_TRACKS
+            stable = (bt.diverged_at[i] < 0 and np.all(np.isfinite(pes))
+                      and np.max(np.abs(pes)) < UNSTABLE_PES_TRACKS)
             scores.append(score_pes(pes, SECTORS_PER_REVOLUTION, skip) if stable else None)
     return scores
 
