@@ -23,7 +23,9 @@ CASES = [("step", "pd", []), ("sine", "rise_nn", []), ("disturbance", "rise_nn",
          ("inertia", "pid", ["anti_windup.strategy:=back_calculation"]),
          ("sine", "rise_nn", ["anti_windup.strategy:=conditional_integration", "noise.std:=1e-8"]),
          ("disturbance", "pid", ["anti_windup.strategy:=clamp", "input_disturbance.kind:=sine",
-                                 "input_disturbance.frequency:=300.0"])]
+                                 "input_disturbance.frequency:=300.0"]),
+         # The HDD benchmark plant (run_benchmark_loop) with a single-rate law and with its own two-command baseline.
+         ("benchmark", "pd", ["benchmark.variation:=17"]), ("benchmark", "benchmark_baseline", [])]
 FIELDS = ("y", "q", "q_dot", "z", "friction", "w_in", "w_out", "u", "u_raw", "e2", "mu", "nn_output", "weight_norm")
 
 CHILD = """
