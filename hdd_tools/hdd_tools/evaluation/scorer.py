@@ -134,6 +134,10 @@ def score_bag(
     out.update(score_signals(cs["t"], cs["e1"], cs["u"], cs["y"], cs["qd"], info,
                              None if plant is None else plant["q"], None if plant is None else plant["w_out"],
                              band, energy_window))
+    if pes:
+        t = cs["t"]
+        sample_time = _float(info, "plant.sample_time", float(t[1] - t[0]) if t.size > 1 else float("nan"))
+        out["pes"] = pes_of_run(cs["y"], cs["qd"], sample_time, track_pitch, sectors_per_revolution)
     return out
 
 
@@ -166,9 +170,6 @@ def score_signals(
         "samples": int(t.size), "band": band,
     }
     out.update(run_metrics(setting, t, e1, u, output, head, band, energy_window))
-    if pes:
-        sample_time = _float(info, "plant.sample_time", float(t[1] - t[0]) if t.size > 1 else float("nan"))
-        out["pes"] = pes_of_run(cs["y"], qd, sample_time, track_pitch, sectors_per_revolution)
     return out
 
 
