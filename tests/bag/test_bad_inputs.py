@@ -15,7 +15,9 @@ from mcap.reader import make_reader
 from hdd_tools.bag import BagError, BagNotFoundError, EmptyBagError, NotABagError, open_bag
 
 PNG = b"\x89PNG\r\n\x1a\n" + b"\x00\x00\x00\rIHDR" + os.urandom(64)
-ENV = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2] / "hdd_tools")}
+# The tools without the workspace: the repo's pure-Python packages only (the scorer reads the benchmark's constants).
+ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(str(Path(__file__).resolve().parents[2] / p) for p in
+                                                   ("hdd_tools", "hdd_plant_pkg", "hdd_common"))}
 
 
 def _bad_paths(tmp_path: Path) -> dict[str, tuple[Path, type[BagError]]]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import math
 import subprocess
 import sys
@@ -125,7 +126,8 @@ def test_cli_side_by_side_and_json(tmp_path: Path, synth: SimpleNamespace,
 
 def test_cli_module_runs(run_bag: tuple[Path, dict]) -> None:
     bag_dir, _ = run_bag
-    env_path = str(Path(__file__).resolve().parents[2] / "hdd_tools")
+    env_path = os.pathsep.join(str(Path(__file__).resolve().parents[2] / p) for p in
+                               ("hdd_tools", "hdd_plant_pkg", "hdd_common"))
     result = subprocess.run([sys.executable, "-m", "hdd_tools.evaluation.scorer", str(bag_dir), "--json"],
                             capture_output=True, text=True, env={"PYTHONPATH": env_path},
                             timeout=120)
