@@ -9,7 +9,7 @@ same length and the cursor is the same for all of them (the usual case: a fixed 
 and weight count per run) fields are column slices of a 2-D view, which is what makes it fast.
 
 Supported: numeric/bool primitives, strings, nested messages, fixed arrays and sequences of
-numeric primitives. Arrays of strings or of messages raise :class:`CdrError`.
+numeric primitives and of strings (tuples of str). Arrays of messages raise :class:`CdrError`.
 """
 
 from __future__ import annotations
@@ -88,8 +88,9 @@ def _decode_struct(
                 raise CdrError(f"{key}: no definition of {field.base}")
             cur = _decode_struct(buf, field.base, defs, cur, key + ".", out)
         elif field.base in ("string", "wstring"):
-            if field.array_size is not None:
-                raise CdrError(f"{key}: arrays of strings are not supported")
+            if field.array_size is not None:  # string[N] / string[]: rare (fault events), read message by message
+                out[key], cur = _string_arrays(buf, cur, field)
+                continue
             cur = _align(cur, 4)
             length = buf.read(cur, 4, 1, "<u4")[:, 0].astype(np.int64)
             out[key] = _strings(buf, cur + 4, length)
@@ -113,6 +114,38 @@ def _decode_struct(
                 out[key] = values[:, 0] if field.array_size is None else values
                 cur = cur + size * count
     return cur
+
+
+def _string_arrays(buf: _Buffer, cur: np.ndarray | int, field: Field) -> tuple[np.ndarray, np.ndarray]:
+    """A string[N] or string[] field: a 1-D object array of tuples of str, and the cursors after it."""
+    cursors = np.array(np.broadcast_to(cur, (buf.n,)), dtype=np.int64)
+    data, base, end = buf.buf, buf.base, buf.end
+    values = np.empty(buf.n, dtype=object)
+    for i in range(buf.n):
+        c = int(cursors[i])
+
+        def u32(at: int) -> int:
+            if base[i] + at + 4 > end[i]:
+                raise CdrError("message shorter than its definition")
+            return int(data[base[i] + at: base[i] + at + 4].view("<u4")[0])
+
+        if field.is_sequence:
+            c = (c + 3) // 4 * 4
+            count = u32(c)
+            c += 4
+        else:
+            count = int(field.array_size)  # type: ignore[arg-type]
+        items = []
+        for _ in range(count):
+            c = (c + 3) // 4 * 4
+            length = u32(c)
+            if base[i] + c + 4 + length > end[i]:
+                raise CdrError("message shorter than its definition")
+            items.append(_text(data[base[i] + c + 4: base[i] + c + 4 + length].tobytes()))
+            c += 4 + length
+        values[i] = tuple(items)
+        cursors[i] = c
+    return values, cursors
 
 
 def _strings(buf: _Buffer, cur: np.ndarray | int, length: np.ndarray) -> np.ndarray:
