@@ -23,6 +23,7 @@ from hdd_plant_pkg import parameters as plant_parameters
 from hdd_plant_pkg.benchmark.parameter_sets import SAMPLE_TIME, TRACK_PITCH
 from hdd_plant_pkg.benchmark.plant import BenchmarkBatch
 from hdd_tools.engine.loop import run_benchmark_loop
+from hdd_tools.engine.packing import batch_length, shared
 from hdd_tools.engine.records import Records
 
 BENCHMARK_MODEL = "hdd_benchmark"
@@ -69,15 +70,8 @@ def run_benchmark_batch(runs: Sequence[tuple[Mapping[str, object], Mapping[str, 
             raise ValueError(f"run {i}: sample_time mismatch: plant {SAMPLE_TIME!r} s (hdd_benchmark), controller "
                              f"{c.sample_time!r} s")
         lengths.add(int(plants[-1]["num_samples"]) if num_samples is None else int(num_samples))  # type: ignore[call-overload]
-    if len(lengths) != 1:
-        raise ValueError(f"runs of a batch need the same num_samples, got {sorted(lengths)}")
-    n = lengths.pop()
-    if n < 1:
-        raise ValueError(f"num_samples must be >= 1, got {n}")
-    sizes = {c.nn_size for c in controllers}
-    if len(sizes) != 1:
-        raise ValueError(f"runs of a batch need the same nn.neurons, got networks of sizes {sorted(sizes)}")
-    nn_size = sizes.pop()
+    n = batch_length(lengths)
+    nn_size = shared({c.nn_size for c in controllers}, "nn.neurons (network size)")
     batch = BenchmarkBatch.from_values(plants, n)
     baseline = baseline_model()
     for i, c in enumerate(controllers):

@@ -53,6 +53,21 @@ class PackedRuns:
         return out
 
 
+def shared(values: set, what: str) -> object:
+    """The one value every run of a batch has; ValueError naming ``what`` when they differ."""
+    if len(values) != 1:
+        raise ValueError(f"runs of a batch need the same {what}, got {sorted(values)}")
+    return next(iter(values))
+
+
+def batch_length(lengths: set[int]) -> int:
+    """The runs' common number of samples (>= 1)."""
+    n = int(shared(lengths, "num_samples"))  # type: ignore[call-overload]
+    if n < 1:
+        raise ValueError(f"num_samples must be >= 1, got {n}")
+    return n
+
+
 def pack_runs(runs: Sequence[RunValues], num_samples: int | None = None) -> PackedRuns:
     """Validate and stack ``runs``; ValueError naming the run for a bad one or for runs that cannot share a batch
     (every run needs the same sample time, RK4 sub-steps, number of samples and NN size)."""
@@ -87,18 +102,9 @@ def pack_runs(runs: Sequence[RunValues], num_samples: int | None = None) -> Pack
     te = {p.sample_time for p in chosen_p} | {c.sample_time for c in chosen_c}
     if len(te) != 1:
         raise ValueError(f"sample_time mismatch in the batch: {sorted(te)} s (plant and controller, every run)")
-    substeps = {p.substeps for p in chosen_p}
-    if len(substeps) != 1:
-        raise ValueError(f"runs of a batch need the same substeps, got {sorted(substeps)}")
-    if len(lengths) != 1:
-        raise ValueError(f"runs of a batch need the same num_samples, got {sorted(lengths)}")
-    n = lengths.pop()
-    if n < 1:
-        raise ValueError(f"num_samples must be >= 1, got {n}")
-    sizes = {c.nn_size for c in chosen_c}
-    if len(sizes) != 1:
-        raise ValueError(f"runs of a batch need the same nn.neurons, got networks of sizes {sorted(sizes)}")
-    nn_size = sizes.pop()
+    shared({p.substeps for p in chosen_p}, "substeps")
+    n = batch_length(lengths)
+    nn_size = shared({c.nn_size for c in chosen_c}, "nn.neurons (network size)")
     N = len(runs)
     return PackedRuns(
         np.ascontiguousarray(np.array([p.parameters for p in chosen_p]).T), plant_kernels.initial_state(N),
