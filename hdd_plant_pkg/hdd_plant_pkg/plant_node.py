@@ -35,8 +35,7 @@ FAULT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 EXIT_FAULT_STOP = 4  # the run was stopped by a fault (safe action stop, or no controller within recovery_timeout)
 EXIT_FAULT_COMPLETE = 5  # every sample was run, but faults happened (safe commands applied on some samples)
-# s: drain bound of the measurement writer once the controller is silent (_drain); 3 heartbeat periods of a
-# bringup's writers (graph_runner.HEARTBEAT_PERIOD_NS)
+# s: drain bound of the measurement writer once the controller is silent (_drain): a dead reader never acknowledges
 SILENT_CONTROLLER_DRAIN = 0.3
 WAITING_LOG_PERIOD = 5.0  # s: how often a plant waiting for its peers says so
 ROUND_TRIP_BINS = 100_000  # 1-us bins of the round-trip histogram (0.1 s)

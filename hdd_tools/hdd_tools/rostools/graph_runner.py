@@ -64,23 +64,6 @@ def die_with_parent(parent_pid: int) -> Callable[[], None]:
     return in_child
 
 
-# Fast-DDS profile of a run's processes (unless the user gives FASTRTPS_DEFAULT_PROFILES_FILE): a reliable writer's
-# periodic heartbeat is what makes its readers acknowledge the last messages, and the plant waits for those
-# acknowledgements before it exits (its drain). Fast-DDS's default period is 3 s: the plant's end took 1.5 s on
-# average, up to 3 s per writer; at 0.1 s it is immediate (measured in issue 16). Only the timing changes, not QoS.
-HEARTBEAT_PERIOD_NS = 100_000_000
-FASTDDS_PROFILE = f"""<?xml version="1.0" encoding="UTF-8" ?>
-<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
-  <profiles>
-    <data_writer profile_name="hdd_run_writer" is_default_profile="true">
-      <times>
-        <heartbeatPeriod><sec>0</sec><nanosec>{HEARTBEAT_PERIOD_NS}</nanosec></heartbeatPeriod>
-      </times>
-    </data_writer>
-  </profiles>
-</dds>
-"""
-
 
 def executable(package: str, name: str) -> str:
     """Path of `lib/<package>/<name>` in the ament index, as `ros2 run` finds it."""
@@ -189,10 +172,6 @@ class GraphRun:
         self.run_dir.mkdir(parents=True, exist_ok=True)
         params = self.run_dir / "params.yaml"
         params.write_text(cfg.params_yaml())
-        if "FASTRTPS_DEFAULT_PROFILES_FILE" not in self.env:
-            profile = self.run_dir / "fastdds_profile.xml"
-            profile.write_text(FASTDDS_PROFILE)
-            self.env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(profile)
         info = self.run_dir / "run_info.json"
         info.write_text(json.dumps(run_info(cfg, mode="node_graph"), indent=1, sort_keys=True))
         ros_args = ["--ros-args", "--params-file", str(params)]
