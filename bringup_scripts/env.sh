@@ -53,7 +53,7 @@ _hdd_build_inputs() {  # files whose change needs a colcon build (Python sources
   (cd "$_hdd_repo" && find hdd_interfaces hdd_common hdd_plant_pkg hdd_controller_pkg hdd_tools \
      -path '*/__pycache__' -prune -o -type f \
      \( -name package.xml -o -name setup.py -o -name setup.cfg -o -name CMakeLists.txt -o -name '*.msg' \
-        -o -name '*.srv' -o -name __init__.py -o -path '*/resource/*' -o -path '*/config/*' \) -print | LC_ALL=C sort)
+        -o -name '*.srv' -o -name '*.action' -o -name __init__.py -o -path '*/resource/*' -o -path '*/config/*' \) -print | LC_ALL=C sort)
 }
 
 _hdd_ensure_build() {

@@ -3,6 +3,7 @@ project(hdd_interfaces)
 
 find_package(ament_cmake REQUIRED)
 find_package(builtin_interfaces REQUIRED)
+find_package(action_msgs REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
@@ -11,7 +12,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/PlantState.msg"
   "msg/ControllerState.msg"
   "msg/FaultEvent.msg"
-  DEPENDENCIES builtin_interfaces
+  "action/Seek.action"
+  DEPENDENCIES builtin_interfaces action_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

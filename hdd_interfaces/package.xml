@@ -3,13 +3,14 @@
 <package format="3">
   <name>hdd_interfaces</name>
   <version>0.1.0</version>
-  <description>Messages of the HDD track-following servo loop: measurement, VCM command, plant and controller state.</description>
+  <description>Messages of the HDD track-following servo loop: measurement, VCM command, plant and controller state; the Seek action.</description>
   <maintainer email="maintainers@hdd-servo.example.org">HDD servo maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <buildtool_depend>ament_cmake</buildtool_depend>
   <buildtool_depend>rosidl_default_generators</buildtool_depend>
   <depend>builtin_interfaces</depend>
+  <depend>action_msgs</depend>
   <exec_depend>rosidl_default_runtime</exec_depend>
   <member_of_group>rosidl_interface_packages</member_of_group>
 
