@@ -136,6 +136,15 @@ class SampledController:
         self._last = old._last  # noqa: SLF001 - same class
 
 
+    def continue_from_state(self, state: np.ndarray, last: ControlOutput | None) -> None:
+        """Take over, from its next sample, the run of another law whose state ``state`` has the kernel's layout
+        (e.g. the seek's, seek.py): a bumpless switch, as a change of controller_type is in :func:`retuned`."""
+        K.continue_state(self._cs[0], state, False, False)
+        last_k = int(self._cs[0, K.X_LAST_K])
+        self._last_k = None if last_k < 0 else last_k
+        self._last = last
+
+
 def make_controller(values: Mapping[str, object]) -> SampledController:
     """Build the controller named by ``controller_type`` from a flat parameter dict (missing names: defaults)."""
     return SampledController(merged_or_raise(parameters.PARAMETERS, values, parameters.CHECKS))

@@ -41,6 +41,29 @@ def _gain(name: str, description: str, unit: str = "") -> ParamSpec:
     return ParamSpec(name, _TABLE1["step"][name], description, unit, min=0.0)
 
 
+# The seek (seek.py, seek_servo.py, docs/seek.md): PTOS far from the target, its linear zone inside the switching
+# distance, then the track follower (controller_type) once the error is inside the settle window. The defaults
+# suit the paper's plant (M = 1, u_max = 3 V, LuGre fc = 1 N): tuned and measured in docs/seek.md.
+SEEK_PARAMETERS: tuple[ParamSpec, ...] = (
+    ParamSpec("seek.track_pitch", 254e-9, "track pitch: track n is at n * seek.track_pitch", "m",
+              min=0.0, min_exclusive=True),
+    ParamSpec("seek.max_track", 10000, "goals beyond +-seek.max_track tracks are refused (the stroke)", "", min=0),
+    ParamSpec("seek.switching_distance", 508e-9, "PTOS: |error| below which the command is linear feedback "
+              "(settle mode); k1 = u_max / switching_distance", "m", min=0.0, min_exclusive=True),
+    ParamSpec("seek.discount_factor", 0.8, "PTOS acceleration discount factor alpha (1 = bang-bang)", "",
+              min=0.0, max=1.0, min_exclusive=True),
+    ParamSpec("seek.acceleration_gain", 1.0, "PTOS model: plant acceleration per volt b (1 / M)", "m/(s^2 V)",
+              min=0.0, min_exclusive=True),
+    ParamSpec("seek.velocity_limit", 0.05, "PTOS: limit of the demanded velocity", "m/s", min=0.0,
+              min_exclusive=True),
+    ParamSpec("seek.settle_window", 254e-9, "|error| at which the track follower takes over (bumpless)", "m",
+              min=0.0, min_exclusive=True),
+    ParamSpec("seek.settle_dwell", 1e-3, "a seek has settled once |error| stays within 10 % of the track pitch "
+              "for this long after the switch", "s", min=0.0, min_exclusive=True),
+    ParamSpec("seek.timeout", 0.2, "a seek not settled this long after its goal ends unsettled", "s",
+              min=0.0, min_exclusive=True),
+)
+
 PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("controller_type", "rise_nn", "control law", choices=CONTROLLER_TYPES),
     ParamSpec("sample_time", 5e-5, "controller sample time Te (must equal the plant's)", "s",
@@ -87,6 +110,7 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("bumpless_time_constant", 1e-3, "after a switch of controller_type, time constant with which the "
               "new law's offset from the last command decays (RISE absorbs it in its integral instead)", "s",
               min=0.0, min_exclusive=True),
+    *SEEK_PARAMETERS,
 )
 
 
@@ -111,6 +135,9 @@ def _consistency(values: Mapping[str, object]) -> list[str]:
     i_min, i_max = float(values["anti_windup.integral_min"]), float(values["anti_windup.integral_max"])  # type: ignore[arg-type]
     if not i_min <= i_max:
         reasons.append(f"anti_windup.integral_min: {i_min:g} must be <= anti_windup.integral_max {i_max:g}")
+    window, distance = float(values["seek.settle_window"]), float(values["seek.switching_distance"])  # type: ignore[arg-type]
+    if window > distance:
+        reasons.append(f"seek.settle_window: {window:g} must be <= seek.switching_distance {distance:g}")
     return reasons
 
 
