@@ -20,6 +20,7 @@ from rclpy.task import Future
 
 from hdd_controller_pkg import parameters
 from hdd_controller_pkg.controllers import ControlOutput, make_controller, retuned
+from hdd_controller_pkg.seek_action import SeekActionServer
 
 FAULT_TOPIC = "/hdd/fault"
 FAULT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
@@ -57,6 +58,7 @@ class ControllerNode(Node):
         ros_params.change_validator(self, (*parameters.PARAMETERS, *parameters.NODE_PARAMETERS),
                                     parameters.validate_values, self.values, self.values, self.pending)
         self.ignored = 0
+        self.seek = SeekActionServer(self)  # the Seek action (seek_action.py): drives the law while a seek runs
         self.get_logger().info(f"{law['controller_type']} controller ready, Te = {self.sample_time:g} s")
 
     def _wait_for_recorder(self, timeout: float = 30.0) -> None:
@@ -111,7 +113,7 @@ class ControllerNode(Node):
                 self._wait_for_recorder()
         if self.pending:
             self._apply_pending(k)
-        out = self.controller.update(k, y)
+        out = self.seek.update(k, y) or self.controller.update(k, y)
         self.next_k, self.last_y = k + 1, y
         self._publish(sec, nanosec, k, out)
 
@@ -136,6 +138,7 @@ class ControllerNode(Node):
             self.done.set_result(0)
 
     def close(self) -> None:
+        self.seek.close()
         # printed, not logged: the ROS context may already be shut down (SIGINT/SIGTERM)
         print(f"[hdd_controller] stopped at sample {self.next_k}: {self.ignored} measurements ignored, "
               f"{self.refused} refused", file=sys.stderr)

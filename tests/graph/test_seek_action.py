@@ -1,0 +1,150 @@
+"""The Seek action against a running plant + controller graph (issue 14): a seek that settles, preemption, cancel,
+a goal beyond the stroke (refused with a reason, the loop unharmed), all in one recorded run."""
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import threading
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from action_msgs.msg import GoalStatus
+from hdd_interfaces.action import Seek
+from hdd_tools.bag import read_series
+from hdd_tools.engine.run_config import build_run_config
+from hdd_tools.rostools.graph_runner import run_graph
+from rclpy.action import ActionClient
+
+PITCH = 254e-9
+WAIT = 120.0  # s: generous, the machine is shared
+
+
+def _wait_for(predicate, what: str, timeout: float = WAIT) -> None:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.05)
+
+
+class Client:
+    def __init__(self) -> None:
+        self.node = rclpy.create_node("seek_test_client")
+        self.client = ActionClient(self.node, Seek, "/hdd/seek")
+        self.executor = rclpy.executors.SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        assert self.client.wait_for_server(timeout_sec=WAIT)
+
+    def _spin(self, future):
+        self.executor.spin_until_future_complete(future, timeout_sec=WAIT)
+        assert future.done(), "no answer from the action server"
+        return future.result()
+
+    def send(self, track: int, feedback: list | None = None):
+        cb = None if feedback is None else (lambda msg: feedback.append(msg.feedback))
+        return self._spin(self.client.send_goal_async(Seek.Goal(target_track=track), feedback_callback=cb))
+
+    def result(self, handle):
+        return self._spin(handle.get_result_async())
+
+    def spin_until(self, predicate, what: str) -> None:
+        deadline = time.monotonic() + WAIT
+        while not predicate():
+            assert time.monotonic() < deadline, f"timed out waiting for {what}"
+            self.executor.spin_once(timeout_sec=0.05)
+
+
+@pytest.fixture(scope="module")
+def seek_run(tmp_path_factory):
+    from hdd_tools.rostools.ros_domain import take_free_domain
+
+    domain, fd = take_free_domain()
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    run_dir = tmp_path_factory.mktemp("seek") / "run"
+    cfg = build_run_config("step", "rise_nn", overrides=["num_samples:=5000000", "reference.target:=0.0"])
+    result: dict = {}
+    thread = threading.Thread(target=lambda: result.update(run=run_graph(cfg, run_dir, timeout=600)))
+    thread.start()
+    log = run_dir / "logs" / "plant.log"
+    _wait_for(lambda: log.exists() and "starting" in log.read_text(), "the loop to start")
+    rclpy.init()
+    answers: dict = {}
+    try:
+        client = Client()
+        answers["refused"] = client.send(20000)
+        feedback: list = []
+        handle = client.send(100, feedback)
+        answers["seek"] = (handle, client.result(handle), feedback)
+        # Preemption: a long seek, replaced by a short one once it is under way.
+        first_feedback: list = []
+        long = client.send(1100, first_feedback)
+        client.spin_until(lambda: any(f.mode == "seek" for f in first_feedback), "the long seek to start")
+        short = client.send(110)
+        answers["preempted"] = client.result(long)
+        answers["preempting"] = client.result(short)
+        # Cancel during a seek: it holds the track it was over.
+        fb: list = []
+        doomed = client.send(3000, fb)
+        client.spin_until(lambda: any(f.mode == "seek" and f.track_error < 2500 for f in fb), "mid-seek")
+        client._spin(doomed.cancel_goal_async())
+        answers["canceled"] = client.result(doomed)
+        ctrl_log = run_dir / "logs" / "controller.log"
+        hold = answers["canceled"].result.target_position
+        _wait_for(lambda: f"reference.target={hold!r}" in ctrl_log.read_text(), "the held track to be applied")
+        client.node.destroy_node()
+    finally:
+        rclpy.shutdown()
+        subprocess.run(["ros2", "param", "set", "/hdd_plant", "num_samples", "1"], capture_output=True,
+                       timeout=60)
+        thread.join(300)
+        os.close(fd)
+    assert "run" in result, "the run did not finish"
+    return result["run"], answers
+
+
+def test_a_seek_settles_with_feedback_and_its_metrics(seek_run):
+    _, answers = seek_run
+    handle, result, feedback = answers["seek"]
+    assert handle.accepted
+    assert result.status == GoalStatus.STATUS_SUCCEEDED
+    r = result.result
+    assert r.settled and r.message == "settled"
+    assert r.target_position == pytest.approx(100 * PITCH)
+    assert 0 < r.seek_time_read <= r.seek_time < 0.05
+    assert r.switch_sample > r.start_sample and r.overshoot_tracks < 0.5
+    assert r.peak_command == pytest.approx(3.0) and 0 < r.rms_command <= 3.0
+    assert feedback and {f.mode for f in feedback} <= {"seek", "settle", "follow"}
+    assert all(math.isfinite(f.track_error) and math.isfinite(f.velocity) for f in feedback)
+
+
+def test_a_new_goal_preempts_the_running_one(seek_run):
+    _, answers = seek_run
+    assert answers["preempted"].status == GoalStatus.STATUS_ABORTED
+    assert answers["preempted"].result.message == "preempted by a newer goal"
+    assert answers["preempting"].status == GoalStatus.STATUS_SUCCEEDED
+    assert answers["preempting"].result.settled
+    assert answers["preempting"].result.target_position == pytest.approx(110 * PITCH)
+
+
+def test_cancel_stops_the_seek_and_holds_the_current_track(seek_run):
+    run, answers = seek_run
+    canceled = answers["canceled"]
+    assert canceled.status == GoalStatus.STATUS_CANCELED
+    hold = canceled.result.target_position
+    track = round(hold / PITCH)
+    assert 110 < track < 3000 and "holding track" in canceled.result.message
+    series = read_series(run.bag, ["/hdd/controller_state"])["/hdd/controller_state"]
+    assert series["qd"][-1] == hold  # the follower holds that track ...
+    assert abs(series["y"][-1] - hold) < 0.1 * PITCH  # ... and the head is on it
+
+
+def test_a_goal_beyond_the_stroke_is_refused_with_a_reason_and_the_loop_is_unharmed(seek_run):
+    run, answers = seek_run
+    assert not answers["refused"].accepted
+    log = (run.run_dir / "logs" / "controller.log").read_text()
+    assert "seek goal refused: target" in log and "beyond the stroke" in log
+    assert run.exit_codes["plant"] == 0
+    k = read_series(run.bag, ["/hdd/command"])["/hdd/command"]["sample"]
+    assert np.array_equal(k, np.arange(len(k)))  # every sample answered, in order
