@@ -84,6 +84,11 @@ def seek_run(tmp_path_factory):
         short = client.send(110)
         answers["preempted"] = client.result(long)
         answers["preempting"] = client.result(short)
+        ros2 = lambda *a: subprocess.run(["ros2", "action", *a], capture_output=True, text=True, timeout=120)  # noqa: E731
+        answers["list"] = ros2("list", "-t")
+        answers["info"] = ros2("info", "/hdd/seek")
+        answers["send_goal"] = ros2("send_goal", "/hdd/seek", "hdd_interfaces/action/Seek", "{target_track: 40}",
+                                    "--feedback")
         # Cancel during a seek: it holds the track it was over.
         fb: list = []
         doomed = client.send(3000, fb)
@@ -148,3 +153,13 @@ def test_a_goal_beyond_the_stroke_is_refused_with_a_reason_and_the_loop_is_unhar
     assert run.exit_codes["plant"] == 0
     k = read_series(run.bag, ["/hdd/command"])["/hdd/command"]["sample"]
     assert np.array_equal(k, np.arange(len(k)))  # every sample answered, in order
+
+
+def test_ros2_action_list_info_and_send_goal(seek_run):
+    _, answers = seek_run
+    assert "/hdd/seek [hdd_interfaces/action/Seek]" in answers["list"].stdout
+    assert "Action servers: 1\n    /hdd_seek" in answers["info"].stdout
+    out = answers["send_goal"].stdout
+    assert answers["send_goal"].returncode == 0, answers["send_goal"].stderr
+    assert "Goal accepted with ID" in out and "Feedback:" in out and "settled: True" in out
+    assert out.rstrip().endswith("Goal finished with status: SUCCEEDED")

@@ -12,6 +12,7 @@ VERBS: dict[str, tuple[str, str]] = {
     "run": ("hdd_tools.rostools.ros2cli_lite.run", "Run a package specific executable"),
     "bag": ("hdd_tools.rostools.ros2cli_lite.bag", "Various rosbag related sub-commands"),
     "param": ("hdd_tools.rostools.ros2cli_lite.param", "Various param related sub-commands"),
+    "action": ("hdd_tools.rostools.ros2cli_lite.action", "Various action related sub-commands"),
 }
 
 
