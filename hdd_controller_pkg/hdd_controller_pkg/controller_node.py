@@ -58,7 +58,8 @@ class ControllerNode(Node):
         ros_params.change_validator(self, (*parameters.PARAMETERS, *parameters.NODE_PARAMETERS),
                                     parameters.validate_values, self.values, self.values, self.pending)
         self.ignored = 0
-        self.seek = SeekActionServer(self)  # the Seek action (seek_action.py): drives the law while a seek runs
+        # The Seek action (seek_action.py), opt-in: it drives the law while a seek runs.
+        self.seek = SeekActionServer(self) if plumbing["seek_action"] else None
         self.get_logger().info(f"{law['controller_type']} controller ready, Te = {self.sample_time:g} s")
 
     def _wait_for_recorder(self, timeout: float = 30.0) -> None:
@@ -113,7 +114,7 @@ class ControllerNode(Node):
                 self._wait_for_recorder()
         if self.pending:
             self._apply_pending(k)
-        out = self.seek.update(k, y) or self.controller.update(k, y)
+        out = (self.seek and self.seek.update(k, y)) or self.controller.update(k, y)
         self.next_k, self.last_y = k + 1, y
         self._publish(sec, nanosec, k, out)
 
@@ -138,7 +139,8 @@ class ControllerNode(Node):
             self.done.set_result(0)
 
     def close(self) -> None:
-        self.seek.close()
+        if self.seek is not None:
+            self.seek.close()
         # printed, not logged: the ROS context may already be shut down (SIGINT/SIGTERM)
         print(f"[hdd_controller] stopped at sample {self.next_k}: {self.ignored} measurements ignored, "
               f"{self.refused} refused", file=sys.stderr)

@@ -119,6 +119,8 @@ NODE_PARAMETERS = (
     ParamSpec("wait_for_recorder", False, "before answering sample 0, wait until a recorder subscribes to the "
               "command and controller-state topics", read_only=True),
     ParamSpec("executor", "events", "rclpy executor", choices=("events", "single_threaded"), read_only=True),
+    ParamSpec("seek_action", False, "serve the Seek action on /hdd/seek (docs/seek.md; opt-in: its companion node "
+              "makes an interrupted controller exit with SIGABRT now and then, not yet understood)", read_only=True),
 )
 
 

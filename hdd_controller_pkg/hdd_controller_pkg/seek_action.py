@@ -43,22 +43,29 @@ class SeekActionServer:
         self.servo: SeekServo | None = None
         self.feedback: dict[bytes, tuple[int, str, float, float]] = {}
         self.finished: dict[bytes, tuple[str, SeekReport, str]] = {}
-        self.node = rclpy.create_node("hdd_seek", context=controller.context)
+        # No parameter services: its parameters are the controller's (`ros2 param` lists only the controller).
+        self.node = rclpy.create_node("hdd_seek", context=controller.context, start_parameter_services=False)
         self.server = ActionServer(self.node, Seek, SEEK_ACTION, execute_callback=self._execute,
                                    goal_callback=self._on_goal, cancel_callback=lambda _: CancelResponse.ACCEPT,
                                    callback_group=ReentrantCallbackGroup())
         self.executor = MultiThreadedExecutor(num_threads=4, context=controller.context)
         self.executor.add_node(self.node)
+        self.stopping = False
         self.thread = threading.Thread(target=self._spin, name="hdd_seek", daemon=True)
         self.thread.start()
 
     def _spin(self) -> None:
+        # spin_once with a stop flag, not spin(): close() then joins a thread that is not inside a wait.
         try:
-            self.executor.spin()
+            while not self.stopping and self.controller.context.ok():
+                self.executor.spin_once(timeout_sec=0.05)
         except Exception:  # noqa: BLE001 - the context shut down under us: the process is ending
             pass
 
     def close(self) -> None:
+        self.stopping = True
+        self.thread.join(timeout=5.0)
+        self.server.destroy()
         self.executor.shutdown(timeout_sec=1.0)
         self.node.destroy_node()
 
