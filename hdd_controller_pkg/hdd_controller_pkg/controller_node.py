@@ -24,6 +24,7 @@ from rclpy.task import Future
 
 from hdd_controller_pkg import parameters
 from hdd_controller_pkg.controllers import ControlOutput, make_controller, retuned
+from hdd_controller_pkg.seek_action import SeekActionServer
 
 FAULT_TOPIC = "/hdd/fault"
 FAULT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
@@ -63,6 +64,8 @@ class ControllerNode(Node):
                                     parameters.validate_node_values, self.values, self.values, self.pending)
         self.ignored = 0
         self._init_plant_guard(plumbing, bus)
+        # The Seek action (seek_action.py), opt-in: it drives the law while a seek runs.
+        self.seek = SeekActionServer(self) if plumbing["seek_action"] else None
         self.get_logger().info(f"{law['controller_type']} controller ready, Te = {self.sample_time:g} s")
 
     def _wait_for_recorder(self, timeout: float = 30.0) -> None:
@@ -124,7 +127,7 @@ class ControllerNode(Node):
                 self._wait_for_recorder()
         if self.pending:
             self._apply_pending(k)
-        out = self.controller.update(k, y)
+        out = (self.seek and self.seek.update(k, y)) or self.controller.update(k, y)
         self.next_k, self.last_y = k + 1, y
         self._publish(sec, nanosec, k, out)
 
@@ -236,6 +239,8 @@ class ControllerNode(Node):
                     f"{self.held_command[0]:g} V, the law not updated", verdict.publishers())
 
     def close(self, drain_timeout: float = 1.0) -> None:
+        if self.seek is not None:
+            self.seek.close()
         # Let a recorder acknowledge the last commands and states before the writers go (bounded: a dead reader
         # never acknowledges). After SIGINT/SIGTERM the context is still up (ros_runtime handles the signals).
         from rclpy.duration import Duration
