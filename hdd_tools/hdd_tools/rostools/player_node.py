@@ -11,8 +11,8 @@ Differences from rosbag2, all documented in `--help`:
   terminal (also CURSOR_RIGHT play next, CURSOR_UP/DOWN rate +-10%), or `kill -USR1 <pid>` toggles pause from
   anywhere (the way to resume a `--start-paused` player whose stdin is not a terminal);
 - before the first message it waits until every played topic has a matched subscription (so that `ros2 bag record
-  -a` started before it records everything): by default up to 2 s while no topic has one (nobody listening: it
-  plays then), and while some have, until all have, at most 5 s, or once no new one matched for 1 s;
+  -a` started before it records everything): by default up to 5 s while no topic has one (nobody listening: it
+  plays then), and while some have, until all have, at most 10 s, or once no new one matched for 1 s;
   `--wait-for-subscribers TIMEOUT` (extension) sets one limit instead, 0 does not wait. rosbag2 publishes at once;
   its `--delay` (sleep before each loop) exists here too;
 - after the last message it waits (up to 10 s, or `--wait-for-all-acked` ms) until reliable subscribers
@@ -39,8 +39,10 @@ from dataclasses import dataclass, field
 from typing import Any, Sequence
 
 PROG = "ros2 bag play"
-DEFAULT_SUBSCRIBER_WAIT_S = 5.0  # some played topic has a subscriber: wait this long for the others
-DEFAULT_NOBODY_WAIT_S = 2.0  # no played topic has a subscriber: give discovery this long, then play
+DEFAULT_SUBSCRIBER_WAIT_S = 10.0  # some played topic has a subscriber: wait this long for the others
+# no played topic has a subscriber: give discovery this long, then play (a `record -a` polling the graph took more
+# than 2 s to subscribe with both cores busy)
+DEFAULT_NOBODY_WAIT_S = 5.0
 DEFAULT_SETTLE_S = 1.0  # ... or play once no further subscription matched for this long
 DEFAULT_ACK_WAIT_S = 10.0
 # Playback depth when the recorded one is 0/unknown (Fast-DDS reports remote publishers so). rosbag2 takes 10; a
@@ -143,8 +145,8 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
                    "for RELIABLE publishers. Default: wait at most 10 s.")
     p.add_argument("--wait-for-subscribers", type=_not_negative_float, default=None, metavar="TIMEOUT",
                    help="(hdd_tools extension) Before playing, wait up to TIMEOUT seconds until every played "
-                   "topic has a matched subscription; 0: no wait. Default: up to 2 s while no topic has one; "
-                   "while some have, until all have (at most 5 s, or 1 s after the last new match).")
+                   "topic has a matched subscription; 0: no wait. Default: up to 5 s while no topic has one; "
+                   "while some have, until all have (at most 10 s, or 1 s after the last new match).")
     p.add_argument("--disable-loan-message", action="store_true", help="Accepted for compatibility; no effect.")
     p.add_argument("--message-order", default="received", choices=["received", "sent"],
                    help="The reference to use for bag message chronological ordering. Choices: reception "
