@@ -85,7 +85,12 @@ def test_foxglove_client_gets_the_bags_values_and_sets_parameters(ros_domain, tm
                 client.wait_for(lambda: sum(m.topic == "/hdd/controller_state" for m in client.messages) >= 20,
                                 "controller states", timeout=180)
                 assert client.get_parameters([KD]) == {KD: 1000.0}
+                # Every node's parameters: a node busy in its loop may miss one listing's service deadline on a
+                # loaded machine, so ask again until both nodes answered (bounded).
+                deadline = time.monotonic() + 90
                 everything = client.get_parameters([])
+                while "/hdd_plant.inertia" not in everything and time.monotonic() < deadline:
+                    everything = client.get_parameters([])
                 assert "/hdd_plant.inertia" in everything and KD in everything
                 assert not any(name.startswith("/live_view.") for name in everything)
                 assert client.set_parameters({KD: 1500.0}) == {KD: 1500.0}

@@ -196,7 +196,10 @@ def test_rogue_commander_mid_run_stops_the_run_before_any_later_rogue_command(ro
 
 
 def test_rogue_commander_hold_refuses_every_command_then_trusts_the_controller_again(ros_domain, tmp_path):
-    cfg = cfg_for(6000, ["fault.commander_action:=hold", "fault.recovery_timeout:=60.0"])
+    # Long enough that a rogue started after the plant has surely been discovered before the run ends, on a busy
+    # machine too (6000 samples ended before a rogue's discovery with both cores busy).
+    n = 40000
+    cfg = cfg_for(n, ["fault.commander_action:=hold", "fault.recovery_timeout:=60.0"])
     run = Background(GraphRun(cfg, tmp_path / "run", timeout=120))
     wait_for(lambda: run.log_has("plant", "starting"), "the plant to start")
     rogue = Rogue(tmp_path, "commander", ROGUE_U)
@@ -214,7 +217,7 @@ def test_rogue_commander_hold_refuses_every_command_then_trusts_the_controller_a
     detected, resumed = plant_events[0].sample, plant_events[1].sample
     series = read_series(bag)
     k, u = applied(series)
-    assert k[-1] == 5998  # every sample run (the last state shows the command of sample 5998)
+    assert k[-1] == n - 2  # every sample run (the last state shows the command of sample n - 2)
     after = k >= detected
     assert rogue.first_sample() >= detected  # the rogue did answer measurements...
     assert not np.any(u[after] == ROGUE_U)  # ...but none of its commands was applied from the detection on
