@@ -84,12 +84,15 @@ def test_a_signal_finalises_the_recording(ros_domain, tmp_path, sig):
     rec = subprocess.Popen([sys.executable, "-m", "hdd_tools.rostools.recorder_node", "/chatter", "-o", str(bag)],
                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     pub = subprocess.Popen([sys.executable, "-c", (
-        "import rclpy, time\nfrom std_msgs.msg import String\nrclpy.init()\nn = rclpy.create_node('talker')\n"
-        "p = n.create_publisher(String, '/chatter', 10)\n"
-        "for i in range(400):\n    p.publish(String(data=f'hello {i}'))\n    time.sleep(0.005)\n")])
+        "import rclpy, time\nfrom rclpy.duration import Duration\nfrom std_msgs.msg import String\nrclpy.init()\n"
+        "n = rclpy.create_node('talker')\np = n.create_publisher(String, '/chatter', 10)\n"
+        # Events, not times: publish once the recorder is matched, exit once it acknowledged everything.
+        "deadline = time.monotonic() + 60\n"
+        "while p.get_subscription_count() < 1 and time.monotonic() < deadline:\n    time.sleep(0.01)\n"
+        "for i in range(400):\n    p.publish(String(data=f'hello {i}'))\n    time.sleep(0.005)\n"
+        "p.wait_for_all_acked(Duration(seconds=30))\n")])
     try:
-        assert pub.wait(60) == 0
-        time.sleep(0.5)
+        assert pub.wait(120) == 0
         rec.send_signal(sig)
         out, _ = rec.communicate(timeout=20)
     finally:
@@ -99,6 +102,6 @@ def test_a_signal_finalises_the_recording(ros_domain, tmp_path, sig):
     assert rec.returncode == 0, out
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     count = meta["topics_with_message_count"][0]["message_count"]
-    assert 300 <= count <= 400  # the first messages may race discovery; the bag is complete and finalised
+    assert count == 400  # published after matching, acknowledged before the signal: complete and finalised
     with open(bag / "bag_0.mcap", "rb") as f:
         assert make_reader(f).get_summary().statistics.message_count == meta["message_count"]
