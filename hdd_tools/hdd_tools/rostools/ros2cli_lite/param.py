@@ -345,11 +345,6 @@ def run(cli, args) -> int:
 
 
 def main(argv: list[str]) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not args._verb:
-        parser.print_help()
-        return 0
-    from hdd_tools.rostools.ros2cli_lite.strategy import run_verb
+    from hdd_tools.rostools.ros2cli_lite.strategy import verb_main
 
-    return run_verb(__name__, argv, args)
+    return verb_main(__name__, build_parser(), argv)

@@ -39,6 +39,15 @@ def run_direct(module_name: str, args: argparse.Namespace) -> int:
         return int(signal.SIGINT)
 
 
+def verb_main(module_name: str, parser: argparse.ArgumentParser, argv: list[str]) -> int:
+    """The entry of a graph verb module (node, param, topic): parse, print the help without a verb, else run it."""
+    args = parser.parse_args(argv)
+    if not args._verb:
+        parser.print_help()
+        return 0
+    return run_verb(module_name, argv, args)
+
+
 def run_verb(module_name: str, argv: list[str], args: argparse.Namespace) -> int:
     """Daemon if running (or direct, spawning it), direct with --no-daemon or for a DIRECT_VERBS verb."""
     module = importlib.import_module(module_name)
