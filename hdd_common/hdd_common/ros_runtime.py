@@ -12,7 +12,9 @@ for lock-step (< 20/s).
 """
 from __future__ import annotations
 
+import faulthandler
 import gc
+import os
 import signal
 import sys
 import threading
@@ -32,6 +34,7 @@ STOP_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
 SPIN_SLICE = 0.2  # s: the spin loop looks at the stop request at least this often (a wake() makes it sooner)
 DRAIN_QUIET = 0.25  # s: after a stop signal, a draining node stops once it made no progress for this long
 DRAIN_LIMIT = 5.0  # s: ... and at the latest after this long (a publisher that never stops)
+CLEANUP_LIMIT = 10.0  # s: a process whose exit code is decided ends within this long of the end of its spin
 
 
 class RunnableNode(Protocol):
@@ -96,12 +99,14 @@ class StopSignals:
 
 
 def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = None,
-             usage: NodeUsage | None = None, drain_progress: Callable[[Node], int] | None = None) -> int:
+             usage: NodeUsage | None = None, drain_progress: Callable[[Node], int] | None = None,
+             exit_process: bool = False) -> int:
     """rclpy.init, build the node, spin until its `done` future completes or SIGINT/SIGTERM; return exit code.
 
     usage: answer `--help` from it (without starting ROS). Arguments outside `--ros-args` are refused (exit 2).
     drain_progress: a counter of work done (the recorder: messages written); after a stop signal the node keeps
     spinning while it grows, so that what already arrived is not lost.
+    exit_process: end the process here, once ROS is cleaned up, instead of returning (see `_end_process`).
     """
     argv = list(sys.argv if args is None else args)
     if usage is not None:
@@ -139,8 +144,12 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 0 if node is None else int(getattr(node, "interrupted_exit_code", 0))
+    except BaseException:
+        code = 1  # a bug: the traceback is printed on the way out, and a hung clean-up still ends with 1
+        raise
     finally:
         stop.wake = None
+        watchdog = _CleanupWatchdog(name, lambda: code) if exit_process else None
         if executor is not None:
             # Stop the executor (the EventsExecutor's own thread runs the timers) before the node goes away rather
             # than at interpreter exit: the suspected cause of an occasional SIGABRT after SIGINT (2 of 3 full runs).
@@ -160,7 +169,45 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
     # Everything ROS owned is gone (destroy_node removed the participant and its shared-memory files): spare the
     # interpreter the full garbage collection it runs at exit, 1.5-2.4 s of CPU measured for the plant (issue 16).
     gc.freeze()
+    if watchdog is not None:
+        watchdog.cancel()
+        _end_process(code)
     return code
+
+
+class _CleanupWatchdog:
+    """Ends the process with its decided exit code when the clean-up after the spin hangs.
+
+    Seen once in CI with both cores busy: a controller that had refused a sample_time mismatch printed its last
+    line, then did not exit for over 9 s. Where it hung is printed (every thread's stack) before the exit.
+    """
+
+    def __init__(self, name: str, code: Callable[[], int]) -> None:
+        self._timer = threading.Timer(CLEANUP_LIMIT, self._expire, args=(name, code))
+        self._timer.daemon = True
+        self._timer.start()
+
+    def cancel(self) -> None:
+        self._timer.cancel()
+
+    @staticmethod
+    def _expire(name: str, code: Callable[[], int]) -> None:
+        print(f"[{name}] clean-up did not finish within {CLEANUP_LIMIT:g} s; exiting with code {code()}; "
+              "stacks:", file=sys.stderr, flush=True)
+        faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
+        _end_process(code())
+
+
+def _end_process(code: int) -> None:
+    """Exit now, without the interpreter's finalisation: every ROS entity is already destroyed, and the
+    middleware's C++ static destructors that run at a normal exit join threads of their own, which a Python
+    watchdog can no longer interrupt."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe: nothing more can reach the reader
+            pass
+    os._exit(code)
 
 
 def _spin(executor, node: Node, stopped: Callable[[], bool], timeout: float | None = None) -> None:  # noqa: ANN001

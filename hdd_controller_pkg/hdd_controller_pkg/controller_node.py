@@ -299,7 +299,7 @@ def usage(executable: str, controller_type: str | None) -> NodeUsage:
 
 def _main(executable: str, controller_type: str | None, args: list[str] | None) -> int:
     return run_node("hdd_controller", lambda: ControllerNode(controller_type), args,
-                    usage=usage(executable, controller_type))
+                    usage=usage(executable, controller_type), exit_process=True)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -482,7 +482,7 @@ def usage() -> NodeUsage:
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node("hdd_plant", PlantNode, args, usage=usage())
+    return run_node("hdd_plant", PlantNode, args, usage=usage(), exit_process=True)
 
 
 if __name__ == "__main__":

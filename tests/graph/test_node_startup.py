@@ -81,7 +81,7 @@ def test_plant_and_controller_with_different_sample_times_both_refuse(ros_domain
         plant = _run(["ros2", "run", "hdd_plant_pkg", "plant", "--ros-args", "-p", "command_timeout:=5.0"])
         assert plant.returncode == 2, plant.stderr
         assert "sample_time mismatch: plant 5e-05 s, controller 1e-05 s" in plant.stderr
-        rest, _ = ctrl.communicate(timeout=15)
+        rest, _ = ctrl.communicate(timeout=30)  # its own ack wait (5 s) + clean-up (ros_runtime.CLEANUP_LIMIT)
         assert ctrl.returncode == 2
         assert "sample_time mismatch: controller 1e-05 s, plant 5e-05 s" in rest
     finally:

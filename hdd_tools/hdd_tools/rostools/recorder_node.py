@@ -228,7 +228,7 @@ def main(argv: list[str] | None = None) -> int:
     # After SIGINT/SIGTERM, what already arrived is written before the bag is closed (a bringup stops the recorder
     # right after the plant, whose last samples may still sit in the subscriptions' queues).
     return run_node("ros2 bag record", lambda: RecorderNode(args), ["ros2_bag_record", *ros_args],
-                    drain_progress=lambda node: node.count)
+                    drain_progress=lambda node: node.count, exit_process=True)
 
 
 if __name__ == "__main__":

@@ -83,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"live view ready: Foxglove WebSocket ws://{args.host}:{node.server.port}{page}", flush=True)
         return node
 
-    return run_node("live_view", factory, ["live_view", *ros_args])
+    return run_node("live_view", factory, ["live_view", *ros_args], exit_process=True)
 
 
 if __name__ == "__main__":
