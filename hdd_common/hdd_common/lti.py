@@ -65,31 +65,29 @@ class StateSpace:
 # ---------------------------------------------------------------------------------------------------------------
 
 @jit
-def lti_output(C: FloatArray, D: FloatArray, x: FloatArray, u: FloatArray, y: FloatArray) -> None:
-    """y = C x + D u, written into ``y``; each row summed left to right, state terms first."""
+def affine_map(M: FloatArray, N: FloatArray, x: FloatArray, u: FloatArray, out: FloatArray) -> None:
+    """out = M x + N u (``out`` must not be ``x``); each row summed left to right, state terms first."""
     n = x.shape[0]
     m = u.shape[0]
-    for i in range(y.shape[0]):
+    for i in range(out.shape[0]):
         acc = 0.0
         for j in range(n):
-            acc += C[i, j] * x[j]
+            acc += M[i, j] * x[j]
         for j in range(m):
-            acc += D[i, j] * u[j]
-        y[i] = acc
+            acc += N[i, j] * u[j]
+        out[i] = acc
+
+
+@jit
+def lti_output(C: FloatArray, D: FloatArray, x: FloatArray, u: FloatArray, y: FloatArray) -> None:
+    """y = C x + D u, written into ``y``."""
+    affine_map(C, D, x, u, y)
 
 
 @jit
 def lti_state_update(A: FloatArray, B: FloatArray, x: FloatArray, u: FloatArray, x_next: FloatArray) -> None:
-    """x_next = A x + B u (``x_next`` must not be ``x``); each row summed left to right, state terms first."""
-    n = x.shape[0]
-    m = u.shape[0]
-    for i in range(n):
-        acc = 0.0
-        for j in range(n):
-            acc += A[i, j] * x[j]
-        for j in range(m):
-            acc += B[i, j] * u[j]
-        x_next[i] = acc
+    """x_next = A x + B u (``x_next`` must not be ``x``)."""
+    affine_map(A, B, x, u, x_next)
 
 
 @jit

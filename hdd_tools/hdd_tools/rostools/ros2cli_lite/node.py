@@ -7,7 +7,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from hdd_tools.rostools.ros2cli_lite.strategy import add_strategy_arguments
+from hdd_tools.rostools.ros2cli_lite.strategy import add_strategy_arguments, verb_parsers
 from hdd_tools.rostools.ros2cli_lite.topic import is_hidden
 
 VERBS = {
@@ -20,10 +20,7 @@ INFO_NONUNIQUE_WARNING_TEMPLATE = (
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="ros2 node", description="Various node related sub-commands",
-                                     epilog="Call `ros2 node <command> -h` for more detailed usage.")
-    sub = parser.add_subparsers(title="Commands", dest="_verb", metavar="")
-    verb = {name: sub.add_parser(name, help=text, description=text) for name, text in VERBS.items()}
+    parser, verb = verb_parsers("node", VERBS)
     p = verb["list"]
     add_strategy_arguments(p)
     p.add_argument("-a", "--all", action="store_true", help="Display all nodes even hidden ones")

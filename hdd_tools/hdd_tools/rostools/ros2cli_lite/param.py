@@ -16,6 +16,8 @@ import re
 import sys
 import time
 
+from hdd_tools.rostools.ros2cli_lite.strategy import add_strategy_arguments, verb_main, verb_parsers
+
 VERBS = {
     "delete": "Delete parameter",
     "describe": "Show descriptive information about declared parameters",
@@ -30,12 +32,7 @@ PARAMETER_SEPARATOR_STRING = "."  # rclpy.parameter.PARAMETER_SEPARATOR_STRING
 
 def _common(parser: argparse.ArgumentParser, *, node: str | None = "required", timeout: bool = True) -> None:
     """ros2cli.node.strategy.add_arguments + the node_name / --include-hidden-nodes / --timeout every verb has."""
-    parser.add_argument("--spin-time", type=float, default=0.5,
-                        help="Spin time in seconds to wait for discovery (only applies when not using an already "
-                             "running daemon)")
-    parser.add_argument("-s", "--use-sim-time", action="store_true", default=False,
-                        help="Enable ROS simulation time (accepted for compatibility; unused)")
-    parser.add_argument("--no-daemon", action="store_true", help="Do not spawn nor use an already running daemon")
+    add_strategy_arguments(parser)
     if node == "required":
         parser.add_argument("node_name", help="Name of the ROS node")
     elif node == "optional":
@@ -49,10 +46,7 @@ def _common(parser: argparse.ArgumentParser, *, node: str | None = "required", t
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="ros2 param", description="Various param related sub-commands",
-                                     epilog="Call `ros2 param <command> -h` for more detailed usage.")
-    sub = parser.add_subparsers(title="Commands", dest="_verb", metavar="")
-    verb = {name: sub.add_parser(name, help=text, description=text) for name, text in VERBS.items()}
+    parser, verb = verb_parsers("param", VERBS)
 
     p = verb["list"]
     _common(p, node="optional")
@@ -345,6 +339,4 @@ def run(cli, args) -> int:
 
 
 def main(argv: list[str]) -> int:
-    from hdd_tools.rostools.ros2cli_lite.strategy import verb_main
-
     return verb_main(__name__, build_parser(), argv)

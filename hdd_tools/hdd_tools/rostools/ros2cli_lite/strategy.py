@@ -14,6 +14,15 @@ import signal
 import sys
 
 
+def verb_parsers(command: str, verbs: dict[str, str]) -> tuple[argparse.ArgumentParser,
+                                                                   dict[str, argparse.ArgumentParser]]:
+    """`ros2 <command>`'s parser laid out as ros2cli's, and one sub-parser per verb (verb -> its one-line help)."""
+    parser = argparse.ArgumentParser(prog=f"ros2 {command}", description=f"Various {command} related sub-commands",
+                                     epilog=f"Call `ros2 {command} <command> -h` for more detailed usage.")
+    sub = parser.add_subparsers(title="Commands", dest="_verb", metavar="")
+    return parser, {name: sub.add_parser(name, help=text, description=text) for name, text in verbs.items()}
+
+
 def add_strategy_arguments(parser: argparse.ArgumentParser) -> None:
     """ros2cli.node.strategy.add_arguments."""
     parser.add_argument("--spin-time", type=float, default=0.5,

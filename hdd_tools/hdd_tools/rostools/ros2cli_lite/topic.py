@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 
-from hdd_tools.rostools.ros2cli_lite.strategy import add_strategy_arguments
+from hdd_tools.rostools.ros2cli_lite.strategy import add_strategy_arguments, verb_parsers
 
 VERBS = {
     "echo": "Output messages from a topic",
@@ -60,10 +60,7 @@ def _qos_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="ros2 topic", description="Various topic related sub-commands",
-                                     epilog="Call `ros2 topic <command> -h` for more detailed usage.")
-    sub = parser.add_subparsers(title="Commands", dest="_verb", metavar="")
-    verb = {name: sub.add_parser(name, help=text, description=text) for name, text in VERBS.items()}
+    parser, verb = verb_parsers("topic", VERBS)
 
     p = verb["list"]
     add_strategy_arguments(p)
