@@ -64,7 +64,7 @@ class ControllerNode(Node):
                                     parameters.validate_node_values, self.values, self.values, self.pending)
         self.ignored = 0
         self._init_plant_guard(plumbing, bus)
-        # The Seek action (seek_action.py), opt-in: it drives the law while a seek runs.
+        # The Seek action (seek_action.py), on unless seek_action:=false: it drives the law while a seek runs.
         self.seek = SeekActionServer(self) if plumbing["seek_action"] else None
         self.get_logger().info(f"{law['controller_type']} controller ready, Te = {self.sample_time:g} s")
 

@@ -125,8 +125,8 @@ NODE_PARAMETERS = (
               "then applies its own safe action), or hold: answer every measurement with the last command computed "
               "before the detection until the first plant is alone again",
               choices=("stop", "hold"), read_only=True),
-    ParamSpec("seek_action", False, "serve the Seek action on /hdd/seek (docs/seek.md; opt-in: its companion node "
-              "makes an interrupted controller exit with SIGABRT now and then, not yet understood)", read_only=True),
+    ParamSpec("seek_action", True, "serve the Seek action on /hdd/seek (docs/seek.md); false: no companion node "
+              "_hdd_seek, the law alone", read_only=True),
 )
 
 

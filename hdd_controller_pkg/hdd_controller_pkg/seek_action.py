@@ -1,6 +1,6 @@
 """The Seek action (hdd_interfaces/action/Seek), served for the controller node (docs/seek.md).
 
-The action server lives on a companion node, ``hdd_seek``, spun by its own multi-threaded executor in a thread of
+The action server lives on a companion node, ``_hdd_seek``, spun by its own multi-threaded executor in a thread of
 the controller's process: rclpy 7.1.6's EventsExecutor (the loop's default) never answers action goal requests
 (measured here), and the action's blocking execute callbacks must not hold up the lock-step loop. The two threads
 meet in :class:`SeekActionServer`: the action thread queues goals and cancels; the loop thread applies them at the
@@ -44,7 +44,9 @@ class SeekActionServer:
         self.feedback: dict[bytes, tuple[int, str, float, float]] = {}
         self.finished: dict[bytes, tuple[str, SeekReport, str]] = {}
         # No parameter services: its parameters are the controller's (`ros2 param` lists only the controller).
-        self.node = rclpy.create_node("hdd_seek", context=controller.context, start_parameter_services=False)
+        # Hidden (leading '_', as ROS names internal nodes): `ros2 node list` and the live view's parameter panel
+        # show the loop's nodes only, as before the server was on by default.
+        self.node = rclpy.create_node("_hdd_seek", context=controller.context, start_parameter_services=False)
         self.server = ActionServer(self.node, Seek, SEEK_ACTION, execute_callback=self._execute,
                                    goal_callback=self._on_goal, cancel_callback=lambda _: CancelResponse.ACCEPT,
                                    callback_group=ReentrantCallbackGroup())

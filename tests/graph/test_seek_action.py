@@ -63,7 +63,7 @@ def seek_run(tmp_path_factory):
     domain, fd = take_free_domain()
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     run_dir = tmp_path_factory.mktemp("seek") / "run"
-    cfg = build_run_config("step", "rise_nn", overrides=["num_samples:=5000000", "reference.target:=0.0", "seek_action:=true"])
+    cfg = build_run_config("step", "rise_nn", overrides=["num_samples:=5000000", "reference.target:=0.0"])  # the server is on by default
     result: dict = {}
     thread = threading.Thread(target=lambda: result.update(run=run_graph(cfg, run_dir, timeout=600)))
     thread.start()
@@ -158,7 +158,7 @@ def test_a_goal_beyond_the_stroke_is_refused_with_a_reason_and_the_loop_is_unhar
 def test_ros2_action_list_info_and_send_goal(seek_run):
     _, answers = seek_run
     assert "/hdd/seek [hdd_interfaces/action/Seek]" in answers["list"].stdout
-    assert "Action servers: 1\n    /hdd_seek" in answers["info"].stdout
+    assert "Action servers: 1\n    /_hdd_seek" in answers["info"].stdout
     out = answers["send_goal"].stdout
     assert answers["send_goal"].returncode == 0, answers["send_goal"].stderr
     assert "Goal accepted with ID" in out and "Feedback:" in out and "settled: True" in out

@@ -94,7 +94,13 @@ def _checked(name: str, kind: str, value: object) -> object:
 def _list(node, args) -> int:  # type: ignore[no-untyped-def]
     from rclpy.action import get_action_names_and_types
 
+    # Without a warm daemon the graph fills in over a moment (seen empty after the 0.5 s spin time with both cores
+    # busy): while nothing shows up, look again for up to 5 s, as `_info` and `ros2 param list` do.
+    deadline = time.monotonic() + 5.0
     actions = sorted(get_action_names_and_types(node))
+    while not actions and time.monotonic() < deadline:
+        _spin_once(node)
+        actions = sorted(get_action_names_and_types(node))
     if args.count_actions:
         print(len(actions))
         return 0
