@@ -163,3 +163,35 @@ def test_ros2_action_list_info_and_send_goal(seek_run):
     assert answers["send_goal"].returncode == 0, answers["send_goal"].stderr
     assert "Goal accepted with ID" in out and "Feedback:" in out and "settled: True" in out
     assert out.rstrip().endswith("Goal finished with status: SUCCEEDED")
+
+
+def test_the_action_topics_are_recorded_and_the_scorer_reads_the_seeks_as_the_action_reported_them(seek_run):
+    from pathlib import Path
+
+    from hdd_tools.bag import open_bag
+    from hdd_tools.evaluation.scorer import score_bag
+    from rosbags.highlevel import AnyReader
+
+    run, answers = seek_run
+    topics = open_bag(run.bag).topics
+    feedback, status = "/hdd/seek/_action/feedback", "/hdd/seek/_action/status"
+    assert topics[feedback].type == "hdd_interfaces/action/Seek_FeedbackMessage" and topics[feedback].count > 0
+    assert topics[status].type == "action_msgs/msg/GoalStatusArray" and topics[status].count > 0
+    with AnyReader([Path(run.bag)]) as reader:  # an independent reader decodes the feedback from the bag's schema
+        connection = next(c for c in reader.connections if c.topic == feedback)
+        _, _, raw = next(reader.messages(connections=[connection]))
+        assert reader.deserialize(raw, connection.msgtype).feedback.mode in ("seek", "settle", "follow")
+    seeks = {s["start_sample"]: s for s in score_bag(run.bag)["seeks"]}
+    handle, first, _ = answers["seek"]
+    # The action's result comes from the servo's own running sums (seek_servo.py), the bag's from
+    # evaluation.seek_metrics over the recorded controller state: two computations of the same definitions.
+    for result in (first.result, answers["preempting"].result):
+        scored = seeks[result.start_sample]
+        assert scored["settled"] and scored["switch_sample"] == result.switch_sample
+        assert scored["target_position"] == result.target_position
+        for name in ("seek_time", "seek_time_read", "settle_time", "overshoot_tracks", "peak_command",
+                     "rms_command"):
+            assert scored[name] == pytest.approx(getattr(result, name), rel=1e-9, abs=1e-15), name
+        assert scored["residual_samples"] > 0 and scored["residual_rms_tracks"] < 0.1
+    assert seeks[first.result.start_sample]["goal_id"] == bytes(handle.goal_id.uuid).hex()
+    assert seeks[answers["preempted"].result.start_sample]["target_position"] == pytest.approx(1100 * PITCH)

@@ -52,10 +52,12 @@ from typing import Any, Sequence
 import numpy as np
 
 from hdd_tools.evaluation.table2 import PAPER_TABLE2, paper_value_for_key  # noqa: F401 - PAPER_TABLE2 re-exported
+from hdd_controller_pkg.parameters import defaults as controller_defaults
 from hdd_plant_pkg.benchmark.parameter_sets import SECTORS_PER_REVOLUTION, TRACK_PITCH
 from hdd_tools.bag import Bag, BagError, open_bag, read_series
 from hdd_tools.evaluation.pes import position_error_tracks, score_pes, transient_samples
 from hdd_tools.evaluation.run_metrics import RunSetting, run_metrics
+from hdd_tools.evaluation.seek_metrics import run_seeks, seeks_markdown
 
 CONTROLLER_STATE = "hdd_interfaces/msg/ControllerState"
 PLANT_STATE = "hdd_interfaces/msg/PlantState"
@@ -134,6 +136,9 @@ def score_bag(
     out.update(score_signals(cs["t"], cs["e1"], cs["u"], cs["y"], cs["qd"], info,
                              None if plant is None else plant["q"], None if plant is None else plant["w_out"],
                              band, energy_window))
+    seeks = seeks_of_run(opened, cs, info)
+    if seeks:
+        out["seeks"] = seeks
     if pes:
         t = cs["t"]
         sample_time = _float(info, "plant.sample_time", float(t[1] - t[0]) if t.size > 1 else float("nan"))
@@ -171,6 +176,36 @@ def score_signals(
     }
     out.update(run_metrics(setting, t, e1, u, output, head, band, energy_window))
     return out
+
+
+SEEK_FEEDBACK_SUFFIX = "/action/Seek_FeedbackMessage"
+
+
+def seeks_of_run(bag: Bag, cs: dict[str, np.ndarray], info: dict[str, str]) -> list[dict[str, Any]]:
+    """The seeks of a run (evaluation.seek_metrics over the ControllerState series), with the goal id of each
+    where the Seek action's feedback topic (/<action>/_action/feedback, recorded with --include-hidden-topics)
+    names one for a sample inside it. Pitch and settle dwell come from run-info (else the node's defaults)."""
+    t = cs["t"]
+    if t.size < 2:
+        return []
+    sample_time = _float(info, "plant.sample_time", float(t[1] - t[0]))
+    node = {k: float(v) for k, v in controller_defaults().items() if k in ("seek.track_pitch", "seek.settle_dwell")}
+    pitch = _float(info, "controller.seek.track_pitch", node["seek.track_pitch"])
+    dwell_s = _float(info, "controller.seek.settle_dwell", node["seek.settle_dwell"])
+    first = int(cs["sample"][0]) if "sample" in cs else 0
+    feedback = [name for name, topic in bag.topics.items()
+                if name.endswith("/_action/feedback") and topic.type.endswith(SEEK_FEEDBACK_SUFFIX) and topic.count]
+    seeks = [m.as_dict() for m in run_seeks(sample_time, cs["y"], cs["u"], cs["controller_type"], cs["qd"], pitch,
+                                            max(1, round(dwell_s / sample_time)), first, bool(feedback))]
+    if seeks and feedback:
+        fb = read_series(bag, feedback[:1])[feedback[0]]
+        starts = [s["start_sample"] for s in seeks]
+        uuid = np.asarray(fb["goal_id.uuid"], dtype=np.uint8).reshape(-1, 16)
+        for row, sample in enumerate(fb["feedback.sample"]):
+            index = int(np.searchsorted(starts, int(sample), side="right")) - 1
+            if index >= 0:
+                seeks[index].setdefault("goal_id", bytes(uuid[row]).hex())
+    return seeks
 
 
 def pes_of_run(y: np.ndarray, qd: np.ndarray, sample_time: float, track_pitch: float = TRACK_PITCH,
@@ -317,6 +352,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
             for s in scores:
                 print(f"\nSegments of {s['bag']}:\n\n" + segments_markdown(s["segments"]), end="")
+        for s in scores:
+            if s.get("seeks"):
+                print(f"\nSeeks of {s['bag']}:\n\n" + seeks_markdown(s["seeks"]), end="")
     if args.markdown:
         try:
             Path(args.markdown).write_text(markdown, encoding="utf-8")

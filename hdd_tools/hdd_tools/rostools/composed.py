@@ -33,7 +33,8 @@ def _overrides(values: dict[str, object]) -> list:
 
 
 def _recorder_args(bag: Path, info: Path, samples: int) -> list[str]:
-    return ["-a", "-o", str(bag), "--use-sim-time", "--run-info", str(info), "--expect-samples", str(samples)]
+    return ["-a", "--include-hidden-topics", "-o", str(bag), "--use-sim-time", "--run-info", str(info),
+            "--expect-samples", str(samples)]
 
 
 def run_composed(cfg: RunConfig, run_dir: Path, record: bool = True, timeout: float = 300.0,

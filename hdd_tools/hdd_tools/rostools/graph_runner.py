@@ -182,6 +182,7 @@ class GraphRun:
         if self.record:
             bag = self.run_dir / "bag"
             recorder = self._start("recorder", [sys.executable, "-m", "hdd_tools.rostools.recorder_node", "-a",
+                                                "--include-hidden-topics",  # the Seek action's feedback and status
                                                 "-o", str(bag), "--use-sim-time", "--run-info", str(info),
                                                 "--expect-samples", str(cfg.num_samples)])
         controller_cmd = [executable("hdd_controller_pkg", "controller"), *ros_args]

@@ -2,7 +2,8 @@
 
 It polls the graph, subscribes raw (serialized CDR, no deserialisation) to each requested topic once a publisher
 shows its type, and appends what arrives to a BagWriter. Reliable subscriptions with a deep history: nothing is
-dropped at the loop's rate. SIGINT/SIGTERM finalise the bag (summary, metadata.yaml).
+dropped at the loop's rate. SIGINT/SIGTERM finalise the bag (summary, metadata.yaml). Which topics: as rosbag2 Jazzy decides (hidden ones,
+e.g. an action's feedback and status, only with --include-hidden-topics; rostools/action_topics.py).
 
 A loop recording (`--expect-samples N`, as graph_runner and composed start it) leaves out the parameter
 declarations nodes publish on /parameter_events at start-up (events with new parameters only, before the first
@@ -18,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import sys
 from time import time_ns
 from datetime import datetime
@@ -33,9 +33,9 @@ from hdd_common import topics, wire
 from hdd_common.ros_runtime import StartupError, run_node
 from hdd_tools.bag import BagError, BagWriter
 from hdd_tools.bag.metadata import qos_profile
+from hdd_tools.rostools.action_topics import (HIDDEN_TOPICS_WARNING, action_message_definition, message_class,
+                                              topic_is_hidden, wanted)
 
-# ROS 2 topics every `-a` recording skips, as rosbag2 does for its own hidden/service topics.
-_SKIP_ALL = re.compile(r"^/(_|.*/_action/)")
 PARAMETER_EVENTS = "/parameter_events"
 
 
@@ -58,7 +58,10 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         "is finalised (summary, metadata.yaml). Exit codes: 0 recorded (stopped by a signal, or --expect-samples "
         "reached); 2 bad argument or unusable output directory.")
     parser.add_argument("topics", nargs="*", help="Space-delimited list of topics to record.")
-    parser.add_argument("-a", "--all", action="store_true", help="Record all topics.")
+    parser.add_argument("-a", "--all", action="store_true", help="Record all topics (hidden ones excluded).")
+    parser.add_argument("--include-hidden-topics", action="store_true",
+                        help="Discover and record hidden topics as well (a name token starting with '_', e.g. an "
+                        "action's /<action>/_action/feedback and /_action/status), as rosbag2 Jazzy's flag.")
     parser.add_argument("-o", "--output", help="Destination of the bagfile to create, defaults to a timestamped "
                         "folder in the current directory (rosbag2_YYYY_MM_DD-HH_MM_SS).")
     parser.add_argument("-s", "--storage", default="mcap", choices=["mcap"], help="Storage identifier (%(default)s).")
@@ -119,6 +122,7 @@ class RecorderNode(Node):
         if args.use_sim_time:  # `ros2 bag info` then shows simulated seconds, not a 1970 date
             self.writer.set_custom_data("log_time", "simulated")
         self.wanted = set(args.topics)
+        self.hidden_warned = False
         self.subscriptions_by_topic: dict[str, object] = {}
         self.sim_time_ns = 0
         self.count = 0
@@ -132,24 +136,27 @@ class RecorderNode(Node):
         for name, types in self.get_topic_names_and_types():
             if name in self.subscriptions_by_topic:
                 continue
-            if self.wanted and name not in self.wanted:
-                continue
-            if not self.wanted and _SKIP_ALL.match(name):
+            if not wanted(name, self.wanted, self.args.include_hidden_topics):
+                if (topic_is_hidden(name) and (not self.wanted or name in self.wanted) and not self.hidden_warned
+                        and not self.args.include_hidden_topics):
+                    self.hidden_warned = True  # rosbag2 warns once too
+                    self.get_logger().warning(HIDDEN_TOPICS_WARNING)
                 continue
             infos = self.get_publishers_info_by_topic(name)
             if not infos:
                 continue  # only subscribers so far: the type may not be what gets published
             type_name = types[0]
             try:
-                module, _, cls = type_name.replace("/msg/", "/").rpartition("/")
-                msg_type = getattr(__import__(f"{module}.msg", fromlist=[cls]), cls)
-            except (ImportError, AttributeError):
+                msg_type = message_class(type_name)
+                schema = action_message_definition(type_name) if "/action/" in type_name else None
+            except (ImportError, AttributeError, ValueError, BagError):
                 self.get_logger().warning(f"cannot record {name}: type {type_name} is not importable")
                 self.subscriptions_by_topic[name] = None
                 continue
             offered = [_qos_dict(info.qos_profile) for info in infos]
             type_hash = str(getattr(infos[0], "topic_type_hash", "") or "")
-            self.writer.add_topic(name, type_name, offered, type_hash if type_hash.startswith("RIHS01_") else "")
+            self.writer.add_topic(name, type_name, offered, type_hash if type_hash.startswith("RIHS01_") else "",
+                                  schema_text=schema)
             durability = (DurabilityPolicy.TRANSIENT_LOCAL
                           if all(info.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for info in infos)
                           else DurabilityPolicy.VOLATILE)
