@@ -37,6 +37,12 @@ disturbance: recovery time from t_d until the head position q (the output withou
 peak deviation after t_d in % of the step. Sine reading (the paper does not define it):
 settling = time after which |e1| stays below band * A; overshoot = peak |e1| after the first
 period, in % of A.
+
+Seeks (key "seeks", and a table after the metrics): when the run has Seek action samples (controller_type seek or
+settle) or a recorded Seek feedback topic, every seek is scored by evaluation.seek_metrics (seek time to +-10 % and
++-15 % of the pitch, settle time after the mode switch, overshoot in tracks, peak and RMS command, residual
+vibration after settling), with its goal id from the feedback (docs/seek.md). Pitch and settle dwell: run-info
+``controller.seek.track_pitch`` and ``controller.seek.settle_dwell`` (else the controller's defaults).
 """
 
 from __future__ import annotations
