@@ -63,7 +63,8 @@ def seek_run(tmp_path_factory):
     domain, fd = take_free_domain()
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     run_dir = tmp_path_factory.mktemp("seek") / "run"
-    cfg = build_run_config("step", "rise_nn", overrides=["num_samples:=5000000", "reference.target:=0.0"])  # the server is on by default
+    # The action server is on by default (seek_action).
+    cfg = build_run_config("step", "rise_nn", overrides=["num_samples:=5000000", "reference.target:=0.0"])
     result: dict = {}
     thread = threading.Thread(target=lambda: result.update(run=run_graph(cfg, run_dir, timeout=600)))
     thread.start()

@@ -58,12 +58,11 @@ from typing import Any, Sequence
 import numpy as np
 
 from hdd_tools.evaluation.table2 import PAPER_TABLE2, paper_value_for_key  # noqa: F401 - PAPER_TABLE2 re-exported
-from hdd_controller_pkg.parameters import defaults as controller_defaults
 from hdd_plant_pkg.benchmark.parameter_sets import SECTORS_PER_REVOLUTION, TRACK_PITCH
 from hdd_tools.bag import Bag, BagError, open_bag, read_series
 from hdd_tools.evaluation.pes import position_error_tracks, score_pes, transient_samples
 from hdd_tools.evaluation.run_metrics import RunSetting, run_metrics
-from hdd_tools.evaluation.seek_metrics import run_seeks, seeks_markdown
+from hdd_tools.evaluation.seek_metrics import SEEK_MODES, run_seeks, seeks_markdown
 
 CONTROLLER_STATE = "hdd_interfaces/msg/ControllerState"
 PLANT_STATE = "hdd_interfaces/msg/PlantState"
@@ -192,15 +191,20 @@ def seeks_of_run(bag: Bag, cs: dict[str, np.ndarray], info: dict[str, str]) -> l
     where the Seek action's feedback topic (/<action>/_action/feedback, recorded with --include-hidden-topics)
     names one for a sample inside it. Pitch and settle dwell come from run-info (else the node's defaults)."""
     t = cs["t"]
-    if t.size < 2:
-        return []
-    sample_time = _float(info, "plant.sample_time", float(t[1] - t[0]))
-    node = {k: float(v) for k, v in controller_defaults().items() if k in ("seek.track_pitch", "seek.settle_dwell")}
-    pitch = _float(info, "controller.seek.track_pitch", node["seek.track_pitch"])
-    dwell_s = _float(info, "controller.seek.settle_dwell", node["seek.settle_dwell"])
-    first = int(cs["sample"][0]) if "sample" in cs else 0
     feedback = [name for name, topic in bag.topics.items()
                 if name.endswith("/_action/feedback") and topic.type.endswith(SEEK_FEEDBACK_SUFFIX) and topic.count]
+    if t.size < 2 or not (feedback or np.isin(cs["controller_type"], SEEK_MODES).any()):
+        return []
+    sample_time = _float(info, "plant.sample_time", float(t[1] - t[0]))
+    pitch = _float(info, "controller.seek.track_pitch")
+    dwell_s = _float(info, "controller.seek.settle_dwell")
+    if not (math.isfinite(pitch) and math.isfinite(dwell_s)):  # a bag without the run's parameters
+        from hdd_controller_pkg.parameters import defaults  # the controller's own; only needed here
+
+        node: dict[str, Any] = defaults()
+        pitch = pitch if math.isfinite(pitch) else float(node["seek.track_pitch"])
+        dwell_s = dwell_s if math.isfinite(dwell_s) else float(node["seek.settle_dwell"])
+    first = int(cs["sample"][0]) if "sample" in cs else 0
     seeks = [m.as_dict() for m in run_seeks(sample_time, cs["y"], cs["u"], cs["controller_type"], cs["qd"], pitch,
                                             max(1, round(dwell_s / sample_time)), first, bool(feedback))]
     if seeks and feedback:

@@ -163,9 +163,19 @@ def _summary(rows: list[SeekMetrics]) -> dict[str, float]:
 
 
 def main(argv: list[str]) -> int:
-    docs = Path(argv[0]) if argv else Path("docs")
-    (docs / "figures").mkdir(parents=True, exist_ok=True)
-    (docs / "results").mkdir(parents=True, exist_ok=True)
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m hdd_tools.evaluation.seek_study",
+                                     description="Seek study: writes DOCS/results/seek_study.md and DOCS/figures/"
+                                     "seek_time_vs_length.png, seek_one.png (docs/seek.md)")
+    parser.add_argument("docs", nargs="?", default="docs", help="documentation directory (default: %(default)s)")
+    docs = Path(parser.parse_args(argv).docs)
+    try:
+        (docs / "figures").mkdir(parents=True, exist_ok=True)
+        (docs / "results").mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        print(f"seek_study: error: cannot write to {docs}: {exc.strerror}", file=sys.stderr)
+        return 2
     started = time.perf_counter()
     out = ["# Seek study", "", "Written by `python -m hdd_tools.evaluation.seek_study docs` (docs/seek.md).", ""]
     out += ["## LuGre VCM plant: seek time against length", ""]
