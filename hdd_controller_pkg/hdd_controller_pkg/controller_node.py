@@ -47,6 +47,11 @@ class ControllerNode(Node):
         make_controller(law).update(0, 0.0)  # a throwaway one: load the compiled kernels now, not in sample 0
         self.sample_time = float(law["sample_time"])
 
+        # The Seek action (seek_action.py), on unless seek_action:=false: it drives the law while a seek runs.
+        # Made before the loop's topics: a plant starts once it matches them, and the server's set-up (its node,
+        # executor and thread) would otherwise delay this node's first answer (seen: a controller killed right
+        # after the plant's start had not answered sample 0 yet).
+        self.seek = SeekActionServer(self) if plumbing["seek_action"] else None
         qos = QoSProfile(depth=topics.LOCKSTEP_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
         self.pub_cmd = LoopPublisher(self, VcmCommand, topics.COMMAND, qos, bus, lock_step=True)
         self.pub_state = LoopPublisher(self, ControllerState, topics.CONTROLLER_STATE, qos, bus)
@@ -64,8 +69,6 @@ class ControllerNode(Node):
                                     parameters.validate_node_values, self.values, self.values, self.pending)
         self.ignored = 0
         self._init_plant_guard(plumbing, bus)
-        # The Seek action (seek_action.py), on unless seek_action:=false: it drives the law while a seek runs.
-        self.seek = SeekActionServer(self) if plumbing["seek_action"] else None
         self.get_logger().info(f"{law['controller_type']} controller ready, Te = {self.sample_time:g} s")
 
     def _wait_for_recorder(self, timeout: float = 30.0) -> None:

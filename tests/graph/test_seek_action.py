@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import signal
 import subprocess
 import threading
 import time
@@ -196,3 +197,26 @@ def test_the_action_topics_are_recorded_and_the_scorer_reads_the_seeks_as_the_ac
         assert scored["residual_samples"] > 0 and scored["residual_rms_tracks"] < 0.1
     assert seeks[first.result.start_sample]["goal_id"] == bytes(handle.goal_id.uuid).hex()
     assert seeks[answers["preempted"].result.start_sample]["target_position"] == pytest.approx(1100 * PITCH)
+
+
+def test_seek_action_false_leaves_out_the_server_and_its_node(ros_domain):
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen(["ros2", "run", "hdd_controller_pkg", "rise_nn", "--ros-args", "-p", "seek_action:=false"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True,
+                            env=env)
+    try:
+        deadline = time.monotonic() + WAIT
+        while "controller ready" not in (line := proc.stdout.readline()):
+            assert line and time.monotonic() < deadline, "the controller did not start"
+        # Both nodes would share the controller's one participant: once /hdd_controller is listed, so would be
+        # /_hdd_seek if it existed.
+        for _ in range(100):
+            nodes = subprocess.run(["ros2", "node", "list", "-a"], capture_output=True, text=True, timeout=60).stdout
+            if "/hdd_controller" in nodes.split():
+                break
+        assert "/hdd_controller" in nodes.split() and "/_hdd_seek" not in nodes
+        actions = subprocess.run(["ros2", "action", "list"], capture_output=True, text=True, timeout=60)
+        assert actions.returncode == 0 and actions.stdout == ""
+    finally:
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(60) == 0
