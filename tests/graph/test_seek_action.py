@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import signal
 import subprocess
 import threading
 import time
@@ -63,7 +64,8 @@ def seek_run(tmp_path_factory):
     domain, fd = take_free_domain()
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     run_dir = tmp_path_factory.mktemp("seek") / "run"
-    cfg = build_run_config("step", "rise_nn", overrides=["num_samples:=5000000", "reference.target:=0.0", "seek_action:=true"])
+    # The action server is on by default (seek_action).
+    cfg = build_run_config("step", "rise_nn", overrides=["num_samples:=5000000", "reference.target:=0.0"])
     result: dict = {}
     thread = threading.Thread(target=lambda: result.update(run=run_graph(cfg, run_dir, timeout=600)))
     thread.start()
@@ -158,8 +160,63 @@ def test_a_goal_beyond_the_stroke_is_refused_with_a_reason_and_the_loop_is_unhar
 def test_ros2_action_list_info_and_send_goal(seek_run):
     _, answers = seek_run
     assert "/hdd/seek [hdd_interfaces/action/Seek]" in answers["list"].stdout
-    assert "Action servers: 1\n    /hdd_seek" in answers["info"].stdout
+    assert "Action servers: 1\n    /_hdd_seek" in answers["info"].stdout
     out = answers["send_goal"].stdout
     assert answers["send_goal"].returncode == 0, answers["send_goal"].stderr
     assert "Goal accepted with ID" in out and "Feedback:" in out and "settled: True" in out
     assert out.rstrip().endswith("Goal finished with status: SUCCEEDED")
+
+
+def test_the_action_topics_are_recorded_and_the_scorer_reads_the_seeks_as_the_action_reported_them(seek_run):
+    from pathlib import Path
+
+    from hdd_tools.bag import open_bag
+    from hdd_tools.evaluation.scorer import score_bag
+    from rosbags.highlevel import AnyReader
+
+    run, answers = seek_run
+    topics = open_bag(run.bag).topics
+    feedback, status = "/hdd/seek/_action/feedback", "/hdd/seek/_action/status"
+    assert topics[feedback].type == "hdd_interfaces/action/Seek_FeedbackMessage" and topics[feedback].count > 0
+    assert topics[status].type == "action_msgs/msg/GoalStatusArray" and topics[status].count > 0
+    with AnyReader([Path(run.bag)]) as reader:  # an independent reader decodes the feedback from the bag's schema
+        connection = next(c for c in reader.connections if c.topic == feedback)
+        _, _, raw = next(reader.messages(connections=[connection]))
+        assert reader.deserialize(raw, connection.msgtype).feedback.mode in ("seek", "settle", "follow")
+    seeks = {s["start_sample"]: s for s in score_bag(run.bag)["seeks"]}
+    handle, first, _ = answers["seek"]
+    # The action's result comes from the servo's own running sums (seek_servo.py), the bag's from
+    # evaluation.seek_metrics over the recorded controller state: two computations of the same definitions.
+    for result in (first.result, answers["preempting"].result):
+        scored = seeks[result.start_sample]
+        assert scored["settled"] and scored["switch_sample"] == result.switch_sample
+        assert scored["target_position"] == result.target_position
+        for name in ("seek_time", "seek_time_read", "settle_time", "overshoot_tracks", "peak_command",
+                     "rms_command"):
+            assert scored[name] == pytest.approx(getattr(result, name), rel=1e-9, abs=1e-15), name
+        assert scored["residual_samples"] > 0 and scored["residual_rms_tracks"] < 0.1
+    assert seeks[first.result.start_sample]["goal_id"] == bytes(handle.goal_id.uuid).hex()
+    assert seeks[answers["preempted"].result.start_sample]["target_position"] == pytest.approx(1100 * PITCH)
+
+
+def test_seek_action_false_leaves_out_the_server_and_its_node(ros_domain):
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen(["ros2", "run", "hdd_controller_pkg", "rise_nn", "--ros-args", "-p", "seek_action:=false"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True,
+                            env=env)
+    try:
+        deadline = time.monotonic() + WAIT
+        while "controller ready" not in (line := proc.stdout.readline()):
+            assert line and time.monotonic() < deadline, "the controller did not start"
+        # Both nodes would share the controller's one participant: once /hdd_controller is listed, so would be
+        # /_hdd_seek if it existed.
+        for _ in range(100):
+            nodes = subprocess.run(["ros2", "node", "list", "-a"], capture_output=True, text=True, timeout=60).stdout
+            if "/hdd_controller" in nodes.split():
+                break
+        assert "/hdd_controller" in nodes.split() and "/_hdd_seek" not in nodes
+        actions = subprocess.run(["ros2", "action", "list"], capture_output=True, text=True, timeout=60)
+        assert actions.returncode == 0 and actions.stdout == ""
+    finally:
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(60) == 0
