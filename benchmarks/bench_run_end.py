@@ -4,8 +4,9 @@
     source bringup_scripts/env.sh && python benchmarks/bench_run_end.py [--runs 5]
 
 Each run: `run_scenario.py --scenario step --controller rise_nn -p num_samples:=400000
--p hdd_plant:fault.safe_action:=stop -p hdd_plant:command_timeout:=0.5`; once the plant logs its first sample,
-the controller is SIGKILLed; measured from the moment the plant's log shows the fault (command_timeout) to the
+-p hdd_plant:fault.safe_action:=stop -p hdd_plant:command_timeout:=0.5`; once the loop runs (the recorder wrote
+its first chunk to disk: the controller answered, so its death is a command_timeout fault, not a start-up
+failure), the controller is SIGKILLed; measured from the moment the plant's log shows the fault (command_timeout) to the
 exit of run_scenario.py, and to the exits of the plant and the recorder. Also checks each bag against the fault
 event it holds (clock, measurement and plant state for samples 0..k). Prints p50 and max of the runs and the load
 average (the machine is shared: repeat, compare within one run).
@@ -56,20 +57,30 @@ def _alive(pid: int) -> bool:
         return False
 
 
+FIRST_CHUNK = 200_000  # bytes of the .mcap file: more than its header, so the loop has run samples
+
+
+def _wait(condition, runner: subprocess.Popen, what: str) -> None:  # noqa: ANN001
+    while not condition():
+        if runner.poll() is not None:
+            raise RuntimeError(f"run_scenario ended (code {runner.returncode}) before {what}")
+        time.sleep(0.005)
+
+
+def _bag_bytes(bag: Path) -> int:
+    return sum(f.stat().st_size for f in bag.glob("*.mcap")) if bag.is_dir() else 0
+
+
 def one_run(run_dir: Path) -> dict[str, float]:
     runner = subprocess.Popen([*CMD, "--out", str(run_dir)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                               cwd=REPO)
     log = run_dir / "logs" / "plant.log"
+    nodes: dict[str, int] = {}
     try:
-        while not (log.exists() and "starting" in log.read_text(errors="replace")):
-            if runner.poll() is not None:
-                raise RuntimeError("run_scenario ended before the plant started")
-            time.sleep(0.01)
-        while len(nodes := _children(runner.pid)) < 3:
-            time.sleep(0.01)
+        _wait(lambda: _bag_bytes(run_dir / "bag") > FIRST_CHUNK, runner, "the loop ran")
+        _wait(lambda: len(nodes.update(_children(runner.pid)) or nodes) >= 3, runner, "three nodes were seen")
         os.kill(nodes["controller"], signal.SIGKILL)
-        while "fault command_timeout" not in log.read_text(errors="replace"):
-            time.sleep(0.005)
+        _wait(lambda: "fault command_timeout" in log.read_text(errors="replace"), runner, "the plant's fault")
         t_fault = time.monotonic()
         ends: dict[str, float] = {}
         while runner.poll() is None:

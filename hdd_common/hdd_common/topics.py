@@ -5,6 +5,7 @@ COMMAND = "/hdd/command"
 PLANT_STATE = "/hdd/plant_state"
 CONTROLLER_STATE = "/hdd/controller_state"
 CLOCK = "/clock"
+FAULT = "/hdd/fault"  # hdd_interfaces/msg/FaultEvent, from the plant and the controller (docs/faults.md)
 # One message per sample on each of these (and on /clock).
 LOOP_TOPICS = (MEASUREMENT, COMMAND, PLANT_STATE, CONTROLLER_STATE)
 

@@ -29,7 +29,7 @@ from rosgraph_msgs.msg import Clock
 from hdd_plant_pkg import parameters
 from hdd_plant_pkg.plant import PlantSample, make_plant, retuned
 
-FAULT_TOPIC = "/hdd/fault"
+FAULT_TOPIC = topics.FAULT
 # Reliable and transient local: a recorder or tool that subscribes late still gets the fault events.
 FAULT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -432,20 +432,26 @@ class PlantNode(Node):
         the last samples with our writers (seen with 8 loops at once, and in an 85k-sample run ended early whose last
         846 measurements never reached the recorder while state and /clock did). The measurement writer too when
         recording: its acknowledgements can lag those of the recorded-only writers (the controller's come with the
-        next heartbeat, ~1.3 s on average). Bounded: a dead reader never acknowledges."""
+        next heartbeat, ~1.3 s on average). Bounded: a dead reader never acknowledges.
+
+        A reader that leaves counts as having acknowledged: the project's recorder leaves as soon as it holds every
+        sample and the fault event of a fault stop (recorder_node), which ends these waits long before the next
+        periodic heartbeat (~3 s) would have brought the acknowledgement of the fault event (issue 16)."""
         from rclpy.duration import Duration
 
         end = time.monotonic() + timeout
         # The fault writer last: with one message in its history, its acknowledgement comes with its next periodic
         # heartbeat; first it took the whole timeout and left none for the loop writers.
-        writers = ((self.pub_state, self.pub_clock) + ((self.pub_meas,) if self.wait_for_recorder else ())
-                   + (self.pub_fault,))
-        for pub in writers:
+        writers = [self.pub_state, self.pub_clock] + ([self.pub_meas] if self.wait_for_recorder else [])
+        if self.controller_silent and self.wait_for_recorder:
+            # A dead controller's reader never acknowledges (it stays matched until its lease expires): its bound
+            # is spent first, while the recorder takes the last samples, rather than after the others.
+            writers.insert(0, writers.pop())
+        for pub in (*writers, self.pub_fault):
             left = end - time.monotonic()
             if pub is self.pub_meas and self.controller_silent:
-                # A dead controller's reader never acknowledges (it stays matched until its lease expires): the
-                # full timeout would only delay the end of the run (3 s of the 3.5 s after a killed controller).
-                # The recorder had command_timeout to receive the last measurement already.
+                # The full timeout would only delay the end of the run (3 s of the 3.5 s after a killed
+                # controller). The recorder had command_timeout to receive the last measurement already.
                 left = min(left, SILENT_CONTROLLER_DRAIN)
             if left <= 0:
                 break

@@ -14,6 +14,8 @@ from pathlib import Path
 
 from hdd_tools.bag import open_bag, read_series
 
+from graph_helpers import wait_for, wait_recorded
+
 REPO = Path(__file__).resolve().parents[2]
 LIMIT = 180.0  # s: generous limits for every wait (the 2-core machine is shared)
 LONG_RUN = ["--scenario", "step", "--controller", "rise_nn", "-p", "num_samples:=400000"]
@@ -44,13 +46,6 @@ def alive(pid: int) -> bool:
         return False
 
 
-def wait_until(condition, limit: float = LIMIT, what: str = "") -> None:  # noqa: ANN001
-    end = time.monotonic() + limit
-    while not condition():
-        assert time.monotonic() < end, f"timed out waiting for {what}"
-        time.sleep(0.01)
-
-
 def start_scenario(run_dir: Path, *extra: str) -> subprocess.Popen:
     cmd = [sys.executable, str(REPO / "bringup_scripts" / "run_scenario.py"), *LONG_RUN, *extra, "--out", str(run_dir)]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=REPO,
@@ -63,7 +58,7 @@ def plant_started(run_dir: Path) -> bool:
 
 
 def three_nodes(runner: subprocess.Popen) -> dict[str, int]:
-    wait_until(lambda: len(children(runner.pid)) == 3, what="recorder, controller and plant")
+    wait_for(lambda: len(children(runner.pid)) == 3, "recorder, controller and plant", LIMIT)
     found = {}
     for pid, cmdline in children(runner.pid).items():
         name = next(n for n in ("recorder", "controller", "plant") if n in cmdline.split(" --")[0])
@@ -75,13 +70,16 @@ def test_run_ends_soon_after_a_killed_controller_with_the_bag_complete(ros_domai
     run_dir = tmp_path / "run"
     runner = start_scenario(run_dir, "-p", "hdd_plant:fault.safe_action:=stop", "-p", "hdd_plant:command_timeout:=0.5")
     try:
-        wait_until(lambda: plant_started(run_dir) or runner.poll() is not None, what="the plant's first sample")
+        wait_for(lambda: plant_started(run_dir) or runner.poll() is not None, "the plant's first sample", LIMIT)
         assert runner.poll() is None, runner.stdout.read()
         nodes = three_nodes(runner)
+        # The loop runs (the controller answered sample 0): killing it now is a command_timeout fault, not a
+        # start-up failure (exit 3, seen when it was killed right after the plant's first measurement).
+        wait_recorded(run_dir / "bag", timeout=LIMIT, running=lambda: runner.poll() is None)
         os.kill(nodes["controller"], signal.SIGKILL)
         log = run_dir / "logs" / "plant.log"
-        wait_until(lambda: "fault command_timeout" in log.read_text(errors="replace") or runner.poll() is not None,
-                   what="the plant's fault")
+        wait_for(lambda: "fault command_timeout" in log.read_text(errors="replace") or runner.poll() is not None,
+                 "the plant's fault", LIMIT)
         t_fault = time.monotonic()
         code = runner.wait(timeout=LIMIT)
         print(f"run_scenario ended {time.monotonic() - t_fault:.2f} s after the plant logged the fault")
@@ -99,6 +97,9 @@ def test_run_ends_soon_after_a_killed_controller_with_the_bag_complete(ros_domai
     k = int(faults["sample"][0])
     assert counts["/clock"] == counts["/hdd/measurement"] == counts["/hdd/plant_state"] == k + 1, counts
     assert 0 < counts["/hdd/command"] <= k and 0 < counts["/hdd/controller_state"] <= k, counts
+    # The recorder ended by itself once it held all of that (not by the bringup's SIGTERM after the plant exited).
+    recorder_log = (run_dir / "logs" / "recorder.log").read_text(errors="replace")
+    assert f"holding the plant's samples 0..{k} and the fault event: recording complete" in recorder_log, recorder_log
 
 
 def test_killed_bringup_leaves_no_node_and_a_finalised_bag(ros_domain: int, tmp_path: Path) -> None:
@@ -106,13 +107,13 @@ def test_killed_bringup_leaves_no_node_and_a_finalised_bag(ros_domain: int, tmp_
     runner = start_scenario(run_dir)
     nodes: dict[str, int] = {}
     try:
-        wait_until(lambda: plant_started(run_dir) or runner.poll() is not None, what="the plant's first sample")
+        wait_for(lambda: plant_started(run_dir) or runner.poll() is not None, "the plant's first sample", LIMIT)
         assert runner.poll() is None, runner.stdout.read()
         nodes = three_nodes(runner)
         runner.kill()
         runner.wait(timeout=LIMIT)
         for name, pid in nodes.items():
-            wait_until(lambda pid=pid: not alive(pid), what=f"the {name} to end after its bringup died")
+            wait_for(lambda pid=pid: not alive(pid), f"the {name} to end after its bringup died", LIMIT)
     finally:
         for pid in nodes.values():  # only if the test failed: nothing of ours left running
             if alive(pid):

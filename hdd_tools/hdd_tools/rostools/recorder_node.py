@@ -10,6 +10,12 @@ declarations nodes publish on /parameter_events at start-up (events with new par
 controller's, never the composed run's), and the run's parameters are stored as run information anyway. Every
 change and deletion is recorded, and so is everything from the first sample on: both layouts record the same.
 
+A loop recording also ends by itself when the plant stops on a fault (a `/hdd/fault` event of `hdd_plant` with
+action `stop`, sample k): once it holds the event, the plant's /clock, measurement and state of samples 0..k, and
+the controller's topics have been quiet for DRAIN_QUIET (what a controller sent before it died or stopped has
+arrived). Leaving then also ends the plant's wait for acknowledgements: its writers count a reader that is gone as
+having acknowledged, so the run ends well before the writers' next heartbeat (~3 s; issue 16).
+
 Run information (`--run-info FILE.json`, a flat string map: scenario, seed, versions, every node parameter)
 is stored both as the MCAP metadata record `run_info` (written first, so it survives a crash) and in
 metadata.yaml's custom_data.
@@ -20,6 +26,7 @@ import argparse
 import json
 import re
 import sys
+import time
 from time import time_ns
 from datetime import datetime
 
@@ -30,13 +37,23 @@ from rosgraph_msgs.msg import Clock
 
 from hdd_common.loop_transport import IntraProcessBus
 from hdd_common import topics, wire
-from hdd_common.ros_runtime import StartupError, run_node
+from hdd_common.ros_runtime import DRAIN_QUIET, StartupError, run_node
 from hdd_tools.bag import BagError, BagWriter
 from hdd_tools.bag.metadata import qos_profile
 
 # ROS 2 topics every `-a` recording skips, as rosbag2 does for its own hidden/service topics.
 _SKIP_ALL = re.compile(r"^/(_|.*/_action/)")
 PARAMETER_EVENTS = "/parameter_events"
+PLANT_TOPICS = (topics.CLOCK, topics.MEASUREMENT, topics.PLANT_STATE)  # one message per sample 0..k, also k
+CONTROLLER_TOPICS = tuple(t for t in topics.LOOP_TOPICS if t not in PLANT_TOPICS)
+STOP_CHECK_PERIOD = 0.05  # s: once the plant stopped, how often the recorder looks whether it holds everything
+
+
+def plant_stop_sample(event: object) -> int | None:
+    """The last sample k of a plant that stopped on this fault event (its action `stop`), or None."""
+    if getattr(event, "node", "") == "hdd_plant" and getattr(event, "action", "") == "stop":
+        return int(event.sample)
+    return None
 
 
 def _only_declarations(data: bytes) -> bool:
@@ -124,6 +141,9 @@ class RecorderNode(Node):
         self.count = 0
         self.expect_samples = int(args.expect_samples)
         self.loop_counts = dict.fromkeys((*topics.LOOP_TOPICS, topics.CLOCK), 0)  # /clock too: the bag is checked for it
+        self.plant_stopped_at: int | None = None  # last sample of a plant stopped by a fault (loop recordings)
+        self.controller_heard = time.monotonic()  # wall time of the last message on a controller topic
+        self.stop_check = None
         self.get_logger().info(f"Recording to '{out}'")
         self._discover()
         self.discovery = self.create_timer(0.02, self._discover)
@@ -156,19 +176,20 @@ class RecorderNode(Node):
             qos = QoSProfile(depth=topics.RECORDER_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                              durability=durability)
             if self.bus is not None and self.bus.serves(name):
-                self.subscriptions_by_topic[name] = self.bus.subscribe(name, self._writer_for(name))
+                self.subscriptions_by_topic[name] = self.bus.subscribe(name, self._writer_for(name, msg_type))
                 self.get_logger().info(f"Subscribed to topic '{name}' (intra-process)")
                 continue
             self.subscriptions_by_topic[name] = self.create_subscription(
-                msg_type, name, self._writer_for(name), qos, raw=True)
+                msg_type, name, self._writer_for(name, msg_type), qos, raw=True)
             self.get_logger().info(f"Subscribed to topic '{name}'")
 
-    def _writer_for(self, topic: str):  # noqa: ANN202 - a callback closure
+    def _writer_for(self, topic: str, msg_type: type | None = None):  # noqa: ANN202 - a callback closure
         # Called for every message (5 per loop sample): everything that can be is bound here, once.
         write = self.writer.write
         use_sim = self.args.use_sim_time
         counted = topic in self.loop_counts
         counts = self.loop_counts
+        from_controller = topic in CONTROLLER_TOPICS
 
         def on_message(data: bytes) -> None:
             # No MessageInfo: rclpy 7.1's EventsExecutor fails ("null argument to internal routine") on raw
@@ -180,6 +201,8 @@ class RecorderNode(Node):
                 n = counts[topic] = counts[topic] + 1
                 if n == self.expect_samples:
                     self._check_complete()
+                if from_controller:
+                    self.controller_heard = time.monotonic()
 
         def on_clock(data: bytes) -> None:
             try:
@@ -197,8 +220,21 @@ class RecorderNode(Node):
                 return  # a start-up declaration: heard or not depending on discovery (see the module docstring)
             on_message(data)
 
+        def on_fault(data: bytes) -> None:
+            on_message(data)
+            try:
+                from rclpy.serialization import deserialize_message
+
+                stopped = plant_stop_sample(deserialize_message(data, msg_type))
+            except Exception:  # noqa: BLE001 - unreadable: recorded, and the run ends as any other
+                return
+            if stopped is not None:
+                self._plant_stopped(stopped)
+
         if topic == topics.CLOCK and use_sim:
             return on_clock
+        if topic == topics.FAULT and self.expect_samples > 0 and msg_type is not None:
+            return on_fault
         if topic == PARAMETER_EVENTS and self.expect_samples > 0:
             return on_parameter_event
         return on_message
@@ -212,6 +248,30 @@ class RecorderNode(Node):
         n = self.expect_samples
         if n > 0 and not self.done.done() and all(c >= n for c in self.loop_counts.values()):
             self.done.set_result(0)
+
+    def _plant_stopped(self, k: int) -> None:
+        """The plant stopped on a fault at sample k: nothing after k comes. End once the bag holds all of it."""
+        if self.plant_stopped_at is not None or self.done.done():
+            return
+        self.plant_stopped_at = k
+        self.get_logger().info(f"the plant stopped on a fault at sample {k}: recording until its samples 0..{k} "
+                               "are held and the controller is quiet")
+        self._check_stopped()
+        if not self.done.done():
+            self.stop_check = self.create_timer(STOP_CHECK_PERIOD, self._check_stopped)
+
+    def _check_stopped(self) -> None:
+        k = self.plant_stopped_at
+        if k is None or self.done.done():
+            return
+        if any(self.loop_counts[t] < k + 1 for t in PLANT_TOPICS):
+            # Still on its way (the recorder may lag the loop); the controller's messages of those samples too.
+            self.controller_heard = max(self.controller_heard, time.monotonic() - DRAIN_QUIET / 2)
+            return
+        if time.monotonic() - self.controller_heard < DRAIN_QUIET:
+            return
+        self.get_logger().info(f"holding the plant's samples 0..{k} and the fault event: recording complete")
+        self.done.set_result(0)
 
     def close(self) -> None:
         self.writer.close()
