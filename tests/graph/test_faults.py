@@ -19,13 +19,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 from hdd_tools.bag import open_bag, read_series
-from hdd_tools.bag.reindex import reindex
 from hdd_tools.rostools.graph_runner import GraphRun, RunFailed, shm_in_use, shm_names
 from hdd_common.topics import LOCKSTEP_DEPTH
 from hdd_tools.engine.run_config import build_run_config
 
+from graph_helpers import BackgroundRun, fault_events, wait_recorded
+
 REPO = Path(__file__).resolve().parents[2]
-FAULT = "/hdd/fault"
 FAST = ["command_timeout:=0.5", "fault.recovery_timeout:=0.5", "fault.step_period:=0.01"]
 # The slower cases run in the README's test command too; HDD_FAULT_SUITE=0 leaves them out of a quick run.
 slow = pytest.mark.skipif(os.environ.get("HDD_FAULT_SUITE", "1") == "0",
@@ -36,74 +36,6 @@ RECORDER_LAG = LOCKSTEP_DEPTH
 
 
 # --- helpers ---------------------------------------------------------------------------------------------------
-class Background:
-    """GraphRun.run() in a thread, so that the test can kill its processes meanwhile."""
-
-    def __init__(self, graph: GraphRun) -> None:
-        self.graph, self.result, self.error = graph, None, None
-        self.thread = threading.Thread(target=self._run, daemon=True)
-        self.thread.start()
-
-    def _run(self) -> None:
-        try:
-            self.result = self.graph.run()
-        except BaseException as exc:  # noqa: BLE001 - reported by join()
-            self.error = exc
-
-    def proc(self, name: str):  # noqa: ANN201
-        deadline = time.monotonic() + 30
-        while time.monotonic() < deadline:
-            for p in list(self.graph.processes):
-                if p.name == name:
-                    return p
-            time.sleep(0.02)
-        raise AssertionError(f"no {name} process")
-
-    def wait_log(self, name: str, needle: str, timeout: float = 30.0) -> None:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            p = next((p for p in self.graph.processes if p.name == name), None)
-            if p is not None and p.log.exists() and needle in p.log.read_text(errors="replace"):
-                return
-            time.sleep(0.02)
-        raise AssertionError(f"{needle!r} not in the {name} log")
-
-    def wait_recorded(self, at_least: int = 1, timeout: float = 60.0) -> int:
-        """Wait until the recorder has written a chunk holding `at_least` measurements to disk: the loop runs,
-        and a kill now leaves something to read."""
-        return wait_recorded(self.graph.run_dir / "bag", at_least, timeout, self.thread.is_alive)
-
-    def join(self, timeout: float = 90.0):  # noqa: ANN201
-        self.thread.join(timeout)
-        assert not self.thread.is_alive(), "run did not end"
-        return self.result, self.error
-
-
-def recorded_measurements(bag: Path) -> int:
-    """Measurements in the complete chunks of a bag being recorded (0 before its first chunk)."""
-    try:
-        info = open_bag(bag).topics.get("/hdd/measurement")
-    except Exception:  # noqa: BLE001 - no file yet, or no complete chunk yet
-        return 0
-    return 0 if info is None else info.count
-
-
-def wait_recorded(bag: Path, at_least: int = 1, timeout: float = 60.0, running=lambda: True) -> int:  # noqa: ANN001
-    deadline = time.monotonic() + timeout
-    while (n := recorded_measurements(bag)) < at_least:
-        assert running(), f"the run ended before {at_least} measurements were on disk ({n})"
-        assert time.monotonic() < deadline, f"fewer than {at_least} measurements on disk after {timeout:g} s ({n})"
-        time.sleep(0.05)
-    return n
-
-
-def faults(bag) -> list:  # noqa: ANN001
-    from hdd_interfaces.msg import FaultEvent
-    from rclpy.serialization import deserialize_message
-
-    return [deserialize_message(d, FaultEvent) for d in open_bag(bag).raw(FAULT).data]
-
-
 def _other_domains_port(name: str, domain: int) -> bool:
     """A Fast-DDS port segment (or its mutex) that is not our domain's alone: the machine is shared with other
     sessions, whose killed processes leave their own port files. A domain's ports are 7400 + 250 * domain + an
@@ -161,7 +93,7 @@ def finalised(bag: Path) -> bool:
 def test_controller_killed_plant_applies_safe_action_and_records_the_fault(ros_domain, tmp_path, action):
     before = shm_names()
     cfg = cfg_for("pd", 40000, [f"fault.safe_action:={action}"])
-    run = Background(GraphRun(cfg, tmp_path / "run", timeout=60))
+    run = BackgroundRun(GraphRun(cfg, tmp_path / "run", timeout=60))
     run.wait_log("plant", "starting")
     run.wait_recorded()
     os.kill(run.proc("controller").popen.pid, signal.SIGKILL)
@@ -176,7 +108,7 @@ def test_controller_killed_plant_applies_safe_action_and_records_the_fault(ros_d
     n_cmd = len(answered)
     assert 100 < n_cmd < 40000 and np.array_equal(answered, np.arange(n_cmd))  # every command up to the kill
     assert np.all(np.isfinite(series["/hdd/plant_state"]["q"]))
-    events = faults(bag)
+    events = fault_events(bag)
     kinds = [(e.kind, e.action) for e in events]
     assert kinds[0] == ("command_timeout", action), kinds
     k_fault = events[0].sample  # the sample the plant waited on
@@ -198,7 +130,7 @@ def test_controller_killed_plant_applies_safe_action_and_records_the_fault(ros_d
 @slow  # 15-30 s: the new controller gets its measurements late while the killed one is still matched
 def test_controller_restarted_loop_resumes_and_the_bag_shows_the_gap(ros_domain, tmp_path):
     cfg = cfg_for("pd", 8000, ["fault.recovery_timeout:=20.0"])
-    run = Background(GraphRun(cfg, tmp_path / "run", timeout=90, restart_controller=1))
+    run = BackgroundRun(GraphRun(cfg, tmp_path / "run", timeout=90, restart_controller=1))
     run.wait_log("plant", "starting")
     run.wait_recorded()
     os.kill(run.proc("controller").popen.pid, signal.SIGKILL)
@@ -213,7 +145,7 @@ def test_controller_restarted_loop_resumes_and_the_bag_shows_the_gap(ros_domain,
     assert len(gaps) == 1, answered
     first_missing, restart_at = answered[gaps[0]] + 1, answered[gaps[0] + 1]
     assert np.array_equal(answered, np.r_[np.arange(first_missing), np.arange(restart_at, 8000)])
-    kinds = [(e.kind, e.action, e.sample) for e in faults(result.bag)]
+    kinds = [(e.kind, e.action, e.sample) for e in fault_events(result.bag)]
     assert kinds[0][:2] == ("command_timeout", "hold"), kinds
     assert kinds[1][:2] == ("controller_resumed", "resume"), kinds
     k_fault, resumed = kinds[0][2], kinds[1][2]
@@ -228,7 +160,7 @@ def test_controller_restarted_loop_resumes_and_the_bag_shows_the_gap(ros_domain,
 
 def test_plant_killed_controller_and_recorder_stop_and_the_bag_is_finalised(ros_domain, tmp_path):
     before = shm_names()
-    run = Background(GraphRun(cfg_for("pd", 40000), tmp_path / "run", timeout=60))
+    run = BackgroundRun(GraphRun(cfg_for("pd", 40000), tmp_path / "run", timeout=60))
     run.wait_log("plant", "starting")
     run.wait_recorded()
     os.kill(run.proc("plant").popen.pid, signal.SIGKILL)
@@ -248,7 +180,7 @@ def test_recorder_killed_partial_bag_readable_and_reindexed(ros_domain, tmp_path
     from mcap.reader import make_reader
     from rosbags.highlevel import AnyReader
 
-    run = Background(GraphRun(cfg_for("rise_nn", 40000), tmp_path / "run", timeout=60))
+    run = BackgroundRun(GraphRun(cfg_for("rise_nn", 40000), tmp_path / "run", timeout=60))
     run.wait_log("plant", "starting")
     on_disk = run.wait_recorded(1001)  # a complete chunk (~1,500 RISE-NN samples) holds measurements
     os.kill(run.proc("recorder").popen.pid, signal.SIGKILL)
@@ -282,7 +214,7 @@ def test_recorder_killed_partial_bag_readable_and_reindexed(ros_domain, tmp_path
 @pytest.mark.parametrize(("target", "sig"), [("controller", signal.SIGTERM), ("recorder", signal.SIGINT)])
 def test_signal_to_a_node_stops_everything_cleanly(ros_domain, tmp_path, target, sig):
     before = shm_names()
-    run = Background(GraphRun(cfg_for("pd", 40000), tmp_path / "run", timeout=60))
+    run = BackgroundRun(GraphRun(cfg_for("pd", 40000), tmp_path / "run", timeout=60))
     run.wait_log("plant", "starting")
     run.wait_recorded()
     os.kill(run.proc(target).popen.pid, sig)
@@ -531,14 +463,14 @@ def test_sigterm_to_the_bringup_at_any_moment(ros_domain, tmp_path, delay):
 @slow
 def test_controller_killed_with_zero_action(ros_domain, tmp_path):
     cfg = cfg_for("rise_nn", 40000, ["fault.safe_action:=zero"])
-    run = Background(GraphRun(cfg, tmp_path / "run", timeout=60))
+    run = BackgroundRun(GraphRun(cfg, tmp_path / "run", timeout=60))
     run.wait_log("plant", "starting")
     run.wait_recorded()
     os.kill(run.proc("controller").popen.pid, signal.SIGKILL)
     _, error = run.join()
     assert isinstance(error, RunFailed) and error.exit_codes["plant"] == 4, error
     series = read_series(tmp_path / "run" / "bag")
-    k_fault = faults(tmp_path / "run" / "bag")[0].sample
+    k_fault = fault_events(tmp_path / "run" / "bag")[0].sample
     assert np.all(series["/hdd/plant_state"]["u_applied"][k_fault + 1:] == 0.0)
 
 

@@ -12,17 +12,16 @@ import signal
 import subprocess
 import sys
 import textwrap
-import threading
-import time
 from pathlib import Path
 
 import numpy as np
-import pytest
+from hdd_common.topics import FAULT
 from hdd_tools.bag import open_bag, read_series
 from hdd_tools.engine.run_config import build_run_config
 from hdd_tools.rostools.graph_runner import GraphRun, RunFailed
 
-FAULT = "/hdd/fault"
+from graph_helpers import BackgroundRun, fault_events, wait_for
+
 # command_timeout: generous, so that a slow first sample on a busy machine is no command-timeout fault
 FAST = ["command_timeout:=3.0", "fault.recovery_timeout:=0.5", "fault.step_period:=0.01"]
 GUARD_KINDS = ("several_publishers", "second_publisher", "publisher_replaced", "publisher_trusted")
@@ -104,45 +103,9 @@ class Rogue:
                 self.popen.wait()
 
 
-class Background:
-    """GraphRun.run() in a thread, so that the test can start and stop the rogue meanwhile."""
-
-    def __init__(self, graph: GraphRun) -> None:
-        self.graph, self.result, self.error = graph, None, None
-        self.thread = threading.Thread(target=self._run, daemon=True)
-        self.thread.start()
-
-    def _run(self) -> None:
-        try:
-            self.result = self.graph.run()
-        except BaseException as exc:  # noqa: BLE001 - reported by join()
-            self.error = exc
-
-    def log_has(self, name: str, needle: str) -> bool:
-        p = next((p for p in self.graph.processes if p.name == name), None)
-        return p is not None and p.log.exists() and needle in p.log.read_text(errors="replace")
-
-    def join(self, timeout: float = 120.0):  # noqa: ANN201
-        self.thread.join(timeout)
-        assert not self.thread.is_alive(), "run did not end"
-        return self.result, self.error
-
-
-def wait_for(condition, what: str, timeout: float = 60.0) -> None:  # noqa: ANN001
-    deadline = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}")
-        time.sleep(0.02)
-
-
 def faults(bag: Path, node: str | None = None, guard_only: bool = False) -> list:
     """The bag's fault events (of one node, of the publisher guard only)."""
-    from hdd_interfaces.msg import FaultEvent
-    from rclpy.serialization import deserialize_message
-
-    events = [deserialize_message(d, FaultEvent) for d in open_bag(bag).raw(FAULT).data]
-    return [e for e in events if (node is None or e.node == node) and (not guard_only or e.kind in GUARD_KINDS)]
+    return fault_events(bag, node, GUARD_KINDS if guard_only else None)
 
 
 def applied(series: dict) -> tuple[np.ndarray, np.ndarray]:
@@ -170,7 +133,7 @@ def rogue_commands(series: dict) -> np.ndarray:
 
 # --- rogue commanders ---------------------------------------------------------------------------------------------
 def test_rogue_commander_mid_run_stops_the_run_before_any_later_rogue_command(ros_domain, tmp_path):
-    run = Background(GraphRun(cfg_for(40000), tmp_path / "run", timeout=120))
+    run = BackgroundRun(GraphRun(cfg_for(40000), tmp_path / "run", timeout=120))
     wait_for(lambda: run.log_has("plant", "starting"), "the plant to start")
     rogue = Rogue(tmp_path, "commander", ROGUE_U)
     try:
@@ -200,7 +163,7 @@ def test_rogue_commander_hold_refuses_every_command_then_trusts_the_controller_a
     # machine too (6000 samples ended before a rogue's discovery with both cores busy).
     n = 40000
     cfg = cfg_for(n, ["fault.commander_action:=hold", "fault.recovery_timeout:=60.0"])
-    run = Background(GraphRun(cfg, tmp_path / "run", timeout=120))
+    run = BackgroundRun(GraphRun(cfg, tmp_path / "run", timeout=120))
     wait_for(lambda: run.log_has("plant", "starting"), "the plant to start")
     rogue = Rogue(tmp_path, "commander", ROGUE_U)
     try:
@@ -233,7 +196,7 @@ def test_rogue_commander_hold_refuses_every_command_then_trusts_the_controller_a
 def test_rogue_commander_before_the_loop_begins_no_sample_is_run(ros_domain, tmp_path):
     rogue = Rogue(tmp_path, "commander", ROGUE_U)
     try:
-        result, error = Background(GraphRun(cfg_for(4000), tmp_path / "run", timeout=120)).join()
+        result, error = BackgroundRun(GraphRun(cfg_for(4000), tmp_path / "run", timeout=120)).join()
     finally:
         rogue.stop()
     assert isinstance(error, RunFailed) and error.exit_codes["plant"] == 4, (result, error)
@@ -256,7 +219,7 @@ def test_rogue_commander_before_the_loop_begins_no_sample_is_run(ros_domain, tmp
 
 # --- a rogue plant (measurement publisher) -----------------------------------------------------------------------
 def test_rogue_measurement_publisher_stops_the_controller_and_the_plant_fails_safe(ros_domain, tmp_path):
-    run = Background(GraphRun(cfg_for(40000), tmp_path / "run", timeout=120))
+    run = BackgroundRun(GraphRun(cfg_for(40000), tmp_path / "run", timeout=120))
     wait_for(lambda: run.log_has("plant", "starting"), "the plant to start")
     rogue = Rogue(tmp_path, "measurement", ROGUE_Y)
     try:
@@ -292,7 +255,7 @@ def test_a_second_recorder_is_not_a_fault(ros_domain, tmp_path):
     n = 12000
     second = tmp_path / "second_bag"
     log = tmp_path / "second_recorder.log"
-    run = Background(GraphRun(cfg_for(n), tmp_path / "run", timeout=120))
+    run = BackgroundRun(GraphRun(cfg_for(n), tmp_path / "run", timeout=120))
     wait_for(lambda: run.log_has("plant", "starting"), "the plant to start")
     with open(log, "wb") as out:
         reader = subprocess.Popen([sys.executable, "-m", "hdd_tools.rostools.recorder_node", "-a", "-o", str(second)],

@@ -52,34 +52,28 @@ UNKNOWN_DEPTH = 10000
 _INFINITE = (9223372036, 854775807)
 
 
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"invalid float value: {text!r}") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"Value {value} is less than or equal to zero.")
-    return value
+def _number(kind: type, positive: bool):  # noqa: ANN202 - an argparse type converter
+    """An argparse `type=`: text -> kind (int or float), refused with rosbag2's message when below the bound
+    (positive: > 0, else >= 0)."""
+
+    def convert(text: str):  # noqa: ANN202
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"invalid {kind.__name__} value: {text!r}") from None
+        if value != value:  # NaN passes neither bound, but is not below either
+            raise argparse.ArgumentTypeError(f"Value {text!r} is not a number.")
+        if not (value > 0 if positive else value >= 0):
+            bound = "less than or equal to zero" if positive else "less than zero"
+            raise argparse.ArgumentTypeError(f"Value {value} is {bound}.")
+        return value
+
+    return convert
 
 
-def _not_negative_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"invalid float value: {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"Value {value} is less than zero.")
-    return value
-
-
-def _not_negative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"invalid int value: {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"Value {value} is less than zero.")
-    return value
+_positive_float = _number(float, positive=True)
+_not_negative_float = _number(float, positive=False)
+_not_negative_int = _number(int, positive=False)
 
 
 def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
@@ -121,7 +115,7 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
                    help="Publish to /clock at a specific frequency in Hz, to act as a ROS Time Source. Value must "
                    "be positive (bare flag: 40 Hz). Defaults to not publishing. If specified, /clock topic in "
                    "the bag file is excluded to publish.")
-    p.add_argument("-d", "--delay", type=_positive_float, default=0.0,
+    p.add_argument("-d", "--delay", type=_not_negative_float, default=0.0,
                    help="Sleep duration before play (each loop), in seconds. Negative durations invalid.")
     p.add_argument("--playback-duration", type=float, default=-1.0,
                    help="Playback duration (bag time), in seconds. Negative durations mark an infinite playback. "
