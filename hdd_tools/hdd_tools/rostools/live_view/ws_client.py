@@ -95,14 +95,22 @@ class FoxgloveClient:
                 raise TimeoutError(f"Foxglove client: no {what} within {timeout or self.timeout:g} s")
             self.pump(min(left, 0.5))
 
-    def subscribe(self, topics: list[str]) -> None:
+    def subscribe(self, topics: list[str]) -> list[int]:
+        """Subscribe to the channels of these topics (once advertised); returns the subscription ids."""
         self.wait_for(lambda: all(t in self.channels for t in topics), f"advertisement of {topics}")
         subs = []
         for topic in topics:
-            sub_id = len(self.subscriptions) + 1
+            sub_id = max(self.subscriptions, default=0) + 1
             self.subscriptions[sub_id] = topic
             subs.append({"id": sub_id, "channelId": self.channels[topic]["id"]})
         self.ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+        return [sub["id"] for sub in subs]
+
+    def unsubscribe(self, subscription_ids: list[int]) -> None:
+        """End these subscriptions (messages still in flight for them are dropped on arrival)."""
+        for sub_id in subscription_ids:
+            self.subscriptions.pop(sub_id, None)
+        self.ws.send(json.dumps({"op": "unsubscribe", "subscriptionIds": list(subscription_ids)}))
 
     def _request(self, payload: dict) -> dict:
         request_id = f"req{len(self.replies) + len(self.statuses) + time.monotonic_ns()}"
