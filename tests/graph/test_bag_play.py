@@ -254,3 +254,29 @@ def test_topic_selection_options(recorded) -> None:
     assert chosen("-e", "/hdd/.*", "-x", ".*state") == [MEAS, CMD]
     assert chosen("--exclude-topics", CMD, "/clock") == [MEAS, "/hdd/plant_state"]
     assert chosen("--topics", "/missing") == []
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["--rate", "0"], "argument -r/--rate: Value 0.0 is less than or equal to zero."),
+    (["--rate", "nan"], "argument -r/--rate: Value 'nan' is not a number."),
+    (["--rate", "x"], "argument -r/--rate: invalid float value: 'x'"),
+    (["--start-offset", "-1"], "argument --start-offset: Value -1.0 is less than zero."),
+    (["--delay", "-0.5"], "argument -d/--delay: Value -0.5 is less than zero."),
+    (["--wait-for-all-acked", "1.5"], "argument --wait-for-all-acked: invalid int value: '1.5'"),
+    (["--wait-for-all-acked", "-3"], "argument --wait-for-all-acked: Value -3 is less than zero."),
+])
+def test_bad_numbers_refused_in_one_line(argv: list[str], message: str, capsys) -> None:  # noqa: ANN001
+    from hdd_tools.rostools.player_node import build_parser
+
+    with pytest.raises(SystemExit) as exit_:
+        build_parser().parse_args(["bag", *argv])
+    assert exit_.value.code == 2
+    assert capsys.readouterr().err.strip().splitlines()[-1] == f"ros2 bag play: error: {message}"
+
+
+def test_bounds_accept_their_edges() -> None:
+    from hdd_tools.rostools.player_node import build_parser
+
+    args = build_parser().parse_args(["bag", "--delay", "0", "--start-offset", "0", "--wait-for-all-acked", "0",
+                                      "--rate", "0.01"])
+    assert (args.delay, args.start_offset, args.wait_for_all_acked, args.rate) == (0.0, 0.0, 0, 0.01)
