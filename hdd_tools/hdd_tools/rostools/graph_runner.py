@@ -191,15 +191,15 @@ class GraphRun:
         recorder_done: float | None = None
         while plant.popen.poll() is None:
             for other in list(self.processes):
-                # The recorder may finish (code 0, every sample held) just before the plant process exits; one
-                # stopped by a signal also exits 0, but then the plant keeps running.
+                # The recorder may finish (code 0, every sample held, or all of a run the plant stopped on a fault)
+                # just before the plant process exits; one stopped by a signal also exits 0, but then the plant
+                # keeps running.
                 finished = other.name == "recorder" and other.popen.poll() == 0
                 if finished:
                     recorder_done = recorder_done or time.monotonic()
                     # The plant drains for <= 3 s; once it has logged the end of its run, wait for its exit
                     # however long a loaded machine takes (seen > 6 s with 8 runs at a load of 12 on 2 cores).
-                    finished = (time.monotonic() - recorder_done < 6.0
-                                or "run complete" in plant.log.read_text(errors="replace"))
+                    finished = time.monotonic() - recorder_done < 6.0 or _plant_ended(plant.log)
                 if other is not plant and other.popen.poll() is not None and not finished:
                     if other.popen.returncode == -signal.SIGKILL:
                         self.killed = True
@@ -327,6 +327,12 @@ def check_bag(bag: Path, samples: int, with_gaps: bool = False) -> None:
         wrong = {t: counts.get(t, 0) for t in (*LOOP_TOPICS, CLOCK) if counts.get(t, 0) != samples}
     if wrong:
         raise RunFailed(f"bag {bag} does not hold {samples} messages per loop topic: {wrong}")
+
+
+def _plant_ended(log: Path) -> bool:
+    """The plant logged the end of its run: every sample run, or a fault whose action stops it."""
+    text = log.read_text(errors="replace")
+    return "run complete: " in text or any(" fault " in line and line.endswith("-> stop") for line in text.splitlines())
 
 
 def _samples_from_log(log: Path) -> int:
