@@ -51,9 +51,13 @@ def wanted(name: str, topics: set[str], include_hidden: bool) -> bool:
 
 def message_class(type_name: str) -> type:
     """The Python class of ``pkg/msg/T``, ``pkg/T`` or an action's ``pkg/action/A_Goal|_Result|_Feedback|
-    _FeedbackMessage`` (rosidl puts the last under ``A.Impl``)."""
+    _FeedbackMessage`` (rosidl puts the last under ``A.Impl``). ImportError or AttributeError when there is none."""
     parts = type_name.split("/")
-    package, namespace, name = (parts[0], "msg", parts[1]) if len(parts) == 2 else parts
+    if len(parts) == 2:
+        parts = [parts[0], "msg", parts[1]]
+    if len(parts) != 3 or not all(parts):
+        raise ImportError(f"malformed type name {type_name!r}")
+    package, namespace, name = parts
     module = __import__(f"{package}.{namespace}", fromlist=["_"])
     if namespace == "action":
         for suffix, owner, attr in (("_FeedbackMessage", "Impl", "FeedbackMessage"), ("_Goal", "", "Goal"),

@@ -27,7 +27,6 @@ a truncated bag (what was read is played, and a warning says so).
 from __future__ import annotations
 
 import argparse
-import importlib
 import os
 import re
 import select
@@ -37,6 +36,8 @@ import threading
 import time
 from dataclasses import dataclass, field
 from typing import Any, Sequence
+
+from hdd_tools.rostools.action_topics import message_class
 
 PROG = "ros2 bag play"
 DEFAULT_SUBSCRIBER_WAIT_S = 10.0  # some played topic has a subscriber: wait this long for the others
@@ -383,14 +384,6 @@ class Keyboard:
 # ---------------------------------------------------------------- the player
 
 
-def _message_class(type_name: str):  # noqa: ANN202
-    pkg, kind, name = (type_name.split("/") + ["", ""])[:3]
-    if not pkg or not kind or not name:
-        raise ImportError(f"malformed type name {type_name!r}")
-    module = importlib.import_module(f"{pkg}.{kind}")
-    return getattr(module, name)
-
-
 def select_topics(bag: Any, args: argparse.Namespace) -> tuple[list[str], list[str]]:
     """(topics to play, warnings) after --topics, -e, -x, --exclude-topics and --clock."""
     warnings = []
@@ -424,7 +417,7 @@ class Player:
         for name in topics:
             info = bag.topics[name]
             try:
-                cls = _message_class(info.type)
+                cls = message_class(info.type)
             except (ImportError, AttributeError) as exc:
                 self.log.warn(f"Ignoring a topic '{name}', reason: cannot load message type '{info.type}' ({exc}).")
                 continue

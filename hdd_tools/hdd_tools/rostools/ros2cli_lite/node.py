@@ -7,8 +7,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from hdd_tools.rostools.action_topics import topic_is_hidden
 from hdd_tools.rostools.ros2cli_lite.strategy import add_strategy_arguments, verb_parsers
-from hdd_tools.rostools.ros2cli_lite.topic import is_hidden
 
 VERBS = {
     "info": "Output information about a node",
@@ -48,7 +48,7 @@ def verb_list(cli, args) -> int:  # noqa: ANN001
 def _print_names_and_types(names_and_types: list[tuple[str, list[str]]], include_hidden: bool) -> None:
     # An empty section prints an empty line, as ros2node's print(*[], sep='\n') does.
     print(*["    " + name + ": " + ", ".join(types) for name, types in names_and_types
-            if include_hidden or not is_hidden(name)], sep="\n")
+            if include_hidden or not topic_is_hidden(name)], sep="\n")
 
 
 def verb_info(cli, args) -> int:  # noqa: ANN001

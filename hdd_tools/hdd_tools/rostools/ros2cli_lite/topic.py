@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 
+from hdd_tools.rostools.action_topics import topic_is_hidden
 from hdd_tools.rostools.ros2cli_lite.strategy import add_strategy_arguments, verb_parsers
 
 VERBS = {
@@ -113,14 +114,9 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def is_hidden(name: str) -> bool:
-    """rclpy.topic_or_service_is_hidden: some token of the name starts with '_'."""
-    return any(token.startswith("_") for token in name.split("/"))
-
-
 def topic_names_and_types(node, include_hidden: bool) -> list[tuple[str, list[str]]]:  # noqa: ANN001 - rclpy Node
     return sorted((name, list(types)) for name, types in node.get_topic_names_and_types()
-                  if include_hidden or not is_hidden(name))
+                  if include_hidden or not topic_is_hidden(name))
 
 
 def verb_list(cli, args) -> int:  # noqa: ANN001

@@ -7,7 +7,6 @@ of receive time `average rate: R\\n\\tmin: ..s max: ..s std dev: ..s window: N`.
 """
 from __future__ import annotations
 
-import importlib
 import math
 import sys
 import threading
@@ -18,13 +17,13 @@ from collections import deque
 def _message_class(type_name: str):  # noqa: ANN202
     from hdd_tools.rostools.ros2cli_lite.param_api import CliError
 
+    from hdd_tools.rostools.action_topics import message_class
+
     parts = type_name.split("/")
-    if len(parts) == 2:
-        parts = [parts[0], "msg", parts[1]]
-    if len(parts) != 3 or not all(parts):
+    if len(parts) not in (2, 3) or not all(parts):
         raise CliError("The passed message type is invalid")
     try:
-        return getattr(importlib.import_module(f"{parts[0]}.{parts[1]}"), parts[2])
+        return message_class(type_name)
     except (ImportError, AttributeError):
         raise CliError(f"The message type '{type_name}' is invalid") from None
 
