@@ -25,7 +25,7 @@ from hdd_common.lti import lti_step
 from hdd_common.saturation import sat
 from hdd_controller_pkg.anti_windup import integral_next
 from hdd_controller_pkg.derivative import filtered_difference
-from hdd_controller_pkg.nn import dot, nn_update
+from hdd_controller_pkg.nn import nn_update
 from hdd_controller_pkg.pd import pd_law
 from hdd_controller_pkg.reference import reference_at
 from hdd_controller_pkg.rise import rise_output, rise_rate
@@ -86,85 +86,111 @@ def initial_state(nn_size: int) -> np.ndarray:
 
 
 @jit
-def control_update(cp, cs, k: float, y: float, out, w_k) -> None:  # type: ignore[no-untyped-def]
-    """u_k for y_k of sample k: fill ``out`` (layout O_*) and ``w_k`` (the NN weights W_k reported), advance cs."""
-    te = cp[C_TE]
-    u_max = cp[C_U_MAX]
-    qd, qd_dot, qd_ddot = reference_at(int(cp[C_REF_KIND]), cp[C_REF_TARGET], cp[C_REF_STEP_TIME], cp[C_REF_AMP],
-                                       cp[C_REF_W], cp[C_REF_AW], cp[C_REF_MAWW], k * te)
-    v = cs[X_VELOCITY]
-    if cs[X_HAS_PREVIOUS] != 0.0:
-        v = filtered_difference(cp[C_POLE], te, cs[X_PREVIOUS], y, v)
-        cs[X_VELOCITY] = v
-    cs[X_PREVIOUS] = y
-    cs[X_HAS_PREVIOUS] = 1.0
-    cs[X_LAST_K] = k
-    e1 = qd - y
-    e1_dot = qd_dot - v
-    law = int(cp[C_LAW])
-    e2 = 0.0
-    f_hat = 0.0
-    w_norm = 0.0
-    n = int(cp[C_NN_SIZE])
-    w = cs[X_W:X_W + n]
-    if law == LAW_PD:
-        mu = pd_law(cp[C_KP], cp[C_KD], e1, e1_dot)
-        if cs[X_BUMPLESS] != 0.0:
-            # PD has no state to absorb a switch: start from the last command and let the offset decay.
-            cs[X_OFFSET] = cs[X_BUMPLESS_TARGET] - mu
-            cs[X_BUMPLESS] = 0.0
-        mu += cs[X_OFFSET]
-        cs[X_OFFSET] = cs[X_OFFSET] * cp[C_OFFSET_DECAY]
-        u_raw = mu
-    elif law == LAW_RISE_NN:
-        e2 = e1_dot + cp[C_ALPHA1] * e1
-        gain = cp[C_RISE_GAIN]
-        nn_on = cp[C_NN_ENABLED] != 0.0
-        if cs[X_HAS_E2_0] == 0.0:
-            cs[X_E2_0] = e2
-            cs[X_HAS_E2_0] = 1.0
-        if cs[X_BUMPLESS] != 0.0:
-            # First sample after a switch: the RISE integral absorbs the difference, so u_k = u_(k-1).
-            target = cs[X_BUMPLESS_TARGET] - (cs[X_F_HAT] if nn_on else 0.0)
-            cs[X_INTEGRAL] = target - gain * (e2 - cs[X_E2_0])
-            cs[X_BUMPLESS] = 0.0
-        mu = rise_output(gain, e2, cs[X_E2_0], cs[X_INTEGRAL])
-        if nn_on:
-            f_hat = cs[X_F_HAT]
-            f_next, ww = nn_update(cp[C_CENTRES:], cp[C_INV_TWO_W2], qd / cp[C_SQ], qd_dot / cp[C_SV],
-                                   qd_ddot / cp[C_SA], te, cp[C_NN_K], cp[C_NN_KAPPA], e2, f_hat, w,
-                                   cs[X_W + n:X_W + 2 * n], cs[X_CACHE:X_CACHE + 4], w_k)
-            cs[X_F_HAT] = f_next
-            w_norm = np.sqrt(ww)
+def control_update_rows(cp, cs, k: float, ys, out, w_k, lo: int, hi: int, skip) -> None:  # type: ignore[no-untyped-def]
+    """u_k for y_k of sample k, for the runs [lo, hi) of (runs, ...) arrays: per run i, fill ``out[i]`` (layout O_*)
+    and ``w_k[i]`` (the NN weights W_k reported) from y_k = ``ys[i]``, advance ``cs[i]``. A run with skip[i] >= 0
+    (a diverged one) is left alone; an empty ``skip`` skips none.
+
+    The loop over the runs is inside: a kernel called once per run and sample, with row views as its arguments,
+    spent more time on the arrays' reference counts (atomic, shared by the threads) than on the law (measured:
+    PD 120 ns per update this way, 22 ns per run in the loop)."""
+    for i in range(lo, hi):
+        if skip.shape[0] != 0 and skip[i] >= 0:
+            continue
+        y = ys[i]
+        te = cp[i, C_TE]
+        u_max = cp[i, C_U_MAX]
+        qd, qd_dot, qd_ddot = reference_at(int(cp[i, C_REF_KIND]), cp[i, C_REF_TARGET], cp[i, C_REF_STEP_TIME],
+                                           cp[i, C_REF_AMP], cp[i, C_REF_W], cp[i, C_REF_AW], cp[i, C_REF_MAWW],
+                                           k * te)
+        v = cs[i, X_VELOCITY]
+        if cs[i, X_HAS_PREVIOUS] != 0.0:
+            v = filtered_difference(cp[i, C_POLE], te, cs[i, X_PREVIOUS], y, v)
+            cs[i, X_VELOCITY] = v
+        cs[i, X_PREVIOUS] = y
+        cs[i, X_HAS_PREVIOUS] = 1.0
+        cs[i, X_LAST_K] = k
+        e1 = qd - y
+        e1_dot = qd_dot - v
+        law = int(cp[i, C_LAW])
+        e2 = 0.0
+        f_hat = 0.0
+        w_norm = 0.0
+        n = int(cp[i, C_NN_SIZE])
+        if law == LAW_PD:
+            mu = pd_law(cp[i, C_KP], cp[i, C_KD], e1, e1_dot)
+            if cs[i, X_BUMPLESS] != 0.0:
+                # PD has no state to absorb a switch: start from the last command and let the offset decay.
+                cs[i, X_OFFSET] = cs[i, X_BUMPLESS_TARGET] - mu
+                cs[i, X_BUMPLESS] = 0.0
+            mu += cs[i, X_OFFSET]
+            cs[i, X_OFFSET] = cs[i, X_OFFSET] * cp[i, C_OFFSET_DECAY]
+            u_raw = mu
+        elif law == LAW_RISE_NN:
+            e2 = e1_dot + cp[i, C_ALPHA1] * e1
+            gain = cp[i, C_RISE_GAIN]
+            nn_on = cp[i, C_NN_ENABLED] != 0.0
+            if cs[i, X_HAS_E2_0] == 0.0:
+                cs[i, X_E2_0] = e2
+                cs[i, X_HAS_E2_0] = 1.0
+            if cs[i, X_BUMPLESS] != 0.0:
+                # First sample after a switch: the RISE integral absorbs the difference, so u_k = u_(k-1).
+                target = cs[i, X_BUMPLESS_TARGET] - (cs[i, X_F_HAT] if nn_on else 0.0)
+                cs[i, X_INTEGRAL] = target - gain * (e2 - cs[i, X_E2_0])
+                cs[i, X_BUMPLESS] = 0.0
+            mu = rise_output(gain, e2, cs[i, X_E2_0], cs[i, X_INTEGRAL])
+            if nn_on:
+                f_hat = cs[i, X_F_HAT]
+                f_next, ww = nn_update(cp, cs, w_k, i, C_CENTRES, X_W, X_W + n, X_CACHE, n, cp[i, C_INV_TWO_W2],
+                                       qd / cp[i, C_SQ], qd_dot / cp[i, C_SV], qd_ddot / cp[i, C_SA], te,
+                                       cp[i, C_NN_K], cp[i, C_NN_KAPPA], e2, f_hat)
+                cs[i, X_F_HAT] = f_next
+                w_norm = np.sqrt(ww)
+            else:
+                ww = 0.0  # W . W summed left to right, as nn_update does
+                for j in range(n):
+                    wj = cs[i, X_W + j]
+                    w_k[i, j] = wj
+                    ww += wj * wj
+                w_norm = np.sqrt(ww)
+            u_raw = f_hat + mu
+            rate = rise_rate(gain, cp[i, C_ALPHA2], cp[i, C_BETA1], e2)
+            cs[i, X_INTEGRAL] = integral_next(cs[i, X_INTEGRAL], te, rate, u_raw, sat(u_raw, u_max), int(cp[i, C_AW]),
+                                              cp[i, C_AW_TT], cp[i, C_I_MIN], cp[i, C_I_MAX])
         else:
-            for i in range(n):
-                w_k[i] = w[i]
-            w_norm = np.sqrt(dot(w, w))
-        u_raw = f_hat + mu
-        cs[X_INTEGRAL] = integral_next(cs[X_INTEGRAL], te, rise_rate(gain, cp[C_ALPHA2], cp[C_BETA1], e2), u_raw,
-                                       sat(u_raw, u_max), int(cp[C_AW]), cp[C_AW_TT], cp[C_I_MIN], cp[C_I_MAX])
-    else:
-        proportional = cp[C_PID_KP] * e1 + cp[C_PID_KD] * e1_dot + cp[C_PID_KFF] * qd_ddot
-        if cs[X_BUMPLESS] != 0.0:
-            cs[X_INTEGRAL] = cs[X_BUMPLESS_TARGET] - proportional
-            cs[X_BUMPLESS] = 0.0
-        mu = proportional + cs[X_INTEGRAL]
-        u_raw = mu
-        cs[X_INTEGRAL] = integral_next(cs[X_INTEGRAL], te, cp[C_PID_KI] * e1, u_raw, sat(u_raw, u_max),
-                                       int(cp[C_AW]), cp[C_AW_TT], cp[C_I_MIN], cp[C_I_MAX])
-    out[O_QD] = qd
-    out[O_QD_DOT] = qd_dot
-    out[O_QD_DDOT] = qd_ddot
-    out[O_Y] = y
-    out[O_E1] = e1
-    out[O_E1_DOT] = e1_dot
-    out[O_E2] = e2
-    out[O_MU] = mu
-    out[O_NN] = f_hat
-    out[O_W_NORM] = w_norm
-    out[O_U_RAW] = u_raw
-    out[O_U] = cs[X_LAST_U] = sat(u_raw, u_max)
-    out[O_SATURATED] = 1.0 if abs(u_raw) > u_max else 0.0
+            proportional = cp[i, C_PID_KP] * e1 + cp[i, C_PID_KD] * e1_dot + cp[i, C_PID_KFF] * qd_ddot
+            if cs[i, X_BUMPLESS] != 0.0:
+                cs[i, X_INTEGRAL] = cs[i, X_BUMPLESS_TARGET] - proportional
+                cs[i, X_BUMPLESS] = 0.0
+            mu = proportional + cs[i, X_INTEGRAL]
+            u_raw = mu
+            cs[i, X_INTEGRAL] = integral_next(cs[i, X_INTEGRAL], te, cp[i, C_PID_KI] * e1, u_raw, sat(u_raw, u_max),
+                                              int(cp[i, C_AW]), cp[i, C_AW_TT], cp[i, C_I_MIN], cp[i, C_I_MAX])
+        out[i, O_QD] = qd
+        out[i, O_QD_DOT] = qd_dot
+        out[i, O_QD_DDOT] = qd_ddot
+        out[i, O_Y] = y
+        out[i, O_E1] = e1
+        out[i, O_E1_DOT] = e1_dot
+        out[i, O_E2] = e2
+        out[i, O_MU] = mu
+        out[i, O_NN] = f_hat
+        out[i, O_W_NORM] = w_norm
+        out[i, O_U_RAW] = u_raw
+        out[i, O_U] = cs[i, X_LAST_U] = sat(u_raw, u_max)
+        out[i, O_SATURATED] = 1.0 if abs(u_raw) > u_max else 0.0
+
+
+NONE_SKIPPED = np.empty(0, dtype=np.int64)
+
+
+@jit
+def control_update(cp, cs, k: float, y: float, out, w_k) -> None:  # type: ignore[no-untyped-def]
+    """One run's update (1-D vectors cp, cs, out, w_k): control_update_rows on a batch of one."""
+    ys = np.empty(1)
+    ys[0] = y
+    control_update_rows(cp.reshape(1, -1), cs.reshape(1, -1), k, ys, out.reshape(1, -1), w_k.reshape(1, -1), 0, 1,
+                        NONE_SKIPPED)
 
 
 @jit
@@ -197,5 +223,4 @@ def baseline_update(cp, cs, k: float, y: float, out, A, B, C, D, x, x_next, erro
 @jit
 def control_update_batch(cp, cs, k: float, y, out, w_k) -> None:  # type: ignore[no-untyped-def]
     """control_update for every run (rows of (runs, ...) arrays; y is (runs,))."""
-    for i in range(cs.shape[0]):
-        control_update(cp[i], cs[i], k, y[i], out[i], w_k[i])
+    control_update_rows(cp, cs, k, y, out, w_k, 0, cs.shape[0], NONE_SKIPPED)

@@ -19,7 +19,7 @@ Choices (the paper gives no K, kappa, centres or widths):
   integrates W.sigma, the RISE integral cancelling it); kappa = 1e-4 stops that. Te K kappa (= 0.025) must be < 1
   or the sampled leakage diverges (a parameter check).
 
-The sums are plain left-to-right loops (``dot``), the same on every CPU; numpy's ``@`` and ``einsum`` sum in
+The sums are plain left-to-right loops, the same on every CPU; numpy's ``@`` and ``einsum`` sum in
 CPU-dependent orders, so a numpy reference agrees to rounding only (tests/unit/test_controller.py).
 """
 
@@ -42,15 +42,6 @@ def grid_centres(neurons: int, span: float, dims: int = 3) -> np.ndarray:
 
 
 @jit
-def dot(a, b) -> float:  # type: ignore[no-untyped-def]
-    """a . b summed left to right."""
-    s = 0.0
-    for i in range(a.shape[0]):
-        s += a[i] * b[i]
-    return s
-
-
-@jit
 def rbf_features(centres, inv_two_w2: float, x0: float, x1: float, x2: float, out) -> None:  # type: ignore[no-untyped-def]
     """out = [1, exp(-||x - c_i||^2 inv_two_w2) ...] for the centres flattened as (c_1x, c_1y, c_1z, c_2x, ...)."""
     out[0] = 1.0
@@ -62,25 +53,34 @@ def rbf_features(centres, inv_two_w2: float, x0: float, x1: float, x2: float, ou
 
 
 @jit
-def nn_update(centres, inv_two_w2: float, x0: float, x1: float, x2: float, te: float, gain: float, kappa: float,  # type: ignore[no-untyped-def]
-              e2: float, f_hat: float, w, sigma, cache, w_k) -> tuple[float, float]:
-    """One sample of the feedforward: copy W_k into ``w_k``, advance ``w`` to W_{k+1} in place and return
-    (F_hat_{k+1}, W_k . W_k). ``cache`` = (valid, x0, x1, x2) of ``sigma``: after a step the reference, hence x,
-    stays the same every sample and the L exps need not be redone (same values either way)."""
-    if not (cache[0] != 0.0 and x0 == cache[1] and x1 == cache[2] and x2 == cache[3]):
-        rbf_features(centres, inv_two_w2, x0, x1, x2, sigma)
-        cache[0] = 1.0
-        cache[1] = x0
-        cache[2] = x1
-        cache[3] = x2
-    # One pass: W_k . sigma and W_k . W_k (each summed left to right, as dot does) and the update of W.
+def nn_update(p, s, w_k, row: int, centres_at: int, w_at: int, sigma_at: int, cache_at: int, size: int,  # type: ignore[no-untyped-def]
+              inv_two_w2: float, x0: float, x1: float, x2: float, te: float, gain: float, kappa: float, e2: float,
+              f_hat: float) -> tuple[float, float]:
+    """One sample of the feedforward of run ``row`` of (runs, ...) arrays: copy W_k = s[row, w_at:w_at + size] into
+    w_k[row], advance it to W_{k+1} in place and return (F_hat_{k+1}, W_k . W_k). sigma = s[row, sigma_at:][:size]
+    holds the features of the centres p[row, centres_at:] at x; s[row, cache_at:][:4] = (valid, x0, x1, x2) caches
+    them: after a step the reference, hence x, stays the same every sample and the L exps need not be redone (same
+    values either way).
+
+    Rows and offsets rather than row views: a view made per run and sample costs an atomic reference count on an
+    array the threads share, more than this update (measured: 189 -> 88 ns for a RISE-NN update)."""
+    if not (s[row, cache_at] != 0.0 and x0 == s[row, cache_at + 1] and x1 == s[row, cache_at + 2]
+            and x2 == s[row, cache_at + 3]):
+        rbf_features(p[row, centres_at:centres_at + 3 * (size - 1)], inv_two_w2, x0, x1, x2,
+                     s[row, sigma_at:sigma_at + size])
+        s[row, cache_at] = 1.0
+        s[row, cache_at + 1] = x0
+        s[row, cache_at + 2] = x1
+        s[row, cache_at + 3] = x2
+    # One pass: W_k . sigma and W_k . W_k (each summed left to right) and the update of W.
     c = te * gain
     w_sigma = 0.0
     ww = 0.0
-    for i in range(w.shape[0]):
-        wi = w[i]
-        w_sigma += wi * sigma[i]
+    for j in range(size):
+        wi = s[row, w_at + j]
+        sg = s[row, sigma_at + j]
+        w_sigma += wi * sg
         ww += wi * wi
-        w_k[i] = wi
-        w[i] = wi + c * (sigma[i] * e2 - kappa * wi)
+        w_k[row, j] = wi
+        s[row, w_at + j] = wi + c * (sg * e2 - kappa * wi)
     return f_hat + te * w_sigma, ww

@@ -30,9 +30,10 @@ M_T, M_Y, M_Q, M_V, M_Z, M_FRICTION, M_W_IN, M_W_OUT, M_NOISE, M_U_APPLIED = ran
 MEASUREMENT_FIELDS = ("t", "y", "q", "q_dot", "z", "friction", "w_in", "w_out", "noise", "u_applied")
 
 
-# Scratch rows of plant_advance_batch: per run, the RK4 stages' velocities, deflections and their rates.
-(W_T0, W_U, W_V2, W_V3, W_V4, W_Z2, W_Z3, W_Z4, W_A1, W_A2, W_A3, W_A4, W_ZD1, W_ZD2, W_ZD3, W_ZD4) = range(16)
-PLANT_WORK = 16
+# Scratch rows of plant_advance_batch: per run, the RK4 stages' velocities, deflections and their rates, and the
+# RK4 step h = Te / substeps (divided once per sample, not in each of the 16 stages).
+(W_T0, W_U, W_V2, W_V3, W_V4, W_Z2, W_Z3, W_Z4, W_A1, W_A2, W_A3, W_A4, W_ZD1, W_ZD2, W_ZD3, W_ZD4, W_H) = range(17)
+PLANT_WORK = 17
 
 
 @jit
@@ -41,7 +42,7 @@ def _stage(pp, ps, work, lo: int, hi: int, v_row: int, z_row: int, dt_stage: flo
     """One RK4 stage for runs [lo, hi): (z', F) at the stage's (v, z) (rows of ``work``; -1: the state itself),
     a = (u + w_in(t) - F) / M at t = t0 + sub h + dt_stage h, and the next stage's v + step h a, z + step h z'."""
     for i in range(lo, hi):
-        h = pp[P_TE, i] / pp[P_SUBSTEPS, i]
+        h = work[W_H, i]
         v = ps[S_V, i] if v_row < 0 else work[v_row, i]
         z = ps[S_Z, i] if z_row < 0 else work[z_row, i]
         zd, f = lugre_rates(v, z, pp[P_S0, i], pp[P_S1, i], pp[P_S2, i], pp[P_FC, i], pp[P_FS_FC, i], pp[P_INV_VS, i])
@@ -67,6 +68,7 @@ def plant_advance_batch(pp, ps, u, work, lo: int, hi: int) -> None:  # type: ign
     for i in range(lo, hi):
         work[W_U, i] = sat(u[i], pp[P_U_MAX, i])
         work[W_T0, i] = ps[S_K, i] * pp[P_TE, i]
+        work[W_H, i] = pp[P_TE, i] / pp[P_SUBSTEPS, i]
         substeps = max(substeps, int(pp[P_SUBSTEPS, i]))
     for j in range(substeps):
         # half h = 0.5 h and h: the stage offsets of t and the state steps (step * h is 0.5 * h or 1.0 * h).
@@ -75,7 +77,7 @@ def plant_advance_batch(pp, ps, u, work, lo: int, hi: int) -> None:  # type: ign
         _stage(pp, ps, work, lo, hi, W_V3, W_Z3, 0.5, W_ZD3, W_A3, W_V4, W_Z4, 1.0, float(j))
         _stage(pp, ps, work, lo, hi, W_V4, W_Z4, 1.0, W_ZD4, W_A4, -1, -1, 1.0, float(j))
         for i in range(lo, hi):
-            sixth = (pp[P_TE, i] / pp[P_SUBSTEPS, i]) / 6.0
+            sixth = work[W_H, i] / 6.0
             v = ps[S_V, i]
             ps[S_Q, i] = ps[S_Q, i] + sixth * (v + 2.0 * work[W_V2, i] + 2.0 * work[W_V3, i] + work[W_V4, i])
             ps[S_V, i] = v + sixth * (work[W_A1, i] + 2.0 * work[W_A2, i] + 2.0 * work[W_A3, i] + work[W_A4, i])
@@ -92,22 +94,21 @@ def plant_measure_batch(pp, ps, noise, out, k: int, lo: int, hi: int) -> None:  
     noise[i, k], the true state, the friction, the disturbances and the held command (pp: (P, N), ps: (S, N),
     noise: (N, n), out: (N, n, 10))."""
     for i in range(lo, hi):
-        row = out[i, k]
         t = ps[S_K, i] * pp[P_TE, i]
         q, v, z = ps[S_Q, i], ps[S_V, i], ps[S_Z, i]
         w_out = output_pulse_at(pp[P_WOUT_AMP, i], pp[P_WOUT_T, i], pp[P_WOUT_W, i], t)
         nz = noise[i, k]
-        row[M_T] = t
-        row[M_Y] = q + w_out + nz
-        row[M_Q] = q
-        row[M_V] = v
-        row[M_Z] = z
-        row[M_FRICTION] = lugre_rates(v, z, pp[P_S0, i], pp[P_S1, i], pp[P_S2, i], pp[P_FC, i], pp[P_FS_FC, i],
+        out[i, k, M_T] = t
+        out[i, k, M_Y] = q + w_out + nz
+        out[i, k, M_Q] = q
+        out[i, k, M_V] = v
+        out[i, k, M_Z] = z
+        out[i, k, M_FRICTION] = lugre_rates(v, z, pp[P_S0, i], pp[P_S1, i], pp[P_S2, i], pp[P_FC, i], pp[P_FS_FC, i],
                                       pp[P_INV_VS, i])[1]
-        row[M_W_IN] = input_disturbance_at(int(pp[P_W_KIND, i]), pp[P_W_AMP, i], pp[P_W_T0, i], pp[P_W_F, i], t)
-        row[M_W_OUT] = w_out
-        row[M_NOISE] = nz
-        row[M_U_APPLIED] = ps[S_U_HELD, i]
+        out[i, k, M_W_IN] = input_disturbance_at(int(pp[P_W_KIND, i]), pp[P_W_AMP, i], pp[P_W_T0, i], pp[P_W_F, i], t)
+        out[i, k, M_W_OUT] = w_out
+        out[i, k, M_NOISE] = nz
+        out[i, k, M_U_APPLIED] = ps[S_U_HELD, i]
 
 
 def initial_state(runs: int = 1) -> np.ndarray:

@@ -77,14 +77,17 @@ def test_rbf_values_at_known_points() -> None:
 
 def test_nn_update_hand_worked() -> None:
     r = math.exp(-0.5)  # one centre at 0, x = (1, 0, 0) -> ||x - 0||^2 = 1, 2 w^2 = 2
-    w, sigma, cache, w_k = np.zeros(2), np.zeros(2), np.zeros(4), np.zeros(2)
-    f1, ww = nn_update(np.zeros(3), 0.5, 1.0, 0.0, 0.0, 1e-3, 10.0, 0.5, 2.0, 0.0, w, sigma, cache, w_k)
+    # Row 1 of two runs' arrays: state = (W (2), sigma (2), cache (4)), parameters = (padding, the centre).
+    p, s, w_k = np.zeros((2, 4)), np.zeros((2, 8)), np.zeros((2, 2))
+    w = s[1, 0:2]
+    f1, ww = nn_update(p, s, w_k, 1, 1, 0, 2, 4, 2, 0.5, 1.0, 0.0, 0.0, 1e-3, 10.0, 0.5, 2.0, 0.0)
     # W1 = Te K (sigma e2 - kappa W0) = 0.01 * 2 * [1, r];  F_hat_1 = F_hat_0 + Te W0.sigma = 0
     assert (f1, ww) == (0.0, 0.0) and w.tolist() == pytest.approx([0.02, 0.02 * r])
-    f2, ww = nn_update(np.zeros(3), 0.5, 1.0, 0.0, 0.0, 1e-3, 10.0, 0.5, 0.0, f1, w, sigma, cache, w_k)
+    assert not s[0].any() and not w_k[0].any()  # the other run is untouched
+    f2, ww = nn_update(p, s, w_k, 1, 1, 0, 2, 4, 2, 0.5, 1.0, 0.0, 0.0, 1e-3, 10.0, 0.5, 0.0, f1)
     # F_hat_2 = Te W1.sigma = 1e-3 (0.02 + 0.02 r^2);  W2 = W1 (1 - Te K kappa) = 0.995 W1
     assert f2 == pytest.approx(1e-3 * (0.02 + 0.02 * r * r)) and ww == pytest.approx(0.02 ** 2 * (1 + r * r))
-    assert w.tolist() == pytest.approx([0.0199, 0.0199 * r]) and w_k.tolist() == pytest.approx([0.02, 0.02 * r])
+    assert w.tolist() == pytest.approx([0.0199, 0.0199 * r]) and w_k[1].tolist() == pytest.approx([0.02, 0.02 * r])
 
 
 def test_nn_against_numpy_reference() -> None:
@@ -93,12 +96,13 @@ def test_nn_against_numpy_reference() -> None:
     rng = np.random.default_rng(5)
     centres = grid_centres(3, 1.0)
     inv = 1.0 / (2 * 0.5 ** 2)
-    w, sigma, cache, w_k = np.zeros(28), np.zeros(28), np.zeros(4), np.zeros(28)
+    p, s, w_k = centres.ravel()[None, :], np.zeros((1, 28 + 28 + 4)), np.zeros((1, 28))
+    w, sigma = s[0, :28], s[0, 28:56]
     w_ref, f, f_ref = np.zeros(28), 0.0, 0.0
     for _ in range(200):
         x, e2 = rng.uniform(-1.2, 1.2, 3), float(rng.normal()) * 1e-3
         s_ref = np.concatenate([[1.0], np.exp(-np.sum((centres - x) ** 2, axis=1) * inv)])
-        f, _ = nn_update(centres.ravel(), inv, *x.tolist(), 5e-5, 5e6, 1e-4, e2, f, w, sigma, cache, w_k)
+        f, _ = nn_update(p, s, w_k, 0, 0, 0, 28, 56, 28, inv, *x.tolist(), 5e-5, 5e6, 1e-4, e2, f)
         f_ref = f_ref + 5e-5 * float(w_ref @ s_ref)
         w_ref = w_ref + 5e-5 * 5e6 * (s_ref * e2 - 1e-4 * w_ref)
         np.testing.assert_allclose(sigma, s_ref, rtol=1e-14, atol=0)

@@ -9,7 +9,8 @@ from __future__ import annotations
 import math
 
 from hdd_common.jit import jit, jit_parallel, prange
-from hdd_controller_pkg.kernels import C_LAW, LAW_BENCHMARK_BASELINE, O_U, baseline_update, control_update
+from hdd_controller_pkg.kernels import (C_LAW, LAW_BENCHMARK_BASELINE, O_U, baseline_update, control_update,
+                                        control_update_rows)
 from hdd_plant_pkg.benchmark.kernels import benchmark_advance_batch, benchmark_measure_batch
 from hdd_plant_pkg.kernels import M_Y, plant_advance_batch, plant_measure_batch
 
@@ -41,14 +42,14 @@ def run_loop(pp, ps, cp, cs, noise, k0: int, k1: int, meas, ctrl, weights, keep_
         for k in range(k0, k1):
             plant_measure_batch(pp, ps, noise, meas, k, lo, hi)
             for i in range(lo, hi):
-                u[i] = 0.0
-                if diverged_at[i] >= 0:
-                    continue
-                if not measured_finite(meas, diverged_at, i, k):
-                    continue
-                y = meas[i, k, M_Y]
-                control_update(cp[i], cs[i], float(k), y, ctrl[i, k], weights[i, k if keep_weights else 0])
-                u[i] = ctrl[i, k, O_U]
+                # measured_finite without its call: per run and sample, an array argument costs an atomic
+                # reference count on an array both threads share.
+                if diverged_at[i] < 0 and not math.isfinite(meas[i, k, M_Y]):
+                    diverged_at[i] = k
+            control_update_rows(cp, cs, float(k), meas[:, k, M_Y], ctrl[:, k], weights[:, k if keep_weights else 0],
+                                lo, hi, diverged_at)
+            for i in range(lo, hi):
+                u[i] = ctrl[i, k, O_U] if diverged_at[i] < 0 else 0.0
             plant_advance_batch(pp, ps, u, work, lo, hi)
 
 

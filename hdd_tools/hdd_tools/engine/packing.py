@@ -6,7 +6,9 @@ run's noise from its own seed (hdd_plant_pkg.disturbances.noise_draws), so a run
 """
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import threading
+from collections import OrderedDict
+from collections.abc import Hashable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,12 +20,56 @@ from hdd_plant_pkg import kernels as plant_kernels
 from hdd_plant_pkg import parameters as plant_parameters
 from hdd_plant_pkg.disturbances import noise_draws, noise_generator
 from hdd_plant_pkg.plant import VcmPlant, make_plant
+from hdd_tools.engine.records import pooled_empty
 
 RunValues = tuple[Mapping[str, object], Mapping[str, object]]
 
 
-def _key(values: Mapping[str, object], skip: str = "") -> tuple:
-    return tuple(sorted((k, repr(v)) for k, v in values.items() if k != skip))
+def _key(values: Mapping[str, object], skip: str = "") -> Hashable:
+    """Equal for equal parameter sets (the value's type included: 1, 1.0 and True validate differently); a set
+    written in another key order only misses the cache (it is validated again). ~8 us for 80 values (sorting and
+    repr-ing them took ~60 us, a third of a 4096-run batch's time)."""
+    if skip in values:
+        values = dict(values)
+        del values[skip]
+    try:
+        key = (tuple(values.items()), tuple(map(type, values.values())))
+        hash(key)
+    except TypeError:  # an unhashable value (a list): its repr
+        return repr(sorted((k, repr(v)) for k, v in values.items()))
+    return key
+
+
+class NoiseCache:
+    """The noise rows of recent (seed, std, samples): a tuner or a sweep runs the same seeds again and again, and a
+    row costs ~15 us to draw (seeding PCG64 is most of it). Rows are noise_draws' own, stored read-only."""
+
+    def __init__(self, max_values: int = 8_000_000) -> None:  # 64 MB
+        self._rows: OrderedDict[tuple[int, float, int], np.ndarray] = OrderedDict()
+        self._values = 0
+        self._max_values = max_values
+        self._lock = threading.Lock()
+
+    def row(self, seed: int, std: float, count: int) -> np.ndarray:
+        """noise_draws(noise_generator(seed), std, count), drawn once."""
+        key = (seed, std, count)
+        with self._lock:
+            row = self._rows.get(key)
+            if row is not None:
+                self._rows.move_to_end(key)
+                return row
+        row = noise_draws(noise_generator(seed), std, count)
+        row.flags.writeable = False
+        with self._lock:
+            if count <= self._max_values and key not in self._rows:
+                self._rows[key] = row
+                self._values += count
+                while self._values > self._max_values:
+                    self._values -= self._rows.popitem(last=False)[1].size
+        return row
+
+
+NOISE_CACHE = NoiseCache()
 
 
 @dataclass(slots=True)
@@ -47,9 +93,13 @@ class PackedRuns:
 
     def noise(self) -> np.ndarray:
         """(N, n) noise of every run, each drawn from its own seed (zeros where std = 0, as a single run)."""
-        out = np.zeros((self.num_runs, self.num_samples))
-        for i in np.flatnonzero(self.noise_std != 0.0):
-            out[i] = noise_draws(noise_generator(self.noise_seed[i]), float(self.noise_std[i]), self.num_samples)
+        out = pooled_empty((self.num_runs, self.num_samples))
+        n = self.num_samples
+        for i, (std, seed) in enumerate(zip(self.noise_std.tolist(), self.noise_seed)):
+            if std == 0.0:
+                out[i] = 0.0
+            else:
+                out[i] = NOISE_CACHE.row(seed, std, n)
         return out
 
 
@@ -81,9 +131,15 @@ def pack_runs(runs: Sequence[RunValues], num_samples: int | None = None) -> Pack
     seed_spec = spec_map(plant_parameters.PARAMETERS)["noise.seed"]
     default_n = plant_parameters.defaults()["num_samples"]
     lengths = set()
+    keys: dict[int, Hashable] = {}  # id -> key of the dicts seen in this call (a batch often repeats one dict)
     for i, (pv, cv) in enumerate(runs):
         # Runs differing only in their noise seed share one validated plant; the seed is checked on its own.
-        kp, kc = _key(pv, "noise.seed"), _key(cv)
+        kp = keys.get(id(pv))
+        if kp is None:
+            kp = keys[id(pv)] = _key(pv, "noise.seed")
+        kc = keys.get(~id(cv))
+        if kc is None:
+            kc = keys[~id(cv)] = _key(cv)
         try:
             if kp not in plants:
                 plants[kp] = make_plant(pv)

@@ -1,13 +1,75 @@
 """The loop's records and scratch: per run and sample, the measurement row and the controller row (kernels'
-layouts)."""
+layouts).
+
+A batch of 4096 runs x 400 samples records ~300 MB; a fresh allocation costs more page faults than the loop takes
+to fill it (measured: 0.13-0.6 s of CPU against the loop's ~0.7 s). So large records come from a small pool of
+buffers that are reused once nothing refers to them any more (no trajectory, no view of one): a tuner or a sweep
+calling the engine again and again pays the faults once. The values do not depend on it: the loop writes every
+record it reports.
+"""
 from __future__ import annotations
 
+import sys
+import threading
 from dataclasses import dataclass
 
 import numpy as np
 
 from hdd_controller_pkg import kernels as ck
 from hdd_plant_pkg import kernels as pk
+
+
+POOLED_MIN_SIZE = 1 << 17  # float64s (1 MB): smaller records are allocated afresh (a node's, a single run's)
+POOL_ENTRIES = 4  # buffers kept: the meas and ctrl records of two batches
+
+
+class BufferPool:
+    """Flat float64 buffers handed out again once nobody but the pool refers to them.
+
+    A buffer is free when its reference count is the pool's own: every array handed out is a view of it (numpy's
+    ``base`` is the buffer), and so is every series of a trajectory made from one, so a live result keeps its
+    buffer. At most POOL_ENTRIES buffers are kept; :meth:`release` drops the free ones."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._buffers: list[np.ndarray] = []
+
+    @staticmethod
+    def _free(buffer: np.ndarray) -> bool:
+        # References: the pool's list, the caller's loop variable, getrefcount's own argument.
+        return sys.getrefcount(buffer) <= 3
+
+    def take(self, size: int) -> np.ndarray:
+        """An uninitialised (size,) float64 array (a view of a pooled buffer when size >= POOLED_MIN_SIZE)."""
+        if size < POOLED_MIN_SIZE:
+            return np.empty(size)
+        with self._lock:  # the view made here is a reference: another thread sees the buffer taken
+            for buffer in self._buffers:
+                if buffer.size >= size and self._free(buffer):
+                    return buffer[:size]
+            free = [b for b in self._buffers if self._free(b)]
+            if len(self._buffers) >= POOL_ENTRIES and free:
+                self._buffers.remove(free[0])
+            buffer = np.empty(size)
+            if len(self._buffers) < POOL_ENTRIES:
+                self._buffers.append(buffer)
+            return buffer[:size]
+
+    def release(self) -> int:
+        """Drop the buffers nobody uses (their memory goes back to the system); returns how many were dropped."""
+        with self._lock:
+            keep = [b for b in self._buffers if not self._free(b)]
+            dropped = len(self._buffers) - len(keep)
+            self._buffers = keep
+        return dropped
+
+
+RECORD_POOL = BufferPool()
+
+
+def pooled_empty(shape: tuple[int, ...]) -> np.ndarray:
+    """An uninitialised float64 array of ``shape`` from RECORD_POOL."""
+    return RECORD_POOL.take(int(np.prod(shape))).reshape(shape)
 
 
 @dataclass(slots=True)
@@ -25,7 +87,7 @@ class Records:
     def allocate(cls, runs: int, n: int, nn_size: int, keep_weights: bool) -> Records:
         """Records to be filled by the loop (uninitialised: the loop writes every sample of a run that does not
         diverge; :meth:`mark_diverged` fills the rest of those that do)."""
-        return cls(np.empty((runs, n, len(pk.MEASUREMENT_FIELDS))), np.empty((runs, n, len(ck.OUTPUT_FIELDS))),
+        return cls(pooled_empty((runs, n, len(pk.MEASUREMENT_FIELDS))), pooled_empty((runs, n, len(ck.OUTPUT_FIELDS))),
                    np.zeros((runs, n if keep_weights else 1, nn_size)), np.full(runs, -1, dtype=np.int64),
                    np.zeros((pk.PLANT_WORK, runs)), np.zeros(runs))
 

@@ -7,7 +7,6 @@ with the same kernels, so a run here equals the node graph's bit for bit.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -21,38 +20,9 @@ from hdd_plant_pkg.plant import retuned as retuned_plant
 from hdd_tools.engine.benchmark_runs import is_benchmark
 from hdd_tools.engine.loop import run_loop
 from hdd_tools.engine.records import Records
+from hdd_tools.engine.trajectory import CONTROL_SERIES, PLANT_SERIES, Trajectory, series_fields
 
-PLANT_SERIES = ("t", "y", "q", "q_dot", "z", "friction", "w_in", "w_out", "noise")
-CONTROL_SERIES = ("u", "u_raw", "qd", "e1", "e2", "mu", "nn_output", "weight_norm")
-
-
-@dataclass(slots=True)
-class Trajectory:
-    """One run, one row per sample k (u[k] is the command answering y[k])."""
-
-    controller_type: str
-    sample_time: float
-    t: np.ndarray
-    y: np.ndarray
-    q: np.ndarray
-    q_dot: np.ndarray
-    z: np.ndarray
-    friction: np.ndarray
-    w_in: np.ndarray
-    w_out: np.ndarray
-    noise: np.ndarray
-    u: np.ndarray
-    u_raw: np.ndarray
-    qd: np.ndarray
-    e1: np.ndarray
-    e2: np.ndarray
-    mu: np.ndarray
-    nn_output: np.ndarray
-    weight_norm: np.ndarray
-    weights: np.ndarray  # shape (N, L+1); (N, 0) when no RISE-NN law ran
-    saturated: np.ndarray
-    commands: np.ndarray | None = None  # (N, m) on the hdd_benchmark plant: the command of each plant input
-
+__all__ = ["CONTROL_SERIES", "PLANT_SERIES", "Trajectory", "simulate"]
 
 def simulate(
     plant_values: Mapping[str, object],
@@ -106,11 +76,9 @@ def simulate(
         if records.diverged_at[0] >= 0:
             k = int(records.diverged_at[0])
             raise ValueError(f"update({k}): measurement must be finite, got {records.meas[0, k, 1]!r}")
-    series = {name: records.plant_series(name)[0] for name in PLANT_SERIES}
-    series.update({name: records.control_series(name)[0] for name in CONTROL_SERIES})
     weights = records.weights[0] if "rise_nn" in laws else np.zeros((n, 0))
-    return Trajectory(ctrl.controller_type, te_plant, **series, weights=weights,
-                      saturated=records.control_series("saturated")[0] != 0.0)
+    return Trajectory(**series_fields(records, te_plant, 0), controller_type=ctrl.controller_type,
+                      sample_time=te_plant, weights=weights)
 
 
 def _simulate_benchmark(plant_values: Mapping[str, object], controller_values: Mapping[str, object],
