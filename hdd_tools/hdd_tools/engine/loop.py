@@ -14,7 +14,12 @@ from hdd_controller_pkg.kernels import (C_LAW, LAW_BENCHMARK_BASELINE, O_U, base
 from hdd_plant_pkg.benchmark.kernels import benchmark_advance_batch, benchmark_measure_batch
 from hdd_plant_pkg.kernels import M_Y, plant_advance_batch, plant_measure_batch
 
-BLOCK = 512  # runs stepped together by one thread: their stage loops fill the CPU, their scratch stays in cache
+# Runs stepped together by one thread: their RK4 stage loops overlap independent chains in the CPU. Few enough that
+# a sample's records of the block (each run's on its own page: records are (runs, n, fields)) stay in the TLB and
+# the block's parameter and state columns in L1 (best of 512, 64, 32, 16, 8 by CPU time per sample: 16, ~20 % less
+# than 512 for PD, ~30 % for RISE-NN).
+RUN_BLOCK = 16
+BLOCK = 512  # run_benchmark_loop's blocks (the HDD benchmark plant's loop, not measured at other sizes)
 
 
 @jit
@@ -36,9 +41,9 @@ def run_loop(pp, ps, cp, cs, noise, k0: int, k1: int, meas, ctrl, weights, keep_
     single run raises at that sample): diverged_at[i] = k, its later records are left as they were, and its
     plant is held (command 0) while the others go on."""
     n_runs = ps.shape[1]
-    for b in prange((n_runs + BLOCK - 1) // BLOCK):
-        lo = b * BLOCK
-        hi = min(n_runs, lo + BLOCK)
+    for b in prange((n_runs + RUN_BLOCK - 1) // RUN_BLOCK):
+        lo = b * RUN_BLOCK
+        hi = min(n_runs, lo + RUN_BLOCK)
         for k in range(k0, k1):
             plant_measure_batch(pp, ps, noise, meas, k, lo, hi)
             for i in range(lo, hi):
