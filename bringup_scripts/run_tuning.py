@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Tune PD and RISE-NN gains in process (scipy differential evolution + Nelder-Mead polish, Te = 50 us), write the tuned params files
-(hdd_tools/config/tuned_pd.yaml, tuned_rise_nn.yaml), verify them through the node graph on every paper scenario
-(bags scored by the scorer, in-process and node-graph numbers asserted equal to 1e-9) and write docs/tuning.md.
+(hdd_tools/config/tuned_pd.yaml, tuned_rise_nn.yaml), verify them through the nodes on every paper scenario (the
+full node graph on --graph-scenarios, composed mode with the loop topics through the middleware on the others; bags
+scored by the scorer, in-process and node numbers asserted equal to 1e-9) and write docs/tuning.md.
 
     bash bringup_scripts/run_tuning.sh                       # default budget: < 10 min on 2 cores
     bash bringup_scripts/run_tuning.sh --seed 2 --maxiter-rise 40
@@ -17,7 +18,7 @@ from pathlib import Path
 
 from hdd_tools.rostools.graph_runner import RunFailed
 from hdd_tools.rostools.ros_domain import ensure_own_domain
-from hdd_tools.engine.run_config import ConfigError
+from hdd_tools.engine.run_config import ConfigError, project_version
 from hdd_tools.evaluation.scorer import PAPER_TABLE2
 from hdd_tools.evaluation.tuner import DEFAULT_SCENARIOS, METHODS, SCENARIO_SET, evaluate, gain_overrides, tune, write_params
 from hdd_tools.evaluation.tuning_report import (AgreementError, VERIFY_SCENARIOS, in_process_scores, min_move_time, verify,
@@ -80,9 +81,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--config-dir", default=str(REPO / "hdd_tools" / "config"))
     parser.add_argument("--out", default=str(REPO / "output" / "tuning"), help="runs and results.json")
     parser.add_argument("--report", default=str(REPO / "docs" / "tuning.md"))
+    parser.add_argument("--graph-scenarios", nargs="*", default=["disturbance"], choices=VERIFY_SCENARIOS,
+                        metavar="SCENARIO", help="verified through the full node graph (the others in composed "
+                        "mode, loop topics through the middleware; default: %(default)s)")
     args = parser.parse_args(argv)
     ensure_own_domain()
     command = "bash bringup_scripts/run_tuning.sh" + ("".join(f" {a}" for a in (argv or sys.argv[1:])))
+    version = project_version()  # before the tuned files are written (which would make the tree dirty)
     t_start = time.monotonic()
     out = Path(args.out)
     try:
@@ -95,9 +100,13 @@ def main(argv: list[str] | None = None) -> int:
             print(f"wrote {files[controller]}")
         print("Table 1 gains, in process (scenario files):")
         table1 = {c: {s: in_process_scores(s, c) for s in VERIFY_SCENARIOS} for c in results}
-        print("verification through the node graph:")
-        verified = {c: verify(c, files[c], out / "runs") for c in results}
-        nn_off = verify("rise_nn", files["rise_nn"], out / "runs", ["nn.enabled:=false"], "_nn_off")
+        print("verification through the nodes:")
+        # One full node-graph run per params file (its nodes read it through rcl), the rest composed: the same nodes
+        # and the same agreement, without ~5-8 s of process start-up per run.
+        graph = args.graph_scenarios
+        verified = {c: verify(c, files[c], out / "runs", graph_scenarios=graph) for c in results}
+        nn_off = verify("rise_nn", files["rise_nn"], out / "runs", ["nn.enabled:=false"], "_nn_off",
+                        graph_scenarios=())
         breakdown = {c: evaluate(c, r.gains)["scenarios"] for c, r in results.items()}
         nn_note = nn_contribution(files["rise_nn"], results["rise_nn"].gains)
         minima = {}
@@ -141,10 +150,10 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     wall = time.monotonic() - t_start
     report = write_report(Path(args.report), command, results, table1, verified, nn_off, bounds, minima, METHOD_NOTE,
-                          wall, breakdown, nn_note)
+                          wall, breakdown, nn_note, version)
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(json.dumps({
-        "command": command, "wall_time_s": wall,
+        "command": command, "version": version, "wall_time_s": wall,
         "tuned": {c: {"gains": r.gains, "cost": r.cost, "baseline_cost": r.baseline_cost, "nfev": r.nfev,
                       "history": r.history} for c, r in results.items()},
         "table1": table1, "verified": {c: {s: v["graph"] for s, v in per.items()} for c, per in verified.items()},

@@ -1,8 +1,12 @@
 """Verification of tuned gains through the node graph, and the tuning report (docs/tuning.md). No rclpy here.
 
-For each paper scenario (plus inertia -80 %) the tuned params file is run through the real node graph
-(run_graph, recorded) and scored from the bag (score_bag); the same config is simulated in process and scored by
-tuner.score_trajectory; the two must agree to 1e-9 (they run the same code on the same numbers).
+For each paper scenario (plus inertia -80 %) the tuned params file is run through the nodes, recorded, and scored
+from the bag (score_bag); the same config is simulated in process and scored by tuner.score_trajectory; the two must
+agree to 1e-9 (they run the same code on the same numbers). The scenarios of ``graph_scenarios`` run as the full
+node graph (run_graph: one process per node, the params file read by rcl); the others in composed mode with the loop
+topics through the middleware (run_composed(intra_process=False): the same nodes, parameters and messages in one
+process). The graph's ~5-8 s of process start-up per run was most of run_tuning.sh's time; composed mode shows
+the same agreement at ~1 s per run, and one full graph run per params file shows the file works there.
 """
 from __future__ import annotations
 
@@ -47,26 +51,39 @@ def in_process_scores(label: str, controller: str, params_files: Sequence[str] =
     return score_trajectory(cfg, tr)
 
 
+GRAPH = "node graph"
+COMPOSED = "composed (DDS)"
+
+
 def verify(controller: str, params_file: Path, run_root: Path, overrides: Sequence[str] = (), tag: str = "",
            scenarios: Sequence[str] = VERIFY_SCENARIOS, progress: Callable[[str], None] = print,
-           timeout: float = 30.0) -> dict[str, Any]:
-    """Node-graph runs of the tuned params file; {label: {'graph': score, 'in_process': score, 'max_diff': d}}.
-    Raises AgreementError if a compared metric differs by more than 1e-9 (NaN must match NaN). ``timeout`` bounds
-    each run's wall time (a run here takes ~2 s), including the wait for the recorder to finish by itself."""
+           timeout: float = 30.0, graph_scenarios: Sequence[str] | None = None) -> dict[str, Any]:
+    """Node runs of the tuned params file; {label: {'graph': score, 'in_process': score, 'max_diff': d, 'mode':
+    GRAPH or COMPOSED}}. ``graph_scenarios`` (default: all) run through the node graph, the others composed with
+    the loop topics through the middleware. Raises AgreementError if a compared metric differs by more than 1e-9
+    (NaN must match NaN). ``timeout`` bounds each run's wall time (a run here takes ~2 s), including the wait for
+    the recorder to finish by itself."""
     import shutil
 
+    from hdd_tools.rostools.composed import run_composed
     from hdd_tools.rostools.graph_runner import RunFailed, run_graph
 
+    in_graph = set(scenarios if graph_scenarios is None else graph_scenarios)
     out: dict[str, Any] = {}
     for label in scenarios:
         cfg = _config(label, controller, [str(params_file)], overrides)
         run_dir = Path(run_root) / f"{label}_{controller}{tag}"
+        mode = GRAPH if label in in_graph else COMPOSED
         t0 = time.monotonic()
         for attempt in (1, 2):  # one retry: a failed run (process died, bag short) says nothing about the gains
             if run_dir.exists():
                 shutil.rmtree(run_dir)
             try:
-                result = run_graph(cfg, run_dir, record=True, timeout=timeout)
+                if mode == GRAPH:
+                    result = run_graph(cfg, run_dir, record=True, timeout=timeout)
+                else:
+                    result = run_composed(cfg, run_dir, record=True, timeout=timeout, intra_process=False,
+                                          quiet=True)
                 break
             except RunFailed as exc:
                 if attempt == 2:
@@ -86,8 +103,9 @@ def verify(controller: str, params_file: Path, run_root: Path, overrides: Sequen
             diffs.append(abs(a - b) / scale)
             if not abs(a - b) <= AGREEMENT_TOL * scale:
                 raise AgreementError(f"{label} {controller}{tag}: {key} in process {a!r} vs node graph {b!r}")
-        out[label] = {"graph": graph, "in_process": local, "max_diff": max(diffs), "bag": str(result.bag)}
-        progress(f"  verify {label:<13} {controller}{tag}: node graph {cfg.num_samples} samples in "
+        out[label] = {"graph": graph, "in_process": local, "max_diff": max(diffs), "bag": str(result.bag),
+                      "mode": mode}
+        progress(f"  verify {label:<13} {controller}{tag}: {mode} {cfg.num_samples} samples in "
                  f"{time.monotonic() - t0:.1f} s, settling {graph['settling_ms']:.4g} ms, overshoot "
                  f"{graph['overshoot_pct']:.4g} %, |in-process - graph| <= {max(diffs):.1e}")
     return out
@@ -223,11 +241,13 @@ def _gain_table(results: dict[str, TuneResult]) -> list[str]:
 def write_report(path: Path, command: str, results: dict[str, TuneResult], table1: dict[str, dict[str, Any]],
                  verified: dict[str, dict[str, Any]], nn_off: dict[str, Any], bounds: dict[str, dict[str, float]],
                  minima: dict[str, dict[str, Any]], method_note: str, wall_time: float,
-                 breakdown: dict[str, dict[str, Any]], extra_note: str = "") -> Path:
-    """docs/tuning.md: cost, method, gains, the three-way tables with met/missed, NN contribution, limits."""
+                 breakdown: dict[str, dict[str, Any]], extra_note: str = "", version: str | None = None) -> Path:
+    """docs/tuning.md: cost, method, gains, the three-way tables with met/missed, NN contribution, limits.
+    ``version``: the project version the run started from (default: now; run_tuning takes it before it writes the
+    tuned files, which would make the tree dirty)."""
     L: list[str] = []
     L += ["# Automatic gain tuning (issue 7)", "",
-          f"Made by `{command}` at project version `{project_version()}`: tuning and node-graph verification in "
+          f"Made by `{command}` at project version `{version or project_version()}`: tuning and node verification in "
           f"{wall_time:.0f} s on this 2-core machine. All runs at Te = 50 us (controller sampled, the realistic "
           "case); the tuned gains are in `hdd_tools/config/tuned_pd.yaml` and `hdd_tools/config/tuned_rise_nn.yaml`"
           " (use: `python bringup_scripts/run_scenario.py --scenario step --params-file "
@@ -262,7 +282,8 @@ def write_report(path: Path, command: str, results: dict[str, TuneResult], table
         L.append(f"| {c} | " + " | ".join(f"{per[s]['total']:.3g}" for s in DEFAULT_SCENARIOS) + " |")
     L += ["", "## Paper vs Table 1 gains vs tuned (Table 2 cells)", "",
           "'Table 1' = the study's configuration (scenario files: Table 1 step gains, sine gains on the sine run); "
-          "'tuned' = the tuned params file on every scenario, through the node graph and scored from the bag. "
+          "'tuned' = the tuned params file on every scenario, run by the nodes (see 'In-process vs node graph' "
+          "for which runs were the full graph) and scored from the bag. "
           "'met' means <= the paper's value (every Table 2 metric is lower-is-better); a max abs u cell whose paper "
           "value is the actuator limit u_max cannot be missed and is not counted. E is sum |u_k| over our "
           "whole run (30-60 ms, see docs/paper-readings.md), so its comparison with the paper's unknown window "
@@ -291,11 +312,15 @@ def write_report(path: Path, command: str, results: dict[str, TuneResult], table
         L.append("")
     L += ["## In-process vs node graph", "",
           "Every tuned run above was also simulated in process and scored by `tuner.score_trajectory`; the "
-          "largest difference over settling, overshoot, recovery, peak, max|u| and E (relative for E) was:", "",
+          "largest difference over settling, overshoot, recovery, peak, max|u| and E (relative for E) was (in "
+          f"brackets how the nodes ran: [g] {GRAPH}, one process per node reading the params file; [c] "
+          f"{COMPOSED}, the same nodes in one process, loop topics through the middleware):", "",
           "| run | " + " | ".join(VERIFY_SCENARIOS) + " |", "|---" * (len(VERIFY_SCENARIOS) + 1) + "|"]
     for tag, per in (("PD tuned", verified["pd"]), ("RISE-NN tuned", verified["rise_nn"]),
                      ("RISE tuned, NN off", nn_off)):
-        L.append(f"| {tag} | " + " | ".join(f"{per[s]['max_diff']:.1e}" for s in VERIFY_SCENARIOS) + " |")
+        L.append(f"| {tag} | " + " | ".join(
+            f"{per[s]['max_diff']:.1e} [{'g' if per[s].get('mode', GRAPH) == GRAPH else 'c'}]"
+            for s in VERIFY_SCENARIOS) + " |")
     L += ["", f"(asserted <= {AGREEMENT_TOL:g}: the nodes and the simulator run the same modules on the same "
           "numbers.)", ""]
     L += ["## Claims the tuned gains miss: can any gains meet them?", "",
