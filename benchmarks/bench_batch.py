@@ -4,7 +4,9 @@
     source bringup_scripts/env.sh && python benchmarks/bench_batch.py --batch-sizes 1000 4096 --workers 1 2
 
 Wall time and process CPU time (user + sys of all threads) are both reported: on a shared machine the CPU time per
-sample is the steadier figure. Each configuration runs --repeat times; the best wall time is reported.
+sample is the steadier figure. Each configuration runs once cold (its records' buffers and noise rows not yet made:
+a first call) and then --repeat times warm (what a tuner or a sweep calling the engine again sees: records from the
+pool, noise rows cached); the best warm wall time is reported beside the cold one.
 """
 from __future__ import annotations
 
@@ -14,13 +16,20 @@ import os
 import time
 
 from hdd_tools.engine.batch_simulator import simulate_batch
+from hdd_tools.engine.packing import NOISE_CACHE
+from hdd_tools.engine.records import RECORD_POOL
 from hdd_tools.engine.run_config import build_run_config
 
 
 def measure(controller: str, runs: int, samples: int, workers: int, repeat: int) -> dict:
     base = build_run_config("step", controller, overrides=[f"num_samples:={samples}"]).physics()
     batch = [({**base[0], "noise.seed": s}, base[1]) for s in range(runs)]
+    RECORD_POOL.release()
+    NOISE_CACHE.clear()
     simulate_batch(batch[:4], workers=workers)  # compile / load the kernels outside the timing
+    c0, t0 = time.process_time(), time.perf_counter()
+    simulate_batch(batch, workers=workers)
+    cold_wall, cold_cpu = time.perf_counter() - t0, time.process_time() - c0
     best_wall, best_cpu = float("inf"), float("inf")
     for _ in range(repeat):
         c0, t0 = time.process_time(), time.perf_counter()
@@ -29,7 +38,8 @@ def measure(controller: str, runs: int, samples: int, workers: int, repeat: int)
         best_cpu = min(best_cpu, time.process_time() - c0)
     n = runs * samples
     return {"controller": controller, "runs": runs, "samples": samples, "workers": workers,
-            "samples_per_s": n / best_wall, "cpu_ns_per_sample": best_cpu / n * 1e9, "wall_s": best_wall}
+            "samples_per_s": n / best_wall, "cpu_ns_per_sample": best_cpu / n * 1e9, "wall_s": best_wall,
+            "cold_samples_per_s": n / cold_wall, "cold_cpu_ns_per_sample": cold_cpu / n * 1e9}
 
 
 def main() -> int:
@@ -42,14 +52,16 @@ def main() -> int:
     args = parser.parse_args()
     rows = []
     print(f"load average at start: {os.getloadavg()[0]:.2f}")
-    print("| controller | runs | workers | samples/s | CPU ns/sample | ratio to 5M |\n|---|---|---|---|---|---|")
+    print("| controller | runs | workers | samples/s (warm) | CPU ns/sample | ratio to 5M | samples/s (cold) | "
+          "CPU ns/sample |\n|---|---|---|---|---|---|---|---|")
     for controller in ("pd", "rise_nn"):
         for runs in args.batch_sizes:
             for workers in args.workers:
                 r = measure(controller, runs, args.samples, workers, args.repeat)
                 rows.append(r)
                 print(f"| {controller} | {runs} | {workers} | {r['samples_per_s'] / 1e6:.2f}M | "
-                      f"{r['cpu_ns_per_sample']:.0f} | {r['samples_per_s'] / 5e6:.2f} |", flush=True)
+                      f"{r['cpu_ns_per_sample']:.0f} | {r['samples_per_s'] / 5e6:.2f} | "
+                      f"{r['cold_samples_per_s'] / 1e6:.2f}M | {r['cold_cpu_ns_per_sample']:.0f} |", flush=True)
     print(f"load average at end: {os.getloadavg()[0]:.2f}")
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:

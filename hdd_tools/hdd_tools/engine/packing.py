@@ -68,6 +68,12 @@ class NoiseCache:
                     self._values -= self._rows.popitem(last=False)[1].size
         return row
 
+    def clear(self) -> None:
+        """Forget every row."""
+        with self._lock:
+            self._rows.clear()
+            self._values = 0
+
 
 NOISE_CACHE = NoiseCache()
 
