@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from hdd_plant_pkg.disturbances import MeasurementNoise
 from hdd_tools.engine.batch_simulator import simulate_batch
+from hdd_tools.engine.records import RECORD_POOL
 from hdd_tools.engine.run_config import build_run_config
 from hdd_tools.engine.simulator import simulate
 
@@ -94,3 +95,20 @@ def test_batch_refuses_mixed_sample_times_and_bad_runs():
         simulate_batch([bad, ({**bad[0], "noise.seed": -1}, bad[1])], num_samples=10)
     with pytest.raises(ValueError, match="workers"):
         simulate_batch([bad], num_samples=10, workers=0)
+
+
+def test_pooled_records_are_reused_only_once_no_result_holds_them():
+    # 400 runs x 400 samples: records above the pool's minimum size. A held result keeps its buffers; a dropped
+    # one's are handed to the next call, whose values are its own (every record is rewritten).
+    RECORD_POOL.release()  # only this test's buffers in the pool
+    base = build_run_config("step", "pd", overrides=["num_samples:=400", "noise.std:=1e-8"]).physics()
+    runs = [({**base[0], "noise.seed": s}, base[1]) for s in range(400)]
+    first = simulate_batch(runs)
+    y_first = first.y.copy()
+    other = simulate_batch([({**p, "noise.seed": 1000 + i}, c) for i, (p, c) in enumerate(runs)])
+    assert not np.shares_memory(first.y, other.y) and np.array_equal(first.y, y_first)
+    buffers_of_other = [id(other.y.base), id(other.u.base)]
+    del other
+    again = simulate_batch(runs)
+    assert id(again.y.base) in buffers_of_other  # one of the dropped result's buffers, rewritten
+    assert np.array_equal(again.y, y_first) and np.array_equal(again.noise, first.noise)

@@ -33,34 +33,50 @@ class BufferPool:
     def __init__(self) -> None:
         self._lock = threading.Lock()
         self._buffers: list[np.ndarray] = []
+        # The count of a buffer only the pool holds, seen the way _free_index sees one (the list's reference, the
+        # loop's, the call's): measured rather than assumed, it differs between Python versions.
+        probe = [np.empty(1)]
+        for i in range(len(probe)):
+            buffer = probe[i]
+            self._unused_refs = self._refs(buffer)
 
     @staticmethod
-    def _free(buffer: np.ndarray) -> bool:
-        # References: the pool's list, the caller's loop variable, getrefcount's own argument.
-        return sys.getrefcount(buffer) <= 3
+    def _refs(buffer: np.ndarray) -> int:
+        return sys.getrefcount(buffer)
+
+    def _free_index(self, size: int) -> int:
+        """Index of a free buffer of >= ``size`` values (size 0: any free one), -1 if none."""
+        for i in range(len(self._buffers)):
+            buffer = self._buffers[i]
+            if buffer.size >= size and self._refs(buffer) <= self._unused_refs:
+                return i
+        return -1
 
     def take(self, size: int) -> np.ndarray:
         """An uninitialised (size,) float64 array (a view of a pooled buffer when size >= POOLED_MIN_SIZE)."""
         if size < POOLED_MIN_SIZE:
             return np.empty(size)
         with self._lock:  # the view made here is a reference: another thread sees the buffer taken
-            for buffer in self._buffers:
-                if buffer.size >= size and self._free(buffer):
-                    return buffer[:size]
-            free = [b for b in self._buffers if self._free(b)]
-            if len(self._buffers) >= POOL_ENTRIES and free:
-                self._buffers.remove(free[0])
-            buffer = np.empty(size)
-            if len(self._buffers) < POOL_ENTRIES:
-                self._buffers.append(buffer)
-            return buffer[:size]
+            i = self._free_index(size)
+            if i >= 0:
+                return self._buffers[i][:size]
+            if len(self._buffers) >= POOL_ENTRIES:
+                i = self._free_index(0)
+                if i < 0:
+                    return np.empty(size)  # every kept buffer is in use: this one is not kept
+                del self._buffers[i]
+            self._buffers.append(np.empty(size))
+            return self._buffers[-1][:size]
 
     def release(self) -> int:
         """Drop the buffers nobody uses (their memory goes back to the system); returns how many were dropped."""
+        dropped = 0
         with self._lock:
-            keep = [b for b in self._buffers if not self._free(b)]
-            dropped = len(self._buffers) - len(keep)
-            self._buffers = keep
+            i = self._free_index(0)
+            while i >= 0:
+                del self._buffers[i]
+                dropped += 1
+                i = self._free_index(0)
         return dropped
 
 
