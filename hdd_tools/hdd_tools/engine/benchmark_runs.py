@@ -19,6 +19,7 @@ from hdd_common.param_spec import merged_or_raise
 from hdd_controller_pkg import kernels as ck
 from hdd_controller_pkg.benchmark_baseline import error_to_command
 from hdd_controller_pkg.controllers import SampledController, make_controller
+from hdd_plant_pkg import kernels as pk
 from hdd_plant_pkg import parameters as plant_parameters
 from hdd_plant_pkg.benchmark.parameter_sets import SAMPLE_TIME, TRACK_PITCH
 from hdd_plant_pkg.benchmark.plant import BenchmarkBatch
@@ -51,9 +52,36 @@ class BenchmarkResult:
     nn_size: int
 
 
-def run_benchmark_batch(runs: Sequence[tuple[Mapping[str, object], Mapping[str, object]]],
-                        num_samples: int | None, keep_weights: bool, workers: int) -> BenchmarkResult:
-    """Validate, pack and run benchmark runs; ValueError naming the run for a bad one."""
+WINDOW = 440
+"""Samples per window of records in run_benchmark_series (2 revolutions): the records of a batch's window stay in
+cache, and a long run needs no records of its whole length."""
+
+
+@dataclass(slots=True)
+class _Packed:
+    """A validated benchmark batch, ready for run_benchmark_loop."""
+
+    batch: BenchmarkBatch
+    controller_types: list[str]
+    controller_parameters: np.ndarray
+    controller_state: np.ndarray
+    num_samples: int
+    nn_size: int
+
+    def loop_prefix(self) -> tuple:
+        return self.batch.measure_arguments(), self.batch.advance_arguments(), self.controller_parameters, \
+            self.controller_state
+
+    def baseline_arguments(self) -> tuple:
+        """(baseline matrices, a fresh baseline state per run, track pitch)."""
+        baseline = baseline_model()
+        N, nb = len(self.controller_types), baseline.num_states
+        return ((baseline.A, baseline.B, baseline.C, baseline.D),
+                (np.zeros((N, nb)), np.zeros((N, nb)), np.zeros((N, 1))), TRACK_PITCH)
+
+
+def _pack(runs: Sequence[tuple[Mapping[str, object], Mapping[str, object]]], num_samples: int | None) -> _Packed:
+    """Validate and pack benchmark runs; ValueError naming the run for a bad one."""
     plants: list[dict[str, object]] = []
     controllers: list[SampledController] = []
     lengths = set()
@@ -78,15 +106,67 @@ def run_benchmark_batch(runs: Sequence[tuple[Mapping[str, object], Mapping[str, 
         if c.controller_type == "benchmark_baseline" and batch.num_inputs != baseline.num_outputs:
             raise ValueError(f"run {i}: controller_type benchmark_baseline needs benchmark.input_rate_factor = "
                              f"{baseline.num_outputs}, got {batch.num_inputs}")
-    N, m, nb = len(runs), batch.num_inputs, baseline.num_states
-    records = Records.allocate(N, n, nn_size, keep_weights)
-    commands = np.zeros((N, n, m))
     cp = np.array([c.parameters for c in controllers])
-    cs = np.tile(ck.initial_state(nn_size), (N, 1))
-    set_threads(int(workers))
-    run_benchmark_loop(batch.measure_arguments(), batch.advance_arguments(), cp, cs, 0, n, records.meas,
-                       records.ctrl, records.weights, keep_weights, records.diverged_at, np.zeros((N, m)), commands,
-                       (baseline.A, baseline.B, baseline.C, baseline.D),
-                       (np.zeros((N, nb)), np.zeros((N, nb)), np.zeros((N, 1))), TRACK_PITCH)
+    cs = np.tile(ck.initial_state(nn_size), (len(runs), 1))
+    return _Packed(batch, [c.controller_type for c in controllers], cp, cs, n, nn_size)
+
+
+def _block(runs: int, workers: int) -> int:
+    """Runs per block of the parallel loop: one block per thread (the bits do not depend on it)."""
+    return max(1, -(-runs // set_threads(int(workers))))
+
+
+def run_benchmark_batch(runs: Sequence[tuple[Mapping[str, object], Mapping[str, object]]],
+                        num_samples: int | None, keep_weights: bool, workers: int) -> BenchmarkResult:
+    """Validate, pack and run benchmark runs, every sample recorded; ValueError naming the run for a bad one."""
+    packed = _pack(runs, num_samples)
+    N, n, m = len(runs), packed.num_samples, packed.batch.num_inputs
+    records = Records.allocate(N, n, packed.nn_size, keep_weights)
+    commands = np.zeros((N, n, m))
+    run_benchmark_loop(*packed.loop_prefix(), 0, n, records.meas, records.ctrl, records.weights, keep_weights,
+                       records.diverged_at, np.zeros((N, m)), commands, *packed.baseline_arguments(), 0,
+                       _block(N, workers))
     records.mark_diverged()
-    return BenchmarkResult(records, commands, [c.controller_type for c in controllers], cs, nn_size)
+    return BenchmarkResult(records, commands, packed.controller_types, packed.controller_state, packed.nn_size)
+
+
+@dataclass(slots=True)
+class BenchmarkSeries:
+    """What PES scoring needs of each run: y and qd (N, n) [m], as run_benchmark_batch records them (NaN after a
+    divergence, as Records.mark_diverged), and diverged_at (N,)."""
+
+    y: np.ndarray
+    qd: np.ndarray
+    diverged_at: np.ndarray
+    controller_types: list[str]
+
+
+def run_benchmark_series(runs: Sequence[tuple[Mapping[str, object], Mapping[str, object]]],
+                         num_samples: int | None = None, workers: int = 1, window: int = WINDOW) -> BenchmarkSeries:
+    """The runs' y and qd, bit for bit those of run_benchmark_batch (the same loop), without records of the whole
+    run: the loop steps through a window of ``window`` samples of records, reused, and only y and qd are kept
+    (16 bytes a sample instead of about 200). For long runs and sweeps."""
+    if isinstance(window, bool) or not isinstance(window, int) or window < 1:
+        raise ValueError(f"window must be an integer >= 1, got {window!r}")
+    packed = _pack(runs, num_samples)
+    N, n, m = len(runs), packed.num_samples, packed.batch.num_inputs
+    w = min(window, max(1, n))
+    records = Records.allocate(N, w, packed.nn_size, False)
+    commands = np.zeros((N, w, m))
+    u = np.zeros((N, m))
+    y, qd = np.empty((N, n)), np.empty((N, n))
+    y_field, qd_field = pk.MEASUREMENT_FIELDS.index("y"), ck.OUTPUT_FIELDS.index("qd")
+    block = _block(N, workers)
+    baseline = packed.baseline_arguments()
+    prefix = packed.loop_prefix()
+    for k0 in range(0, n, w):
+        k1 = min(n, k0 + w)
+        run_benchmark_loop(*prefix, k0, k1, records.meas, records.ctrl, records.weights, False,
+                           records.diverged_at, u, commands, *baseline, k0, block)
+        y[:, k0:k1] = records.meas[:, :k1 - k0, y_field]
+        qd[:, k0:k1] = records.ctrl[:, :k1 - k0, qd_field]
+    for i in np.flatnonzero(records.diverged_at >= 0):  # as Records.mark_diverged
+        k = int(records.diverged_at[i])
+        y[i, k + 1:] = np.nan
+        qd[i, k:] = np.nan
+    return BenchmarkSeries(y, qd, records.diverged_at.copy(), packed.controller_types)

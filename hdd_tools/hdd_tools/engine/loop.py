@@ -55,39 +55,44 @@ def run_loop(pp, ps, cp, cs, noise, k0: int, k1: int, meas, ctrl, weights, keep_
 @jit_parallel
 def run_benchmark_loop(plant_measure, plant_advance, cp, cs, k0: int, k1: int, meas, ctrl, weights,  # type: ignore[no-untyped-def]
                        keep_weights: bool, diverged_at, u, commands, baseline, baseline_state,
-                       position_unit: float) -> None:
+                       position_unit: float, record_offset: int, block: int) -> None:
     """Samples [k0, k1) of every run on the HDD benchmark plant, in the same order as run_loop (measure, control,
     advance). plant_measure / plant_advance: the arrays of hdd_plant_pkg.benchmark.plant.BenchmarkBatch
     (measure_arguments(), advance_arguments()); u (N, m): the commands of a sample, one per plant input (a
     single-rate law's u repeated; the benchmark baseline's own m commands), kept in commands (N, n, m).
     baseline = its (A, B, C, D), baseline_state = (x (N, nb), x_next (N, nb), error (N, 1)); position_unit: the
-    track pitch [m] (the baseline's error is in tracks)."""
+    track pitch [m] (the baseline's error is in tracks). Sample k is recorded at index k - record_offset of meas,
+    ctrl, weights (with keep_weights) and commands: a caller may step a long run through a short window of records
+    (the disturbances stay indexed by k). block: runs per thread's block (any value gives the same bits: runs are
+    independent; a batch smaller than run_loop's BLOCK still spreads over the threads)."""
     Cy, Dy, x, zero_u, output, force, held, y2 = plant_measure
     (A, B, x_a, x_next), (force_a, plant_input, held_a) = plant_advance
     bA, bB, bC, bD = baseline
     bx, bx_next, berror = baseline_state
     n_runs = x.shape[0]
     m = u.shape[1]
-    for b in prange((n_runs + BLOCK - 1) // BLOCK):
-        lo = b * BLOCK
-        hi = min(n_runs, lo + BLOCK)
+    for b in prange((n_runs + block - 1) // block):
+        lo = b * block
+        hi = min(n_runs, lo + block)
         for k in range(k0, k1):
-            benchmark_measure_batch(Cy, Dy, x, zero_u, output, force, held, y2, meas, k, k, lo, hi)
+            r = k - record_offset
+            benchmark_measure_batch(Cy, Dy, x, zero_u, output, force, held, y2, meas, k, r, lo, hi)
             for i in range(lo, hi):
                 for j in range(m):
                     u[i, j] = 0.0
                 if diverged_at[i] >= 0:
                     continue
-                if not measured_finite(meas, diverged_at, i, k):
+                if not math.isfinite(meas[i, r, M_Y]):  # measured_finite, with the record index r of sample k
+                    diverged_at[i] = k
                     continue
-                y = meas[i, k, M_Y]
+                y = meas[i, r, M_Y]
                 if int(cp[i, C_LAW]) == LAW_BENCHMARK_BASELINE:
-                    baseline_update(cp[i], cs[i], float(k), y, ctrl[i, k], bA, bB, bC, bD, bx[i], bx_next[i],
+                    baseline_update(cp[i], cs[i], float(k), y, ctrl[i, r], bA, bB, bC, bD, bx[i], bx_next[i],
                                     berror[i], u[i], position_unit)
                 else:
-                    control_update(cp[i], cs[i], float(k), y, ctrl[i, k], weights[i, k if keep_weights else 0])
+                    control_update(cp[i], cs[i], float(k), y, ctrl[i, r], weights[i, r if keep_weights else 0])
                     for j in range(m):
-                        u[i, j] = ctrl[i, k, O_U]
+                        u[i, j] = ctrl[i, r, O_U]
                 for j in range(m):
-                    commands[i, k, j] = u[i, j]
+                    commands[i, r, j] = u[i, j]
             benchmark_advance_batch(A, B, x_a, x_next, u, force_a, plant_input, held_a, k, lo, hi)
