@@ -4,9 +4,14 @@
     source bringup_scripts/env.sh && python benchmarks/bench_sweep.py
     source bringup_scripts/env.sh && python benchmarks/bench_sweep.py --seeds 40 --workers 1 2 --repeat 3 \
         --batch-size 300 [--json out.json]
+    source bringup_scripts/env.sh && python benchmarks/bench_sweep.py --plant benchmark \
+        --json benchmarks/results_sweep_benchmark.json      # the HDD benchmark plant, ~3-5 min
 
-The sweep: step scenario, PD and RISE-NN, noise seeds 1..S x inertia error -0.5:0.8:5 x gain scale 0.8:1.2:3
-(600 samples a run by default). Every worker count runs the same tasks (same batch size, default: a quarter of
+The paper-plant sweep: step scenario, PD and RISE-NN, noise seeds 1..S x inertia error -0.5:0.8:5 x gain scale
+0.8:1.2:3 (600 samples a run by default). The benchmark-plant sweep (``--plant benchmark``): every variation of
+parameter set 1 (30) x seeds 1..10 x 1000 revolutions (220,000 samples a run, 66M in all) with the benchmark's
+baseline controller (``--controllers`` for others), PES-scored, default batches (one seed's 30 variations a task);
+the default workers are 2 then 1 (the embedded cluster's default, one per core, first). Every worker count runs the same tasks (same batch size, default: a quarter of
 the runs of each controller, so 8 tasks), after a warm-up of every worker (kernels loaded), best of ``repeat``
 sweeps on one cluster. samples/s = runs x samples / wall seconds from the first task submitted to the last result;
 ``cpu/s`` is the same over the workers' CPU seconds (steadier on a shared machine); ``speed-up`` is the wall
@@ -23,7 +28,7 @@ import resource
 import sys
 import time
 
-from hdd_tools.evaluation.sweep.plan import SweepPlan, parse_axis
+from hdd_tools.evaluation.sweep.plan import BENCHMARK_SCENARIO, VARIATION_GROUPS, SweepPlan, parse_axis
 from hdd_tools.evaluation.sweep.results import same_results
 from hdd_tools.evaluation.sweep.runner import dask_client, run_sweep
 
@@ -33,11 +38,12 @@ def _cpu_seconds() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def measure(plan: SweepPlan, workers: int, batch_size: int, repeat: int, reference) -> dict:  # noqa: ANN001
+def measure(plan: SweepPlan, workers: int, batch_size: int | None, repeat: int, reference) -> dict:  # noqa: ANN001
     best: dict = {}
     with dask_client(None, workers) as client:
         for _ in range(repeat):
             cpu0 = sum(client.run(_cpu_seconds).values())
+            load0 = os.getloadavg()[0]
             result = run_sweep(plan, client, batch_size, progress=False)
             cpu = sum(client.run(_cpu_seconds).values()) - cpu0
             if reference[0] is None:
@@ -48,36 +54,53 @@ def measure(plan: SweepPlan, workers: int, batch_size: int, repeat: int, referen
             if not best or rate > best["samples_per_s"]:
                 best = {"workers": result.workers, "runs": result.table.num_rows, "samples": result.samples,
                         "tasks": result.tasks, "wall_s": result.wall_time, "samples_per_s": rate,
-                        "cpu_s": cpu, "samples_per_cpu_s": result.samples / cpu if cpu > 0 else math.nan}
+                        "cpu_s": cpu, "samples_per_cpu_s": result.samples / cpu if cpu > 0 else math.nan,
+                        "load_before": load0, "load_after": os.getloadavg()[0]}
     return best
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--seeds", type=int, default=20)
-    p.add_argument("--samples", type=int, default=600)
-    p.add_argument("--workers", type=int, nargs="+", default=[1, 2])
-    p.add_argument("--repeat", type=int, default=3)
-    p.add_argument("--batch-size", type=int, help="runs per task (default: a quarter of each controller's runs)")
+    p.add_argument("--plant", choices=("paper", "benchmark"), default="paper",
+                   help="the paper's LuGre plant (step scenario) or the HDD benchmark plant")
+    p.add_argument("--seeds", type=int, help="seeds 1..S (default: 20 paper, 10 benchmark)")
+    p.add_argument("--samples", type=int, help="samples a run (default: 600 paper, 1000 revolutions benchmark)")
+    p.add_argument("--controllers", help="benchmark plant: comma-separated (default: benchmark_baseline)")
+    p.add_argument("--workers", type=int, nargs="+", help="worker counts (default: 1 2 paper, 2 1 benchmark)")
+    p.add_argument("--repeat", type=int, help="sweeps per worker count, best kept (default: 3 paper, 1 benchmark)")
+    p.add_argument("--batch-size", type=int, help="runs per task (default: a quarter of each controller's runs; "
+                   "benchmark: one seed's variations)")
     p.add_argument("--json", help="also write the rows as JSON here")
     args = p.parse_args(argv)
-    plan = SweepPlan(seeds=tuple(range(1, args.seeds + 1)),
-                     axes=(parse_axis("inertia_error", "-0.5:0.8:5"), parse_axis("gain_scale", "0.8:1.2:3")),
-                     overrides=(f"num_samples:={args.samples}",))
+    benchmark = args.plant == "benchmark"
+    seeds = args.seeds or (10 if benchmark else 20)
+    samples = args.samples or (1000 * 220 if benchmark else 600)
+    workers = args.workers or ([2, 1] if benchmark else [1, 2])
+    repeat = args.repeat or (1 if benchmark else 3)
+    if benchmark:
+        plan = SweepPlan(scenario=BENCHMARK_SCENARIO, controllers=tuple((args.controllers or
+                                                                         "benchmark_baseline").split(",")),
+                         seeds=tuple(range(1, seeds + 1)), plant_variations=VARIATION_GROUPS["nss_v1"],
+                         overrides=(f"num_samples:={samples}",))
+    else:
+        plan = SweepPlan(seeds=tuple(range(1, seeds + 1)),
+                         axes=(parse_axis("inertia_error", "-0.5:0.8:5"), parse_axis("gain_scale", "0.8:1.2:3")),
+                         overrides=(f"num_samples:={samples}",))
+    args.seeds, args.samples, args.workers, args.repeat = seeds, samples, workers, repeat
     runs = len(plan.runs())
-    batch = args.batch_size or math.ceil(runs / len(plan.controllers) / 4)
-    print(f"sweep: {runs} runs x {args.samples} samples, batch {batch}, best of {args.repeat}; "
-          f"load average {os.getloadavg()[0]:.2f} before", file=sys.stderr)
+    batch = args.batch_size or (None if benchmark else math.ceil(runs / len(plan.controllers) / 4))
+    print(f"sweep: {plan.scenario}, {runs} runs x {samples} samples = {runs * samples:,} samples, batch "
+          f"{batch or 'default'}, best of {repeat}; load average {os.getloadavg()[0]:.2f} before", file=sys.stderr)
     reference = [None]
-    rows = [measure(plan, w, batch, args.repeat, reference) for w in args.workers]
+    rows = [measure(plan, w, batch, repeat, reference) for w in workers]
     base = next((r["samples_per_s"] for r in rows if r["workers"] == 1), rows[0]["samples_per_s"])
-    lines = ["| workers | runs | samples | tasks | wall [s] | samples/s | speed-up | worker CPU [s] | samples/cpu-s |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| workers | runs | samples | tasks | wall [s] | samples/s | speed-up | worker CPU [s] | samples/cpu-s | "
+             "load average before / after |", "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         r["speed_up"] = r["samples_per_s"] / base
-        lines.append(f"| {r['workers']} | {r['runs']} | {r['samples']} | {r['tasks']} | {r['wall_s']:.2f} | "
+        lines.append(f"| {r['workers']} | {r['runs']} | {r['samples']:,} | {r['tasks']} | {r['wall_s']:.2f} | "
                      f"{r['samples_per_s']:,.0f} | {r['speed_up']:.2f} | {r['cpu_s']:.2f} | "
-                     f"{r['samples_per_cpu_s']:,.0f} |")
+                     f"{r['samples_per_cpu_s']:,.0f} | {r['load_before']:.1f} / {r['load_after']:.1f} |")
     print("\n".join(lines))
     print(f"load average {os.getloadavg()[0]:.2f} after; every sweep's table equal to the first's", file=sys.stderr)
     if args.json:

@@ -7,6 +7,8 @@
         --gain-scale 0.8:1.2 --out output/sweep_random
     python bringup_scripts/run_sweep.py ... --scheduler tcp://host:8786     # or DASK_SCHEDULER_ADDRESS=...
     python bringup_scripts/run_sweep.py --rerun output/sweep/results.parquet --row 17 [--composed]
+    python bringup_scripts/run_sweep.py --scenario benchmark --plant-variations nss --seeds 10 --revolutions 1000 \
+        --out output/benchmark_sweep      # the HDD benchmark plant: baseline, PD, RISE-NN, PES scores
 
 Without --scheduler (and DASK_SCHEDULER_ADDRESS) an embedded LocalCluster runs one worker per core, one thread
 each. Exit status: 0 done, 1 bad input (one line on stderr), 2 the sweep failed, 3 a re-run differs from its row,
@@ -22,9 +24,11 @@ import sys
 import time
 from pathlib import Path
 
+from hdd_plant_pkg.benchmark import SECTORS_PER_REVOLUTION
 from hdd_tools.engine.run_config import SCENARIOS, ConfigError, project_version
-from hdd_tools.evaluation.sweep.plan import (GAIN_SCALE, INERTIA_ERROR, LUGRE_PARAMETERS, PLANT_VARIATIONS,
-                                             SweepPlan, parse_axis, parse_seeds)
+from hdd_tools.evaluation.sweep.plan import (BENCHMARK_SCENARIO, GAIN_SCALE, INERTIA_ERROR, LUGRE_PARAMETERS,
+                                             SweepPlan, controller_types, expand_variations, parse_axis,
+                                             parse_seeds)
 from hdd_tools.evaluation.sweep.results import ResultsError
 
 EXIT_BAD_INPUT, EXIT_FAILED, EXIT_DIFFERS, EXIT_INTERRUPTED = 1, 2, 3, 130
@@ -58,10 +62,14 @@ class _Parser(argparse.ArgumentParser):
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
     p = _Parser(prog="run_sweep.py", description=__doc__.splitlines()[0])
-    p.add_argument("--scenario", default="step", choices=SCENARIOS, help="scenario file (default: %(default)s)")
-    p.add_argument("--controllers", default="pd,rise_nn", help="comma-separated (default: %(default)s)")
-    p.add_argument("--plant-variations", default="paper",
-                   help=f"comma-separated, of: {', '.join(PLANT_VARIATIONS)} (default: %(default)s)")
+    p.add_argument("--scenario", default="step", choices=(*SCENARIOS, BENCHMARK_SCENARIO),
+                   help="scenario file (default: %(default)s); benchmark: the HDD benchmark plant, PES scores")
+    p.add_argument("--controllers", help="comma-separated (default: pd,rise_nn; benchmark: "
+                   + ",".join(controller_types(BENCHMARK_SCENARIO)) + ")")
+    p.add_argument("--plant-variations",
+                   help="comma-separated: paper (the default), or for --scenario benchmark nss_v1 (30), nss_v2 "
+                        "(54), nss (both, the default) or single ones nss_v1_00..nss_v2_53")
+    p.add_argument("--revolutions", type=int, help="benchmark runs: revolutions of 220 samples (num_samples)")
     p.add_argument("--seeds", default="1", help="N (noise seeds 1..N), a:b or a,b,c (default: %(default)s)")
     p.add_argument("--inertia-error", metavar="SPEC", help="start:stop:count, start:stop, a,b,c or a value")
     p.add_argument("--lugre", metavar="NAME=SPEC", action="append", default=[],
@@ -86,7 +94,11 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     args = p.parse_args(joined_negative_specs(argv))
     if (args.rerun is None) != (args.row is None):
         p.error("--rerun and --row go together")
-    for name in ("random", "samples", "workers", "batch_size"):
+    if args.revolutions is not None and args.scenario != BENCHMARK_SCENARIO:
+        p.error("--revolutions is for --scenario benchmark (use --samples)")
+    if args.revolutions is not None and args.samples is not None:
+        p.error("--revolutions and --samples: give one")
+    for name in ("random", "samples", "workers", "batch_size", "revolutions"):
         value = getattr(args, name)
         if value is not None and value < (0 if name == "random" else 1):
             p.error(f"--{name.replace('_', '-')} must be >= {0 if name == 'random' else 1}, got {value}")
@@ -107,9 +119,14 @@ def make_plan(args: argparse.Namespace) -> SweepPlan:
     overrides = list(args.overrides)
     if args.samples is not None:
         overrides.append(f"num_samples:={args.samples}")
-    return SweepPlan(scenario=args.scenario, controllers=tuple(c.strip() for c in args.controllers.split(",")),
+    if args.revolutions is not None:
+        overrides.append(f"num_samples:={args.revolutions * SECTORS_PER_REVOLUTION}")
+    benchmark = args.scenario == BENCHMARK_SCENARIO
+    controllers = args.controllers or ",".join(controller_types(args.scenario))
+    variations = args.plant_variations or ("nss" if benchmark else "paper")
+    return SweepPlan(scenario=args.scenario, controllers=tuple(c.strip() for c in controllers.split(",")),
                      seeds=parse_seeds(args.seeds),
-                     plant_variations=tuple(v.strip() for v in args.plant_variations.split(",")),
+                     plant_variations=expand_variations([v.strip() for v in variations.split(",")]),
                      axes=tuple(axes), random=args.random, random_seed=args.random_seed,
                      overrides=tuple(overrides))
 
@@ -138,10 +155,11 @@ def sweep(args: argparse.Namespace, argv: list[str]) -> int:
     from hdd_tools.evaluation.sweep.results import write_results
     from hdd_tools.evaluation.sweep.runner import SweepError, dask_client, run_sweep, scheduler_address
 
-    from hdd_tools.evaluation.sweep.tasks import METRICS
+    from hdd_tools.evaluation.sweep.tasks import metrics_of
 
-    if args.metric is not None and args.metric not in METRICS:
-        raise ConfigError(f"--metric {args.metric!r}: must be one of {', '.join(METRICS)}")
+    metrics = metrics_of(args.scenario)
+    if args.metric is not None and args.metric not in metrics:
+        raise ConfigError(f"--metric {args.metric!r}: must be one of {', '.join(metrics)}")
     plan = make_plan(args)
     runs = len(plan.runs())
     address = scheduler_address(args.scheduler)

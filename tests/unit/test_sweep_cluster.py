@@ -1,5 +1,6 @@
 """The same sweep command on a user's Dask cluster (`dask scheduler` + two `dask worker` processes on localhost)
-and on the embedded LocalCluster gives the same results file, bit for bit."""
+and on the embedded LocalCluster gives the same results file, bit for bit: on the paper plant and on the HDD
+benchmark plant (both parameter sets, the three controllers, PES scores)."""
 from __future__ import annotations
 
 import os
@@ -17,6 +18,8 @@ REPO = Path(__file__).resolve().parents[2]
 DASK = os.path.join(os.path.dirname(sys.executable), "dask")
 SWEEP = ["--seeds", "2", "--inertia-error", "-0.5,0.8", "--gain-scale", "0.9,1.1", "-p", "num_samples:=200",
          "--batch-size", "3", "--no-report", "--no-progress"]
+BENCHMARK_SWEEP = ["--scenario", "benchmark", "--plant-variations", "nss_v1_00,nss_v1_14,nss_v2_05", "--seeds", "2",
+                   "--revolutions", "4", "--no-report", "--no-progress"]
 
 
 def free_port() -> int:
@@ -68,8 +71,8 @@ def user_cluster(tmp_path: Path) -> Iterator[str]:
                     proc.wait()
 
 
-def run_sweep(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
-    out = subprocess.run([sys.executable, str(REPO / "bringup_scripts" / "run_sweep.py"), *SWEEP, *args],
+def run_sweep(*args: str, env: dict[str, str] | None = None, sweep: list[str] = SWEEP) -> subprocess.CompletedProcess:
+    out = subprocess.run([sys.executable, str(REPO / "bringup_scripts" / "run_sweep.py"), *sweep, *args],
                          capture_output=True, text=True, timeout=600, env=env or project_env())
     assert out.returncode == 0, out.stderr
     return out
@@ -87,6 +90,17 @@ def test_user_cluster_results_equal_the_embedded_run(user_cluster, tmp_path):
     assert info_env["scheduler"] == user_cluster and info_embedded["scheduler"] == "embedded"
     assert cluster.num_rows == 2 * 2 * 2 * 2
     assert same_results(cluster, embedded) and same_results(from_env, embedded)
+    # The benchmark plant on the same cluster: tasks of one seed's variations of a parameter set, other batches
+    # (--batch-size 1) on the embedded cluster; the same table.
+    run_sweep("--scheduler", user_cluster, "--out", str(tmp_path / "bench_cluster"), sweep=BENCHMARK_SWEEP)
+    run_sweep("--workers", "2", "--batch-size", "1", "--out", str(tmp_path / "bench_embedded"), sweep=BENCHMARK_SWEEP)
+    bench_cluster, bench_info = read_results(tmp_path / "bench_cluster" / "results.parquet")
+    bench_embedded, _ = read_results(tmp_path / "bench_embedded" / "results.parquet")
+    assert (bench_info["workers"], bench_info["tasks"]) == (2, 3 * 2 * 2)  # (v1, v2) x 3 controllers x 2 seeds
+    assert bench_cluster.num_rows == 3 * 3 * 2
+    assert set(bench_cluster.column("controller").to_pylist()) == {"benchmark_baseline", "pd", "rise_nn"}
+    assert all(5.0 < x < 12.0 for x in bench_cluster.column("nrpe_3sigma_pct").to_pylist())
+    assert same_results(bench_cluster, bench_embedded)
 
 
 def test_unreachable_scheduler_is_one_line(tmp_path):

@@ -27,6 +27,10 @@ from hdd_tools.evaluation.pes import PesScore, PesSummary, score_pes, summarise,
 FloatArray = NDArray[np.float64]
 
 DISTURBANCES = ("force_noise", "sensor_noise", "flutter", "rro")
+EVPERF_RANGES: dict[str, tuple[float, float]] = {"nrpe_3sigma": (7.0, 10.0), "rpe_pp": (10.0, 14.0)}
+"""What the benchmark publishes of its example controller's scores [% track]: the axis ranges of example1/evperf.m's
+summary plots over the 30 v1 variations (line 100: NRPE 3 sigma, set(gca, 'YLim', [7 10]); line 111: RPE p-p,
+[10 14]). The repository has no table of results; these ranges are the only numbers it gives."""
 
 
 @jit
@@ -170,8 +174,8 @@ def plot_summary(results: Sequence[VariationResult], path: str, title: str) -> N
         ax.set_ylabel(name)
         ax.grid(True)
         ax.legend()
-    axes[0].set_ylim(7, 10)  # evperf.m's axis ranges (lines 100, 111)
-    axes[1].set_ylim(10, 14)
+    axes[0].set_ylim(*EVPERF_RANGES["nrpe_3sigma"])  # evperf.m's axis ranges (lines 100, 111)
+    axes[1].set_ylim(*EVPERF_RANGES["rpe_pp"])
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=100)

@@ -3,6 +3,7 @@ engine (simulate_batch), scored as the benchmark does (NRPE 3 sigma, RPE p-p in 
 plant variations), with every disturbance and with each one alone.
 
     python -m hdd_tools.evaluation.benchmark_study --revolutions 100 --seed 1 --markdown table.md
+    python -m hdd_tools.evaluation.benchmark_study -r 1000 --workers 2 --markdown docs/results/benchmark_table.md
 
 PD and RISE-NN run with gains tuned for this plant (GAINS): a coarse grid search (``--grid pd``, ``--grid rise_nn``)
 gave GRID_GAINS, the PES tuner (evaluation.pes_tuner) refined them; cost: the worst NRPE 3 sigma over three
@@ -20,7 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from hdd_plant_pkg.benchmark import SAMPLE_TIME, SECTORS_PER_REVOLUTION, TRACK_PITCH, num_variations
-from hdd_tools.engine.batch_simulator import simulate_batch
+from hdd_tools.engine.benchmark_runs import run_benchmark_series
+from hdd_tools.evaluation.benchmark_reference import EVPERF_RANGES
 from hdd_tools.evaluation.pes import PesScore, PesSummary, position_error_tracks, score_pes, summarise, \
     transient_samples
 
@@ -42,7 +44,7 @@ GAINS: dict[str, dict[str, object]] = {
 }
 """The study's gains: from GRID_GAINS by the PES tuner (python -m hdd_tools.evaluation.pes_tuner --controller pd
 (rise_nn) --seed 1 --maxiter 12; docs/hdd-benchmark.md section 7)."""
-SAMPLES_PER_BATCH = 2_000_000  # runs x samples of one engine batch: bounds the records' memory (~0.4 GB)
+SAMPLES_PER_BATCH = 16_000_000  # runs x samples of one engine batch: ~50 bytes a sample (y, qd, disturbances)
 UNSTABLE_PES_TRACKS = 10.0  # a run whose |PES| exceeds 10 tracks is counted unstable (no score)
 
 
@@ -52,6 +54,8 @@ class StudyRow:
     case: str
     summary: PesSummary | None  # None: unstable on some variation
     unstable: tuple[int, ...]
+    nrpe_range: tuple[float, float] = (math.nan, math.nan)  # smallest and largest over the variations
+    rpe_range: tuple[float, float] = (math.nan, math.nan)
 
 
 def plant_values(case: str, variation: int, parameter_set: int, seed: int, n: int) -> dict[str, object]:
@@ -72,14 +76,15 @@ def controller_values(controller: str, gains: Mapping[str, Mapping[str, object]]
 
 def score_runs(runs: Sequence[tuple[dict[str, object], dict[str, object]]], workers: int = 1
                ) -> list[PesScore | None]:
-    """PES score of each run through the engine (None for an unstable one), in batches of SAMPLES_PER_BATCH."""
+    """PES score of each run through the engine (None for an unstable one), in batches of SAMPLES_PER_BATCH
+    (run_benchmark_series: the engine's loop, y and qd kept, bit for bit simulate_batch's)."""
     n = int(runs[0][0]["num_samples"])  # type: ignore[call-overload]
     per_batch = max(1, SAMPLES_PER_BATCH // n)
     skip = transient_samples(SAMPLE_TIME)
     scores: list[PesScore | None] = []
     for lo in range(0, len(runs), per_batch):
-        bt = simulate_batch(runs[lo:lo + per_batch], workers=workers)
-        for i in range(bt.num_runs):
+        bt = run_benchmark_series(runs[lo:lo + per_batch], workers=workers)
+        for i in range(bt.y.shape[0]):
             pes = position_error_tracks(bt.y[i], bt.qd[i], TRACK_PITCH)
             stable = (bt.diverged_at[i] < 0 and np.all(np.isfinite(pes))
                       and np.max(np.abs(pes)) < UNSTABLE_PES_TRACKS)
@@ -102,7 +107,13 @@ def run_study(revolutions: int = 100, seed: int = 1, parameter_set: int = 1,
             cv = controller_values(controller, gains)
             scores = score_runs([(plant_values(case, v, parameter_set, seed, n), cv) for v in variations], workers)
             unstable = tuple(v for v, s in zip(variations, scores) if s is None)
-            rows.append(StudyRow(controller, case, None if unstable else summarise(scores), unstable))  # type: ignore[arg-type]
+            if unstable:
+                rows.append(StudyRow(controller, case, None, unstable))
+                continue
+            nrpe = [s.nrpe_3sigma for s in scores]  # type: ignore[union-attr]
+            rpe = [s.rpe_pp for s in scores]  # type: ignore[union-attr]
+            rows.append(StudyRow(controller, case, summarise(scores), unstable,  # type: ignore[arg-type]
+                                 (min(nrpe), max(nrpe)), (min(rpe), max(rpe))))
     return rows
 
 
@@ -130,19 +141,53 @@ def grid_search(controller: str, seed: int = 1, workers: int = 1) -> list[tuple[
     return sorted(out, key=lambda item: max(item[1]))
 
 
-def format_table(rows: Sequence[StudyRow]) -> str:
-    """Markdown: one line per (case, controller)."""
+def reference_text(row: StudyRow, parameter_set: int = 1) -> str:
+    """What the benchmark publishes beside our row: for its own example controller with every disturbance on
+    parameter set 1, example1/evperf.m's plot ranges, and whether each of our variations lies inside them."""
+    if row.controller != "benchmark_baseline" or row.case != "all" or parameter_set != 1 or row.summary is None:
+        return ""
+    (n_lo, n_hi), (r_lo, r_hi) = EVPERF_RANGES["nrpe_3sigma"], EVPERF_RANGES["rpe_pp"]
+    inside = (n_lo <= row.nrpe_range[0] and row.nrpe_range[1] <= n_hi and r_lo <= row.rpe_range[0]
+              and row.rpe_range[1] <= r_hi)
+    return (f"NRPE 3σ {n_lo:g}-{n_hi:g}, RPE p-p {r_lo:g}-{r_hi:g} on every variation (example1/evperf.m lines "
+            f"100, 111); ours {row.nrpe_range[0]:.2f}-{row.nrpe_range[1]:.2f} and {row.rpe_range[0]:.2f}-"
+            f"{row.rpe_range[1]:.2f}: {'inside' if inside else 'NOT inside'}")
+
+
+def format_table(rows: Sequence[StudyRow], parameter_set: int = 1) -> str:
+    """Markdown: one line per (case, controller), with the benchmark's reference where it publishes one."""
     lines = ["| disturbances | controller | NRPE 3σ mean | NRPE 3σ worst | RPE p-p mean | RPE p-p worst | "
-             "total 3σ mean / worst |", "|---|---|---|---|---|---|---|"]
+             "total 3σ mean / worst | benchmark's reference |", "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if r.summary is None:
-            lines.append(f"| {r.case} | {r.controller} | unstable on variations {list(r.unstable)} | | | | |")
+            lines.append(f"| {r.case} | {r.controller} | unstable on variations {list(r.unstable)} | | | | | |")
             continue
         s = r.summary
         lines.append(f"| {r.case} | {r.controller} | {s.nrpe_3sigma_mean:.3f} | {s.nrpe_3sigma_worst:.3f} | "
                      f"{s.rpe_pp_mean:.3f} | {s.rpe_pp_worst:.3f} | {s.total_3sigma_mean:.3f} / "
-                     f"{s.total_3sigma_worst:.3f} |")
+                     f"{s.total_3sigma_worst:.3f} | {reference_text(r, parameter_set)} |")
     return "\n".join(lines) + "\n"
+
+
+def study_document(rows: Sequence[StudyRow], command: str, revolutions: int, seed: int, parameter_set: int,
+                   wall_s: float) -> str:
+    """The table as a Markdown file: what was run, the gains, the table."""
+    gains = "; ".join(f"{c}: " + (", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
+                                            for k, v in GAINS[c].items()) or "the benchmark's (followdemo.m)")
+                      for c in GAINS)
+    return "\n".join([
+        "# HDD benchmark: the controller table", "",
+        f"Command: `{command}` (generated; {wall_s:.0f} s here).", "",
+        f"Parameter set {parameter_set} (hdd_plantparam_v{parameter_set}.m), all {num_variations(parameter_set)} "
+        f"variations, {revolutions} revolutions of {SECTORS_PER_REVOLUTION} sectors, seed {seed} (one disturbance "
+        "realisation for every variation, as the benchmark does), the first 10 ms skipped; scores in % of the "
+        "254 nm track pitch (example1/evperf.m, PES_PlotTD.m); every run through the engine. \"all\": every "
+        "disturbance; the other rows: that disturbance alone.", "",
+        f"Gains: {gains} (benchmark_study.GAINS, PES-tuned on parameter set 1; docs/hdd-benchmark.md section 7).",
+        "", format_table(rows, parameter_set),
+        "The benchmark publishes no table of results; the only numbers it gives for its example controller are the "
+        "axis ranges of evperf.m's two summary plots over the 30 v1 variations, shown beside the baseline's row.",
+        ""])
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -168,14 +213,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         for gains, nrpe in grid_search(args.grid, args.seed, args.workers):
             print(f"{gains}  {[round(x, 3) for x in nrpe]}")
         return 0
+    import shlex
+    import time
+
+    t0 = time.monotonic()
     rows = run_study(args.revolutions, args.seed, args.parameter_set, args.controllers, args.cases, args.workers)
-    table = format_table(rows)
+    table = format_table(rows, args.parameter_set)
     print(f"HDD benchmark v{args.parameter_set}, {args.revolutions} revolutions, seed {args.seed}, "
           f"{num_variations(args.parameter_set)} variations; % of track pitch\n")
     print(table, end="")
     if args.markdown:
+        command = shlex.join(["python", "-m", "hdd_tools.evaluation.benchmark_study",
+                              *(sys.argv[1:] if argv is None else argv)])
         with open(args.markdown, "w", encoding="utf-8") as out:
-            out.write(table)
+            out.write(study_document(rows, command, args.revolutions, args.seed, args.parameter_set,
+                                     time.monotonic() - t0))
     return 0
 
 

@@ -20,9 +20,10 @@ import pyarrow as pa  # noqa: E402
 from hdd_tools.engine.batch_simulator import simulate_batch  # noqa: E402
 from hdd_tools.evaluation.table2 import rows_of  # noqa: E402
 
-from .plan import GAIN_SCALE, GAINS, INERTIA_ERROR  # noqa: E402
+from .plan import (BENCHMARK_SCENARIO, GAIN_SCALE, GAINS, INERTIA_ERROR, VARIATION_GROUPS,  # noqa: E402
+                   variation_family)
 from .results import read_results, row_config, row_of  # noqa: E402
-from .tasks import METRICS, score_row  # noqa: E402
+from .tasks import METRICS, PES_METRICS, score_row  # noqa: E402
 
 PERCENTILES = (5, 50, 95)
 LABELS = {"pd": "PD", "rise_nn": "RISE-NN"}
@@ -133,7 +134,7 @@ def worst_runs(table: pa.Table, metric: str) -> dict[str, dict[str, Any]]:
 
 def _axes_of(table: pa.Table) -> list[str]:
     fixed = {"row", "plant_variation", "controller", "scenario", "seed", "num_samples", "overrides",
-             "diverged_at", *METRICS}
+             "diverged_at", "parameter_set", "variation", *METRICS, *PES_METRICS}
     return [n for n in table.column_names if n not in fixed]
 
 
@@ -142,6 +143,8 @@ def write_report(results: Path, out_dir: Path, metric: str | None = None) -> Pat
     table, info = read_results(results)
     plan = info.get("plan", {})
     scenario = table.column("scenario")[0].as_py()
+    if scenario == BENCHMARK_SCENARIO:
+        return write_benchmark_report(table, info, results, Path(out_dir), metric)
     metric = metric or main_metric(scenario)
     if metric not in METRICS:
         from hdd_tools.engine.run_config import ConfigError
@@ -184,6 +187,34 @@ def write_report(results: Path, out_dir: Path, metric: str | None = None) -> Pat
     return path
 
 
+def write_benchmark_report(table: pa.Table, info: dict[str, Any], results: Path, out_dir: Path,
+                           metric: str | None) -> Path:
+    """The report of a sweep on the HDD benchmark plant (pes_report); its main metric is NRPE 3 sigma."""
+    from .pes_report import benchmark_sections
+
+    if metric not in (None, "nrpe_3sigma_pct"):
+        from hdd_tools.engine.run_config import ConfigError
+
+        raise ConfigError(f"--metric {metric!r}: a benchmark sweep's report is on nrpe_3sigma_pct")
+    figures = out_dir / "figures"
+    figures.mkdir(parents=True, exist_ok=True)
+    lines = [*header(table, info, _axes_of(table)), *benchmark_sections(table, results, figures)]
+    path = out_dir / "report.md"
+    path.write_text("\n".join(lines), encoding="utf-8")
+    return path
+
+
+def variations_text(names: list[str]) -> str:
+    """The variations by name, or by family with a count when there are many (nss_v1: 30 of 30)."""
+    if len(names) <= 6:
+        return ", ".join(names)
+    families: dict[str, int] = {}
+    for name in names:
+        families[variation_family(name)] = families.get(variation_family(name), 0) + 1
+    return ", ".join(f"{f}: {n}" + (f" of {len(VARIATION_GROUPS[f])}" if f in VARIATION_GROUPS else "")
+                     for f, n in families.items())
+
+
 def header(table: pa.Table, info: dict[str, Any], axes: list[str]) -> list[str]:
     """Title, command, what was swept and how fast it ran (from the results file's metadata)."""
     plan = info.get("plan", {})
@@ -199,7 +230,7 @@ def header(table: pa.Table, info: dict[str, Any], axes: list[str]) -> list[str]:
         f"# Monte-Carlo sweep: {table.column('scenario')[0].as_py()}", "",
         f"Command: `{info.get('command', '?')}` (project {info.get('project_version', '?')}, "
         f"{info.get('created', '?')}).", "",
-        f"{table.num_rows} runs = {len(variations)} plant variation(s) ({', '.join(variations)}) x {points} x "
+        f"{table.num_rows} runs = {len(variations)} plant variation(s) ({variations_text(variations)}) x {points} x "
         f"{len(plan.get('controllers', []))} controllers x {len(plan.get('seeds', []))} seed(s); "
         f"{int(table.column('num_samples')[0].as_py())} samples each; {diverged} diverged.", "",
         "Axes: " + (", ".join(ranges) or "none")

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 import pyarrow as pa
 
-from .plan import RunSpec, SweepPlan
-from .tasks import METRICS, run_batch, warm_up
+from .plan import BENCHMARK_SCENARIO, RunSpec, SweepPlan, variation_family, variation_index
+from .tasks import metrics_of, run_batch, warm_up
 
 SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
 
@@ -58,14 +58,21 @@ def dask_client(address: str | None = None, workers: int | None = None, timeout:
         yield client
 
 
-def batches(specs: Sequence[RunSpec], batch_size: int) -> list[list[RunSpec]]:
-    """Batches of at most ``batch_size`` runs, each of one plant variation and one controller: the batch simulator
-    runs one chunk per controller kind (its per-sample cost is nearly fixed per chunk), and a plant variation may
-    change what every run of a batch must share (sample time, number of samples)."""
+def groups_of(specs: Sequence[RunSpec]) -> list[list[RunSpec]]:
+    """Runs that may share a batch: one controller and one variation family (the paper plant; or one parameter set
+    of the benchmark plant, whose variations share the plant's size), ordered by seed, then row: a benchmark
+    batch then holds whole seeds, and draws each seed's disturbances once for all its variations."""
     groups: dict[tuple[str, str], list[RunSpec]] = {}
     for spec in specs:
-        groups.setdefault((spec.plant_variation, spec.controller), []).append(spec)
-    return [group[i:i + batch_size] for group in groups.values() for i in range(0, len(group), batch_size)]
+        groups.setdefault((variation_family(spec.plant_variation), spec.controller), []).append(spec)
+    return [sorted(group, key=lambda s: (s.seed, s.row)) for group in groups.values()]
+
+
+def batches(specs: Sequence[RunSpec], batch_size: int) -> list[list[RunSpec]]:
+    """Batches of at most ``batch_size`` runs of one group (groups_of): the batch simulator runs one chunk per
+    controller kind (its per-sample cost is nearly fixed per chunk), and a plant variation may change what every
+    run of a batch must share (sample time, number of samples, plant size)."""
+    return [group[i:i + batch_size] for group in groups_of(specs) for i in range(0, len(group), batch_size)]
 
 
 def default_batch_size(runs: int, workers: int) -> int:
@@ -73,6 +80,17 @@ def default_batch_size(runs: int, workers: int) -> int:
     over all its runs at once), so fewer, bigger batches are faster; two per worker keep the progress bar moving
     and let a fast worker take over. At most 4096 runs (the batch simulator's chunk for RISE-NN), at least 16."""
     return max(16, min(4096, math.ceil(runs / max(1, 2 * workers))))
+
+
+def default_benchmark_batch_size(specs: Sequence[RunSpec]) -> int:
+    """A benchmark batch: one seed's variations of a parameter set (30 or 54 runs; the seed's disturbances are drawn
+    once for them). The loop steps each run on its own (no per-batch saving beyond that), and the runs' disturbance
+    sequences are kept for the whole run (~40 bytes a sample), so bigger batches only cost memory."""
+    per_seed: dict[tuple[str, str, int], int] = {}
+    for s in specs:
+        key = (variation_family(s.plant_variation), s.controller, s.seed)
+        per_seed[key] = per_seed.get(key, 0) + 1
+    return max(per_seed.values())
 
 
 @dataclass
@@ -95,7 +113,8 @@ def run_sweep(plan: SweepPlan, client, batch_size: int | None = None, progress: 
 
     specs = plan.runs()
     workers = max(1, len(client.scheduler_info(n_workers=-1).get("workers", {})))
-    size = batch_size or default_batch_size(len(specs), workers)
+    size = batch_size or (default_benchmark_batch_size(specs) if plan.scenario == BENCHMARK_SCENARIO
+                          else default_batch_size(len(specs), workers))
     groups = batches(specs, size)
     client.run(warm_up, plan.scenario)  # every worker loads the kernels before the clock starts
     t0 = time.perf_counter()
@@ -134,11 +153,15 @@ def results_table(plan: SweepPlan, specs: Sequence[RunSpec], parts: list[dict[st
         "scenario": pa.array([plan.scenario] * len(specs), pa.string()),
         "seed": pa.array([s.seed for s in specs], pa.int64()),
     }
+    if plan.scenario == BENCHMARK_SCENARIO:  # the variation's numbers, for grouping (the name has them too)
+        index = [variation_index(s.plant_variation) for s in specs]
+        columns["parameter_set"] = pa.array([ps for ps, _ in index], pa.int64())  # type: ignore[misc]
+        columns["variation"] = pa.array([v for _, v in index], pa.int64())  # type: ignore[misc]
     for axis in plan.axes:
         columns[axis.name] = pa.array([dict(s.point)[axis.name] for s in specs], pa.float64())
     columns["num_samples"] = pa.array(merged["num_samples"][order], pa.int64())
     columns["overrides"] = pa.array([json.dumps(list(s.overrides)) for s in specs], pa.string())
     columns["diverged_at"] = pa.array(merged["diverged_at"][order], pa.int64())
-    for m in METRICS:
+    for m in metrics_of(plan.scenario):
         columns[m] = pa.array(merged[m][order], pa.float64())
     return pa.table(columns)
