@@ -15,7 +15,7 @@ from hdd_tools.evaluation.benchmark_study import GAINS, controller_values, plant
 from hdd_tools.evaluation.pes import position_error_tracks, score_pes, transient_samples
 from hdd_tools.evaluation.sweep.plan import VARIATION_GROUPS, SweepPlan, expand_variations, parse_axis
 from hdd_tools.evaluation.sweep.results import read_results, same_results, write_results
-from hdd_tools.evaluation.sweep.runner import batches, default_benchmark_batch_size, results_table
+from hdd_tools.evaluation.sweep.runner import batches, benchmark_batches, results_table
 from hdd_tools.evaluation.sweep.tasks import PES_METRICS, run_batch, run_configs
 
 REVOLUTIONS = 4
@@ -75,7 +75,10 @@ def test_series_equal_the_batch_engine_bit_for_bit():
 def test_rows_are_the_studys_pes_scores_and_do_not_depend_on_batching(tmp_path):
     p = plan(plant_variations=("nss_v1_00", "nss_v1_14", "nss_v1_24"), seeds=(1,))
     runs = p.runs()
-    assert default_benchmark_batch_size(runs) == 3  # one seed's variations a task
+    two_sets = plan(plant_variations=("nss_v1_00", "nss_v1_14", "nss_v2_05"), controllers=("pd",)).runs()
+    assert [[(r.plant_variation, r.seed) for r in b] for b in benchmark_batches(two_sets)] == [
+        [("nss_v1_00", 1), ("nss_v1_14", 1)], [("nss_v1_00", 2), ("nss_v1_14", 2)], [("nss_v2_05", 1)],
+        [("nss_v2_05", 2)]]  # one seed's variations of one parameter set a task
     whole = results_table(p, runs, [run_batch("benchmark", runs)])
     parts = [run_batch("benchmark", b) for b in batches(runs, 2)][::-1]
     assert same_results(results_table(p, runs, parts), whole)

@@ -115,6 +115,24 @@ def variations_table(table: pa.Table) -> str:
     return "\n".join(lines) + "\n"
 
 
+def unstable_text(table: pa.Table) -> str:
+    """Which variations each controller is unstable on, and on how many of their seeds."""
+    bad, ctrl, var = unstable(table), _column(table, "controller"), _column(table, "plant_variation")
+    seeds = _column(table, "seed")
+    lines = []
+    for c in _controllers(table):
+        names = sorted(set(var[bad & (ctrl == c)].tolist()))
+        if not names:
+            continue
+        counts = [f"{n} ({int(np.sum(bad & (ctrl == c) & (var == n)))}/{int(np.sum((ctrl == c) & (var == n)))})"
+                  for n in names]
+        lines.append(f"- {LABELS.get(c, c)} is unstable on {len(names)} variations (unstable seeds / seeds): "
+                     + ", ".join(counts) + ".")
+    if not lines:
+        return f"Every controller is stable on every variation and seed ({len(set(seeds.tolist()))} seeds).\n"
+    return "\n".join(lines) + "\n"
+
+
 def plot_distribution(table: pa.Table, out_png: Path) -> None:
     """CDF (left) and histogram (right) of NRPE 3 sigma per controller (stable runs)."""
     fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4))
@@ -233,7 +251,7 @@ def benchmark_sections(table: pa.Table, results: Path, figures: Path) -> list[st
         "## Mean and worst over the plant variations", "",
         "The benchmark's statistic (example1/00Readme.txt: every variation, mean and worst value), for each seed "
         "(one disturbance realisation for every variation), then over the seeds.", "",
-        variations_table(table),
+        variations_table(table), unstable_text(table),
         "## Every run, per controller", "", stats_table(table),
         "## Distribution of NRPE 3σ", "", "![CDF and histogram of NRPE 3 sigma](figures/nrpe_3sigma_distribution.png)",
         "", "![NRPE 3 sigma per variation](figures/nrpe_3sigma_per_variation.png)", "",

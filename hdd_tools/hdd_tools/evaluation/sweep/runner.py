@@ -82,15 +82,16 @@ def default_batch_size(runs: int, workers: int) -> int:
     return max(16, min(4096, math.ceil(runs / max(1, 2 * workers))))
 
 
-def default_benchmark_batch_size(specs: Sequence[RunSpec]) -> int:
-    """A benchmark batch: one seed's variations of a parameter set (30 or 54 runs; the seed's disturbances are drawn
-    once for them). The loop steps each run on its own (no per-batch saving beyond that), and the runs' disturbance
-    sequences are kept for the whole run (~40 bytes a sample), so bigger batches only cost memory."""
-    per_seed: dict[tuple[str, str, int], int] = {}
-    for s in specs:
-        key = (variation_family(s.plant_variation), s.controller, s.seed)
-        per_seed[key] = per_seed.get(key, 0) + 1
-    return max(per_seed.values())
+def benchmark_batches(specs: Sequence[RunSpec]) -> list[list[RunSpec]]:
+    """The default benchmark batches: one seed's variations of a parameter set and a controller (30 or 54 runs; the
+    seed's disturbances are drawn once for them). The loop steps each run on its own (no per-batch saving beyond
+    that), and the runs' disturbance sequences are kept for the whole run (~40 bytes a sample), so bigger batches
+    would only cost memory."""
+    out = []
+    for group in groups_of(specs):  # sorted by seed
+        for seed in dict.fromkeys(s.seed for s in group):
+            out.append([s for s in group if s.seed == seed])
+    return out
 
 
 @dataclass
@@ -113,9 +114,10 @@ def run_sweep(plan: SweepPlan, client, batch_size: int | None = None, progress: 
 
     specs = plan.runs()
     workers = max(1, len(client.scheduler_info(n_workers=-1).get("workers", {})))
-    size = batch_size or (default_benchmark_batch_size(specs) if plan.scenario == BENCHMARK_SCENARIO
-                          else default_batch_size(len(specs), workers))
-    groups = batches(specs, size)
+    if plan.scenario == BENCHMARK_SCENARIO and not batch_size:
+        groups = benchmark_batches(specs)
+    else:
+        groups = batches(specs, batch_size or default_batch_size(len(specs), workers))
     client.run(warm_up, plan.scenario)  # every worker loads the kernels before the clock starts
     t0 = time.perf_counter()
     futures = [client.submit(run_batch, plan.scenario, group, pure=False) for group in groups]
