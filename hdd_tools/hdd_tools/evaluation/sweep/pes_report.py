@@ -30,6 +30,7 @@ LABELS = {"benchmark_baseline": "baseline (PID + notches)", "pd": "PD", "rise_nn
 NAMES = {"nrpe_3sigma_pct": "NRPE 3σ", "rpe_pp_pct": "RPE p-p", "total_3sigma_pct": "total 3σ",
          "tpe_pp_pct": "TPE p-p"}
 PERCENTILES = (5, 50, 95)
+SPECTRUM_NFFT = 4096  # 6.4 Hz bins (PES_FFT.m's 16384 on 200 revolutions would average only 4 segments)
 UNSTABLE_PCT = 1000.0  # TPE p-p above 10 tracks: the loop is unstable (benchmark_study counts it so too)
 
 
@@ -187,7 +188,15 @@ def plot_per_variation(table: pa.Table, out_png: Path) -> None:
             if xs:
                 mean_a = np.array(mean)
                 ax.errorbar(xs, mean_a, yerr=[mean_a - np.array(lo), np.array(hi) - mean_a], fmt="o", ms=3,
-                            capsize=2, lw=1, label=LABELS.get(c, c))
+                            capsize=2, lw=1, label=LABELS.get(c, c), color=f"C{j}")
+        bottom = ax.get_ylim()[0]
+        for j, c in enumerate(_controllers(table)):  # variations where a controller is unstable on every seed
+            gone = [v + 0.2 * (j - 1) for v in sorted(set(var[ps_col == ps].tolist()))
+                    if not np.any((ctrl == c) & (ps_col == ps) & (var == v) & ~bad)
+                    and np.any((ctrl == c) & (ps_col == ps) & (var == v))]
+            if gone:
+                ax.plot(gone, [bottom] * len(gone), "x", color=f"C{j}", ms=7, clip_on=False,
+                        label=f"{LABELS.get(c, c)}: unstable")
         ax.set_xlabel("variation (loop-gain index x models + resonance model)")
         ax.set_ylabel("NRPE 3σ [% track]")
         ax.set_title(f"parameter set {ps}: mean over seeds, bar = seed range")
@@ -216,22 +225,24 @@ def worst_runs(table: pa.Table) -> dict[str, dict[str, Any]]:
         same = all(again[m] == record[m] for m in PES_METRICS)
         skip = transient_samples(SAMPLE_TIME)
         pes = position_error_tracks(series.y[0], series.qd[0], TRACK_PITCH)[skip:] * PERCENT_PER_TRACK
-        f, psd = pes_psd(pes, SAMPLE_TIME, nfft=min(16384, 2 * (pes.size // 4)))
+        f, psd = pes_psd(pes, SAMPLE_TIME, nfft=min(SPECTRUM_NFFT, 2 * (pes.size // 4)))
         out[c] = {"record": record, "same": same, "f": f, "psd": psd}
     return out
 
 
 def plot_spectra(worst: dict[str, dict[str, Any]], out_png: Path) -> None:
-    fig, ax = plt.subplots(figsize=(8, 4.5))
-    for c, w in worst.items():
+    """One panel per controller (same axes): the PES PSD of its worst run."""
+    fig, axes = plt.subplots(len(worst), 1, figsize=(8, 2.4 * len(worst) + 0.6), sharex=True, sharey=True,
+                             squeeze=False)
+    for j, (ax, (c, w)) in enumerate(zip(axes[:, 0], worst.items())):
         r = w["record"]
-        ax.loglog(w["f"][1:], w["psd"][1:], lw=0.8, label=f"{LABELS.get(c, c)}: {r['plant_variation']}, seed "
-                  f"{r['seed']} (NRPE 3σ {r['nrpe_3sigma_pct']:.2f} %)")
-    ax.set_xlabel("frequency [Hz]")
-    ax.set_ylabel("PES PSD [(% track)² / Hz]")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(loc="lower left", fontsize=8)
-    ax.set_title("PES spectrum of each controller's worst run (PES_FFT.m's psd: Hann, 50 % overlap)")
+        ax.loglog(w["f"][1:], w["psd"][1:], lw=0.7, color=f"C{j}", label=f"{LABELS.get(c, c)}: "
+                  f"{r['plant_variation']}, seed {r['seed']} (NRPE 3σ {r['nrpe_3sigma_pct']:.2f} %)")
+        ax.set_ylabel("PSD [(% track)²/Hz]")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(loc="lower left", fontsize=8)
+    axes[-1, 0].set_xlabel("frequency [Hz]")
+    axes[0, 0].set_title("PES spectrum of each controller's worst run (PES_FFT.m's psd: Hann, 50 % overlap)")
     fig.tight_layout()
     fig.savefig(out_png, dpi=110)
     plt.close(fig)
@@ -270,6 +281,6 @@ def benchmark_sections(table: pa.Table, results: Path, figures: Path) -> list[st
                      f"{rerun} |")
     lines += ["", "![PES spectra of the worst runs](figures/worst_pes_spectra.png)", "",
               "Spectrum: evaluation.pes.pes_psd (PES_FFT.m's 'psd' option: MATLAB's hanning window, 50 % overlap, "
-              "segments averaged) of the PES after the transient; the RRO shows as lines at the 120 Hz spindle "
-              "harmonics.", ""]
+              f"segments averaged; {SPECTRUM_NFFT}-point segments) of the PES after the transient; the RRO shows as "
+              "lines at the 120 Hz spindle harmonics.", ""]
     return lines
