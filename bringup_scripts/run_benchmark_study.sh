@@ -6,7 +6,7 @@
 #   docs/results/benchmark_sweep/      the Monte-Carlo sweep on Dask (both parameter sets, 84 variations x seeds x
 #                                      the three controllers): results.parquet, report.md, figures/
 # Environment: BENCHMARK_SWEEP_SEEDS (default 10), BENCHMARK_SWEEP_REVOLUTIONS (default 200),
-# BENCHMARK_OUT (default docs/results). Other arguments go to run_sweep.py (e.g. --scheduler tcp://host:8786).
+# BENCHMARK_TABLE_REVOLUTIONS (default 1000, the benchmark's), BENCHMARK_OUT (default docs/results). Other arguments go to run_sweep.py (e.g. --scheduler tcp://host:8786).
 set -o pipefail  # not -u: colcon's setup.bash reads unset variables
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 # shellcheck disable=SC1091
@@ -16,9 +16,10 @@ cd "$repo" || exit 1
 out="${BENCHMARK_OUT:-docs/results}"
 seeds="${BENCHMARK_SWEEP_SEEDS:-10}"
 revolutions="${BENCHMARK_SWEEP_REVOLUTIONS:-200}"
+table_revolutions="${BENCHMARK_TABLE_REVOLUTIONS:-1000}"
 mkdir -p "$out" || exit 1
 start=$SECONDS
-python -m hdd_tools.evaluation.benchmark_study --revolutions 1000 --seed 1 --workers "$(nproc)" \
+python -m hdd_tools.evaluation.benchmark_study --revolutions "$table_revolutions" --seed 1 --workers "$(nproc)" \
     --markdown "$out/benchmark_table.md" || exit $?
 echo "benchmark study: table $out/benchmark_table.md ($((SECONDS - start)) s)"
 python bringup_scripts/run_sweep.py --scenario benchmark --plant-variations nss --seeds "$seeds" \
