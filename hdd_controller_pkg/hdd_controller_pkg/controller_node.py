@@ -147,6 +147,10 @@ class ControllerNode(Node):
 
     def _watch_plant(self) -> None:
         if not self.done.done() and (self.next_k is not None or self.plant_guard.trusted is not None):
+            if self.next_k is not None:
+                # Found between measurements: the law already served the last one, so the fault acts from the
+                # next (its event names the first sample the law does not see).
+                self._fault_k = self.next_k
             self._check_plants()  # also catches a replacement that kept the matched count
         if self.next_k is None or self.done.done():
             return

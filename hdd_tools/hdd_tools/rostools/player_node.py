@@ -503,10 +503,12 @@ class Player:
 
     # -- controls
 
-    def _publish_clock(self) -> None:
+    def _publish_clock(self, next_message_ns: int) -> None:
+        """/clock at the playback time, never past the next message not yet played: a starved player (a busy
+        machine) must not tell subscribers that a time has come whose messages they have not received."""
         from rosgraph_msgs.msg import Clock
 
-        now = self.clock.now()
+        now = min(self.clock.now(), next_message_ns)
         msg = Clock()
         msg.clock.sec, msg.clock.nanosec = divmod(now, 1_000_000_000)
         self.clock_pub.publish(msg)
@@ -555,7 +557,7 @@ class Player:
                     i += 1
                 continue
             if period is not None and time.monotonic() >= next_tick:
-                self._publish_clock()
+                self._publish_clock(t)
                 next_tick += period
                 if next_tick < time.monotonic():
                     next_tick = time.monotonic() + period
