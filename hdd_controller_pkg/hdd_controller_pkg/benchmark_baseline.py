@@ -66,6 +66,22 @@ def error_to_command(sample_time: float) -> StateSpace:
                                                     NOTCH_RATE_FACTOR))
 
 
+def bumpless_state(sample_time: float, error: float, previous_error: float, command: float) -> np.ndarray:
+    """Initial-value compensation for a switch to the baseline (a seek handing over, seek_baseline.py): a state
+    of error_to_command(sample_time) whose two commands for ``error`` [track] this sample both equal ``command``
+    [A], the last command of the law before. The PID starts as if fresh (integral 0: the seek model has no bias)
+    with its previous error ``previous_error`` (its derivative goes on); the notch cascade's state is the smallest
+    (2-norm) that makes both outputs the command. So the difference decays with the notches' poles (|z| ~ 0.9 per
+    Ts/2) instead of being stored in the slow integral (which, tried, overshot a 10-track seek by 4.5 tracks)."""
+    controller = pid(sample_time)
+    notches = lift_held_input(notch_cascade(sample_time / NOTCH_RATE_FACTOR), NOTCH_RATE_FACTOR)
+    pid_state = np.array([0.0, previous_error])
+    w = float(controller.C[0] @ pid_state + controller.D[0, 0] * error)  # the PID's output this sample
+    wanted = np.full(notches.num_outputs, command) - notches.D[:, 0] * w
+    notch_state = np.linalg.lstsq(notches.C, wanted, rcond=None)[0]  # minimum norm: C has full row rank
+    return np.concatenate([pid_state, notch_state])  # series(): the PID's states first
+
+
 def baseline_controller(sample_time: float) -> StateSpace:
     """The controller as the loop sees it: PES [track] -> (u_0, u_1) [A], e = -PES folded into B and D."""
     c = error_to_command(sample_time)

@@ -2,7 +2,8 @@
 
 No middleware: the controller node (seek_action.py) and the tests drive it sample by sample. The follower is the
 node's own law (controller_type) with a step reference at the target; it takes over bumpless from the seek's
-last command (SampledController.continue_from_state). Mode names go into ControlOutput.controller_type, so the
+last command (SampledController.continue_from_state; the benchmark baseline: seek_baseline.BaselineFollower, in
+process only, whose two commands per sample are ``SeekServo.commands``). Mode names go into ControlOutput.controller_type, so the
 recorded controller state shows the mode of every sample.
 """
 from __future__ import annotations
@@ -17,6 +18,7 @@ from hdd_controller_pkg import kernels as K
 from hdd_controller_pkg import seek as S
 from hdd_controller_pkg.controllers import ControlOutput, SampledController, make_controller
 from hdd_controller_pkg.derivative import filter_pole
+from hdd_controller_pkg.seek_baseline import BASELINE, BaselineFollower
 
 WRITE_BAND, READ_BAND = 0.10, 0.15  # seek-time bands, fractions of the track pitch
 
@@ -39,6 +41,11 @@ def pack_seek_parameters(values: Mapping[str, object], target: float) -> np.ndar
 def follower_values(values: Mapping[str, object], target: float) -> dict[str, object]:
     """The follower's parameters: the node's, with a step reference held at the target."""
     return {**values, "reference.type": "step", "reference.target": target, "reference.step_time": 0.0}
+
+
+def make_follower(values: Mapping[str, object]) -> SampledController | BaselineFollower:
+    """The law named by controller_type: a SampledController, or the benchmark baseline's in-process follower."""
+    return BaselineFollower(values) if values["controller_type"] == BASELINE else make_controller(values)
 
 
 def goal_reason(values: Mapping[str, object], target: float) -> str | None:
@@ -78,7 +85,7 @@ class SeekServo:
         self.cs = np.array(state[:K.X_W], dtype=float)  # the slots the seek uses (and hands over)
         self._out = np.zeros(len(K.OUTPUT_FIELDS))
         self._last = last
-        self.follower: SampledController | None = None
+        self.follower: SampledController | BaselineFollower | None = None
         self.mode = S.MODE_SEEK
         te = float(values["sample_time"])  # type: ignore[arg-type]
         self.pitch = float(values["seek.track_pitch"])  # type: ignore[arg-type]
@@ -111,7 +118,7 @@ class SeekServo:
                 self._record(k, y, out.u)
                 self._last = out
                 return out
-            self.follower = make_controller(follower_values(self.values, self.target))
+            self.follower = make_follower(follower_values(self.values, self.target))
             self.follower.continue_from_state(self.cs, self._last)
             self.mode, self.switch = S.MODE_FOLLOW, k
         out = self.follower.update(k, y)
@@ -132,6 +139,12 @@ class SeekServo:
     @property
     def last_output(self) -> ControlOutput | None:
         return self._last if self.follower is None else self.follower.last_output
+
+    @property
+    def commands(self) -> tuple[float, ...] | None:
+        """The latest sample's commands, one per plant input, when the law gives more than one per sample (the
+        benchmark baseline); None: the single command ``last_output.u`` on every input (the seek, the others)."""
+        return self.follower.commands if isinstance(self.follower, BaselineFollower) else None
 
     def _record(self, k: int, y: float, u: float) -> None:
         self.samples += 1

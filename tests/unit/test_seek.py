@@ -107,3 +107,84 @@ def test_mode_parameters_are_validated():
     assert parameters.validate_values({"seek.switching_distance": -1e-6})
     assert parameters.validate_values({"seek.velocity_limit": 0.0})
     assert "seek.settle_window" in parameters.validate_values({"seek.settle_window": 1e-6})[0]
+
+
+# The benchmark baseline (PID + notches, two commands per sample) as the follower, on the benchmark plant with the
+# seek study's PTOS settings (evaluation.seek_study.benchmark_seek_settings).
+BASELINE_BUMPLESS_BOUND = 1e-12  # A: |each of the first two baseline commands - the last seek command|; measured
+# <= 3e-18 A (rounding) on variations 0, 17, 53 for 1-1000 tracks
+
+
+def baseline_seek_run(tracks: int, variation: int = 0):
+    """Hold track 0 with the baseline, seek at sample START; returns the servo, commands per sample, modes, y."""
+    from hdd_controller_pkg.seek_servo import make_follower
+    from hdd_tools.evaluation import seek_study as study
+
+    values = study.benchmark_values("benchmark_baseline")
+    n = study.samples_needed(values, [(tracks * study.BENCHMARK_PITCH, 0.0)])
+    pv = study.benchmark_plant_values("all", variation, study.BENCHMARK_SET, 1, n)
+    pv.update({f"benchmark.{name}.enabled": False for name in study.DISTURBANCES})
+    pv["benchmark.seek_mode"] = True
+    plant = make_plant(pv)
+    hold = make_follower({**values, "reference.target": 0.0})
+    servo, commands, modes, ys = None, [], [], []
+    for k in range(n):
+        y = plant.measure(k).y
+        ys.append(y)
+        if k == study.START:
+            servo = SeekServo(values, tracks * study.BENCHMARK_PITCH, hold.state, hold.last_output)
+        law = servo or hold
+        out = law.update(k, y)
+        modes.append(out.controller_type)
+        commands.append(law.commands or (out.u,) * plant.num_inputs)  # the seek: one command on both inputs
+        plant.advance_commands(commands[-1])
+        if servo is not None and (servo.settled or servo.timed_out):
+            break
+    return servo, commands, modes, ys, values
+
+
+def test_the_baseline_bumpless_state_gives_the_command_on_both_half_samples():
+    """Oracle: the baseline's own output equation u = C x + D e for the state the compensation picks."""
+    from hdd_controller_pkg.benchmark_baseline import bumpless_state, error_to_command
+
+    te = 1.0 / 26400.0
+    model = error_to_command(te)
+    for error, previous, command in ((0.2, 0.25, 4e-3), (-0.29, -0.1, -0.02), (0.0, 0.0, 1e-3)):
+        x = bumpless_state(te, error, previous, command)
+        assert x[0] == 0.0 and x[1] == previous  # the PID: no integral, its previous error kept
+        u = model.C @ x + model.D[:, 0] * error
+        assert u == pytest.approx([command, command], rel=1e-12, abs=1e-18)
+
+
+@pytest.mark.parametrize(("tracks", "variation"), [(1, 0), (10, 53), (1000, 0)])
+def test_the_baseline_takes_over_a_seek_bumpless_and_settles(tracks, variation):
+    """Both half-sample commands of the baseline's first sample equal the seek's last; without the compensation
+    (a fresh baseline given the same measurement) they would jump by more than 1 mA (5-11 mA measured)."""
+    from hdd_controller_pkg.seek_baseline import BaselineFollower
+    from hdd_controller_pkg.seek_servo import follower_values
+
+    servo, commands, modes, ys, values = baseline_seek_run(tracks, variation)
+    report = servo.report()
+    assert report.settled and abs(servo.track_error) <= 0.1, report
+    k = report.switch_sample
+    assert modes[k - 1] == "settle" and modes[k] == "benchmark_baseline"
+    last = commands[k - 1][0]
+    assert len(commands[k]) == 2 and max(abs(c - last) for c in commands[k]) <= BASELINE_BUMPLESS_BOUND
+    assert report.overshoot_tracks < 0.5  # the benchmark's limit (example2)
+    fresh = BaselineFollower(follower_values(values, servo.target))
+    fresh.update(k, ys[k])
+    assert max(abs(c - last) for c in fresh.commands) > 1e-3
+
+
+def test_the_baseline_refuses_samples_out_of_order_and_a_measurement_not_finite():
+    from hdd_controller_pkg.seek_baseline import BaselineFollower
+    from hdd_tools.evaluation import seek_study as study
+
+    law = BaselineFollower({**study.benchmark_values("benchmark_baseline"), "reference.target": 0.0})
+    first = law.update(0, 1e-8)
+    assert law.update(0, 5e-8) is first  # a repeated sample: the same output, the state untouched
+    with pytest.raises(ValueError, match="out of order"):
+        law.update(2, 0.0)
+    with pytest.raises(ValueError, match="finite"):
+        law.update(1, math.nan)
+    assert law.update(1, 0.0).controller_type == "benchmark_baseline"

@@ -1,5 +1,6 @@
-"""Seek study (docs/seek.md): seek time against length on the paper's LuGre VCM plant for each follower, the HDD
-benchmark's own seek test (example2: 1 and 10 tracks over its plant variations), and a random-seek workload.
+"""Seek study (docs/seek.md): seek time against length (1-1000 tracks) on the paper's LuGre VCM plant and on the
+HDD benchmark plant's nominal variation for each follower, the benchmark's own seek test (example2: 1 and 10
+tracks over its plant variations), and a random-seek workload.
 
 `python -m hdd_tools.evaluation.seek_study [docs_dir]` (default docs) writes ``results/seek_study.md`` (every
 table, the workload's per-seek rows too) and ``figures/seek_time_vs_length.png``, ``figures/seek_one.png``.
@@ -8,7 +9,8 @@ Every run is the nodes' loop (measure, control, advance) on the plant's and the 
 node graph steps: the node's law holds track 0, then each request starts a SeekServo from the running law's state
 (as the action server does), which seeks, settles and follows the target for the request's service time. The
 samples are recorded as the bag records them (ControllerState's controller_type, qd, y, u) and scored by
-evaluation.seek_metrics.run_seeks, the scorer's function.
+evaluation.seek_metrics.run_seeks, the scorer's function. The benchmark baseline (two commands per sample) is
+stepped in process (seek_baseline.BaselineFollower) and drives the plant's advance_commands.
 """
 from __future__ import annotations
 
@@ -21,15 +23,14 @@ from pathlib import Path
 
 import numpy as np
 from hdd_controller_pkg import parameters
-from hdd_controller_pkg.controllers import make_controller
-from hdd_controller_pkg.seek_servo import SeekServo
+from hdd_controller_pkg.seek_servo import SeekServo, make_follower
 from hdd_plant_pkg.benchmark import SAMPLE_TIME as BENCHMARK_TE
 from hdd_plant_pkg.benchmark import TRACK_PITCH as BENCHMARK_PITCH
 from hdd_plant_pkg.benchmark import num_variations
 from hdd_plant_pkg.benchmark.model import plant_set
 from hdd_plant_pkg.plant import make_plant
 
-from hdd_tools.evaluation.benchmark_study import DISTURBANCES, controller_values
+from hdd_tools.evaluation.benchmark_study import DISTURBANCES, GAINS, controller_values
 from hdd_tools.evaluation.benchmark_study import plant_values as benchmark_plant_values
 from hdd_tools.evaluation.seek_metrics import SeekMetrics, run_seeks, seeks_markdown
 
@@ -42,16 +43,32 @@ HOLD = 5e-3  # s of track following after each single seek settles (its residual
 # SetPlantModel.m), no disturbance (the demo's), residual vibration over the 10 ms after the seek.
 BENCHMARK_SET = 2
 BENCHMARK_LENGTHS = (1, 10)
-BENCHMARK_FOLLOWERS = ("pd", "rise_nn")  # benchmark_baseline runs in the engine only (two commands per sample)
+BENCHMARK_NOMINAL = 0  # variation 0: the nominal mechanical model at the nominal loop gain (model.variation)
+BENCHMARK_FOLLOWERS = ("pd", "rise_nn", "benchmark_baseline")
 BENCHMARK_HOLD = 10e-3
-# PTOS for the benchmark plant: b = Kg of the set (the seek model's 1/s^2 gain, m/(s^2 A)); u_max 20 mA (the test
-# sets no limit; 20 mA accelerates a 10-track seek in about the demo's design time); y_l 4 tracks, alpha 0.5, a
-# 0.3-track window: chosen by hand on 5 of the plants (alpha 0.8 and y_l 2 tracks overshot 1.4 tracks with the input
-# delay; a 1-track window left 1-track seeks to the PD alone, 4.4 ms; 0.3 tracks: 3.4 ms, overshoot <= 0.3 track).
-BENCHMARK_SEEK = {"u_max": 0.02, "seek.acceleration_gain": plant_set(BENCHMARK_SET).input_gain,
-                  "seek.switching_distance": 4 * BENCHMARK_PITCH, "seek.discount_factor": 0.5,
-                  "seek.velocity_limit": 1.0, "seek.settle_window": 0.3 * BENCHMARK_PITCH,
-                  "seek.settle_dwell": 20 * BENCHMARK_TE, "seek.track_pitch": BENCHMARK_PITCH, "seek.timeout": 0.05}
+BENCHMARK_INPUT_LIMIT = 0.02  # A: the test sets none; 20 mA accelerates a 10-track seek in about the demo's time
+BENCHMARK_VELOCITY_CUTOFF_HZ = float(GAINS["pd"]["derivative_cutoff_hz"])  # type: ignore[arg-type]
+"""The seek's velocity filter for a follower without one of its own (the baseline): PD's tuned cutoff. Unfiltered
+(the default 0 Hz) the estimate's noise and the input delay made the PTOS overshoot 1000 tracks by 3.1 tracks."""
+
+
+def benchmark_seek_settings(parameter_set: int = BENCHMARK_SET, longest: int = LENGTHS[-1]) -> dict[str, object]:
+    """The PTOS for the benchmark plant, derived from it in this one place: b = Kg of the set (the seek model's
+    rigid-body gain 1/s^2, m/(s^2 A)), u_max = BENCHMARK_INPUT_LIMIT, the velocity limit = the speed of the
+    discounted profile sqrt(2 alpha b u_max |e|) at the longest seek (so it never binds in the study: every seek
+    is time-optimal up to the discount), the pitch and sample time of the plant. Chosen by hand on 5 of the plants
+    and kept in tracks: y_l 4 tracks, alpha 0.5, a 0.3-track window (alpha 0.8 and y_l 2 tracks overshot 1.4
+    tracks with the input delay; a 1-track window left 1-track seeks to the PD alone, 4.4 ms; 0.3 tracks: 3.4 ms,
+    overshoot <= 0.3 track), a dwell of 20 samples, a 50 ms timeout."""
+    b, u_max, alpha = plant_set(parameter_set).input_gain, BENCHMARK_INPUT_LIMIT, 0.5
+    return {"u_max": u_max, "seek.acceleration_gain": b, "seek.discount_factor": alpha,
+            "seek.switching_distance": 4 * BENCHMARK_PITCH,
+            "seek.velocity_limit": math.sqrt(2 * alpha * b * u_max * longest * BENCHMARK_PITCH),
+            "seek.settle_window": 0.3 * BENCHMARK_PITCH, "seek.settle_dwell": 20 * BENCHMARK_TE,
+            "seek.track_pitch": BENCHMARK_PITCH, "seek.timeout": 0.05}
+
+
+BENCHMARK_SEEK = benchmark_seek_settings()
 WORKLOAD_REQUESTS = 100
 WORKLOAD_SPAN = 1000  # requests go to a track drawn uniformly in +-WORKLOAD_SPAN
 WORKLOAD_SERVICE = (1e-3, 5e-3)  # s of track following per request (reading or writing), uniform
@@ -72,15 +89,19 @@ class Trace:
 def serve(plant, values: Mapping[str, object], requests: Sequence[tuple[float, float]]) -> Trace:  # noqa: ANN001
     """Hold track 0, then for each (target [m], service time [s]): seek, settle, follow for the service time."""
     te = float(values["sample_time"])  # type: ignore[arg-type]
-    law = make_controller({**values, "reference.type": "step", "reference.target": 0.0})
+    law = make_follower({**values, "reference.type": "step", "reference.target": 0.0})
     rows: list[tuple[float, float, str, float, float]] = []
 
-    def step(k: int, controller) -> None:  # noqa: ANN001 - a SeekServo or a SampledController
+    def step(k: int, controller) -> None:  # noqa: ANN001 - a SeekServo, a SampledController, a BaselineFollower
         y = plant.measure(k).y
         out = controller.update(k, y)
         velocity = controller.velocity if isinstance(controller, SeekServo) else 0.0
         rows.append((y, out.u, out.controller_type, out.qd, velocity))
-        plant.advance(out.u)
+        commands = getattr(controller, "commands", None)  # the baseline's one command per plant input
+        if commands:
+            plant.advance_commands(commands)
+        else:
+            plant.advance(out.u)
 
     k = 0
     for k in range(START):
@@ -125,7 +146,8 @@ def lugre_seek(tracks: int, law: str) -> tuple[SeekMetrics, Trace]:
 
 
 def benchmark_values(law: str) -> dict[str, object]:
-    return {**parameters.defaults(), **controller_values(law), **BENCHMARK_SEEK}
+    return {**parameters.defaults(), "derivative_cutoff_hz": BENCHMARK_VELOCITY_CUTOFF_HZ, **controller_values(law),
+            **BENCHMARK_SEEK}
 
 
 def benchmark_seek(tracks: int, law: str, variation: int) -> SeekMetrics:
@@ -187,6 +209,20 @@ def main(argv: list[str]) -> int:
             lugre.setdefault(law, []).append(m)
             rows.append({"follower": law, **m.as_dict()})
     out.append(seeks_markdown(rows, ("follower",)))
+    out += [f"## HDD benchmark plant: seek time against length (parameter set {BENCHMARK_SET}, nominal plant = "
+            f"variation {BENCHMARK_NOMINAL}, seek model, no disturbance)", "",
+            f"Commands in mA (the plant's input is a current; the seek saturates at u_max = "
+            f"{BENCHMARK_INPUT_LIMIT * 1e3:g} mA, the baseline has no saturation, as the benchmark's loop). PTOS: "
+            "seek_study.benchmark_seek_settings, derived from the plant (docs/seek.md).", ""]
+    nominal: dict[str, list[SeekMetrics]] = {}
+    rows = []
+    for law in BENCHMARK_FOLLOWERS:
+        for tracks in LENGTHS:
+            m = benchmark_seek(tracks, law, BENCHMARK_NOMINAL)
+            nominal.setdefault(law, []).append(m)
+            rows.append({"follower": law, **m.as_dict(), "peak_command": m.peak_command * 1e3,
+                         "rms_command": m.rms_command * 1e3})
+    out.append(seeks_markdown(rows, ("follower",)).replace("u [V]", "u [mA]"))
     out += [f"## HDD benchmark seek test (example2): parameter set {BENCHMARK_SET}, "
             f"{num_variations(BENCHMARK_SET)} plants, seek model, no disturbance", "",
             "Seek time to +-0.1 track (the benchmark's criterion, = the write band); mean and worst over the "
@@ -208,7 +244,7 @@ def main(argv: list[str]) -> int:
             f"Settled {w['settled']}/{w['runs']}; seek time mean {w['mean']:.2f} ms, worst {w['worst']:.2f} ms; "
             f"overshoot worst {w['overshoot']:.3f} tracks; residual 3 sigma worst {w['residual']:.4f} tracks.", "",
             seeks_markdown([{"request": i + 1, **m.as_dict()} for i, m in enumerate(jobs)], ("request",))]
-    _figures(docs / "figures", lugre, bench, jobs)
+    _figures(docs / "figures", lugre, nominal, bench, jobs)
     wall = time.perf_counter() - started
     out.append(f"Wall time of this run: {wall:.0f} s.")
     (docs / "results" / "seek_study.md").write_text("\n".join(out) + "\n", encoding="utf-8")
@@ -216,14 +252,14 @@ def main(argv: list[str]) -> int:
     return 0
 
 
-def _figures(figures: Path, lugre: dict[str, list[SeekMetrics]], bench: dict[tuple[str, int], dict[str, float]],
-             jobs: list[SeekMetrics]) -> None:
+def _figures(figures: Path, lugre: dict[str, list[SeekMetrics]], nominal: dict[str, list[SeekMetrics]],
+             bench: dict[tuple[str, int], dict[str, float]], jobs: list[SeekMetrics]) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    fig, ax = plt.subplots(figsize=(10.5, 4.8))
     for law, rows in lugre.items():
         ax.plot([r.length_tracks for r in rows], [r.seek_time * 1e3 if r.settled else np.nan for r in rows], "o-",
                 label=f"LuGre VCM, {law} follower")
@@ -231,15 +267,19 @@ def _figures(figures: Path, lugre: dict[str, list[SeekMetrics]], bench: dict[tup
     ax.plot([j.length_tracks for j in ok], [j.seek_time * 1e3 for j in ok], ".", color="0.5", ms=4,
             label="LuGre VCM, random workload (rise_nn)")
     for i, law in enumerate(BENCHMARK_FOLLOWERS):
+        rows = nominal[law]
+        line, = ax.plot([r.length_tracks for r in rows], [r.seek_time * 1e3 if r.settled else np.nan for r in rows],
+                        "s--", mfc="none", label=f"benchmark plant, nominal, {law} follower")
         lengths = [t for t in BENCHMARK_LENGTHS if bench[(law, t)]["settled"]]
         mean = np.array([bench[(law, t)]["mean"] for t in lengths])
         worst = np.array([bench[(law, t)]["worst"] for t in lengths])
-        ax.errorbar(np.array(lengths) * (1.08 if i else 0.93), mean, yerr=[np.zeros_like(mean), worst - mean],
-                    fmt="s", capsize=3, label=f"benchmark plant (54 plants, mean-worst), {law} follower")
+        ax.errorbar(np.array(lengths) * (0.9, 1.0, 1.1)[i], mean, yerr=[np.zeros_like(mean), worst - mean], fmt="s",
+                    color=line.get_color(), capsize=3, label=f"benchmark plant, {num_variations(BENCHMARK_SET)} "
+                    f"plants (mean, bar to worst), {law}")
     ax.set(xscale="log", xlabel="seek length [tracks]", ylabel="seek time to +-10 % of the pitch [ms]",
            title="Seek time against length (unsettled seeks omitted)")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7.5)
+    ax.legend(fontsize=7.5, loc="center left", bbox_to_anchor=(1.01, 0.5))
     fig.tight_layout()
     fig.savefig(figures / "seek_time_vs_length.png", dpi=110)
     plt.close(fig)
