@@ -71,8 +71,9 @@ def bumpless_state(sample_time: float, error: float, previous_error: float, comm
     of error_to_command(sample_time) whose two commands for ``error`` [track] this sample both equal ``command``
     [A], the last command of the law before. The PID starts as if fresh (integral 0: the seek model has no bias)
     with its previous error ``previous_error`` (its derivative goes on); the notch cascade's state is the smallest
-    (2-norm) that makes both outputs the command. So the difference decays with the notches' poles (|z| ~ 0.9 per
-    Ts/2) instead of being stored in the slow integral (which, tried, overshot a 10-track seek by 4.5 tracks)."""
+    (2-norm) that makes both outputs the command. So the difference decays with the notches' poles (|z| <= 0.92 per
+    Ts/2) instead of being stored in the slow integral (which, tried, overshot a 10-track seek by 1.1 tracks against
+    0.008: docs/seek.md)."""
     controller = pid(sample_time)
     notches = lift_held_input(notch_cascade(sample_time / NOTCH_RATE_FACTOR), NOTCH_RATE_FACTOR)
     pid_state = np.array([0.0, previous_error])
