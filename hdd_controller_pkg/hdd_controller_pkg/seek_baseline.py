@@ -42,11 +42,10 @@ class BaselineFollower:
         self.values = packed.values
         self.sample_time = packed.sample_time
         self.parameters = packed.parameters
-        self.position_unit = float(self.values["seek.track_pitch"])  # type: ignore[arg-type]
-        self._reference = Reference(str(self.values["reference.type"]), float(self.values["reference.target"]),  # type: ignore[arg-type]
-                                    float(self.values["reference.step_time"]),  # type: ignore[arg-type]
-                                    float(self.values["reference.amplitude"]),  # type: ignore[arg-type]
-                                    float(self.values["reference.frequency"]))  # type: ignore[arg-type]
+        f = lambda name: float(self.values[name])  # type: ignore[arg-type]  # noqa: E731
+        self._reference = Reference(str(self.values["reference.type"]), f("reference.target"), f("reference.step_time"),
+                                    f("reference.amplitude"), f("reference.frequency"))
+        self.position_unit = f("seek.track_pitch")
         self.model = _model(self.sample_time)
         self._cs = K.initial_state(packed.nn_size)
         self._x = np.zeros(self.model.num_states)

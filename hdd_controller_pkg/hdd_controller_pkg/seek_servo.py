@@ -3,8 +3,8 @@
 No middleware: the controller node (seek_action.py) and the tests drive it sample by sample. The follower is the
 node's own law (controller_type) with a step reference at the target; it takes over bumpless from the seek's
 last command (SampledController.continue_from_state; the benchmark baseline: seek_baseline.BaselineFollower, in
-process only, whose two commands per sample are ``SeekServo.commands``). Mode names go into ControlOutput.controller_type, so the
-recorded controller state shows the mode of every sample.
+process only, whose two commands per sample are ``SeekServo.commands``). Mode names go into
+ControlOutput.controller_type, so the recorded controller state shows the mode of every sample.
 """
 from __future__ import annotations
 
