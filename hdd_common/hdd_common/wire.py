@@ -8,8 +8,9 @@ Every type starts with the stamp and (except Clock) the sample index::
     0  header 00 01 00 00      4  int32 stamp.sec      8  uint32 stamp.nanosec      12  uint64 sample
 
     Measurement (36 B):     20 sample_time  28 y
-    VcmCommand (48 B):      20 sample_time  28 u  36 u_raw  44 bool saturated  45..47 padding
-                            (Fast-DDS pads the payload to a multiple of 4; 45 B input is accepted too)
+    VcmCommand (52 + 8*n B, n = len(u_inputs)):
+                            20 sample_time  28 u  36 u_raw  44 bool saturated  45..47 padding (to the uint32)
+                            48 uint32 n  52 n float64 u_inputs (52 - 4 = 48: already 8-aligned)
     PlantState (84 B):      20 q  28 q_dot  36 z  44 friction  52 w_in  60 w_out  68 noise  76 u_applied
     Clock (12 B):           0 header  4 int32 clock.sec  8 uint32 clock.nanosec
     ControllerState (132 + pad + 8*n B, n = len(weights), L = len(controller_type utf-8) + 1):
@@ -34,8 +35,7 @@ HEADER = b"\x00\x01\x00\x00"
 _HDR = 0x100  # HEADER read as a little-endian uint32
 
 _MEAS = struct.Struct("<IiIQdd")
-_VCM = struct.Struct("<IiIQddd?3x")
-_VCM_HOT = struct.Struct("<IiIQdd12x")
+_VCM = struct.Struct("<IiIQddd?3xI")  # up to len(u_inputs); the float64 elements follow at 52
 _PLANT = struct.Struct("<IiIQ8d")
 _CLOCK = struct.Struct("<IiI")
 _CS_HEAD = struct.Struct("<IiIQI")  # header, sec, nanosec, sample, string length (incl. NUL)
@@ -101,39 +101,50 @@ decode_measurement_full = decode_measurement
 
 
 def encode_vcm_command(
-    sec: int, nanosec: int, sample: int, sample_time: float, u: float, u_raw: float, saturated: bool
+    sec: int, nanosec: int, sample: int, sample_time: float, u: float, u_raw: float, saturated: bool,
+    u_inputs: Sequence[float] = (),
 ) -> bytes:
-    """hdd_interfaces/VcmCommand as CDR bytes (48 B, padded to a multiple of 4 like Fast-DDS)."""
-    return _VCM.pack(_HDR, sec, nanosec, sample, sample_time, u, u_raw, saturated)
+    """hdd_interfaces/VcmCommand as CDR bytes (52 + 8 len(u_inputs) B)."""
+    n = len(u_inputs)
+    head = _VCM.pack(_HDR, sec, nanosec, sample, sample_time, u, u_raw, saturated, n)
+    return head + _f64s(n).pack(*u_inputs) if n else head
 
 
-def _vcm_padded(data: bytes) -> bytes:
-    """The 48-byte form of a VcmCommand given as 45 bytes (no trailing padding); else a ValueError."""
-    if len(data) == 45 and data[:4] == HEADER:
-        return bytes(data) + b"\x00\x00\x00"
-    raise _bad(data, "VcmCommand", "48 (or 45 unpadded)")
+def _vcm_fields(data: bytes) -> tuple:
+    """The fixed fields (header .. len(u_inputs)) of a VcmCommand whose length matches its u_inputs; else a
+    ValueError naming the problem."""
+    try:
+        t = _VCM.unpack_from(data)
+    except (struct.error, TypeError):
+        raise _bad(data, "VcmCommand", "52 + 8 len(u_inputs)") from None
+    if t[0] != _HDR:
+        raise _bad(data, "VcmCommand", "52 + 8 len(u_inputs)")
+    expected = _VCM.size + 8 * t[-1]
+    if len(data) != expected:
+        raise _bad(data, "VcmCommand", f"{expected} (52 + 8 x {t[-1]} u_inputs)")
+    return t
+
+
+def _vcm_inputs(data: bytes, n: int) -> tuple[float, ...]:
+    return _f64s(n).unpack_from(data, _VCM.size) if n else ()
 
 
 def decode_vcm_command(data: bytes) -> tuple[int, int, int, float, float]:
-    """(sec, nanosec, sample, sample_time, u) of a VcmCommand: what the plant needs."""
-    try:
-        t = _VCM_HOT.unpack(data)
-    except struct.error:
-        t = _VCM_HOT.unpack(_vcm_padded(data))
-    if t[0] != _HDR:
-        raise _bad(data, "VcmCommand", "48 (or 45 unpadded)")
-    return t[1:]
+    """(sec, nanosec, sample, sample_time, u) of a VcmCommand: what a one-input plant needs."""
+    return _vcm_fields(data)[1:6]
 
 
-def decode_vcm_command_full(data: bytes) -> tuple[int, int, int, float, float, float, bool]:
-    """(sec, nanosec, sample, sample_time, u, u_raw, saturated) of a VcmCommand (nonzero bool byte = True)."""
-    try:
-        t = _VCM.unpack(data)
-    except struct.error:
-        t = _VCM.unpack(_vcm_padded(data))
-    if t[0] != _HDR:
-        raise _bad(data, "VcmCommand", "48 (or 45 unpadded)")
-    return t[1:]
+def decode_vcm_command_inputs(data: bytes) -> tuple[int, int, int, float, float, tuple[float, ...]]:
+    """(sec, nanosec, sample, sample_time, u, u_inputs) of a VcmCommand: what the plant node applies."""
+    t = _vcm_fields(data)
+    return (*t[1:6], _vcm_inputs(data, t[-1]))
+
+
+def decode_vcm_command_full(data: bytes) -> tuple[int, int, int, float, float, float, bool, tuple[float, ...]]:
+    """(sec, nanosec, sample, sample_time, u, u_raw, saturated, u_inputs) of a VcmCommand (nonzero bool byte =
+    True)."""
+    t = _vcm_fields(data)
+    return (*t[1:8], _vcm_inputs(data, t[-1]))
 
 
 # --- PlantState ------------------------------------------------------------------------------------------

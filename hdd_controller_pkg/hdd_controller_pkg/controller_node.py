@@ -39,7 +39,7 @@ class ControllerNode(Node):
         self.done = Future()  # the controller runs until it is stopped (SIGINT/SIGTERM)
         preset = {"controller_type": controller_type} if controller_type else None
         law, plumbing = ros_params.declare_checked(self, parameters.PARAMETERS, parameters.NODE_PARAMETERS,
-                                                   parameters.validate_node_values, preset)
+                                                   parameters.validate_values, preset)
         self.values = law
         self.executor_kind = str(plumbing["executor"])
         self.wait_for_recorder = bool(plumbing["wait_for_recorder"])
@@ -66,7 +66,7 @@ class ControllerNode(Node):
         # Runtime changes: validated when set, applied once at the start of the next sample.
         self.pending: dict[str, object] = {}
         ros_params.change_validator(self, (*parameters.PARAMETERS, *parameters.NODE_PARAMETERS),
-                                    parameters.validate_node_values, self.values, self.values, self.pending)
+                                    parameters.validate_values, self.values, self.values, self.pending)
         self.ignored = 0
         self._init_plant_guard(plumbing, bus)
         self.get_logger().info(f"{law['controller_type']} controller ready, Te = {self.sample_time:g} s")
@@ -274,7 +274,7 @@ class ControllerNode(Node):
         # The command first: the plant waits on it, the state is only recorded.
         if self.pub_cmd.wanted():
             self.pub_cmd.publish(wire.encode_vcm_command(sec, nanosec, k, self.sample_time, out.u, out.u_raw,
-                                                         out.saturated))
+                                                         out.saturated, out.u_inputs))
         if self.pub_state.wanted():
             self.pub_state.publish(wire.encode_controller_state(
                 sec, nanosec, k, out.controller_type, out.qd, out.qd_dot, out.qd_ddot, out.y, out.e1, out.e1_dot,

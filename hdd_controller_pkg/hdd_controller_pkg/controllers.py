@@ -42,6 +42,9 @@ class ControlOutput:
     u_raw: float
     u: float
     saturated: bool
+    u_inputs: tuple[float, ...] = ()
+    """One command per plant input within the sample (benchmark_baseline: the two half-sample commands, u = the
+    first); empty: u held over the whole sample (every single-rate law)."""
 
 
 def pack_parameters(values: Mapping[str, object]) -> np.ndarray:
@@ -94,6 +97,7 @@ class SampledController:
         self._y = np.zeros(1)
         self._last_k: int | None = None
         self._last: ControlOutput | None = None
+        self._baseline = BaselineArrays(self.sample_time) if self.controller_type == "benchmark_baseline" else None
 
     @property
     def state(self) -> np.ndarray:
@@ -114,9 +118,8 @@ class SampledController:
             raise ValueError(f"update({k}) out of order: expected sample {last_k + 1}")
         if not math.isfinite(y):
             raise ValueError(f"update({k}): measurement must be finite, got {y!r}")
-        if self.controller_type in parameters.ENGINE_ONLY_TYPES:
-            raise ValueError(f"controller_type {self.controller_type} runs in the engine only (simulate, "
-                             "simulate_batch): its two commands per sample do not fit VcmCommand")
+        if self._baseline is not None:
+            return self._baseline_update(k, y)
         self._y[0] = y
         K.control_update_batch(self._cp, self._cs, float(k), self._y, self._out, self._w)
         self._last_k = k
@@ -124,6 +127,17 @@ class SampledController:
         weights = tuple(self._w[0].tolist()) if self._reports_weights else ()
         out = self._last = ControlOutput(self.controller_type, qd, qd_dot, qd_ddot, y_, e1, e1_dot, e2, mu, nn, norm,
                                          weights, u_raw, u, saturated != 0.0)
+        return out
+
+    def _baseline_update(self, k: int, y: float) -> ControlOutput:
+        b = self._baseline
+        assert b is not None
+        K.baseline_update(self._cp[0], self._cs[0], float(k), y, self._out[0], *b.matrices, b.x, b.x_next, b.error,
+                          b.u, b.position_unit)
+        self._last_k = k
+        qd, qd_dot, qd_ddot, y_, e1, e1_dot, e2, mu, nn, norm, u_raw, u, saturated = self._out[0].tolist()
+        out = self._last = ControlOutput(self.controller_type, qd, qd_dot, qd_ddot, y_, e1, e1_dot, e2, mu, nn, norm,
+                                         (), u_raw, u, saturated != 0.0, tuple(b.u.tolist()))
         return out
 
     def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray]:
@@ -137,6 +151,8 @@ class SampledController:
         last_k = int(self._cs[0, K.X_LAST_K])
         self._last_k = None if last_k < 0 else last_k
         self._last = old._last  # noqa: SLF001 - same class
+        if self._baseline is not None and old._baseline is not None:  # noqa: SLF001 - same class
+            self._baseline.x[:] = old._baseline.x  # noqa: SLF001
 
 
     def continue_from_state(self, state: np.ndarray, last: ControlOutput | None) -> None:
@@ -146,6 +162,25 @@ class SampledController:
         last_k = int(self._cs[0, K.X_LAST_K])
         self._last_k = None if last_k < 0 else last_k
         self._last = last
+
+
+class BaselineArrays:
+    """What kernels.baseline_update steps besides the controller's vectors: the benchmark baseline's matrices
+    (benchmark_baseline.error_to_command at the sample time, as the engine's benchmark_runs.baseline_model), its
+    state and scratch, and the benchmark's track pitch (the error is in tracks)."""
+
+    def __init__(self, sample_time: float) -> None:
+        # Imported here: only this law needs them (the plant package's constants, the benchmark's state space).
+        from hdd_controller_pkg.benchmark_baseline import error_to_command  # noqa: PLC0415
+        from hdd_plant_pkg.benchmark.parameter_sets import TRACK_PITCH  # noqa: PLC0415
+
+        model = error_to_command(sample_time)
+        self.matrices = (model.A, model.B, model.C, model.D)
+        self.x = np.zeros(model.num_states)
+        self.x_next = np.zeros(model.num_states)
+        self.error = np.zeros(1)
+        self.u = np.zeros(model.num_outputs)
+        self.position_unit = TRACK_PITCH
 
 
 def make_controller(values: Mapping[str, object]) -> SampledController:

@@ -14,7 +14,7 @@ from hdd_common.param_spec import ParamSpec, defaults_of, validate
 from hdd_controller_pkg.anti_windup import ANTI_WINDUP_STRATEGIES
 from hdd_controller_pkg.reference import REFERENCE_TYPES
 
-CONTROLLER_TYPES = ("rise_nn", "pd", "pid", "benchmark_baseline")  # the last: engine only, HDD benchmark plant
+CONTROLLER_TYPES = ("rise_nn", "pd", "pid", "benchmark_baseline")  # the last: HDD benchmark plant only
 
 # Derivative filter default: off (0). With the default noise (9.5e-11 m) a filter only adds
 # phase lag: at 3 kHz the PD 5 % settling time grows from 7.5 to 8.1 ms and RISE-NN max|u| from
@@ -177,15 +177,3 @@ def nn_scales(values: Mapping[str, object]) -> tuple[float, float, float]:
         float(values[n]) or d for n, d in zip(names, derived)  # type: ignore[arg-type]
     )
 
-
-ENGINE_ONLY_TYPES = ("benchmark_baseline",)
-"""Laws the node cannot run: the HDD benchmark baseline gives two half-sample commands per sample, VcmCommand one."""
-
-
-def validate_node_values(values: Mapping[str, object]) -> list[str]:
-    """validate_values, and refuse the engine-only laws (the controller node's validator)."""
-    reasons = validate_values(values)
-    if values.get("controller_type") in ENGINE_ONLY_TYPES:
-        reasons.append(f"controller_type: {values['controller_type']} runs in the engine only (simulate, "
-                       "simulate_batch, benchmark_study): its two commands per sample do not fit VcmCommand")
-    return reasons

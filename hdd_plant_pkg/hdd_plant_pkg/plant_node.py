@@ -60,6 +60,7 @@ class PlantNode(Node):
         warm.measure(0)
         warm.advance(0.0)
         self.sample_time = float(physics["sample_time"])
+        self.plant_inputs = int(getattr(self.plant, "num_inputs", 1))  # commands per sample it takes (u_inputs)
         self.num_samples = int(physics["num_samples"])
 
         qos = QoSProfile(depth=topics.LOCKSTEP_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
@@ -338,10 +339,10 @@ class PlantNode(Node):
     def _on_command(self, data: bytes) -> None:
         try:
             try:
-                _sec, _nanosec, sample, sample_time, u = wire.decode_vcm_command(data)
+                _sec, _nanosec, sample, sample_time, u, u_inputs = wire.decode_vcm_command_inputs(data)
             except ValueError:  # not our layout (big-endian, XCDR2...): rclpy reads it
-                _sec, _nanosec, sample, sample_time, u = wire.decode_or_fallback(data, wire.decode_vcm_command,
-                                                                                 VcmCommand)
+                _sec, _nanosec, sample, sample_time, u, u_inputs = wire.decode_or_fallback(
+                    data, wire.decode_vcm_command_inputs, VcmCommand)
         except ValueError as exc:
             self.ignored += 1
             self.get_logger().warning(f"unreadable command ignored: {exc}", throttle_duration_sec=1.0)
@@ -353,6 +354,12 @@ class PlantNode(Node):
             self._finish(2, f"sample_time mismatch: plant {self.sample_time:g} s, controller {sample_time:g} s;"
                          " give both nodes the same sample_time")
             return
+        if self.started and u_inputs and len(u_inputs) != self.plant_inputs and not self.done.done():
+            # A law for another plant (benchmark_baseline's two half-sample commands on a one-input plant).
+            self._finish(2, f"the controller sends {len(u_inputs)} commands per sample (u_inputs), the plant has "
+                         f"{self.plant_inputs} input(s) per sample: benchmark_baseline needs plant_model:=hdd_benchmark "
+                         "with benchmark.input_rate_factor:=2")
+            return
         if not self.started or sample != self.k or self.done.done():
             self.ignored += 1  # never applied twice, never applied early
             if self.fault_since is not None and sample < self.k:
@@ -363,20 +370,27 @@ class PlantNode(Node):
         if self.fault_since is not None:
             self._leave_fault()
         self.round_trip_hist[min((time.perf_counter_ns() - self._t_meas) // 1000, ROUND_TRIP_BINS)] += 1
-        if not (math.isfinite(u) and abs(u) <= self.command_limit * float(self.values["u_max"])):
+        limit = self.command_limit * float(self.values["u_max"])
+        bad = next((c for c in (u, *u_inputs) if not (math.isfinite(c) and abs(c) <= limit)), None)
+        if bad is not None:
             self.refused += 1
             self._fault("bad_command", self.safe_action,
-                        f"command u = {u!r} refused (not finite or |u| > {self.command_limit:g} u_max)")
+                        f"command u = {bad!r} refused (not finite or |u| > {self.command_limit:g} u_max)")
             if self.safe_action == "stop":
-                self._finish(EXIT_FAULT_STOP, f"bad command {u!r} for sample {self.k}")
+                self._finish(EXIT_FAULT_STOP, f"bad command {bad!r} for sample {self.k}")
                 return
-            u = self._safe_u()
+            u, u_inputs = self._safe_u(), ()
         else:
             self.last_u = u
-        self._advance(u)
+        self._advance(u, u_inputs)
 
-    def _advance(self, u: float) -> None:
-        self.plant.advance(u)
+    def _advance(self, u: float, u_inputs: tuple[float, ...] = ()) -> None:
+        """Step to sample k+1: u held over the sample on every plant input, or (u_inputs) one command per input
+        (the benchmark plant's sub-samples, as the engine's run_benchmark_loop applies them)."""
+        if u_inputs:
+            self.plant.advance_commands(u_inputs)
+        else:
+            self.plant.advance(u)
         self.k += 1
         if self.pending:
             self._apply_pending()
