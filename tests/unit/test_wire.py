@@ -24,6 +24,7 @@ STAMPS = [(0, 0), (0, 999_999_999), (-1, 999_999_999), (2**31 - 1, 999_999_999),
 SAMPLES = [0, 1, 20_000, 2**32 + 7, 2**63 - 1, 2**63, 2**64 - 1]
 FLOATS = [0.0, -0.0, 1.5, -2.5e-9, 5e-5, 1e308, -1.7976931348623157e308, 5e-324, math.nan, math.inf, -math.inf]
 WEIGHT_COUNTS = [0, 1, 11, 28]
+INPUT_COUNTS = [0, 1, 2, 3, 5]  # VcmCommand.u_inputs: empty, odd and even lengths (8-byte alignment after the uint32)
 
 
 def floats(start: int, n: int) -> list[float]:
@@ -79,15 +80,15 @@ def measurement_fields(m):
     return (m.stamp.sec, m.stamp.nanosec, m.sample, m.sample_time, m.y)
 
 
-def vcm_msg(sec, nanosec, sample, sample_time, u, u_raw, saturated):
+def vcm_msg(sec, nanosec, sample, sample_time, u, u_raw, saturated, u_inputs=()):
     return VcmCommand(
         stamp=Time(sec=sec, nanosec=nanosec), sample=sample, sample_time=sample_time, u=u, u_raw=u_raw,
-        saturated=saturated,
+        saturated=saturated, u_inputs=list(u_inputs),
     )
 
 
 def vcm_fields(m):
-    return (m.stamp.sec, m.stamp.nanosec, m.sample, m.sample_time, m.u, m.u_raw, m.saturated)
+    return (m.stamp.sec, m.stamp.nanosec, m.sample, m.sample_time, m.u, m.u_raw, m.saturated, tuple(m.u_inputs))
 
 
 PLANT_NAMES = ("q", "q_dot", "z", "friction", "w_in", "w_out", "noise", "u_applied")
@@ -124,7 +125,10 @@ def measurement_values():
 
 
 def vcm_values():
-    return [(s, ns, k, *f, bool(i % 2)) for i, (s, ns, k, f) in enumerate(cases(3))]
+    out = []
+    for i, ((s, ns, k, f), n) in enumerate(zip(cases(3), itertools.cycle(INPUT_COUNTS))):
+        out.append((s, ns, k, *f, bool(i % 2), tuple(floats(k % 7, n))))
+    return out
 
 
 def plant_values():
@@ -146,7 +150,7 @@ TYPES = {
     "Measurement": (wire.encode_measurement, wire.decode_measurement, measurement_msg, measurement_fields,
                     Measurement, measurement_values, lambda v: []),
     "VcmCommand": (wire.encode_vcm_command, wire.decode_vcm_command_full, vcm_msg, vcm_fields, VcmCommand,
-                   vcm_values, lambda v: [(45, 48)]),
+                   vcm_values, lambda v: [(45, 48)]),  # between the bool and len(u_inputs)
     "PlantState": (wire.encode_plant_state, wire.decode_plant_state, plant_msg, plant_fields, PlantState,
                    plant_values, lambda v: []),
     "ControllerState": (wire.encode_controller_state, wire.decode_controller_state, cs_msg, cs_fields,
@@ -175,22 +179,38 @@ def test_matches_rclpy(name: str) -> None:
 
 
 def test_hot_decoders() -> None:
+    lengths = set()
     for v in vcm_values():
         data = serialize_message(vcm_msg(*v))
+        lengths.add(len(data))
         assert_same(wire.decode_vcm_command(data), v[:5])  # (sec, nanosec, sample, sample_time, u)
-        assert_same(wire.decode_vcm_command(data[:45]), v[:5])  # unpadded publisher
-        assert_same(wire.decode_vcm_command_full(data[:45]), v)
+        assert_same(wire.decode_vcm_command_inputs(data), (*v[:5], v[7]))  # what the plant node applies
+    assert lengths == {52 + 8 * n for n in INPUT_COUNTS}
     for v in measurement_values():
         assert_same(wire.decode_measurement(serialize_message(measurement_msg(*v))), v)
     assert wire.decode_measurement_full is wire.decode_measurement
 
 
-def test_rclpy_pads_vcm_command_to_four_bytes() -> None:
-    """serialize_message pads VcmCommand's 45 bytes to 48 (with uninitialised bytes, hence the masks above)
-    and deserialize_message accepts the unpadded 45 bytes."""
-    data = serialize_message(vcm_msg(0, 0, 5, 5e-5, 1.0, 2.0, True))
-    assert len(data) == 48
-    assert deserialize_message(data[:45], VcmCommand).saturated is True
+def test_vcm_command_u_inputs_layout() -> None:
+    """len(u_inputs) is a uint32 at 48 (aligned to 4 after the bool), its float64s from 52 (8-aligned counted from
+    the byte after the header); the commands of a sample keep their order."""
+    data = wire.encode_vcm_command(0, 0, 5, 5e-5, 1.0, 2.0, True, (0.25, -0.5, 3.0))
+    assert len(data) == 76 and struct.unpack_from("<I3d", data, 48) == (3, 0.25, -0.5, 3.0)
+    assert wire.encode_vcm_command(0, 0, 5, 5e-5, 1.0, 2.0, True)[48:] == bytes(4)  # empty: u for the whole sample
+    assert tuple(deserialize_message(data, VcmCommand).u_inputs) == (0.25, -0.5, 3.0)
+
+
+def test_vcm_command_of_the_old_layout_is_refused() -> None:
+    """The 48-byte VcmCommand of before u_inputs (and its unpadded 45 bytes) is not this message: refused with a
+    reason; a length field that runs past the end is too."""
+    old = struct.pack("<IiIQddd?3x", 0x100, 1, 2, 3, 5e-5, 1.0, 1.0, False)
+    for data in (old, old[:45]):
+        with pytest.raises(ValueError, match=f"VcmCommand: {len(data)} bytes, expected 52 "):
+            wire.decode_vcm_command(data)
+    good = wire.encode_vcm_command(1, 2, 3, 4.0, 5.0, 6.0, True, (7.0,))
+    for n in (2, 2**32 - 1):
+        with pytest.raises(ValueError, match=rf"VcmCommand: 60 bytes, expected {52 + 8 * n} \(52 \+ 8 x {n}"):
+            wire.decode_vcm_command_full(good[:48] + struct.pack("<I", n) + good[52:])
 
 
 # --- bad input -------------------------------------------------------------------------------------------
@@ -199,6 +219,7 @@ DECODERS = [
     ("Measurement", wire.decode_measurement, wire.encode_measurement(1, 2, 3, 4.0, 5.0)),
     ("VcmCommand", wire.decode_vcm_command, wire.encode_vcm_command(1, 2, 3, 4.0, 5.0, 6.0, True)),
     ("VcmCommand", wire.decode_vcm_command_full, wire.encode_vcm_command(1, 2, 3, 4.0, 5.0, 6.0, True)),
+    ("VcmCommand", wire.decode_vcm_command_inputs, wire.encode_vcm_command(1, 2, 3, 4.0, 5.0, 6.0, True, (7.0,) * 3)),
     ("PlantState", wire.decode_plant_state, wire.encode_plant_state(1, 2, 3, *range(8))),
     ("Clock", wire.decode_clock, wire.encode_clock(1, 2)),
     ("ControllerState", wire.decode_controller_state,
@@ -252,7 +273,7 @@ def big_endian(name: str, v: tuple) -> bytes:
     if name == "Measurement":
         return head + struct.pack(">iIQdd", *v)
     if name == "VcmCommand":
-        return head + struct.pack(">iIQddd?3x", *v)
+        return head + struct.pack(f">iIQddd?3xI{len(v[7])}d", *v[:7], len(v[7]), *v[7])
     if name == "PlantState":
         return head + struct.pack(">iIQ8d", *v)
     if name == "Clock":
@@ -277,7 +298,7 @@ def test_fallback_reads_big_endian_through_rclpy(name: str) -> None:
 
 
 def test_fallback_hot_decoder_and_trailing_bytes() -> None:
-    v = (-1, 999_999_999, 2**63, 5e-5, math.nan, 3.0, True)
+    v = (-1, 999_999_999, 2**63, 5e-5, math.nan, 3.0, True, (1.0, -2.0))
     assert_same(wire.decode_or_fallback(big_endian("VcmCommand", v), wire.decode_vcm_command, VcmCommand), v[:5])
     m = (4, 5, 6, 5e-5, -1e-7)
     padded = wire.encode_measurement(*m) + b"\x00" * 8  # rclpy ignores trailing bytes, we do not

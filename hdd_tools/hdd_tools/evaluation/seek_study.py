@@ -42,7 +42,7 @@ HOLD = 5e-3  # s of track following after each single seek settles (its residual
 # SetPlantModel.m), no disturbance (the demo's), residual vibration over the 10 ms after the seek.
 BENCHMARK_SET = 2
 BENCHMARK_LENGTHS = (1, 10)
-BENCHMARK_FOLLOWERS = ("pd", "rise_nn")  # benchmark_baseline runs in the engine only (two commands per sample)
+BENCHMARK_FOLLOWERS = ("pd", "rise_nn")  # not benchmark_baseline: a track-following law, no hand-over from a seek
 BENCHMARK_HOLD = 10e-3
 # PTOS for the benchmark plant: b = Kg of the set (the seek model's 1/s^2 gain, m/(s^2 A)); u_max 20 mA (the test
 # sets no limit; 20 mA accelerates a 10-track seek in about the demo's design time); y_l 4 tracks, alpha 0.5, a

@@ -274,8 +274,7 @@ def benchmark_sections(table: pa.Table, results: Path, figures: Path) -> list[st
     ]
     for c, w in worst.items():
         r = w["record"]
-        rerun = ("engine only" if c == "benchmark_baseline"
-                 else f"`python bringup_scripts/run_sweep.py --rerun {results} --row {r['row']}`")
+        rerun = f"`python bringup_scripts/run_sweep.py --rerun {results} --row {r['row']}`"
         lines.append(f"| {LABELS.get(c, c)} | {r['row']} | {r['plant_variation']} | {r['seed']} | "
                      f"{_fmt(r['nrpe_3sigma_pct'])} | {_fmt(r['rpe_pp_pct'])} | {_fmt(r['total_3sigma_pct'])} | "
                      f"{rerun} |")

@@ -9,7 +9,7 @@ from typing import Any
 from hdd_tools.evaluation.scorer import score_bag
 
 from .plan import BENCHMARK_SCENARIO
-from .results import ResultsError, read_results, row_config, row_of
+from .results import read_results, row_config, row_of
 from .tasks import METRICS, PES_METRICS
 
 RTOL = 1e-9  # the node graph equals the in-process simulator bit for bit today; this is the stated bound
@@ -43,9 +43,6 @@ def rerun_row(results: Path, row: int, run_dir: Path, composed: bool = False,
     table, _ = read_results(results)
     record = row_of(table, row)
     benchmark = record["scenario"] == BENCHMARK_SCENARIO
-    if benchmark and record["controller"] == "benchmark_baseline":
-        raise ResultsError(f"row {row}: benchmark_baseline runs in the engine only (two commands per sample, a "
-                           "VcmCommand carries one), so it has no node-graph run; re-run a pd or rise_nn row")
     cfg = row_config(record)
     ensure_own_domain()
     if composed:
