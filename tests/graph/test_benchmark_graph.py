@@ -1,6 +1,6 @@
 """The HDD benchmark plant as real ROS 2 nodes (plant node with plant_model:=hdd_benchmark, the existing
-controller node with PD), recorded, compared with the in-process engine, and scored from the bag as the
-benchmark does (--pes)."""
+controller node with PD, and with the benchmark's own 2x multirate baseline), recorded, compared with the
+in-process engine, and scored from the bag as the benchmark does (--pes)."""
 from __future__ import annotations
 
 import numpy as np
@@ -11,6 +11,7 @@ from hdd_tools.engine.run_config import build_run_config
 from hdd_tools.engine.simulator import simulate
 from hdd_tools.evaluation.pes import score_pes, transient_samples
 from hdd_tools.evaluation.scorer import score_bag
+from hdd_tools.rostools.composed import run_composed
 from hdd_tools.rostools.graph_runner import run_graph
 
 N = 220 * 4
@@ -35,3 +36,25 @@ def test_benchmark_graph_equals_in_process_and_scores_pes_from_the_bag(ros_domai
     assert pes["nrpe_3sigma_percent_track"] == pytest.approx(expected.nrpe_3sigma, rel=1e-12)
     assert pes["rpe_pp_percent_track"] == pytest.approx(expected.rpe_pp, rel=1e-12)
     assert pes["revolutions"] == expected.revolutions == 2
+
+
+@pytest.mark.parametrize("composed", [True, False], ids=["composed", "processes"])
+def test_benchmark_baseline_graph_equals_the_engine_bit_for_bit(ros_domain, tmp_path, composed):
+    """benchmark_baseline's two half-sample commands per sample travel in VcmCommand.u_inputs; the plant node
+    applies them as run_benchmark_loop does: y, u and both commands of every sample equal the engine's exactly."""
+    n = 220 * 2
+    cfg = build_run_config("benchmark", "benchmark_baseline", overrides=[f"num_samples:={n}"])
+    run = run_composed if composed else run_graph
+    result = run(cfg, tmp_path / "run", record=True, timeout=180)
+    series = read_series(result.bag)
+    meas, cmd, state = series["/hdd/measurement"], series["/hdd/command"], series["/hdd/plant_state"]
+    for topic in (meas, cmd, state):
+        assert np.array_equal(topic["sample"], np.arange(n))
+    sim = simulate(*cfg.physics())
+    assert sim.commands.shape == (n, 2) and not np.array_equal(sim.commands[:, 0], sim.commands[:, 1])
+    assert np.array_equal(meas["y"], sim.y)
+    assert np.array_equal(state["q"], sim.q)
+    assert np.array_equal(cmd["u"], sim.u)
+    assert np.array_equal(cmd["u_inputs"], sim.commands)
+    assert np.array_equal(cmd["u"], sim.commands[:, 0])  # u: the first command of the sample
+    assert float(np.max(np.abs(sim.y))) > 0.0  # a run that moved (disturbances on), not zeros equal to zeros

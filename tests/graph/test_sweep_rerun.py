@@ -43,10 +43,9 @@ def test_comparison_tolerance():
 
 
 def test_benchmark_rows_rerun_through_the_node_graph_give_the_rows_pes(ros_domain, tmp_path):
-    """Two rows of a sweep on the HDD benchmark plant (PD on a v1 plant, composed; RISE-NN on a v2 plant, as
-    processes), 4 revolutions: the bag's PES scores (scorer --pes) equal the row's; the baseline row is refused."""
-    import pytest
-    from hdd_tools.evaluation.sweep.results import ResultsError
+    """Three rows of a sweep on the HDD benchmark plant (PD on a v1 plant and the benchmark's 2x multirate
+    baseline on a v2 plant, composed; RISE-NN on a v2 plant, as processes), 4 revolutions: the bag's PES scores
+    (scorer --pes) equal the row's."""
     from hdd_tools.evaluation.sweep.tasks import PES_METRICS
 
     plan = SweepPlan(scenario="benchmark", controllers=("benchmark_baseline", "pd", "rise_nn"), seeds=(3,),
@@ -55,11 +54,10 @@ def test_benchmark_rows_rerun_through_the_node_graph_give_the_rows_pes(ros_domai
     path = write_results(results_table(plan, runs, [run_batch("benchmark", runs)]), tmp_path / "results.parquet",
                          {"plan": plan.describe()})
     pick = {(r.plant_variation, r.controller): r.row for r in runs}
-    for row, composed in ((pick["nss_v1_14", "pd"], True), (pick["nss_v2_05", "rise_nn"], False)):
+    for row, composed in ((pick["nss_v1_14", "pd"], True), (pick["nss_v2_05", "benchmark_baseline"], True),
+                          (pick["nss_v2_05", "rise_nn"], False)):
         record, comparisons = rerun_row(path, row, tmp_path / f"row{row}", composed=composed, timeout=180)
         assert [c.metric for c in comparisons] == list(PES_METRICS)
         assert 1.0 < record["nrpe_3sigma_pct"] < 50.0
         bad = [(c.metric, c.sweep, c.rerun) for c in comparisons if not c.equal]
         assert not bad, (row, composed, bad)
-    with pytest.raises(ResultsError, match="benchmark_baseline runs in the engine only"):
-        rerun_row(path, pick["nss_v1_14", "benchmark_baseline"], tmp_path / "baseline")

@@ -1,6 +1,7 @@
 """The HDD benchmark plant in the engine: a batch row equals the run alone bit for bit; the benchmark baseline
 through the engine equals the independent reference loop (hdd_tools.evaluation.benchmark_reference) within
-rounding; the plant node's object (BenchmarkPlant) equals the engine; bad inputs are refused with a reason."""
+rounding; the plant node's object (BenchmarkPlant) and the controller node's (the baseline too) equal the engine;
+bad inputs are refused with a reason."""
 from __future__ import annotations
 
 import numpy as np
@@ -79,6 +80,22 @@ def test_node_plant_object_equals_engine():
         plant.measure(N)
 
 
+def test_node_objects_run_the_baseline_as_the_engine():
+    """The node controller's benchmark_baseline (kernels.baseline_update, a batch of one) gives the two half-sample
+    commands of each sample; BenchmarkPlant.advance_commands applies them: the engine's run bit for bit."""
+    pv, cv = _runs()[2]
+    plant, ctrl = make_plant(pv), make_controller(cv)
+    y, u, commands = np.empty(N), np.empty(N), np.empty((N, 2))
+    for k in range(N):
+        y[k] = plant.measure(k).y
+        out = ctrl.update(k, y[k])
+        u[k], commands[k] = out.u, out.u_inputs
+        plant.advance_commands(out.u_inputs)
+    sim = simulate(pv, cv)
+    assert np.array_equal(y, sim.y) and np.array_equal(u, sim.u) and np.array_equal(commands, sim.commands)
+    assert ctrl.update(N - 1, y[-1]).u_inputs == tuple(commands[-1])  # a repeated sample: the same answer
+
+
 @pytest.mark.parametrize(("plant", "ctrl", "message"), [
     ({"plant_model": "hdd_benchmark"}, BASELINE, "benchmark's Ts"),
     ({**PLANT, "benchmark.variation": 30}, BASELINE, "out of range"),
@@ -98,5 +115,3 @@ def test_mixed_plant_models_and_changes_are_refused():
         simulate_batch([(PLANT, BASELINE), ({}, {})])
     with pytest.raises(ValueError, match="run-time changes"):
         simulate(PLANT, PD, changes={10: ({}, {"pd.kp": 2e4})})
-    with pytest.raises(ValueError, match="engine only"):
-        make_controller(BASELINE).update(0, 0.0)
