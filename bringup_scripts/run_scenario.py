@@ -31,7 +31,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--scenario", default="step", choices=(*SCENARIOS, *OTHER_SCENARIOS),
                         help="paper scenario, or benchmark: the HDD benchmark plant (%(default)s)")
-    parser.add_argument("--controller", choices=("rise_nn", "pd"), help="controller_type (default: from params)")
+    parser.add_argument("--controller", choices=("rise_nn", "pd", "benchmark_baseline"),
+                        help="controller_type (default: from params; benchmark_baseline: --scenario benchmark only)")
     parser.add_argument("--params-file", action="append", default=[], help="ROS params YAML (repeatable)")
     parser.add_argument("-p", "--param", action="append", default=[], metavar="[NODE:]NAME:=VALUE",
                         help="parameter override (repeatable)")
