@@ -13,8 +13,8 @@ e1' = qd' - v, then the law:
 * PID: u = Kp e1 + I + Kd e1' + Kff qd'', I_{k+1} = I_k + Te Ki e1 with anti-windup (anti_windup.py).
 
 ``baseline_update`` is the HDD benchmark's example controller (benchmark_baseline.py): a discrete state space from
-the error [track] to one command per plant input, stepped with hdd_common.lti.lti_step; it runs in the engine only
-(its two half-sample commands per sample do not fit VcmCommand).
+the error [track] to one command per plant input, stepped with hdd_common.lti.lti_step (the node sends its two
+half-sample commands in VcmCommand.u_inputs).
 """
 from __future__ import annotations
 

@@ -38,7 +38,7 @@ DEFAULT_CHUNK_SIZE = 768 * 1024
 uses unless a storage preset says otherwise.
 
 An MCAP message record costs 31 bytes plus the CDR payload. One loop sample of our four topics is
-Measurement 36 + VcmCommand 45 + PlantState 84 + ControllerState ~228 (RISE-NN, 11 weights) bytes
+Measurement 36 + VcmCommand 52 (68 with two u_inputs) + PlantState 84 + ControllerState ~228 (RISE-NN, 11 weights) bytes
 of payload, about 520 bytes recorded, so a chunk holds about 1500 samples (~2400 PD samples).
 A crash therefore loses at most that many samples: the reader recovers every complete chunk.
 """
