@@ -13,23 +13,16 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from functools import lru_cache
 
 import numpy as np
 
-from hdd_common.lti import StateSpace
 from hdd_controller_pkg import kernels as K
-from hdd_controller_pkg.benchmark_baseline import bumpless_state, error_to_command
-from hdd_controller_pkg.controllers import ControlOutput, make_controller
+from hdd_controller_pkg.benchmark_baseline import bumpless_state
+from hdd_controller_pkg.controllers import BaselineArrays, ControlOutput, make_controller
 from hdd_controller_pkg.derivative import filtered_difference
 from hdd_controller_pkg.reference import Reference
 
 BASELINE = "benchmark_baseline"
-
-
-@lru_cache(maxsize=4)
-def _model(sample_time: float) -> StateSpace:
-    return error_to_command(sample_time)
 
 
 class BaselineFollower:
@@ -46,12 +39,8 @@ class BaselineFollower:
         self._reference = Reference(str(self.values["reference.type"]), f("reference.target"), f("reference.step_time"),
                                     f("reference.amplitude"), f("reference.frequency"))
         self.position_unit = f("seek.track_pitch")
-        self.model = _model(self.sample_time)
         self._cs = K.initial_state(packed.nn_size)
-        self._x = np.zeros(self.model.num_states)
-        self._x_next = np.zeros(self.model.num_states)
-        self._error = np.zeros(1)
-        self._u = np.zeros(self.model.num_outputs)
+        self._b = BaselineArrays(self.sample_time)  # the node's own matrices, state and scratch of this law
         self._out = np.zeros(len(K.OUTPUT_FIELDS))
         self._last_k: int | None = None
         self._last: ControlOutput | None = None
@@ -65,7 +54,7 @@ class BaselineFollower:
 
     @property
     def baseline_state(self) -> np.ndarray:
-        return self._x.copy()
+        return self._b.x.copy()
 
     @property
     def last_output(self) -> ControlOutput | None:
@@ -74,7 +63,7 @@ class BaselineFollower:
     @property
     def commands(self) -> tuple[float, ...]:
         """The latest sample's commands, one per plant input [A]."""
-        return tuple(self._u.tolist())
+        return tuple(self._b.u.tolist())
 
     def continue_from_state(self, state: np.ndarray, last: ControlOutput | None) -> None:
         """Take over another law's run (kernel layout, e.g. the seek's) from its next sample, bumpless."""
@@ -99,12 +88,12 @@ class BaselineFollower:
         cs[K.X_PREVIOUS], cs[K.X_HAS_PREVIOUS] = y, 1.0
         if self._bumpless_target is not None:
             qd = self._reference.at(k * self.sample_time)[0]
-            self._x[:] = bumpless_state(self.sample_time, (qd - y) / self.position_unit,
+            self._b.x[:] = bumpless_state(self.sample_time, (qd - y) / self.position_unit,
                                         (qd - previous) / self.position_unit, self._bumpless_target)
             self._bumpless_target = None
-        m = self.model
-        K.baseline_update(cp, cs, float(k), y, self._out, m.A, m.B, m.C, m.D, self._x, self._x_next, self._error,
-                          self._u, self.position_unit)
+        b = self._b
+        K.baseline_update(cp, cs, float(k), y, self._out, *b.matrices, b.x, b.x_next, b.error, b.u,
+                          self.position_unit)
         self._last_k = k
         row = self._out.tolist()
         out = self._last = ControlOutput(BASELINE, *row[:K.O_W_NORM + 1], (), row[K.O_U_RAW], row[K.O_U], False)
