@@ -26,6 +26,7 @@ from rclpy.parameter import Parameter
 
 from hdd_controller_pkg.controllers import ControlOutput
 from hdd_controller_pkg.seek import MODES
+from hdd_controller_pkg.seek_baseline import BASELINE
 from hdd_controller_pkg.seek_servo import SeekReport, SeekServo, goal_reason
 
 SEEK_ACTION = "/hdd/seek"
@@ -77,7 +78,14 @@ class SeekActionServer:
         return float(goal.target_position) if goal.use_position else goal.target_track * pitch
 
     def _on_goal(self, goal: Seek.Goal) -> GoalResponse:
-        reason = goal_reason(self.controller.values, self._target(goal))  # type: ignore[attr-defined]
+        values = self.controller.values  # type: ignore[attr-defined]
+        reason = goal_reason(values, self._target(goal))
+        if values["controller_type"] == BASELINE:
+            # After a goal the follower becomes the node's law, and a runtime parameter change rebuilds that law
+            # as a SampledController: the baseline's in-process follower (seek_baseline.py) cannot be taken over
+            # that way yet, so its seeks run in the seek study only.
+            reason = ("the Seek action hands over to pd, rise_nn or pid; benchmark_baseline follows seeks in the "
+                      "seek study only (python -m hdd_tools.evaluation.seek_study)")
         if reason is not None:
             self.controller.get_logger().warning(f"seek goal refused: {reason}")
             return GoalResponse.REJECT
