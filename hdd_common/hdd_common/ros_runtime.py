@@ -106,7 +106,7 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
     usage: answer `--help` from it (without starting ROS). Arguments outside `--ros-args` are refused (exit 2).
     drain_progress: a counter of work done (the recorder: messages written); after a stop signal the node keeps
     spinning while it grows, so that what already arrived is not lost.
-    exit_process: end the process here, once ROS is cleaned up, instead of returning (see `_end_process`).
+    exit_process: end the process here, once ROS is cleaned up, instead of returning (see `end_process`).
     """
     argv = list(sys.argv if args is None else args)
     if usage is not None:
@@ -149,7 +149,7 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
         raise
     finally:
         stop.wake = None
-        watchdog = _CleanupWatchdog(name, lambda: code) if exit_process else None
+        watchdog = CleanupWatchdog(name, lambda: code) if exit_process else None
         if executor is not None:
             # Stop the executor (the EventsExecutor's own thread runs the timers) before the node goes away rather
             # than at interpreter exit: the suspected cause of an occasional SIGABRT after SIGINT (2 of 3 full runs).
@@ -171,11 +171,11 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
     gc.freeze()
     if watchdog is not None:
         watchdog.cancel()
-        _end_process(code)
+        end_process(code)
     return code
 
 
-class _CleanupWatchdog:
+class CleanupWatchdog:
     """Ends the process with its decided exit code when the clean-up after the spin hangs.
 
     Seen once in CI with both cores busy: a controller that had refused a sample_time mismatch printed its last
@@ -195,10 +195,10 @@ class _CleanupWatchdog:
         print(f"[{name}] clean-up did not finish within {CLEANUP_LIMIT:g} s; exiting with code {code()}; "
               "stacks:", file=sys.stderr, flush=True)
         faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
-        _end_process(code())
+        end_process(code())
 
 
-def _end_process(code: int) -> None:
+def end_process(code: int) -> None:
     """Exit now, without the interpreter's finalisation: every ROS entity is already destroyed, and the
     middleware's C++ static destructors that run at a normal exit join threads of their own, which a Python
     watchdog can no longer interrupt."""

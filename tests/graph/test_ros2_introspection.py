@@ -170,7 +170,11 @@ def test_hz_reports_the_loop_rate(loop):
         guard.cancel()
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGINT)
-        _, err = proc.communicate(timeout=30)
+        try:
+            _, err = proc.communicate(timeout=60)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)  # leave no hz behind on the domain, then fail
+            raise
     assert first.startswith("average rate: "), (first, err)
     assert float(first.split()[2]) > 0
     assert stats.startswith("\tmin: ") and " window: " in stats

@@ -47,4 +47,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    exit_code = main()
+    if "rclpy" in sys.modules:  # a verb that started ROS: end as the nodes do (ros_runtime.end_process)
+        from hdd_common.ros_runtime import end_process
+
+        end_process(int(exit_code or 0))
+    sys.exit(exit_code)

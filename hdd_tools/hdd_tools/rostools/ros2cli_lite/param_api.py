@@ -129,7 +129,7 @@ class CliNode:
     def __exit__(self, *exc) -> None:
         rclpy.try_shutdown(context=self.context)
         self._spinner.join(timeout=2.0)
-        self.executor.shutdown()
+        self.executor.shutdown(timeout_sec=1.0)  # bounded: a callback stuck in a dead peer's service call
         self.node.destroy_node()
 
 

@@ -37,15 +37,28 @@ def run_direct(module_name: str, args: argparse.Namespace) -> int:
     """Run the verb on a fresh CLI node in this process; exit codes as ros2cli (1 on CliError, 2 on Ctrl-C)."""
     from hdd_tools.rostools.ros2cli_lite.param_api import CliError, CliNode
 
+    from hdd_common.ros_runtime import CleanupWatchdog
+
     module = importlib.import_module(module_name)
+    watchdog = None
     try:
         with CliNode() as cli:
-            return int(module.run(cli, args) or 0)
+            try:
+                code = int(module.run(cli, args) or 0)
+            except KeyboardInterrupt:
+                code = int(signal.SIGINT)
+            # Leaving the block destroys the CLI node, which can hang on a busy machine (seen: `topic hz` alive 30 s
+            # after its SIGINT, in rclpy's destroy_node): bounded, the stacks printed if it runs over.
+            watchdog = CleanupWatchdog("ros2", lambda: code)
+        return code
     except CliError as exc:
         print(exc, file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         return int(signal.SIGINT)
+    finally:
+        if watchdog is not None:
+            watchdog.cancel()
 
 
 def verb_main(module_name: str, parser: argparse.ArgumentParser, argv: list[str]) -> int:
