@@ -269,7 +269,7 @@ _FAKE_CONTROLLER = textwrap.dedent('''
         if k == 10:
             pub.publish(bytes([0, 1, 0, 0]) + bytes([255]) * 5)  # unreadable CDR (truncated): ignored, counted
         if k == 12:  # the same command as big-endian CDR (another RMW's layout): decoded through rclpy, applied
-            be = struct.pack(">4siIQddd?3x", bytes(4), 0, 0, 12, 5e-5, 0.3, 0.3, False)
+            be = struct.pack(">4siIQddd?3xI", bytes(4), 0, 0, 12, 5e-5, 0.3, 0.3, False, 0)  # u_inputs: empty
             pub.publish(be); return
         if k == 6:
             cmd(5, 0.2)  # stale

@@ -39,9 +39,16 @@ def run_executable(path: str, argv: list[str], prefix: list[str] | None = None) 
         signal.signal(sig, lambda signum, _frame: process.send_signal(signum))
     while True:
         try:
-            return process.wait()
+            code = process.wait()
+            break
         except KeyboardInterrupt:
             continue
+    # The child is gone: ignore the rest of a burst of signals. At exit Python puts SIG_DFL back for any signal it
+    # has a handler for, and a late SIGINT then killed this wrapper (exit -2 with 5 SIGINTs, both cores busy);
+    # SIG_IGN is left alone.
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
+    return code
 
 
 def main(argv: list[str]) -> int:
