@@ -46,6 +46,15 @@ class NodeUsage:
     notes: Sequence[str] = field(default_factory=tuple)
 
 
+def split_ros_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:
+    """(the tool's own arguments, the `--ros-args ...` part for rclpy.init), split at the first `--ros-args`."""
+    argv = list(argv)
+    if "--ros-args" in argv:
+        i = argv.index("--ros-args")
+        return argv[:i], argv[i:]
+    return argv, []
+
+
 def user_arguments(argv: Sequence[str]) -> list[str]:
     """The arguments of argv[1:] that lie outside every `--ros-args ... [--]` scope (rcl's own rule)."""
     outside: list[str] = []

@@ -37,6 +37,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
+from hdd_common.node_cli import split_ros_args
 from hdd_tools.rostools.action_topics import message_class
 
 PROG = "ros2 bag play"
@@ -149,15 +150,6 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     p.add_argument("--log-level", type=str, default=None, choices=["debug", "info", "warn", "error", "fatal"],
                    help="Logging level of the player node (default: info, or what --ros-args --log-level says).")
     return p
-
-
-def _split_ros_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:
-    """(our arguments, the `--ros-args ...` part for rclpy.init)."""
-    argv = list(argv)
-    if "--ros-args" in argv:
-        i = argv.index("--ros-args")
-        return argv[:i], argv[i:]
-    return argv, []
 
 
 def _error(text: str) -> int:
@@ -591,7 +583,7 @@ class Player:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """`ros2 bag play BAG [options] [--ros-args ...]`; see the module docstring for exit codes."""
-    ours, ros_args = _split_ros_args(sys.argv[1:] if argv is None else argv)
+    ours, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(ours)
     for rule in args.remap:
         if ":=" not in rule:

@@ -37,6 +37,7 @@ from rosgraph_msgs.msg import Clock
 
 from hdd_common.loop_transport import IntraProcessBus
 from hdd_common import topics, wire
+from hdd_common.node_cli import split_ros_args
 from hdd_common.ros_runtime import DRAIN_QUIET, StartupError, run_node
 from hdd_tools.bag import BagError, BagWriter
 from hdd_tools.bag.metadata import qos_profile
@@ -286,11 +287,7 @@ class RecorderNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    ros_args: list[str] = []
-    if "--ros-args" in argv:
-        i = argv.index("--ros-args")
-        argv, ros_args = argv[:i], argv[i:]
+    argv, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
     args = parse_args(argv)
     # After SIGINT/SIGTERM, what already arrived is written before the bag is closed (a bringup stops the recorder
     # right after the plant, whose last samples may still sit in the subscriptions' queues).

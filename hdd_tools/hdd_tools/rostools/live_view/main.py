@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from hdd_common.node_cli import split_ros_args
 from hdd_common.ros_runtime import StartupError, run_node
 from hdd_tools.rostools.live_view.channels import LOOP_TYPES
 
@@ -55,11 +56,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    ros_args: list[str] = []
-    if "--ros-args" in argv:
-        i = argv.index("--ros-args")
-        argv, ros_args = argv[:i], argv[i:]
+    argv, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
 
     def factory():  # noqa: ANN202 - a LiveViewNode (rclpy imported only once the arguments are good)
