@@ -40,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-record", action="store_true", help="do not record a bag")
     parser.add_argument("--composed", action="store_true",
                         help="plant, controller and recorder as nodes of ONE process on one executor")
-    parser.add_argument("--executor", choices=("events", "single_threaded"), default="events",
+    parser.add_argument("--executor", choices=("events", "single_threaded"), default="single_threaded",
                         help="with --composed: the rclpy executor shared by the nodes (%(default)s)")
     parser.add_argument("--no-intra-process", action="store_true",
                         help="with --composed: send the loop topics through the middleware too (default: in-process)")

@@ -101,6 +101,11 @@ NODE_PARAMETERS = (
     ParamSpec("fault.accept_restarted_commander", True, "a new commander that appears after the trusted one was "
               "silent for command_timeout (a restarted controller) becomes the trusted one (reported as a fault "
               "event publisher_replaced, action accept); false: treat it as a rogue"),
+    ParamSpec("fault.discovery_wait", 3.5, "multi-process: before sample 0, wall time from the plant's start-up "
+              "during which it keeps looking for other publishers of /hdd/command; a participant already on the "
+              "domain can take up to one DDS announcement period to be discovered (Fast DDS: 3 s, measured up to "
+              "3.0 s here), and a rogue seen before sample 0 keeps the loop from starting", "s", min=0.0,
+              max=60.0, read_only=True),
     ParamSpec("fault.command_limit", 10.0, "commands with |u| > fault.command_limit * u_max (or not finite) are "
               "refused", "", min=1.0),
 )

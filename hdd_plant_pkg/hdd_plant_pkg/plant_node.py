@@ -43,6 +43,7 @@ ROUND_TRIP_BINS = 100_000  # 1-us bins of the round-trip histogram (0.1 s)
 class PlantNode(Node):
     def __init__(self, bus: IntraProcessBus | None = None, **node_kwargs) -> None:
         super().__init__("hdd_plant", **node_kwargs)
+        self.t_joined = time.monotonic()  # our participant is on the domain from here on (fault.discovery_wait)
         self.done = Future()
         physics, plumbing = ros_params.declare_checked(self, parameters.PARAMETERS, parameters.NODE_PARAMETERS,
                                                        parameters.validate_values)
@@ -123,7 +124,7 @@ class PlantNode(Node):
         if not self.started:
             # Matched on our side does not mean matched on the peer's: a reliable message sent in between is
             # lost (seen with 8 loops at once on 2 cores). Ready on two watchdog ticks in a row, 50 ms apart.
-            ready = self._peers_ready() and self._commanders_allow_start()
+            ready = self._peers_ready() and self._commanders_allow_start() and self._discovery_waited(now)
             if self.done.done():
                 return
             self.ready_ticks = self.ready_ticks + 1 if ready else 0
@@ -174,6 +175,8 @@ class PlantNode(Node):
     def _init_commander_guard(self, plumbing: dict[str, object], bus: IntraProcessBus | None) -> None:
         self.commander_action = str(plumbing["fault.commander_action"])
         self.accept_restarted = bool(plumbing["fault.accept_restarted_commander"])
+        self.discovery_wait = float(plumbing["fault.discovery_wait"])
+        self.discovery_logged = False
         self.guard = PublisherGuard()
         # Composed mode: commands come over the in-process bus, which no outside publisher reaches, so an outside
         # publisher is reported and needs no action (its messages are refused by construction).
@@ -205,6 +208,17 @@ class PlantNode(Node):
         if self.bus_fed:  # composed: the commander is the in-process controller whatever else is on the graph
             return True
         return self.untrusted_since is None and self.guard.trusted is not None
+
+    def _discovery_waited(self, now: float) -> bool:
+        """Multi-process: the plant has been on the domain for fault.discovery_wait, so that a rogue commander
+        already there has announced itself (composed: no outside publisher reaches the bus, nothing to wait for)."""
+        if self.bus_fed or now - self.t_joined >= self.discovery_wait:
+            return True
+        if not self.discovery_logged:
+            self.discovery_logged = True
+            self.get_logger().info(f"peers matched; looking for other publishers of {topics.COMMAND} until "
+                                   f"{self.discovery_wait:g} s after start-up (fault.discovery_wait)")
+        return False
 
     def _judge_commanders(self, matched: int | None = None) -> Verdict:
         listed = publishers_of(self.get_publishers_info_by_topic(topics.COMMAND))

@@ -140,7 +140,7 @@ def test_rogue_commander_mid_run_stops_the_run_before_any_later_rogue_command(ro
         result, error = run.join()
     finally:
         rogue.stop()
-    assert isinstance(error, RunFailed) and error.exit_codes["plant"] == 4, (result, error)
+    assert isinstance(error, RunFailed) and error.exit_codes.get("plant") == 4, (result, error)
     bag = tmp_path / "run" / "bag"
     events = faults(bag)
     ours = faults(bag, "hdd_plant", guard_only=True)
@@ -172,7 +172,7 @@ def test_rogue_commander_hold_refuses_every_command_then_trusts_the_controller_a
     finally:
         rogue.stop()
     result, error = run.join()
-    assert error is not None and error.exit_codes["plant"] == 5, (result, error)  # complete, with faults
+    assert error is not None and error.exit_codes.get("plant") == 5, (result, error)  # complete, with faults
     bag = tmp_path / "run" / "bag"
     plant_events = faults(bag, "hdd_plant", guard_only=True)
     kinds = [(e.kind, e.action) for e in plant_events]
@@ -199,7 +199,7 @@ def test_rogue_commander_before_the_loop_begins_no_sample_is_run(ros_domain, tmp
         result, error = BackgroundRun(GraphRun(cfg_for(4000), tmp_path / "run", timeout=120)).join()
     finally:
         rogue.stop()
-    assert isinstance(error, RunFailed) and error.exit_codes["plant"] == 4, (result, error)
+    assert isinstance(error, RunFailed) and error.exit_codes.get("plant") == 4, (result, error)
     bag = tmp_path / "run" / "bag"
     plant_events = faults(bag, "hdd_plant", guard_only=True)
     assert plant_events and plant_events[0].action == "stop", plant_events
@@ -209,12 +209,10 @@ def test_rogue_commander_before_the_loop_begins_no_sample_is_run(ros_domain, tmp
     assert ev.kind in ("several_publishers", "second_publisher"), ev
     labels = " ".join(ev.publishers)
     assert "/rogue_commander gid=" in labels and "/hdd_controller gid=" in labels, labels
+    # Either way before sample 0: the plant looks for fault.discovery_wait (3.5 s) before starting, longer than
+    # a participant already on the domain takes to be discovered (up to one 3 s announcement period).
     series = read_series(bag)
-    if ev.kind == "several_publishers":
-        assert ev.sample == 0 and series["/hdd/plant_state"]["sample"].size == 0, ev
-    else:
-        k, _ = applied(series)
-        assert k.size == 0 or k[-1] < ev.sample
+    assert ev.sample == 0 and series["/hdd/plant_state"]["sample"].size == 0, ev
 
 
 # --- a rogue plant (measurement publisher) -----------------------------------------------------------------------
@@ -226,7 +224,7 @@ def test_rogue_measurement_publisher_stops_the_controller_and_the_plant_fails_sa
         result, error = run.join()
     finally:
         rogue.stop()
-    assert isinstance(error, RunFailed) and error.exit_codes["plant"] == 4, (result, error)
+    assert isinstance(error, RunFailed) and error.exit_codes.get("plant") == 4, (result, error)
     bag = tmp_path / "run" / "bag"
     events = faults(bag)
     ctrl_events = faults(bag, "hdd_controller", guard_only=True)

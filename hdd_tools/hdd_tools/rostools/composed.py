@@ -1,4 +1,9 @@
-"""Composed mode: plant, controller and (optionally) recorder nodes in ONE process on one EventsExecutor.
+"""Composed mode: plant, controller and (optionally) recorder nodes in ONE process on one executor.
+
+The executor is rclpy's SingleThreadedExecutor by default. The EventsExecutor is ~10 % faster here, but with the
+intra-process pump running it left a parameter request unanswered until the next request arrived (3 runs in 5 of
+tests/graph/test_composed.py: `ros2 param set` timed out and its change was applied 10 s late); the
+SingleThreadedExecutor answered every request within 0.25 s. ``executor_kind="events"`` still selects it.
 
 The same node classes as the multi-process graph, each with its own parameters (``parameter_overrides`` built from
 the RunConfig, ``use_global_arguments=False`` so no node sees another's command line), on a private rclpy context.
@@ -38,7 +43,7 @@ def _recorder_args(bag: Path, info: Path, samples: int) -> list[str]:
 
 
 def run_composed(cfg: RunConfig, run_dir: Path, record: bool = True, timeout: float = 300.0,
-                 executor_kind: str = "events", intra_process: bool = True, quiet: bool = False) -> RunResult:
+                 executor_kind: str = "single_threaded", intra_process: bool = True, quiet: bool = False) -> RunResult:
     """Run one config with all nodes in this process; the bag (when recording) is ``run_dir/bag``.
 
     Raises RunFailed (like run_graph) when a node fails to start, the plant stops with a non-zero code, the
