@@ -9,7 +9,9 @@ nodes. rcl would silently read `name:=value` outside a scope as a deprecated rem
 """
 from __future__ import annotations
 
+import faulthandler
 import os
+import signal
 import sys
 import textwrap
 from collections.abc import Sequence
@@ -147,3 +149,10 @@ def help_text(usage: NodeUsage) -> str:
     if usage.examples:
         lines += ["", "examples:", *(f"  {example}" for example in usage.examples)]
     return "\n".join(lines)
+
+
+def dump_stacks_on_sigusr1() -> None:
+    """``kill -USR1 <pid>`` prints every thread's stack to stderr (faulthandler: no GIL needed), for a process
+    that hangs: the nodes and the ros2 fallback install it at start-up."""
+    if hasattr(signal, "SIGUSR1"):
+        faulthandler.register(signal.SIGUSR1, all_threads=True)

@@ -28,13 +28,14 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from hdd_common.node_cli import EXIT_USAGE, NodeUsage, handle_command_line, unused_arguments_message, user_arguments
+from hdd_common.node_cli import EXIT_USAGE, NodeUsage, dump_stacks_on_sigusr1, handle_command_line, unused_arguments_message, user_arguments
 
 STOP_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
 SPIN_SLICE = 0.2  # s: the spin loop looks at the stop request at least this often (a wake() makes it sooner)
 DRAIN_QUIET = 0.25  # s: after a stop signal, a draining node stops once it made no progress for this long
 DRAIN_LIMIT = 5.0  # s: ... and at the latest after this long (a publisher that never stops)
 CLEANUP_LIMIT = 10.0  # s: a process whose exit code is decided ends within this long of the end of its spin
+CLEANUP_BACKSTOP = 15.0  # s: ... or, if even the watchdog cannot run, with code 1 within this long
 
 
 class RunnableNode(Protocol):
@@ -109,6 +110,7 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
     exit_process: end the process here, once ROS is cleaned up, instead of returning (see `end_process`).
     """
     argv = list(sys.argv if args is None else args)
+    dump_stacks_on_sigusr1()
     if usage is not None:
         answered = handle_command_line(usage, argv)
         if answered is not None:
@@ -186,9 +188,13 @@ class CleanupWatchdog:
         self._timer = threading.Timer(CLEANUP_LIMIT, self._expire, args=(name, code))
         self._timer.daemon = True
         self._timer.start()
+        # The timer above needs the GIL; a clean-up stuck in C++ while holding it would stop it too. faulthandler's
+        # own thread needs no GIL: it prints the stacks and exits with code 1 once CLEANUP_BACKSTOP has passed.
+        faulthandler.dump_traceback_later(CLEANUP_BACKSTOP, exit=True)
 
     def cancel(self) -> None:
         self._timer.cancel()
+        faulthandler.cancel_dump_traceback_later()
 
     @staticmethod
     def _expire(name: str, code: Callable[[], int]) -> None:

@@ -173,8 +173,14 @@ def test_hz_reports_the_loop_rate(loop):
         try:
             _, err = proc.communicate(timeout=60)
         except subprocess.TimeoutExpired:
+            os.kill(proc.pid, signal.SIGUSR1)  # its stacks (faulthandler), to see where it hangs
+            try:
+                proc.communicate(timeout=5)
+            except subprocess.TimeoutExpired:
+                pass
             os.killpg(proc.pid, signal.SIGKILL)  # leave no hz behind on the domain, then fail
-            raise
+            _, err = proc.communicate()  # what it wrote, the stacks included
+            raise AssertionError(f"ros2 topic hz still running 60 s after SIGINT; its stacks:\n{err}") from None
     assert first.startswith("average rate: "), (first, err)
     assert float(first.split()[2]) > 0
     assert stats.startswith("\tmin: ") and " window: " in stats

@@ -25,6 +25,9 @@ def _real_ros2cli() -> bool:
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    from hdd_common.node_cli import dump_stacks_on_sigusr1
+
+    dump_stacks_on_sigusr1()
     if _real_ros2cli() and not os.environ.get("HDD_FORCE_ROS2CLI_LITE"):
         from ros2cli.cli import main as real_main  # the real tool wins wherever it exists
 
