@@ -187,6 +187,25 @@ def test_hz_reports_the_loop_rate(loop):
     assert "Traceback" not in err
 
 
+def test_hz_ends_on_sigint_even_when_started_with_sigint_ignored(ros_domain):
+    """A shell's background job starts with SIGINT ignored; the real ros2 (rclpy's handlers) still ends on it."""
+    env = dict(os.environ, HDD_FORCE_ROS2CLI_LITE="1")
+    proc = subprocess.Popen(_cmd("topic", "hz", "/nobody_publishes_this", "--spin-time", "0.5"), env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    try:
+        line = proc.stderr.readline()  # its warning: up, and waiting for the topic
+        assert "does not appear to be published yet" in line, line
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 2, (proc.returncode, err)  # as for a Ctrl-C (strategy.run_direct)
+    assert "Traceback" not in err
+
+
 def test_bad_inputs(loop):
     assert ros2(loop, "topic").returncode == 0  # help
     bad_window = ros2(loop, "topic", "hz", topics.MEASUREMENT, "--window", "0")

@@ -5,6 +5,7 @@ import argparse
 import importlib
 import importlib.util
 import os
+import signal
 import sys
 
 # verb -> (module, one-line help); modules are imported only when used, to keep `ros2 run` start-up short.
@@ -28,6 +29,10 @@ def main(argv: list[str] | None = None) -> int:
     from hdd_common.node_cli import dump_stacks_on_sigusr1
 
     dump_stacks_on_sigusr1()
+    # A process started with SIGINT ignored (a shell's background job, some CI harnesses) keeps it ignored in
+    # Python, and `ros2 topic hz` then never ends on SIGINT (seen in every stress run). The real ros2 installs
+    # rclpy's signal handlers, which take SIGINT whatever the inherited disposition: so do we.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     if _real_ros2cli() and not os.environ.get("HDD_FORCE_ROS2CLI_LITE"):
         from ros2cli.cli import main as real_main  # the real tool wins wherever it exists
 
