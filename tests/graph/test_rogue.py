@@ -8,6 +8,7 @@ state's y) after the detection. The rogue's values are chosen so that the loop n
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -49,6 +50,9 @@ ROGUE_SOURCE = textwrap.dedent('''
             if not first:
                 first.append(m.sample)
                 print(f"rogue first command for sample {m.sample}", flush=True)
+            elif m.sample - first[-1] >= 10:  # every 10th sample: how far it got, without flooding the log
+                first.append(m.sample)
+                print(f"rogue command for sample {m.sample}", flush=True)
         node.create_subscription(Measurement, "/hdd/measurement", on_measurement, qos)
     else:  # races the plant with a fake measurement of the next sample
         pub = node.create_publisher(Measurement, "/hdd/measurement", qos)
@@ -93,6 +97,12 @@ class Rogue:
                 return int(line.rsplit(" ", 1)[1])
         return None
 
+    def last_sample(self) -> int | None:
+        """The latest sample the rogue said it answered (it says so every 10th sample)."""
+        done = [int(line.rsplit(" ", 1)[1]) for line in self.text().splitlines() if line.startswith("rogue ")
+                and " for sample " in line]
+        return max(done) if done else None
+
     def stop(self) -> None:
         if self.popen.poll() is None:
             self.popen.send_signal(signal.SIGTERM)
@@ -112,6 +122,13 @@ def applied(series: dict) -> tuple[np.ndarray, np.ndarray]:
     """(sample k, command applied over [t_k, t_k+1)) from the plant state (u_applied of k+1 is the command of k)."""
     state = series["/hdd/plant_state"]
     return state["sample"][1:] - 1, state["u_applied"][1:]
+
+
+def detected_at(plant_log: Path) -> int:
+    """The sample of the plant's first ``second_publisher`` fault, from its log."""
+    match = re.search(r"fault second_publisher at sample (\d+)", plant_log.read_text(errors="replace"))
+    assert match, plant_log
+    return int(match.group(1))
 
 
 def cfg_for(n: int, extra: list[str] = ()):  # noqa: ANN201
@@ -168,7 +185,10 @@ def test_rogue_commander_hold_refuses_every_command_then_trusts_the_controller_a
     rogue = Rogue(tmp_path, "commander", ROGUE_U)
     try:
         wait_for(lambda: run.log_has("plant", "fault second_publisher"), "the plant to see the rogue")
-        wait_for(lambda: rogue.first_sample() is not None, "the rogue to answer a measurement")
+        seen = detected_at(run.graph.run_dir / "logs" / "plant.log")
+        # Its reader can match the plant's writer before the plant's reader matches its writer (its first answers
+        # then go nowhere): wait until it has answered measurements from the detection on.
+        wait_for(lambda: (rogue.last_sample() or -1) >= seen, "the rogue to answer after the detection")
     finally:
         rogue.stop()
     result, error = run.join()
@@ -181,9 +201,8 @@ def test_rogue_commander_hold_refuses_every_command_then_trusts_the_controller_a
     series = read_series(bag)
     k, u = applied(series)
     assert k[-1] == n - 2  # every sample run (the last state shows the command of sample n - 2)
-    after = k >= detected
-    assert rogue.first_sample() >= detected  # the rogue did answer measurements...
-    assert not np.any(u[after] == ROGUE_U)  # ...but none of its commands was applied from the detection on
+    assert rogue.last_sample() >= detected  # the rogue answered measurements from the detection on...
+    assert not np.any(u == ROGUE_U)  # ...but none of its commands was applied, before or after the detection
     held = u[(k >= detected) & (k <= resumed)]
     assert held.size >= 1 and np.all(held == held[0])  # one held command while untrusted
     # afterwards the controller's own commands again: each applied command is the controller's for that sample
