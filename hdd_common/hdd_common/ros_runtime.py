@@ -28,7 +28,8 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from hdd_common.node_cli import EXIT_USAGE, NodeUsage, dump_stacks_on_sigusr1, handle_command_line, unused_arguments_message, user_arguments
+from hdd_common.node_cli import (EXIT_USAGE, NodeUsage, dump_stacks_on_sigusr1, handle_command_line,
+                                  unused_arguments_message, user_arguments)
 
 STOP_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
 SPIN_SLICE = 0.2  # s: the spin loop looks at the stop request at least this often (a wake() makes it sooner)
