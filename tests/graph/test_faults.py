@@ -170,7 +170,13 @@ def test_plant_killed_controller_and_recorder_stop_and_the_bag_is_finalised(ros_
     bag = tmp_path / "run" / "bag"
     assert finalised(bag)
     counts = {t: i.count for t, i in open_bag(bag).topics.items()}
-    assert counts["/hdd/measurement"] > 100 and counts["/hdd/command"] == counts["/hdd/measurement"]
+    series = read_series(bag)
+    meas, cmd = series["/hdd/measurement"]["sample"], series["/hdd/command"]["sample"]
+    # Measurements still in the killed plant's writer die with it (seen under load: 1,671 of them recorded against
+    # 2,292 commands), so only a prefix of each stream is promised: no gap, and no measurement the loop could not
+    # have published (the plant sends k + 1 only after command k).
+    assert meas.size > 100 and np.array_equal(meas, np.arange(meas.size)), meas
+    assert np.array_equal(cmd, np.arange(cmd.size)) and meas.size <= cmd.size + 1, (meas.size, cmd.size)
     print(f"plant killed: bag {counts}")
     assert not leftover_shm(before, ros_domain)
     assert not processes_on_domain(ros_domain)
