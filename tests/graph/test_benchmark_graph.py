@@ -17,13 +17,19 @@ from hdd_tools.rostools.graph_runner import run_graph
 N = 220 * 4
 
 
+def run_and_read(run, cfg, tmp_path, n: int):  # noqa: ANN001, ANN201 - run_graph or run_composed
+    """Run ``cfg`` recording; return (result, measurement, command, plant state) series, each holding samples 0..n-1."""
+    result = run(cfg, tmp_path / "run", record=True, timeout=180)
+    series = read_series(result.bag)
+    loop = series["/hdd/measurement"], series["/hdd/command"], series["/hdd/plant_state"]
+    for topic in loop:
+        assert np.array_equal(topic["sample"], np.arange(n))
+    return (result, *loop)
+
+
 def test_benchmark_graph_equals_in_process_and_scores_pes_from_the_bag(ros_domain, tmp_path):
     cfg = build_run_config("benchmark", "pd", overrides=[f"num_samples:={N}"])
-    result = run_graph(cfg, tmp_path / "run", record=True, timeout=180)
-    series = read_series(result.bag)
-    meas, cmd, state = series["/hdd/measurement"], series["/hdd/command"], series["/hdd/plant_state"]
-    for topic in (meas, cmd, state):
-        assert np.array_equal(topic["sample"], np.arange(N))
+    result, meas, cmd, state = run_and_read(run_graph, cfg, tmp_path, N)
     sim = simulate(*cfg.physics())
     np.testing.assert_allclose(meas["y"], sim.y, rtol=1e-12, atol=0)
     np.testing.assert_allclose(state["q"], sim.q, rtol=1e-12, atol=0)
@@ -44,12 +50,7 @@ def test_benchmark_baseline_graph_equals_the_engine_bit_for_bit(ros_domain, tmp_
     applies them as run_benchmark_loop does: y, u and both commands of every sample equal the engine's exactly."""
     n = 220 * 2
     cfg = build_run_config("benchmark", "benchmark_baseline", overrides=[f"num_samples:={n}"])
-    run = run_composed if composed else run_graph
-    result = run(cfg, tmp_path / "run", record=True, timeout=180)
-    series = read_series(result.bag)
-    meas, cmd, state = series["/hdd/measurement"], series["/hdd/command"], series["/hdd/plant_state"]
-    for topic in (meas, cmd, state):
-        assert np.array_equal(topic["sample"], np.arange(n))
+    _, meas, cmd, state = run_and_read(run_composed if composed else run_graph, cfg, tmp_path, n)
     sim = simulate(*cfg.physics())
     assert sim.commands.shape == (n, 2) and not np.array_equal(sim.commands[:, 0], sim.commands[:, 1])
     assert np.array_equal(meas["y"], sim.y)
