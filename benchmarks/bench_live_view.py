@@ -2,13 +2,13 @@
 """The loop's lock-step rate with the live view's client subscribed and not, interleaved within one run (issue 16).
 
     source bringup_scripts/env.sh && python benchmarks/bench_live_view.py [--samples 150000] [--window 2]
-        [--settle 0.7] [--rate 200] [--channels all|plot] [--nice 0 [10 idle]] [--client-idle] [--json FILE]
+        [--settle 0.7] [--rate 100] [--channels all|plot] [--nice 0 [10 idle]] [--client-idle] [--json FILE]
 
 One recorded PD step run (separate processes, as the bringup runs it) with `ros2 run hdd_tools live_view`
 running and a Foxglove client connected all along (hdd_tools.rostools.live_view.ws_client). The run is cut into
 windows of `--window` s, grouped in cycles: one window with no client subscription (so the live view holds no ROS
 subscription either: it subscribes only while a client watches), and one per `--nice` level with the client
-subscribed to the five loop channels and the plot page's channel (`--channels plot`: the plot page's only) and
+subscribed to the four loop channels and the plot page's channel (`--channels plot`: the plot page's only) and
 every thread of the live view at that nice level (an experiment: the live view itself does not change its
 priority). Each cycle rotates the order of its windows, so that neither a
 drift of the machine's load nor a window's position favours a state. The loop's rate in a window: the measurements
@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hdd_common.display import DISPLAY_RATE
 from hdd_common.topics import MEASUREMENT
 from hdd_tools.engine.run_config import build_run_config
 from hdd_tools.rostools.graph_runner import GraphRun, RunFailed
@@ -250,7 +251,8 @@ def main() -> int:
     parser.add_argument("--samples", type=int, default=150000, help="length of the one run (%(default)s)")
     parser.add_argument("--window", type=float, default=2.0, help="seconds per window (%(default)s)")
     parser.add_argument("--settle", type=float, default=0.7, help="seconds left out at each window's start")
-    parser.add_argument("--rate", type=float, default=200.0, help="live view display rate [Hz] (%(default)s)")
+    parser.add_argument("--rate", type=float, default=DISPLAY_RATE.default,
+                        help="the loop nodes' display_rate [Hz] (%(default)s): how often they mirror a sample")
     parser.add_argument("--channels", choices=("all", "plot"), default="all",
                         help="what the client subscribes to: every channel, or the plot page's only (%(default)s)")
     parser.add_argument("--nice", type=priority, nargs="+", default=[0], metavar="N",
@@ -264,13 +266,12 @@ def main() -> int:
     if not 0 <= args.settle < args.window:
         parser.error("--settle must be >= 0 and shorter than --window")
     ensure_own_domain()
-    cfg = build_run_config("step", "pd", overrides=[f"num_samples:={args.samples}"])
+    cfg = build_run_config("step", "pd", overrides=[f"num_samples:={args.samples}", f"display_rate:={args.rate}"])
     topics = [*LOOP_TYPES, PLOT_TOPIC] if args.channels == "all" else [PLOT_TOPIC]
     states = [OFF, *map(on_state, args.nice)]
     load0 = os.getloadavg()[0]
     with tempfile.TemporaryDirectory(prefix="bench_live_view_") as tmp:
-        live = start_live_view(Path(tmp) / "live_view.log", ["--port", "0", "--http-port", "-1",
-                                                             "--rate", str(args.rate)])
+        live = start_live_view(Path(tmp) / "live_view.log", ["--port", "0", "--http-port", "-1"])
         errors: list[BaseException] = []
 
         graph = GraphRun(cfg, Path(tmp) / "run", timeout=1800)

@@ -47,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--live", action="store_true",
                         help="also run the live view (`ros2 run hdd_tools live_view`) while the loop runs")
     parser.add_argument("--live-args", default="", metavar="'ARGS'",
-                        help="with --live: arguments of the live view, e.g. '--port 9000 --rate 50'")
+                        help="with --live: arguments of the live view, e.g. '--port 9000 --http-port -1'")
     parser.add_argument("--two-hosts", choices=("static", "subnet"), nargs="?", const="static",
                         help="plant (and recorder) and controller in two network namespaces joined by a veth pair, "
                         "DDS over UDPv4 only; discovery: ROS_STATIC_PEERS + SUBNET (static, the default) or "

@@ -17,6 +17,12 @@ finishes all its publishes before the next delivery: a publish only appends to t
 callback of the executor (re-armed by a publish made outside the pump), hands out queued messages in order (what
 the callbacks publish joins the queue) until it is empty, and every PUMP_SLICE_S gives the executor its turn
 (parameter services, timers) by re-arming the timer.
+
+Display mirrors (hdd_common.display): given a DisplayGate, a LoopPublisher also publishes the samples the gate
+lets through on the topic's mirror /hdd/display/<name>, best effort with a history of one, only while a reader of
+the mirror is matched (checked at each mirrored sample, i.e. at most display_rate times a second). A live view
+reads the mirrors, never the loop topics, so it costs the loop a few hundred publishes a second, not a delivery
+per sample per topic.
 """
 from __future__ import annotations
 
@@ -24,6 +30,8 @@ import time
 from collections import deque
 from collections.abc import Callable
 from typing import Any
+
+from hdd_common.display import DisplayGate, display_topic
 
 EXTERNAL_CHECK_PERIOD = 1024  # publishes between two get_subscription_count() calls (~2 us each)
 PUMP_SLICE_S = 0.01  # longest run of deliveries before the executor gets its turn
@@ -111,11 +119,15 @@ class LoopPublisher:
     """Publishes the serialized messages of one loop topic: raw on DDS, and to the bus in composed mode."""
 
     def __init__(self, node: Any, msg_type: type, topic: str, qos: Any, bus: IntraProcessBus | None = None,
-                 lock_step: bool = False) -> None:
+                 lock_step: bool = False, display: DisplayGate | None = None) -> None:
         """``lock_step``: a topic the loop itself runs on (measurement, command): over DDS it is always sent, so a
         (re)started peer gets it at once; the re-check skips only recorded-only topics and, in composed mode,
-        the DDS copy of everything."""
+        the DDS copy of everything. ``display``: the node's gate of its display mirrors (None: no mirror)."""
         self.topic = topic
+        self._gate = display
+        self._mirror = None if display is None else node.create_publisher(msg_type, display_topic(topic),
+                                                                          display_qos())
+        self._mirror_now = False  # this sample goes to the mirror too (decided by wanted())
         self._always = lock_step and bus is None
         self.publisher = node.create_publisher(msg_type, topic, qos)
         self._bus = bus
@@ -134,6 +146,11 @@ class LoopPublisher:
             # the peer's middleware threads need): the nodes skip encoding and publishing while nobody listens.
             self._external = self.publisher.get_subscription_count() > 0
             self._countdown = EXTERNAL_CHECK_PERIOD
+        gate = self._gate
+        if gate is not None:
+            self._mirror_now = gate.due and self._mirror.get_subscription_count() > 0
+            if self._mirror_now:
+                return True
         return self._external or self._always or bool(self._local)
 
     def publish(self, data: bytes) -> None:
@@ -142,6 +159,9 @@ class LoopPublisher:
             self.publisher.publish(data)  # bytes: rclpy publishes them raw
         if self._bus is not None:
             self._bus.publish(self._local, data)
+        if self._mirror_now:
+            self._mirror_now = False
+            self._mirror.publish(data)
 
     def get_subscription_count(self) -> int:
         """Matched subscribers: on DDS plus in-process."""
@@ -153,6 +173,14 @@ class LoopPublisher:
 
     def wait_for_all_acked(self, timeout: Any) -> bool:
         return self.publisher.wait_for_all_acked(timeout)
+
+
+def display_qos() -> Any:
+    """QoS of the display mirrors: best effort (a slow display can never hold the loop back) and only the latest
+    message kept (a reader that polls gets the newest sample)."""
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 
 def create_loop_subscription(node: Any, msg_type: type, topic: str, callback: Callback, qos: Any,

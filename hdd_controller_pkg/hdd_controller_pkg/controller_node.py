@@ -11,6 +11,7 @@ import sys
 import time
 
 from hdd_common import ros_params, topics, wire
+from hdd_common.display import DisplayGate
 from hdd_common.commander_guard import TRUSTED, PublisherGuard, Verdict, publishers_of, settle_names
 from hdd_common.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription
 from hdd_common.node_cli import NodeUsage, TopicUse
@@ -53,8 +54,9 @@ class ControllerNode(Node):
         # after the plant's start had not answered sample 0 yet).
         self.seek = SeekActionServer(self) if plumbing["seek_action"] else None
         qos = QoSProfile(depth=topics.LOCKSTEP_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
-        self.pub_cmd = LoopPublisher(self, VcmCommand, topics.COMMAND, qos, bus, lock_step=True)
-        self.pub_state = LoopPublisher(self, ControllerState, topics.CONTROLLER_STATE, qos, bus)
+        self.display = DisplayGate(float(plumbing["display_rate"]))  # the display mirrors (hdd_common.display)
+        self.pub_cmd = LoopPublisher(self, VcmCommand, topics.COMMAND, qos, bus, lock_step=True, display=self.display)
+        self.pub_state = LoopPublisher(self, ControllerState, topics.CONTROLLER_STATE, qos, bus, display=self.display)
         self.sub_meas = create_loop_subscription(self, Measurement, topics.MEASUREMENT, self._on_measurement, qos,
                                                  bus)
         self.pub_fault = self.create_publisher(FaultEvent, FAULT_TOPIC, FAULT_QOS)
@@ -265,12 +267,17 @@ class ControllerNode(Node):
     def _apply_pending(self, k: int) -> None:
         changes = dict(self.pending)
         self.pending.clear()
-        self.values.update(changes)
-        self.controller = retuned(self.controller, self.values)
+        law = dict(changes)
+        if "display_rate" in law:  # plumbing: the law never sees it
+            self.display.set_rate(float(law.pop("display_rate")))
+        if law:
+            self.values.update(law)
+            self.controller = retuned(self.controller, self.values)
         self.get_logger().info(f"sample {k}: applied " + ", ".join(f"{n}={v!r}" for n, v in changes.items()))
 
     def _publish(self, sec: int, nanosec: int, k: int, out: ControlOutput) -> None:
         self.held_command = (out.u, out.u_raw, out.saturated)  # what an untrusted measurement is answered with
+        self.display.tick()
         # The command first: the plant waits on it, the state is only recorded.
         if self.pub_cmd.wanted():
             self.pub_cmd.publish(wire.encode_vcm_command(sec, nanosec, k, self.sample_time, out.u, out.u_raw,

@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
+from hdd_common.display import DISPLAY_RATE
 from hdd_common.param_spec import ParamSpec, defaults_of, validate
 from hdd_plant_pkg.benchmark import parameters as benchmark_parameters
 from hdd_plant_pkg.benchmark.parameter_sets import SAMPLE_TIME as BENCHMARK_SAMPLE_TIME
@@ -108,6 +109,7 @@ NODE_PARAMETERS = (
               max=60.0, read_only=True),
     ParamSpec("fault.command_limit", 10.0, "commands with |u| > fault.command_limit * u_max (or not finite) are "
               "refused", "", min=1.0),
+    DISPLAY_RATE,  # the live view's source (hdd_common.display)
 )
 
 

@@ -13,6 +13,7 @@ import time
 from array import array
 
 from hdd_common import ros_params, topics, wire
+from hdd_common.display import DisplayGate
 from hdd_common.commander_guard import TRUSTED, PublisherGuard, Verdict, publishers_of, settle_names
 from hdd_common.histogram import histogram_percentiles
 from hdd_common.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription
@@ -66,8 +67,10 @@ class PlantNode(Node):
 
         qos = QoSProfile(depth=topics.LOCKSTEP_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
         self.pub_clock = LoopPublisher(self, Clock, topics.CLOCK, qos, bus)
-        self.pub_state = LoopPublisher(self, PlantState, topics.PLANT_STATE, qos, bus)
-        self.pub_meas = LoopPublisher(self, Measurement, topics.MEASUREMENT, qos, bus, lock_step=True)
+        self.display = DisplayGate(float(plumbing["display_rate"]))  # the display mirrors (hdd_common.display)
+        self.pub_state = LoopPublisher(self, PlantState, topics.PLANT_STATE, qos, bus, display=self.display)
+        self.pub_meas = LoopPublisher(self, Measurement, topics.MEASUREMENT, qos, bus, lock_step=True,
+                                      display=self.display)
         self.sub_cmd = create_loop_subscription(self, VcmCommand, topics.COMMAND, self._on_command, qos, bus)
         self.pub_fault = self.create_publisher(FaultEvent, FAULT_TOPIC, FAULT_QOS)
         if bus is not None:
@@ -341,6 +344,7 @@ class PlantNode(Node):
     def _publish(self, s: PlantSample) -> None:
         k = s.sample
         sec, nanosec = self._stamp(k)
+        self.display.tick()
         if self.pub_clock.wanted():  # first: the recorder's sim-time log stamps follow /clock
             self.pub_clock.publish(wire.encode_clock(sec, nanosec))
         if self.pub_meas.wanted():  # then y, so the controller starts before the state is sent (+6 %)
@@ -425,11 +429,14 @@ class PlantNode(Node):
         return (p50, p99)
 
     def _apply_pending(self) -> None:
-        changes = dict(self.pending)
+        applied = dict(self.pending)
+        changes = dict(applied)  # what is left once the plumbing is taken out: the plant's physics
         self.pending.clear()
         for name in ("command_timeout", "startup_timeout"):
             if name in changes:
                 setattr(self, name, float(changes.pop(name)))
+        if "display_rate" in changes:
+            self.display.set_rate(float(changes.pop("display_rate")))
         for name, attr, kind in (("fault.commander_action", "commander_action", str),
                                  ("fault.accept_restarted_commander", "accept_restarted", bool),
                                  ("fault.safe_action", "safe_action", str), ("fault.step_period",
@@ -441,7 +448,7 @@ class PlantNode(Node):
             self.values.update(changes)
             self.plant = retuned(self.plant, self.values)
             self.num_samples = int(self.values["num_samples"])
-        self.get_logger().info(f"sample {self.k}: applied " + ", ".join(f"{n}={v!r}" for n, v in changes.items()))
+        self.get_logger().info(f"sample {self.k}: applied " + ", ".join(f"{n}={v!r}" for n, v in applied.items()))
 
     def _finish(self, code: int, text: str) -> None:
         if self.done.done():

@@ -4,9 +4,11 @@
 (hdd_tools.rostools.live_view.ws_client, on the `websockets` package) subscribes to every loop channel and to the
 plot page's channel while a multi-process PD run is recorded. Each message received is decoded with mcap_ros2's
 CDR decoder from the schema the server advertised (not with the project's own decoders) and compared with the
-bag of the same run at the same sample index; the live view forwards the latest message of each topic at most
-RATE times a second (sample and hold), so the client gets few of the samples, each newer than the last. Through the Parameters capability the client sets pd.kd (applied:
-the controller's log says so) and a value out of range (refused with the node's own reason, value unchanged).
+bag of the same run at the same sample index. The loop nodes run with display_rate:=RATE, so they mirror at most
+RATE samples a second on /hdd/display/* (hdd_common.display), the live view's only source: the client gets few of
+the samples, each newer than the last, and the loop topics themselves have no reader but the recorder and the
+peer node. Through the Parameters capability the client sets pd.kd (applied: the controller's log says so) and a
+value out of range (refused with the node's own reason, value unchanged).
 """
 from __future__ import annotations
 
@@ -22,6 +24,8 @@ pytest.importorskip("foxglove")
 from mcap.records import Schema  # noqa: E402
 from mcap_ros2.decoder import DecoderFactory  # noqa: E402
 
+from hdd_common.display import DISPLAY_PREFIX  # noqa: E402
+from hdd_common.topics import COMMAND, MEASUREMENT  # noqa: E402
 from hdd_tools.bag import read_series  # noqa: E402
 from hdd_tools.engine.run_config import build_run_config  # noqa: E402
 from hdd_tools.rostools.graph_runner import RunFailed, run_graph  # noqa: E402
@@ -30,7 +34,7 @@ from hdd_tools.rostools.live_view.launch import start_live_view  # noqa: E402
 from hdd_tools.rostools.live_view.parameters import split_name, to_ros  # noqa: E402
 from hdd_tools.rostools.live_view.ws_client import FoxgloveClient  # noqa: E402
 
-RATE = 20.0  # Hz: the live view forwards the latest message of each topic at most this often
+RATE = 20.0  # Hz: the nodes' display_rate, how often they mirror a sample for display
 N = 30000
 KD = "/hdd_controller.pd.kd"
 
@@ -55,15 +59,40 @@ def _decoders(client: FoxgloveClient) -> dict:
     return out
 
 
+class GraphObserver:
+    """An rclpy node of the test's own that lists a topic's readers."""
+
+    def __init__(self) -> None:
+        import rclpy
+
+        self.context = rclpy.Context()
+        rclpy.init(args=[], context=self.context)
+        self.node = rclpy.create_node("test_live_view_observer", context=self.context)
+
+    def readers(self, topic: str, expected: set[str], timeout: float = 60.0) -> set[str]:
+        """The names of the nodes reading ``topic``, once they are ``expected`` or after ``timeout`` (discovery of
+        a participant already up can take a DDS announcement period)."""
+        deadline = time.monotonic() + timeout
+        while True:
+            names = {r.node_name for r in self.node.get_subscriptions_info_by_topic(topic)}
+            if names == expected or time.monotonic() > deadline:
+                return names
+            time.sleep(0.1)
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
 def test_foxglove_client_gets_the_bags_values_and_sets_parameters(ros_domain, tmp_path):
-    live = start_live_view(tmp_path / "live_view.log", ["--port", "0", "--http-port", "-1",
-                                                         "--rate", str(RATE)])
+    observer = GraphObserver()
+    live = start_live_view(tmp_path / "live_view.log", ["--port", "0", "--http-port", "-1"])
     outcome: dict = {}
     try:
         with FoxgloveClient(live.ws_url, timeout=60.0) as client:
             client.subscribe([*LOOP_TYPES, PLOT_TOPIC])
             decoders = _decoders(client)
-            cfg = build_run_config("step", "pd", overrides=[f"num_samples:={N}"])
+            cfg = build_run_config("step", "pd", overrides=[f"num_samples:={N}", f"display_rate:={RATE}"])
 
             def run() -> None:
                 try:
@@ -84,6 +113,12 @@ def test_foxglove_client_gets_the_bags_values_and_sets_parameters(ros_domain, tm
                 # The loop runs: decimated controller states arrive.
                 client.wait_for(lambda: sum(m.topic == "/hdd/controller_state" for m in client.messages) >= 20,
                                 "controller states", timeout=180)
+                # The live view reads the mirrors only: the loop topics' readers are the peer node and the recorder.
+                for loop_topic, peer in ((MEASUREMENT, "hdd_controller"), (COMMAND, "hdd_plant")):
+                    readers = observer.readers(loop_topic, {peer, "rosbag2_recorder"})
+                    assert readers == {peer, "rosbag2_recorder"}, (loop_topic, readers)
+                mirror_readers = observer.readers(DISPLAY_PREFIX + "/controller_state", {"_live_view_readers"})
+                assert mirror_readers == {"_live_view_readers"}
                 assert client.get_parameters([KD]) == {KD: 1000.0}
                 # Every node's parameters: a node busy in its loop may miss one listing's service deadline on a
                 # loaded machine, so ask again until both nodes answered (bounded).
@@ -106,6 +141,7 @@ def test_foxglove_client_gets_the_bags_values_and_sets_parameters(ros_domain, tm
                 wall_time = time.monotonic() - started  # an upper bound of the run's duration
             client.pump(1.0)  # the last batches in flight
     finally:
+        observer.close()
         assert live.stop() == 0, live.log.read_text()
     if "error" in outcome:
         raise outcome["error"]
@@ -135,11 +171,7 @@ def test_foxglove_client_gets_the_bags_values_and_sets_parameters(ros_domain, tm
             stamp_ns = decoded.stamp.sec * 1_000_000_000 + decoded.stamp.nanosec
             assert message.log_time == stamp_ns  # streamed at its simulated time
             assert stamp_ns == bag["stamp.sec"][row] * 1_000_000_000 + bag["stamp.nanosec"][row]
-    clocks = set((series["/clock"]["clock.sec"] * 1_000_000_000 + series["/clock"]["clock.nanosec"]).tolist())
-    assert len(received["/clock"]) >= 20
-    for message in received["/clock"]:
-        decoded = decoders["/clock"](message.payload)
-        assert decoded.clock.sec * 1_000_000_000 + decoded.clock.nanosec in clocks
+    assert set(series) >= set(LOOP_TYPES) and not any(t.startswith(DISPLAY_PREFIX) for t in series)  # not recorded
 
     # The plot page's batches: r, y, e, u of the controller state at the same samples.
     import json

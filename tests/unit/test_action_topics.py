@@ -5,7 +5,9 @@ from __future__ import annotations
 import pytest
 from hdd_tools.bag.errors import MessageDefinitionError
 from hdd_tools.bag.msgdefs import parse_definition
-from hdd_tools.rostools.action_topics import action_message_definition, message_class, topic_is_hidden, wanted
+from hdd_common.display import DISPLAY_TOPIC_REGEX, display_topic
+from hdd_tools.rostools.action_topics import (action_message_definition, excluded, message_class, topic_is_hidden,
+                                              wanted)
 from hdd_tools.rostools.recorder_node import parse_args
 
 FEEDBACK, STATUS = "/hdd/seek/_action/feedback", "/hdd/seek/_action/status"
@@ -38,6 +40,23 @@ def test_service_events_are_not_topics_to_this_recorder():
 def test_the_flag_is_parsed():
     assert parse_args(["-a", "--include-hidden-topics"]).include_hidden_topics
     assert not parse_args(["-a"]).include_hidden_topics
+
+
+def test_exclusions_subtract_from_all_topics():
+    args = parse_args(["-a", "--exclude-regex", DISPLAY_TOPIC_REGEX, "--exclude-topics", "/rosout", "/tf"])
+    left_out = [name for name in ("/hdd/measurement", display_topic("/hdd/measurement"), "/rosout", "/tf",
+                                  "/tf_static", "/x/hdd/display/y")
+                if excluded(name, args.exclude_topics, args.exclude_pattern)]
+    assert left_out == ["/hdd/display/measurement", "/rosout", "/tf"]
+    assert parse_args(["-a", "-x", "state$"]).exclude_pattern.search("/hdd/plant_state")  # anywhere, as rosbag2
+    assert not excluded("/hdd/plant_state", [], parse_args(["-a"]).exclude_pattern)
+
+
+def test_a_bad_exclude_regex_is_refused_with_the_reason(capsys):
+    with pytest.raises(SystemExit) as exc:
+        parse_args(["-a", "--exclude-regex", "([unclosed"])
+    assert exc.value.code == 2
+    assert "--exclude-regex '([unclosed'" in capsys.readouterr().err
 
 
 def test_the_feedback_message_definition_parses_to_goal_id_and_feedback():

@@ -1,7 +1,10 @@
 """IntraProcessBus / LoopPublisher (composed mode's in-process delivery) with stand-ins for rclpy's objects."""
 from __future__ import annotations
 
+import pytest
+
 from hdd_common import loop_transport
+from hdd_common.display import DisplayGate
 from hdd_common.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription
 
 
@@ -146,3 +149,58 @@ def test_lock_step_topic_always_goes_out_over_dds() -> None:
     for i in range(3):  # no reader matched (a controller restarting): still sent, so it gets y at once
         assert _send(meas, b"%d" % i)
     assert node.publishers["/m"].sent == [b"0", b"1", b"2"]
+
+
+class FakeClock:
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+def test_display_gate_lets_through_at_most_rate_samples_per_second_of_wall_time() -> None:
+    clock = FakeClock()
+    gate = DisplayGate(10.0, clock)  # one sample per 0.1 s at most
+    due = []
+    for t in (0.0, 0.05, 0.0999, 0.1, 0.12, 0.35, 0.36, 0.449, 0.451):
+        clock.now = t
+        due.append(gate.tick())
+    # from each mirrored sample's time on, never from a missed deadline: no burst after the stall to 0.35
+    assert due == [True, False, False, True, False, True, False, False, True]
+    gate.set_rate(0.0)
+    clock.now = 10.0
+    assert not gate.tick() and not gate.due
+    for bad in (-1.0, 1000.5, float("nan")):
+        with pytest.raises(ValueError, match="display_rate must be 0-1000 Hz"):
+            gate.set_rate(bad)
+
+
+def test_display_mirror_gets_the_same_bytes_only_when_due_and_read() -> None:
+    clock = FakeClock()
+    gate = DisplayGate(10.0, clock)
+    node = FakeNode()
+    state = LoopPublisher(node, object, "/hdd/plant_state", None, None, display=gate)
+    meas = LoopPublisher(node, object, "/hdd/measurement", None, None, lock_step=True, display=gate)
+    dds_state, mirror_state = node.publishers["/hdd/plant_state"], node.publishers["/hdd/display/plant_state"]
+    mirror_meas = node.publishers["/hdd/display/measurement"]
+
+    def sample(k: int, t: float) -> None:
+        clock.now = t
+        gate.tick()
+        _send(meas, b"m%d" % k)
+        _send(state, b"s%d" % k)
+
+    sample(0, 0.0)  # due, but nobody reads the mirrors: nothing mirrored, the state not even encoded
+    assert mirror_meas.sent == [] and mirror_state.sent == [] and dds_state.sent == []
+    mirror_meas.external = mirror_state.external = 1  # a live view reads both mirrors
+    for k, t in enumerate((0.01, 0.2, 0.25, 0.31, 0.32), start=1):
+        sample(k, t)
+    # the same samples on both mirrors (one gate per node), the loop topic's own readers untouched
+    assert mirror_meas.sent == [b"m2", b"m4"] and mirror_state.sent == [b"s2", b"s4"]
+    assert dds_state.sent == []  # the recorded-only topic still has no reader of its own: not sent there
+    assert node.publishers["/hdd/measurement"].sent == [b"m%d" % k for k in range(6)]  # lock-step: every sample
+    sample(6, 0.5)
+    mirror_state.external = 0  # the live view went away: seen at the next mirrored sample
+    sample(7, 0.7)
+    assert mirror_state.sent == [b"s2", b"s4", b"s6"] and mirror_meas.sent[-1] == b"m7"

@@ -21,6 +21,7 @@ recorded RIHS01 type hash).
 from __future__ import annotations
 
 import os
+import re
 from collections.abc import Sequence
 
 from hdd_tools.bag.msgdefs import (SEPARATOR, MessageDefinitionError, default_search_prefixes, message_definition,
@@ -47,6 +48,12 @@ def wanted(name: str, topics: set[str], include_hidden: bool) -> bool:
     if topics and name not in topics:
         return False
     return include_hidden or not topic_is_hidden(name)
+
+
+def excluded(name: str, topics: list[str], pattern: re.Pattern | None) -> bool:
+    """Whether ``--exclude-topics`` / ``--exclude-regex`` (a match anywhere in the name, as rosbag2's
+    regex_search) leave topic ``name`` out."""
+    return name in topics or (pattern is not None and pattern.search(name) is not None)
 
 
 def message_class(type_name: str) -> type:

@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 
 from hdd_common import topics
-from hdd_tools.rostools.graph_runner import RunFailed, RunResult, check_bag
+from hdd_tools.rostools.graph_runner import RunFailed, RunResult, check_bag, recorder_args
 from hdd_tools.engine.run_config import RunConfig, run_info
 
 
@@ -35,11 +35,6 @@ def _overrides(values: dict[str, object]) -> list:
     from rclpy.parameter import Parameter
 
     return [Parameter(name, value=value) for name, value in values.items()]
-
-
-def _recorder_args(bag: Path, info: Path, samples: int) -> list[str]:
-    return ["-a", "--include-hidden-topics", "-o", str(bag), "--use-sim-time", "--run-info", str(info),
-            "--expect-samples", str(samples)]
 
 
 def run_composed(cfg: RunConfig, run_dir: Path, record: bool = True, timeout: float = 300.0,
@@ -92,7 +87,7 @@ def run_composed(cfg: RunConfig, run_dir: Path, record: bool = True, timeout: fl
             executor = SingleThreadedExecutor(context=context)
         try:
             if record:
-                recorder = RecorderNode(parse_args(_recorder_args(bag, info, cfg.num_samples)), bus=bus, **common)  # type: ignore[arg-type]
+                recorder = RecorderNode(parse_args(recorder_args(bag, info, cfg.num_samples)), bus=bus, **common)  # type: ignore[arg-type]
                 nodes.append(recorder)
                 executor.add_node(recorder)
             controller = ControllerNode(None, bus=bus, parameter_overrides=_overrides(ctrl_values), **common)

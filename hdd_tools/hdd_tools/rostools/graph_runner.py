@@ -31,8 +31,17 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from hdd_common.display import DISPLAY_TOPIC_REGEX
 from hdd_common.topics import CLOCK, LOOP_TOPICS, MEASUREMENT, PLANT_STATE
 from hdd_tools.engine.run_config import RunConfig, run_info
+
+
+def recorder_args(bag: Path, info: Path, samples: int) -> list[str]:
+    """`ros2 bag record` arguments of a bringup run (multi-process and composed): every topic, the Seek action's
+    hidden feedback and status too, but not the display mirrors (hdd_common.display: which samples they carry
+    depends on wall time, so a bag of the same seed would differ)."""
+    return ["-a", "--include-hidden-topics", "--exclude-regex", DISPLAY_TOPIC_REGEX, "-o", str(bag), "--use-sim-time",
+            "--run-info", str(info), "--expect-samples", str(samples)]
 
 
 class RunFailed(RuntimeError):
@@ -181,10 +190,8 @@ class GraphRun:
         bag = None
         if self.record:
             bag = self.run_dir / "bag"
-            recorder = self._start("recorder", [sys.executable, "-m", "hdd_tools.rostools.recorder_node", "-a",
-                                                "--include-hidden-topics",  # the Seek action's feedback and status
-                                                "-o", str(bag), "--use-sim-time", "--run-info", str(info),
-                                                "--expect-samples", str(cfg.num_samples)])
+            recorder = self._start("recorder", [sys.executable, "-m", "hdd_tools.rostools.recorder_node",
+                                                *recorder_args(bag, info, cfg.num_samples)])
         controller_cmd = [executable("hdd_controller_pkg", "controller"), *ros_args]
         controller = self._start("controller", controller_cmd)
         plant = self._start("plant", [executable("hdd_plant_pkg", "plant"), *ros_args])

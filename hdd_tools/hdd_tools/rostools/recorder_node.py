@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 import time
 from time import time_ns
@@ -41,8 +42,8 @@ from hdd_common.node_cli import split_ros_args
 from hdd_common.ros_runtime import DRAIN_QUIET, StartupError, run_node
 from hdd_tools.bag import BagError, BagWriter
 from hdd_tools.bag.metadata import qos_profile
-from hdd_tools.rostools.action_topics import (HIDDEN_TOPICS_WARNING, action_message_definition, message_class,
-                                              topic_is_hidden, wanted)
+from hdd_tools.rostools.action_topics import (HIDDEN_TOPICS_WARNING, action_message_definition, excluded,
+                                              message_class, topic_is_hidden, wanted)
 
 PARAMETER_EVENTS = "/parameter_events"
 PLANT_TOPICS = (topics.CLOCK, topics.MEASUREMENT, topics.PLANT_STATE)  # one message per sample 0..k, also k
@@ -80,6 +81,11 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--include-hidden-topics", action="store_true",
                         help="Discover and record hidden topics as well (a name token starting with '_', e.g. an "
                         "action's /<action>/_action/feedback and /_action/status), as rosbag2 Jazzy's flag.")
+    parser.add_argument("-x", "--exclude-regex", metavar="REGEX",
+                        help="Exclude topics containing a match of this regular expression (applied on top of -a "
+                        "or the topics given), as rosbag2 Jazzy's flag.")
+    parser.add_argument("--exclude-topics", nargs="+", default=[], metavar="TOPIC",
+                        help="Exclude these topics (applied on top of -a or the topics given).")
     parser.add_argument("-o", "--output", help="Destination of the bagfile to create, defaults to a timestamped "
                         "folder in the current directory (rosbag2_YYYY_MM_DD-HH_MM_SS).")
     parser.add_argument("-s", "--storage", default="mcap", choices=["mcap"], help="Storage identifier (%(default)s).")
@@ -99,6 +105,13 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     args = parser.parse_args(argv)
     if not args.all and not args.topics:
         parser.error("Need to specify one of --all or topics")
+    if args.exclude_regex is not None:
+        try:
+            args.exclude_pattern = re.compile(args.exclude_regex)
+        except re.error as exc:
+            parser.error(f"--exclude-regex {args.exclude_regex!r}: {exc}")
+    else:
+        args.exclude_pattern = None
     for item in args.custom_data:
         if "=" not in item:
             parser.error(f"--custom-data expects KEY=VALUE, got {item!r}")
@@ -155,7 +168,7 @@ class RecorderNode(Node):
 
     def _discover(self) -> None:
         for name, types in self.get_topic_names_and_types():
-            if name in self.subscriptions_by_topic:
+            if name in self.subscriptions_by_topic or excluded(name, self.args.exclude_topics, self.args.exclude_pattern):
                 continue
             if not wanted(name, self.wanted, self.args.include_hidden_topics):
                 if (topic_is_hidden(name) and (not self.wanted or name in self.wanted) and not self.hidden_warned

@@ -6,6 +6,10 @@ Why CDR and not JSON: the bytes received from DDS are forwarded untouched (no de
 live view costs the loop as little as possible, and a client sees exactly what the bag holds), and Foxglove and
 PlotJuggler decode ros2msg/cdr natively, showing the real field names and types. The plot page gets its own small
 JSON channel (PLOT_TOPIC) instead, so that a browser needs no CDR decoder.
+
+Each channel carries the loop topic's name and type, and is fed from the topic's display mirror
+(hdd_common.display: /hdd/display/<name>, the same bytes at the nodes' display_rate), never from the loop topic:
+a reader of a loop topic would cost the loop a delivery at every sample.
 """
 from __future__ import annotations
 
@@ -23,7 +27,6 @@ LOOP_TYPES: dict[str, str] = {
     topics.COMMAND: "hdd_interfaces/msg/VcmCommand",
     topics.PLANT_STATE: "hdd_interfaces/msg/PlantState",
     topics.CONTROLLER_STATE: "hdd_interfaces/msg/ControllerState",
-    topics.CLOCK: "rosgraph_msgs/msg/Clock",
 }
 
 # The plot page's channel: batches of decimated (t, r, y, e, u) from /hdd/controller_state.

@@ -1,7 +1,7 @@
 """Reading the messages the live view shows (stamps, sample indices) and the plot page's batches (no rclpy).
 
-A display needs a few hundred points per second, the loop makes thousands of samples per second: node.py keeps
-the latest message of each topic and forwards it at the display rate (sample and hold).
+A display needs a few hundred points per second, the loop makes thousands of samples per second: the loop nodes
+mirror at most display_rate samples a second (hdd_common.display), and the live view forwards those.
 """
 from __future__ import annotations
 
@@ -12,7 +12,6 @@ from hdd_common import wire
 
 # Every loop message starts with the CDR header, stamp.sec, stamp.nanosec and the sample index (hdd_common.wire).
 _STAMP_AND_SAMPLE = struct.Struct("<iIQ")
-_STAMP = struct.Struct("<iI")
 
 
 def stamp_and_sample(data: bytes) -> tuple[int, int]:
@@ -22,12 +21,6 @@ def stamp_and_sample(data: bytes) -> tuple[int, int]:
     except struct.error:
         raise ValueError(f"loop message of {len(data)} bytes has no stamp and sample index") from None
     return sec * 1_000_000_000 + nanosec, sample
-
-
-def clock_ns(data: bytes) -> int:
-    """Simulated time in ns of a rosgraph_msgs/Clock's CDR bytes (hdd_common.wire's layout)."""
-    sec, nanosec = wire.decode_clock(data)
-    return sec * 1_000_000_000 + nanosec
 
 
 class PlotBatch:

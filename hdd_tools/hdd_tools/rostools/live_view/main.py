@@ -1,10 +1,12 @@
 """`ros2 run hdd_tools live_view`: stream a running loop to Foxglove (WebSocket) and to a plot page in a browser.
 
     ros2 run hdd_tools live_view                       # ws://127.0.0.1:8765, page http://127.0.0.1:8080/
-    ros2 run hdd_tools live_view --host 0.0.0.0 --rate 50 --http-port -1   # all interfaces, no page
+    ros2 run hdd_tools live_view --host 0.0.0.0 --http-port -1   # all interfaces, no page
 
 In Foxglove: Open connection -> Foxglove WebSocket -> ws://<host>:8765. In PlotJuggler 4: the Foxglove WebSocket
-streamer, same address. Exit codes: 0 stopped by SIGINT/SIGTERM, 2 bad arguments or a port in use.
+streamer, same address. The data come from the loop nodes' display mirrors /hdd/display/*, at their display_rate
+parameter (50 Hz by default; e.g. ros2 param set /hdd_controller display_rate 200). Exit codes: 0 stopped by
+SIGINT/SIGTERM, 2 bad arguments or a port in use.
 """
 from __future__ import annotations
 
@@ -14,16 +16,6 @@ import sys
 from hdd_common.node_cli import split_ros_args
 from hdd_common.ros_runtime import StartupError, run_node
 from hdd_tools.rostools.live_view.channels import LOOP_TYPES
-
-
-def _rate(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not 0.1 <= value <= 10000.0:  # also refuses nan
-        raise argparse.ArgumentTypeError(f"must be 0.1-10000 Hz, got {text}")
-    return value
 
 
 def _port(text: str, allow_off: bool = True) -> int:
@@ -48,8 +40,6 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--port", type=_ws_port, default=8765, help="Foxglove WebSocket port (%(default)s; 0: any free)")
     parser.add_argument("--http-port", type=_port, default=8080,
                         help="port of the plot page (%(default)s; 0: any free; -1: no page)")
-    parser.add_argument("--rate", type=_rate, default=200.0,
-                        help="display rate: the latest message of each topic, at most this often [Hz] (%(default)s)")
     parser.add_argument("--topics", nargs="+", choices=list(LOOP_TYPES), metavar="TOPIC",
                         help=f"topics to offer (default all: {' '.join(LOOP_TYPES)})")
     return parser
@@ -64,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
         from hdd_tools.rostools.live_view.web import WebAssetsMissing, start_web_server
 
         try:
-            node = LiveViewNode(args.host, args.port, args.rate, args.topics)
+            node = LiveViewNode(args.host, args.port, args.topics)
         except RuntimeError as exc:  # foxglove's server could not bind
             raise StartupError(f"cannot start the Foxglove WebSocket server on {args.host}:{args.port}: {exc}") from None
         page = ""

@@ -1,20 +1,21 @@
-"""The live view's rclpy node: loop topics -> Foxglove channels, decimated, subscribed only while a client watches.
+"""The live view's rclpy node: the loop's display mirrors -> Foxglove channels, read only while a client watches.
 
-A ROS subscription of a loop topic exists only while some WebSocket client subscribes to its channel (or, for
-/hdd/controller_state, to the plot page's channel): with nobody watching the loop pays nothing. Decimation for
-display is sample-and-hold at ``rate`` Hz: each reader is best effort with a history of one (it can never hold a
-reliable writer of the loop back, and DDS overwrites the held message in its own threads), its node is spun by no
-executor, and a timer takes the latest message of each reader ``rate`` times a second. So Python handles ``rate``
-messages per topic per second whatever the loop's rate (a callback per message cost the loop about a third of its
-rate on this 2-core machine, benchmarks/bench_live_view.py). The CDR bytes are forwarded untouched, stamped
-with their simulated time; the server's time (Capability.Time) follows /clock, as foxglove_bridge does with
-use_sim_time. /parameter_events is forwarded to clients that subscribed to parameter updates.
+The live view never reads a loop topic: DDS would deliver every sample of it to this process, at the loop's
+expense (benchmarks/bench_live_view.py measured 14-26 % of the loop's rate for five topics on 2 cores). The loop
+nodes decimate at the source instead (hdd_common.display): at most ``display_rate`` times a second they also
+publish a sample's loop messages, the same CDR bytes, on /hdd/display/<name>, and only while a reader of that
+mirror is matched. This node reads a mirror only while some WebSocket client subscribes to its channel (or, for
+/hdd/controller_state, to the plot page's channel), so with nobody watching the loop pays nothing. Its readers are
+best effort (a display never holds the loop back); their node is spun by no executor, and a timer takes what
+arrived POLL_PERIOD_S apart, so Python handles the display rate's messages, in batches. The bytes are forwarded
+untouched, stamped with their simulated time; the server's time (Capability.Time) is the newest stamp forwarded
+(simulated time, as foxglove_bridge gives with use_sim_time). /parameter_events is forwarded to clients that
+subscribed to parameter updates.
 """
 from __future__ import annotations
 
 import json
 import threading
-import time
 from collections.abc import Callable
 
 import foxglove
@@ -25,17 +26,17 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
 from hdd_common import topics
+from hdd_common.display import display_topic
 from hdd_tools.rostools.live_view.channels import PLOT_SCHEMA, PLOT_TOPIC, LOOP_TYPES, loop_channel_specs
-from hdd_tools.rostools.live_view.decimation import PlotBatch, clock_ns, stamp_and_sample
+from hdd_tools.rostools.live_view.decimation import PlotBatch, stamp_and_sample
 from hdd_tools.rostools.live_view.parameters import ParameterBridge, to_foxglove
 
 NODE_NAME = "live_view"
-RECORDER_NODE = "rosbag2_recorder"  # hdd_tools.rostools.recorder_node's name
-RECORDER_GRACE_S = 10.0  # longest wait for a recorder to subscribe to a topic before the live view does
 PLOT_PERIOD_S = 0.05  # the plot page gets a batch 20 times a second
 SYNC_PERIOD_S = 0.05  # how soon a client's (un)subscribe reaches the ROS subscriptions
-# Best effort (never holds a reliable writer of the loop back), and only the latest message is kept.
-LIVE_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
+POLL_PERIOD_S = 0.02  # how often the mirrors' readers are emptied
+# Best effort, like the mirrors' writers; deep enough for what display_rate (at most 1000 Hz) brings in a poll.
+LIVE_QOS = QoSProfile(depth=64, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 
 def _never_called(_data: bytes) -> None:
@@ -71,24 +72,19 @@ class LiveViewNode(Node):
 
     executor_kind = "events"
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 8765, rate: float = 200.0,
-                 topic_names: list[str] | None = None, on_ready: Callable[[LiveViewNode], None] | None = None,
-                 **node_kwargs) -> None:
+    def __init__(self, host: str = "127.0.0.1", port: int = 8765, topic_names: list[str] | None = None,
+                 on_ready: Callable[[LiveViewNode], None] | None = None, **node_kwargs) -> None:
         super().__init__(NODE_NAME, **node_kwargs)
-        if not 0.1 <= rate <= 10000.0:
-            raise ValueError(f"rate must be 0.1-10000 Hz, got {rate}")
         self.done = Future()
         self.closers: list[Callable[[], None]] = []  # run by close(), e.g. the plot page's server
-        self.rate = rate
         self.watchers: dict[str, int] = {}  # topic -> subscribed clients (channel subscriptions)
         self.watch_lock = threading.Lock()
-        self.subscribed: dict[str, object] = {}  # topic -> ROS subscription
-        self.pending_since: dict[str, float] = {}  # topic -> when it first waited for the recorder
+        self.subscribed: dict[str, object] = {}  # loop topic -> ROS subscription of its display mirror
         self.forwarded = dict.fromkeys(LOOP_TYPES, 0)
         self.unreadable = 0
         self.plot = PlotBatch()
-        self.latest_clock_ns: int | None = None
-        self.sent_clock_ns: int | None = None
+        self.latest_stamp_ns: int | None = None  # newest simulated time forwarded
+        self.sent_stamp_ns: int | None = None
         self.fox_context = foxglove.Context()
         self.channels = {spec.topic: foxglove.Channel(
             spec.topic, schema=foxglove.Schema(name=spec.schema_name, encoding=spec.schema_encoding,
@@ -107,9 +103,9 @@ class LiveViewNode(Node):
         self.create_subscription(ParameterEvent, "/parameter_events", self._on_parameter_event, 100)
         self.create_timer(SYNC_PERIOD_S, self._sync_subscriptions)
         self.create_timer(PLOT_PERIOD_S, self._flush)
-        self.create_timer(1.0 / rate, self._poll)
+        self.create_timer(POLL_PERIOD_S, self._poll)
         self.get_logger().info(f"Foxglove WebSocket server on ws://{host}:{self.server.port} "
-                               f"({rate:g} messages/s at most per topic of {', '.join(self.channels)})")
+                               f"({', '.join(self.channels)}, from their display mirrors)")
         if on_ready is not None:
             on_ready(self)
 
@@ -131,17 +127,16 @@ class LiveViewNode(Node):
         with self.watch_lock:
             wanted = {topic for (_, topic), n in self.watchers.items() if n > 0}
         for topic in wanted - set(self.subscribed):
-            # Subscribe once the topic has a publisher (a loop node) and any recorder has subscribed first.
-            if self.count_publishers(topic) == 0 or self._recorder_pending(topic):
-                continue  # retried at the next sync
+            mirror = display_topic(topic)
+            if self.count_publishers(mirror) == 0:
+                continue  # no loop node yet: retried at the next sync
             if topic in self.channels or topic == topics.CONTROLLER_STATE:
-                # On the readers' node, which no executor spins: no callback per message, _poll takes the latest.
+                # On the readers' node, which no executor spins: no callback per message, _poll takes them.
                 self.subscribed[topic] = self.readers.create_subscription(
-                    _msg_class(LOOP_TYPES[topic]), topic, _never_called, LIVE_QOS, raw=True)
-                self.get_logger().info(f"streaming {topic}")
-                self.pending_since.pop(topic, None)
+                    _msg_class(LOOP_TYPES[topic]), mirror, _never_called, LIVE_QOS, raw=True)
+                self.get_logger().info(f"streaming {topic} (from {mirror})")
         for topic in list(self.subscribed):
-            if topic in wanted and self.count_publishers(topic) > 0:
+            if topic in wanted and self.count_publishers(display_topic(topic)) > 0:
                 continue
             # No client, or the run is over: the next run's nodes get the same start-up order as without us.
             self.readers.destroy_subscription(self.subscribed.pop(topic))
@@ -149,37 +144,20 @@ class LiveViewNode(Node):
             self.get_logger().info(f"stopped streaming {topic} ({why})")
 
     def _poll(self) -> None:
-        """Sample and hold: forward the latest message of each streamed topic (its reader keeps only that one)."""
+        """Forward what the mirrors brought since the last poll, in order (already decimated by the nodes)."""
         for topic, sub in self.subscribed.items():
-            latest = None
             with sub.handle:
-                while True:
-                    taken = sub.handle.take_message(sub.msg_type, True)
-                    if taken is None:
-                        break
-                    latest = taken[0]
-            if latest is not None:  # taken, so never sent twice
-                self._forward(topic, latest)
-
-    def _recorder_pending(self, topic: str) -> bool:
-        """True while a recorder is in the graph but not yet subscribed to ``topic``. The plant and the controller
-        start the loop once their topics have enough subscribers, counting any subscriber as the recorder: a
-        live view subscribed first would let the loop start before the recorder, and the bag would miss samples."""
-        if RECORDER_NODE not in self.get_node_names():
-            return False
-        since = self.pending_since.setdefault(topic, time.monotonic())
-        if time.monotonic() - since > RECORDER_GRACE_S:
-            return False  # a recorder that does not record this topic: do not wait for ever
-        return not any(info.node_name == RECORDER_NODE for info in self.get_subscriptions_info_by_topic(topic))
+                while (taken := sub.handle.take_message(sub.msg_type, True)) is not None:
+                    self._forward(topic, taken[0])
 
     def _forward(self, topic: str, data: bytes) -> None:
         try:
-            t_ns = clock_ns(data) if topic == topics.CLOCK else stamp_and_sample(data)[0]
+            t_ns = stamp_and_sample(data)[0]
         except ValueError:
             self.unreadable += 1
             return
-        if topic == topics.CLOCK:
-            self.latest_clock_ns = t_ns
+        if self.latest_stamp_ns is None or t_ns > self.latest_stamp_ns:
+            self.latest_stamp_ns = t_ns
         channel = self.channels.get(topic)
         if channel is not None:
             channel.log(data, log_time=t_ns)
@@ -195,9 +173,9 @@ class LiveViewNode(Node):
         if batch is not None:
             self.plot_channel.log(json.dumps(batch).encode(),
                                   log_time=round(batch["t"][-1] * 1e9))
-        if self.latest_clock_ns is not None and self.latest_clock_ns != self.sent_clock_ns:
-            self.sent_clock_ns = self.latest_clock_ns
-            self.server.broadcast_time(self.latest_clock_ns)
+        if self.latest_stamp_ns is not None and self.latest_stamp_ns != self.sent_stamp_ns:
+            self.sent_stamp_ns = self.latest_stamp_ns
+            self.server.broadcast_time(self.latest_stamp_ns)
 
     def _on_parameter_event(self, event: ParameterEvent) -> None:
         if event.node == self.get_fully_qualified_name():
