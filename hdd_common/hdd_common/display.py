@@ -1,8 +1,8 @@
 """Display mirrors of the loop topics: what a live view reads instead of the loop topics themselves (no rclpy).
 
 A reader of a loop topic costs the loop at every sample: DDS delivers each message to every matched reader, and
-the writer pays for each delivery whatever the reader keeps (benchmarks/bench_live_view.py: five loop topics read
-by a live view cost the loop 14-26 % of its rate on 2 cores). So the loop nodes decimate at the source: at most
+the writer pays for each delivery whatever the reader keeps (benchmarks/bench_live_view.py: the loop topics read
+by a live view cost the loop 14-31 % of its rate on 2 cores, docs/live-view.md). So the loop nodes decimate at the source: at most
 ``display_rate`` times a second of wall time, a node also publishes its sample's loop messages, the same bytes, on
 ``/hdd/display/<name>`` (best effort, history of one), and only while a reader of that mirror is matched. A
 display then costs the loop ``display_rate`` publishes a second per mirrored topic instead of one delivery per

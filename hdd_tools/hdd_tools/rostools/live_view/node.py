@@ -1,7 +1,7 @@
 """The live view's rclpy node: the loop's display mirrors -> Foxglove channels, read only while a client watches.
 
 The live view never reads a loop topic: DDS would deliver every sample of it to this process, at the loop's
-expense (benchmarks/bench_live_view.py measured 14-26 % of the loop's rate for five topics on 2 cores). The loop
+expense (benchmarks/bench_live_view.py measured 14-31 % of the loop's rate for six topics on 2 cores). The loop
 nodes decimate at the source instead (hdd_common.display): at most ``display_rate`` times a second they also
 publish a sample's loop messages, the same CDR bytes, on /hdd/display/<name>, and only while a reader of that
 mirror is matched. This node reads a mirror only while some WebSocket client subscribes to its channel (or, for
