@@ -148,17 +148,23 @@ def rogue_commands(series: dict) -> np.ndarray:
     return cmd["sample"][cmd["u"] == ROGUE_U]
 
 
-# --- rogue commanders ---------------------------------------------------------------------------------------------
-def test_rogue_commander_mid_run_stops_the_run_before_any_later_rogue_command(ros_domain, tmp_path):
+def run_with_a_rogue_mid_run(tmp_path, kind: str, value: float):  # noqa: ANN001, ANN201 - (Path, Rogue)
+    """A 40,000-sample run with a rogue of ``kind`` started once the plant runs; the run must end with the plant's
+    fault-stop code 4. Returns its bag and the (stopped) rogue."""
     run = BackgroundRun(GraphRun(cfg_for(40000), tmp_path / "run", timeout=120))
     wait_for(lambda: run.log_has("plant", "starting"), "the plant to start")
-    rogue = Rogue(tmp_path, "commander", ROGUE_U)
+    rogue = Rogue(tmp_path, kind, value)
     try:
         result, error = run.join()
     finally:
         rogue.stop()
     assert isinstance(error, RunFailed) and error.exit_codes.get("plant") == 4, (result, error)
-    bag = tmp_path / "run" / "bag"
+    return tmp_path / "run" / "bag", rogue
+
+
+# --- rogue commanders ---------------------------------------------------------------------------------------------
+def test_rogue_commander_mid_run_stops_the_run_before_any_later_rogue_command(ros_domain, tmp_path):
+    bag, rogue = run_with_a_rogue_mid_run(tmp_path, "commander", ROGUE_U)
     events = faults(bag)
     ours = faults(bag, "hdd_plant", guard_only=True)
     assert [(e.kind, e.action) for e in ours] == [("second_publisher", "stop")], [(e.kind, e.detail) for e in events]
@@ -236,15 +242,7 @@ def test_rogue_commander_before_the_loop_begins_no_sample_is_run(ros_domain, tmp
 
 # --- a rogue plant (measurement publisher) -----------------------------------------------------------------------
 def test_rogue_measurement_publisher_stops_the_controller_and_the_plant_fails_safe(ros_domain, tmp_path):
-    run = BackgroundRun(GraphRun(cfg_for(40000), tmp_path / "run", timeout=120))
-    wait_for(lambda: run.log_has("plant", "starting"), "the plant to start")
-    rogue = Rogue(tmp_path, "measurement", ROGUE_Y)
-    try:
-        result, error = run.join()
-    finally:
-        rogue.stop()
-    assert isinstance(error, RunFailed) and error.exit_codes.get("plant") == 4, (result, error)
-    bag = tmp_path / "run" / "bag"
+    bag, rogue = run_with_a_rogue_mid_run(tmp_path, "measurement", ROGUE_Y)
     events = faults(bag)
     ctrl_events = faults(bag, "hdd_controller", guard_only=True)
     assert [(e.kind, e.action) for e in ctrl_events] == [("second_publisher", "stop")], events

@@ -14,6 +14,8 @@ import time
 
 import numpy as np
 import pytest
+from hdd_controller_pkg import parameters as controller_parameters
+from hdd_plant_pkg import parameters as plant_parameters
 from hdd_tools.bag import open_bag, read_series
 from hdd_tools.rostools.graph_runner import run_graph
 from hdd_tools.engine.run_config import build_run_config
@@ -106,10 +108,12 @@ def test_every_accepted_change_acts_once_from_its_sample_on(tuned_run):
     series = read_series(run.bag, ["/hdd/command", "/hdd/controller_state", "/hdd/plant_state"])
     n = len(series["/hdd/command"]["u"])
     schedule: dict[int, tuple[dict, dict]] = {}
-    for k, changes in plant_changes:
-        schedule.setdefault(k, ({}, {}))[0].update(changes)
-    for k, changes in ctrl_changes:
-        schedule.setdefault(k, ({}, {}))[1].update(changes)
+    # The simulator takes the physics and the law; a node's plumbing (display_rate, which `ros2 param load` of the
+    # dump sets again) changes no sample.
+    physics = ({s.name for s in plant_parameters.PARAMETERS}, {s.name for s in controller_parameters.PARAMETERS})
+    for side, node_changes in ((0, plant_changes), (1, ctrl_changes)):
+        for k, changes in node_changes:
+            schedule.setdefault(k, ({}, {}))[side].update({n: v for n, v in changes.items() if n in physics[side]})
     plant_values, controller_values = cfg.physics()
     sim = simulate(plant_values, controller_values, num_samples=n, changes=schedule)
     np.testing.assert_allclose(series["/hdd/command"]["u"], sim.u, rtol=1e-12, atol=0)
