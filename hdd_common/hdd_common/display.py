@@ -39,14 +39,13 @@ class DisplayGate:
     def __init__(self, rate: float, clock: Callable[[], float] = time.monotonic) -> None:
         self._clock = clock
         self.due = False  # the current sample is mirrored (set by tick)
-        self._next = 0.0
         self.set_rate(rate)
 
     def set_rate(self, rate: float) -> None:
-        """Mirror at most ``rate`` samples per second of wall time (0: none)."""
-        if not 0.0 <= rate <= DISPLAY_RATE.max:  # type: ignore[operator]
-            raise ValueError(f"display_rate must be 0-{DISPLAY_RATE.max:g} Hz, got {rate!r}")
-        self.rate = float(rate)
+        """Mirror at most ``rate`` samples per second of wall time (0: none); the next sample is mirrored."""
+        reason = DISPLAY_RATE.check(rate)  # the parameter's own check, as the nodes apply it
+        if reason is not None:
+            raise ValueError(f"display_rate must be 0-{DISPLAY_RATE.max:g} Hz, got {rate!r} ({reason})")
         self._period = 1.0 / rate if rate > 0.0 else 0.0
         self._next = 0.0
 
