@@ -114,8 +114,11 @@ def test_controller_killed_plant_applies_safe_action_and_records_the_fault(ros_d
     k_fault = events[0].sample  # the sample the plant waited on
     print(f"controller killed ({action}): fault at sample {k_fault}; bag: {len(measured)} measurements, "
           f"{n_cmd} commands, {len(events)} fault events")
-    # Commands the controller sent but the recorder had not yet taken die with the killed process (its lag).
-    assert n_cmd <= k_fault <= n_cmd + RECORDER_LAG, (n_cmd, k_fault)
+    # Commands the controller sent but the recorder had not yet taken die with the killed process (its lag). And
+    # the other way: a command the writer gave the recorder but not yet the plant when the kill came (seen under
+    # load: 1,899 recorded, the plant waiting on sample 1898). Lock-step makes that at most one: the controller
+    # answers sample k only once the plant has applied k - 1 and measured k.
+    assert n_cmd - 1 <= k_fault <= n_cmd + RECORDER_LAG, (n_cmd, k_fault)
     if action == "stop":
         assert np.array_equal(measured, np.arange(k_fault + 1))  # every measurement up to the fault, none after
     else:  # held the last command for fault.recovery_timeout, then stopped
