@@ -116,9 +116,14 @@ if hdd_setup; then
   export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
   export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
   # numba compiles the per-sample kernels into __pycache__ on first use: do it here, once per change of their sources.
-  _hdd_kernels=$(_hdd_hash_of "$_hdd_repo"/hdd_plant_pkg/hdd_plant_pkg/*.py "$_hdd_repo"/hdd_controller_pkg/hdd_controller_pkg/*.py \
-    "$_hdd_repo"/hdd_common/hdd_common/jit.py "$_hdd_repo/requirements/project.txt")
+  _hdd_kernels=$(_hdd_hash_of "$_hdd_repo"/hdd_plant_pkg/hdd_plant_pkg/*.py "$_hdd_repo"/hdd_plant_pkg/hdd_plant_pkg/*/*.py \
+    "$_hdd_repo"/hdd_controller_pkg/hdd_controller_pkg/*.py "$_hdd_repo"/hdd_common/hdd_common/*.py \
+    "$_hdd_repo"/hdd_tools/hdd_tools/engine/*.py "$_hdd_repo/requirements/project.txt")
   if [ "$_hdd_kernels" != "$(cat "$_hdd_venv/.hdd-kernels" 2>/dev/null)" ]; then
+    # numba keys a cached kernel by its own source file only: a caller's cached machine code keeps the old body of
+    # an edited callee in another file. So every cached kernel goes when any of their sources changes.
+    find "$_hdd_repo"/hdd_common "$_hdd_repo"/hdd_plant_pkg "$_hdd_repo"/hdd_controller_pkg "$_hdd_repo"/hdd_tools \
+      -path '*/__pycache__/*' \( -name '*.nbi' -o -name '*.nbc' \) -delete 2>/dev/null
     "$_hdd_venv/bin/python" -m hdd_tools.engine.jit_warmup && echo "$_hdd_kernels" > "$_hdd_venv/.hdd-kernels"
   fi
   unset _hdd_kernels

@@ -7,6 +7,10 @@ reductions, whose summation order depends on the CPU), so there is one implement
 only changes its speed: with IEEE arithmetic, no fast-math and no FMA contraction the results are bit-identical
 (tests/unit/test_jit.py checks that against NUMBA_DISABLE_JIT=1).
 
+``@jit_ieee`` is ``@jit`` with numba's ``error_model="numpy"``: a float division by zero gives inf or NaN (IEEE, as
+numpy does) instead of raising ZeroDivisionError. Without the raise there is no branch out of a loop, so LLVM can
+vectorise a loop over runs that divides; the kernels that use it never divide by zero on validated parameters.
+
 ``@jit_parallel`` is the same with ``parallel=True``: its ``prange`` loops over independent runs are spread over
 ``set_threads(n)`` threads; each run's arithmetic is unchanged, so a run's result does not depend on the threads.
 """
@@ -43,6 +47,22 @@ def jit(fn: F) -> F:
     if _njit is None:
         return fn
     return _njit(cache=True)(fn)  # type: ignore[return-value]
+
+
+def jit_ieee(fn: F) -> F:
+    """``jit`` with IEEE float division (numba's error_model="numpy"): x / 0.0 is inf or NaN, not a raise."""
+    if _njit is None:
+        return fn
+    return _njit(cache=True, error_model="numpy")(fn)  # type: ignore[return-value]
+
+
+def jit_inline(fn: F) -> F:
+    """``jit_ieee`` inlined by numba into every compiled caller: for the small functions a vectorised loop calls
+    (LLVM's own inliner declines a function called several times in one loop nest, and a call stops the
+    vectorisation)."""
+    if _njit is None:
+        return fn
+    return _njit(cache=True, error_model="numpy", inline="always")(fn)  # type: ignore[return-value]
 
 
 def jit_parallel(fn: F) -> F:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hdd_common.jit import jit
+from hdd_common.jit import jit, jit_ieee
 from hdd_common.saturation import sat
 from hdd_plant_pkg.disturbances import input_disturbance_at, output_pulse_at
 from hdd_plant_pkg.lugre import lugre_rates
@@ -30,40 +30,91 @@ M_T, M_Y, M_Q, M_V, M_Z, M_FRICTION, M_W_IN, M_W_OUT, M_NOISE, M_U_APPLIED = ran
 MEASUREMENT_FIELDS = ("t", "y", "q", "q_dot", "z", "friction", "w_in", "w_out", "noise", "u_applied")
 
 
-# Scratch rows of plant_advance_batch: per run, the RK4 stages' velocities, deflections and their rates, and the
-# RK4 step h = Te / substeps (divided once per sample, not in each of the 16 stages).
-(W_T0, W_U, W_V2, W_V3, W_V4, W_Z2, W_Z3, W_Z4, W_A1, W_A2, W_A3, W_A4, W_ZD1, W_ZD2, W_ZD3, W_ZD4, W_H) = range(17)
-PLANT_WORK = 17
+# Scratch rows of plant_advance_batch: per run, the held command, t_k, the RK4 step h = Te / substeps (divided once
+# per sample), the input disturbance at the three stage times of the current sub-step (t, t + h/2, t + h), and the
+# RK4 stages' velocities v2..v4, deflections z2..z4, accelerations a1..a4 and deflection rates zd1..zd4.
+(W_U, W_T0, W_H, W_IN_A, W_IN_B, W_IN_C, W_V2, W_V3, W_V4, W_Z2, W_Z3, W_Z4, W_A1, W_A2, W_A3, W_A4, W_ZD1, W_ZD2,
+ W_ZD3, W_ZD4) = range(20)
+PLANT_WORK = 20
 
 
 @jit
-def _stage(pp, ps, work, lo: int, hi: int, v_row: int, z_row: int, dt_stage: float, zd_row: int, a_row: int,  # type: ignore[no-untyped-def]
-           next_v: int, next_z: int, step: float, sub: float) -> None:
-    """One RK4 stage for runs [lo, hi): (z', F) at the stage's (v, z) (rows of ``work``; -1: the state itself),
-    a = (u + w_in(t) - F) / M at t = t0 + sub h + dt_stage h, and the next stage's v + step h a, z + step h z'."""
+def _input_disturbances(pp, work, sub: float, lo: int, hi: int) -> None:  # type: ignore[no-untyped-def]
+    """w_in at sub-step ``sub``'s stage times t_a = t_k + sub h, t_a + h/2 and t_a + h for runs [lo, hi), into
+    work rows W_IN_A..W_IN_C. A loop of its own: the sine's libm call would keep the RK4 loop from vectorizing."""
+    undisturbed = True
+    for i in range(lo, hi):
+        if int(pp[P_W_KIND, i]) != 0:
+            undisturbed = False
+    if undisturbed:  # every run's w_in is input_disturbance_at's 0.0 for kind none; no call needed
+        for i in range(lo, hi):
+            work[W_IN_A, i] = 0.0
+            work[W_IN_B, i] = 0.0
+            work[W_IN_C, i] = 0.0
+        return
     for i in range(lo, hi):
         h = work[W_H, i]
-        v = ps[S_V, i] if v_row < 0 else work[v_row, i]
-        z = ps[S_Z, i] if z_row < 0 else work[z_row, i]
-        zd, f = lugre_rates(v, z, pp[P_S0, i], pp[P_S1, i], pp[P_S2, i], pp[P_FC, i], pp[P_FS_FC, i], pp[P_INV_VS, i])
         t = work[W_T0, i] + sub * h
-        if dt_stage != 0.0:
-            t = t + dt_stage * h
-        a = (work[W_U, i] + input_disturbance_at(int(pp[P_W_KIND, i]), pp[P_W_AMP, i], pp[P_W_T0, i],
-                                                 pp[P_W_F, i], t) - f) * pp[P_INV_M, i]
-        work[zd_row, i] = zd
-        work[a_row, i] = a
-        if next_v >= 0:
-            work[next_v, i] = ps[S_V, i] + (step * h) * a
-            work[next_z, i] = ps[S_Z, i] + (step * h) * zd
+        kind, amplitude, start, frequency = int(pp[P_W_KIND, i]), pp[P_W_AMP, i], pp[P_W_T0, i], pp[P_W_F, i]
+        work[W_IN_A, i] = input_disturbance_at(kind, amplitude, start, frequency, t)
+        work[W_IN_B, i] = input_disturbance_at(kind, amplitude, start, frequency, t + 0.5 * h)
+        work[W_IN_C, i] = input_disturbance_at(kind, amplitude, start, frequency, t + 1.0 * h)
+
+
+@jit_ieee
+def _rk4_step(pp, ps, work, lo: int, hi: int) -> None:  # type: ignore[no-untyped-def]
+    """One classical RK4 step of h = work[W_H] for runs [lo, hi), the input disturbances given per stage.
+
+    One loop over the runs per stage, each vectorised by LLVM (unsigned indices: no negative-index wraparound; IEEE
+    division: no raise; polynomial_exp: no libm call), each lane doing exactly the scalar arithmetic of its run.
+    Stage by stage rather than a run's four stages at once: a stage is a long dependent chain (exp, division), and
+    the CPU overlaps the chains of consecutive iterations only when an iteration is short."""
+    for i in range(np.uint64(lo), np.uint64(hi)):
+        zd, f = lugre_rates(ps[S_V, i], ps[S_Z, i], pp[P_S0, i], pp[P_S1, i], pp[P_S2, i], pp[P_FC, i],
+                            pp[P_FS_FC, i], pp[P_INV_VS, i])
+        a = (work[W_U, i] + work[W_IN_A, i] - f) * pp[P_INV_M, i]
+        half_h = 0.5 * work[W_H, i]
+        work[W_ZD1, i] = zd
+        work[W_A1, i] = a
+        work[W_V2, i] = ps[S_V, i] + half_h * a
+        work[W_Z2, i] = ps[S_Z, i] + half_h * zd
+    for i in range(np.uint64(lo), np.uint64(hi)):
+        zd, f = lugre_rates(work[W_V2, i], work[W_Z2, i], pp[P_S0, i], pp[P_S1, i], pp[P_S2, i], pp[P_FC, i],
+                            pp[P_FS_FC, i], pp[P_INV_VS, i])
+        a = (work[W_U, i] + work[W_IN_B, i] - f) * pp[P_INV_M, i]
+        half_h = 0.5 * work[W_H, i]
+        work[W_ZD2, i] = zd
+        work[W_A2, i] = a
+        work[W_V3, i] = ps[S_V, i] + half_h * a
+        work[W_Z3, i] = ps[S_Z, i] + half_h * zd
+    for i in range(np.uint64(lo), np.uint64(hi)):
+        zd, f = lugre_rates(work[W_V3, i], work[W_Z3, i], pp[P_S0, i], pp[P_S1, i], pp[P_S2, i], pp[P_FC, i],
+                            pp[P_FS_FC, i], pp[P_INV_VS, i])
+        a = (work[W_U, i] + work[W_IN_B, i] - f) * pp[P_INV_M, i]
+        h = work[W_H, i]
+        work[W_ZD3, i] = zd
+        work[W_A3, i] = a
+        work[W_V4, i] = ps[S_V, i] + h * a
+        work[W_Z4, i] = ps[S_Z, i] + h * zd
+    for i in range(np.uint64(lo), np.uint64(hi)):
+        zd, f = lugre_rates(work[W_V4, i], work[W_Z4, i], pp[P_S0, i], pp[P_S1, i], pp[P_S2, i], pp[P_FC, i],
+                            pp[P_FS_FC, i], pp[P_INV_VS, i])
+        work[W_ZD4, i] = zd
+        work[W_A4, i] = (work[W_U, i] + work[W_IN_C, i] - f) * pp[P_INV_M, i]
+    for i in range(np.uint64(lo), np.uint64(hi)):
+        sixth = work[W_H, i] / 6.0
+        v = ps[S_V, i]
+        ps[S_Q, i] = ps[S_Q, i] + sixth * (v + 2.0 * work[W_V2, i] + 2.0 * work[W_V3, i] + work[W_V4, i])
+        ps[S_V, i] = v + sixth * (work[W_A1, i] + 2.0 * work[W_A2, i] + 2.0 * work[W_A3, i] + work[W_A4, i])
+        ps[S_Z, i] = ps[S_Z, i] + sixth * (work[W_ZD1, i] + 2.0 * work[W_ZD2, i] + 2.0 * work[W_ZD3, i]
+                                           + work[W_ZD4, i])
 
 
 @jit
 def plant_advance_batch(pp, ps, u, work, lo: int, hi: int) -> None:  # type: ignore[no-untyped-def]
     """Hold sat(u_i) over [t_k, t_{k+1}) and integrate runs [lo, hi) to sample k+1: P_SUBSTEPS classical RK4 steps
     of q' = v, v' = (u + w_in(t) - F(v, z)) / M, z' = LuGre z'(v, z) each (pp: (P, N), ps: (S, N), u: (N,), work:
-    (PLANT_WORK, N) scratch). The stages are loops over the runs, so that the runs' independent chains of exps and
-    divisions overlap in the CPU; each run's arithmetic is that of the run alone."""
+    (PLANT_WORK, N) scratch). Each run's arithmetic is that of the run alone, whatever runs share the batch."""
     substeps = 0
     for i in range(lo, hi):
         work[W_U, i] = sat(u[i], pp[P_U_MAX, i])
@@ -71,18 +122,8 @@ def plant_advance_batch(pp, ps, u, work, lo: int, hi: int) -> None:  # type: ign
         work[W_H, i] = pp[P_TE, i] / pp[P_SUBSTEPS, i]
         substeps = max(substeps, int(pp[P_SUBSTEPS, i]))
     for j in range(substeps):
-        # half h = 0.5 h and h: the stage offsets of t and the state steps (step * h is 0.5 * h or 1.0 * h).
-        _stage(pp, ps, work, lo, hi, -1, -1, 0.0, W_ZD1, W_A1, W_V2, W_Z2, 0.5, float(j))
-        _stage(pp, ps, work, lo, hi, W_V2, W_Z2, 0.5, W_ZD2, W_A2, W_V3, W_Z3, 0.5, float(j))
-        _stage(pp, ps, work, lo, hi, W_V3, W_Z3, 0.5, W_ZD3, W_A3, W_V4, W_Z4, 1.0, float(j))
-        _stage(pp, ps, work, lo, hi, W_V4, W_Z4, 1.0, W_ZD4, W_A4, -1, -1, 1.0, float(j))
-        for i in range(lo, hi):
-            sixth = work[W_H, i] / 6.0
-            v = ps[S_V, i]
-            ps[S_Q, i] = ps[S_Q, i] + sixth * (v + 2.0 * work[W_V2, i] + 2.0 * work[W_V3, i] + work[W_V4, i])
-            ps[S_V, i] = v + sixth * (work[W_A1, i] + 2.0 * work[W_A2, i] + 2.0 * work[W_A3, i] + work[W_A4, i])
-            ps[S_Z, i] = ps[S_Z, i] + sixth * (work[W_ZD1, i] + 2.0 * work[W_ZD2, i] + 2.0 * work[W_ZD3, i]
-                                               + work[W_ZD4, i])
+        _input_disturbances(pp, work, float(j), lo, hi)
+        _rk4_step(pp, ps, work, lo, hi)
     for i in range(lo, hi):
         ps[S_U_HELD, i] = work[W_U, i]
         ps[S_K, i] = ps[S_K, i] + 1.0

@@ -8,10 +8,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from hdd_common.jit import jit
+from hdd_common.jit import jit_inline
+from hdd_common.polynomial_exp import polynomial_exp
 
 
-@jit
+@jit_inline
 def lugre_rates(v: float, z: float, sigma0: float, sigma1: float, sigma2: float, fc: float,
                 fs_minus_fc: float, inv_vs: float) -> tuple[float, float]:
     """(z', F) at velocity v and deflection z: the one implementation of the model (plant, tests, tools).
@@ -19,7 +20,7 @@ def lugre_rates(v: float, z: float, sigma0: float, sigma1: float, sigma2: float,
     Takes fs - fc and 1/vs precomputed (the plant calls it 4 times per RK4 step); g(v) = fc + (fs - fc) exp(-r^2)
     with r = v * (1/vs)."""
     r = v * inv_vs
-    z_dot = v - sigma0 * abs(v) * z / (fc + fs_minus_fc * math.exp(-r * r))
+    z_dot = v - sigma0 * abs(v) * z / (fc + fs_minus_fc * polynomial_exp(-r * r))
     return z_dot, sigma0 * z + sigma1 * z_dot + sigma2 * v
 
 
@@ -38,7 +39,7 @@ class LuGre:
     def g(self, v: float) -> float:
         """Stribeck curve g(v) [N]."""
         r = v * (1.0 / self.vs)
-        return self.fc + (self.fs - self.fc) * math.exp(-r * r)
+        return self.fc + (self.fs - self.fc) * polynomial_exp(-r * r)
 
     def rates(self, v: float, z: float) -> tuple[float, float]:
         """(z', F): bristle deflection rate [m/s] and friction force [N] (see lugre_rates)."""

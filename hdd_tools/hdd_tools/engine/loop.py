@@ -8,17 +8,20 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from hdd_common.jit import jit, jit_parallel, prange
 from hdd_controller_pkg.kernels import (C_LAW, LAW_BENCHMARK_BASELINE, O_U, baseline_update, control_update,
                                         control_update_rows)
 from hdd_plant_pkg.benchmark.kernels import benchmark_advance_batch, benchmark_measure_batch
-from hdd_plant_pkg.kernels import M_Y, plant_advance_batch, plant_measure_batch
+from hdd_plant_pkg.kernels import M_Y, PLANT_WORK, plant_advance_batch, plant_measure_batch
 
-# Runs stepped together by one thread: their RK4 stage loops overlap independent chains in the CPU. Few enough that
-# a sample's records of the block (each run's on its own page: records are (runs, n, fields)) stay in the TLB and
-# the block's parameter and state columns in L1 (best of 512, 64, 32, 16, 8 by CPU time per sample: 16, ~20 % less
-# than 512 for PD, ~30 % for RISE-NN).
-RUN_BLOCK = 16
+# Runs stepped together by one thread. The plant's RK4 loops over a block's runs are vectorised (several runs per
+# instruction) and the CPU overlaps consecutive iterations, so a block needs enough runs to fill both, and few
+# enough that its parameter and state columns and scratch stay in L1. The loop's CPU per sample, PD, 4096 runs,
+# 1 thread: 32 runs 165 ns, 64 runs 149, 128 runs 145, 256 runs 142 (RISE-NN 217, 209, 199, 193); 64 still
+# spreads a batch of 128 runs over two threads.
+RUN_BLOCK = 64
 BLOCK = 512  # run_benchmark_loop's blocks (the HDD benchmark plant's loop, not measured at other sizes)
 
 
@@ -33,29 +36,40 @@ def measured_finite(meas, diverged_at, i: int, k: int) -> bool:  # type: ignore[
 
 @jit_parallel
 def run_loop(pp, ps, cp, cs, noise, k0: int, k1: int, meas, ctrl, weights, keep_weights: bool,  # type: ignore[no-untyped-def]
-             diverged_at, work, u) -> None:
+             diverged_at) -> None:
     """Samples [k0, k1) of every run. pp (P, N), ps (S, N): the plant parameters and states (columns = runs); cp
     (N, C), cs (N, X): the controllers' (rows = runs); changed in place. noise: (N, >= k1); meas (N, n, 10), ctrl
     (N, n, 13): the records, indexed by k; weights: (N, n, L+1) with keep_weights, else (N, 1, L+1) holding the
-    latest W_k; work (PLANT_WORK, N) and u (N,): scratch. A run whose measurement is not finite stops there (a
-    single run raises at that sample): diverged_at[i] = k, its later records are left as they were, and its
-    plant is held (command 0) while the others go on."""
+    latest W_k. A run whose measurement is not finite stops there (a single run raises at that sample):
+    diverged_at[i] = k, its later records are left as they were, and its plant is held (command 0) while the
+    others go on."""
     n_runs = ps.shape[1]
     for b in prange((n_runs + RUN_BLOCK - 1) // RUN_BLOCK):
         lo = b * RUN_BLOCK
         hi = min(n_runs, lo + RUN_BLOCK)
+        m = hi - lo
+        # The block's plant columns in arrays of their own, (P, m) and (S, m): in the batch's (P, N) arrays the
+        # rows are N * 8 bytes apart, for a power-of-two N a multiple of 4 KiB, so the rows a stage reads would
+        # share L1 sets and stall on false store-to-load aliasing.
+        bpp = np.ascontiguousarray(pp[:, lo:hi])
+        bps = np.ascontiguousarray(ps[:, lo:hi])
+        work = np.empty((PLANT_WORK, m))
+        u = np.empty(m)
+        # Views of the block's rows, made once: a view per sample costs an atomic reference count on an array
+        # the threads share.
+        bcp, bcs, bnoise, bmeas, bctrl = cp[lo:hi], cs[lo:hi], noise[lo:hi], meas[lo:hi], ctrl[lo:hi]
+        bweights, bdiverged = weights[lo:hi], diverged_at[lo:hi]
         for k in range(k0, k1):
-            plant_measure_batch(pp, ps, noise, meas, k, lo, hi)
-            for i in range(lo, hi):
-                # measured_finite without its call: per run and sample, an array argument costs an atomic
-                # reference count on an array both threads share.
-                if diverged_at[i] < 0 and not math.isfinite(meas[i, k, M_Y]):
-                    diverged_at[i] = k
-            control_update_rows(cp, cs, float(k), meas[:, k, M_Y], ctrl[:, k], weights[:, k if keep_weights else 0],
-                                lo, hi, diverged_at)
-            for i in range(lo, hi):
-                u[i] = ctrl[i, k, O_U] if diverged_at[i] < 0 else 0.0
-            plant_advance_batch(pp, ps, u, work, lo, hi)
+            plant_measure_batch(bpp, bps, bnoise, bmeas, k, 0, m)
+            for i in range(m):
+                if bdiverged[i] < 0 and not math.isfinite(bmeas[i, k, M_Y]):
+                    bdiverged[i] = k
+            control_update_rows(bcp, bcs, float(k), bmeas[:, k, M_Y], bctrl[:, k],
+                                bweights[:, k if keep_weights else 0], 0, m, bdiverged)
+            for i in range(m):
+                u[i] = bctrl[i, k, O_U] if bdiverged[i] < 0 else 0.0
+            plant_advance_batch(bpp, bps, u, work, 0, m)
+        ps[:, lo:hi] = bps
 
 
 @jit_parallel

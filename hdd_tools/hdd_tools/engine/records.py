@@ -96,20 +96,17 @@ class Records:
     ctrl: np.ndarray
     weights: np.ndarray
     diverged_at: np.ndarray
-    work: np.ndarray  # (PLANT_WORK, runs) scratch of the plant's RK4
-    command: np.ndarray  # (runs,) scratch: the commands of the current sample
 
     @classmethod
     def allocate(cls, runs: int, n: int, nn_size: int, keep_weights: bool) -> Records:
         """Records to be filled by the loop (uninitialised: the loop writes every sample of a run that does not
         diverge; :meth:`mark_diverged` fills the rest of those that do)."""
         return cls(pooled_empty((runs, n, len(pk.MEASUREMENT_FIELDS))), pooled_empty((runs, n, len(ck.OUTPUT_FIELDS))),
-                   np.zeros((runs, n if keep_weights else 1, nn_size)), np.full(runs, -1, dtype=np.int64),
-                   np.zeros((pk.PLANT_WORK, runs)), np.zeros(runs))
+                   np.zeros((runs, n if keep_weights else 1, nn_size)), np.full(runs, -1, dtype=np.int64))
 
     def loop_arguments(self, keep_weights: bool) -> tuple:
         """run_loop's arguments after (pp, ps, cp, cs, noise, k0, k1)."""
-        return self.meas, self.ctrl, self.weights, keep_weights, self.diverged_at, self.work, self.command
+        return self.meas, self.ctrl, self.weights, keep_weights, self.diverged_at
 
     def mark_diverged(self) -> None:
         """NaN in every record of a diverged run from its diverged sample on (the measurement row of that sample
