@@ -1,11 +1,12 @@
-"""e^x in plain float arithmetic, so that a loop over runs that calls it vectorises (libm's exp is a call LLVM can
-only repeat lane by lane).
+"""e^x in plain float arithmetic, so that a loop over runs that calls it vectorises (libm's exp is a call LLVM
+can only repeat lane by lane).
 
 Cody-Waite reduction x = k ln 2 + r, |r| <= ln(2)/2 (ln 2 split in fdlibm's two parts), the degree-13 Taylor
 polynomial of e^r (truncation error below 5e-18 relative) and the scale 2^k written into the exponent bits.
 Measured against the exact value (long double) on 2M points of each of [-708, 709], [-30, 0], [-1, 1]: at most
-0.99 ulp (libm's exp: 0.51 ulp); the tests check 1.0. It is IEEE adds and multiplies only, with no fused multiply-add (numba does not contract), so it
-gives the same bits on every x86-64 CPU, compiled or interpreted, scalar or in a vector lane.
+0.99 ulp (libm's exp: 0.51 ulp); the tests check 1.0. It is IEEE adds and multiplies only, with no fused
+multiply-add (numba does not contract), so it gives the same bits on every x86-64 CPU, compiled or interpreted,
+scalar or in a vector lane. (glibc's exp, by contrast, picks an FMA variant on CPUs that have FMA.)
 
 Range: results below 2^-1022 (x < -708.396) are flushed to 0.0 rather than made subnormal, and x above 709.09
 (2^1023) gives inf although e^x is finite up to 709.78; NaN gives NaN.

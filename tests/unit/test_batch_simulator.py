@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from hdd_plant_pkg.disturbances import MeasurementNoise
 from hdd_tools.engine.batch_simulator import simulate_batch
+from hdd_tools.engine.loop import RUN_BLOCK
 from hdd_tools.engine.records import RECORD_POOL
 from hdd_tools.engine.run_config import build_run_config
 from hdd_tools.engine.simulator import simulate
@@ -62,6 +63,26 @@ def test_mixed_batch_with_per_run_parameters_any_order_and_threads():
         assert np.array_equal(getattr(forward, name), getattr(backward, name)[::-1]), name
     one = simulate_batch(runs[3:4])
     assert np.array_equal(one.y[0], forward.y[3])
+
+
+def test_rows_equal_single_runs_across_blocks_vector_lanes_and_threads():
+    # 150 runs: blocks of RUN_BLOCK (64, 64, 22), each run in a vector lane or in a loop's scalar remainder
+    # depending on its place; varied plants (friction, inertia, disturbances) so that no two lanes agree by chance.
+    assert RUN_BLOCK < 150 < 3 * RUN_BLOCK
+    sine_disturbance = ["input_disturbance.kind:=sine", "input_disturbance.frequency:=300.0"]
+    variants = [("step", "pd", []), ("sine", "rise_nn", []), ("disturbance", "pid", sine_disturbance),
+                ("inertia", "rise_nn", ["lugre.fs:=2.0"]), ("step", "rise_nn", ["noise.std:=1e-8"])]
+    runs = [build_run_config(s, c, overrides=["num_samples:=120", f"noise.seed:={i}", f"lugre.vs:={1e-3 + i * 1e-6}",
+                                              *o]).physics()
+            for i, (s, c, o) in enumerate(variants[i % len(variants)] for i in range(150))]
+    bt = simulate_batch(runs, workers=2)
+    for i in (0, 3, 4, 63, 64, 65, 66, 127, 128, 129, 148, 149):
+        sim = simulate(*runs[i])
+        for name in ("y", "q", "z", "friction", "u"):
+            assert np.array_equal(getattr(bt, name)[i], getattr(sim, name)), f"run {i} {name}"
+    shuffled = np.random.default_rng(0).permutation(150)
+    again = simulate_batch([runs[j] for j in shuffled])
+    assert np.array_equal(again.y, bt.y[shuffled]) and np.array_equal(again.u, bt.u[shuffled])
 
 
 def test_noise_of_each_run_is_its_own_seed_stream_across_blocks():
