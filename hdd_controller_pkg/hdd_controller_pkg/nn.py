@@ -31,6 +31,7 @@ import math
 import numpy as np
 
 from hdd_common.jit import jit
+from hdd_common.polynomial_exp import polynomial_exp
 
 
 def grid_centres(neurons: int, span: float, dims: int = 3) -> np.ndarray:
@@ -43,13 +44,14 @@ def grid_centres(neurons: int, span: float, dims: int = 3) -> np.ndarray:
 
 @jit
 def rbf_features(centres, inv_two_w2: float, x0: float, x1: float, x2: float, out) -> None:  # type: ignore[no-untyped-def]
-    """out = [1, exp(-||x - c_i||^2 inv_two_w2) ...] for the centres flattened as (c_1x, c_1y, c_1z, c_2x, ...)."""
+    """out = [1, exp(-||x - c_i||^2 inv_two_w2) ...] for the centres flattened as (c_1x, c_1y, c_1z, c_2x, ...).
+    polynomial_exp (no libm call) and unsigned indices (no negative-index wraparound): the loop vectorises."""
     out[0] = 1.0
-    for i in range(out.shape[0] - 1):
-        d0 = centres[3 * i] - x0
-        d1 = centres[3 * i + 1] - x1
-        d2 = centres[3 * i + 2] - x2
-        out[i + 1] = math.exp(-(d0 * d0 + d1 * d1 + d2 * d2) * inv_two_w2)
+    for i in range(np.uint64(0), np.uint64(out.shape[0] - 1)):
+        d0 = centres[np.uint64(3) * i] - x0
+        d1 = centres[np.uint64(3) * i + np.uint64(1)] - x1
+        d2 = centres[np.uint64(3) * i + np.uint64(2)] - x2
+        out[i + np.uint64(1)] = polynomial_exp(-(d0 * d0 + d1 * d1 + d2 * d2) * inv_two_w2)
 
 
 @jit
