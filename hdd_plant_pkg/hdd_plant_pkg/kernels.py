@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hdd_common.jit import jit, jit_ieee
+from hdd_common.jit import jit, jit_ieee, jit_inline
 from hdd_common.saturation import sat
 from hdd_plant_pkg.disturbances import input_disturbance_at, output_pulse_at
 from hdd_plant_pkg.lugre import lugre_rates
@@ -61,46 +61,38 @@ def _input_disturbances(pp, work, sub: float, lo: int, hi: int) -> None:  # type
         work[W_IN_C, i] = input_disturbance_at(kind, amplitude, start, frequency, t + 1.0 * h)
 
 
+@jit_inline
+def _rk4_stage(pp, ps, work, lo: int, hi: int, source, v_row: int, z_row: int, w_in_row: int, zd_row: int,  # type: ignore[no-untyped-def]
+               a_row: int, next_v: int, next_z: int, step: float) -> None:
+    """One RK4 stage for runs [lo, hi): (z', a) at the stage's (v, z) (rows v_row, z_row of ``source``: the
+    state ps or the scratch work) into work rows zd_row, a_row, a = (u + w_in - F) / M with w_in from w_in_row,
+    and, unless next_v < 0, the next stage's v + step h a, z + step h z' into rows next_v, next_z.
+
+    A loop LLVM vectorises (unsigned indices: no negative-index wraparound; IEEE division: no raise;
+    polynomial_exp: no libm call), each lane doing exactly the scalar arithmetic of its run. Inlined with constant
+    rows, so each stage compiles to its own loop."""
+    for i in range(np.uint64(lo), np.uint64(hi)):
+        zd, f = lugre_rates(source[v_row, i], source[z_row, i], pp[P_S0, i], pp[P_S1, i], pp[P_S2, i], pp[P_FC, i],
+                            pp[P_FS_FC, i], pp[P_INV_VS, i])
+        a = (work[W_U, i] + work[w_in_row, i] - f) * pp[P_INV_M, i]
+        work[zd_row, i] = zd
+        work[a_row, i] = a
+        if next_v >= 0:
+            step_h = step * work[W_H, i]
+            work[next_v, i] = ps[S_V, i] + step_h * a
+            work[next_z, i] = ps[S_Z, i] + step_h * zd
+
+
 @jit_ieee
 def _rk4_step(pp, ps, work, lo: int, hi: int) -> None:  # type: ignore[no-untyped-def]
     """One classical RK4 step of h = work[W_H] for runs [lo, hi), the input disturbances given per stage.
 
-    One loop over the runs per stage, each vectorised by LLVM (unsigned indices: no negative-index wraparound; IEEE
-    division: no raise; polynomial_exp: no libm call), each lane doing exactly the scalar arithmetic of its run.
     Stage by stage rather than a run's four stages at once: a stage is a long dependent chain (exp, division), and
     the CPU overlaps the chains of consecutive iterations only when an iteration is short."""
-    for i in range(np.uint64(lo), np.uint64(hi)):
-        zd, f = lugre_rates(ps[S_V, i], ps[S_Z, i], pp[P_S0, i], pp[P_S1, i], pp[P_S2, i], pp[P_FC, i],
-                            pp[P_FS_FC, i], pp[P_INV_VS, i])
-        a = (work[W_U, i] + work[W_IN_A, i] - f) * pp[P_INV_M, i]
-        half_h = 0.5 * work[W_H, i]
-        work[W_ZD1, i] = zd
-        work[W_A1, i] = a
-        work[W_V2, i] = ps[S_V, i] + half_h * a
-        work[W_Z2, i] = ps[S_Z, i] + half_h * zd
-    for i in range(np.uint64(lo), np.uint64(hi)):
-        zd, f = lugre_rates(work[W_V2, i], work[W_Z2, i], pp[P_S0, i], pp[P_S1, i], pp[P_S2, i], pp[P_FC, i],
-                            pp[P_FS_FC, i], pp[P_INV_VS, i])
-        a = (work[W_U, i] + work[W_IN_B, i] - f) * pp[P_INV_M, i]
-        half_h = 0.5 * work[W_H, i]
-        work[W_ZD2, i] = zd
-        work[W_A2, i] = a
-        work[W_V3, i] = ps[S_V, i] + half_h * a
-        work[W_Z3, i] = ps[S_Z, i] + half_h * zd
-    for i in range(np.uint64(lo), np.uint64(hi)):
-        zd, f = lugre_rates(work[W_V3, i], work[W_Z3, i], pp[P_S0, i], pp[P_S1, i], pp[P_S2, i], pp[P_FC, i],
-                            pp[P_FS_FC, i], pp[P_INV_VS, i])
-        a = (work[W_U, i] + work[W_IN_B, i] - f) * pp[P_INV_M, i]
-        h = work[W_H, i]
-        work[W_ZD3, i] = zd
-        work[W_A3, i] = a
-        work[W_V4, i] = ps[S_V, i] + h * a
-        work[W_Z4, i] = ps[S_Z, i] + h * zd
-    for i in range(np.uint64(lo), np.uint64(hi)):
-        zd, f = lugre_rates(work[W_V4, i], work[W_Z4, i], pp[P_S0, i], pp[P_S1, i], pp[P_S2, i], pp[P_FC, i],
-                            pp[P_FS_FC, i], pp[P_INV_VS, i])
-        work[W_ZD4, i] = zd
-        work[W_A4, i] = (work[W_U, i] + work[W_IN_C, i] - f) * pp[P_INV_M, i]
+    _rk4_stage(pp, ps, work, lo, hi, ps, S_V, S_Z, W_IN_A, W_ZD1, W_A1, W_V2, W_Z2, 0.5)
+    _rk4_stage(pp, ps, work, lo, hi, work, W_V2, W_Z2, W_IN_B, W_ZD2, W_A2, W_V3, W_Z3, 0.5)
+    _rk4_stage(pp, ps, work, lo, hi, work, W_V3, W_Z3, W_IN_B, W_ZD3, W_A3, W_V4, W_Z4, 1.0)
+    _rk4_stage(pp, ps, work, lo, hi, work, W_V4, W_Z4, W_IN_C, W_ZD4, W_A4, -1, -1, 1.0)
     for i in range(np.uint64(lo), np.uint64(hi)):
         sixth = work[W_H, i] / 6.0
         v = ps[S_V, i]
