@@ -338,7 +338,7 @@ def table(res: dict) -> list[tuple[str, str, str, str]]:
     for key, v in sims.items():
         if key.startswith("batch"):
             rows.append((f"{key} ({v['runs']} runs x {v['samples']})", f"{_fmt(v['samples_per_s'])} samples/s",
-                         "1,000,000 (target)", f"{v['samples_per_s'] / 1e6:.3f}"))
+                         "5,000,000 (target)", f"{v['samples_per_s'] / 5e6:.3f}"))
         elif not key.endswith("_interpreted"):
             rows.append((key + " (1 run)", f"{_fmt(v['samples_per_s'])} samples/s", "-", "-"))
     for key, v in sims.items():
