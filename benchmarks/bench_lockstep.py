@@ -1,0 +1,60 @@
+#!/usr/bin/env python3
+"""The two-process lock-step against the bare two-process ping-pong, alternated in rounds, in one run.
+
+    source bringup_scripts/env.sh && python benchmarks/bench_lockstep.py --rounds 5
+
+bench_loop.py measures each configuration once; on this shared VM one measurement moves by +-5-10 % with what else
+runs. Here each round measures the ping-pong (std_msgs/Float64 objects, reliable, the issue's limit) and then the
+PD and RISE-NN lock-steps (no recorder), so that each round's ratio compares neighbours in time; the median over
+the rounds is the figure. Uses bench_loop.py's own ping_pong and lock_step.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import tempfile
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import bench_loop  # noqa: E402 - the benchmark next to this one
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--samples", type=int, default=20000, help="lock-step samples per run (%(default)s)")
+    parser.add_argument("--round-trips", type=int, default=8000, help="ping-pong round trips (%(default)s)")
+    parser.add_argument("--json", help="write the rounds to this file")
+    args = parser.parse_args()
+    from hdd_tools.rostools.ros_domain import ensure_own_domain
+
+    ensure_own_domain()
+    print(f"load average at start: {os.getloadavg()[0]:.2f}")
+    print("| round | ping-pong [rt/s] | PD [samples/s] | PD / ping-pong | RISE-NN [samples/s] | RISE-NN / ping-pong |\n"
+          "|---|---|---|---|---|---|")
+    rounds = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(args.rounds):
+            pp = bench_loop.ping_pong("two_process", "reliable", args.round_trips)["round_trips_per_s"]
+            row = {"ping_pong": pp}
+            for controller in ("pd", "rise_nn"):
+                res = bench_loop.lock_step("two_process", controller, args.samples, False, Path(tmp) / str(r))
+                row[controller] = res["samples_per_s"]
+            rounds.append(row)
+            print(f"| {r + 1} | {pp:,.0f} | {row['pd']:,.0f} | {row['pd'] / pp:.3f} | {row['rise_nn']:,.0f} | "
+                  f"{row['rise_nn'] / pp:.3f} |", flush=True)
+    for controller in ("pd", "rise_nn"):
+        ratios = sorted(row[controller] / row["ping_pong"] for row in rounds)
+        print(f"{controller}: per-round ratio median {statistics.median(ratios):.3f}, range "
+              f"{ratios[0]:.3f}-{ratios[-1]:.3f}, rounds >= 0.90: {sum(x >= 0.9 for x in ratios)}/{len(ratios)}")
+    print(f"load average at end: {os.getloadavg()[0]:.2f}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(rounds, indent=1), encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
