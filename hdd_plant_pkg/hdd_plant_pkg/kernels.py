@@ -42,16 +42,6 @@ PLANT_WORK = 20
 def _input_disturbances(pp, work, sub: float, lo: int, hi: int) -> None:  # type: ignore[no-untyped-def]
     """w_in at sub-step ``sub``'s stage times t_a = t_k + sub h, t_a + h/2 and t_a + h for runs [lo, hi), into
     work rows W_IN_A..W_IN_C. A loop of its own: the sine's libm call would keep the RK4 loop from vectorizing."""
-    undisturbed = True
-    for i in range(lo, hi):
-        if int(pp[P_W_KIND, i]) != 0:
-            undisturbed = False
-    if undisturbed:  # every run's w_in is input_disturbance_at's 0.0 for kind none; no call needed
-        for i in range(lo, hi):
-            work[W_IN_A, i] = 0.0
-            work[W_IN_B, i] = 0.0
-            work[W_IN_C, i] = 0.0
-        return
     for i in range(lo, hi):
         h = work[W_H, i]
         t = work[W_T0, i] + sub * h
@@ -108,13 +98,21 @@ def plant_advance_batch(pp, ps, u, work, lo: int, hi: int) -> None:  # type: ign
     of q' = v, v' = (u + w_in(t) - F(v, z)) / M, z' = LuGre z'(v, z) each (pp: (P, N), ps: (S, N), u: (N,), work:
     (PLANT_WORK, N) scratch). Each run's arithmetic is that of the run alone, whatever runs share the batch."""
     substeps = 0
+    disturbed = False
     for i in range(lo, hi):
         work[W_U, i] = sat(u[i], pp[P_U_MAX, i])
         work[W_T0, i] = ps[S_K, i] * pp[P_TE, i]
         work[W_H, i] = pp[P_TE, i] / pp[P_SUBSTEPS, i]
         substeps = max(substeps, int(pp[P_SUBSTEPS, i]))
+        disturbed = disturbed or int(pp[P_W_KIND, i]) != 0
+    if not disturbed:  # every run's w_in is input_disturbance_at's 0.0 (kind none) at every stage: set it once
+        for i in range(lo, hi):
+            work[W_IN_A, i] = 0.0
+            work[W_IN_B, i] = 0.0
+            work[W_IN_C, i] = 0.0
     for j in range(substeps):
-        _input_disturbances(pp, work, float(j), lo, hi)
+        if disturbed:
+            _input_disturbances(pp, work, float(j), lo, hi)
         _rk4_step(pp, ps, work, lo, hi)
     for i in range(lo, hi):
         ps[S_U_HELD, i] = work[W_U, i]

@@ -55,7 +55,7 @@ def test_vector_lanes_equal_the_scalar_call_bit_for_bit() -> None:
 ])
 def test_range_limits(x: float, expected: float) -> None:
     y = polynomial_exp(x)
-    if expected in (0.0, math.inf) or expected == 1.0:
+    if expected in (0.0, 1.0, math.inf):
         assert y == expected and not math.copysign(1.0, y) < 0
     else:
         assert y == pytest.approx(expected, rel=2.3e-16)

@@ -62,6 +62,8 @@ def run_loop(pp, ps, cp, cs, noise, k0: int, k1: int, meas, ctrl, weights, keep_
         for k in range(k0, k1):
             plant_measure_batch(bpp, bps, bnoise, bmeas, k, 0, m)
             for i in range(m):
+                # measured_finite without its call: per run and sample, an array argument costs an atomic
+                # reference count on an array both threads share.
                 if bdiverged[i] < 0 and not math.isfinite(bmeas[i, k, M_Y]):
                     bdiverged[i] = k
             control_update_rows(bcp, bcs, float(k), bmeas[:, k, M_Y], bctrl[:, k],
