@@ -155,8 +155,9 @@ def test_controller_restarted_loop_resumes_and_the_bag_shows_the_gap(ros_domain,
     # The new controller starts at the first measurement it gets; answers to samples already run with the safe
     # command are ignored by the plant (it pauses its fault steps meanwhile) until it answers the current one.
     assert restart_at <= resumed
-    # The bag may miss the last commands the killed controller sent (not yet taken by the recorder).
-    assert first_missing <= k_fault < resumed, (first_missing, k_fault, resumed)
+    # The bag may miss the last commands the killed controller sent (not yet taken by the recorder). And it may hold
+    # one the plant never got (seen in CI: 1719 recorded, the plant timed out on 1719), as in the test above.
+    assert first_missing - 1 <= k_fault < resumed, (first_missing, k_fault, resumed)
     u_applied = series["/hdd/plant_state"]["u_applied"]
     assert np.all(u_applied[k_fault + 1:resumed + 1] == u_applied[k_fault])  # held while no controller
 

@@ -6,10 +6,12 @@ dropped at the loop's rate. SIGINT/SIGTERM finalise the bag (summary, metadata.y
 e.g. an action's feedback and status, only with --include-hidden-topics; rostools/action_topics.py).
 
 A loop recording (`--expect-samples N`, as graph_runner and composed start it) leaves out the parameter
-declarations nodes publish on /parameter_events at start-up (events with new parameters only, before the first
-/clock sample): whether a recorder in another process hears them depends on discovery timing (it missed the
-controller's, never the composed run's), and the run's parameters are stored as run information anyway. Every
-change and deletion is recorded, and so is everything from the first sample on: both layouts record the same.
+declarations on /parameter_events (events with new parameters only). A node declares its parameters in its
+constructor, right after it creates its /parameter_events publisher, so whether the recorder hears them depends on
+discovery timing (a multi-process recorder missed the controller's), and in one process on the executor's order
+(the first /clock can come before them: an earlier rule, "only before the first /clock", let 10 of them through
+in CI). That holds for a restarted controller too. The run's parameters are stored as run information. Every
+change and deletion is recorded: both layouts record the same.
 
 A loop recording also ends by itself when the plant stops on a fault (a `/hdd/fault` event of `hdd_plant` with
 action `stop`, sample k): once it holds the event, the plant's /clock, measurement and state of samples 0..k, and
@@ -237,8 +239,8 @@ class RecorderNode(Node):
             on_message(data)
 
         def on_parameter_event(data: bytes) -> None:
-            if counts[topics.CLOCK] == 0 and _only_declarations(data):
-                return  # a start-up declaration: heard or not depending on discovery (see the module docstring)
+            if _only_declarations(data):
+                return  # heard or not depending on discovery and executor order (see the module docstring)
             on_message(data)
 
         def on_fault(data: bytes) -> None:
