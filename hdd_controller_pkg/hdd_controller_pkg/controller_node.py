@@ -276,12 +276,12 @@ class ControllerNode(Node):
         self.get_logger().info(f"sample {k}: applied " + ", ".join(f"{n}={v!r}" for n, v in changes.items()))
 
     def _publish(self, sec: int, nanosec: int, k: int, out: ControlOutput) -> None:
-        self.held_command = (out.u, out.u_raw, out.saturated)  # what an untrusted measurement is answered with
         self.display.tick()
         # The command first: the plant waits on it, the state is only recorded.
         if self.pub_cmd.wanted():
             self.pub_cmd.publish(wire.encode_vcm_command(sec, nanosec, k, self.sample_time, out.u, out.u_raw,
                                                          out.saturated, out.u_inputs))
+        self.held_command = (out.u, out.u_raw, out.saturated)  # what an untrusted measurement is answered with
         if self.pub_state.wanted():
             self.pub_state.publish(wire.encode_controller_state(
                 sec, nanosec, k, out.controller_type, out.qd, out.qd_dot, out.qd_ddot, out.y, out.e1, out.e1_dot,

@@ -126,6 +126,10 @@ class SeekActionServer:
     # --- loop thread -----------------------------------------------------------------------------------------
     def update(self, k: int, y: float) -> ControlOutput | None:
         """The command of sample k while a seek runs (None: the node's controller answers)."""
+        if self.servo is None and not self.requests:
+            # No seek and none asked for: answer without the lock, which costs ~2 us a sample on the loop's path.
+            # servo is only set here, in the loop's thread; a goal appended meanwhile is taken at the next sample.
+            return None
         with self.lock:
             for kind, gid, target in self.requests:
                 self._apply(kind, gid, target)

@@ -385,11 +385,14 @@ class PlantNode(Node):
                 # stop advancing so that it catches up with the sample we wait on.
                 self.fault_paused_until = time.monotonic() + self.command_timeout
             return
+        round_trip_ns = time.perf_counter_ns() - self._t_meas
         if self.fault_since is not None:
             self._leave_fault()
-        self.round_trip_hist[min((time.perf_counter_ns() - self._t_meas) // 1000, ROUND_TRIP_BINS)] += 1
         limit = self.command_limit * float(self.values["u_max"])
-        bad = next((c for c in (u, *u_inputs) if not (math.isfinite(c) and abs(c) <= limit)), None)
+        if u_inputs:
+            bad = next((c for c in (u, *u_inputs) if not (math.isfinite(c) and abs(c) <= limit)), None)
+        else:  # the usual one command per sample, without a generator on the loop's critical path
+            bad = None if math.isfinite(u) and abs(u) <= limit else u
         if bad is not None:
             self.refused += 1
             self._fault("bad_command", self.safe_action,
@@ -400,11 +403,12 @@ class PlantNode(Node):
             u, u_inputs = self._safe_u(), ()
         else:
             self.last_u = u
-        self._advance(u, u_inputs)
+        self._advance(u, u_inputs, round_trip_ns)
 
-    def _advance(self, u: float, u_inputs: tuple[float, ...] = ()) -> None:
+    def _advance(self, u: float, u_inputs: tuple[float, ...] = (), round_trip_ns: int = -1) -> None:
         """Step to sample k+1: u held over the sample on every plant input, or (u_inputs) one command per input
-        (the benchmark plant's sub-samples, as the engine's run_benchmark_loop applies them)."""
+        (the benchmark plant's sub-samples, as the engine's run_benchmark_loop applies them). ``round_trip_ns``:
+        how long the command answering sample k took (-1: a sample advanced without one, in fault)."""
         if u_inputs:
             self.plant.advance_commands(u_inputs)
         else:
@@ -412,8 +416,9 @@ class PlantNode(Node):
         self.k += 1
         if self.pending:
             self._apply_pending()
-        self.t_wait = time.monotonic()
         if self.k >= self.num_samples:
+            self.t_wait = time.monotonic()
+            self._note_round_trip(round_trip_ns)
             rate = self.k / max(self.t_wait - self.t_run0, 1e-9)
             code = EXIT_FAULT_COMPLETE if self.fault_events else 0
             p50, p99 = self.round_trip_percentiles()
@@ -422,6 +427,15 @@ class PlantNode(Node):
                          f"{self.fault_events} fault events")
             return
         self._publish(self.plant.measure(self.k))
+        # The bookkeeping after the publish: the controller is already computing (each microsecond spent before the
+        # publish is one the loop waits for, and Python on the loop's path runs several times slower than in a
+        # micro-benchmark; docs/performance.md).
+        self.t_wait = time.monotonic()
+        self._note_round_trip(round_trip_ns)
+
+    def _note_round_trip(self, round_trip_ns: int) -> None:
+        if round_trip_ns >= 0:
+            self.round_trip_hist[min(round_trip_ns // 1000, ROUND_TRIP_BINS)] += 1
 
     def round_trip_percentiles(self) -> tuple[float, float]:
         """(p50, p99) [us] of measurement-published -> command-received over the run (nan before any)."""
