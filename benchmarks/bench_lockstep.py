@@ -24,9 +24,9 @@ import bench_loop  # noqa: E402 - the benchmark next to this one
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--rounds", type=int, default=5)
-    parser.add_argument("--samples", type=int, default=20000, help="lock-step samples per run (%(default)s)")
-    parser.add_argument("--round-trips", type=int, default=8000, help="ping-pong round trips (%(default)s)")
+    parser.add_argument("--rounds", type=bench_loop.positive_int, default=5)
+    parser.add_argument("--samples", type=bench_loop.positive_int, default=20000, help="lock-step samples per run (%(default)s)")
+    parser.add_argument("--round-trips", type=bench_loop.positive_int, default=8000, help="ping-pong round trips (%(default)s)")
     parser.add_argument("--json", help="write the rounds to this file")
     args = parser.parse_args()
     from hdd_tools.rostools.ros_domain import ensure_own_domain

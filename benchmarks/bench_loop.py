@@ -360,14 +360,25 @@ def table(res: dict) -> list[tuple[str, str, str, str]]:
     return rows
 
 
+def positive_int(text: str) -> int:
+    """An argparse type: a count of at least 1 (0 samples or rounds would time nothing and divide by zero)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] == "--_ponger":
         return ponger_main(argv[1], int(argv[2]), argv[3] == "raw")
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--samples", type=int, default=20000, help="lock-step samples per run (%(default)s)")
-    parser.add_argument("--round-trips", type=int, default=8000, help="ping-pong round trips (%(default)s)")
-    parser.add_argument("--runs", type=int, default=4096,
+    parser.add_argument("--samples", type=positive_int, default=20000, help="lock-step samples per run (%(default)s)")
+    parser.add_argument("--round-trips", type=positive_int, default=8000, help="ping-pong round trips (%(default)s)")
+    parser.add_argument("--runs", type=positive_int, default=4096,
                         help="batch-simulator runs (%(default)s: the batch simulator's chunk; bench_batch.py sweeps)")
     parser.add_argument("--quick", action="store_true", help="short runs (a smoke test of the suite)")
     parser.add_argument("--json", default=str(HERE / "results.json"), help="output JSON (%(default)s)")
