@@ -18,6 +18,12 @@ callback of the executor (re-armed by a publish made outside the pump), hands ou
 the callbacks publish joins the queue) until it is empty, and every PUMP_SLICE_S gives the executor its turn
 (parameter services, timers) by re-arming the timer.
 
+The per-message calls into rclpy skip its wrappers: rclpy's Publisher.publish and Subscription.get_publisher_count
+each enter the handle's use-count context (``with self.handle``, which keeps another thread from destroying it
+mid-call) and check the message type, ~2 us a call on the loop's critical path, ~8 us a round trip. A loop node's
+publishers and subscriptions are used and destroyed only in its executor's thread, so the loop calls the handle's
+``publish_raw`` and ``get_publisher_count`` directly (the same rcl calls).
+
 Display mirrors (hdd_common.display): given a DisplayGate, a LoopPublisher also publishes the samples the gate
 lets through on the topic's mirror /hdd/display/<name>, best effort with a history of one, only while a reader of
 the mirror is matched (checked at each mirrored sample, i.e. at most display_rate times a second). A live view
@@ -130,6 +136,7 @@ class LoopPublisher:
         self._mirror_now = False  # this sample goes to the mirror too (decided by wanted())
         self._always = lock_step and bus is None
         self.publisher = node.create_publisher(msg_type, topic, qos)
+        self._publish_raw = self.publisher.handle.publish_raw  # rclpy's publish(bytes) minus its wrapper (above)
         self._bus = bus
         self._local: list[Callback] = bus.subscribers(topic) if bus is not None else []
         self._external = True
@@ -156,7 +163,7 @@ class LoopPublisher:
     def publish(self, data: bytes) -> None:
         """Send ``data`` to the readers :meth:`wanted` found: raw on DDS, and to the bus in composed mode."""
         if self._external or self._always:
-            self.publisher.publish(data)  # bytes: rclpy publishes them raw
+            self._publish_raw(data)
         if self._bus is not None:
             self._bus.publish(self._local, data)
         if self._mirror_now:
@@ -181,6 +188,14 @@ def display_qos() -> Any:
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     return QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+def matched_writer_count(subscription: Any) -> Callable[[], int]:
+    """The matched-publisher count of a loop subscription (from :func:`create_loop_subscription`) as a function to
+    call per message: rclpy's Subscription.get_publisher_count without its wrapper (module docstring)."""
+    if isinstance(subscription, BusSubscription):
+        return subscription.get_publisher_count
+    return subscription.handle.get_publisher_count
 
 
 def create_loop_subscription(node: Any, msg_type: type, topic: str, callback: Callback, qos: Any,

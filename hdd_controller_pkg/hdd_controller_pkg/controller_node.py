@@ -13,7 +13,7 @@ import time
 from hdd_common import ros_params, topics, wire
 from hdd_common.display import DisplayGate
 from hdd_common.commander_guard import TRUSTED, PublisherGuard, Verdict, publishers_of, settle_names
-from hdd_common.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription
+from hdd_common.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription, matched_writer_count
 from hdd_common.node_cli import NodeUsage, TopicUse
 from hdd_common.recorder_match import recorder_reads
 from hdd_common.ros_runtime import StartupError, run_node
@@ -59,6 +59,7 @@ class ControllerNode(Node):
         self.pub_state = LoopPublisher(self, ControllerState, topics.CONTROLLER_STATE, qos, bus, display=self.display)
         self.sub_meas = create_loop_subscription(self, Measurement, topics.MEASUREMENT, self._on_measurement, qos,
                                                  bus)
+        self._plants_matched_now = matched_writer_count(self.sub_meas)  # read per measurement
         self.pub_fault = self.create_publisher(FaultEvent, FAULT_TOPIC, FAULT_QOS)
         self.refused = 0  # non-finite measurements (answered with the last command, the law not updated)
         self.last_y: float | None = None  # last good measurement (held for a refused one)
@@ -132,9 +133,13 @@ class ControllerNode(Node):
                 self._wait_for_recorder()
         if self.pending:
             self._apply_pending(k)
-        out = (self.seek and self.seek.update(k, y)) or self.controller.update(k, y)
+        out = self.seek.update(k, y) if self.seek else None
+        if out is None:  # the law answers (no seek): its command, the whole output only if the state is recorded
+            u, u_raw, saturated, u_inputs = self.controller.command(k, y)
+        else:
+            u, u_raw, saturated, u_inputs = out.u, out.u_raw, out.saturated, out.u_inputs
         self.next_k, self.last_y = k + 1, y
-        self._publish(sec, nanosec, k, out)
+        self._publish(sec, nanosec, k, u, u_raw, saturated, u_inputs, out)
 
     def _fault(self, k: int, stamp: tuple[int, int] | None, kind: str, action: str, detail: str,
                publishers: list[str] | None = None) -> None:
@@ -183,7 +188,7 @@ class ControllerNode(Node):
         untrusted one is answered with the held command (hold) and never reaches the law."""
         self._fault_k, self._fault_stamp = k, stamp
         if not self.plant_bus_fed:
-            matched = self.sub_meas.get_publisher_count()
+            matched = self._plants_matched_now()
             if matched != self.plants_matched or self.plant_guard_unsettled:
                 self._check_plants(matched)
         if self.plant_untrusted_k0 is None and not self.done.done():
@@ -275,14 +280,19 @@ class ControllerNode(Node):
             self.controller = retuned(self.controller, self.values)
         self.get_logger().info(f"sample {k}: applied " + ", ".join(f"{n}={v!r}" for n, v in changes.items()))
 
-    def _publish(self, sec: int, nanosec: int, k: int, out: ControlOutput) -> None:
+    def _publish(self, sec: int, nanosec: int, k: int, u: float, u_raw: float, saturated: bool,
+                 u_inputs: tuple[float, ...], out: ControlOutput | None) -> None:
+        """Send u_k, then (recorded) the state: ``out``, or the law's last output when None."""
         self.display.tick()
         # The command first: the plant waits on it, the state is only recorded.
         if self.pub_cmd.wanted():
-            self.pub_cmd.publish(wire.encode_vcm_command(sec, nanosec, k, self.sample_time, out.u, out.u_raw,
-                                                         out.saturated, out.u_inputs))
-        self.held_command = (out.u, out.u_raw, out.saturated)  # what an untrusted measurement is answered with
+            self.pub_cmd.publish(wire.encode_vcm_command(sec, nanosec, k, self.sample_time, u, u_raw, saturated,
+                                                         u_inputs))
+        self.held_command = (u, u_raw, saturated)  # what an untrusted measurement is answered with
         if self.pub_state.wanted():
+            if out is None:
+                out = self.controller.last_output
+                assert out is not None
             self.pub_state.publish(wire.encode_controller_state(
                 sec, nanosec, k, out.controller_type, out.qd, out.qd_dot, out.qd_ddot, out.y, out.e1, out.e1_dot,
                 out.e2, out.mu, out.nn_output, out.weight_norm, out.weights, out.u_raw, out.u))

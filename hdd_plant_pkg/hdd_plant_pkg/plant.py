@@ -90,6 +90,7 @@ class VcmPlant:
         self._noise = np.zeros((1, 1))
         self._u = np.zeros(1)
         self._k = 0
+        self._measured = False  # _row holds sample k's measurement
         self._cached: PlantSample | None = None
 
     @property
@@ -110,13 +111,22 @@ class VcmPlant:
 
     def measure(self, k: int) -> PlantSample:
         """Measurement and true state of sample k (must be the plant's current sample)."""
+        cached = self._cached
+        if cached is None or k != cached.sample:  # an out-of-order k: measurement() says why
+            self.measurement(k)
+            cached = self._cached = PlantSample(k, *self._row[0, 0].tolist())
+        return cached
+
+    def measurement(self, k: int) -> float:
+        """y_k alone, from the same kernel call as measure(k): what the node sends on the loop's critical path
+        without building the PlantSample (~2 us a sample)."""
         if k != self._k:
             raise ValueError(f"measure({k}) out of order: the plant is at sample {self._k}")
-        if self._cached is None:
+        if not self._measured:
             self._noise[0, 0] = self.noise(k)
             kernels.plant_measure_batch(self._pp, self._ps, self._noise, self._row, 0, 0, 1)
-            self._cached = PlantSample(k, *self._row[0, 0].tolist())
-        return self._cached
+            self._measured = True
+        return float(self._row[0, 0, kernels.M_Y])
 
     def advance(self, u_command: float) -> None:
         """Hold sat(u_command) over [t_k, t_{k+1}) and integrate to sample k+1."""
@@ -125,7 +135,7 @@ class VcmPlant:
         self._u[0] = u_command
         kernels.plant_advance_batch(self._pp, self._ps, self._u, self._work, 0, 1)
         self._k += 1
-        self._cached = None
+        self._measured, self._cached = False, None
 
     def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """The (P, 1) parameter and (S, 1) state arrays the kernels step (the engine's loop steps them in place)."""
@@ -137,7 +147,7 @@ class VcmPlant:
             raise ValueError("a run-time change cannot change plant_model")
         self._ps[:] = old._ps  # noqa: SLF001 - same class
         self._k = int(self._ps[kernels.S_K, 0])
-        self._cached = None
+        self._measured, self._cached = False, None
 
 
 def make_plant(values: Mapping[str, object]) -> VcmPlant | BenchmarkPlant:

@@ -16,7 +16,7 @@ from hdd_common import ros_params, topics, wire
 from hdd_common.display import DisplayGate
 from hdd_common.commander_guard import TRUSTED, PublisherGuard, Verdict, publishers_of, settle_names
 from hdd_common.histogram import histogram_percentiles
-from hdd_common.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription
+from hdd_common.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription, matched_writer_count
 from hdd_common.node_cli import NodeUsage, TopicUse
 from hdd_common.recorder_match import recorder_reads
 from hdd_common.ros_runtime import run_node
@@ -28,7 +28,7 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
 from hdd_plant_pkg import parameters
-from hdd_plant_pkg.plant import PlantSample, make_plant, retuned
+from hdd_plant_pkg.plant import make_plant, retuned
 
 FAULT_TOPIC = topics.FAULT
 # Reliable and transient local: a recorder or tool that subscribes late still gets the fault events.
@@ -72,6 +72,7 @@ class PlantNode(Node):
         self.pub_meas = LoopPublisher(self, Measurement, topics.MEASUREMENT, qos, bus, lock_step=True,
                                       display=self.display)
         self.sub_cmd = create_loop_subscription(self, VcmCommand, topics.COMMAND, self._on_command, qos, bus)
+        self._commanders_matched_now = matched_writer_count(self.sub_cmd)  # read per command
         self.pub_fault = self.create_publisher(FaultEvent, FAULT_TOPIC, FAULT_QOS)
         if bus is not None:
             bus.attach(self)
@@ -136,7 +137,7 @@ class PlantNode(Node):
                 self.get_logger().info(
                     f"starting {self.num_samples} samples at Te = {self.sample_time:g} s")
                 self.t_run0 = self.t_wait = now
-                self._publish(self.plant.measure(0))
+                self._publish(0)
             elif now - self.t_wait > self.startup_timeout:
                 self._finish(3, f"no controller on {topics.COMMAND} after {self.startup_timeout:g} s"
                              + (" (or no recorder)" if self.wait_for_recorder else ""))
@@ -198,7 +199,7 @@ class PlantNode(Node):
         """Per command (multi-process): look at the graph again when our reader matched or lost a writer, so a
         rogue is caught at the first command after its writer matched ours (0.8 us per command otherwise)."""
         if not self.bus_fed:
-            matched = self.sub_cmd.get_publisher_count()
+            matched = self._commanders_matched_now()
             if matched != self.commanders_matched or self.guard_unsettled:
                 self._check_commanders(matched)
         if self.untrusted_since is None and not self.done.done():
@@ -341,16 +342,18 @@ class PlantNode(Node):
         self.fault_since = None
         self.controller_silent = False
 
-    def _publish(self, s: PlantSample) -> None:
-        k = s.sample
+    def _publish(self, k: int) -> None:
+        """Measure sample k and send it: /clock, y_k, then (recorded) the true state."""
+        y = self.plant.measurement(k)  # the PlantSample only when the state is sent
         sec, nanosec = self._stamp(k)
         self.display.tick()
         if self.pub_clock.wanted():  # first: the recorder's sim-time log stamps follow /clock
             self.pub_clock.publish(wire.encode_clock(sec, nanosec))
         if self.pub_meas.wanted():  # then y, so the controller starts before the state is sent (+6 %)
-            self.pub_meas.publish(wire.encode_measurement(sec, nanosec, k, self.sample_time, s.y))
+            self.pub_meas.publish(wire.encode_measurement(sec, nanosec, k, self.sample_time, y))
             self._t_meas = time.perf_counter_ns()
         if self.pub_state.wanted():  # the true state is only recorded: off the critical path
+            s = self.plant.measure(k)
             self.pub_state.publish(wire.encode_plant_state(
                 sec, nanosec, k, s.q, s.q_dot, s.z, s.friction, s.w_in, s.w_out, s.noise, s.u_applied))
 
@@ -426,7 +429,7 @@ class PlantNode(Node):
                          f"p99 {p99:.0f} us, {self.ignored} commands ignored, {self.refused} refused, "
                          f"{self.fault_events} fault events")
             return
-        self._publish(self.plant.measure(self.k))
+        self._publish(self.k)
         # The bookkeeping after the publish: the controller is already computing (each microsecond spent before the
         # publish is one the loop waits for, and Python on the loop's path runs several times slower than in a
         # micro-benchmark; docs/performance.md).

@@ -201,3 +201,34 @@ def test_saturation_flags_match_sat() -> None:
         rise.update(0, y)
         out = rise.update(1, y)
         assert out.u == sat(out.u_raw, 1e-3) and out.saturated == (abs(out.u_raw) > 1e-3)
+
+
+@pytest.mark.parametrize("law", ["pd", "rise_nn", "pid", "benchmark_baseline"])
+def test_command_is_update_without_the_output_built(law: str) -> None:
+    """The node's command() path sends update()'s u, u_raw, saturated and u_inputs, and last_output (built later,
+    on demand) is update's output, also across a retune half-way (the old law's output built at the hand-over)."""
+    from hdd_controller_pkg.controllers import retuned
+
+    values = {"controller_type": law, "reference.target": 2e-6, "u_max": 0.05}
+    if law == "benchmark_baseline":
+        values = {"controller_type": law}
+    full, lean = make_controller(values), make_controller(values)
+    ys = [1e-6 * math.sin(0.01 * k) for k in range(120)]
+    saturated = 0
+    for k, y in enumerate(ys):
+        if k == 60:
+            changed = {**values, "pd.kp": 2e7, "rise.ks": 900.0}
+            full, lean = retuned(full, changed), retuned(lean, changed)
+        out = full.update(k, y)
+        u, u_raw, sat, u_inputs = lean.command(k, y)
+        assert (u, u_raw, sat, u_inputs) == (out.u, out.u_raw, out.saturated, out.u_inputs)
+        if k % 7 == 0:  # the recorder does not take every sample in this test: some outputs are never built
+            assert lean.last_output == out
+        assert lean.command(k, y) == (u, u_raw, sat, u_inputs)  # a repeated sample: same command, state untouched
+        saturated += sat
+    assert lean.last_output == full.last_output
+    assert np.array_equal(lean.state, full.state)
+    if law != "benchmark_baseline":
+        assert saturated > 0  # the limit was reached: the flag is compared both ways
+    with pytest.raises(ValueError, match="out of order"):
+        lean.command(200, 0.0)

@@ -33,6 +33,13 @@ class FakeDdsPublisher:
     def publish(self, data: bytes) -> None:
         self.sent.append(data)
 
+    @property
+    def handle(self) -> FakeDdsPublisher:  # rclpy's Publisher.handle: the rcl publisher, which has publish_raw
+        return self
+
+    def publish_raw(self, data: bytes) -> None:
+        self.sent.append(data)
+
     def get_subscription_count(self) -> int:
         return self.external
 

@@ -143,3 +143,29 @@ def test_plant_inertia_error_and_parameters() -> None:
                for r in validate_values({"input_disturbance.kind": "sine"}))
     with pytest.raises(ValueError, match="u_max"):
         make_plant({"u_max": -1.0})
+
+
+@pytest.mark.parametrize("model", ["vcm", "hdd_benchmark"])
+def test_measurement_is_measure_y_from_one_kernel_call(model: str) -> None:
+    """The node sends measurement(k) and builds measure(k) only for a recorded state: the same y, the noise drawn
+    once, and the same out-of-order refusal."""
+    values = {"noise.std": 1e-8, "noise.seed": 5, "num_samples": 50}
+    if model == "hdd_benchmark":
+        from hdd_plant_pkg.benchmark import SAMPLE_TIME
+
+        values = {"plant_model": "hdd_benchmark", "sample_time": SAMPLE_TIME, "num_samples": 50}
+    a, b = make_plant(values), make_plant(values)
+    for k in range(40):
+        y = b.measurement(k)
+        if k % 3 == 0:
+            assert b.measure(k).y == y
+        s = a.measure(k)
+        assert s.y == y and b.measurement(k) == y
+        assert b.measure(k) == s
+        with pytest.raises(ValueError, match="out of order"):
+            b.measurement(k + 1)
+        with pytest.raises(ValueError, match="out of order"):
+            b.measure(k + 1)
+        u = 0.1 * math.sin(0.3 * k)
+        a.advance(u), b.advance(u)
+    assert np.array_equal(a.state_vector, b.state_vector)

@@ -118,6 +118,7 @@ class BenchmarkPlant:
         self._meas = np.zeros((1, 1, len(vcm_kernels.MEASUREMENT_FIELDS)))
         self._u = np.zeros((1, self.batch.num_inputs))
         self._k = 0
+        self._measured = False  # _meas holds sample k's measurement
         self._cached: PlantSample | None = None
         # The kernels' arguments, built once (the arrays are stepped in place): the node calls them every sample.
         self._measure_args = self.batch.measure_arguments()
@@ -141,15 +142,23 @@ class BenchmarkPlant:
     def measure(self, k: int) -> PlantSample:
         """Measurement and true state of sample k (must be the plant's current sample, < num_samples: the
         disturbances are precomputed for the run)."""
+        cached = self._cached
+        if cached is None or k != cached.sample:  # an out-of-order k: measurement() says why
+            self.measurement(k)
+            cached = self._cached = PlantSample(k, *self._meas[0, 0].tolist())
+        return cached
+
+    def measurement(self, k: int) -> float:
+        """y_k alone, from the same kernel call as measure(k) (VcmPlant.measurement)."""
         if k != self._k:
             raise ValueError(f"measure({k}) out of order: the plant is at sample {self._k}")
         if k >= self.num_samples:
             raise ValueError(f"measure({k}): the benchmark plant's disturbances end at num_samples = "
                              f"{self.num_samples}")
-        if self._cached is None:
+        if not self._measured:
             kernels.benchmark_measure_batch(*self._measure_args, self._meas, k, 0, 0, 1)
-            self._cached = PlantSample(k, *self._meas[0, 0].tolist())
-        return self._cached
+            self._measured = True
+        return float(self._meas[0, 0, vcm_kernels.M_Y])
 
     def advance(self, u_command: float) -> None:
         """Hold u_command [A] over [t_k, t_k+1) on every plant input and step to sample k+1."""
@@ -169,7 +178,7 @@ class BenchmarkPlant:
         # The kernels index the disturbances by the sample: a batch of one at sample k.
         kernels.benchmark_advance_batch(*self._advance_args, self._k, 0, 1)
         self._k += 1
-        self._cached = None
+        self._measured, self._cached = False, None
 
     def continue_from(self, old: BenchmarkPlant) -> None:
         """Take over ``old``'s run (state, last command, sample index); the models must have the same size."""
@@ -179,4 +188,4 @@ class BenchmarkPlant:
         self.batch.x[:] = old.batch.x
         self.batch.held[:] = old.batch.held
         self._k = old.k
-        self._cached = None
+        self._measured, self._cached = False, None
