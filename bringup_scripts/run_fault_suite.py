@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """The slower fault tests (issue 6; docs/faults.md): every signal to every node, SIGTERM to the bringup at
-several moments, the zero safe action, and 8 parallel runs compared bit for bit with the same runs one at a time.
+several moments, the zero safe action.
 
     source bringup_scripts/env.sh && python bringup_scripts/run_fault_suite.py [-- PYTEST_ARGS ...]
 

@@ -31,9 +31,9 @@ def test_benchmark_graph_equals_in_process_and_scores_pes_from_the_bag(ros_domai
     cfg = build_run_config("benchmark", "pd", overrides=[f"num_samples:={N}"])
     result, meas, cmd, state = run_and_read(run_graph, cfg, tmp_path, N)
     sim = simulate(*cfg.physics())
-    np.testing.assert_allclose(meas["y"], sim.y, rtol=1e-12, atol=0)
-    np.testing.assert_allclose(state["q"], sim.q, rtol=1e-12, atol=0)
-    np.testing.assert_allclose(cmd["u"], sim.u, rtol=1e-12, atol=0)
+    np.testing.assert_array_equal(meas["y"], sim.y)
+    np.testing.assert_array_equal(state["q"], sim.q)
+    np.testing.assert_array_equal(cmd["u"], sim.u)
     t = meas["stamp.sec"] + meas["stamp.nanosec"] * 1e-9
     np.testing.assert_allclose(t, np.arange(N) * SAMPLE_TIME, atol=1e-9)
     # PES scoring from the bag equals scoring the in-process PES (an independent path: pes.score_pes on arrays).

@@ -79,4 +79,4 @@ def test_composed_loop_takes_parameter_changes_while_running(ros_domain, tmp_pat
     k = int(np.argmax(u != before))
     assert 0 < k and u[k] != before[k]  # the change acted from sample k (found from the commands)
     after = simulate(plant, ctrl, n, changes={k: ({}, {"pd.kp": 1.0e7})}).u
-    assert np.allclose(u, after, rtol=1e-12, atol=0.0)  # ... exactly once; everything else as simulated
+    assert np.array_equal(u, after)  # ... exactly once; everything else as simulated, to the last bit

@@ -1,6 +1,6 @@
 """Issue 6: the loop fails safe. Processes killed or interrupted mid-run, bad messages, bad parameters, parallel
 runs. Each test runs its nodes on its own ROS domain (ros_domain fixture). The slower variants (every signal to
-every process, parallel runs compared with the same runs one at a time) run too, unless HDD_FAULT_SUITE=0.
+every process, the zero safe action) run too, unless HDD_FAULT_SUITE=0.
 Kills and signals wait for an event (a line in a log, a chunk of measurements on disk), never for a fixed time.
 """
 from __future__ import annotations
@@ -433,10 +433,12 @@ def test_eight_parallel_runs_on_distinct_domains_equal_the_simulator(tmp_path):
         assert not isinstance(res, BaseException) and res is not None, res
         series = read_series(res.bag)
         sim = simulate(*cfgs[i].physics())
-        # the in-process simulator equals a run made alone to the last bit (test_loop_graph.py)
-        np.testing.assert_allclose(series["/hdd/measurement"]["y"], sim.y, rtol=1e-12, atol=0)
-        np.testing.assert_allclose(series["/hdd/command"]["u"], sim.u, rtol=1e-12, atol=0)
-        np.testing.assert_allclose(series["/hdd/plant_state"]["q"], sim.q, rtol=1e-12, atol=0)
+        # To the last bit. The in-process simulator equals a run made alone to the last bit (test_loop_graph.py),
+        # so this is also "eight runs together equal the same runs one at a time".
+        np.testing.assert_array_equal(series["/hdd/measurement"]["sample"], np.arange(n))
+        np.testing.assert_array_equal(series["/hdd/measurement"]["y"], sim.y)
+        np.testing.assert_array_equal(series["/hdd/command"]["u"], sim.u)
+        np.testing.assert_array_equal(series["/hdd/plant_state"]["q"], sim.q)
 
 
 # --- the slower suite (bringup_scripts/run_fault_suite.py sets HDD_FAULT_SUITE=1) --------------------------------
@@ -482,40 +484,3 @@ def test_controller_killed_with_zero_action(ros_domain, tmp_path):
     series = read_series(tmp_path / "run" / "bag")
     k_fault = fault_events(tmp_path / "run" / "bag")[0].sample
     assert np.all(series["/hdd/plant_state"]["u_applied"][k_fault + 1:] == 0.0)
-
-
-@slow
-def test_eight_parallel_runs_equal_the_same_runs_one_at_a_time(tmp_path):
-    from hdd_tools.rostools.ros_domain import take_free_domain
-
-    n = 200
-    cfgs = [build_run_config("step", ("pd", "rise_nn")[i % 2], overrides=[f"num_samples:={n}",
-                                                                          f"noise.seed:={i + 1}"])
-            for i in range(8)]
-
-    def one(i: int, tag: str, out: list) -> None:
-        domain, fd = take_free_domain()
-        try:
-            env = {**os.environ, "ROS_DOMAIN_ID": str(domain)}
-            with GraphRun(cfgs[i], tmp_path / f"{tag}{i}", env=env, timeout=120) as graph:
-                out[i] = graph.run()
-        except BaseException as exc:  # noqa: BLE001
-            out[i] = exc
-        finally:
-            os.close(fd)
-
-    alone: list = [None] * 8
-    for i in range(8):
-        one(i, "alone", alone)
-    together: list = [None] * 8
-    threads = [threading.Thread(target=one, args=(i, "together", together)) for i in range(8)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join(180)
-    for a, b in zip(alone, together):
-        assert not isinstance(a, BaseException) and not isinstance(b, BaseException), (a, b)
-        sa, sb = read_series(a.bag), read_series(b.bag)
-        for topic, field in (("/hdd/measurement", "y"), ("/hdd/command", "u"), ("/hdd/plant_state", "q")):
-            assert np.array_equal(sa[topic]["sample"], sb[topic]["sample"])
-            assert np.array_equal(sa[topic][field], sb[topic][field])  # bit for bit

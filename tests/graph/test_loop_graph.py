@@ -24,11 +24,11 @@ def test_graph_equals_in_process_and_every_sample_answered_once(ros_domain, tmp_
         assert np.array_equal(topic["sample"], np.arange(N))
     assert len(series["/clock"]["clock.sec"]) == N
     sim = simulate(*cfg.physics())
-    # Same floating-point operations in the same order: equal to the last bit (test bound 1e-12 relative).
-    np.testing.assert_allclose(meas["y"], sim.y, rtol=1e-12, atol=0)
-    np.testing.assert_allclose(state["q"], sim.q, rtol=1e-12, atol=0)
-    np.testing.assert_allclose(cmd["u"], sim.u, rtol=1e-12, atol=0)
-    np.testing.assert_allclose(ctrl["e2"], sim.e2, rtol=1e-12, atol=0)
+    # The same kernels on the same values: equal to the last bit.
+    np.testing.assert_array_equal(meas["y"], sim.y)
+    np.testing.assert_array_equal(state["q"], sim.q)
+    np.testing.assert_array_equal(cmd["u"], sim.u)
+    np.testing.assert_array_equal(ctrl["e2"], sim.e2)
     # Stamps carry simulated time t_k = k * 50 us.
     t = meas["stamp.sec"] + meas["stamp.nanosec"] * 1e-9
     np.testing.assert_allclose(t, np.arange(N) * 5e-5, atol=1e-12)

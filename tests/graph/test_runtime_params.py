@@ -116,8 +116,8 @@ def test_every_accepted_change_acts_once_from_its_sample_on(tuned_run):
             schedule.setdefault(k, ({}, {}))[side].update({n: v for n, v in changes.items() if n in physics[side]})
     plant_values, controller_values = cfg.physics()
     sim = simulate(plant_values, controller_values, num_samples=n, changes=schedule)
-    np.testing.assert_allclose(series["/hdd/command"]["u"], sim.u, rtol=1e-12, atol=0)
-    np.testing.assert_allclose(series["/hdd/plant_state"]["q"], sim.q, rtol=1e-12, atol=0)
+    np.testing.assert_array_equal(series["/hdd/command"]["u"], sim.u)
+    np.testing.assert_array_equal(series["/hdd/plant_state"]["q"], sim.q)
     # Without the gain change the commands agree up to its sample and differ from it on.
     k_gain = gain_changes[0]
     plain = simulate(plant_values, controller_values, num_samples=k_gain + 1)

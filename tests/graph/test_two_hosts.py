@@ -57,8 +57,8 @@ def test_loop_across_two_namespaces_over_udp(ros_domain, tmp_path, discovery):
     assert packets["b"] >= N and packets["a"] >= N, packets
     series = read_series(result.bag)
     sim = simulate(*cfg.physics())
-    np.testing.assert_allclose(series["/hdd/measurement"]["y"], sim.y, rtol=1e-12, atol=0)
-    np.testing.assert_allclose(series["/hdd/command"]["u"], sim.u, rtol=1e-12, atol=0)
+    np.testing.assert_array_equal(series["/hdd/measurement"]["y"], sim.y)
+    np.testing.assert_array_equal(series["/hdd/command"]["u"], sim.u)
     assert np.array_equal(series["/hdd/controller_state"]["sample"], np.arange(N))
     plant_log = (result.run_dir / "logs" / "plant.log").read_text()
     assert f"run complete: {N} samples" in plant_log
