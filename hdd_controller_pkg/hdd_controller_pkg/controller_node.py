@@ -133,13 +133,17 @@ class ControllerNode(Node):
                 self._wait_for_recorder()
         if self.pending:
             self._apply_pending(k)
+        self.display.tick()
+        state_wanted = self.pub_state.wanted()
         out = self.seek.update(k, y) if self.seek else None
-        if out is None:  # the law answers (no seek): its command, the whole output only if the state is recorded
+        if out is None and state_wanted:
+            out = self.controller.update(k, y)
+        if out is None:  # nothing records the state: the law's command without its whole output
             u, u_raw, saturated, u_inputs = self.controller.command(k, y)
         else:
             u, u_raw, saturated, u_inputs = out.u, out.u_raw, out.saturated, out.u_inputs
         self.next_k, self.last_y = k + 1, y
-        self._publish(sec, nanosec, k, u, u_raw, saturated, u_inputs, out)
+        self._publish(sec, nanosec, k, u, u_raw, saturated, u_inputs, out if state_wanted else None)
 
     def _fault(self, k: int, stamp: tuple[int, int] | None, kind: str, action: str, detail: str,
                publishers: list[str] | None = None) -> None:
@@ -282,17 +286,14 @@ class ControllerNode(Node):
 
     def _publish(self, sec: int, nanosec: int, k: int, u: float, u_raw: float, saturated: bool,
                  u_inputs: tuple[float, ...], out: ControlOutput | None) -> None:
-        """Send u_k, then (recorded) the state: ``out``, or the law's last output when None."""
-        self.display.tick()
+        """Send u_k, then the state ``out`` when something records it (None: nothing does; the caller asked
+        pub_state.wanted() once for this sample, after the display gate's tick)."""
         # The command first: the plant waits on it, the state is only recorded.
         if self.pub_cmd.wanted():
             self.pub_cmd.publish(wire.encode_vcm_command(sec, nanosec, k, self.sample_time, u, u_raw, saturated,
                                                          u_inputs))
         self.held_command = (u, u_raw, saturated)  # what an untrusted measurement is answered with
-        if self.pub_state.wanted():
-            if out is None:
-                out = self.controller.last_output
-                assert out is not None
+        if out is not None:
             self.pub_state.publish(wire.encode_controller_state(
                 sec, nanosec, k, out.controller_type, out.qd, out.qd_dot, out.qd_ddot, out.y, out.e1, out.e1_dot,
                 out.e2, out.mu, out.nn_output, out.weight_norm, out.weights, out.u_raw, out.u))

@@ -97,9 +97,9 @@ class SampledController:
         self._y = np.zeros(1)
         self._last_k: int | None = None
         self._last: ControlOutput | None = None
-        # True while _out / _w hold the latest sample's output and _last is not built from them yet: command()
+        # The latest sample's output row (_out[0] as a list) while _last is not built from it and _w yet: command()
         # leaves the ControlOutput to last_output, off the node's critical path.
-        self._row_pending = False
+        self._pending_row: list[float] | None = None
         self._baseline = BaselineArrays(self.sample_time) if self.controller_type == "benchmark_baseline" else None
 
     @property
@@ -110,40 +110,54 @@ class SampledController:
     @property
     def last_output(self) -> ControlOutput | None:
         """The latest output (None before the first sample)."""
-        if self._row_pending:
-            self._row_pending = False
-            qd, qd_dot, qd_ddot, y_, e1, e1_dot, e2, mu, nn, norm, u_raw, u, saturated = self._out[0].tolist()
-            weights = tuple(self._w[0].tolist()) if self._reports_weights else ()
-            self._last = ControlOutput(self.controller_type, qd, qd_dot, qd_ddot, y_, e1, e1_dot, e2, mu, nn, norm,
-                                       weights, u_raw, u, saturated != 0.0)
+        row = self._pending_row
+        if row is not None:
+            self._pending_row = None
+            self._last = self._output_of(row)
         return self._last
+
+    def _output_of(self, row: list[float]) -> ControlOutput:
+        """The ControlOutput of the kernel's output row ``row`` (_out[0] as a list) and the weights in _w."""
+        qd, qd_dot, qd_ddot, y_, e1, e1_dot, e2, mu, nn, norm, u_raw, u, saturated = row
+        weights = tuple(self._w[0].tolist()) if self._reports_weights else ()
+        return ControlOutput(self.controller_type, qd, qd_dot, qd_ddot, y_, e1, e1_dot, e2, mu, nn, norm, weights,
+                             u_raw, u, saturated != 0.0)
 
     def update(self, k: int, y: float) -> ControlOutput:
         """Command for measurement y_k of sample k."""
-        self.command(k, y)
-        return self.last_output  # type: ignore[return-value]
+        if self._run_law(k, y):
+            self._pending_row = None
+            self._last = self._output_of(self._out[0].tolist())
+        return self._last  # type: ignore[return-value]
 
     def command(self, k: int, y: float) -> tuple[float, float, bool, tuple[float, ...]]:
         """(u, u_raw, saturated, u_inputs) of update(k, y), without building its ControlOutput: what the node sends
-        on the loop's critical path (~2-3 us less a sample); last_output has the whole output afterwards."""
+        on the loop's critical path when nothing records the state (~2-3 us less a sample); last_output has the
+        whole output afterwards."""
+        if self._run_law(k, y):
+            row = self._pending_row = self._out[0].tolist()
+            return row[K.O_U], row[K.O_U_RAW], row[K.O_SATURATED] != 0.0, ()
+        out = self.last_output
+        assert out is not None
+        return out.u, out.u_raw, out.saturated, out.u_inputs
+
+    def _run_law(self, k: int, y: float) -> bool:
+        """Check the sample's order and y_k, then step the law. True: sample k's output row is in _out (weights in
+        _w); False: a repeated k, or the benchmark baseline, whose output is in _last already."""
         last_k = self._last_k
         if last_k is not None and k != last_k + 1:
             if k == last_k:
-                out = self.last_output
-                assert out is not None
-                return out.u, out.u_raw, out.saturated, out.u_inputs
+                return False
             raise ValueError(f"update({k}) out of order: expected sample {last_k + 1}")
         if not math.isfinite(y):
             raise ValueError(f"update({k}): measurement must be finite, got {y!r}")
         if self._baseline is not None:
-            out = self._baseline_update(k, y)
-            return out.u, out.u_raw, out.saturated, out.u_inputs
+            self._baseline_update(k, y)
+            return False
         self._y[0] = y
         K.control_update_batch(self._cp, self._cs, float(k), self._y, self._out, self._w)
         self._last_k = k
-        self._row_pending = True
-        row = self._out[0].tolist()
-        return row[K.O_U], row[K.O_U_RAW], row[K.O_SATURATED] != 0.0, ()
+        return True
 
     def _baseline_update(self, k: int, y: float) -> ControlOutput:
         b = self._baseline
@@ -151,7 +165,7 @@ class SampledController:
         K.baseline_update(self._cp[0], self._cs[0], float(k), y, self._out[0], *b.matrices, b.x, b.x_next, b.error,
                           b.u, b.position_unit)
         self._last_k = k
-        self._row_pending = False
+        self._pending_row = None
         qd, qd_dot, qd_ddot, y_, e1, e1_dot, e2, mu, nn, norm, u_raw, u, saturated = self._out[0].tolist()
         out = self._last = ControlOutput(self.controller_type, qd, qd_dot, qd_ddot, y_, e1, e1_dot, e2, mu, nn, norm,
                                          (), u_raw, u, saturated != 0.0, tuple(b.u.tolist()))
@@ -168,7 +182,7 @@ class SampledController:
         last_k = int(self._cs[0, K.X_LAST_K])
         self._last_k = None if last_k < 0 else last_k
         self._last = old.last_output
-        self._row_pending = False
+        self._pending_row = None
         if self._baseline is not None and old._baseline is not None:  # noqa: SLF001 - same class
             self._baseline.x[:] = old._baseline.x  # noqa: SLF001
 
@@ -180,7 +194,7 @@ class SampledController:
         last_k = int(self._cs[0, K.X_LAST_K])
         self._last_k = None if last_k < 0 else last_k
         self._last = last
-        self._row_pending = False
+        self._pending_row = None
 
 
 class BaselineArrays:

@@ -344,18 +344,19 @@ class PlantNode(Node):
 
     def _publish(self, k: int) -> None:
         """Measure sample k and send it: /clock, y_k, then (recorded) the true state."""
-        y = self.plant.measurement(k)  # the PlantSample only when the state is sent
         sec, nanosec = self._stamp(k)
         self.display.tick()
+        state = self.plant.measure(k) if self.pub_state.wanted() else None  # the true state only for a reader
+        y = self.plant.measurement(k) if state is None else state.y
         if self.pub_clock.wanted():  # first: the recorder's sim-time log stamps follow /clock
             self.pub_clock.publish(wire.encode_clock(sec, nanosec))
         if self.pub_meas.wanted():  # then y, so the controller starts before the state is sent (+6 %)
             self.pub_meas.publish(wire.encode_measurement(sec, nanosec, k, self.sample_time, y))
             self._t_meas = time.perf_counter_ns()
-        if self.pub_state.wanted():  # the true state is only recorded: off the critical path
-            s = self.plant.measure(k)
-            self.pub_state.publish(wire.encode_plant_state(
-                sec, nanosec, k, s.q, s.q_dot, s.z, s.friction, s.w_in, s.w_out, s.noise, s.u_applied))
+        if state is not None:  # the true state is only recorded: sent after y, off the critical path
+            self.pub_state.publish(wire.encode_plant_state(sec, nanosec, k, state.q, state.q_dot, state.z,
+                                                           state.friction, state.w_in, state.w_out, state.noise,
+                                                           state.u_applied))
 
     def _on_command(self, data: bytes) -> None:
         try:
