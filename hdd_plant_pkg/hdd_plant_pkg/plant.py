@@ -54,7 +54,27 @@ def pack_parameters(*, sample_time: float, substeps: int, mass: float, friction:
     return pp
 
 
-class VcmPlant:
+class MeasuredPlant:
+    """What the plants share of the lock-step protocol's measuring side: ``measurement(k)`` (the subclass's) leaves
+    sample k's measurement row in ``_row`` ((1, 1, 10), layout kernels.M_*) and returns y_k; ``measure(k)`` builds
+    the whole PlantSample from that row once, for a recorded state."""
+
+    _row: np.ndarray
+    _cached: PlantSample | None
+
+    def measurement(self, k: int) -> float:
+        raise NotImplementedError
+
+    def measure(self, k: int) -> PlantSample:
+        """Measurement and true state of sample k (must be the plant's current sample)."""
+        cached = self._cached
+        if cached is None or k != cached.sample:  # an out-of-order k: measurement() says why
+            self.measurement(k)
+            cached = self._cached = PlantSample(k, *self._row[0, 0].tolist())
+        return cached
+
+
+class VcmPlant(MeasuredPlant):
     """Voice-coil-motor head with LuGre friction, integrated by fixed-step RK4."""
 
     def __init__(
@@ -108,14 +128,6 @@ class VcmPlant:
     def state_vector(self) -> np.ndarray:
         """The kernels' state vector (layout kernels.S_*), a copy."""
         return self._ps[:, 0].copy()
-
-    def measure(self, k: int) -> PlantSample:
-        """Measurement and true state of sample k (must be the plant's current sample)."""
-        cached = self._cached
-        if cached is None or k != cached.sample:  # an out-of-order k: measurement() says why
-            self.measurement(k)
-            cached = self._cached = PlantSample(k, *self._row[0, 0].tolist())
-        return cached
 
     def measurement(self, k: int) -> float:
         """y_k alone, from the same kernel call as measure(k): what the node sends on the loop's critical path

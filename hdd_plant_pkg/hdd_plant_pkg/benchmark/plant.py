@@ -20,7 +20,7 @@ from hdd_plant_pkg.benchmark.model import discrete_plant, variation
 from hdd_plant_pkg.benchmark.parameter_sets import SAMPLE_TIME
 from hdd_plant_pkg.benchmark.disturbances import BenchmarkDisturbances
 from hdd_plant_pkg.benchmark.run import benchmark_disturbances
-from hdd_plant_pkg.plant import PlantSample
+from hdd_plant_pkg.plant import MeasuredPlant, PlantSample
 
 BENCHMARK_NAMES = frozenset(spec.name for spec in benchmark_parameters.PARAMETERS)
 MODEL_NAMES = frozenset(("benchmark.variation", "benchmark.input_delay", "benchmark.seek_mode"))
@@ -106,7 +106,7 @@ class BenchmarkBatch:
         return (self.A, self.B, self.x, self.x_next), (self.force, self.plant_input, self.held)
 
 
-class BenchmarkPlant:
+class BenchmarkPlant(MeasuredPlant):
     """One benchmark run with VcmPlant's protocol: measure(k) gives y_k [m]; advance(u) holds u [A] on every
     plant input (a single-rate controller); advance_commands(us) gives one command per input."""
 
@@ -115,13 +115,13 @@ class BenchmarkPlant:
         self.sample_time = SAMPLE_TIME
         self.num_samples = int(values["num_samples"])  # type: ignore[call-overload]
         self.batch = BenchmarkBatch.from_values([values], self.num_samples)
-        self._meas = np.zeros((1, 1, len(vcm_kernels.MEASUREMENT_FIELDS)))
+        self._row = np.zeros((1, 1, len(vcm_kernels.MEASUREMENT_FIELDS)))
         self._u = np.zeros((1, self.batch.num_inputs))
         self._k = 0
-        self._measured = False  # _meas holds sample k's measurement
+        self._rowured = False  # _row holds sample k's measurement
         self._cached: PlantSample | None = None
         # The kernels' arguments, built once (the arrays are stepped in place): the node calls them every sample.
-        self._measure_args = self.batch.measure_arguments()
+        self._rowure_args = self.batch.measure_arguments()
         (A, B, x, x_next), (force, plant_input, held) = self.batch.advance_arguments()
         self._advance_args = (A, B, x, x_next, self._u, force, plant_input, held)
 
@@ -139,26 +139,18 @@ class BenchmarkPlant:
         """The plant's LTI state x (tracks, tracks/s, delayed inputs), a copy."""
         return self.batch.x[0].copy()
 
-    def measure(self, k: int) -> PlantSample:
-        """Measurement and true state of sample k (must be the plant's current sample, < num_samples: the
-        disturbances are precomputed for the run)."""
-        cached = self._cached
-        if cached is None or k != cached.sample:  # an out-of-order k: measurement() says why
-            self.measurement(k)
-            cached = self._cached = PlantSample(k, *self._meas[0, 0].tolist())
-        return cached
-
     def measurement(self, k: int) -> float:
-        """y_k alone, from the same kernel call as measure(k) (VcmPlant.measurement)."""
+        """y_k alone, from the same kernel call as measure(k) (VcmPlant.measurement); k < num_samples: the
+        disturbances are precomputed for the run."""
         if k != self._k:
             raise ValueError(f"measure({k}) out of order: the plant is at sample {self._k}")
         if k >= self.num_samples:
             raise ValueError(f"measure({k}): the benchmark plant's disturbances end at num_samples = "
                              f"{self.num_samples}")
-        if not self._measured:
-            kernels.benchmark_measure_batch(*self._measure_args, self._meas, k, 0, 0, 1)
-            self._measured = True
-        return float(self._meas[0, 0, vcm_kernels.M_Y])
+        if not self._rowured:
+            kernels.benchmark_measure_batch(*self._rowure_args, self._row, k, 0, 0, 1)
+            self._rowured = True
+        return float(self._row[0, 0, vcm_kernels.M_Y])
 
     def advance(self, u_command: float) -> None:
         """Hold u_command [A] over [t_k, t_k+1) on every plant input and step to sample k+1."""
@@ -178,7 +170,7 @@ class BenchmarkPlant:
         # The kernels index the disturbances by the sample: a batch of one at sample k.
         kernels.benchmark_advance_batch(*self._advance_args, self._k, 0, 1)
         self._k += 1
-        self._measured, self._cached = False, None
+        self._rowured, self._cached = False, None
 
     def continue_from(self, old: BenchmarkPlant) -> None:
         """Take over ``old``'s run (state, last command, sample index); the models must have the same size."""
@@ -188,4 +180,4 @@ class BenchmarkPlant:
         self.batch.x[:] = old.batch.x
         self.batch.held[:] = old.batch.held
         self._k = old.k
-        self._measured, self._cached = False, None
+        self._rowured, self._cached = False, None
