@@ -32,6 +32,9 @@ REPLACED = "publisher_replaced"
 FAULT_KINDS = (SEVERAL, SECOND, REPLACED)
 UNKNOWN_NAME = "_NODE_NAME_UNKNOWN_"  # what rmw lists until the writer's node is announced (ros_discovery_info)
 NAMING_TIMEOUT = 1.0  # s: how long a node waits, after a detection, for the graph to name every publisher
+# s: the same while the trusted publisher has been silent (in command-timeout fault, the loop on its safe command):
+# a restarted controller is only accepted once listed, and one run saw its writer matched but unlisted for over 1 s.
+RESTART_NAMING_TIMEOUT = 5.0
 
 
 @dataclass(frozen=True)

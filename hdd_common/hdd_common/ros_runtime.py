@@ -20,7 +20,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable
-from typing import Protocol
+from typing import Any, Protocol
 
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
@@ -78,6 +78,18 @@ class StopSignals:
         """From now on ignore SIGINT/SIGTERM (main thread only): at interpreter exit Python puts its handlers back
         to the default, and a late signal delivered to a thread that does not block it (one created before this
         object, e.g. by an import) would then kill the process (exit -2, seen with 5 signals in a row)."""
+        previous_hook = sys.unraisablehook
+
+        def drop_raced_signal(unraisable: Any) -> None:
+            # A stop signal taken by the C handler just before SIG_IGN, whose Python handler is then gone: CPython
+            # reports it as "OSError: Signal 2 ignored due to race condition" on stderr (seen with 5 SIGINTs). We
+            # are stopping anyway.
+            exc = unraisable.exc_value
+            if isinstance(exc, OSError) and "ignored due to race condition" in str(exc):
+                return
+            previous_hook(unraisable)
+
+        sys.unraisablehook = drop_raced_signal
         for signum in STOP_SIGNALS:
             signal.signal(signum, signal.SIG_IGN)
 

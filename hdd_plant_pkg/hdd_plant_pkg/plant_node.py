@@ -14,7 +14,8 @@ from array import array
 
 from hdd_common import ros_params, topics, wire
 from hdd_common.display import DisplayGate
-from hdd_common.commander_guard import TRUSTED, PublisherGuard, Verdict, publishers_of, settle_names
+from hdd_common.commander_guard import (NAMING_TIMEOUT, RESTART_NAMING_TIMEOUT, TRUSTED, PublisherGuard, Verdict,
+                                        publishers_of, settle_names)
 from hdd_common.histogram import histogram_percentiles
 from hdd_common.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription, matched_writer_count
 from hdd_common.node_cli import NodeUsage, TopicUse
@@ -237,7 +238,8 @@ class PlantNode(Node):
         verdict = self._judge_commanders(matched)
         if verdict.fault and not verdict.fully_named and verdict.key() != self.guard_last:
             # No command is applied while we wait here (we are in the executor's callback): name the publishers.
-            named = settle_names(self._judge_commanders)
+            restart = self.fault_since is not None and self.accept_restarted and verdict.trusted is not None
+            named = settle_names(self._judge_commanders, RESTART_NAMING_TIMEOUT if restart else NAMING_TIMEOUT)
             verdict = named if named.key() == verdict.key() else verdict
         self.guard_unsettled = verdict.unlisted > 0
         if (verdict.fault and verdict.trusted is not None and self.fault_since is not None and self.accept_restarted
