@@ -118,10 +118,10 @@ class BenchmarkPlant(MeasuredPlant):
         self._row = np.zeros((1, 1, len(vcm_kernels.MEASUREMENT_FIELDS)))
         self._u = np.zeros((1, self.batch.num_inputs))
         self._k = 0
-        self._rowured = False  # _row holds sample k's measurement
+        self._measured = False  # _row holds sample k's measurement
         self._cached: PlantSample | None = None
         # The kernels' arguments, built once (the arrays are stepped in place): the node calls them every sample.
-        self._rowure_args = self.batch.measure_arguments()
+        self._measure_args = self.batch.measure_arguments()
         (A, B, x, x_next), (force, plant_input, held) = self.batch.advance_arguments()
         self._advance_args = (A, B, x, x_next, self._u, force, plant_input, held)
 
@@ -147,9 +147,9 @@ class BenchmarkPlant(MeasuredPlant):
         if k >= self.num_samples:
             raise ValueError(f"measure({k}): the benchmark plant's disturbances end at num_samples = "
                              f"{self.num_samples}")
-        if not self._rowured:
-            kernels.benchmark_measure_batch(*self._rowure_args, self._row, k, 0, 0, 1)
-            self._rowured = True
+        if not self._measured:
+            kernels.benchmark_measure_batch(*self._measure_args, self._row, k, 0, 0, 1)
+            self._measured = True
         return float(self._row[0, 0, vcm_kernels.M_Y])
 
     def advance(self, u_command: float) -> None:
@@ -170,7 +170,7 @@ class BenchmarkPlant(MeasuredPlant):
         # The kernels index the disturbances by the sample: a batch of one at sample k.
         kernels.benchmark_advance_batch(*self._advance_args, self._k, 0, 1)
         self._k += 1
-        self._rowured, self._cached = False, None
+        self._measured, self._cached = False, None
 
     def continue_from(self, old: BenchmarkPlant) -> None:
         """Take over ``old``'s run (state, last command, sample index); the models must have the same size."""
@@ -180,4 +180,4 @@ class BenchmarkPlant(MeasuredPlant):
         self.batch.x[:] = old.batch.x
         self.batch.held[:] = old.batch.held
         self._k = old.k
-        self._rowured, self._cached = False, None
+        self._measured, self._cached = False, None
