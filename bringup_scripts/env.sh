@@ -119,12 +119,14 @@ if hdd_setup; then
   _hdd_kernels=$(_hdd_hash_of "$_hdd_repo"/hdd_plant_pkg/hdd_plant_pkg/*.py "$_hdd_repo"/hdd_plant_pkg/hdd_plant_pkg/*/*.py \
     "$_hdd_repo"/hdd_controller_pkg/hdd_controller_pkg/*.py "$_hdd_repo"/hdd_common/hdd_common/*.py \
     "$_hdd_repo"/hdd_tools/hdd_tools/engine/*.py "$_hdd_repo/requirements/project.txt")
-  if [ "$_hdd_kernels" != "$(cat "$_hdd_venv/.hdd-kernels" 2>/dev/null)" ]; then
+  # The stamp sits beside the caches it describes (in this clone), so that clones sharing one HDD_VENV do not
+  # invalidate each other's kernels.
+  if [ "$_hdd_kernels" != "$(cat "$_hdd_repo/ros2_ws/install/.hdd-kernels" 2>/dev/null)" ]; then
     # numba keys a cached kernel by its own source file only: a caller's cached machine code keeps the old body of
     # an edited callee in another file. So every cached kernel goes when any of their sources changes.
     find "$_hdd_repo"/hdd_common "$_hdd_repo"/hdd_plant_pkg "$_hdd_repo"/hdd_controller_pkg "$_hdd_repo"/hdd_tools \
       -path '*/__pycache__/*' \( -name '*.nbi' -o -name '*.nbc' \) -delete 2>/dev/null
-    "$_hdd_venv/bin/python" -m hdd_tools.engine.jit_warmup && echo "$_hdd_kernels" > "$_hdd_venv/.hdd-kernels"
+    "$_hdd_venv/bin/python" -m hdd_tools.engine.jit_warmup && echo "$_hdd_kernels" > "$_hdd_repo/ros2_ws/install/.hdd-kernels"
   fi
   unset _hdd_kernels
   HDD_ENV_OK=1
