@@ -6,7 +6,8 @@ run (a node, the in-process simulator) is a batch of one and a batch column is t
 alone.
 Lock-step protocol: ``measure`` gives y_k at t_k = k Te; the controller answers u_k; ``advance`` holds sat(u_k)
 over [t_k, t_{k+1}) and integrates it with ``substeps`` classical RK4 steps of
-q' = v,  v' = (u + w_in(t) - F(v, z)) / M,  z' = LuGre z'(v, z).
+q' = v,  v' = (u + w_in(t) - F(v, z) r(q)) / M,  z' = LuGre z'(v, z),
+with the friction ripple r(q) = 1 + a sin(k q) evaluated at each RK4 sub-step's start position (a = 0: r = 1).
 """
 from __future__ import annotations
 
@@ -15,13 +16,14 @@ import numpy as np
 from hdd_common.jit import jit, jit_ieee, jit_inline
 from hdd_common.saturation import sat
 from hdd_plant_pkg.disturbances import input_disturbance_at, output_pulse_at
-from hdd_plant_pkg.lugre import lugre_rates
+from hdd_plant_pkg.lugre import friction_ripple_factor, lugre_rates
 
 # Parameter vector: sample time, RK4 sub-steps, LuGre (s0, s1, s2, fc, fs - fc, 1/vs), 1/M, input disturbance
-# (kind code, amplitude, start time, frequency), output pulse (amplitude, time, width), actuator limit.
+# (kind code, amplitude, start time, frequency), output pulse (amplitude, time, width), actuator limit, friction
+# ripple (relative amplitude a, wavenumber k = 2 pi / wavelength).
 (P_TE, P_SUBSTEPS, P_S0, P_S1, P_S2, P_FC, P_FS_FC, P_INV_VS, P_INV_M, P_W_KIND, P_W_AMP, P_W_T0, P_W_F,
- P_WOUT_AMP, P_WOUT_T, P_WOUT_W, P_U_MAX) = range(17)
-PLANT_PARAMS = 17
+ P_WOUT_AMP, P_WOUT_T, P_WOUT_W, P_U_MAX, P_RIPPLE_AMP, P_RIPPLE_K) = range(19)
+PLANT_PARAMS = 19
 # State vector: q, q', z at t_k, the command held over the last interval, the sample index k.
 S_Q, S_V, S_Z, S_U_HELD, S_K = range(5)
 PLANT_STATE = 5
@@ -32,10 +34,11 @@ MEASUREMENT_FIELDS = ("t", "y", "q", "q_dot", "z", "friction", "w_in", "w_out", 
 
 # Scratch rows of plant_advance_batch: per run, the held command, t_k, the RK4 step h = Te / substeps (divided once
 # per sample), the input disturbance at the three stage times of the current sub-step (t, t + h/2, t + h), and the
-# RK4 stages' velocities v2..v4, deflections z2..z4, accelerations a1..a4 and deflection rates zd1..zd4.
+# RK4 stages' velocities v2..v4, deflections z2..z4, accelerations a1..a4 and deflection rates zd1..zd4, the
+# friction ripple factor of the current sub-step.
 (W_U, W_T0, W_H, W_IN_A, W_IN_B, W_IN_C, W_V2, W_V3, W_V4, W_Z2, W_Z3, W_Z4, W_A1, W_A2, W_A3, W_A4, W_ZD1, W_ZD2,
- W_ZD3, W_ZD4) = range(20)
-PLANT_WORK = 20
+ W_ZD3, W_ZD4, W_RIPPLE) = range(21)
+PLANT_WORK = 21
 
 
 @jit
@@ -64,7 +67,7 @@ def _rk4_stage(pp, ps, work, lo: int, hi: int, source, v_row: int, z_row: int, w
     for i in range(np.uint64(lo), np.uint64(hi)):
         zd, f = lugre_rates(source[v_row, i], source[z_row, i], pp[P_S0, i], pp[P_S1, i], pp[P_S2, i], pp[P_FC, i],
                             pp[P_FS_FC, i], pp[P_INV_VS, i])
-        a = (work[W_U, i] + work[w_in_row, i] - f) * pp[P_INV_M, i]
+        a = (work[W_U, i] + work[w_in_row, i] - f * work[W_RIPPLE, i]) * pp[P_INV_M, i]
         work[zd_row, i] = zd
         work[a_row, i] = a
         if next_v >= 0:
@@ -99,12 +102,15 @@ def plant_advance_batch(pp, ps, u, work, lo: int, hi: int) -> None:  # type: ign
     (PLANT_WORK, N) scratch). Each run's arithmetic is that of the run alone, whatever runs share the batch."""
     substeps = 0
     disturbed = False
+    rippled = False
     for i in range(lo, hi):
         work[W_U, i] = sat(u[i], pp[P_U_MAX, i])
         work[W_T0, i] = ps[S_K, i] * pp[P_TE, i]
         work[W_H, i] = pp[P_TE, i] / pp[P_SUBSTEPS, i]
+        work[W_RIPPLE, i] = 1.0  # exact: F * 1.0 == F, so a run without ripple keeps its bits
         substeps = max(substeps, int(pp[P_SUBSTEPS, i]))
         disturbed = disturbed or int(pp[P_W_KIND, i]) != 0
+        rippled = rippled or pp[P_RIPPLE_AMP, i] != 0.0
     if not disturbed:  # every run's w_in is input_disturbance_at's 0.0 (kind none) at every stage: set it once
         for i in range(lo, hi):
             work[W_IN_A, i] = 0.0
@@ -113,6 +119,9 @@ def plant_advance_batch(pp, ps, u, work, lo: int, hi: int) -> None:  # type: ign
     for j in range(substeps):
         if disturbed:
             _input_disturbances(pp, work, float(j), lo, hi)
+        if rippled:  # its own loop, as the disturbances: the sine's libm call would keep the RK4 loop scalar
+            for i in range(lo, hi):
+                work[W_RIPPLE, i] = friction_ripple_factor(ps[S_Q, i], pp[P_RIPPLE_AMP, i], pp[P_RIPPLE_K, i])
         _rk4_step(pp, ps, work, lo, hi)
     for i in range(lo, hi):
         ps[S_U_HELD, i] = work[W_U, i]
@@ -134,8 +143,11 @@ def plant_measure_batch(pp, ps, noise, out, k: int, lo: int, hi: int) -> None:  
         out[i, k, M_Q] = q
         out[i, k, M_V] = v
         out[i, k, M_Z] = z
-        out[i, k, M_FRICTION] = lugre_rates(v, z, pp[P_S0, i], pp[P_S1, i], pp[P_S2, i], pp[P_FC, i], pp[P_FS_FC, i],
-                                      pp[P_INV_VS, i])[1]
+        friction = lugre_rates(v, z, pp[P_S0, i], pp[P_S1, i], pp[P_S2, i], pp[P_FC, i], pp[P_FS_FC, i],
+                               pp[P_INV_VS, i])[1]
+        if pp[P_RIPPLE_AMP, i] != 0.0:
+            friction = friction * friction_ripple_factor(q, pp[P_RIPPLE_AMP, i], pp[P_RIPPLE_K, i])
+        out[i, k, M_FRICTION] = friction
         out[i, k, M_W_IN] = input_disturbance_at(int(pp[P_W_KIND, i]), pp[P_W_AMP, i], pp[P_W_T0, i], pp[P_W_F, i], t)
         out[i, k, M_W_OUT] = w_out
         out[i, k, M_NOISE] = nz

@@ -1,6 +1,7 @@
 """LuGre friction model (standard form; the paper's eq. 4 is garbled).
 
 F = s0 z + s1 z' + s2 v,  z' = v - s0 |v| z / g(v),  g(v) = fc + (fs - fc) exp(-(v/vs)^2).
+An optional position-dependent ripple scales the whole force: F (1 + a sin(2 pi q / lambda)) (a = 0: none).
 """
 
 from __future__ import annotations
@@ -8,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from hdd_common.jit import jit_inline
+from hdd_common.jit import jit, jit_inline
 from hdd_common.polynomial_exp import polynomial_exp
 
 
@@ -22,6 +23,21 @@ def lugre_rates(v: float, z: float, sigma0: float, sigma1: float, sigma2: float,
     r = v * inv_vs
     z_dot = v - sigma0 * abs(v) * z / (fc + fs_minus_fc * polynomial_exp(-r * r))
     return z_dot, sigma0 * z + sigma1 * z_dot + sigma2 * v
+
+
+@jit_inline
+def friction_ripple_factor(q: float, amplitude: float, wavenumber: float) -> float:
+    """1 + a sin(k q), k = 2 pi / lambda: the position-dependent factor of the friction force."""
+    return 1.0 + amplitude * math.sin(wavenumber * q)
+
+
+@jit
+def lugre_steady_force(v: float, sigma2: float, fc: float, fs_minus_fc: float, inv_vs: float) -> float:
+    """Steady-state friction at constant velocity v: g(v) sign(v) + s2 v (0 at v = 0); fs - fc, 1/vs precomputed."""
+    if v == 0.0:
+        return 0.0
+    r = v * inv_vs
+    return math.copysign(fc + fs_minus_fc * polynomial_exp(-r * r), v) + sigma2 * v
 
 
 @dataclass(frozen=True, slots=True)
@@ -55,6 +71,5 @@ class LuGre:
         return self.rates(v, z)[1]
 
     def steady_force(self, v: float) -> float:
-        """Steady-state friction at constant velocity: g(v) sign(v) + s2 v."""
-        coulomb = 0.0 if v == 0.0 else math.copysign(self.g(v), v)
-        return coulomb + self.sigma2 * v
+        """Steady-state friction at constant velocity: g(v) sign(v) + s2 v (lugre_steady_force)."""
+        return lugre_steady_force(v, self.sigma2, self.fc, self.fs - self.fc, 1.0 / self.vs)

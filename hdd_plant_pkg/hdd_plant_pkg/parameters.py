@@ -57,6 +57,11 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("lugre.fs", 1.5, "LuGre stiction force", "N", min=0.0, min_exclusive=True),
     ParamSpec("lugre.fc", 1.0, "LuGre Coulomb force", "N", min=0.0, min_exclusive=True),
     ParamSpec("lugre.vs", 1e-3, "LuGre Stribeck velocity", "m/s", min=0.0, min_exclusive=True),
+    ParamSpec("friction_ripple.amplitude", 0.0, "position-dependent friction ripple a: the LuGre force times "
+              "1 + a sin(2 pi q / friction_ripple.wavelength) (0: none, the paper's plant; < 1 keeps it dissipative)", "",
+              min=0.0, max=0.99),
+    ParamSpec("friction_ripple.wavelength", 1e-5, "period in position of the friction ripple", "m", min=0.0,
+              min_exclusive=True),
     ParamSpec("u_max", 3.0, "actuator limit |u| <= u_max", "V", min=0.0, min_exclusive=True),
     ParamSpec("noise.std", NOISE_STD_VARIANCE_READING, "measurement noise standard deviation", "m",
               min=0.0),

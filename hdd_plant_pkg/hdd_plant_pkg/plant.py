@@ -23,6 +23,14 @@ if TYPE_CHECKING:
     from hdd_plant_pkg.benchmark.plant import BenchmarkPlant
 
 
+@dataclass(frozen=True, slots=True)
+class FrictionRipple:
+    """Position-dependent friction: the LuGre force times 1 + amplitude sin(2 pi q / wavelength) (0: none)."""
+
+    amplitude: float = 0.0
+    wavelength: float = 1e-5
+
+
 @dataclass(slots=True)
 class PlantSample:
     """True state and measurement at t_k (mirrors PlantState.msg + the measured y)."""
@@ -41,7 +49,8 @@ class PlantSample:
 
 
 def pack_parameters(*, sample_time: float, substeps: int, mass: float, friction: LuGre, u_max: float,
-                    input_disturbance: InputDisturbance, output_disturbance: OutputPulse) -> np.ndarray:
+                    input_disturbance: InputDisturbance, output_disturbance: OutputPulse,
+                    friction_ripple: FrictionRipple | None = None) -> np.ndarray:
     """The kernels' parameter vector (layout kernels.P_*) of one plant."""
     pp = np.zeros(kernels.PLANT_PARAMS)
     lg, w, wo = friction, input_disturbance, output_disturbance
@@ -51,6 +60,9 @@ def pack_parameters(*, sample_time: float, substeps: int, mass: float, friction:
     pp[kernels.P_W_KIND:kernels.P_W_F + 1] = (w.code, w.amplitude, w.start_time, w.frequency)
     pp[kernels.P_WOUT_AMP:kernels.P_WOUT_W + 1] = (wo.amplitude, wo.time, wo.width)
     pp[kernels.P_U_MAX] = u_max
+    ripple = friction_ripple if friction_ripple is not None else FrictionRipple()
+    pp[kernels.P_RIPPLE_AMP] = ripple.amplitude
+    pp[kernels.P_RIPPLE_K] = 2.0 * math.pi / ripple.wavelength
     return pp
 
 
@@ -88,6 +100,7 @@ class VcmPlant(MeasuredPlant):
         input_disturbance: InputDisturbance | None = None,
         output_disturbance: OutputPulse | None = None,
         noise: MeasurementNoise | None = None,
+        friction_ripple: FrictionRipple | None = None,
     ) -> None:
         if not sample_time > 0.0 or substeps < 1 or not mass > 0.0:
             raise ValueError("VcmPlant needs sample_time > 0, substeps >= 1 and mass > 0")
@@ -99,9 +112,10 @@ class VcmPlant(MeasuredPlant):
         self.w_in = input_disturbance if input_disturbance is not None else InputDisturbance()
         self.w_out = output_disturbance if output_disturbance is not None else OutputPulse()
         self.noise = noise if noise is not None else MeasurementNoise(0.0, 0)
+        self.friction_ripple = friction_ripple if friction_ripple is not None else FrictionRipple()
         self.parameters = pack_parameters(
             sample_time=sample_time, substeps=substeps, mass=mass, friction=self.friction, u_max=u_max,
-            input_disturbance=self.w_in, output_disturbance=self.w_out)
+            input_disturbance=self.w_in, output_disturbance=self.w_out, friction_ripple=self.friction_ripple)
         # A batch of one: (P, 1) parameters, (S, 1) state, one-sample records.
         self._pp = self.parameters.reshape(-1, 1)
         self._ps = kernels.initial_state(1)
@@ -186,6 +200,7 @@ def make_plant(values: Mapping[str, object]) -> VcmPlant | BenchmarkPlant:
                                        f("output_disturbance.time"),
                                        f("output_disturbance.width")),
         noise=MeasurementNoise(f("noise.std"), int(p["noise.seed"])),  # type: ignore[call-overload]
+        friction_ripple=FrictionRipple(f("friction_ripple.amplitude"), f("friction_ripple.wavelength")),
     )
 
 
