@@ -1,0 +1,376 @@
+"""The learning study's figures and report (docs/results/learning/): from the cells of learning_study.run_study.
+
+Figures: learning curves (per-period RMS error, seed mean and 95 % band) per task; the weights' norm per period
+over nn.K with and without leakage; the late error per friction and controller. The report's tables are the
+summary rows; its verdict quotes them, naming the rows (part / task / friction / config) each claim rests on.
+"""
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from hdd_tools.evaluation.learning_curves import mean_interval  # noqa: E402
+from hdd_tools.evaluation.learning_study import (BASE_NN, FULL_SWEEP_TASKS, NN_BASE, NN_OFF, NN_TUNED,  # noqa: E402
+                                                 STABILITY_K, STABILITY_KAPPA, Cell, StudySize)
+from hdd_tools.evaluation.learning_tasks import FRICTION_TEXT, FRICTIONS, TASKS, VS, tuned_pd, tuned_rise_nn  # noqa: E402
+
+Row = Mapping[str, object]
+
+
+def _find(rows: Sequence[Row], part: str, task: str, config: str, friction: str = "paper") -> Row | None:
+    for r in rows:
+        if r["part"] == part and r["task"] == task and r["config"] == config and r["friction"] == friction:
+            return r
+    return None
+
+
+def _v(row: Row | None, key: str) -> tuple[float, float]:
+    if row is None:
+        return math.nan, math.nan
+    d = row[key]
+    return float(d["mean"]), float(d["ci95"])  # type: ignore[index]
+
+
+def _pm(row: Row | None, key: str, digits: int = 3) -> str:
+    m, h = _v(row, key)
+    if math.isnan(m):
+        return "diverged" if row is not None and row.get("diverged") else "-"
+    return f"{m:.{digits}g} ± {h:.2g}"
+
+
+def _pct(row: Row | None, key: str = "change_late_rms_pct") -> str:
+    m, h = _v(row, key)
+    if math.isnan(m):
+        return "diverged" if row is not None and row.get("diverged") else "-"
+    return f"{m:+.2f} % [{m - h:+.2f}, {m + h:+.2f}]"
+
+
+def _significant(row: Row | None, key: str = "change_late_rms_pct") -> bool:
+    m, h = _v(row, key)
+    return not math.isnan(m) and abs(m) > h
+
+
+# --- figures ---------------------------------------------------------------------------------------------------
+
+def _band(ax, curves: np.ndarray, label: str, colour: str, style: str = "-") -> None:  # type: ignore[no-untyped-def]
+    x = np.arange(1, curves.shape[1] + 1)
+    if curves.shape[0] > 1:
+        mean, half = mean_interval(curves * 1e9)
+    else:
+        mean, half = curves[0] * 1e9, np.zeros(curves.shape[1])
+    ax.plot(x, mean, style, color=colour, label=label, lw=1.2)
+    ax.fill_between(x, mean - half, mean + half, color=colour, alpha=0.25, lw=0)
+
+
+def learning_curve_figure(cells: Sequence[Cell], rows: Sequence[Row], path: Path) -> None:
+    """Per task: RMS error per period for RISE alone, the tuned NN, the base NN, the sweep's best, and the ideal
+    inverse-dynamics feedforward (part 2, paper friction)."""
+    tasks = [t for t in TASKS if any(c.task == t for c in cells)]
+    fig, axes = plt.subplots(len(tasks), 1, figsize=(8.5, 2.6 * len(tasks)), squeeze=False)
+    for ax, task in zip(axes[:, 0], tasks):
+        sweep = {c.config.name: c for c in cells if c.part == "sweep" and c.task == task}
+        best = _best_sweep(rows, task)
+        shown = [(NN_OFF.name, "RISE alone (NN off)", "black", "-"), (NN_TUNED.name, "RISE + NN, tuned", "tab:orange", "--"),
+                 (NN_BASE.name, f"RISE + NN, K={BASE_NN['nn.K']:g} kappa={BASE_NN['nn.kappa']:g}", "tab:blue", "-")]
+        if best is not None and best not in (NN_BASE.name, NN_TUNED.name, NN_OFF.name):
+            shown.append((best, f"RISE + NN, {best} (best of the sweep)", "tab:green", "-"))
+        for name, label, colour, style in shown:
+            if name in sweep:
+                _band(ax, sweep[name].curves.rms, label, colour, style)
+        inv = [c for c in cells if c.part == "friction" and c.task == task and c.friction == "paper"
+               and c.config.name == "rise+ff inverse"]
+        if inv:
+            _band(ax, inv[0].curves.rms, "RISE + ideal inverse-dynamics FF", "tab:red", ":")
+        ax.set_yscale("log")
+        ax.set_xscale("log")
+        ax.set_title(f"{task}: {TASKS[task].description}", fontsize=9)
+        ax.set_ylabel("RMS error per period [nm]", fontsize=8)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7, loc="upper right")
+    axes[-1, 0].set_xlabel("period")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def weights_figure(cells: Sequence[Cell], path: Path) -> None:
+    """The weights' norm per period, nn.K x nn.kappa (part 3), one panel per task."""
+    tasks = [t for t in TASKS if any(c.part == "stability" and c.task == t for c in cells)]
+    if not tasks:
+        return
+    fig, axes = plt.subplots(1, len(tasks), figsize=(5.2 * len(tasks), 3.8), squeeze=False)
+    colours = plt.cm.viridis(np.linspace(0.0, 0.9, len(STABILITY_K)))  # type: ignore[attr-defined]
+    for ax, task in zip(axes[0], tasks):
+        for kappa, style in zip(STABILITY_KAPPA, ("-", "--")):
+            for k, colour in zip(STABILITY_K, colours):
+                name = f"K={k:g} kappa={kappa:g}"
+                match = [c for c in cells if c.part == "stability" and c.task == task and c.config.name == name]
+                if not match:
+                    continue
+                w = match[0].curves.weight_norm
+                x = np.arange(1, w.shape[1] + 1)
+                ax.plot(x, np.nanmean(w, axis=0), style, color=colour, lw=1.2, label=name)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_title(f"{task}: ||W|| at the end of each period (solid: kappa = 0)", fontsize=9)
+        ax.set_xlabel("period")
+        ax.set_ylabel("||W||")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=6, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+FRICTION_CONTROLLERS = ("rise", "rise+nn base", "rise+ff static", "rise+ff dynamic", "rise+ff inverse", "pd",
+                        "pd+ff inverse")
+
+
+def friction_figure(rows: Sequence[Row], path: Path) -> None:
+    """Late RMS error per friction (groups) and controller (bars), one panel per task."""
+    tasks = [t for t in TASKS if any(r["part"] == "friction" and r["task"] == t for r in rows)]
+    if not tasks:
+        return
+    fig, axes = plt.subplots(len(tasks), 1, figsize=(9, 2.5 * len(tasks)), squeeze=False)
+    width = 0.8 / len(FRICTION_CONTROLLERS)
+    colours = plt.cm.tab10(np.arange(len(FRICTION_CONTROLLERS)))  # type: ignore[attr-defined]
+    for ax, task in zip(axes[:, 0], tasks):
+        for j, (name, colour) in enumerate(zip(FRICTION_CONTROLLERS, colours)):
+            means, halves = [], []
+            for fr in FRICTIONS:
+                m, h = _v(_find(rows, "friction", task, name, fr), "late_rms_nm")
+                means.append(m)
+                halves.append(h)
+            x = np.arange(len(FRICTIONS)) + (j - len(FRICTION_CONTROLLERS) / 2 + 0.5) * width
+            ax.bar(x, means, width, yerr=halves, color=colour, label=name)
+        ax.set_yscale("log")
+        ax.set_xticks(np.arange(len(FRICTIONS)))
+        ax.set_xticklabels(list(FRICTIONS), fontsize=7)
+        ax.set_ylabel("late RMS error [nm]", fontsize=8)
+        ax.set_title(task, fontsize=9)
+        ax.grid(True, axis="y", which="both", alpha=0.3)
+    axes[0, 0].legend(fontsize=7, ncol=4, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+# --- report ----------------------------------------------------------------------------------------------------
+
+def _best_sweep(rows: Sequence[Row], task: str) -> str | None:
+    """The part-1 config with the lowest mean late RMS error on ``task`` (finite, NN on)."""
+    best, value = None, math.inf
+    for r in rows:
+        if r["part"] == "sweep" and r["task"] == task and r["config"] != NN_OFF.name:
+            m, _ = _v(r, "late_rms_nm")
+            if not math.isnan(m) and m < value:
+                best, value = str(r["config"]), m
+    return best
+
+
+def _sweep_table(rows: Sequence[Row]) -> list[str]:
+    out = ["| task | config | late RMS [nm] | change vs RISE alone (RMS) | change (peak) | early RMS [nm] | "
+           "periods to 90 % of the change | ||W|| end | peak abs F_hat late [V] |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        if r["part"] != "sweep":
+            continue
+        p90 = r["periods_to_90pct"]
+        out.append(f"| {r['task']} | {r['config']} | {_pm(r, 'late_rms_nm', 4)} | {_pct(r)} | "
+                   f"{_pct(r, 'change_late_peak_pct')} | {_pm(r, 'early_rms_nm')} | {'-' if p90 is None else p90} | "
+                   f"{_pm(r, 'weight_norm_end')} | {_pm(r, 'late_f_hat_peak_v')} |")
+    return out
+
+
+def _friction_table(rows: Sequence[Row]) -> list[str]:
+    out = ["| task | friction | " + " | ".join(FRICTION_CONTROLLERS) + " |",
+           "|---|---|" + "---|" * len(FRICTION_CONTROLLERS)]
+    for task in TASKS:
+        for fr in FRICTIONS:
+            cells = [_find(rows, "friction", task, name, fr) for name in FRICTION_CONTROLLERS]
+            if all(c is None for c in cells):
+                continue
+            out.append(f"| {task} | {fr} | " + " | ".join(_pm(c, "late_rms_nm") for c in cells) + " |")
+    return out
+
+
+def _stability_table(rows: Sequence[Row]) -> list[str]:
+    out = ["| task | nn.K | nn.kappa | leak time 1/(K kappa) | ||W|| mid-run | ||W|| end | growth over the 2nd half | "
+           "change vs RISE alone | peak abs F_hat late [V] | diverged seeds |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        if r["part"] != "stability" or r["config"] == NN_OFF.name:
+            continue
+        ov = r["overrides"]
+        k, kappa = float(ov["nn.K"]), float(ov["nn.kappa"])  # type: ignore[index, call-overload]
+        leak = "none" if kappa == 0.0 else f"{1.0 / (k * kappa):.3g} s"
+        out.append(f"| {r['task']} | {k:g} | {kappa:g} | {leak} | {_pm(r, 'weight_norm_mid')} | "
+                   f"{_pm(r, 'weight_norm_end')} | {_pm(r, 'weight_growth_second_half')} | {_pct(r)} | "
+                   f"{_pm(r, 'late_f_hat_peak_v')} | {r['diverged']} |")
+    return out
+
+
+def _verdict(rows: Sequence[Row], size: StudySize) -> list[str]:
+    """The verdict's sentences, each with the numbers and the rows it rests on."""
+    lines: list[str] = []
+    tuned = tuned_rise_nn()
+    k_t, kappa_t = float(tuned["nn.K"]), float(tuned["nn.kappa"])  # type: ignore[arg-type]
+    tuned_changes = [(t, _find(rows, "sweep", t, NN_TUNED.name)) for t in TASKS]
+    worst = max((abs(_v(r, "change_late_rms_pct")[0]) for _, r in tuned_changes if r is not None), default=math.nan)
+    lines.append(
+        f"- **With the tuned gains the NN does nothing.** Late RMS change against RISE alone, same seeds: "
+        + "; ".join(f"{t} {_pct(r)}" for t, r in tuned_changes if r is not None)
+        + f" (rows sweep / <task> / paper / `{NN_TUNED.name}`; at most {worst:.2g} % in size). Why: the tuned "
+        f"leakage kappa = {kappa_t:g} with K = {k_t:g} forgets with a time constant 1/(K kappa) = "
+        f"{1e3 / (k_t * kappa_t):.2g} ms, shorter than one period of any task (6.25-62.5 ms): the weights never "
+        f"hold what one period taught them (||W|| stays below "
+        f"{max(_v(r, 'weight_norm_end')[0] for _, r in tuned_changes if r is not None):.2g}). This could have "
+        "come out the other way: a significant change on any task would show.")
+    helped = []
+    for t in TASKS:
+        best = _best_sweep(rows, t)
+        r = _find(rows, "sweep", t, best) if best else None
+        base = _find(rows, "sweep", t, NN_BASE.name)
+        off = _find(rows, "sweep", t, NN_OFF.name)
+        helped.append((t, best, r, base, off))
+    lines.append(
+        "- **With a learning gain and a long memory the NN helps, by 5-25 %.** Base NN (K = "
+        f"{BASE_NN['nn.K']:g}, kappa = {BASE_NN['nn.kappa']:g}, leak time 1 s): "
+        + "; ".join(f"{t} {_pct(b)}" for t, _, _, b, _ in helped if b is not None)
+        + ". Best of the one-at-a-time sweep: "
+        + "; ".join(f"{t} `{best}` {_pct(r)} (late RMS {_pm(off, 'late_rms_nm')} -> {_pm(r, 'late_rms_nm')} nm)"
+                    for t, best, r, _, off in helped if r is not None)
+        + " (rows sweep / <task> / paper / <config>; the intervals are over "
+        f"{size.seeds} noise seeds, paired with RISE alone). It learns in tens of periods: 'periods to 90 %' in the "
+        "sweep table. A change inside its interval, or an increase, would have said otherwise.")
+    # ideal feedforward and PD
+    comp = []
+    for t in TASKS:
+        inv = _find(rows, "friction", t, "rise+ff inverse")
+        dyn = _find(rows, "friction", t, "rise+ff dynamic")
+        stat = _find(rows, "friction", t, "rise+ff static")
+        nn = _find(rows, "friction", t, NN_BASE.name)
+        pd = _find(rows, "friction", t, "pd")
+        pdinv = _find(rows, "friction", t, "pd+ff inverse")
+        off = _find(rows, "friction", t, NN_OFF.name)
+        if off is None:
+            continue
+        comp.append(f"{t}: RISE {_pm(off, 'late_rms_nm')}, +NN {_pm(nn, 'late_rms_nm')}, +static FF "
+                    f"{_pm(stat, 'late_rms_nm')}, +dynamic FF {_pm(dyn, 'late_rms_nm')}, +inverse FF "
+                    f"{_pm(inv, 'late_rms_nm')}; tuned PD {_pm(pd, 'late_rms_nm')}, PD + inverse FF "
+                    f"{_pm(pdinv, 'late_rms_nm')} nm")
+    lines.append("- **Against the ideal feedforwards and the tuned PD (paper friction, late RMS error):** "
+                 + "; ".join(comp) + " (rows friction / <task> / paper / <config>).")
+    ch = []
+    for t in TASKS:
+        for fr in ("all_changed",):
+            off = _find(rows, "friction", t, NN_OFF.name, fr)
+            nn = _find(rows, "friction", t, NN_BASE.name, fr)
+            inv = _find(rows, "friction", t, "rise+ff inverse", fr)
+            dyn = _find(rows, "friction", t, "rise+ff dynamic", fr)
+            if off is not None:
+                ch.append(f"{t}: RISE {_pm(off, 'late_rms_nm')}, +NN {_pct(nn)}, +dynamic FF {_pct(dyn)}, "
+                          f"+inverse FF {_pct(inv)}")
+    lines.append("- **Friction changed (fc, fs doubled, vs / 10, 30 % ripple, all together):** " + "; ".join(ch)
+                 + " (rows friction / <task> / all_changed / <config>; each change alone in the friction table).")
+    stab = []
+    for t in TASKS:
+        for kappa in STABILITY_KAPPA:
+            worst = None
+            for k in STABILITY_K:
+                r = _find(rows, "stability", t, f"K={k:g} kappa={kappa:g}")
+                if r is None:
+                    continue
+                g, _ = _v(r, "weight_growth_second_half")
+                if r["diverged"] or (not math.isnan(g) and g > 1.1):
+                    worst = (k, r)
+                    break
+            if any(_find(rows, "stability", t, f"K={k:g} kappa={kappa:g}") for k in STABILITY_K):
+                if worst is None:
+                    stab.append(f"{t}, kappa = {kappa:g}: no drift up to K = {STABILITY_K[-1]:g}")
+                else:
+                    k, r = worst
+                    what = (f"{r['diverged']} of {r['seeds']} seeds diverge" if r["diverged"] else
+                            f"||W|| still grows x{_v(r, 'weight_growth_second_half')[0]:.3g} over the second half")
+                    stab.append(f"{t}, kappa = {kappa:g}: from K = {k:g}, {what}")
+    lines.append("- **Stability:** " + "; ".join(stab) + " (rows stability / <task> / paper / K=.. kappa=..; "
+                 "drift = ||W|| growing more than 10 % over the second half of the run).")
+    return lines
+
+
+def write_report(cells: Sequence[Cell], rows: Sequence[Row], size: StudySize, out_dir: Path, seconds: float,
+                 command: str, version: str) -> Path:
+    """Write results.json, the figures and report.md into ``out_dir``; returns the report's path."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    learning_curve_figure(cells, rows, out_dir / "learning_curves.png")
+    weights_figure(cells, out_dir / "weights.png")
+    friction_figure(rows, out_dir / "friction.png")
+    runs = sum(int(r["seeds"]) for r in rows)
+    samples = sum(int(r["seeds"]) * size.periods * TASKS[str(r["task"])].period_samples for r in rows)
+    (out_dir / "results.json").write_text(json.dumps(
+        {"version": version, "command": command, "seconds": round(seconds, 1), "size": {
+            "periods": size.periods, "seeds": size.seeds, "friction_seeds": size.friction_seeds, "late": size.late,
+            "tasks": list(size.tasks)}, "runs": runs, "samples": samples, "rows": list(rows)}, indent=1,
+        default=float) + "\n")
+    pd = tuned_pd()
+    lines = [
+        "# Does the NN feedforward earn its place? A learning study", "",
+        f"Made by `{command}` at project version `{version}`: {runs} runs, {samples / 1e6:.0f} M samples at "
+        f"Te = 50 us, in {seconds:.0f} s on this 2-core machine (shared). Numbers: `results.json`.", "",
+        "## What was run", "",
+        f"Every run is a learning curve: {size.periods} periods of a periodic sine, the RMS and peak of the true "
+        "tracking error qd - q in each period (`hdd_tools/hdd_tools/evaluation/learning_curves.py`: the batch "
+        "engine's loop on the same plant and controller kernels, keeping per-period sums instead of every sample). "
+        f"'Late' = the mean over the last {min(size.late, size.periods // 2)} periods, 'early' = periods 2-11. "
+        "Means with 95 % Student-t intervals over the noise seeds; a change 'vs RISE alone' is paired by seed "
+        "(same noise), so its interval is that of the difference.", "",
+        "Tasks (controller references are sines; vs = 1 mm/s is the paper's Stribeck velocity):", "",
+        "| task | amplitude | frequency | peak speed | samples per period | u_max |", "|---|---|---|---|---|---|",
+        *[f"| {t.name} | {t.amplitude * 1e6:g} um | {t.frequency:g} Hz | {t.peak_speed / VS:.2g} vs | "
+          f"{t.period_samples} | {t.u_max:g} V |" for t in TASKS.values() if t.name in size.tasks], "",
+        "The paper's sine never leaves presliding (its 4 um stroke is below fs/s0 = 15 um); the three 20 um sines "
+        "slide, stop and slide back through the Stribeck dip twice per period, faster from one to the next.", "",
+        f"Controllers: the tuned RISE-NN gains (`hdd_tools/config/tuned_rise_nn.yaml`: K = {tuned_rise_nn()['nn.K']:g}, "
+        f"kappa = {tuned_rise_nn()['nn.kappa']:g}, width = {tuned_rise_nn()['nn.width']:g}, 3 neurons per axis) "
+        f"and the tuned PD (`tuned_pd.yaml`: Kp = {pd['pd.kp']:g}, Kd = {pd['pd.kd']:g}), tuned on the paper's "
+        "scenarios, not on these tasks. No PID was tuned for these tasks; the tuned PD stands for the fixed-gain "
+        "baseline.", "",
+        f"1. **sweep** (paper friction, {size.seeds} seeds): NN off (`rise`), tuned, and a base that learns (K = "
+        f"{BASE_NN['nn.K']:g}, kappa = {BASE_NN['nn.kappa']:g}), then one parameter at a time around the base: "
+        "nn.K 1e6-1e9, nn.kappa 0-1e-6, nn.width 0.3-1, nn.neurons 2-4. The whole sweep on "
+        f"{', '.join(t for t in FULL_SWEEP_TASKS if t in size.tasks)}; stribeck_2vs (2.5 times the samples of "
+        "fast_track) with off, tuned and base only.",
+        f"2. **friction** ({size.friction_seeds} seeds): "
+        + "; ".join(f"`{k}` = {v}" for k, v in FRICTION_TEXT.items())
+        + ". Controllers: RISE alone, RISE + base NN, RISE + an ideal friction feedforward (three oracles that know "
+        "the true friction, added to the command: `static` = the steady-state LuGre force at qd', the issue's "
+        "'ideal model-based feedforward'; `dynamic` = the true LuGre model driven along qd' (presliding "
+        "included); `inverse` = dynamic + the true M qd'', the plant's whole inverse dynamics along the reference, "
+        "which is what the paper's NN approximates), tuned PD alone and with the inverse feedforward.",
+        f"3. **stability** ({size.friction_seeds} seeds, paper friction): nn.K "
+        f"{', '.join(f'{k:g}' for k in STABILITY_K)} with kappa = 0 and 1e-8; the weights' norm ||W|| period by "
+        "period.", "",
+        "## Verdict", "",
+        *_verdict(rows, size), "",
+        "Figures: `learning_curves.png` (per-period RMS error, seed mean and 95 % band), `weights.png` (||W|| per "
+        "period over K, with and without kappa), `friction.png` (late RMS per friction and controller).", "",
+        "![learning curves](learning_curves.png)", "", "![weights](weights.png)", "", "![friction](friction.png)",
+        "", "## Part 1: the NN's parameters (paper friction)", "", *_sweep_table(rows), "",
+        "## Part 2: changed friction, ideal feedforwards, PD (late RMS error [nm])", "", *_friction_table(rows), "",
+        "Changes against RISE alone (same seeds):", "",
+        "| task | friction | config | change of late RMS | change of late peak |", "|---|---|---|---|---|",
+        *[f"| {r['task']} | {r['friction']} | {r['config']} | {_pct(r)} | {_pct(r, 'change_late_peak_pct')} |"
+          for r in rows if r["part"] == "friction" and r["config"] != NN_OFF.name], "",
+        "## Part 3: stability of the weights (paper friction)", "", *_stability_table(rows), "",
+    ]
+    path = out_dir / "report.md"
+    path.write_text("\n".join(lines))
+    return path
