@@ -157,8 +157,9 @@ def friction_figure(rows: Sequence[Row], path: Path) -> None:
         ax.set_ylabel("late RMS error [nm]", fontsize=8)
         ax.set_title(task, fontsize=9)
         ax.grid(True, axis="y", which="both", alpha=0.3)
-    axes[0, 0].legend(fontsize=7, ncol=4, loc="upper left")
-    fig.tight_layout()
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=7, ncol=len(FRICTION_CONTROLLERS), loc="upper center")
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.97))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -218,91 +219,149 @@ def _stability_table(rows: Sequence[Row]) -> list[str]:
     return out
 
 
+def _word(row: Row | None) -> str:
+    """'helps' / 'hurts' / 'does nothing' for a change whose interval excludes 0 (or not)."""
+    m, _ = _v(row, "change_late_rms_pct")
+    if row is not None and row.get("diverged"):
+        return "diverges"
+    if not _significant(row) or abs(m) < 0.5:
+        return "does nothing"
+    return "helps" if m < 0 else "hurts"
+
+
+def _join_configs(rows: Sequence[Row]) -> str:
+    return ", ".join(f"`{r['config']}` {_pct(r)}" for r in rows)
+
+
+def _late(row: Row | None) -> float:
+    return _v(row, "late_rms_nm")[0]
+
+
 def _verdict(rows: Sequence[Row], size: StudySize) -> list[str]:
-    """The verdict's sentences, each with the numbers and the rows it rests on."""
+    """The verdict's sentences, each with the numbers and the rows it rests on (the words follow the numbers)."""
     lines: list[str] = []
     tuned = tuned_rise_nn()
     k_t, kappa_t = float(tuned["nn.K"]), float(tuned["nn.kappa"])  # type: ignore[arg-type]
-    tuned_changes = [(t, _find(rows, "sweep", t, NN_TUNED.name)) for t in TASKS]
-    worst = max((abs(_v(r, "change_late_rms_pct")[0]) for _, r in tuned_changes if r is not None), default=math.nan)
+    tasks = [t for t in TASKS if _find(rows, "sweep", t, NN_OFF.name) is not None]
+    tuned_rows = [(t, _find(rows, "sweep", t, NN_TUNED.name)) for t in tasks]
+    size_max = max((abs(_v(r, "change_late_rms_pct")[0]) for _, r in tuned_rows if r is not None), default=math.nan)
+    w_max = max((_v(r, "weight_norm_end")[0] for _, r in tuned_rows if r is not None), default=math.nan)
+    periods_ms = [1e3 / TASKS[t].frequency for t in tasks]
     lines.append(
-        f"- **With the tuned gains the NN does nothing.** Late RMS change against RISE alone, same seeds: "
-        + "; ".join(f"{t} {_pct(r)}" for t, r in tuned_changes if r is not None)
-        + f" (rows sweep / <task> / paper / `{NN_TUNED.name}`; at most {worst:.2g} % in size). Why: the tuned "
-        f"leakage kappa = {kappa_t:g} with K = {k_t:g} forgets with a time constant 1/(K kappa) = "
-        f"{1e3 / (k_t * kappa_t):.2g} ms, shorter than one period of any task (6.25-62.5 ms): the weights never "
-        f"hold what one period taught them (||W|| stays below "
-        f"{max(_v(r, 'weight_norm_end')[0] for _, r in tuned_changes if r is not None):.2g}). This could have "
-        "come out the other way: a significant change on any task would show.")
-    helped = []
-    for t in TASKS:
-        best = _best_sweep(rows, t)
-        r = _find(rows, "sweep", t, best) if best else None
+        f"1. **Tuned gains: the NN {'does nothing' if size_max < 0.5 else 'changes the error'}**, at most "
+        f"{size_max:.2g} % of the late RMS error: "
+        + "; ".join(f"{t} {_pct(r)}" for t, r in tuned_rows if r is not None)
+        + f" (rows sweep / <task> / paper / `{NN_TUNED.name}`). Why: K = {k_t:g} and kappa = {kappa_t:g} make the "
+        f"weights forget with the time constant 1/(K kappa) = {1e3 / (k_t * kappa_t):.2g} ms, shorter than one period "
+        f"of any task ({min(periods_ms):.3g}-{max(periods_ms):.3g} ms): what a period teaches is gone by the next "
+        f"(||W|| at the end <= {w_max:.2g}). The tuner's cost (20-50 ms runs, docs/tuning.md) never rewarded "
+        "memory. A change outside its interval on any task would have said otherwise.")
+    parts = []
+    for t in tasks:
         base = _find(rows, "sweep", t, NN_BASE.name)
+        best = _best_sweep(rows, t)
+        rb = _find(rows, "sweep", t, best) if best else None
         off = _find(rows, "sweep", t, NN_OFF.name)
-        helped.append((t, best, r, base, off))
+        p90 = base["periods_to_90pct"] if base is not None else None
+        parts.append(f"{t}: base {_word(base)} ({_pct(base)}"
+                     + (f", 90 % of it by period {p90}" if p90 is not None else "") + f"); best `{best}` "
+                     f"{_word(rb)} ({_pct(rb)}: {_late(off):.3g} -> {_late(rb):.3g} nm)")
     lines.append(
-        "- **With a learning gain and a long memory the NN helps, by 5-25 %.** Base NN (K = "
-        f"{BASE_NN['nn.K']:g}, kappa = {BASE_NN['nn.kappa']:g}, leak time 1 s): "
-        + "; ".join(f"{t} {_pct(b)}" for t, _, _, b, _ in helped if b is not None)
-        + ". Best of the one-at-a-time sweep: "
-        + "; ".join(f"{t} `{best}` {_pct(r)} (late RMS {_pm(off, 'late_rms_nm')} -> {_pm(r, 'late_rms_nm')} nm)"
-                    for t, best, r, _, off in helped if r is not None)
-        + " (rows sweep / <task> / paper / <config>; the intervals are over "
-        f"{size.seeds} noise seeds, paired with RISE alone). It learns in tens of periods: 'periods to 90 %' in the "
-        "sweep table. A change inside its interval, or an increase, would have said otherwise.")
-    # ideal feedforward and PD
+        f"2. **A NN that remembers** (base: K = {BASE_NN['nn.K']:g}, kappa = {BASE_NN['nn.kappa']:g}, leak time "
+        "1 s; best = lowest late RMS of the one-at-a-time sweep): " + "; ".join(parts)
+        + f" (rows sweep / <task> / paper / <config>; {size.seeds} seeds, paired with RISE alone). The sweep "
+        "table gives the learning time per K: from hundreds of periods at K = 1e6 to 10-20 at K = 1e9.")
+    for t in tasks:
+        sweep = [r for r in rows if r["part"] == "sweep" and r["task"] == t
+                 and r["config"] not in (NN_OFF.name, NN_TUNED.name)]
+        hurts = [r for r in sweep if _word(r) == "hurts"]
+        if sweep and len(hurts) * 2 > len(sweep):
+            worst = max(hurts, key=lambda r: _v(r, "change_late_rms_pct")[0])
+            helps = [r for r in sweep if _word(r) == "helps"]
+            lines.append(
+                f"3. **Where it hurts: {t}.** {len(hurts)} of the {len(sweep)} learning configurations make the late "
+                f"RMS error worse, up to `{worst['config']}` {_pct(worst)}"
+                + (f"; only {_join_configs(helps)} help"
+                   if helps else "")
+                + f" (rows sweep / {t} / paper / <config>). A hypothesis these runs do not test: the update "
+                "W' = K sigma e2 has no correction for the loop's phase at the task's harmonics, which a "
+                "repetitive controller needs to make every period better than the last.")
     comp = []
-    for t in TASKS:
+    for t in tasks:
+        off = _find(rows, "friction", t, NN_OFF.name)
         inv = _find(rows, "friction", t, "rise+ff inverse")
-        dyn = _find(rows, "friction", t, "rise+ff dynamic")
-        stat = _find(rows, "friction", t, "rise+ff static")
-        nn = _find(rows, "friction", t, NN_BASE.name)
         pd = _find(rows, "friction", t, "pd")
         pdinv = _find(rows, "friction", t, "pd+ff inverse")
-        off = _find(rows, "friction", t, NN_OFF.name)
-        if off is None:
-            continue
-        comp.append(f"{t}: RISE {_pm(off, 'late_rms_nm')}, +NN {_pm(nn, 'late_rms_nm')}, +static FF "
-                    f"{_pm(stat, 'late_rms_nm')}, +dynamic FF {_pm(dyn, 'late_rms_nm')}, +inverse FF "
-                    f"{_pm(inv, 'late_rms_nm')}; tuned PD {_pm(pd, 'late_rms_nm')}, PD + inverse FF "
-                    f"{_pm(pdinv, 'late_rms_nm')} nm")
-    lines.append("- **Against the ideal feedforwards and the tuned PD (paper friction, late RMS error):** "
-                 + "; ".join(comp) + " (rows friction / <task> / paper / <config>).")
+        best = _best_sweep(rows, t)
+        rb = _find(rows, "sweep", t, best) if best else None
+        o, i, b = _late(off), _late(inv), _late(rb)
+        if o - i < 0.01 * o:
+            note = "the ideal feedforward does not help RISE"
+        elif b <= i:
+            note = "the NN does at least as well as the ideal feedforward"
+        else:
+            note = f"the NN gets {100 * (o - b) / (o - i):.0f} % of the ideal's gain" if o > b else \
+                "the NN gets none of the ideal's gain"
+        comp.append(f"{t}: RISE {o:.3g}, best NN {b:.3g}, RISE + inverse FF {i:.3g} ({note}); tuned PD "
+                    f"{_late(pd):.3g}, PD + inverse FF {_late(pdinv):.3g}")
+    lines.append("4. **Best case against the ideal feedforward and the tuned PD** (late RMS [nm], paper friction): "
+                 + "; ".join(comp) + " (rows friction / <task> / paper / <config> and sweep / <task> / paper / "
+                 "<best>). The tuned PD alone is the worst on every task; the feedforward, not RISE's feedback, "
+                 "is what the best controllers share.")
+    stat = [(t, _find(rows, "friction", t, "rise+ff static"), _find(rows, "friction", t, NN_OFF.name)) for t in tasks]
+    lines.append(
+        "5. **The steady-state friction feedforward (the issue's 'ideal model-based' one) is no upper bound**: RISE "
+        "+ F_ss(qd') against RISE alone, " + "; ".join(f"{t} {_late(st):.3g} vs {_late(o):.3g} nm" for t, st, o in stat)
+        + " (rows friction / <task> / paper / `rise+ff static`). At each reversal F_ss jumps by 2 fs while the true "
+        "friction passes through the bristles' presliding spring; the dynamic LuGre feedforward (`rise+ff "
+        "dynamic`) and the inverse dynamics (`rise+ff inverse`) are the bounds used above.")
     ch = []
-    for t in TASKS:
-        for fr in ("all_changed",):
+    for t in tasks:
+        paper_off = _late(_find(rows, "friction", t, NN_OFF.name))
+        for fr in FRICTIONS:
+            if fr == "paper":
+                continue
             off = _find(rows, "friction", t, NN_OFF.name, fr)
             nn = _find(rows, "friction", t, NN_BASE.name, fr)
-            inv = _find(rows, "friction", t, "rise+ff inverse", fr)
             dyn = _find(rows, "friction", t, "rise+ff dynamic", fr)
-            if off is not None:
-                ch.append(f"{t}: RISE {_pm(off, 'late_rms_nm')}, +NN {_pct(nn)}, +dynamic FF {_pct(dyn)}, "
-                          f"+inverse FF {_pct(inv)}")
-    lines.append("- **Friction changed (fc, fs doubled, vs / 10, 30 % ripple, all together):** " + "; ".join(ch)
-                 + " (rows friction / <task> / all_changed / <config>; each change alone in the friction table).")
+            if off is None or _late(off) < 1.1 * paper_off:
+                continue
+            o, n, d = _late(off), _late(nn), _late(dyn)
+            if o - d < 0.05 * o:
+                note = ""
+            elif n >= o:
+                note = ": the NN recovers nothing of it"
+            else:
+                note = f": the NN recovers {100 * (o - n) / (o - d):.0f} % of what the ideal friction feedforward does"
+            ch.append(f"{t} / {fr}: RISE {paper_off:.3g} -> {o:.3g} nm; base NN {n:.3g} ({_pct(nn)}), dynamic FF "
+                      f"{d:.3g}" + note)
+    lines.append("6. **Changed friction, where it raises RISE's error by more than 10 %:** " + "; ".join(ch)
+                 + " (rows friction / <task> / <friction> / <config>). Elsewhere RISE alone absorbs the change "
+                 "(part 2's table).")
     stab = []
     for t in TASKS:
         for kappa in STABILITY_KAPPA:
-            worst = None
-            for k in STABILITY_K:
-                r = _find(rows, "stability", t, f"K={k:g} kappa={kappa:g}")
-                if r is None:
-                    continue
-                g, _ = _v(r, "weight_growth_second_half")
-                if r["diverged"] or (not math.isnan(g) and g > 1.1):
-                    worst = (k, r)
-                    break
-            if any(_find(rows, "stability", t, f"K={k:g} kappa={kappa:g}") for k in STABILITY_K):
-                if worst is None:
-                    stab.append(f"{t}, kappa = {kappa:g}: no drift up to K = {STABILITY_K[-1]:g}")
-                else:
-                    k, r = worst
-                    what = (f"{r['diverged']} of {r['seeds']} seeds diverge" if r["diverged"] else
-                            f"||W|| still grows x{_v(r, 'weight_growth_second_half')[0]:.3g} over the second half")
-                    stab.append(f"{t}, kappa = {kappa:g}: from K = {k:g}, {what}")
-    lines.append("- **Stability:** " + "; ".join(stab) + " (rows stability / <task> / paper / K=.. kappa=..; "
-                 "drift = ||W|| growing more than 10 % over the second half of the run).")
+            found = [(k, _find(rows, "stability", t, f"K={k:g} kappa={kappa:g}")) for k in STABILITY_K]
+            found = [(k, r) for k, r in found if r is not None]
+            if not found:
+                continue
+            growth = ", ".join(f"{k:g}: x{_v(r, 'weight_growth_second_half')[0]:.3g} "
+                               f"({_v(r, 'change_late_rms_pct')[0]:+.1f} %)" for k, r in found)
+            div = [k for k, r in found if r["diverged"]]
+            stab.append(f"{t}, kappa = {kappa:g}: per K, ||W|| end / mid-run (late RMS change) {growth}; "
+                        + (f"diverges from K = {div[0]:g}" if div else "no run diverges"))
+    fh = []
+    for t in tasks:
+        base = _find(rows, "sweep", t, NN_BASE.name)
+        u = _v(base, "late_u_rms_v")[0]
+        fh.append(f"{t} {_v(base, 'late_f_hat_peak_v')[0]:.3g} V (x{_v(base, 'f_hat_growth_second_half')[0]:.3g} "
+                  f"over the second half; u_max {TASKS[t].u_max:g} V, RMS u {u:.2g} V)")
+    lines.append("7. **Stability** (K = 1e6-1e12, rows stability / <task> / paper / K=.. kappa=..): " + "; ".join(stab)
+                 + ". Without leakage the weights drift (still growing at the end); kappa = 1e-8 stops them where the "
+                 "leak time 1/(K kappa) is shorter than the run, and kappa >= 1e-6 at K = 1e8 (10 ms) stops the "
+                 "learning itself (sweep rows kappa=1e-06). What does drift with every learning NN is the split of "
+                 "the command: peak |F_hat| late with the base NN " + "; ".join(fh) + ": F_hat integrates W.sigma "
+                 "(eq. 18) and the RISE integral cancels it: two large opposite terms whose sum is the command.")
     return lines
 
 
@@ -359,6 +418,8 @@ def write_report(cells: Sequence[Cell], rows: Sequence[Row], size: StudySize, ou
         f"{', '.join(f'{k:g}' for k in STABILITY_K)} with kappa = 0 and 1e-8; the weights' norm ||W|| period by "
         "period.", "",
         "## Verdict", "",
+        "Each claim names its rows (part / task / friction / config, the tables below) and could have come out the "
+        "other way: a change whose 95 % interval contains 0 is called 'does nothing', and would have been.", "",
         *_verdict(rows, size), "",
         "Figures: `learning_curves.png` (per-period RMS error, seed mean and 95 % band), `weights.png` (||W|| per "
         "period over K, with and without kappa), `friction.png` (late RMS per friction and controller).", "",

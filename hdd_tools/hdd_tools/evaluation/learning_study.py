@@ -9,7 +9,7 @@ Three parts, every run a learning curve (learning_curves.simulate_learning) of `
 2. ``friction``: the friction changed away from the paper's (learning_tasks.FRICTIONS); RISE alone, RISE + the
    base NN, RISE + each ideal feedforward (learning_curves.FEEDFORWARDS), the tuned PD alone
    and with the inverse-dynamics feedforward; ``friction_seeds`` seeds.
-3. ``stability``: nn.K from 1e6 to 1e10 with and without leakage (kappa = 1e-8 and 0), ``friction_seeds`` seeds,
+3. ``stability``: nn.K from 1e6 to 1e12 with and without leakage (kappa = 1e-8 and 0), ``friction_seeds`` seeds,
    on the paper's sine and fast_track:
    the weights' norm period by period, and where it drifts or diverges.
 
@@ -74,7 +74,7 @@ def friction_configs() -> list[Config]:
             Config("pd", pd=True), Config("pd+ff inverse", pd=True, feedforward="inverse")]
 
 
-STABILITY_K = (1e6, 1e7, 1e8, 1e9, 1e10)
+STABILITY_K = (1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12)
 STABILITY_TASKS = ("paper_sine", "fast_track")
 STABILITY_KAPPA = (0.0, 1e-8)
 
@@ -187,6 +187,7 @@ def summarize(cells: list[Cell], size: StudySize) -> list[dict[str, object]]:
         mid = cv.periods // 2 - 1
         w_end = cv.weight_norm[:, -1]
         w_mid = cv.weight_norm[:, mid]
+        f_mid = cv.f_hat_peak[:, mid]
         rows.append({
             "part": c.part, "task": c.task, "friction": c.friction, "config": c.config.name,
             "overrides": {k: v for k, v in c.config.overrides.items()}, "feedforward": c.config.feedforward,
@@ -199,6 +200,8 @@ def summarize(cells: list[Cell], size: StudySize) -> list[dict[str, object]]:
             "weight_growth_second_half": interval(w_end / np.where(w_mid > 0, w_mid, np.nan))
             if np.all(w_mid > 0) else {"mean": math.nan, "ci95": math.nan},
             "late_f_hat_peak_v": interval(_late(cv.f_hat_peak, late)),
+            "f_hat_growth_second_half": interval(cv.f_hat_peak[:, -1] / np.where(f_mid > 0, f_mid, np.nan))
+            if np.all(f_mid > 0) else {"mean": math.nan, "ci95": math.nan},
             "late_u_rms_v": interval(_late(cv.u_rms, late)),
             "diverged": int(np.sum(cv.diverged_at >= 0)),
             "periods_to_90pct": periods_to_fraction(cv.rms, ref.rms, 0.9),

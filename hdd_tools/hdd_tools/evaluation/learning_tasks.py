@@ -52,7 +52,7 @@ class Task:
 TASKS: dict[str, Task] = {t.name: t for t in (
     Task("paper_sine", 2e-6, 100.0, 3.0, "the paper's sine, 2 um at 100 Hz (presliding only)"),
     Task("stribeck_2vs", 2e-5, 16.0, 20.0, "20 um at 16 Hz, peak speed 2 vs"),
-    Task("fast_track", 2e-5, 40.0, 20.0, "fast_track: 20 um at 40 Hz, peak speed 5 vs"),
+    Task("fast_track", 2e-5, 40.0, 20.0, "20 um at 40 Hz, peak speed 5 vs (the fast_track scenario)"),
     Task("stribeck_10vs", 2e-5, 80.0, 20.0, "20 um at 80 Hz, peak speed 10 vs"),
 )}
 
