@@ -2,7 +2,9 @@
 ideal feedforward and the friction ripple against their definitions, and the study's summary on a tiny grid."""
 from __future__ import annotations
 
+import importlib.util
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -150,3 +152,21 @@ def test_summary_of_a_tiny_grid() -> None:
     assert rows["rise"]["late_rms_nm"]["mean"] == pytest.approx(np.mean(off.rms[:, -2:]) * 1e9, rel=1e-12)
     assert rows["learn"]["weight_norm_end"]["mean"] > 0.0
     assert rows["learn"]["diverged"] == 0 and rows["learn"]["seeds"] == 2
+
+
+def test_the_command_writes_the_report(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """The study's command on a tiny grid: report, figures and numbers written; a bad size refused."""
+    script = Path(__file__).resolve().parents[2] / "bringup_scripts" / "run_learning_study.py"
+    spec = importlib.util.spec_from_file_location("run_learning_study", script)
+    module = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
+    spec.loader.exec_module(module)  # type: ignore[union-attr]
+    assert module.main(["--periods", "4", "--seeds", "2", "--friction-seeds", "2", "--late", "2", "--tasks",
+                        "paper_sine", "--workers", "1", "--out", str(tmp_path)]) == 0
+    for name in ("report.md", "results.json", "learning_curves.png", "weights.png", "friction.png"):
+        assert (tmp_path / name).stat().st_size > 0
+    text = (tmp_path / "report.md").read_text()
+    assert "## Verdict" in text and "rows sweep / <task> / paper / `rise+nn tuned`" in text
+    with pytest.raises(SystemExit):
+        module.main(["--seeds", "1", "--out", str(tmp_path)])
+    with pytest.raises(SystemExit):
+        module.main(["--periods", "0", "--out", str(tmp_path)])
