@@ -18,7 +18,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from hdd_tools.evaluation.learning_curves import mean_interval  # noqa: E402
-from hdd_tools.evaluation.learning_study import (BASE_NN, FULL_SWEEP_TASKS, NN_BASE, NN_OFF, NN_TUNED,  # noqa: E402
+from hdd_tools.evaluation.learning_study import (BASE_NN, FULL_SWEEP_TASKS, NN_BASE, NN_OFF, NN_TUNED, UNSTABLE_FACTOR,  # noqa: E402
                                                  STABILITY_K, STABILITY_KAPPA, Cell, StudySize)
 from hdd_tools.evaluation.learning_tasks import FRICTION_TEXT, FRICTIONS, TASKS, VS, tuned_pd, tuned_rise_nn  # noqa: E402
 
@@ -229,6 +229,12 @@ def _word(row: Row | None) -> str:
     return "helps" if m < 0 else "hurts"
 
 
+def _p90(row: Row | None) -> str:
+    if row is None or row.get("periods_to_90pct") is None:
+        return "-"
+    return str(row["periods_to_90pct"])
+
+
 def _join_configs(rows: Sequence[Row]) -> str:
     return ", ".join(f"`{r['config']}` {_pct(r)}" for r in rows)
 
@@ -269,8 +275,10 @@ def _verdict(rows: Sequence[Row], size: StudySize) -> list[str]:
     lines.append(
         f"2. **A NN that remembers** (base: K = {BASE_NN['nn.K']:g}, kappa = {BASE_NN['nn.kappa']:g}, leak time "
         "1 s; best = lowest late RMS of the one-at-a-time sweep): " + "; ".join(parts)
-        + f" (rows sweep / <task> / paper / <config>; {size.seeds} seeds, paired with RISE alone). The sweep "
-        "table gives the learning time per K: from hundreds of periods at K = 1e6 to 10-20 at K = 1e9.")
+        + f" (rows sweep / <task> / paper / <config>; {size.seeds} seeds, paired with RISE alone). How fast: "
+        "periods to 90 % of the final change at K = 1e6 / 1e9: "
+        + "; ".join(f"{t} {_p90(_find(rows, 'sweep', t, 'K=1e+06'))} / {_p90(_find(rows, 'sweep', t, 'K=1e+09'))}"
+                    for t in tasks if _find(rows, "sweep", t, "K=1e+06") is not None) + ".")
     for t in tasks:
         sweep = [r for r in rows if r["part"] == "sweep" and r["task"] == t
                  and r["config"] not in (NN_OFF.name, NN_TUNED.name)]
@@ -286,7 +294,7 @@ def _verdict(rows: Sequence[Row], size: StudySize) -> list[str]:
                 + f" (rows sweep / {t} / paper / <config>). A hypothesis these runs do not test: the update "
                 "W' = K sigma e2 has no correction for the loop's phase at the task's harmonics, which a "
                 "repetitive controller needs to make every period better than the last.")
-    comp = []
+    comp, winners = [], []
     for t in tasks:
         off = _find(rows, "friction", t, NN_OFF.name)
         inv = _find(rows, "friction", t, "rise+ff inverse")
@@ -304,10 +312,13 @@ def _verdict(rows: Sequence[Row], size: StudySize) -> list[str]:
                 "the NN gets none of the ideal's gain"
         comp.append(f"{t}: RISE {o:.3g}, best NN {b:.3g}, RISE + inverse FF {i:.3g} ({note}); tuned PD "
                     f"{_late(pd):.3g}, PD + inverse FF {_late(pdinv):.3g}")
+        candidates = {"RISE alone": o, f"RISE + NN `{best}`": b, "RISE + inverse FF": i, "tuned PD": _late(pd),
+                      "PD + inverse FF": _late(pdinv)}
+        name = min(candidates, key=lambda c: candidates[c] if not math.isnan(candidates[c]) else math.inf)
+        winners.append(f"{t} {name}")
     lines.append("4. **Best case against the ideal feedforward and the tuned PD** (late RMS [nm], paper friction): "
                  + "; ".join(comp) + " (rows friction / <task> / paper / <config> and sweep / <task> / paper / "
-                 "<best>). The tuned PD alone is the worst on every task; the feedforward, not RISE's feedback, "
-                 "is what the best controllers share.")
+                 "<best>). Lowest late error per task: " + "; ".join(winners) + ".")
     stat = [(t, _find(rows, "friction", t, "rise+ff static"), _find(rows, "friction", t, NN_OFF.name)) for t in tasks]
     lines.append(
         "5. **The steady-state friction feedforward (the issue's 'ideal model-based' one) is no upper bound**: RISE "
@@ -345,23 +356,39 @@ def _verdict(rows: Sequence[Row], size: StudySize) -> list[str]:
             found = [(k, r) for k, r in found if r is not None]
             if not found:
                 continue
-            growth = ", ".join(f"{k:g}: x{_v(r, 'weight_growth_second_half')[0]:.3g} "
-                               f"({_v(r, 'change_late_rms_pct')[0]:+.1f} %)" for k, r in found)
-            div = [k for k, r in found if r["diverged"]]
-            stab.append(f"{t}, kappa = {kappa:g}: per K, ||W|| end / mid-run (late RMS change) {growth}; "
-                        + (f"diverges from K = {div[0]:g}" if div else "no run diverges"))
+            unstable = [(k, r) for k, r in found if r["unstable"] or r["diverged"]]
+            stable = [(k, r) for k, r in found if not (r["unstable"] or r["diverged"])]
+            settled = [f"{k:g}" for k, r in stable if _v(r, "weight_growth_second_half")[0] <= 1.1]
+            growing = [f"{k:g} (x{_v(r, 'weight_growth_second_half')[0]:.2g})" for k, r in stable
+                       if _v(r, "weight_growth_second_half")[0] > 1.1]
+            text = (f"{t}, kappa = {kappa:g}: ||W|| settles (end / mid-run <= 1.1) at K = "
+                    f"{', '.join(settled) or 'none'}; still grows at K = {', '.join(growing) or 'none'}; ")
+            if unstable:
+                k, r = unstable[0]
+                text += (f"unstable from K = {k:g} ({r['unstable']} of {r['seeds']} seeds, late error "
+                         f"x{_v(r, 'late_rms_ratio')[0]:.2g} of RISE alone's, ||W|| {_v(r, 'weight_norm_end')[0]:.2g})")
+            else:
+                text += f"stable up to K = {found[-1][0]:g}"
+            stab.append(text)
     fh = []
     for t in tasks:
         base = _find(rows, "sweep", t, NN_BASE.name)
-        u = _v(base, "late_u_rms_v")[0]
-        fh.append(f"{t} {_v(base, 'late_f_hat_peak_v')[0]:.3g} V (x{_v(base, 'f_hat_growth_second_half')[0]:.3g} "
-                  f"over the second half; u_max {TASKS[t].u_max:g} V, RMS u {u:.2g} V)")
-    lines.append("7. **Stability** (K = 1e6-1e12, rows stability / <task> / paper / K=.. kappa=..): " + "; ".join(stab)
-                 + ". Without leakage the weights drift (still growing at the end); kappa = 1e-8 stops them where the "
-                 "leak time 1/(K kappa) is shorter than the run, and kappa >= 1e-6 at K = 1e8 (10 ms) stops the "
-                 "learning itself (sweep rows kappa=1e-06). What does drift with every learning NN is the split of "
-                 "the command: peak |F_hat| late with the base NN " + "; ".join(fh) + ": F_hat integrates W.sigma "
-                 "(eq. 18) and the RISE integral cancels it: two large opposite terms whose sum is the command.")
+        g = _v(base, "f_hat_growth_second_half")[0]
+        fh.append(f"{t} {_v(base, 'late_f_hat_peak_v')[0]:.3g} V ({'settled' if g <= 1.1 else 'growing'}: "
+                  f"x{g:.3g} over the second half; u_max {TASKS[t].u_max:g} V, RMS u "
+                  f"{_v(base, 'late_u_rms_v')[0]:.2g} V)")
+    strong = [(t, _find(rows, "sweep", t, "kappa=1e-06")) for t in tasks]
+    strong = [(t, r) for t, r in strong if r is not None]
+    lines.append("7. **Stability** (rows stability / <task> / paper / K=.. kappa=..; 'unstable' = late RMS error "
+                 f"over {UNSTABLE_FACTOR:g} x RISE alone's with the same seed): " + "; ".join(stab)
+                 + ". The sampled law itself refuses Te K kappa >= 1 (a parameter check). "
+                 + (("A leak strong enough to bound the weights fast also stops the learning: "
+                     if all(_word(r) != "helps" for _, r in strong) else "A strong leak: ")
+                    + "kappa = 1e-6 at K = 1e8 (leak time 10 ms) " + "; ".join(f"{t} {_pct(r)}" for t, r in strong)
+                    + " (rows sweep / <task> / paper / kappa=1e-06). " if strong else "")
+                 + "With every learning NN the command splits into two large opposite terms: peak |F_hat| late "
+                 "with the base NN " + "; ".join(fh) + ". F_hat integrates W.sigma (eq. 18) and the RISE integral "
+                 "cancels what the command does not need.")
     return lines
 
 

@@ -30,6 +30,7 @@ from hdd_tools.evaluation.learning_curves import LearningCurves, mean_interval, 
 from hdd_tools.evaluation.learning_tasks import FRICTIONS, TASKS, Task, run_values, tuned_pd, tuned_rise_nn
 
 BASE_NN = {"nn.K": 1e8, "nn.kappa": 1e-8}
+UNSTABLE_FACTOR = 10.0  # a seed whose late RMS error is over 10 x RISE alone's (or not finite) is unstable
 # Tasks of part 1's whole parameter sweep; the others (stribeck_2vs, 2.5 times as many samples as fast_track) run
 # NN off, tuned and base only, which keeps the default study to a few minutes on 2 cores.
 FULL_SWEEP_TASKS = ("paper_sine", "fast_track", "stribeck_10vs")
@@ -204,6 +205,8 @@ def summarize(cells: list[Cell], size: StudySize) -> list[dict[str, object]]:
             if np.all(f_mid > 0) else {"mean": math.nan, "ci95": math.nan},
             "late_u_rms_v": interval(_late(cv.u_rms, late)),
             "diverged": int(np.sum(cv.diverged_at >= 0)),
+            "unstable": int(np.sum(~(late_rms <= UNSTABLE_FACTOR * ref_late))),
+            "late_rms_ratio": interval(late_rms / ref_late),
             "periods_to_90pct": periods_to_fraction(cv.rms, ref.rms, 0.9),
             "seconds": round(c.seconds, 2),
         })
