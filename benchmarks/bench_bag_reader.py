@@ -19,7 +19,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-from bench_loop import readers  # noqa: E402 - benchmarks are scripts, not a package
+from bench_loop import readers  # benchmarks are scripts, not a package
 
 
 def synthetic_bag(out: Path) -> Path:

@@ -23,9 +23,9 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "hdd_tools"))
 
-from mcap.writer import CompressionType, Writer  # noqa: E402
+from mcap.writer import CompressionType, Writer
 
-from hdd_tools.bag import BagWriter, qos_profile  # noqa: E402
+from hdd_tools.bag import BagWriter, qos_profile
 
 TOPICS = [f"/bench/t{i}" for i in range(5)]
 SCHEMA = "float64 y\n"
@@ -37,7 +37,7 @@ def _writer_at(rev: str) -> type:
                          check=True, capture_output=True, text=True).stdout
     module = types.ModuleType("hdd_tools.bag._writer_at_rev")
     module.__package__ = "hdd_tools.bag"
-    exec(compile(src, f"{rev}:writer.py", "exec"), module.__dict__)  # noqa: S102 - our own file
+    exec(compile(src, f"{rev}:writer.py", "exec"), module.__dict__)  # our own file
     return module.BagWriter
 
 

@@ -20,7 +20,7 @@ import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import bench_loop  # noqa: E402 - the benchmark next to this one
+import bench_loop  # the benchmark next to this one
 
 
 def main() -> int:

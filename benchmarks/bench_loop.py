@@ -35,14 +35,14 @@ LOOP_TOPICS = ("/hdd/measurement", "/hdd/command", "/hdd/plant_state", "/hdd/con
 
 
 # ----------------------------------------------------------------------------------------- ping-pong
-def _qos(reliability: str):  # noqa: ANN202
+def _qos(reliability: str):
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
     rel = ReliabilityPolicy.RELIABLE if reliability == "reliable" else ReliabilityPolicy.BEST_EFFORT
     return QoSProfile(depth=10, reliability=rel)
 
 
-def _ponger_node(context, reliability: str, raw: bool = False):  # noqa: ANN001, ANN202
+def _ponger_node(context, reliability: str, raw: bool = False):
     from rclpy.node import Node
     from std_msgs.msg import Float64
 

@@ -60,7 +60,7 @@ def _alive(pid: int) -> bool:
 FIRST_CHUNK = 200_000  # bytes of the .mcap file: more than its header, so the loop has run samples
 
 
-def _wait(condition, runner: subprocess.Popen, what: str) -> None:  # noqa: ANN001
+def _wait(condition, runner: subprocess.Popen, what: str) -> None:
     while not condition():
         if runner.poll() is not None:
             raise RuntimeError(f"run_scenario ended (code {runner.returncode}) before {what}")

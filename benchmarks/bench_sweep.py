@@ -38,7 +38,7 @@ def _cpu_seconds() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def measure(plan: SweepPlan, workers: int, batch_size: int | None, repeat: int, reference) -> dict:  # noqa: ANN001
+def measure(plan: SweepPlan, workers: int, batch_size: int | None, repeat: int, reference) -> dict:
     best: dict = {}
     with dask_client(None, workers) as client:
         for _ in range(repeat):

@@ -27,7 +27,7 @@ from hdd_tools.rostools.two_hosts import TwoHosts
 LAYOUTS = ("same host", "same host, UDP", "two hosts")
 
 
-def one_run(layout: str, cfg, out: Path):  # noqa: ANN001, ANN201 - RunConfig -> RunResult
+def one_run(layout: str, cfg, out: Path):  # RunConfig -> RunResult
     if layout == "two hosts":
         with TwoHosts(discovery="static") as hosts:
             return run_graph(cfg, out, record=False, timeout=900, wrap=hosts.wrap)

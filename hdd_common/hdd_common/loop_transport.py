@@ -118,7 +118,7 @@ class BusSubscription:
         self.bus, self.topic, self.callback = bus, topic, callback
 
     def get_publisher_count(self) -> int:
-        return self.bus._publishers.get(self.topic, 0)  # noqa: SLF001 - the bus's own bookkeeping
+        return self.bus._publishers.get(self.topic, 0)  # the bus's own bookkeeping
 
 
 class LoopPublisher:

@@ -101,13 +101,13 @@ def declare_checked(
 
 
 def _override_value(node: Node, name: str) -> object:
-    override = node._parameter_overrides.get(name)  # noqa: SLF001 - rclpy has no public view of its overrides
+    override = node._parameter_overrides.get(name)  # rclpy has no public view of its overrides
     return None if override is None else override.value
 
 
 def undeclared_overrides(node: Node) -> list[str]:
     """Names given on the command line or in a params file that the node does not know."""
-    return sorted(name for name in node._parameter_overrides if not node.has_parameter(name))  # noqa: SLF001
+    return sorted(name for name in node._parameter_overrides if not node.has_parameter(name))
 
 
 def change_validator(

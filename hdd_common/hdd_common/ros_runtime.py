@@ -49,7 +49,7 @@ class StartupError(Exception):
     """A user error found while the node starts (bad parameter, mismatch): printed as one line, exit 2."""
 
 
-def make_executor(kind: str = "events"):  # noqa: ANN201 - rclpy has no common executor base with spin_until
+def make_executor(kind: str = "events"):  # rclpy has no common executor base with spin_until
     if kind == "events":
         try:
             from rclpy.experimental import EventsExecutor
@@ -138,7 +138,7 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
     stop = StopSignals()  # before rclpy.init: the middleware's threads must inherit the blocked mask
     try:
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    except Exception as exc:  # bad --ros-args (malformed params file, unknown flag) are refused by rcl here
+    except Exception as exc:  # noqa: BLE001 - bad --ros-args (malformed params file, unknown flag) are refused by rcl here
         print(f"{name}: invalid ROS arguments: {_first_line(exc)}", file=sys.stderr)
         stop.ignore_further()
         return 2
@@ -229,7 +229,7 @@ def end_process(code: int) -> None:
     os._exit(code)
 
 
-def _spin(executor, node: Node, stopped: Callable[[], bool], timeout: float | None = None) -> None:  # noqa: ANN001
+def _spin(executor, node: Node, stopped: Callable[[], bool], timeout: float | None = None) -> None:
     """Spin until the node is done, a stop is requested, the context is shut down, or `timeout` passes."""
     end = None if timeout is None else time.monotonic() + timeout
     # Always with a timeout: rclpy 7.1's EventsExecutor never fires timers when spun without one.
@@ -245,7 +245,7 @@ def _spin(executor, node: Node, stopped: Callable[[], bool], timeout: float | No
             return  # the context was shut down while the executor was building its wait set
 
 
-def _drain(executor, node: Node, progress: Callable[[Node], int]) -> None:  # noqa: ANN001
+def _drain(executor, node: Node, progress: Callable[[Node], int]) -> None:
     """Keep spinning while `progress(node)` grows (bounded by DRAIN_LIMIT)."""
     end = time.monotonic() + DRAIN_LIMIT
     last = progress(node)

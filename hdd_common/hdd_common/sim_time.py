@@ -30,7 +30,7 @@ def stamp_at(k: int, sample_time: float) -> tuple[int, int]:
     return divmod(total_ns, NS_PER_S)
 
 
-def stamper(sample_time: float):  # noqa: ANN201 - Callable[[int], tuple[int, int]]
+def stamper(sample_time: float):  # Callable[[int], tuple[int, int]]
     """:func:`stamp_at` with Te fixed, for the per-sample path (Te in ns worked out once; k >= 0 not checked)."""
     te_ns = sample_time_ns(sample_time)
     if te_ns is None:

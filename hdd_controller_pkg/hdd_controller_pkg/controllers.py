@@ -177,14 +177,14 @@ class SampledController:
 
     def continue_from(self, old: SampledController) -> None:
         """Take over ``old``'s run from its next sample (see :func:`retuned`)."""
-        K.continue_state(self._cs[0], old._cs[0], old.controller_type == self.controller_type,  # noqa: SLF001
+        K.continue_state(self._cs[0], old._cs[0], old.controller_type == self.controller_type,
                          old.nn_size == self.nn_size)
         last_k = int(self._cs[0, K.X_LAST_K])
         self._last_k = None if last_k < 0 else last_k
         self._last = old.last_output
         self._pending_row = None
-        if self._baseline is not None and old._baseline is not None:  # noqa: SLF001 - same class
-            self._baseline.x[:] = old._baseline.x  # noqa: SLF001
+        if self._baseline is not None and old._baseline is not None:  # same class
+            self._baseline.x[:] = old._baseline.x
 
 
     def continue_from_state(self, state: np.ndarray, last: ControlOutput | None) -> None:
@@ -204,8 +204,8 @@ class BaselineArrays:
 
     def __init__(self, sample_time: float) -> None:
         # Imported here: only this law needs them (the plant package's constants, the benchmark's state space).
-        from hdd_controller_pkg.benchmark_baseline import error_to_command  # noqa: PLC0415
-        from hdd_plant_pkg.benchmark.parameter_sets import TRACK_PITCH  # noqa: PLC0415
+        from hdd_controller_pkg.benchmark_baseline import error_to_command
+        from hdd_plant_pkg.benchmark.parameter_sets import TRACK_PITCH
 
         model = error_to_command(sample_time)
         self.matrices = (model.A, model.B, model.C, model.D)

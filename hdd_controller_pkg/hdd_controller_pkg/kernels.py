@@ -64,7 +64,7 @@ def state_size(nn_size: int) -> int:
     return X_W + 2 * nn_size
 
 
-def continue_state(new, old, same_law: bool, same_network: bool) -> None:  # type: ignore[no-untyped-def]
+def continue_state(new, old, same_law: bool, same_network: bool) -> None:
     """Hand a run's controller state ``old`` over to the state ``new`` of its retuned controller (see
     controllers.retuned): the sample count, last command and velocity estimate always; the law's own state with the
     same law (the NN's with the same network size); else a bumpless switch to the last command."""
@@ -86,7 +86,7 @@ def initial_state(nn_size: int) -> np.ndarray:
 
 
 @jit
-def control_update_rows(cp, cs, k: float, ys, out, w_k, lo: int, hi: int, skip) -> None:  # type: ignore[no-untyped-def]
+def control_update_rows(cp, cs, k: float, ys, out, w_k, lo: int, hi: int, skip) -> None:
     """u_k for y_k of sample k, for the runs [lo, hi) of (runs, ...) arrays: per run i, fill ``out[i]`` (layout O_*)
     and ``w_k[i]`` (the NN weights W_k reported) from y_k = ``ys[i]``, advance ``cs[i]``. A run with skip[i] >= 0
     (a diverged one) is left alone; an empty ``skip`` skips none.
@@ -185,7 +185,7 @@ NONE_SKIPPED = np.empty(0, dtype=np.int64)
 
 
 @jit
-def control_update(cp, cs, k: float, y: float, out, w_k) -> None:  # type: ignore[no-untyped-def]
+def control_update(cp, cs, k: float, y: float, out, w_k) -> None:
     """One run's update (1-D vectors cp, cs, out, w_k): control_update_rows on a batch of one."""
     ys = np.empty(1)
     ys[0] = y
@@ -194,7 +194,7 @@ def control_update(cp, cs, k: float, y: float, out, w_k) -> None:  # type: ignor
 
 
 @jit
-def baseline_update(cp, cs, k: float, y: float, out, A, B, C, D, x, x_next, error, u, position_unit: float  # type: ignore[no-untyped-def]
+def baseline_update(cp, cs, k: float, y: float, out, A, B, C, D, x, x_next, error, u, position_unit: float
                     ) -> None:
     """The benchmark baseline for y_k [m] of sample k: error = (qd - y) / position_unit [track] (qd = 0 in track
     following), u (one command per plant input, [A]) = C x + D error, x <- A x + B error (lti_step; x_next, error
@@ -221,6 +221,6 @@ def baseline_update(cp, cs, k: float, y: float, out, A, B, C, D, x, x_next, erro
 
 
 @jit
-def control_update_batch(cp, cs, k: float, y, out, w_k) -> None:  # type: ignore[no-untyped-def]
+def control_update_batch(cp, cs, k: float, y, out, w_k) -> None:
     """control_update for every run (rows of (runs, ...) arrays; y is (runs,))."""
     control_update_rows(cp, cs, k, y, out, w_k, 0, cs.shape[0], NONE_SKIPPED)

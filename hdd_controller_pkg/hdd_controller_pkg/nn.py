@@ -26,7 +26,6 @@ CPU-dependent orders, so a numpy reference agrees to rounding only (tests/unit/t
 from __future__ import annotations
 
 import itertools
-import math
 
 import numpy as np
 
@@ -43,7 +42,7 @@ def grid_centres(neurons: int, span: float, dims: int = 3) -> np.ndarray:
 
 
 @jit
-def rbf_features(centres, inv_two_w2: float, x0: float, x1: float, x2: float, out) -> None:  # type: ignore[no-untyped-def]
+def rbf_features(centres, inv_two_w2: float, x0: float, x1: float, x2: float, out) -> None:
     """out = [1, exp(-||x - c_i||^2 inv_two_w2) ...] for the centres flattened as (c_1x, c_1y, c_1z, c_2x, ...).
     polynomial_exp (no libm call) and unsigned indices (no negative-index wraparound): the loop vectorises."""
     out[0] = 1.0
@@ -55,7 +54,7 @@ def rbf_features(centres, inv_two_w2: float, x0: float, x1: float, x2: float, ou
 
 
 @jit
-def nn_update(p, s, w_k, row: int, centres_at: int, w_at: int, sigma_at: int, cache_at: int, size: int,  # type: ignore[no-untyped-def]
+def nn_update(p, s, w_k, row: int, centres_at: int, w_at: int, sigma_at: int, cache_at: int, size: int,
               inv_two_w2: float, x0: float, x1: float, x2: float, te: float, gain: float, kappa: float, e2: float,
               f_hat: float) -> tuple[float, float]:
     """One sample of the feedforward of run ``row`` of (runs, ...) arrays: copy W_k = s[row, w_at:w_at + size] into

@@ -175,7 +175,7 @@ def nn_scales(values: Mapping[str, object]) -> tuple[float, float, float]:
     w = 2.0 * math.pi * (float(values["reference.frequency"]) or 100.0)  # type: ignore[arg-type]
     derived = (amplitude, amplitude * w, amplitude * w * w)
     names = ("nn.scale_position", "nn.scale_velocity", "nn.scale_acceleration")
-    return tuple(  # type: ignore[return-value]
+    return tuple(
         float(values[n]) or d for n, d in zip(names, derived)  # type: ignore[arg-type]
     )
 

@@ -52,7 +52,7 @@ def ptos_velocity(e: float, k1: float, k2: float, switching_distance: float, u_m
 
 
 @jit
-def seek_update(sp, cs, k: float, y: float, out) -> int:  # type: ignore[no-untyped-def]
+def seek_update(sp, cs, k: float, y: float, out) -> int:
     """One PTOS sample: fill ``out`` (layout kernels.O_*) and advance ``cs`` (layout kernels.X_*); return the mode.
 
     Returns MODE_FOLLOW, touching nothing, once |e| is inside the settle window: the follower computes this

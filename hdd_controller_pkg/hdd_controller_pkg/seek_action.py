@@ -74,11 +74,11 @@ class SeekActionServer:
 
     # --- action thread ---------------------------------------------------------------------------------------
     def _target(self, goal: Seek.Goal) -> float:
-        pitch = float(self.controller.values["seek.track_pitch"])  # type: ignore[attr-defined]
+        pitch = float(self.controller.values["seek.track_pitch"])
         return float(goal.target_position) if goal.use_position else goal.target_track * pitch
 
     def _on_goal(self, goal: Seek.Goal) -> GoalResponse:
-        values = self.controller.values  # type: ignore[attr-defined]
+        values = self.controller.values
         reason = goal_reason(values, self._target(goal))
         if values["controller_type"] == BASELINE:
             # After a goal the follower becomes the node's law, and a runtime parameter change rebuilds that law
@@ -91,7 +91,7 @@ class SeekActionServer:
             return GoalResponse.REJECT
         return GoalResponse.ACCEPT
 
-    def _execute(self, handle) -> Seek.Result:  # type: ignore[no-untyped-def]
+    def _execute(self, handle) -> Seek.Result:
         gid = bytes(handle.goal_id.uuid)
         target = self._target(handle.request)
         self.controller.get_logger().info(f"seek goal accepted: target {target:g} m")
@@ -117,7 +117,7 @@ class SeekActionServer:
                 handle.abort()
                 return Seek.Result(message="controller shutting down")
 
-    def _finish(self, handle, status: str, report: SeekReport, message: str) -> Seek.Result:  # type: ignore[no-untyped-def]
+    def _finish(self, handle, status: str, report: SeekReport, message: str) -> Seek.Result:
         result = Seek.Result(message=message, **vars(report))
         {"succeeded": handle.succeed, "canceled": handle.canceled, "aborted": handle.abort}[status]()
         self.controller.get_logger().info(f"seek goal {status}: {message}")
@@ -153,8 +153,8 @@ class SeekActionServer:
             if self.goal is not None:
                 self._end(self.goal, "aborted", "preempted by a newer goal")
             if self.servo is None:
-                ctrl = node.controller  # type: ignore[attr-defined]
-                self.servo = SeekServo(node.values, target, ctrl.state, ctrl.last_output)  # type: ignore[attr-defined]
+                ctrl = node.controller
+                self.servo = SeekServo(node.values, target, ctrl.state, ctrl.last_output)
             else:
                 self.servo.retarget(target)
             self.goal = gid
@@ -177,7 +177,7 @@ class SeekActionServer:
     def _hand_over(self, servo: SeekServo) -> None:
         """The follower becomes the node's controller; its reference parameters say which track it holds."""
         node = self.controller
-        node.controller = servo.follower  # type: ignore[attr-defined]
+        node.controller = servo.follower
         self.servo = None
         node.set_parameters([Parameter("reference.type", value="step"),
                              Parameter("reference.target", value=float(servo.target)),

@@ -35,7 +35,7 @@ class BaselineFollower:
         self.values = packed.values
         self.sample_time = packed.sample_time
         self.parameters = packed.parameters
-        f = lambda name: float(self.values[name])  # type: ignore[arg-type]  # noqa: E731
+        f = lambda name: float(self.values[name])  # noqa: E731
         self._reference = Reference(str(self.values["reference.type"]), f("reference.target"), f("reference.step_time"),
                                     f("reference.amplitude"), f("reference.frequency"))
         self.position_unit = f("seek.track_pitch")

@@ -25,7 +25,7 @@ WRITE_BAND, READ_BAND = 0.10, 0.15  # seek-time bands, fractions of the track pi
 
 def pack_seek_parameters(values: Mapping[str, object], target: float) -> np.ndarray:
     """The seek's parameter vector (layout seek.S_*) for validated controller values and a target [m]."""
-    f = lambda name: float(values[name])  # type: ignore[arg-type]  # noqa: E731
+    f = lambda name: float(values[name])  # noqa: E731
     u_max, b, alpha, y_l = f("u_max"), f("seek.acceleration_gain"), f("seek.discount_factor"), f(
         "seek.switching_distance")
     sp = np.zeros(S.SEEK_PARAMETER_SIZE)
@@ -50,7 +50,7 @@ def make_follower(values: Mapping[str, object]) -> SampledController | BaselineF
 
 def goal_reason(values: Mapping[str, object], target: float) -> str | None:
     """Why a goal position [m] is refused (None: accepted)."""
-    limit = int(values["seek.max_track"]) * float(values["seek.track_pitch"])  # type: ignore[call-overload,arg-type]
+    limit = int(values["seek.max_track"]) * float(values["seek.track_pitch"])  # type: ignore[call-overload]
     if not math.isfinite(target):
         return f"target position {target!r} is not finite"
     if abs(target) > limit:
@@ -87,11 +87,11 @@ class SeekServo:
         self._last = last
         self.follower: SampledController | BaselineFollower | None = None
         self.mode = S.MODE_SEEK
-        te = float(values["sample_time"])  # type: ignore[arg-type]
-        self.pitch = float(values["seek.track_pitch"])  # type: ignore[arg-type]
+        te = float(values["sample_time"])
+        self.pitch = float(values["seek.track_pitch"])
         self.sample_time = te
-        self.dwell = max(1, round(float(values["seek.settle_dwell"]) / te))  # type: ignore[arg-type]
-        self.timeout = max(1, round(float(values["seek.timeout"]) / te))  # type: ignore[arg-type]
+        self.dwell = max(1, round(float(values["seek.settle_dwell"]) / te))
+        self.timeout = max(1, round(float(values["seek.timeout"]) / te))
         # Metrics, accumulated per sample.
         self.start: int | None = None
         self.switch: int = -1

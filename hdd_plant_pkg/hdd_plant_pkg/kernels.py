@@ -39,7 +39,7 @@ PLANT_WORK = 20
 
 
 @jit
-def _input_disturbances(pp, work, sub: float, lo: int, hi: int) -> None:  # type: ignore[no-untyped-def]
+def _input_disturbances(pp, work, sub: float, lo: int, hi: int) -> None:
     """w_in at sub-step ``sub``'s stage times t_a = t_k + sub h, t_a + h/2 and t_a + h for runs [lo, hi), into
     work rows W_IN_A..W_IN_C. A loop of its own: the sine's libm call would keep the RK4 loop from vectorizing."""
     for i in range(lo, hi):
@@ -52,7 +52,7 @@ def _input_disturbances(pp, work, sub: float, lo: int, hi: int) -> None:  # type
 
 
 @jit_inline
-def _rk4_stage(pp, ps, work, lo: int, hi: int, source, v_row: int, z_row: int, w_in_row: int, zd_row: int,  # type: ignore[no-untyped-def]
+def _rk4_stage(pp, ps, work, lo: int, hi: int, source, v_row: int, z_row: int, w_in_row: int, zd_row: int,
                a_row: int, next_v: int, next_z: int, step: float) -> None:
     """One RK4 stage for runs [lo, hi): (z', a) at the stage's (v, z) (rows v_row, z_row of ``source``: the
     state ps or the scratch work) into work rows zd_row, a_row, a = (u + w_in - F) / M with w_in from w_in_row,
@@ -74,7 +74,7 @@ def _rk4_stage(pp, ps, work, lo: int, hi: int, source, v_row: int, z_row: int, w
 
 
 @jit_ieee
-def _rk4_step(pp, ps, work, lo: int, hi: int) -> None:  # type: ignore[no-untyped-def]
+def _rk4_step(pp, ps, work, lo: int, hi: int) -> None:
     """One classical RK4 step of h = work[W_H] for runs [lo, hi), the input disturbances given per stage.
 
     Stage by stage rather than a run's four stages at once: a stage is a long dependent chain (exp, division), and
@@ -93,7 +93,7 @@ def _rk4_step(pp, ps, work, lo: int, hi: int) -> None:  # type: ignore[no-untype
 
 
 @jit
-def plant_advance_batch(pp, ps, u, work, lo: int, hi: int) -> None:  # type: ignore[no-untyped-def]
+def plant_advance_batch(pp, ps, u, work, lo: int, hi: int) -> None:
     """Hold sat(u_i) over [t_k, t_{k+1}) and integrate runs [lo, hi) to sample k+1: P_SUBSTEPS classical RK4 steps
     of q' = v, v' = (u + w_in(t) - F(v, z)) / M, z' = LuGre z'(v, z) each (pp: (P, N), ps: (S, N), u: (N,), work:
     (PLANT_WORK, N) scratch). Each run's arithmetic is that of the run alone, whatever runs share the batch."""
@@ -120,7 +120,7 @@ def plant_advance_batch(pp, ps, u, work, lo: int, hi: int) -> None:  # type: ign
 
 
 @jit
-def plant_measure_batch(pp, ps, noise, out, k: int, lo: int, hi: int) -> None:  # type: ignore[no-untyped-def]
+def plant_measure_batch(pp, ps, noise, out, k: int, lo: int, hi: int) -> None:
     """The measurement rows of runs [lo, hi) at their sample: out[i, k] (layout M_*) = t_k, y_k = q + w_out +
     noise[i, k], the true state, the friction, the disturbances and the held command (pp: (P, N), ps: (S, N),
     noise: (N, n), out: (N, n, 10))."""

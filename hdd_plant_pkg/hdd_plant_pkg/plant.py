@@ -157,7 +157,7 @@ class VcmPlant(MeasuredPlant):
         """Take over ``old``'s run: its state (q, q', z, held command, sample index)."""
         if not isinstance(old, VcmPlant):
             raise ValueError("a run-time change cannot change plant_model")
-        self._ps[:] = old._ps  # noqa: SLF001 - same class
+        self._ps[:] = old._ps  # same class
         self._k = int(self._ps[kernels.S_K, 0])
         self._measured, self._cached = False, None
 
@@ -167,7 +167,7 @@ def make_plant(values: Mapping[str, object]) -> VcmPlant | BenchmarkPlant:
     p = merged_or_raise(parameters.PARAMETERS, values, parameters.CHECKS)
     if p["plant_model"] == "hdd_benchmark":
         # Imported here: the benchmark plant's module builds on PlantSample of this one.
-        from hdd_plant_pkg.benchmark.plant import BenchmarkPlant  # noqa: PLC0415
+        from hdd_plant_pkg.benchmark.plant import BenchmarkPlant
 
         return BenchmarkPlant(p)
     f = lambda name: float(p[name])  # noqa: E731 - ints are accepted for float parameters

@@ -6,8 +6,8 @@ import pytest
 rclpy_serialization = pytest.importorskip("rclpy.serialization")
 fault_msgs = pytest.importorskip("hdd_interfaces.msg")
 
-from hdd_tools.bag.cdr import CdrError, decode_columns  # noqa: E402
-from hdd_tools.bag.msgdefs import message_definition, parse_definition  # noqa: E402
+from hdd_tools.bag.cdr import CdrError, decode_columns
+from hdd_tools.bag.msgdefs import message_definition, parse_definition
 
 
 def _payloads(*lists: list[str]) -> list[bytes]:

@@ -92,7 +92,7 @@ class BackgroundRun:
     def wait_recorded(self, at_least: int = 1, timeout: float = 60.0) -> int:
         return wait_recorded(self.graph.run_dir / "bag", at_least, timeout, self.thread.is_alive)
 
-    def join(self, timeout: float = 120.0):  # noqa: ANN201 - (RunResult | None, BaseException | None)
+    def join(self, timeout: float = 120.0):  # (RunResult | None, BaseException | None)
         self.thread.join(timeout)
         assert not self.thread.is_alive(), "run did not end"
         return self.result, self.error

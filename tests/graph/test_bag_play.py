@@ -18,12 +18,12 @@ import pytest
 rclpy = pytest.importorskip("rclpy")
 hdd_msgs = pytest.importorskip("hdd_interfaces.msg")
 
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from rclpy.serialization import serialize_message  # noqa: E402
-from rclpy.signals import SignalHandlerOptions  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
+from rclpy.signals import SignalHandlerOptions
 
-from hdd_tools.bag import BagWriter, open_bag, qos_profile  # noqa: E402
+from hdd_tools.bag import BagWriter, open_bag, qos_profile
 
 REPO = Path(__file__).resolve().parents[2]
 T0_NS = 1_700_000_000_000_000_000
@@ -89,7 +89,7 @@ class Receiver:
         while self.context.ok():
             try:
                 self.executor.spin_once(timeout_sec=0.05)
-            except Exception:  # context shut down while spinning
+            except Exception:  # noqa: BLE001 - context shut down while spinning
                 return
 
     def counts(self) -> dict[str, int]:
@@ -265,7 +265,7 @@ def test_topic_selection_options(recorded) -> None:
     (["--wait-for-all-acked", "1.5"], "argument --wait-for-all-acked: invalid int value: '1.5'"),
     (["--wait-for-all-acked", "-3"], "argument --wait-for-all-acked: Value -3 is less than zero."),
 ])
-def test_bad_numbers_refused_in_one_line(argv: list[str], message: str, capsys) -> None:  # noqa: ANN001
+def test_bad_numbers_refused_in_one_line(argv: list[str], message: str, capsys) -> None:
     from hdd_tools.rostools.player_node import build_parser
 
     with pytest.raises(SystemExit) as exit_:

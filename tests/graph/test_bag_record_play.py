@@ -17,8 +17,8 @@ from pathlib import Path
 import pytest
 
 pytest.importorskip("rclpy")
-from hdd_common import topics  # noqa: E402
-from hdd_tools.bag import open_bag  # noqa: E402
+from hdd_common import topics
+from hdd_tools.bag import open_bag
 
 SAMPLES = 2000
 LOOP = (*topics.LOOP_TOPICS, topics.CLOCK)

@@ -17,7 +17,7 @@ from hdd_tools.rostools.graph_runner import run_graph
 N = 220 * 4
 
 
-def run_and_read(run, cfg, tmp_path, n: int):  # noqa: ANN001, ANN201 - run_graph or run_composed
+def run_and_read(run, cfg, tmp_path, n: int):  # run_graph or run_composed
     """Run ``cfg`` recording; return (result, measurement, command, plant state) series, each holding samples 0..n-1."""
     result = run(cfg, tmp_path / "run", record=True, timeout=180)
     series = read_series(result.bag)

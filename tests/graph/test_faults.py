@@ -80,7 +80,7 @@ def processes_on_domain(domain: int) -> list[int]:
     return found
 
 
-def cfg_for(controller: str, n: int, extra: list[str] = ()):  # noqa: ANN201
+def cfg_for(controller: str, n: int, extra: list[str] = ()):
     return build_run_config("step", controller, overrides=[f"num_samples:={n}", *FAST, *extra])
 
 
@@ -372,7 +372,7 @@ def test_bad_measurements_refused_and_controller_exits_when_the_plant_is_gone(ro
         if ctrl.poll() is None:
             ctrl.kill()
     assert ctrl.returncode == 0, rest
-    got = eval(fake.stdout.split("GOT ")[1])  # noqa: S307 - our own script's repr
+    got = eval(fake.stdout.split("GOT ")[1])  # our own script's repr
     samples = [k for k, _ in got]
     assert samples == [0, 1, 2, 3, 4], got  # each sample answered once; the duplicate 1 and stale 2 ignored
     assert all(math.isfinite(u) for _, u in got)  # the law got the last good y for samples 1 and 2

@@ -21,18 +21,18 @@ import pytest
 
 pytest.importorskip("rclpy")
 pytest.importorskip("foxglove")
-from mcap.records import Schema  # noqa: E402
-from mcap_ros2.decoder import DecoderFactory  # noqa: E402
+from mcap.records import Schema
+from mcap_ros2.decoder import DecoderFactory
 
-from hdd_common.display import DISPLAY_PREFIX  # noqa: E402
-from hdd_common.topics import COMMAND, MEASUREMENT  # noqa: E402
-from hdd_tools.bag import read_series  # noqa: E402
-from hdd_tools.engine.run_config import build_run_config  # noqa: E402
-from hdd_tools.rostools.graph_runner import RunFailed, run_graph  # noqa: E402
-from hdd_tools.rostools.live_view.channels import LOOP_TYPES, PLOT_TOPIC  # noqa: E402
-from hdd_tools.rostools.live_view.launch import start_live_view  # noqa: E402
-from hdd_tools.rostools.live_view.parameters import split_name, to_ros  # noqa: E402
-from hdd_tools.rostools.live_view.ws_client import FoxgloveClient  # noqa: E402
+from hdd_common.display import DISPLAY_PREFIX
+from hdd_common.topics import COMMAND, MEASUREMENT
+from hdd_tools.bag import read_series
+from hdd_tools.engine.run_config import build_run_config
+from hdd_tools.rostools.graph_runner import RunFailed, run_graph
+from hdd_tools.rostools.live_view.channels import LOOP_TYPES, PLOT_TOPIC
+from hdd_tools.rostools.live_view.launch import start_live_view
+from hdd_tools.rostools.live_view.parameters import split_name, to_ros
+from hdd_tools.rostools.live_view.ws_client import FoxgloveClient
 
 RATE = 20.0  # Hz: the nodes' display_rate, how often they mirror a sample for display
 N = 30000

@@ -24,10 +24,10 @@ import pytest
 
 pytest.importorskip("rclpy")
 pytest.importorskip("foxglove")
-from websockets.sync.client import connect  # noqa: E402
+from websockets.sync.client import connect
 
-from hdd_tools.rostools.live_view.launch import start_live_view  # noqa: E402
-from hdd_tools.rostools.live_view.web import WEB_ROOT, WebAssetsMissing, check_assets  # noqa: E402
+from hdd_tools.rostools.live_view.launch import start_live_view
+from hdd_tools.rostools.live_view.web import WEB_ROOT, WebAssetsMissing, check_assets
 
 REPO = Path(__file__).resolve().parents[2]
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")

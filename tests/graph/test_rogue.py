@@ -131,7 +131,7 @@ def detected_at(plant_log: Path) -> int:
     return int(match.group(1))
 
 
-def cfg_for(n: int, extra: list[str] = ()):  # noqa: ANN201
+def cfg_for(n: int, extra: list[str] = ()):
     return build_run_config("step", "pd", overrides=[f"num_samples:={n}", *FAST, *extra])
 
 
@@ -148,7 +148,7 @@ def rogue_commands(series: dict) -> np.ndarray:
     return cmd["sample"][cmd["u"] == ROGUE_U]
 
 
-def run_with_a_rogue_mid_run(tmp_path, kind: str, value: float):  # noqa: ANN001, ANN201 - (Path, Rogue)
+def run_with_a_rogue_mid_run(tmp_path, kind: str, value: float):  # (Path, Rogue)
     """A 40,000-sample run with a rogue of ``kind`` started once the plant runs; the run must end with the plant's
     fault-stop code 4. Returns its bag and the (stopped) rogue."""
     run = BackgroundRun(GraphRun(cfg_for(40000), tmp_path / "run", timeout=120))

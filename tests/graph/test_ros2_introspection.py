@@ -18,9 +18,9 @@ import pytest
 import yaml
 
 pytest.importorskip("rclpy")
-from hdd_common import topics  # noqa: E402
-from hdd_interfaces.msg import ControllerState, Measurement  # noqa: E402
-from hdd_tools.rostools.ros_domain import take_free_domain  # noqa: E402
+from hdd_common import topics
+from hdd_interfaces.msg import ControllerState, Measurement
+from hdd_tools.rostools.ros_domain import take_free_domain
 
 LOOP_TYPES = {topics.MEASUREMENT: "hdd_interfaces/msg/Measurement", topics.COMMAND: "hdd_interfaces/msg/VcmCommand",
               topics.PLANT_STATE: "hdd_interfaces/msg/PlantState",

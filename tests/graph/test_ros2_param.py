@@ -19,7 +19,7 @@ import pytest
 import yaml
 
 pytest.importorskip("rclpy")
-from hdd_tools.rostools.ros_domain import take_free_domain  # noqa: E402  (what conftest.py's ros_domain uses)
+from hdd_tools.rostools.ros_domain import take_free_domain  # (what conftest.py's ros_domain uses)
 
 NODE = "/hdd_controller"
 KS_DEFAULT = 1850.0

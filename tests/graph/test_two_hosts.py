@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 
 pytest.importorskip("rclpy")
-from hdd_tools.bag import read_series  # noqa: E402
-from hdd_tools.engine.run_config import build_run_config  # noqa: E402
-from hdd_tools.engine.simulator import simulate  # noqa: E402
-from hdd_tools.rostools.graph_runner import RunFailed, run_graph  # noqa: E402
-from hdd_tools.rostools.two_hosts import TwoHosts, namespaces  # noqa: E402
+from hdd_tools.bag import read_series
+from hdd_tools.engine.run_config import build_run_config
+from hdd_tools.engine.simulator import simulate
+from hdd_tools.rostools.graph_runner import RunFailed, run_graph
+from hdd_tools.rostools.two_hosts import TwoHosts, namespaces
 
 pytestmark = [
     pytest.mark.skipif(shutil.which("ip") is None, reason="the `ip` command (iproute2) is not installed"),

@@ -9,7 +9,7 @@ from hdd_common.loop_transport import IntraProcessBus, LoopPublisher, create_loo
 
 
 class FakeTimer:
-    def __init__(self, callback) -> None:  # noqa: ANN001
+    def __init__(self, callback) -> None:
         self.callback, self.canceled, self.resets = callback, False, 0
 
     def cancel(self) -> None:
@@ -49,16 +49,16 @@ class FakeNode:
         self.timers: list[FakeTimer] = []
         self.publishers: dict[str, FakeDdsPublisher] = {}
 
-    def create_timer(self, period: float, callback) -> FakeTimer:  # noqa: ANN001
+    def create_timer(self, period: float, callback) -> FakeTimer:
         self.timers.append(FakeTimer(callback))
         return self.timers[-1]
 
-    def create_publisher(self, msg_type, topic: str, qos) -> FakeDdsPublisher:  # noqa: ANN001
+    def create_publisher(self, msg_type, topic: str, qos) -> FakeDdsPublisher:
         self.publishers[topic] = FakeDdsPublisher(topic)
         return self.publishers[topic]
 
 
-def _ping_pong(n: int):  # noqa: ANN202
+def _ping_pong(n: int):
     """A two-topic lock-step on the bus: 'plant' answers each command with the next measurement and a state."""
     bus, node = IntraProcessBus(), FakeNode()
     bus.attach(node)
@@ -100,7 +100,7 @@ def test_bus_delivers_in_publish_order_without_nesting() -> None:
     assert timer.canceled  # queue empty: the pump sleeps until the next outside publish
 
 
-def test_pump_gives_the_executor_its_turn(monkeypatch) -> None:  # noqa: ANN001
+def test_pump_gives_the_executor_its_turn(monkeypatch) -> None:
     monkeypatch.setattr(loop_transport, "PUMP_SLICE_S", 0.0)  # every check of the clock ends the slice
     bus, node, plant_publish, log = _ping_pong(1000)
     timer = node.timers[0]

@@ -9,7 +9,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from hdd_tools.evaluation import study, table2, tuning_report
 from hdd_tools.evaluation.plots import Trace, is_unstable, plot_scenario, saturated_fraction

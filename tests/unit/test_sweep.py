@@ -148,7 +148,7 @@ def test_report_statistics_and_figures(tmp_path):
     assert (s["n"], s["nan"], s["mean"], s["worst"], s["p50"]) == (5, 1, 2.5, 4.0, 2.5)
     pd = np.array([c == "pd" for c in table.column("controller").to_pylist()])
     worst_pd = float(np.nanmax(table.column("settling_ms").to_numpy()[pd]))
-    assert f"| settling_ms [ms] | PD | 8 | 0 |" in report and f"{worst_pd:.4g} |" in report
+    assert "| settling_ms [ms] | PD | 8 | 0 |" in report and f"{worst_pd:.4g} |" in report
 
 
 def load_cli():

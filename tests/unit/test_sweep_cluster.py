@@ -46,7 +46,7 @@ def user_cluster(tmp_path: Path) -> Iterator[str]:
     procs: list[subprocess.Popen] = []
 
     def start(name: str, *args: str) -> None:
-        log = open(tmp_path / f"{name}.log", "wb")  # noqa: SIM115 - closed with the process below
+        log = open(tmp_path / f"{name}.log", "wb")  # closed with the process below
         procs.append(subprocess.Popen([DASK, *args], stdout=log, stderr=subprocess.STDOUT, env=project_env(),
                                       stdin=subprocess.DEVNULL, start_new_session=True))
         log.close()

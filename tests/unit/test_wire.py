@@ -11,11 +11,11 @@ from pathlib import Path
 import pytest
 
 rclpy_serialization = pytest.importorskip("rclpy.serialization")
-from builtin_interfaces.msg import Time  # noqa: E402
-from hdd_interfaces.msg import ControllerState, Measurement, PlantState, VcmCommand  # noqa: E402
-from rosgraph_msgs.msg import Clock  # noqa: E402
+from builtin_interfaces.msg import Time
+from hdd_interfaces.msg import ControllerState, Measurement, PlantState, VcmCommand
+from rosgraph_msgs.msg import Clock
 
-from hdd_common import wire  # noqa: E402
+from hdd_common import wire
 
 serialize_message = rclpy_serialization.serialize_message
 deserialize_message = rclpy_serialization.deserialize_message

@@ -22,7 +22,7 @@ from hdd_plant_pkg.kernels import M_FRICTION, M_NOISE, M_Q, M_T, M_U_APPLIED, M_
 
 
 @jit
-def benchmark_measure_batch(Cy, Dy, x, zero_u, output, force, held, y2, meas, k: int, record: int, lo: int,  # type: ignore[no-untyped-def]
+def benchmark_measure_batch(Cy, Dy, x, zero_u, output, force, held, y2, meas, k: int, record: int, lo: int,
                             hi: int) -> None:
     """The measurement rows meas[i, record] of runs [lo, hi) at sample k (layout hdd_plant_pkg.kernels.M_*; the
     engine's record = k, a node's one-sample record = 0), in metres: y = (C x + output[k, 0]) * track pitch,
@@ -47,7 +47,7 @@ def benchmark_measure_batch(Cy, Dy, x, zero_u, output, force, held, y2, meas, k:
 
 
 @jit
-def benchmark_advance_batch(A, B, x, x_next, u, force, plant_input, held, k: int, lo: int, hi: int) -> None:  # type: ignore[no-untyped-def]
+def benchmark_advance_batch(A, B, x, x_next, u, force, plant_input, held, k: int, lo: int, hi: int) -> None:
     """x <- A x + B (u + force[k]) for runs [lo, hi) (u: (N, m) commands [A]; plant_input (N, m) scratch);
     held[i] = u[i, 0]."""
     m = u.shape[1]

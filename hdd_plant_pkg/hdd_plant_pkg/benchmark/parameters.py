@@ -40,8 +40,8 @@ PARAMETERS: tuple[ParamSpec, ...] = (
 
 
 def _variation_in_range(values: Mapping[str, object]) -> list[str]:
-    count = num_variations(int(values["benchmark.parameter_set"]))  # type: ignore[arg-type]
-    index = int(values["benchmark.variation"])  # type: ignore[arg-type]
+    count = num_variations(int(values["benchmark.parameter_set"]))
+    index = int(values["benchmark.variation"])
     if index >= count:
         return [f"benchmark.variation: {index} is out of range, parameter set "
                 f"{values['benchmark.parameter_set']} has {count} variations (0..{count - 1})"]

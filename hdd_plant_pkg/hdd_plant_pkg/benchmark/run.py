@@ -38,8 +38,8 @@ def benchmark_disturbances(values: Mapping[str, object], seed: int, n: int) -> B
     if isinstance(n, bool) or not isinstance(n, int) or n < 0:
         raise ValueError(f"number of samples must be an integer >= 0, got {n!r}")
     v = validated(values)
-    dist = DISTURBANCE_SETS[int(v["benchmark.parameter_set"])]  # type: ignore[arg-type]
-    factor = int(v["benchmark.input_rate_factor"])  # type: ignore[arg-type]
+    dist = DISTURBANCE_SETS[int(v["benchmark.parameter_set"])]
+    factor = int(v["benchmark.input_rate_factor"])
     sigma_force = float(v["benchmark.force_noise.sigma"])  # type: ignore[arg-type]
     sigma_sensor = float(v["benchmark.sensor_noise.sigma"])  # type: ignore[arg-type]
     zeros = np.zeros(n)
@@ -65,12 +65,12 @@ def benchmark_run(values: Mapping[str, object], variation_index: int | None = No
         overrides["benchmark.seed"] = seed
     v = validated(overrides)
     if n is None:
-        n = int(v["benchmark.revolutions"]) * SECTORS_PER_REVOLUTION  # type: ignore[arg-type]
-    param_set = int(v["benchmark.parameter_set"])  # type: ignore[arg-type]
-    index = int(v["benchmark.variation"])  # type: ignore[arg-type]
+        n = int(v["benchmark.revolutions"]) * SECTORS_PER_REVOLUTION
+    param_set = int(v["benchmark.parameter_set"])
+    index = int(v["benchmark.variation"])
     seek = bool(v["benchmark.seek_mode"])
-    plant = discrete_plant(param_set, index, int(v["benchmark.input_rate_factor"]),  # type: ignore[arg-type]
+    plant = discrete_plant(param_set, index, int(v["benchmark.input_rate_factor"]),
                            float(v["benchmark.input_delay"]), seek)  # type: ignore[arg-type]
     return BenchmarkRun(plant, variation(param_set, index, seek),
-                        benchmark_disturbances(v, int(v["benchmark.seed"]), n),  # type: ignore[arg-type]
+                        benchmark_disturbances(v, int(v["benchmark.seed"]), n),
                         SAMPLE_TIME, SECTORS_PER_REVOLUTION, v)

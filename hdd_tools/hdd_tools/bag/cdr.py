@@ -125,9 +125,9 @@ def _string_arrays(buf: _Buffer, cur: np.ndarray | int, field: Field) -> tuple[n
         c = int(cursors[i])
 
         def u32(at: int) -> int:
-            if base[i] + at + 4 > end[i]:
+            if base[i] + at + 4 > end[i]:  # noqa: B023 - called within this iteration only
                 raise CdrError("message shorter than its definition")
-            return int(data[base[i] + at: base[i] + at + 4].view("<u4")[0])
+            return int(data[base[i] + at: base[i] + at + 4].view("<u4")[0])  # noqa: B023 - called within this iteration only
 
         if field.is_sequence:
             c = (c + 3) // 4 * 4

@@ -26,7 +26,7 @@ BLOCK = 512  # run_benchmark_loop's blocks (the HDD benchmark plant's loop, not 
 
 
 @jit
-def measured_finite(meas, diverged_at, i: int, k: int) -> bool:  # type: ignore[no-untyped-def]
+def measured_finite(meas, diverged_at, i: int, k: int) -> bool:
     """Whether run i's y_k is finite; if not, the run diverged at k (a single run raises there)."""
     if math.isfinite(meas[i, k, M_Y]):
         return True
@@ -35,7 +35,7 @@ def measured_finite(meas, diverged_at, i: int, k: int) -> bool:  # type: ignore[
 
 
 @jit_parallel
-def run_loop(pp, ps, cp, cs, noise, k0: int, k1: int, meas, ctrl, weights, keep_weights: bool,  # type: ignore[no-untyped-def]
+def run_loop(pp, ps, cp, cs, noise, k0: int, k1: int, meas, ctrl, weights, keep_weights: bool,
              diverged_at) -> None:
     """Samples [k0, k1) of every run. pp (P, N), ps (S, N): the plant parameters and states (columns = runs); cp
     (N, C), cs (N, X): the controllers' (rows = runs); changed in place. noise: (N, >= k1); meas (N, n, 10), ctrl
@@ -75,7 +75,7 @@ def run_loop(pp, ps, cp, cs, noise, k0: int, k1: int, meas, ctrl, weights, keep_
 
 
 @jit_parallel
-def run_benchmark_loop(plant_measure, plant_advance, cp, cs, k0: int, k1: int, meas, ctrl, weights,  # type: ignore[no-untyped-def]
+def run_benchmark_loop(plant_measure, plant_advance, cp, cs, k0: int, k1: int, meas, ctrl, weights,
                        keep_weights: bool, diverged_at, u, commands, baseline, baseline_state,
                        position_unit: float, record_offset: int, block: int) -> None:
     """Samples [k0, k1) of every run on the HDD benchmark plant, in the same order as run_loop (measure, control,

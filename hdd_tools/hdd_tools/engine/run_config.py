@@ -60,7 +60,7 @@ class RunConfig:
         return dump_params_file({PLANT_NODE: self.plant, CONTROLLER_NODE: self.controller})
 
     def name(self) -> str:
-        te = float(self.plant["sample_time"])  # type: ignore[arg-type]
+        te = float(self.plant["sample_time"])
         return f"{self.scenario}_{self.controller_type}_Te{te * 1e6:g}us"
 
 

@@ -83,7 +83,7 @@ def simulate(
 
 def _simulate_benchmark(plant_values: Mapping[str, object], controller_values: Mapping[str, object],
                         num_samples: int | None, changes: Mapping[int, object] | None) -> Trajectory:
-    from hdd_tools.engine.batch_simulator import simulate_batch  # noqa: PLC0415 - it builds on this module
+    from hdd_tools.engine.batch_simulator import simulate_batch  # it builds on this module
 
     if changes:
         raise ValueError("simulate(): run-time changes are not supported on plant_model hdd_benchmark")

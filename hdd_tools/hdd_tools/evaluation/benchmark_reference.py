@@ -127,7 +127,7 @@ def run_reference(values: Mapping[str, object] | None = None, revolutions: int =
                   variations: Sequence[int] | None = None) -> list[VariationResult]:
     """The baseline controller on each variation (all of the parameter set by default), same seed for all."""
     base = dict(values or {})
-    param_set = int(base.get("benchmark.parameter_set", 1))  # type: ignore[arg-type]
+    param_set = int(base.get("benchmark.parameter_set", 1))
     indices = list(range(num_variations(param_set))) if variations is None else list(variations)
     controller = baseline_controller(SAMPLE_TIME)
     skip = transient_samples(SAMPLE_TIME)

@@ -75,11 +75,11 @@ def tune_pes(controller: str, seed: int = 1, maxiter: int = 12, popsize: int = 6
 
     cost = PesCost(controller, seed, workers=workers)
     names = list(SPACES[controller])
-    start = np.array([math.log10(float(GRID_GAINS[controller][name])) for name in names])  # type: ignore[arg-type]
+    start = np.array([math.log10(float(GRID_GAINS[controller][name])) for name in names])
     baseline = float(cost(start.reshape(-1, 1))[0])
     t0 = time.monotonic()
 
-    def callback(intermediate_result) -> None:  # type: ignore[no-untyped-def]
+    def callback(intermediate_result) -> None:
         print(f"  best J {intermediate_result.fun:.4f}  "
               + " ".join(f"{k}={v:.4g}" for k, v in cost.gains(intermediate_result.x).items())
               + f"  ({time.monotonic() - t0:.0f} s)", flush=True)

@@ -18,10 +18,10 @@ from typing import Any
 import matplotlib
 
 matplotlib.use("Agg")  # files only; no display on CI or the simulation host
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from hdd_tools.bag.cdr import Columns  # noqa: E402
+from hdd_tools.bag.cdr import Columns
 
 Series = Mapping[str, Columns]
 _COLOURS = {("pd", "paper"): "tab:blue", ("rise_nn", "paper"): "tab:red", ("rise_nn", "anti_windup"): "tab:green",

@@ -47,7 +47,7 @@ BENCHMARK_NOMINAL = 0  # variation 0: the nominal mechanical model at the nomina
 BENCHMARK_FOLLOWERS = ("pd", "rise_nn", "benchmark_baseline")
 BENCHMARK_HOLD = 10e-3
 BENCHMARK_INPUT_LIMIT = 0.02  # A: the test sets none; 20 mA accelerates a 10-track seek in about the demo's time
-BENCHMARK_VELOCITY_CUTOFF_HZ = float(GAINS["pd"]["derivative_cutoff_hz"])  # type: ignore[arg-type]
+BENCHMARK_VELOCITY_CUTOFF_HZ = float(GAINS["pd"]["derivative_cutoff_hz"])
 """The seek's velocity filter for a follower without one of its own (the baseline): PD's tuned cutoff. Unfiltered
 (the default 0 Hz) the estimate's noise and the input delay made the PTOS overshoot 1000 tracks by 3.1 tracks."""
 
@@ -86,13 +86,13 @@ class Trace:
     velocity: np.ndarray
 
 
-def serve(plant, values: Mapping[str, object], requests: Sequence[tuple[float, float]]) -> Trace:  # noqa: ANN001
+def serve(plant, values: Mapping[str, object], requests: Sequence[tuple[float, float]]) -> Trace:
     """Hold track 0, then for each (target [m], service time [s]): seek, settle, follow for the service time."""
-    te = float(values["sample_time"])  # type: ignore[arg-type]
+    te = float(values["sample_time"])
     law = make_follower({**values, "reference.type": "step", "reference.target": 0.0})
     rows: list[tuple[float, float, str, float, float]] = []
 
-    def step(k: int, controller) -> None:  # noqa: ANN001 - a SeekServo, a SampledController, a BaselineFollower
+    def step(k: int, controller) -> None:  # a SeekServo, a SampledController, a BaselineFollower
         y = plant.measure(k).y
         out = controller.update(k, y)
         velocity = controller.velocity if isinstance(controller, SeekServo) else 0.0
@@ -122,13 +122,13 @@ def serve(plant, values: Mapping[str, object], requests: Sequence[tuple[float, f
 
 def samples_needed(values: Mapping[str, object], requests: Sequence[tuple[float, float]]) -> int:
     """An upper bound of the samples serve() runs (the plant sizes its noise for the run length)."""
-    te, timeout = float(values["sample_time"]), float(values["seek.timeout"])  # type: ignore[arg-type]
+    te, timeout = float(values["sample_time"]), float(values["seek.timeout"])
     return START + sum(round(timeout / te) + round(service / te) + 2 for _, service in requests)
 
 
 def scored(trace: Trace, values: Mapping[str, object]) -> list[SeekMetrics]:
     """The trace's seeks, scored as the scorer scores a bag (the first starts at sample START)."""
-    pitch, dwell = float(values["seek.track_pitch"]), float(values["seek.settle_dwell"])  # type: ignore[arg-type]
+    pitch, dwell = float(values["seek.track_pitch"]), float(values["seek.settle_dwell"])
     return run_seeks(trace.sample_time, trace.y, trace.u, trace.mode, trace.qd, pitch,
                      max(1, round(dwell / trace.sample_time)), seeks_known=True)
 
@@ -139,7 +139,7 @@ def lugre_values(law: str) -> dict[str, object]:
 
 def lugre_seek(tracks: int, law: str) -> tuple[SeekMetrics, Trace]:
     values = lugre_values(law)
-    pitch = float(values["seek.track_pitch"])  # type: ignore[arg-type]
+    pitch = float(values["seek.track_pitch"])
     requests = [(tracks * pitch, HOLD)]
     trace = serve(make_plant({"num_samples": samples_needed(values, requests)}), values, requests)
     return scored(trace, values)[0], trace
@@ -163,7 +163,7 @@ def workload(law: str = "rise_nn", seed: int = 1) -> list[SeekMetrics]:
     """WORKLOAD_REQUESTS random requests (a new track each time) served back to back on the LuGre plant."""
     rng = np.random.default_rng(seed)
     values = lugre_values(law)
-    pitch = float(values["seek.track_pitch"])  # type: ignore[arg-type]
+    pitch = float(values["seek.track_pitch"])
     tracks, previous = [], 0
     while len(tracks) < WORKLOAD_REQUESTS:
         track = int(rng.integers(-WORKLOAD_SPAN, WORKLOAD_SPAN + 1))
@@ -285,7 +285,7 @@ def _figures(figures: Path, lugre: dict[str, list[SeekMetrics]], nominal: dict[s
     plt.close(fig)
 
     m, tr = lugre_seek(100, "rise_nn")
-    pitch = float(lugre_values("rise_nn")["seek.track_pitch"])  # type: ignore[arg-type]
+    pitch = float(lugre_values("rise_nn")["seek.track_pitch"])
     ms = (np.arange(tr.y.size) - START) * tr.sample_time * 1e3
     code = np.select([tr.mode == "seek", tr.mode == "settle"], [0, 1], 2)
     fig, axes = plt.subplots(4, 1, figsize=(7.5, 7.5), sharex=True)

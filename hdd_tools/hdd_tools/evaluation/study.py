@@ -134,7 +134,7 @@ def run_study(out: Path, overrides: list[str] | None = None, force: bool = False
             progress(f"{prefix}: {cfg.num_samples} samples in {time.monotonic() - t0:.1f} s "
                      f"({result.samples_per_second:.0f} samples/s lock-step)")
         score = score_bag(run_dir / "bag")
-        te = float(cfg.plant["sample_time"])  # type: ignore[arg-type]
+        te = float(cfg.plant["sample_time"])
         score["energy_50us"] = score["energy"] * te / PAPER_TE
         score["sampling"] = run.sampling
         score["sample_time_us"] = te * 1e6

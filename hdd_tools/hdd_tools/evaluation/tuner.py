@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from hdd_common.params_file import dump_params_file
-from hdd_tools.engine.run_config import CONTROLLER_NODE, ConfigError, RunConfig, build_run_config
+from hdd_tools.engine.run_config import CONTROLLER_NODE, RunConfig, build_run_config
 from hdd_controller_pkg import parameters as controller_parameters
 from hdd_controller_pkg.parameters import validate_values
 from hdd_tools.engine.batch_simulator import simulate_batch
@@ -147,8 +147,8 @@ def scenario_terms(ts: TuningScenario, cfg: RunConfig, tr: Trajectory) -> dict[s
     if not (finite and math.isfinite(time_ms) and math.isfinite(over)):
         # Not settled within the window (or blew up): large penalty, graded by the late error.
         if finite:
-            scale = (abs(float(cfg.controller["reference.amplitude"])) if cfg.controller["reference.type"] == "sine"  # type: ignore[arg-type]
-                     else abs(float(cfg.controller["reference.target"])))  # type: ignore[arg-type]
+            scale = (abs(float(cfg.controller["reference.amplitude"])) if cfg.controller["reference.type"] == "sine"
+                     else abs(float(cfg.controller["reference.target"])))
             late = float(np.max(np.abs(tr.e1[3 * tr.e1.size // 4:])))
             grade = min(math.log10(1.0 + late / (0.05 * scale)), 10.0)
         else:
@@ -291,7 +291,7 @@ def tune(controller: str, method: str = "de", seed: int = 1, maxiter: int = 20, 
     if method in ("de", "de+nm"):
         def population_cost(xs: np.ndarray) -> np.ndarray:  # (D, S) -> (S,): one batch per scenario
             nfev[0] += xs.shape[1]
-            return cost(xs)  # type: ignore[return-value]
+            return cost(xs)
 
         res = differential_evolution(
             population_cost, bounds(controller), seed=seed, maxiter=maxiter, popsize=popsize, tol=0.0,

@@ -132,8 +132,8 @@ def min_move_time(inertia_error: float = 0.0, target: float = 1e-6, band: float 
         overrides.append(f"u_max:={u_max!r}")
     cfg = build_run_config("step", "pd", overrides=overrides)
     plant_values = cfg.physics()[0]
-    u_max = float(plant_values["u_max"])  # type: ignore[arg-type]
-    te = float(plant_values["sample_time"])  # type: ignore[arg-type]
+    u_max = float(plant_values["u_max"])
+    te = float(plant_values["sample_time"])
     lo, hi = (1 - band) * target, (1 + band) * target
 
     p = make_plant(plant_values)
@@ -160,7 +160,7 @@ def min_move_time(inertia_error: float = 0.0, target: float = 1e-6, band: float 
             q = p.state[0]
             if lo < q < hi and (math.isnan(best) or k * te < best):
                 best = k * te
-    mass = float(plant_values["inertia"]) * (1 + inertia_error)  # type: ignore[arg-type]
+    mass = float(plant_values["inertia"]) * (1 + inertia_error)
     return {"reach_ms": reach * 1e3, "rest_to_rest_ms": best * 1e3,
             "frictionless_ms": 2e3 * math.sqrt(mass * (1 - band) * target / u_max), "mass": mass, "u_max": u_max}
 

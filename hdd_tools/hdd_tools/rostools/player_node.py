@@ -54,11 +54,11 @@ UNKNOWN_DEPTH = 10000
 _INFINITE = (9223372036, 854775807)
 
 
-def _number(kind: type, positive: bool):  # noqa: ANN202 - an argparse type converter
+def _number(kind: type, positive: bool):  # an argparse type converter
     """An argparse `type=`: text -> kind (int or float), refused with rosbag2's message when below the bound
     (positive: > 0, else >= 0)."""
 
-    def convert(text: str):  # noqa: ANN202
+    def convert(text: str):
         try:
             value = kind(text)
         except ValueError:
@@ -164,7 +164,7 @@ def _warn(text: str) -> None:
 # ---------------------------------------------------------------- QoS
 
 
-def _duration(value: Any):  # noqa: ANN202 - rclpy Duration or None for "infinite"/absent
+def _duration(value: Any):  # rclpy Duration or None for "infinite"/absent
     from rclpy.duration import Duration
 
     if not isinstance(value, dict):
@@ -175,7 +175,7 @@ def _duration(value: Any):  # noqa: ANN202 - rclpy Duration or None for "infinit
     return Duration(seconds=sec, nanoseconds=nsec)
 
 
-def qos_from_dict(d: dict[str, Any]):  # noqa: ANN201 - rclpy.qos.QoSProfile
+def qos_from_dict(d: dict[str, Any]):  # rclpy.qos.QoSProfile
     """A QoSProfile from a rosbag2-style map (v9 strings or v8 integers); missing keys keep rclpy's defaults."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 

@@ -206,7 +206,7 @@ class RecorderNode(Node):
                 msg_type, name, self._writer_for(name, msg_type), qos, raw=True)
             self.get_logger().info(f"Subscribed to topic '{name}'")
 
-    def _writer_for(self, topic: str, msg_type: type | None = None):  # noqa: ANN202 - a callback closure
+    def _writer_for(self, topic: str, msg_type: type | None = None):  # a callback closure
         # Called for every message (5 per loop sample): everything that can be is bound here, once.
         write = self.writer.write
         use_sim = self.args.use_sim_time

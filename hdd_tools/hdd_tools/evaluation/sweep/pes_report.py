@@ -14,17 +14,17 @@ from typing import Any
 import matplotlib
 
 matplotlib.use("Agg")  # files only
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pyarrow as pa  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+import pyarrow as pa
 
-from hdd_plant_pkg.benchmark import SAMPLE_TIME, TRACK_PITCH  # noqa: E402
-from hdd_tools.evaluation.benchmark_reference import EVPERF_RANGES  # noqa: E402
-from hdd_tools.evaluation.pes import PERCENT_PER_TRACK, pes_psd, position_error_tracks, transient_samples  # noqa: E402
+from hdd_plant_pkg.benchmark import SAMPLE_TIME, TRACK_PITCH
+from hdd_tools.evaluation.benchmark_reference import EVPERF_RANGES
+from hdd_tools.evaluation.pes import PERCENT_PER_TRACK, pes_psd, position_error_tracks, transient_samples
 
-from .plan import RunSpec  # noqa: E402
-from .results import row_of  # noqa: E402
-from .tasks import PES_METRICS, pes_row, simulate_benchmark_runs  # noqa: E402
+from .plan import RunSpec
+from .results import row_of
+from .tasks import PES_METRICS, pes_row, simulate_benchmark_runs
 
 LABELS = {"benchmark_baseline": "baseline (PID + notches)", "pd": "PD", "rise_nn": "RISE-NN"}
 NAMES = {"nrpe_3sigma_pct": "NRPE 3σ", "rpe_pp_pct": "RPE p-p", "total_3sigma_pct": "total 3σ",

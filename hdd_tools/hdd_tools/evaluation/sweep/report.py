@@ -13,17 +13,17 @@ from typing import Any
 import matplotlib
 
 matplotlib.use("Agg")  # files only
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pyarrow as pa  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+import pyarrow as pa
 
-from hdd_tools.engine.batch_simulator import simulate_batch  # noqa: E402
-from hdd_tools.evaluation.table2 import rows_of  # noqa: E402
+from hdd_tools.engine.batch_simulator import simulate_batch
+from hdd_tools.evaluation.table2 import rows_of
 
-from .plan import (BENCHMARK_SCENARIO, GAIN_SCALE, GAINS, INERTIA_ERROR, VARIATION_GROUPS,  # noqa: E402
+from .plan import (BENCHMARK_SCENARIO, GAIN_SCALE, GAINS, INERTIA_ERROR, VARIATION_GROUPS,
                    variation_family)
-from .results import read_results, row_config, row_of  # noqa: E402
-from .tasks import METRICS, PES_METRICS, score_row  # noqa: E402
+from .results import read_results, row_config, row_of
+from .tasks import METRICS, PES_METRICS, score_row
 
 PERCENTILES = (5, 50, 95)
 LABELS = {"pd": "PD", "rise_nn": "RISE-NN"}

@@ -106,7 +106,7 @@ class SweepResult:
         return int(np.sum(self.table.column("num_samples").to_numpy()))
 
 
-def run_sweep(plan: SweepPlan, client, batch_size: int | None = None, progress: bool = True,  # noqa: ANN001
+def run_sweep(plan: SweepPlan, client, batch_size: int | None = None, progress: bool = True,
               num_samples: int | None = None) -> SweepResult:
     """Run every run of ``plan`` on ``client`` (a distributed.Client); a progress bar with ETA on stderr."""
     from distributed import as_completed

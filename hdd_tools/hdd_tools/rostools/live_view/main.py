@@ -49,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
     argv, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
 
-    def factory():  # noqa: ANN202 - a LiveViewNode (rclpy imported only once the arguments are good)
+    def factory():  # a LiveViewNode (rclpy imported only once the arguments are good)
         from hdd_tools.rostools.live_view.node import LiveViewNode
         from hdd_tools.rostools.live_view.web import WebAssetsMissing, start_web_server
 

@@ -35,7 +35,7 @@ def split_name(full_name: str) -> tuple[str, str]:
     return node, param
 
 
-def to_foxglove(node: str, name: str, value_msg) -> foxglove.Parameter:  # noqa: ANN001 - rcl_interfaces ParameterValue
+def to_foxglove(node: str, name: str, value_msg) -> foxglove.Parameter:  # rcl_interfaces ParameterValue
     """A Foxglove Parameter of one ROS parameter value (doubles keep their type even when whole)."""
     full = f"{node}{SEPARATOR}{name}"
     value = parameter_value_to_python(value_msg)
@@ -90,7 +90,7 @@ class ParameterBridge:
                 names.append(full)
         return sorted(set(names))
 
-    def _call(self, node_name: str, what: str, make_future: Callable):  # noqa: ANN202 - a service response
+    def _call(self, node_name: str, what: str, make_future: Callable):  # a service response
         client = self.clients.get(node_name)
         if client is None:
             client = self.clients[node_name] = AsyncParameterClient(self.node, node_name)
@@ -155,7 +155,7 @@ class ParameterBridge:
             out: list[foxglove.Parameter] = []
             for node, ros_params in by_node.items():
                 try:
-                    results = self._call(node, "set_parameters", lambda c: c.set_parameters(ros_params)).results
+                    results = self._call(node, "set_parameters", lambda c: c.set_parameters(ros_params)).results  # noqa: B023 - called within this iteration
                     for ros, result in zip(ros_params, results):
                         if not result.successful:
                             self.status(f"Setting {node}{SEPARATOR}{ros.name} failed: {result.reason}")

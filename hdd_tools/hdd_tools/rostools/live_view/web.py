@@ -38,10 +38,10 @@ class _Handler(SimpleHTTPRequestHandler):
         self.root = root
         super().__init__(*args, directory=str(root), **kwargs)
 
-    def log_message(self, format: str, *args: object) -> None:  # noqa: A002 - the base class's name
+    def log_message(self, format: str, *args: object) -> None:  # the base class's name
         pass  # the page polls nothing; one line per asset would only be noise
 
-    def do_GET(self) -> None:  # noqa: N802 - http.server's name
+    def do_GET(self) -> None:  # http.server's name
         path = self.path.split("?", 1)[0]
         if path == "/config.json":
             body = json.dumps({"ws_port": self.ws_port}).encode()

@@ -86,7 +86,7 @@ class FoxgloveClient:
                 self.parameter_updates.append(msg)
         return True
 
-    def wait_for(self, condition, what: str, timeout: float | None = None) -> None:  # noqa: ANN001 - a callable
+    def wait_for(self, condition, what: str, timeout: float | None = None) -> None:  # a callable
         """Handle frames until condition() holds; TimeoutError naming ``what`` otherwise."""
         deadline = time.monotonic() + (self.timeout if timeout is None else timeout)
         while not condition():

@@ -46,7 +46,7 @@ def _fields(msg: object, indent: str = "") -> str:
     return "\n".join(f"{indent}{name}: {getattr(msg, name)}" for name in msg.get_fields_and_field_types())  # type: ignore[attr-defined]
 
 
-def _action_class(type_name: str):  # type: ignore[no-untyped-def]
+def _action_class(type_name: str):
     parts = type_name.split("/")
     if len(parts) != 3 or parts[1] != "action":
         raise ValueError(f"The passed action type is invalid: {type_name!r} (expected pkg/action/Name)")
@@ -56,7 +56,7 @@ def _action_class(type_name: str):  # type: ignore[no-untyped-def]
         raise ValueError(f"The passed action type is invalid: {type_name!r}") from None
 
 
-def _goal(cls, text: str):  # type: ignore[no-untyped-def]
+def _goal(cls, text: str):
     values = yaml.safe_load(text) if text.strip() else {}
     values = {} if values is None else values
     if not isinstance(values, dict):
@@ -91,7 +91,7 @@ def _checked(name: str, kind: str, value: object) -> object:
     return value
 
 
-def _list(node, args) -> int:  # type: ignore[no-untyped-def]
+def _list(node, args) -> int:
     from rclpy.action import get_action_names_and_types
 
     # Without a warm daemon the graph fills in over a moment (seen empty after the 0.5 s spin time with both cores
@@ -109,7 +109,7 @@ def _list(node, args) -> int:  # type: ignore[no-untyped-def]
     return 0
 
 
-def _info(node, args) -> int:  # type: ignore[no-untyped-def]
+def _info(node, args) -> int:
     # Without a daemon the graph fills in over a moment: wait up to 5 s for the action's server to show up.
     deadline = time.monotonic() + 5.0
     while True:
@@ -126,13 +126,13 @@ def _info(node, args) -> int:  # type: ignore[no-untyped-def]
     return 0
 
 
-def _spin_once(node) -> None:  # type: ignore[no-untyped-def]
+def _spin_once(node) -> None:
     import rclpy
 
     rclpy.spin_once(node, timeout_sec=0.05)
 
 
-def _endpoints(node, action_name: str):  # type: ignore[no-untyped-def]
+def _endpoints(node, action_name: str):
     from rclpy.action.graph import (get_action_client_names_and_types_by_node,
                                     get_action_server_names_and_types_by_node)
 
@@ -147,7 +147,7 @@ def _endpoints(node, action_name: str):  # type: ignore[no-untyped-def]
     return clients, servers
 
 
-def _send_goal(node, args) -> int:  # type: ignore[no-untyped-def]
+def _send_goal(node, args) -> int:
     import rclpy
     from action_msgs.msg import GoalStatus
     from rclpy.action import ActionClient

@@ -93,7 +93,7 @@ def spawn() -> None:
 class _PerThreadStream(io.TextIOBase):
     """sys.stdout/sys.stderr of the daemon: each request thread's print() goes to that request's buffer."""
 
-    def __init__(self, fallback) -> None:  # noqa: ANN001 - a text stream
+    def __init__(self, fallback) -> None:  # a text stream
         self.local = threading.local()
         self.fallback = fallback
 
@@ -107,7 +107,7 @@ class _PerThreadStream(io.TextIOBase):
             self.fallback.flush()
 
     @contextlib.contextmanager
-    def capture(self):  # noqa: ANN201
+    def capture(self):
         self.local.buffer = io.StringIO()
         try:
             yield self.local.buffer
@@ -133,7 +133,7 @@ def _domain_lock_is_free() -> bool:
 
 
 class Server:
-    def __init__(self, cli, idle_timeout: float) -> None:  # noqa: ANN001 - a param_api.CliNode
+    def __init__(self, cli, idle_timeout: float) -> None:  # a param_api.CliNode
         self.cli = cli
         self.domain_was_locked = not _domain_lock_is_free()
         self.idle_timeout = idle_timeout

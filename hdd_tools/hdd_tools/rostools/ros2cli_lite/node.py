@@ -33,7 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def verb_list(cli, args) -> int:  # noqa: ANN001
+def verb_list(cli, args) -> int:
     from hdd_tools.rostools.ros2cli_lite.param_api import get_node_names
 
     cli.wait_age(args.spin_time)
@@ -51,7 +51,7 @@ def _print_names_and_types(names_and_types: list[tuple[str, list[str]]], include
             if include_hidden or not topic_is_hidden(name)], sep="\n")
 
 
-def verb_info(cli, args) -> int:  # noqa: ANN001
+def verb_info(cli, args) -> int:
     from rclpy.action.graph import (get_action_client_names_and_types_by_node,
                                     get_action_server_names_and_types_by_node)
 
@@ -82,7 +82,7 @@ def verb_info(cli, args) -> int:  # noqa: ANN001
     return 0
 
 
-def run(cli, args) -> int:  # noqa: ANN001
+def run(cli, args) -> int:
     """Run the parsed verb on a CLI node (direct or in the daemon); CliError for a user-facing failure."""
     return globals()[f"verb_{args._verb}"](cli, args)
 

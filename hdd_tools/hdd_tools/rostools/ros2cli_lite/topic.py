@@ -114,12 +114,12 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def topic_names_and_types(node, include_hidden: bool) -> list[tuple[str, list[str]]]:  # noqa: ANN001 - rclpy Node
+def topic_names_and_types(node, include_hidden: bool) -> list[tuple[str, list[str]]]:  # rclpy Node
     return sorted((name, list(types)) for name, types in node.get_topic_names_and_types()
                   if include_hidden or not topic_is_hidden(name))
 
 
-def verb_list(cli, args) -> int:  # noqa: ANN001
+def verb_list(cli, args) -> int:
     cli.wait_age(args.spin_time)
     node = cli.node
     found = topic_names_and_types(node, args.include_hidden_topics)
@@ -140,7 +140,7 @@ def verb_list(cli, args) -> int:  # noqa: ANN001
     return 0
 
 
-def verb_info(cli, args) -> int:  # noqa: ANN001
+def verb_info(cli, args) -> int:
     from hdd_tools.rostools.ros2cli_lite.param_api import CliError
 
     cli.wait_age(args.spin_time)
@@ -161,7 +161,7 @@ def verb_info(cli, args) -> int:  # noqa: ANN001
     return 0
 
 
-def run(cli, args) -> int:  # noqa: ANN001
+def run(cli, args) -> int:
     """Run the parsed verb on a CLI node (direct or in the daemon); CliError for a user-facing failure."""
     if args._verb in DIRECT_VERBS:
         from hdd_tools.rostools.ros2cli_lite import topic_stream

@@ -14,7 +14,7 @@ import time
 from collections import deque
 
 
-def _message_class(type_name: str):  # noqa: ANN202
+def _message_class(type_name: str):
     from hdd_tools.rostools.ros2cli_lite.param_api import CliError
 
     from hdd_tools.rostools.action_topics import message_class
@@ -28,7 +28,7 @@ def _message_class(type_name: str):  # noqa: ANN202
         raise CliError(f"The message type '{type_name}' is invalid") from None
 
 
-def wait_for_type(cli, topic: str, spin_time: float) -> str:  # noqa: ANN001 - a param_api.CliNode
+def wait_for_type(cli, topic: str, spin_time: float) -> str:  # a param_api.CliNode
     """The topic's type once it is in the graph (ros2topic's get_msg_class(blocking=True)); the warning only once
     discovery had `spin_time` to find it."""
     from hdd_tools.rostools.ros2cli_lite.param_api import CliError
@@ -47,7 +47,7 @@ def wait_for_type(cli, topic: str, spin_time: float) -> str:  # noqa: ANN001 - a
         time.sleep(0.02)
 
 
-def choose_qos(node, args):  # noqa: ANN001, ANN201 - rclpy Node, QoSProfile
+def choose_qos(node, args):  # rclpy Node, QoSProfile
     """ros2topic's choose_qos: the preset profile, reliability/durability matched to the publishers if not given."""
     from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSPresetProfiles, QoSProfile, ReliabilityPolicy)
 
@@ -72,7 +72,7 @@ def choose_qos(node, args):  # noqa: ANN001, ANN201 - rclpy Node, QoSProfile
     return qos
 
 
-def verb_echo(cli, args) -> int:  # noqa: ANN001
+def verb_echo(cli, args) -> int:
     from hdd_tools.rostools.ros2cli_lite.message_text import message_to_csv, message_to_yaml
     from hdd_tools.rostools.ros2cli_lite.param_api import CliError
 
@@ -86,7 +86,7 @@ def verb_echo(cli, args) -> int:  # noqa: ANN001
     failed: list[str] = []
     lock = threading.Lock()
 
-    def on_message(msg) -> None:  # noqa: ANN001
+    def on_message(msg) -> None:
         if done.is_set():
             return
         value = msg
@@ -150,7 +150,7 @@ class RateMeter:
                 f"std dev: {std * 1e-9:.5f}s window: {n}")
 
 
-def verb_hz(cli, args) -> int:  # noqa: ANN001
+def verb_hz(cli, args) -> int:
     from rclpy.clock import Clock, ClockType
     from rclpy.qos import qos_profile_sensor_data
 
@@ -163,14 +163,14 @@ def verb_hz(cli, args) -> int:  # noqa: ANN001
             code = compile(args.filter_expr, "<filter>", "eval")
         except SyntaxError as exc:
             raise CliError(f"Invalid filter expression '{args.filter_expr}': {exc.msg}") from None
-        check = lambda m: eval(code, {}, {"m": m})  # noqa: E731, S307 - ros2topic's --filter is a Python expression
+        check = lambda m: eval(code, {}, {"m": m})  # noqa: E731 - ros2topic's --filter is a Python expression
     if not args.topic_name.startswith("/"):
         args.topic_name = "/" + args.topic_name
     msg_class = _message_class(wait_for_type(cli, args.topic_name, args.spin_time))
     clock = Clock(clock_type=ClockType.SYSTEM_TIME) if args.use_wtime else node.get_clock()
     meter = RateMeter(args.window_size)
 
-    def on_message(msg) -> None:  # noqa: ANN001
+    def on_message(msg) -> None:
         if check is not None and not check(msg):
             return
         meter.add(clock.now().nanoseconds)
