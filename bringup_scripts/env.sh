@@ -21,7 +21,8 @@ _hdd_ensure_venv() {
     "${HDD_PYTHON:-python3}" -m venv "$_hdd_venv" || return 1
   fi
   local want have
-  want=$(_hdd_hash_of "$_hdd_repo/requirements/ros-jazzy.txt" "$_hdd_repo/requirements/project.txt")
+  want=$(_hdd_hash_of "$_hdd_repo/requirements/ros-jazzy.txt" "$_hdd_repo/requirements/project.txt" \
+    "$_hdd_repo/requirements/dev.txt")
   have=$(cat "$_hdd_venv/.hdd-requirements" 2>/dev/null)
   if [ "$want" != "$have" ]; then
     _hdd_log "installing pinned requirements (first run: about a minute)"
@@ -30,6 +31,7 @@ _hdd_ensure_venv() {
     # (pip's warnings about this machine's local index folders are noise: filter them, keep pip's exit code.)
     env -u _ROS_WHEELS_BOOTSTRAP_COMPLETE -u LD_LIBRARY_PATH "$_hdd_venv/bin/python" -m pip install -q \
       --disable-pip-version-check -r "$_hdd_repo/requirements/ros-jazzy.txt" -r "$_hdd_repo/requirements/project.txt" \
+      -r "$_hdd_repo/requirements/dev.txt" \
       2>&1 | grep -v 'is ignored: it is neither a file nor a directory' >&2
     [ "${PIPESTATUS[0]}" -eq 0 ] || { _hdd_log "pip install failed"; return 1; }
     _hdd_fix_cmake_paths || return 1

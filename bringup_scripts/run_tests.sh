@@ -9,8 +9,7 @@ source "$repo/bringup_scripts/env.sh"
 cd "$repo"
 # Hermetic pytest: colcon's venv brings plugins (pytest-cov, -repeat, -rerunfailures) we do not use.
 export PYTEST_DISABLE_PLUGIN_AUTOLOAD=1
-# The slow fault cases (every signal to every node, parallel runs bit for bit) are part of the suite;
-# HDD_FAULT_SUITE=0 leaves them out of a quick local run.
-export HDD_FAULT_SUITE="${HDD_FAULT_SUITE:-1}"
+# Every test runs by default, the slow ones too (pyproject.toml's markers); a quick local run:
+# `bash bringup_scripts/run_tests.sh -m "not slow"` (arguments without a path run over tests/).
 if [ "$#" -gt 0 ]; then exec python -m pytest "$@"; fi
 exec python -m pytest -q tests

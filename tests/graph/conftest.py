@@ -12,6 +12,14 @@ import pytest
 from hdd_tools.rostools.ros_domain import take_free_domain
 
 
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Every test under tests/graph starts ROS 2 nodes: mark it `graph` (`-m "not graph"` leaves them out)."""
+    here = os.path.dirname(__file__)
+    for item in items:
+        if str(item.path).startswith(here + os.sep):
+            item.add_marker(pytest.mark.graph)
+
+
 @pytest.fixture
 def ros_domain() -> Iterator[int]:
     """A free ROS_DOMAIN_ID, exported for the test and the processes it starts."""

@@ -1,6 +1,6 @@
 """Issue 6: the loop fails safe. Processes killed or interrupted mid-run, bad messages, bad parameters, parallel
 runs. Each test runs its nodes on its own ROS domain (ros_domain fixture). The slower variants (every signal to
-every process, the zero safe action) run too, unless HDD_FAULT_SUITE=0.
+every process, the zero safe action) carry the `slow` marker: they run in the suite, `-m "not slow"` leaves them out.
 Kills and signals wait for an event (a line in a log, a chunk of measurements on disk), never for a fixed time.
 """
 from __future__ import annotations
@@ -27,9 +27,8 @@ from graph_helpers import BackgroundRun, fault_events, wait_recorded
 
 REPO = Path(__file__).resolve().parents[2]
 FAST = ["command_timeout:=0.5", "fault.recovery_timeout:=0.5", "fault.step_period:=0.01"]
-# The slower cases run in the README's test command too; HDD_FAULT_SUITE=0 leaves them out of a quick run.
-slow = pytest.mark.skipif(os.environ.get("HDD_FAULT_SUITE", "1") == "0",
-                          reason="slow fault case, left out with HDD_FAULT_SUITE=0")
+# The slower cases run in the README's test command too; `-m "not slow"` leaves them out of a quick run.
+slow = pytest.mark.slow
 # How far the recorder may lag the loop without losing a message: the depth of the loop writers' history. On a
 # loaded 2-core machine it lags by thousands of samples; what it had not taken is lost with a killed process.
 RECORDER_LAG = LOCKSTEP_DEPTH
@@ -441,7 +440,7 @@ def test_eight_parallel_runs_on_distinct_domains_equal_the_simulator(tmp_path):
         np.testing.assert_array_equal(series["/hdd/plant_state"]["q"], sim.q)
 
 
-# --- the slower suite (bringup_scripts/run_fault_suite.py sets HDD_FAULT_SUITE=1) --------------------------------
+# --- the slower suite (marked slow; bringup_scripts/run_fault_suite.py runs this file whole) -------------------
 
 
 @slow

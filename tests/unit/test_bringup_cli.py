@@ -1,4 +1,4 @@
-"""Command lines of the bringup scripts (issue 16): run_fault_suite.py has its own help, not pytest's."""
+"""Command lines of the bringup scripts: run_fault_suite.py has its own help, not pytest's."""
 from __future__ import annotations
 
 import subprocess
@@ -13,7 +13,7 @@ def test_fault_suite_help_is_its_own() -> None:
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0
     assert done.stdout.startswith("usage: run_fault_suite.py")
-    assert "HDD_FAULT_SUITE=1" in done.stdout and "--collect-only" not in done.stdout
+    assert "tests/graph/test_faults.py" in done.stdout and "slow" in done.stdout and "--collect-only" not in done.stdout
 
 
 def test_fault_suite_refuses_an_unknown_option() -> None:

@@ -1,0 +1,23 @@
+# pre-commit hooks: the lint and type checks of .ci/run, with the pinned tools of requirements/dev.txt.
+# Local hooks run the venv's tools (`source bringup_scripts/env.sh` first), so no hook is downloaded.
+#   pip install pre-commit && pre-commit install
+repos:
+  - repo: local
+    hooks:
+      - id: ruff
+        name: ruff check
+        entry: ruff check --force-exclude
+        language: system
+        types: [python]
+      - id: mypy
+        name: mypy
+        entry: mypy
+        language: system
+        types: [python]
+        pass_filenames: false
+      - id: doc-paths
+        name: every path the docs name exists
+        entry: python .ci/check_doc_paths.py
+        language: system
+        files: \.md$
+        pass_filenames: false
