@@ -29,6 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
+from hdd_common.number_format import format_number
+
 HERE = Path(__file__).resolve().parent
 PING, PONG = "/bench/ping", "/bench/pong"
 LOOP_TOPICS = ("/hdd/measurement", "/hdd/command", "/hdd/plant_state", "/hdd/controller_state", "/clock")
@@ -297,9 +299,7 @@ def readers(bag: Path, repeat: int = 3) -> dict:
 
 # ----------------------------------------------------------------------------------------- report
 def _fmt(x: float | None, unit: str = "") -> str:
-    if x is None or (isinstance(x, float) and not np.isfinite(x)):
-        return "-"
-    return f"{x:,.0f}{unit}" if abs(x) >= 100 else f"{x:.3g}{unit}"
+    return format_number(x, 3, plain_from=100, thousands=True, unit=unit)
 
 
 def table(res: dict) -> list[tuple[str, str, str, str]]:

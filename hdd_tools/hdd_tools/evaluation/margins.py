@@ -39,6 +39,7 @@ from dataclasses import asdict, dataclass
 import control
 import numpy as np
 
+from hdd_common.number_format import format_number
 from hdd_controller_pkg.parameters import CONTROLLER_TYPES
 
 # The controller types with a linear model here (pid once the controller package has it).
@@ -199,11 +200,7 @@ def scenario_margins(scenario: str, controller: str, overrides: Sequence[str] = 
 
 
 def _fmt(value: float, digits: int = 3) -> str:
-    if math.isinf(value):
-        return "inf"
-    if math.isnan(value):
-        return "-"
-    return f"{value:.{digits}g}"
+    return format_number(value, digits)
 
 
 def sampling_label(te: float | None) -> str:

@@ -58,6 +58,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from hdd_tools.evaluation.table2 import PAPER_TABLE2, paper_value_for_key  # noqa: F401 - PAPER_TABLE2 re-exported
+from hdd_common.number_format import format_number
 from hdd_plant_pkg.benchmark.parameter_sets import SECTORS_PER_REVOLUTION, TRACK_PITCH
 from hdd_tools.bag import Bag, BagError, open_bag, read_series
 from hdd_tools.evaluation.pes import position_error_tracks, score_pes, transient_samples
@@ -235,16 +236,6 @@ def pes_of_run(y: np.ndarray, qd: np.ndarray, sample_time: float, track_pitch: f
             "sectors_per_revolution": sectors_per_revolution}
 
 
-def _fmt(value: Any) -> str:
-    if value is None:
-        return "-"
-    if isinstance(value, float):
-        return "n/a" if not math.isfinite(value) else f"{value:.4g}"
-    if isinstance(value, list):
-        return "-".join(_fmt(v) for v in value)
-    return str(value)
-
-
 def column_labels(bag_paths: Sequence[str | Path]) -> list[str]:
     """A column name per bag: its run's name (the directory holding a `bag/` directory or the .mcap), with as
     many parent directories as it takes to tell the bags apart."""
@@ -273,13 +264,13 @@ def to_markdown(scores: list[dict[str, Any]], paper: bool = False) -> str:
             continue
         cells = []
         for s in scores:
-            cell = _fmt(s.get(key))
+            cell = format_number(s.get(key))
             ref = paper_value_for_key(str(s.get("scenario")), str(s.get("controller")), key) if paper else None
             cells.append(f"{cell} (paper {ref:g})" if ref is not None else cell)
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     if any("pes" in s for s in scores):
         for label, key in PES_ROWS:
-            lines.append(f"| {label} | " + " | ".join(_fmt(s["pes"][key]) if "pes" in s else "" for s in scores)
+            lines.append(f"| {label} | " + " | ".join(format_number(s["pes"][key]) if "pes" in s else "" for s in scores)
                          + " |")
     return "\n".join(lines) + "\n"
 

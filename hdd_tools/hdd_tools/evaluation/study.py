@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from hdd_common.number_format import format_number
 from hdd_controller_pkg.parameters import PARAMETERS as CONTROLLER_PARAMETERS
 from hdd_tools.bag import read_series
 from hdd_tools.engine.run_config import RunConfig, project_version, run_info
@@ -149,13 +150,7 @@ def run_study(out: Path, overrides: list[str] | None = None, force: bool = False
 
 
 def _cell(value: Any) -> str:
-    if value is None:
-        return "-"
-    if isinstance(value, float):
-        if value != value:
-            return "never"
-        return f"{value:.3g}" if abs(value) < 1000 else f"{value:.0f}"
-    return str(value)
+    return format_number(value, 3, plain_from=1000)
 
 
 def _versus(value: float | None, paper: float) -> str:

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from hdd_common.number_format import format_number
 from hdd_tools.engine.run_config import build_run_config, project_version
 from hdd_tools.evaluation import table2
 from hdd_tools.evaluation.scorer import score_bag
@@ -170,13 +171,7 @@ def min_move_time(inertia_error: float = 0.0, target: float = 1e-6, band: float 
 
 
 def _fmt(v: Any) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, float):
-        if not math.isfinite(v):
-            return "never"
-        return f"{v:.3g}" if abs(v) < 1000 else f"{v:.0f}"
-    return str(v)
+    return format_number(v, 3, plain_from=1000)
 
 
 def _verdict(value: float | None, paper: float | None) -> str:

@@ -18,6 +18,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pyarrow as pa
 
+from hdd_common.number_format import NOT_A_NUMBER, format_number
 from hdd_plant_pkg.benchmark import SAMPLE_TIME, TRACK_PITCH
 from hdd_tools.evaluation.benchmark_reference import EVPERF_RANGES
 from hdd_tools.evaluation.pes import PERCENT_PER_TRACK, pes_psd, position_error_tracks, transient_samples
@@ -35,7 +36,7 @@ UNSTABLE_PCT = 1000.0  # TPE p-p above 10 tracks: the loop is unstable (benchmar
 
 
 def _fmt(value: float) -> str:
-    return "n/a" if value is None or not math.isfinite(value) else f"{value:.3f}"
+    return format_number(value, 3, fixed=True)
 
 
 def _controllers(table: pa.Table) -> list[str]:
@@ -67,7 +68,7 @@ def stats_table(table: pa.Table) -> str:
             ok = values[mine & ~bad]
             cells = [_fmt(float(np.mean(ok))), _fmt(float(np.std(ok))),
                      *(_fmt(float(np.percentile(ok, p))) for p in PERCENTILES), _fmt(float(np.max(ok)))] \
-                if ok.size else ["n/a"] * (3 + len(PERCENTILES))
+                if ok.size else [NOT_A_NUMBER] * (3 + len(PERCENTILES))
             lines.append(f"| {NAMES[m]} | {LABELS.get(c, c)} | {int(mine.sum())} | {int((mine & bad).sum())} | "
                          + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

@@ -17,6 +17,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pyarrow as pa
 
+from hdd_common.number_format import format_number
 from hdd_tools.engine.batch_simulator import simulate_batch
 from hdd_tools.evaluation.table2 import rows_of
 
@@ -58,10 +59,6 @@ def worst_row(table: pa.Table, controller: str, metric: str) -> int:
     return int(rows[nan[0]] if nan.size else rows[int(np.argmax(values))])
 
 
-def _fmt(value: float) -> str:
-    return "n/a" if value is None or not math.isfinite(value) else f"{value:.4g}"
-
-
 def stats_table(table: pa.Table, metrics: list[str]) -> str:
     controllers = sorted(set(table.column("controller").to_pylist()))
     head = ["metric", "controller", "runs", "not settled / NaN", "mean", "std",
@@ -73,7 +70,7 @@ def stats_table(table: pa.Table, metrics: list[str]) -> str:
             s = stats(table.column(m).to_numpy()[ctrl == c])
             unit = f" [{UNITS[m]}]" if UNITS.get(m) else ""
             lines.append(f"| {m}{unit} | {LABELS.get(c, c)} | {int(s['n'])} | {int(s['nan'])} | "
-                         + " | ".join(_fmt(s.get(k, math.nan)) for k in ("mean", "std", *(f"p{p}" for p in
+                         + " | ".join(format_number(s.get(k, math.nan)) for k in ("mean", "std", *(f"p{p}" for p in
                                                                                           PERCENTILES), "worst"))
                          + " |")
     return "\n".join(lines) + "\n"
@@ -154,7 +151,7 @@ def write_report(results: Path, out_dir: Path, metric: str | None = None) -> Pat
     figures.mkdir(parents=True, exist_ok=True)
     plot_cdf(table, metric, figures / f"cdf_{metric}.png")
     worst = worst_runs(table, metric)
-    plot_spectra({c: (w["f"], w["amplitude"], f"row {w['record']['row']}, {metric} {_fmt(w['record'][metric])}")
+    plot_spectra({c: (w["f"], w["amplitude"], f"row {w['record']['row']}, {metric} {format_number(w['record'][metric])}")
                   for c, w in worst.items()}, figures / "worst_error_spectrum.png")
     shown = [metric, *(m for m in REPORT_METRICS if m != metric and np.isfinite(table.column(m).to_numpy()).any())]
     axes = _axes_of(table)
@@ -173,7 +170,7 @@ def write_report(results: Path, out_dir: Path, metric: str | None = None) -> Pat
     for c, w in worst.items():
         r = w["record"]
         lines.append(f"| {LABELS.get(c, c)} | {r['row']} | {r['seed']} | "
-                     + " | ".join(_fmt(r[a]) for a in axes) + f" | {_fmt(r[metric])} | "
+                     + " | ".join(format_number(r[a]) for a in axes) + f" | {format_number(r[metric])} | "
                      f"`python bringup_scripts/run_sweep.py --rerun {results} --row {r['row']}` |")
     resolution = float(next(iter(worst.values()))["f"][1])  # 1 / record length
     lines += ["", "![error spectrum of the worst runs](figures/worst_error_spectrum.png)", "",
@@ -252,8 +249,8 @@ def by_axis_table(table: pa.Table, axis: str, metric: str) -> str:
         cells = []
         for c in controllers:
             s = stats(m[(values == v) & (ctrl == c)])
-            worst = "never settled" if s["nan"] else _fmt(s.get("worst", math.nan))
-            cells += [_fmt(s.get("mean", math.nan)), worst]
+            worst = "never settled" if s["nan"] else format_number(s.get("worst", math.nan))
+            cells += [format_number(s.get("mean", math.nan)), worst]
         lines.append(f"| {v:g} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
