@@ -10,7 +10,6 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>hdd_interfaces</exec_depend>
   <exec_depend>hdd_common</exec_depend>
-  <exec_depend>hdd_plant_pkg</exec_depend>  <!-- benchmark_baseline: the benchmark's track pitch -->
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-numba</exec_depend>

@@ -14,10 +14,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hdd_common.drive_geometry import TRACK_PITCH
 from hdd_common.param_spec import merged_or_raise
 from hdd_controller_pkg import kernels as K
 from hdd_controller_pkg import parameters
 from hdd_controller_pkg.anti_windup import ANTI_WINDUP_STRATEGIES
+from hdd_controller_pkg.benchmark_baseline import error_to_command
 from hdd_controller_pkg.derivative import filter_pole
 from hdd_controller_pkg.nn import grid_centres
 from hdd_controller_pkg.reference import Reference
@@ -203,10 +205,6 @@ class BaselineArrays:
     state and scratch, and the benchmark's track pitch (the error is in tracks)."""
 
     def __init__(self, sample_time: float) -> None:
-        # Imported here: only this law needs them (the plant package's constants, the benchmark's state space).
-        from hdd_controller_pkg.benchmark_baseline import error_to_command
-        from hdd_plant_pkg.benchmark.parameter_sets import TRACK_PITCH
-
         model = error_to_command(sample_time)
         self.matrices = (model.A, model.B, model.C, model.D)
         self.x = np.zeros(model.num_states)

@@ -29,7 +29,7 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
 from hdd_plant_pkg import parameters
-from hdd_plant_pkg.plant import make_plant, retuned
+from hdd_plant_pkg.factory import make_plant, retuned
 
 FAULT_TOPIC = topics.FAULT
 # Reliable and transient local: a recorder or tool that subscribes late still gets the fault events.

@@ -9,7 +9,7 @@ import pytest
 from hdd_controller_pkg.benchmark_baseline import baseline_controller
 from hdd_controller_pkg.controllers import make_controller
 from hdd_plant_pkg.benchmark import SAMPLE_TIME, TRACK_PITCH, benchmark_run
-from hdd_plant_pkg.plant import make_plant
+from hdd_plant_pkg.factory import make_plant
 from hdd_tools.engine.batch_simulator import simulate_batch
 from hdd_tools.engine.simulator import simulate
 from hdd_tools.evaluation.benchmark_reference import simulate_loop

@@ -13,7 +13,7 @@ from scipy import signal
 from hdd_controller_pkg.controllers import make_controller
 from hdd_controller_pkg.parameters import defaults as controller_defaults
 from hdd_plant_pkg.parameters import defaults as plant_defaults
-from hdd_plant_pkg.plant import make_plant
+from hdd_plant_pkg.factory import make_plant
 from hdd_tools.evaluation import margins
 
 TE = 5e-5

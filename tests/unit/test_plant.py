@@ -15,7 +15,8 @@ from hdd_plant_pkg.parameters import (
     defaults,
     validate_values,
 )
-from hdd_plant_pkg.plant import VcmPlant, make_plant
+from hdd_plant_pkg.plant import VcmPlant
+from hdd_plant_pkg.factory import make_plant
 
 
 def test_lugre_steady_friction_at_constant_velocity() -> None:

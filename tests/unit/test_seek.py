@@ -8,7 +8,7 @@ from hdd_controller_pkg import parameters
 from hdd_controller_pkg import seek as S
 from hdd_controller_pkg.controllers import make_controller
 from hdd_controller_pkg.seek_servo import SeekServo, goal_reason
-from hdd_plant_pkg.plant import make_plant
+from hdd_plant_pkg.factory import make_plant
 
 PITCH = 254e-9
 BUMPLESS_BOUND = 1e-12  # V: |first follower command - last seek command|; measured <= 4e-16 (rounding)

@@ -12,7 +12,7 @@ def test_served_requests_are_found_and_scored_as_seeks():
     values = S.lugre_values("rise_nn")
     te = float(values["sample_time"])
     requests = [(10 * PITCH, 1e-3), (-5 * PITCH, 2e-3)]
-    from hdd_plant_pkg.plant import make_plant
+    from hdd_plant_pkg.factory import make_plant
 
     trace = S.serve(make_plant({"num_samples": S.samples_needed(values, requests)}), values, requests)
     first, second = S.scored(trace, values)
@@ -40,7 +40,7 @@ def test_the_workload_serves_every_request(monkeypatch):
 def test_the_baseline_serves_requests_back_to_back_on_the_benchmark_plant():
     """Seek -> baseline -> seek -> baseline: the second seek starts from the baseline's state (its velocity
     estimate, last command); every seek length of the study settles on the nominal plant."""
-    from hdd_plant_pkg.plant import make_plant
+    from hdd_plant_pkg.factory import make_plant
 
     values = S.benchmark_values("benchmark_baseline")
     requests = [(10 * S.BENCHMARK_PITCH, 2e-3), (-100 * S.BENCHMARK_PITCH, 2e-3)]

@@ -9,6 +9,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+# The track pitch Tp [m] (line 16) is shared with the controller package: defined once, in hdd_common.
+from hdd_common.drive_geometry import TRACK_PITCH as TRACK_PITCH
+
 RPM = 7200.0
 """Spindle speed [rev/min] (hdd_plantparam_v*.m line 25)."""
 SECTORS_PER_REVOLUTION = 220
@@ -19,8 +22,6 @@ INPUT_SAMPLE_TIME = SAMPLE_TIME / 2.0
 """Plant-input sample time Tu = Ts/2 of the parameter files (line 30): the 2x multirate input."""
 INPUT_DELAY = 10.0e-6
 """Input delay Td [s] (line 31)."""
-TRACK_PITCH = 2.54e-7
-"""Track pitch Tp [m], 100 kTPI (line 16)."""
 MASS = 1e-3
 """Equivalent mass of the head actuator [kg] (line 15)."""
 LOOP_GAIN_VARIATION_PERCENT = (0.0, 10.0, -10.0)

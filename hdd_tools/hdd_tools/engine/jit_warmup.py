@@ -19,7 +19,7 @@ def main() -> int:
         return 0
     t0 = time.perf_counter()
     from hdd_controller_pkg.controllers import make_controller
-    from hdd_plant_pkg.plant import make_plant
+    from hdd_plant_pkg.factory import make_plant
 
     for scenario in ("step", "sine", "disturbance"):  # every input-disturbance and reference path
         for controller in ("pd", "rise_nn", "pid"):

@@ -19,7 +19,8 @@ from hdd_common.param_spec import spec_map
 from hdd_plant_pkg import kernels as plant_kernels
 from hdd_plant_pkg import parameters as plant_parameters
 from hdd_plant_pkg.disturbances import noise_draws, noise_generator
-from hdd_plant_pkg.plant import VcmPlant, make_plant
+from hdd_plant_pkg.plant import VcmPlant
+from hdd_plant_pkg.factory import make_plant
 from hdd_tools.engine.records import pooled_empty
 
 RunValues = tuple[Mapping[str, object], Mapping[str, object]]

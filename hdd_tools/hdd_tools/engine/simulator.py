@@ -15,8 +15,8 @@ from hdd_controller_pkg.controllers import retuned as retuned_controller
 from hdd_controller_pkg.parameters import defaults as controller_defaults
 from hdd_plant_pkg.disturbances import noise_draws, noise_generator
 from hdd_plant_pkg.parameters import defaults as plant_defaults
-from hdd_plant_pkg.plant import make_plant
-from hdd_plant_pkg.plant import retuned as retuned_plant
+from hdd_plant_pkg.factory import make_plant
+from hdd_plant_pkg.factory import retuned as retuned_plant
 from hdd_tools.engine.benchmark_runs import is_benchmark
 from hdd_tools.engine.loop import run_loop
 from hdd_tools.engine.records import Records

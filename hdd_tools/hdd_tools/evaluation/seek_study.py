@@ -28,7 +28,7 @@ from hdd_plant_pkg.benchmark import SAMPLE_TIME as BENCHMARK_TE
 from hdd_plant_pkg.benchmark import TRACK_PITCH as BENCHMARK_PITCH
 from hdd_plant_pkg.benchmark import num_variations
 from hdd_plant_pkg.benchmark.model import plant_set
-from hdd_plant_pkg.plant import make_plant
+from hdd_plant_pkg.factory import make_plant
 
 from hdd_tools.evaluation.benchmark_study import DISTURBANCES, GAINS, controller_values
 from hdd_tools.evaluation.benchmark_study import plant_values as benchmark_plant_values
