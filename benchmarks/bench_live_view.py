@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The loop's lock-step rate with the live view's client subscribed and not, interleaved within one run (issue 16).
+"""The loop's lock-step rate with the live view's client subscribed and not, interleaved within one run.
 
     source bringup_scripts/env.sh && python benchmarks/bench_live_view.py [--samples 150000] [--window 2]
         [--settle 0.7] [--rate 100] [--channels all|plot] [--nice 0 [10 idle]] [--client-idle] [--json FILE]

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The composed loop's rate with a Foxglove client watching through the live view, and without (issue 16).
+"""The composed loop's rate with a Foxglove client watching through the live view, and without.
 
     source bringup_scripts/env.sh && python benchmarks/bench_live_view_composed.py [--samples 400000] [--rounds 3]
 

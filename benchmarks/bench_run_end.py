@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""How long a bringup takes to end after its controller is killed (issue 16). Not a test.
+"""How long a bringup takes to end after its controller is killed. Not a test.
 
     source bringup_scripts/env.sh && python benchmarks/bench_run_end.py [--runs 5]
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 13: the HDD benchmark study. Sets up on first use (venv, ROS 2 wheels, colcon build), then writes
+# The HDD benchmark study. Sets up on first use (venv, ROS 2 wheels, colcon build), then writes
 #   docs/results/benchmark_table.md   the controller table (baseline, PD, RISE-NN on the 30 v1 variations, 1000
 #                                      revolutions: NRPE 3 sigma, RPE p-p, mean and worst; each disturbance alone;
 #                                      the benchmark's reference beside the baseline)

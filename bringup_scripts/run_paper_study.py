@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The main job: the paper's four scenarios (and the ones beyond it) with PD and RISE-NN through the node graph,
 recorded, scored, plotted and written up beside all 32 Table 2 cells with the stability margins of each loop (in
-output/study/report.md unless --out says otherwise). --readme also rewrites README.md's Table 2 block from it."""
+output/study/report.md unless --out says otherwise). --readme also rewrites the Table 2 block of docs/results/table2.md from it."""
 from __future__ import annotations
 
 import argparse

@@ -1,4 +1,4 @@
-"""Issue 15's experiment: a rogue answering every measurement with u = -3 V beside a PD step run of 20,000 samples.
+"""The rogue experiment: a rogue answering every measurement with u = -3 V beside a PD step run of 20,000 samples.
 
 Runs, on one ROS domain of its own: the run without a rogue (the band the head would have), then the same run with
 the rogue started once the loop runs, with fault.commander_action = stop (default) and = hold, and with the rogue

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 7: tunes PD and RISE-NN gains in process (scipy differential evolution, Te = 50 us), writes
+# Tunes PD and RISE-NN gains in process (scipy differential evolution, Te = 50 us), writes
 # hdd_tools/config/tuned_{pd,rise_nn}.yaml, verifies them through the nodes (one full node-graph run per file, the
 # other scenarios composed) and writes docs/tuning.md (docs/tuning.md gives the time it took). Arguments go to
 # run_tuning.py (--help).

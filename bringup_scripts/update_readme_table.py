@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
-"""Rewrite the Table 2 block of README.md (between the study's two marker comments) from a study report, so that
-the README's table is the report's, never typed by hand.
+"""Rewrite the Table 2 block of docs/results/table2.md (between the study's two marker comments) from a study report,
+so that the table the README points to is the report's, never typed by hand.
 
-Usage: python bringup_scripts/update_readme_table.py [REPORT] [--readme README.md]
-(REPORT defaults to docs/results/report.md). Exit 1 with one line on stderr when a file or a marker is missing.
+Usage: python bringup_scripts/update_readme_table.py [REPORT] [--readme docs/results/table2.md]
+(REPORT defaults to docs/results/report.md; --readme names the file holding the block). Exit 1 with one line on stderr when a file or a marker is missing.
 """
 from __future__ import annotations
 
@@ -28,7 +28,11 @@ def block(text: str, where: str) -> tuple[int, int]:
     return start + len(TABLE2_BEGIN), end
 
 
-def update_readme(report: Path, readme: Path = REPO / "README.md") -> Path:
+TABLE2_PAGE = REPO / "docs" / "results" / "table2.md"
+"""The page holding the Table 2 block (the README links to it)."""
+
+
+def update_readme(report: Path, readme: Path = TABLE2_PAGE) -> Path:
     """Copy the report's Table 2 block into the README's; returns the README path."""
     source = Path(report).read_text(encoding="utf-8")
     a, b = block(source, str(report))
@@ -41,7 +45,7 @@ def update_readme(report: Path, readme: Path = REPO / "README.md") -> Path:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("report", nargs="?", default=str(REPO / "docs" / "results" / "report.md"))
-    parser.add_argument("--readme", default=str(REPO / "README.md"))
+    parser.add_argument("--readme", default=str(TABLE2_PAGE), help="the file holding the block (%(default)s)")
     args = parser.parse_args(argv)
     try:
         print(f"updated {update_readme(Path(args.report), Path(args.readme))}")

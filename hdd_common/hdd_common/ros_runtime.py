@@ -182,7 +182,7 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
             rclpy.try_shutdown()
         stop.ignore_further()
     # Everything ROS owned is gone (destroy_node removed the participant and its shared-memory files): spare the
-    # interpreter the full garbage collection it runs at exit, 1.5-2.4 s of CPU measured for the plant (issue 16).
+    # interpreter the full garbage collection it runs at exit, 1.5-2.4 s of CPU measured for the plant.
     gc.freeze()
     if watchdog is not None:
         watchdog.cancel()

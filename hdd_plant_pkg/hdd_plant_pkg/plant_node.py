@@ -491,7 +491,7 @@ class PlantNode(Node):
 
         A reader that leaves counts as having acknowledged: the project's recorder leaves as soon as it holds every
         sample and the fault event of a fault stop (recorder_node), which ends these waits long before the next
-        periodic heartbeat (~3 s) would have brought the acknowledgement of the fault event (issue 16)."""
+        periodic heartbeat (~3 s) would have brought the acknowledgement of the fault event."""
         from rclpy.duration import Duration
 
         end = time.monotonic() + timeout

@@ -1,4 +1,4 @@
-# Beyond the paper (issue 12 item 5): a fast periodic track where the head slides, so the friction the NN is
+# Beyond the paper: a fast periodic track where the head slides, so the friction the NN is
 # meant to learn is the full LuGre sliding friction, not the presliding spring. qd = 20 sin(80 pi t) um (40 Hz):
 # peak |qd'| = 5.0 mm/s = 5 vs (the Stribeck velocity), so the head crosses zero velocity and slides through the
 # Stribeck dip twice per period, and 20 um > fs/s0 = 15 um of bristle deflection. u_max = 20 V so that the

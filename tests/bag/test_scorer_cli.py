@@ -1,4 +1,4 @@
-"""The scorer's command line on bad options and several bags (issue 16)."""
+"""The scorer's command line on bad options and several bags."""
 from __future__ import annotations
 
 from pathlib import Path

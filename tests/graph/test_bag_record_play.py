@@ -1,4 +1,4 @@
-"""`ros2 bag record -a` + `ros2 bag play <bag> --rate 2` with no other option records every loop message (issue 16),
+"""`ros2 bag record -a` + `ros2 bag play <bag> --rate 2` with no other option records every loop message,
 `ros2 bag info` says a loop bag's stamps are simulated time, and the multi-process and composed layouts record the
 same /parameter_events.
 

@@ -1,4 +1,4 @@
-"""Issue 6: the loop fails safe. Processes killed or interrupted mid-run, bad messages, bad parameters, parallel
+"""The loop fails safe. Processes killed or interrupted mid-run, bad messages, bad parameters, parallel
 runs. Each test runs its nodes on its own ROS domain (ros_domain fixture). The slower variants (every signal to
 every process, the zero safe action) carry the `slow` marker: they run in the suite, `-m "not slow"` leaves them out.
 Kills and signals wait for an event (a line in a log, a chunk of measurements on disk), never for a fixed time.

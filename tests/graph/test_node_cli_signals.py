@@ -1,4 +1,4 @@
-"""The node executables from a user's shell (issue 16): --help without starting ROS, arguments outside --ros-args
+"""The node executables from a user's shell: --help without starting ROS, arguments outside --ros-args
 refused, and a clean stop (no traceback, exit 0) for any number of SIGINT/SIGTERM."""
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Issue 11 item 5: the same params file means the same on every path, and the same as it means to rcl.
+"""The same params file means the same on every path, and the same as it means to rcl.
 
 Each file is fed to: the nodes (their real start-up, `run_node` with rcl reading `--params-file`, in a short
 process that builds each node and stops), the bringup (`run_scenario.py`, which writes the params.yaml its

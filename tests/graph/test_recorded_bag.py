@@ -1,5 +1,5 @@
 """A bag written by a real node-graph run, read back by two independent readers, and the recorder's
-finalisation on SIGINT/SIGTERM (issue 3)."""
+finalisation on SIGINT/SIGTERM."""
 from __future__ import annotations
 
 import os

@@ -1,4 +1,4 @@
-"""Issue 15: only the controller commands the plant, only the plant feeds the controller.
+"""Only the controller commands the plant, only the plant feeds the controller.
 
 A real rogue participant (a small rclpy node in its own process, same ROS_DOMAIN_ID) answers every measurement with
 its own command, or every command with its own measurement. Each test checks the bag: the fault events naming both

@@ -1,4 +1,4 @@
-"""How a bringup ends (issue 16): soon after the plant stops on a killed controller, with the bag complete; and a
+"""How a bringup ends: soon after the plant stops on a killed controller, with the bag complete; and a
 bringup killed with SIGKILL leaves no node behind, the recorder still finalising its bag.
 
 Only events are waited for (a log line, a process gone); the time from the fault to the end is printed, not

@@ -1,4 +1,4 @@
-"""Runtime parameters of a running loop, changed from another process with `ros2 param` (issue 4).
+"""Runtime parameters of a running loop, changed from another process with `ros2 param`.
 
 One recorded PD run; while it runs: a gain change, refused values, a PD -> RISE-NN -> PD switch, dump/load, and
 finally a plant change that ends the run. The bag is then compared with the in-process simulator given the same

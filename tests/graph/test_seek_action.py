@@ -1,4 +1,4 @@
-"""The Seek action against a running plant + controller graph (issue 14): a seek that settles, preemption, cancel,
+"""The Seek action against a running plant + controller graph: a seek that settles, preemption, cancel,
 a goal beyond the stroke (refused with a reason, the loop unharmed), all in one recorded run."""
 from __future__ import annotations
 

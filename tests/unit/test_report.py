@@ -113,7 +113,7 @@ def test_readme_block_is_generated_from_the_report(tmp_path):
 
 
 def test_readme_has_the_markers():
-    text = (REPO / "README.md").read_text()
+    text = _load_script("update_readme_table").TABLE2_PAGE.read_text()
     assert text.index(study.TABLE2_BEGIN) < text.index(study.TABLE2_END)
 
 

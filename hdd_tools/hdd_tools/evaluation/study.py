@@ -35,7 +35,7 @@ CONTROLLERS = table2.CONTROLLERS
 # The anti-windup parameter of the controller, under either name it was planned with; None before it exists.
 ANTI_WINDUP_PARAMETER = next((name for name in ("anti_windup.strategy", "rise.anti_windup")
                               if any(spec.name == name for spec in CONTROLLER_PARAMETERS)), None)
-ANTI_WINDUP_STRATEGY = "conditional_integration"  # the strategy issue 12 measured
+ANTI_WINDUP_STRATEGY = "conditional_integration"  # the strategy the study's anti-windup columns use
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""Automatic gain tuning (issue 7): search controller gains that minimise a stated cost over a set of scenarios.
+"""Automatic gain tuning: search controller gains that minimise a stated cost over a set of scenarios.
 
 Runs the in-process simulator (the same code as the nodes) at Te = 50 us and scipy.optimize in log10 of each gain.
 
@@ -334,7 +334,7 @@ def params_yaml(result: TuneResult, command: str = "") -> str:
         values["nn.enabled"] = True
     values.update({k: float(f"{v:.6g}") for k, v in result.gains.items()})  # already rounded by tune()
     header = [
-        f"# Tuned {result.controller} gains (hdd_tools.evaluation.tuner, issue 7): Te = 50 us, {result.method}, seed "
+        f"# Tuned {result.controller} gains (hdd_tools.evaluation.tuner): Te = 50 us, {result.method}, seed "
         f"{result.seed}, maxiter {result.maxiter}.",
         f"# Cost J over {', '.join(result.scenarios)}: Table 1 {result.baseline_cost:.4g} -> {result.cost:.4g} "
         f"({result.nfev} evaluations, {result.wall_time:.0f} s). See docs/tuning.md.",

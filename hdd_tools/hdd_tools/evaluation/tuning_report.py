@@ -241,7 +241,7 @@ def write_report(path: Path, command: str, results: dict[str, TuneResult], table
     ``version``: the project version the run started from (default: now; run_tuning takes it before it writes the
     tuned files, which would make the tree dirty)."""
     L: list[str] = []
-    L += ["# Automatic gain tuning (issue 7)", "",
+    L += ["# Automatic gain tuning", "",
           f"Made by `{command}` at project version `{version or project_version()}`: tuning and node verification in "
           f"{wall_time:.0f} s on this 2-core machine. All runs at Te = 50 us (controller sampled, the realistic "
           "case); the tuned gains are in `hdd_tools/config/tuned_pd.yaml` and `hdd_tools/config/tuned_rise_nn.yaml`"

@@ -248,7 +248,7 @@ class GraphRun:
             # only after its readers acknowledged what it published (its drain). Below, the controller is stopped
             # first (it waits for its own acknowledgements), then the recorder, which writes what already arrived
             # before finalising the bag (ros_runtime's drain). No waiting for the recorder to look idle: that took
-            # up to 20 s after a controller was killed (issue 16).
+            # up to 20 s after a controller was killed.
         for proc in reversed(self.processes):
             if proc is not plant and proc.name not in codes:
                 codes[proc.name] = self.stop(proc)

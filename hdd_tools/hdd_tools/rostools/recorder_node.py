@@ -17,7 +17,7 @@ A loop recording also ends by itself when the plant stops on a fault (a `/hdd/fa
 action `stop`, sample k): once it holds the event, the plant's /clock, measurement and state of samples 0..k, and
 the controller's topics have been quiet for DRAIN_QUIET (what a controller sent before it died or stopped has
 arrived). Leaving then also ends the plant's wait for acknowledgements: its writers count a reader that is gone as
-having acknowledged, so the run ends well before the writers' next heartbeat (~3 s; issue 16).
+having acknowledged, so the run ends well before the writers' next heartbeat (~3 s).
 
 Run information (`--run-info FILE.json`, a flat string map: scenario, seed, versions, every node parameter)
 is stored both as the MCAP metadata record `run_info` (written first, so it survives a crash) and in
