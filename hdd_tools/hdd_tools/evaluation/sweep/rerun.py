@@ -12,7 +12,7 @@ from .plan import BENCHMARK_SCENARIO
 from .results import read_results, row_config, row_of
 from .tasks import METRICS, PES_METRICS
 
-RTOL = 1e-9  # the node graph equals the in-process simulator bit for bit today; this is the stated bound
+RTOL = 1e-9  # the node graph equals the in-process simulator bit for bit; this is the stated bound
 
 
 @dataclass
