@@ -41,6 +41,8 @@ import numpy as np
 
 from hdd_common.number_format import format_number
 from hdd_controller_pkg.parameters import CONTROLLER_TYPES
+from hdd_tools.engine.run_config import ConfigError
+from hdd_tools.evaluation.study_scenarios import STUDY_SCENARIOS, study_config
 
 # The controller types with a linear model here (pid once the controller package has it).
 LINEAR_CONTROLLERS = tuple(c for c in ("pd", "rise_nn", "pid") if c in CONTROLLER_TYPES)
@@ -192,7 +194,6 @@ def config_margins(plant_values: Mapping[str, object], controller_values: Mappin
 def scenario_margins(scenario: str, controller: str, overrides: Sequence[str] = (),
                      sample_time: float = 5e-5) -> list[LoopMargins]:
     """Margins of a study scenario's loop at Te, Te/10 and continuous (the scenario's own gains and mass)."""
-    from hdd_tools.evaluation.study_scenarios import study_config
 
     cfg = study_config(scenario, controller, list(overrides))
     plant_values, controller_values = cfg.physics()
@@ -243,9 +244,6 @@ def margins_table(scenarios: Sequence[str], controllers: Sequence[str] = ("pd", 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """CLI entry point: 0 ok, 1 bad input (one line on stderr)."""
-    from hdd_tools.engine.run_config import ConfigError
-    from hdd_tools.evaluation.study_scenarios import STUDY_SCENARIOS
-
     parser = argparse.ArgumentParser(prog="python -m hdd_tools.evaluation.margins",
                                      description=__doc__.splitlines()[0] if __doc__ else None)
     parser.add_argument("--scenario", choices=STUDY_SCENARIOS, help="one scenario (default: all)")

@@ -64,6 +64,7 @@ from hdd_tools.bag import Bag, BagError, open_bag, read_series
 from hdd_tools.evaluation.pes import position_error_tracks, score_pes, transient_samples
 from hdd_tools.evaluation.run_metrics import RunSetting, run_metrics
 from hdd_tools.evaluation.seek_metrics import SEEK_MODES, run_seeks, seeks_markdown
+from hdd_tools.evaluation.segments import segment_scores, segments_markdown
 
 CONTROLLER_STATE = "hdd_interfaces/msg/ControllerState"
 PLANT_STATE = "hdd_interfaces/msg/PlantState"
@@ -334,8 +335,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             scores.append(score_bag(path, args.band, tuple(args.energy_window)
                                     if args.energy_window else None, args.pes, args.track_pitch, args.sectors))
             if args.segments:
-                from hdd_tools.evaluation.segments import segment_scores
-
                 scores[-1]["segments"] = segment_scores(open_bag(path))
         except BagError as exc:
             print(f"scorer: error: {exc}", file=sys.stderr)
@@ -349,8 +348,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     else:
         print(markdown, end="")
         if args.segments:
-            from hdd_tools.evaluation.segments import segments_markdown
-
             for s in scores:
                 print(f"\nSegments of {s['bag']}:\n\n" + segments_markdown(s["segments"]), end="")
         for s in scores:

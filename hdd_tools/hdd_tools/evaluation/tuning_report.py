@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from hdd_common.number_format import format_number
+from hdd_plant_pkg.factory import make_plant
 from hdd_tools.engine.run_config import build_run_config, project_version
 from hdd_tools.evaluation import table2
 from hdd_tools.evaluation.scorer import score_bag
@@ -126,7 +127,6 @@ def min_move_time(inertia_error: float = 0.0, target: float = 1e-6, band: float 
     * 'rest_to_rest_ms': +u_max for n1 samples, one sample at an intermediate level, then -u_max until the head
       stops: the earliest stop inside the band (min over n1 and the level); plus the frictionless formula
       2 sqrt(M d / u_max)."""
-    from hdd_plant_pkg.factory import make_plant
 
     overrides = [f"inertia_error:={inertia_error!r}", "noise.std:=0.0"]
     if u_max is not None:
