@@ -4,7 +4,7 @@
     source bringup_scripts/env.sh && python benchmarks/bench_lockstep.py --rounds 5
 
 bench_loop.py measures each configuration once; on this shared VM one measurement moves by +-5-10 % with what else
-runs, and drifts over tens of seconds. Here the ping-pong (std_msgs/Float64 objects, reliable, the issue's limit)
+runs, and drifts over tens of seconds. Here the ping-pong (std_msgs/Float64 objects, reliable, the target's limit)
 runs before and after every lock-step run (PD, then RISE-NN, no recorder): each lock-step is divided by the mean of
 the two ping-pongs around it, so a drift during the round does not favour either side. The median over the rounds
 is the figure. Uses bench_loop.py's own ping_pong and lock_step.
