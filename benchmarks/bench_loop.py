@@ -29,20 +29,22 @@ from pathlib import Path
 
 import numpy as np
 
+from hdd_common.number_format import format_number
+
 HERE = Path(__file__).resolve().parent
 PING, PONG = "/bench/ping", "/bench/pong"
 LOOP_TOPICS = ("/hdd/measurement", "/hdd/command", "/hdd/plant_state", "/hdd/controller_state", "/clock")
 
 
 # ----------------------------------------------------------------------------------------- ping-pong
-def _qos(reliability: str):  # noqa: ANN202
+def _qos(reliability: str):
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
     rel = ReliabilityPolicy.RELIABLE if reliability == "reliable" else ReliabilityPolicy.BEST_EFFORT
     return QoSProfile(depth=10, reliability=rel)
 
 
-def _ponger_node(context, reliability: str, raw: bool = False):  # noqa: ANN001, ANN202
+def _ponger_node(context, reliability: str, raw: bool = False):
     from rclpy.node import Node
     from std_msgs.msg import Float64
 
@@ -297,9 +299,7 @@ def readers(bag: Path, repeat: int = 3) -> dict:
 
 # ----------------------------------------------------------------------------------------- report
 def _fmt(x: float | None, unit: str = "") -> str:
-    if x is None or (isinstance(x, float) and not np.isfinite(x)):
-        return "-"
-    return f"{x:,.0f}{unit}" if abs(x) >= 100 else f"{x:.3g}{unit}"
+    return format_number(x, 3, plain_from=100, thousands=True, unit=unit)
 
 
 def table(res: dict) -> list[tuple[str, str, str, str]]:

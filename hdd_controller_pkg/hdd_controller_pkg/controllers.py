@@ -14,10 +14,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hdd_common.drive_geometry import TRACK_PITCH
 from hdd_common.param_spec import merged_or_raise
 from hdd_controller_pkg import kernels as K
 from hdd_controller_pkg import parameters
 from hdd_controller_pkg.anti_windup import ANTI_WINDUP_STRATEGIES
+from hdd_controller_pkg.benchmark_baseline import error_to_command
 from hdd_controller_pkg.derivative import filter_pole
 from hdd_controller_pkg.nn import grid_centres
 from hdd_controller_pkg.reference import Reference
@@ -177,14 +179,14 @@ class SampledController:
 
     def continue_from(self, old: SampledController) -> None:
         """Take over ``old``'s run from its next sample (see :func:`retuned`)."""
-        K.continue_state(self._cs[0], old._cs[0], old.controller_type == self.controller_type,  # noqa: SLF001
+        K.continue_state(self._cs[0], old._cs[0], old.controller_type == self.controller_type,
                          old.nn_size == self.nn_size)
         last_k = int(self._cs[0, K.X_LAST_K])
         self._last_k = None if last_k < 0 else last_k
         self._last = old.last_output
         self._pending_row = None
-        if self._baseline is not None and old._baseline is not None:  # noqa: SLF001 - same class
-            self._baseline.x[:] = old._baseline.x  # noqa: SLF001
+        if self._baseline is not None and old._baseline is not None:  # same class
+            self._baseline.x[:] = old._baseline.x
 
 
     def continue_from_state(self, state: np.ndarray, last: ControlOutput | None) -> None:
@@ -203,10 +205,6 @@ class BaselineArrays:
     state and scratch, and the benchmark's track pitch (the error is in tracks)."""
 
     def __init__(self, sample_time: float) -> None:
-        # Imported here: only this law needs them (the plant package's constants, the benchmark's state space).
-        from hdd_controller_pkg.benchmark_baseline import error_to_command  # noqa: PLC0415
-        from hdd_plant_pkg.benchmark.parameter_sets import TRACK_PITCH  # noqa: PLC0415
-
         model = error_to_command(sample_time)
         self.matrices = (model.A, model.B, model.C, model.D)
         self.x = np.zeros(model.num_states)

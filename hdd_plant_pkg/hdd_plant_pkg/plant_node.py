@@ -29,7 +29,7 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
 from hdd_plant_pkg import parameters
-from hdd_plant_pkg.plant import make_plant, retuned
+from hdd_plant_pkg.factory import make_plant, retuned
 
 FAULT_TOPIC = topics.FAULT
 # Reliable and transient local: a recorder or tool that subscribes late still gets the fault events.
@@ -491,7 +491,7 @@ class PlantNode(Node):
 
         A reader that leaves counts as having acknowledged: the project's recorder leaves as soon as it holds every
         sample and the fault event of a fault stop (recorder_node), which ends these waits long before the next
-        periodic heartbeat (~3 s) would have brought the acknowledgement of the fault event (issue 16)."""
+        periodic heartbeat (~3 s) would have brought the acknowledgement of the fault event."""
         from rclpy.duration import Duration
 
         end = time.monotonic() + timeout

@@ -1,12 +1,11 @@
 """A bag written by a real node-graph run, read back by two independent readers, and the recorder's
-finalisation on SIGINT/SIGTERM (issue 3)."""
+finalisation on SIGINT/SIGTERM."""
 from __future__ import annotations
 
 import os
 import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest

@@ -1,6 +1,6 @@
 """Runs as the engine's arrays: each (plant values, controller values) validated and packed once per distinct set.
 
-The packing itself is the plant's and the controller's own (hdd_plant_pkg.plant.make_plant,
+The packing itself is the plant's and the controller's own (hdd_plant_pkg.factory.make_plant,
 hdd_controller_pkg.controllers.make_controller); this module only stacks the vectors of many runs and draws each
 run's noise from its own seed (hdd_plant_pkg.disturbances.noise_draws), so a run's stream is the same in any batch.
 """
@@ -19,7 +19,8 @@ from hdd_common.param_spec import spec_map
 from hdd_plant_pkg import kernels as plant_kernels
 from hdd_plant_pkg import parameters as plant_parameters
 from hdd_plant_pkg.disturbances import noise_draws, noise_generator
-from hdd_plant_pkg.plant import VcmPlant, make_plant
+from hdd_plant_pkg.plant import VcmPlant
+from hdd_plant_pkg.factory import make_plant
 from hdd_tools.engine.records import pooled_empty
 
 RunValues = tuple[Mapping[str, object], Mapping[str, object]]

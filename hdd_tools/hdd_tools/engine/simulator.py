@@ -15,8 +15,8 @@ from hdd_controller_pkg.controllers import retuned as retuned_controller
 from hdd_controller_pkg.parameters import defaults as controller_defaults
 from hdd_plant_pkg.disturbances import noise_draws, noise_generator
 from hdd_plant_pkg.parameters import defaults as plant_defaults
-from hdd_plant_pkg.plant import make_plant
-from hdd_plant_pkg.plant import retuned as retuned_plant
+from hdd_plant_pkg.factory import make_plant
+from hdd_plant_pkg.factory import retuned as retuned_plant
 from hdd_tools.engine.benchmark_runs import is_benchmark
 from hdd_tools.engine.loop import run_loop
 from hdd_tools.engine.records import Records
@@ -83,7 +83,7 @@ def simulate(
 
 def _simulate_benchmark(plant_values: Mapping[str, object], controller_values: Mapping[str, object],
                         num_samples: int | None, changes: Mapping[int, object] | None) -> Trajectory:
-    from hdd_tools.engine.batch_simulator import simulate_batch  # noqa: PLC0415 - it builds on this module
+    from hdd_tools.engine.batch_simulator import simulate_batch  # it builds on this module
 
     if changes:
         raise ValueError("simulate(): run-time changes are not supported on plant_model hdd_benchmark")

@@ -40,7 +40,7 @@ from hdd_plant_pkg.kernels import (M_Q, M_Y, MEASUREMENT_FIELDS, P_FC, P_FS_FC, 
                                    P_S0, P_S1, P_S2, P_SUBSTEPS, P_TE, P_U_MAX, PLANT_WORK, plant_advance_batch,
                                    plant_measure_batch)
 from hdd_plant_pkg.lugre import friction_ripple_factor, lugre_rates, lugre_steady_force
-from hdd_plant_pkg.plant import make_plant
+from hdd_plant_pkg.factory import make_plant
 from hdd_tools.engine.loop import RUN_BLOCK
 from hdd_tools.engine.packing import RunValues, pack_runs
 

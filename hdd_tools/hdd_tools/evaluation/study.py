@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from hdd_common.number_format import format_number
 from hdd_controller_pkg.parameters import PARAMETERS as CONTROLLER_PARAMETERS
 from hdd_tools.bag import read_series
 from hdd_tools.engine.run_config import RunConfig, project_version, run_info
@@ -34,7 +35,7 @@ CONTROLLERS = table2.CONTROLLERS
 # The anti-windup parameter of the controller, under either name it was planned with; None before it exists.
 ANTI_WINDUP_PARAMETER = next((name for name in ("anti_windup.strategy", "rise.anti_windup")
                               if any(spec.name == name for spec in CONTROLLER_PARAMETERS)), None)
-ANTI_WINDUP_STRATEGY = "conditional_integration"  # the strategy issue 12 measured
+ANTI_WINDUP_STRATEGY = "conditional_integration"  # the strategy the study's anti-windup columns use
 
 
 @dataclass(frozen=True)
@@ -134,7 +135,7 @@ def run_study(out: Path, overrides: list[str] | None = None, force: bool = False
             progress(f"{prefix}: {cfg.num_samples} samples in {time.monotonic() - t0:.1f} s "
                      f"({result.samples_per_second:.0f} samples/s lock-step)")
         score = score_bag(run_dir / "bag")
-        te = float(cfg.plant["sample_time"])  # type: ignore[arg-type]
+        te = float(cfg.plant["sample_time"])
         score["energy_50us"] = score["energy"] * te / PAPER_TE
         score["sampling"] = run.sampling
         score["sample_time_us"] = te * 1e6
@@ -149,13 +150,7 @@ def run_study(out: Path, overrides: list[str] | None = None, force: bool = False
 
 
 def _cell(value: Any) -> str:
-    if value is None:
-        return "-"
-    if isinstance(value, float):
-        if value != value:
-            return "never"
-        return f"{value:.3g}" if abs(value) < 1000 else f"{value:.0f}"
-    return str(value)
+    return format_number(value, 3, plain_from=1000)
 
 
 def _versus(value: float | None, paper: float) -> str:

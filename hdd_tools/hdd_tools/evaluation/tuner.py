@@ -1,4 +1,4 @@
-"""Automatic gain tuning (issue 7): search controller gains that minimise a stated cost over a set of scenarios.
+"""Automatic gain tuning: search controller gains that minimise a stated cost over a set of scenarios.
 
 Runs the in-process simulator (the same code as the nodes) at Te = 50 us and scipy.optimize in log10 of each gain.
 
@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from hdd_common.params_file import dump_params_file
-from hdd_tools.engine.run_config import CONTROLLER_NODE, ConfigError, RunConfig, build_run_config
+from hdd_tools.engine.run_config import CONTROLLER_NODE, RunConfig, build_run_config
 from hdd_controller_pkg import parameters as controller_parameters
 from hdd_controller_pkg.parameters import validate_values
 from hdd_tools.engine.batch_simulator import simulate_batch
@@ -147,8 +147,8 @@ def scenario_terms(ts: TuningScenario, cfg: RunConfig, tr: Trajectory) -> dict[s
     if not (finite and math.isfinite(time_ms) and math.isfinite(over)):
         # Not settled within the window (or blew up): large penalty, graded by the late error.
         if finite:
-            scale = (abs(float(cfg.controller["reference.amplitude"])) if cfg.controller["reference.type"] == "sine"  # type: ignore[arg-type]
-                     else abs(float(cfg.controller["reference.target"])))  # type: ignore[arg-type]
+            scale = (abs(float(cfg.controller["reference.amplitude"])) if cfg.controller["reference.type"] == "sine"
+                     else abs(float(cfg.controller["reference.target"])))
             late = float(np.max(np.abs(tr.e1[3 * tr.e1.size // 4:])))
             grade = min(math.log10(1.0 + late / (0.05 * scale)), 10.0)
         else:
@@ -291,7 +291,7 @@ def tune(controller: str, method: str = "de", seed: int = 1, maxiter: int = 20, 
     if method in ("de", "de+nm"):
         def population_cost(xs: np.ndarray) -> np.ndarray:  # (D, S) -> (S,): one batch per scenario
             nfev[0] += xs.shape[1]
-            return cost(xs)  # type: ignore[return-value]
+            return cost(xs)
 
         res = differential_evolution(
             population_cost, bounds(controller), seed=seed, maxiter=maxiter, popsize=popsize, tol=0.0,
@@ -334,7 +334,7 @@ def params_yaml(result: TuneResult, command: str = "") -> str:
         values["nn.enabled"] = True
     values.update({k: float(f"{v:.6g}") for k, v in result.gains.items()})  # already rounded by tune()
     header = [
-        f"# Tuned {result.controller} gains (hdd_tools.evaluation.tuner, issue 7): Te = 50 us, {result.method}, seed "
+        f"# Tuned {result.controller} gains (hdd_tools.evaluation.tuner): Te = 50 us, {result.method}, seed "
         f"{result.seed}, maxiter {result.maxiter}.",
         f"# Cost J over {', '.join(result.scenarios)}: Table 1 {result.baseline_cost:.4g} -> {result.cost:.4g} "
         f"({result.nfev} evaluations, {result.wall_time:.0f} s). See docs/tuning.md.",

@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from hdd_common.number_format import format_number
+from hdd_plant_pkg.factory import make_plant
 from hdd_tools.engine.run_config import build_run_config, project_version
 from hdd_tools.evaluation import table2
 from hdd_tools.evaluation.scorer import score_bag
@@ -125,15 +127,14 @@ def min_move_time(inertia_error: float = 0.0, target: float = 1e-6, band: float 
     * 'rest_to_rest_ms': +u_max for n1 samples, one sample at an intermediate level, then -u_max until the head
       stops: the earliest stop inside the band (min over n1 and the level); plus the frictionless formula
       2 sqrt(M d / u_max)."""
-    from hdd_plant_pkg.plant import make_plant
 
     overrides = [f"inertia_error:={inertia_error!r}", "noise.std:=0.0"]
     if u_max is not None:
         overrides.append(f"u_max:={u_max!r}")
     cfg = build_run_config("step", "pd", overrides=overrides)
     plant_values = cfg.physics()[0]
-    u_max = float(plant_values["u_max"])  # type: ignore[arg-type]
-    te = float(plant_values["sample_time"])  # type: ignore[arg-type]
+    u_max = float(plant_values["u_max"])
+    te = float(plant_values["sample_time"])
     lo, hi = (1 - band) * target, (1 + band) * target
 
     p = make_plant(plant_values)
@@ -160,7 +161,7 @@ def min_move_time(inertia_error: float = 0.0, target: float = 1e-6, band: float 
             q = p.state[0]
             if lo < q < hi and (math.isnan(best) or k * te < best):
                 best = k * te
-    mass = float(plant_values["inertia"]) * (1 + inertia_error)  # type: ignore[arg-type]
+    mass = float(plant_values["inertia"]) * (1 + inertia_error)
     return {"reach_ms": reach * 1e3, "rest_to_rest_ms": best * 1e3,
             "frictionless_ms": 2e3 * math.sqrt(mass * (1 - band) * target / u_max), "mass": mass, "u_max": u_max}
 
@@ -170,13 +171,7 @@ def min_move_time(inertia_error: float = 0.0, target: float = 1e-6, band: float 
 
 
 def _fmt(v: Any) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, float):
-        if not math.isfinite(v):
-            return "never"
-        return f"{v:.3g}" if abs(v) < 1000 else f"{v:.0f}"
-    return str(v)
+    return format_number(v, 3, plain_from=1000)
 
 
 def _verdict(value: float | None, paper: float | None) -> str:
@@ -246,7 +241,7 @@ def write_report(path: Path, command: str, results: dict[str, TuneResult], table
     ``version``: the project version the run started from (default: now; run_tuning takes it before it writes the
     tuned files, which would make the tree dirty)."""
     L: list[str] = []
-    L += ["# Automatic gain tuning (issue 7)", "",
+    L += ["# Automatic gain tuning", "",
           f"Made by `{command}` at project version `{version or project_version()}`: tuning and node verification in "
           f"{wall_time:.0f} s on this 2-core machine. All runs at Te = 50 us (controller sampled, the realistic "
           "case); the tuned gains are in `hdd_tools/config/tuned_pd.yaml` and `hdd_tools/config/tuned_rise_nn.yaml`"
