@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from hdd_controller_pkg import kernels as ck
 from hdd_plant_pkg.lugre import LuGre
 from hdd_plant_pkg.parameters import validate_values
 from hdd_tools.engine.batch_simulator import simulate_batch

@@ -14,13 +14,13 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")  # files only
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from hdd_tools.evaluation.learning_curves import mean_interval  # noqa: E402
-from hdd_tools.evaluation.learning_study import (BASE_NN, FULL_SWEEP_TASKS, NN_BASE, NN_OFF, NN_TUNED, UNSTABLE_FACTOR,  # noqa: E402
+from hdd_tools.evaluation.learning_curves import mean_interval
+from hdd_tools.evaluation.learning_study import (BASE_NN, FULL_SWEEP_TASKS, NN_BASE, NN_OFF, NN_TUNED, UNSTABLE_FACTOR,
                                                  STABILITY_K, STABILITY_KAPPA, Cell, StudySize)
-from hdd_tools.evaluation.learning_tasks import FRICTION_TEXT, FRICTIONS, TASKS, VS, tuned_pd, tuned_rise_nn  # noqa: E402
+from hdd_tools.evaluation.learning_tasks import FRICTION_TEXT, FRICTIONS, TASKS, VS, tuned_pd, tuned_rise_nn
 
 Row = Mapping[str, object]
 
