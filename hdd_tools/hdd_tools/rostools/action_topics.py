@@ -26,19 +26,14 @@ from collections.abc import Sequence
 
 from hdd_tools.bag.msgdefs import (SEPARATOR, MessageDefinitionError, default_search_prefixes, message_definition,
                                    parse_dependencies, split_type_name)
+from hdd_tools.rostools.topic_names import is_service_event_topic, topic_is_hidden
+
+__all__ = ["HIDDEN_TOPICS_WARNING", "action_message_definition", "excluded", "is_service_event_topic", "message_class",
+           "topic_is_hidden", "wanted"]
 
 HIDDEN_TOPICS_WARNING = "Hidden topics are not recorded. Enable them with --include-hidden-topics"
 GOAL_ID_TYPE = "unique_identifier_msgs/msg/UUID"
 ACTION_SECTIONS = {"_Goal": 0, "_Result": 1, "_Feedback": 2}
-
-
-def topic_is_hidden(name: str) -> bool:
-    """rosbag2's (and rclpy's) rule: a token of the name starts with '_'."""
-    return any(token.startswith("_") for token in name.split("/") if token)
-
-
-def is_service_event_topic(name: str) -> bool:
-    return name.endswith("/_service_event")
 
 
 def wanted(name: str, topics: set[str], include_hidden: bool) -> bool:

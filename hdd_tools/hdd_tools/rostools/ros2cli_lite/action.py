@@ -1,7 +1,8 @@
 """`ros2 action list | info | send_goal` without ros2cli, printing what ros2action (Jazzy) prints.
 
-One short-lived hidden node per run waits `--spin-time` for discovery and reads the graph (rclpy.action.graph), or
-sends one goal with rclpy.action.ActionClient. Messages print as `field: value` lines (rosidl_runtime_py's YAML
+`list` and `info` read the graph (rclpy.action.graph) through the daemon as `ros2 topic list` does (strategy.py;
+`--no-daemon`: on a node of their own, once its discovery settled); `send_goal` sends one goal with
+rclpy.action.ActionClient, always on its own node. Messages print as `field: value` lines (rosidl_runtime_py's YAML
 writer is not among the wheels; the project's actions have flat messages). Exit codes as ros2cli: 0, 1 with the
 message on stderr (unknown type, bad goal values, no server), 2 for usage errors and Ctrl-C.
 """
@@ -15,6 +16,8 @@ import time
 
 import yaml
 
+from hdd_tools.rostools.ros2cli_lite.strategy import add_strategy_arguments, verb_parsers
+
 VERBS = {
     "info": "Print information about an action",
     "list": "Output a list of action names",
@@ -22,13 +25,13 @@ VERBS = {
 }
 
 
+DIRECT_VERBS = ("send_goal",)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="ros2 action", description="Various action related sub-commands",
-                                     epilog="Call `ros2 action <command> -h` for more detailed usage.")
-    sub = parser.add_subparsers(title="Commands", dest="_verb", metavar="")
-    verb = {name: sub.add_parser(name, help=text, description=text) for name, text in VERBS.items()}
+    parser, verb = verb_parsers("action", VERBS)
     for p in verb.values():
-        p.add_argument("--spin-time", type=float, default=0.5, help="Spin time in seconds to wait for discovery")
+        add_strategy_arguments(p)
     verb["list"].add_argument("-t", "--show-types", action="store_true", help="Additionally show the action type")
     verb["list"].add_argument("-c", "--count-actions", action="store_true", help="Only display the number of actions")
     verb["info"].add_argument("action_name", help="Name of the ROS action to get info (e.g. '/hdd/seek')")
@@ -91,16 +94,11 @@ def _checked(name: str, kind: str, value: object) -> object:
     return value
 
 
-def _list(node, args) -> int:  # type: ignore[no-untyped-def]
+def verb_list(cli, args) -> int:  # type: ignore[no-untyped-def]
     from rclpy.action import get_action_names_and_types
 
-    # Without a warm daemon the graph fills in over a moment (seen empty after the 0.5 s spin time with both cores
-    # busy): while nothing shows up, look again for up to 5 s, as `_info` and `ros2 param list` do.
-    deadline = time.monotonic() + 5.0
-    actions = sorted(get_action_names_and_types(node))
-    while not actions and time.monotonic() < deadline:
-        _spin_once(node)
-        actions = sorted(get_action_names_and_types(node))
+    cli.wait_discovered(args.spin_time)
+    actions = sorted(get_action_names_and_types(cli.node))
     if args.count_actions:
         print(len(actions))
         return 0
@@ -109,14 +107,9 @@ def _list(node, args) -> int:  # type: ignore[no-untyped-def]
     return 0
 
 
-def _info(node, args) -> int:  # type: ignore[no-untyped-def]
-    # Without a daemon the graph fills in over a moment: wait up to 5 s for the action's server to show up.
-    deadline = time.monotonic() + 5.0
-    while True:
-        clients, servers = _endpoints(node, args.action_name)
-        if servers or time.monotonic() > deadline:
-            break
-        _spin_once(node)
+def verb_info(cli, args) -> int:  # type: ignore[no-untyped-def]
+    cli.wait_discovered(args.spin_time)
+    clients, servers = _endpoints(cli.node, args.action_name)
     print(f"Action: {args.action_name}")
     for title, found in (("Action clients", clients), ("Action servers", servers)):
         print(f"{title}: {len(found)}")
@@ -124,12 +117,6 @@ def _info(node, args) -> int:  # type: ignore[no-untyped-def]
             for full, types in found:
                 print(f"    {full} [{', '.join(types)}]" if args.show_types else f"    {full}")
     return 0
-
-
-def _spin_once(node) -> None:  # type: ignore[no-untyped-def]
-    import rclpy
-
-    rclpy.spin_once(node, timeout_sec=0.05)
 
 
 def _endpoints(node, action_name: str):  # type: ignore[no-untyped-def]
@@ -181,27 +168,35 @@ def _send_goal(node, args) -> int:  # type: ignore[no-untyped-def]
     return 0
 
 
+def run(cli, args) -> int:  # noqa: ANN001
+    """Run `list` or `info` on a CLI node (direct or in the daemon)."""
+    return {"list": verb_list, "info": verb_info}[args._verb](cli, args)
+
+
 def main(argv: list[str]) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not args._verb:
         parser.print_help()
         return 0
-    if args._verb == "send_goal":  # check the type and values before touching ROS
-        try:
-            _goal(_action_class(args.action_type), args.goal)
-        except (ValueError, yaml.YAMLError) as exc:
-            print(str(exc).splitlines()[0], file=sys.stderr)
-            return 1
+    if args._verb != "send_goal":
+        from hdd_tools.rostools.ros2cli_lite.strategy import run_verb
+
+        return run_verb(__name__, argv, args)
+    try:  # check the type and values before touching ROS
+        _goal(_action_class(args.action_type), args.goal)
+    except (ValueError, yaml.YAMLError) as exc:
+        print(str(exc).splitlines()[0], file=sys.stderr)
+        return 1
     import rclpy
 
     rclpy.init()
     try:
         node = rclpy.create_node(f"_ros2cli_lite_action_{os.getpid()}")
-        deadline = time.monotonic() + args.spin_time
+        deadline = time.monotonic() + (args.spin_time or 0.0)  # then wait_for_server waits for the server
         while time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.05)
-        return {"list": _list, "info": _info, "send_goal": _send_goal}[args._verb](node, args)
+        return _send_goal(node, args)
     except KeyboardInterrupt:
         return 2
     except RuntimeError as exc:

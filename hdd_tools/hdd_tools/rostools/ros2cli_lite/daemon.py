@@ -1,16 +1,20 @@
 """The ros2cli_lite daemon, after ros2cli's `ros2 daemon`: one long-lived hidden node that keeps the discovered graph,
-so that `ros2 param|topic|node` calls skip rclpy's import, init and discovery (the real daemon serves XML-RPC on a
-port per domain; this one a Unix socket per domain and environment).
+so that `ros2 param|topic|node|action` calls skip rclpy's import, init and discovery (the real daemon serves XML-RPC
+on a port per domain; this one a Unix socket per domain and environment).
 
-- The first graph verb that finds no daemon runs direct and spawns one (`python -m ...daemon serve`, own session,
-  no stdio); later calls send their parsed arguments as JSON and get (exit code, stdout, stderr) back.
+- The first graph verb that finds no daemon spawns one (`python -m ...daemon serve`, own session, no stdio) and
+  waits for it; later calls send their parsed arguments as JSON and get (exit code, stdout, stderr) back.
+- A daemon listens only once its discovery settled (discovery.py: at least one participant announcement period):
+  asked earlier it would answer from a half-discovered graph (ros2cli's daemon does, e.g. a lone controller's topics
+  missing from the second and third `ros2 topic list`). A call that finds a daemon starting waits for it too.
 - One socket per ROS_DOMAIN_ID, discovery settings, RMW and code location (two checkouts never share a daemon):
   /tmp/hdd-ros2cli-lite-<uid>/<key>.sock, with a flock'ed <key>.lock so only one daemon serves a key.
 - Requests run concurrently, one thread each, on the same node (its executor spins in its own thread); each
   request's print() output is captured per thread.
-- It exits after HDD_ROS2_DAEMON_IDLE seconds without a request (default 600; ros2cli's waits 2 h), on
-  `ros2 daemon stop`, and, when its domain was locked by a run or test when it started
-  (hdd_tools.rostools.ros_domain), as soon as that lock is released: nothing is left behind by a test.
+- It exits (none is left behind per domain ever used): after HDD_ROS2_DAEMON_IDLE seconds without a request
+  (default 600; ros2cli's waits 2 h); once its domain has held no node but ros2cli's own for
+  HDD_ROS2_DAEMON_EMPTY seconds (default 30: the run it served is over); on `ros2 daemon stop`; and, when its domain
+  was locked by a run or test when it started (hdd_tools.rostools.ros_domain), as soon as that lock is released.
 
 `ros2 daemon start|stop|status` print what ros2cli prints. This module imports no rclpy unless it serves.
 """
@@ -31,6 +35,9 @@ import time
 
 PROTOCOL = 1
 DEFAULT_IDLE_S = 600.0
+DEFAULT_EMPTY_S = 30.0
+READY_TIMEOUT_S = 30.0  # a spawned daemon: rclpy's start-up on a busy machine plus discovery.LIMIT_S
+CLI_NODE_PREFIX = "_ros2cli"  # this daemon's node and the direct calls' nodes (param_api.CliNode)
 _ENV_KEYS = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS", "ROS_LOCALHOST_ONLY",
              "RMW_IMPLEMENTATION", "FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
 
@@ -79,15 +86,48 @@ def is_running() -> bool:
     return bool(reply and reply.get("ok"))
 
 
-def spawn() -> None:
+def spawn():  # noqa: ANN201 - a subprocess.Popen
     """Start a daemon in the background (its own session, no stdio); returns at once."""
     import subprocess
 
     log = _paths()[2]
     with open(log, "ab") as out:
-        subprocess.Popen([sys.executable, "-m", "hdd_tools.rostools.ros2cli_lite.daemon", "serve"],
-                         stdin=subprocess.DEVNULL, stdout=out, stderr=subprocess.STDOUT,
-                         start_new_session=True, close_fds=True)
+        return subprocess.Popen([sys.executable, "-m", "hdd_tools.rostools.ros2cli_lite.daemon", "serve"],
+                                stdin=subprocess.DEVNULL, stdout=out, stderr=subprocess.STDOUT,
+                                start_new_session=True, close_fds=True)
+
+
+def _key_is_locked() -> bool:
+    """Does a daemon (serving or still starting) hold this key's lock?"""
+    try:
+        fd = os.open(_paths()[1], os.O_RDWR)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        fcntl.flock(fd, fcntl.LOCK_UN)
+        return False
+    except OSError:
+        return True
+    finally:
+        os.close(fd)
+
+
+def start_and_request(module_name: str, args: dict, timeout: float = READY_TIMEOUT_S) -> dict | None:
+    """No daemon answered: start one unless one is starting, wait until it listens (its discovery settled) and run
+    the verb there. None when no daemon came up within `timeout` (the caller runs direct; see the daemon's log)."""
+    proc = None if _key_is_locked() else spawn()
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        reply = request(module_name, args)
+        if reply is not None:
+            return reply
+        if not _key_is_locked() and (proc is None or proc.poll() is not None):
+            if proc is not None:
+                return None  # ours ended without serving
+            proc = spawn()  # the one that was starting has gone
+        time.sleep(0.05)
+    return None
 
 
 class _PerThreadStream(io.TextIOBase):
@@ -133,10 +173,12 @@ def _domain_lock_is_free() -> bool:
 
 
 class Server:
-    def __init__(self, cli, idle_timeout: float) -> None:  # noqa: ANN001 - a param_api.CliNode
-        self.cli = cli
+    def __init__(self, cli, idle_timeout: float, empty_timeout: float = DEFAULT_EMPTY_S) -> None:  # noqa: ANN001
+        self.cli = cli  # a param_api.CliNode
         self.domain_was_locked = not _domain_lock_is_free()
         self.idle_timeout = idle_timeout
+        self.empty_timeout = empty_timeout
+        self.empty_since: float | None = None  # since when the domain holds no node but ros2cli's
         self.active = 0
         self.last = time.monotonic()
         self.lock = threading.Lock()
@@ -184,6 +226,16 @@ class Server:
                 self.active -= 1
                 self.last = time.monotonic()
 
+    def _empty_for(self) -> float:
+        """Seconds for which the domain has held no node but ros2cli's (this daemon's, direct calls')."""
+        names = self.cli.node.get_node_names_and_namespaces()
+        if any(not name.startswith(CLI_NODE_PREFIX) for name, _ in names):
+            self.empty_since = None
+            return 0.0
+        now = time.monotonic()
+        self.empty_since = now if self.empty_since is None else self.empty_since
+        return now - self.empty_since
+
     def serve(self, listener: socket.socket) -> None:
         listener.settimeout(0.5)
         while not self.stopping.is_set():
@@ -196,6 +248,8 @@ class Server:
                         return
                 if idle and self.domain_was_locked and _domain_lock_is_free():
                     return  # the run or test that held our domain has ended
+                if idle and self._empty_for() > self.empty_timeout:
+                    return  # the run it served is over; the next call starts a daemon again
                 continue
             with self.lock:
                 self.active += 1
@@ -203,7 +257,7 @@ class Server:
             threading.Thread(target=self.handle, args=(conn,), daemon=True).start()
 
 
-def serve(idle_timeout: float) -> int:
+def serve(idle_timeout: float, empty_timeout: float = DEFAULT_EMPTY_S) -> int:
     path, lock_path, _ = _paths()
     lock_fd = os.open(lock_path, os.O_CREAT | os.O_RDWR, 0o600)
     try:
@@ -212,8 +266,9 @@ def serve(idle_timeout: float) -> int:
         return 0  # another daemon serves this key
     from hdd_tools.rostools.ros2cli_lite.param_api import CliNode
 
-    with CliNode("_ros2cli_daemon") as cli:
-        server = Server(cli, idle_timeout)
+    with CliNode(f"{CLI_NODE_PREFIX}_daemon") as cli:
+        cli.wait_discovered()  # listen only once the graph is complete (callers wait for the socket)
+        server = Server(cli, idle_timeout, empty_timeout)
         with contextlib.suppress(FileNotFoundError):
             os.unlink(path)
         listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
@@ -242,9 +297,11 @@ def main(argv: list[str]) -> int:
     serve_parser = sub.add_parser("serve")  # what spawn() runs
     serve_parser.add_argument("--idle-timeout", type=float,
                               default=float(os.environ.get("HDD_ROS2_DAEMON_IDLE", DEFAULT_IDLE_S)))
+    serve_parser.add_argument("--empty-timeout", type=float,
+                              default=float(os.environ.get("HDD_ROS2_DAEMON_EMPTY", DEFAULT_EMPTY_S)))
     args = parser.parse_args(argv)
     if args._verb == "serve":
-        return serve(args.idle_timeout)
+        return serve(args.idle_timeout, args.empty_timeout)
     if args._verb == "status":
         print("The daemon is running" if is_running() else "The daemon is not running")
         return 0
@@ -252,8 +309,9 @@ def main(argv: list[str]) -> int:
         if is_running():
             print("The daemon is already running")
             return 0
-        spawn()
-        deadline = time.monotonic() + 20.0
+        if not _key_is_locked():
+            spawn()
+        deadline = time.monotonic() + READY_TIMEOUT_S
         while not is_running():
             if time.monotonic() > deadline:
                 print(f"The daemon did not start (see {_paths()[2]})", file=sys.stderr)

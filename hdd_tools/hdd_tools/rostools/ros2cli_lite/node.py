@@ -7,7 +7,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from hdd_tools.rostools.action_topics import topic_is_hidden
+from hdd_tools.rostools.topic_names import topic_is_hidden
 from hdd_tools.rostools.ros2cli_lite.strategy import add_strategy_arguments, verb_parsers
 
 VERBS = {
@@ -36,7 +36,7 @@ def build_parser() -> argparse.ArgumentParser:
 def verb_list(cli, args) -> int:  # noqa: ANN001
     from hdd_tools.rostools.ros2cli_lite.param_api import get_node_names
 
-    cli.wait_age(args.spin_time)
+    cli.wait_discovered(args.spin_time)
     names = get_node_names(cli.node, include_hidden_nodes=args.all)
     if args.count_nodes:
         print(len(names))
@@ -58,7 +58,7 @@ def verb_info(cli, args) -> int:  # noqa: ANN001
     from hdd_tools.rostools.ros2cli_lite.param_api import (CliError, get_absolute_node_name, get_node_names,
                                                            parse_node_name)
 
-    cli.wait_age(args.spin_time)
+    cli.wait_discovered(args.spin_time)
     node = cli.node
     full_name = get_absolute_node_name(args.node_name)
     count = [n.full_name for n in get_node_names(node, include_hidden_nodes=args.include_hidden)].count(full_name)

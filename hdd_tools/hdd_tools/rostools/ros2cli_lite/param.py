@@ -88,10 +88,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _connect(cli, args):
     """Wait for the node (Node not found otherwise) and give a ParamClient for it."""
+    from hdd_tools.rostools.ros2cli_lite.discovery import default_floor
     from hdd_tools.rostools.ros2cli_lite.param_api import CliError, get_absolute_node_name, wait_for_node
 
     node_name = get_absolute_node_name(args.node_name)
-    if not wait_for_node(cli.node, node_name, args.include_hidden_nodes, args.spin_time + args.timeout):
+    # The named node only: answered as soon as it shows up, not once the whole graph settled.
+    spin_time = default_floor() if args.spin_time is None else args.spin_time
+    if not wait_for_node(cli.node, node_name, args.include_hidden_nodes, spin_time + args.timeout):
         raise CliError("Node not found")
     return cli.param_client(node_name, args.service_timeout)
 
@@ -226,9 +229,9 @@ def verb_list(cli, args) -> int:
     if args.node_name:
         clients = [_connect(cli, args)]
     else:
-        # Discovery: spin_time since the CLI node started (as ros2cli's DirectNode; nothing in a warm daemon), longer
-        # (up to --timeout) while nothing shows up.
-        cli.wait_age(args.spin_time)
+        # Discovery settled (discovery.py; nothing to wait for in a warm daemon), then longer (up to --timeout)
+        # while no node shows up.
+        cli.wait_discovered(args.spin_time)
         start = time.monotonic()
         while True:
             services = {name for name, _ in cli.node.get_service_names_and_types()}

@@ -22,6 +22,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.signals import SignalHandlerOptions
 
+from hdd_tools.rostools.ros2cli_lite.discovery import wait_settled
+
 HIDDEN_NODE_PREFIX = "_"  # rclpy.node.HIDDEN_NODE_PREFIX
 
 TYPE_STRINGS = {  # ros2param.api.get_parameter_type_string
@@ -91,6 +93,8 @@ class CliNode:
         self.started = time.monotonic()
         self._clients: dict[str, AsyncParameterClient] = {}
         self._clients_lock = threading.Lock()
+        self._settle_lock = threading.Lock()
+        self._settled = threading.Event()
 
     def __enter__(self):
         rclpy.init(args=[], context=self.context, signal_handler_options=SignalHandlerOptions.NO)
@@ -111,11 +115,15 @@ class CliNode:
                     return  # shut down under us
                 print(f"ros2cli_lite: a callback failed: {type(exc).__name__}: {exc}", file=sys.__stderr__)
 
-    def wait_age(self, seconds: float) -> None:
-        """Give discovery `seconds` since this node started (ros2cli's --spin-time); no wait in a warm daemon."""
-        left = self.started + seconds - time.monotonic()
-        if left > 0:
-            time.sleep(left)
+    def wait_discovered(self, spin_time: float | None = None) -> None:
+        """Wait until this node's discovery of the graph settled (discovery.py), at least `spin_time` seconds since
+        the node started when given (ros2cli's --spin-time); once settled (a warm daemon) at once."""
+        if self._settled.is_set():
+            return
+        with self._settle_lock:
+            if not self._settled.is_set():
+                wait_settled(self.node, self.started, spin_time)
+                self._settled.set()
 
     def param_client(self, node_name: str, service_timeout: float | None) -> ParamClient:
         """A ParamClient for a remote node; its rclpy clients are made once per node and reused (the daemon keeps

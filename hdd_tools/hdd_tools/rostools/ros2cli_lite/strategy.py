@@ -1,6 +1,7 @@
-"""How a graph verb (param, topic, node) runs, after ros2cli.node.strategy.NodeStrategy: through the daemon when one
-is running, else on a direct (short-lived) CLI node, spawning the daemon for the next call. `--no-daemon` runs
-direct and spawns nothing.
+"""How a graph verb (param, topic, node, action) runs, after ros2cli.node.strategy.NodeStrategy: through the daemon;
+when none is running, one is started and this call waits for it (ros2cli runs that call direct instead; here both
+wait for discovery to settle, and the daemon keeps what it found for the next calls). A direct (short-lived) CLI node
+when no daemon comes up. `--no-daemon` runs direct and spawns nothing.
 
 A verb module provides `build_parser()`, `run(cli, args) -> int` (raising CliError for user-facing failures) and
 optionally absolute_paths(request_dict) (makes path arguments absolute before the daemon, which has its own cwd,
@@ -25,9 +26,10 @@ def verb_parsers(command: str, verbs: dict[str, str]) -> tuple[argparse.Argument
 
 def add_strategy_arguments(parser: argparse.ArgumentParser) -> None:
     """ros2cli.node.strategy.add_arguments."""
-    parser.add_argument("--spin-time", type=float, default=0.5,
+    parser.add_argument("--spin-time", type=float, default=None,
                         help="Spin time in seconds to wait for discovery (only applies when not using an already "
-                             "running daemon)")
+                             "running daemon); default: until discovery settles (discovery.py: at least one "
+                             "participant announcement period, 3.5 s, at most 10 s)")
     parser.add_argument("-s", "--use-sim-time", action="store_true", default=False,
                         help="Enable ROS simulation time (accepted for compatibility; unused)")
     parser.add_argument("--no-daemon", action="store_true", help="Do not spawn nor use an already running daemon")
@@ -71,7 +73,7 @@ def verb_main(module_name: str, parser: argparse.ArgumentParser, argv: list[str]
 
 
 def run_verb(module_name: str, argv: list[str], args: argparse.Namespace) -> int:
-    """Daemon if running (or direct, spawning it), direct with --no-daemon or for a DIRECT_VERBS verb."""
+    """Through the daemon (started if need be), direct with --no-daemon or for a DIRECT_VERBS verb."""
     module = importlib.import_module(module_name)
     direct = getattr(args, "no_daemon", False) or getattr(args, "_verb", None) in getattr(module, "DIRECT_VERBS", ())
     if not direct:
@@ -82,6 +84,10 @@ def run_verb(module_name: str, argv: list[str], args: argparse.Namespace) -> int
             module.absolute_paths(request)
         try:
             reply = daemon.request(module_name, request)
+            if reply is None:
+                # ros2cli runs this call direct and spawns the daemon for the next; that call then asks a daemon
+                # whose discovery has only begun. Both wait for discovery to settle, so wait for the daemon.
+                reply = daemon.start_and_request(module_name, request)
         except KeyboardInterrupt:
             return int(signal.SIGINT)
         if reply is not None:
@@ -89,5 +95,4 @@ def run_verb(module_name: str, argv: list[str], args: argparse.Namespace) -> int
             sys.stdout.flush()
             sys.stderr.write(reply["err"])
             return int(reply["rc"])
-        daemon.spawn()  # for the next call; this one runs direct, as ros2cli does
     return run_direct(module_name, args)

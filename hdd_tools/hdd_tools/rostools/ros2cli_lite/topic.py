@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 
-from hdd_tools.rostools.action_topics import topic_is_hidden
+from hdd_tools.rostools.topic_names import topic_is_hidden
 from hdd_tools.rostools.ros2cli_lite.strategy import add_strategy_arguments, verb_parsers
 
 VERBS = {
@@ -120,7 +120,7 @@ def topic_names_and_types(node, include_hidden: bool) -> list[tuple[str, list[st
 
 
 def verb_list(cli, args) -> int:  # noqa: ANN001
-    cli.wait_age(args.spin_time)
+    cli.wait_discovered(args.spin_time)
     node = cli.node
     found = topic_names_and_types(node, args.include_hidden_topics)
     if args.count_topics:
@@ -143,7 +143,7 @@ def verb_list(cli, args) -> int:  # noqa: ANN001
 def verb_info(cli, args) -> int:  # noqa: ANN001
     from hdd_tools.rostools.ros2cli_lite.param_api import CliError
 
-    cli.wait_age(args.spin_time)
+    cli.wait_discovered(args.spin_time)
     node = cli.node
     types = dict(topic_names_and_types(node, include_hidden=True)).get(args.topic_name)
     if types is None:

@@ -13,6 +13,8 @@ import threading
 import time
 from collections import deque
 
+from hdd_tools.rostools.ros2cli_lite.discovery import default_floor
+
 
 def _message_class(type_name: str):  # noqa: ANN202
     from hdd_tools.rostools.ros2cli_lite.param_api import CliError
@@ -28,7 +30,7 @@ def _message_class(type_name: str):  # noqa: ANN202
         raise CliError(f"The message type '{type_name}' is invalid") from None
 
 
-def wait_for_type(cli, topic: str, spin_time: float) -> str:  # noqa: ANN001 - a param_api.CliNode
+def wait_for_type(cli, topic: str, spin_time: float | None) -> str:  # noqa: ANN001 - a param_api.CliNode
     """The topic's type once it is in the graph (ros2topic's get_msg_class(blocking=True)); the warning only once
     discovery had `spin_time` to find it."""
     from hdd_tools.rostools.ros2cli_lite.param_api import CliError
@@ -41,7 +43,7 @@ def wait_for_type(cli, topic: str, spin_time: float) -> str:  # noqa: ANN001 - a
                 raise CliError(f"Cannot echo topic '{topic}', as it contains more than one type: "
                                f"[{', '.join(types)}]")
             return types[0]
-        if not warned and time.monotonic() - cli.started >= spin_time:
+        if not warned and time.monotonic() - cli.started >= (default_floor() if spin_time is None else spin_time):
             print(f"WARNING: topic [{topic}] does not appear to be published yet", file=sys.stderr)
             warned = True
         time.sleep(0.02)
