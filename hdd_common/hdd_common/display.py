@@ -4,13 +4,16 @@ A reader of a loop topic costs the loop at every sample: DDS delivers each messa
 the writer pays for each delivery whatever the reader keeps (benchmarks/bench_live_view.py: the loop topics read
 by a live view cost the loop 14-31 % of its rate on 2 cores, docs/live-view.md). So the loop nodes decimate at the source: at most
 ``display_rate`` times a second of wall time, a node also publishes its sample's loop messages, the same bytes, on
-``/hdd/display/<name>`` (best effort, history of one), and only while a reader of that mirror is matched. A
+``/hdd/_display/<name>`` (best effort, history of one), and only while a reader of that mirror is matched. A
 display then costs the loop ``display_rate`` publishes a second per mirrored topic instead of one delivery per
 sample per topic, and nothing while nobody watches.
 
 Wall time, not sample count, decides which samples are mirrored, so that a display gets the same rate whether
 the loop runs at 3k or 50k samples/s. The mirrors are for display only: which samples they carry depends on
-timing, so they are never recorded (the bringup's recorder excludes them) and no result is computed from them.
+timing, so they are never recorded and no result is computed from them. Their name is hidden (a token starting
+with '_', rclpy's and rosbag2's rule), so `ros2 bag record -a` and `ros2 topic list` leave them out as rosbag2 and
+ros2cli do (`--include-hidden-topics` shows them); the bringup's recorder, which takes hidden topics for the action
+topics, excludes them by DISPLAY_TOPIC_REGEX.
 """
 from __future__ import annotations
 
@@ -19,8 +22,8 @@ from collections.abc import Callable
 
 from hdd_common.param_spec import ParamSpec
 
-DISPLAY_PREFIX = "/hdd/display"
-DISPLAY_TOPIC_REGEX = "^/hdd/display/"  # for `ros2 bag record -a --exclude-regex`
+DISPLAY_PREFIX = "/hdd/_display"
+DISPLAY_TOPIC_REGEX = "^/hdd/_display/"  # for `ros2 bag record -a --exclude-regex`
 
 DISPLAY_RATE = ParamSpec(
     "display_rate", 50.0, "how often a sample's loop messages are also published on the display mirrors "
@@ -29,7 +32,7 @@ DISPLAY_RATE = ParamSpec(
 
 
 def display_topic(topic: str) -> str:
-    """The display mirror of a loop topic: /hdd/measurement -> /hdd/display/measurement."""
+    """The display mirror of a loop topic: /hdd/measurement -> /hdd/_display/measurement."""
     return f"{DISPLAY_PREFIX}/{topic.rsplit('/', 1)[-1]}"
 
 

@@ -25,7 +25,7 @@ publishers and subscriptions are used and destroyed only in its executor's threa
 ``publish_raw`` and ``get_publisher_count`` directly (the same rcl calls).
 
 Display mirrors (hdd_common.display): given a DisplayGate, a LoopPublisher also publishes the samples the gate
-lets through on the topic's mirror /hdd/display/<name>, best effort with a history of one, only while a reader of
+lets through on the topic's mirror /hdd/_display/<name>, best effort with a history of one, only while a reader of
 the mirror is matched (checked at each mirrored sample, i.e. at most display_rate times a second). A live view
 reads the mirrors, never the loop topics, so it costs the loop a few hundred publishes a second, not a delivery
 per sample per topic.

@@ -5,7 +5,7 @@
 plot page's channel while a multi-process PD run is recorded. Each message received is decoded with mcap_ros2's
 CDR decoder from the schema the server advertised (not with the project's own decoders) and compared with the
 bag of the same run at the same sample index. The loop nodes run with display_rate:=RATE, so they mirror at most
-RATE samples a second on /hdd/display/* (hdd_common.display), the live view's only source: the client gets few of
+RATE samples a second on /hdd/_display/* (hdd_common.display), the live view's only source: the client gets few of
 the samples, each newer than the last, and the loop topics themselves have no reader but the recorder and the
 peer node. Through the Parameters capability the client sets pd.kd (applied: the controller's log says so) and a
 value out of range (refused with the node's own reason, value unchanged).

@@ -47,7 +47,7 @@ def test_exclusions_subtract_from_all_topics():
     left_out = [name for name in ("/hdd/measurement", display_topic("/hdd/measurement"), "/rosout", "/tf",
                                   "/tf_static", "/x/hdd/display/y")
                 if excluded(name, args.exclude_topics, args.exclude_pattern)]
-    assert left_out == ["/hdd/display/measurement", "/rosout", "/tf"]
+    assert left_out == ["/hdd/_display/measurement", "/rosout", "/tf"]
     assert parse_args(["-a", "-x", "state$"]).exclude_pattern.search("/hdd/plant_state")  # anywhere, as rosbag2
     assert not excluded("/hdd/plant_state", [], parse_args(["-a"]).exclude_pattern)
 

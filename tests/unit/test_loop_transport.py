@@ -189,8 +189,8 @@ def test_display_mirror_gets_the_same_bytes_only_when_due_and_read() -> None:
     node = FakeNode()
     state = LoopPublisher(node, object, "/hdd/plant_state", None, None, display=gate)
     meas = LoopPublisher(node, object, "/hdd/measurement", None, None, lock_step=True, display=gate)
-    dds_state, mirror_state = node.publishers["/hdd/plant_state"], node.publishers["/hdd/display/plant_state"]
-    mirror_meas = node.publishers["/hdd/display/measurement"]
+    dds_state, mirror_state = node.publishers["/hdd/plant_state"], node.publishers["/hdd/_display/plant_state"]
+    mirror_meas = node.publishers["/hdd/_display/measurement"]
 
     def sample(k: int, t: float) -> None:
         clock.now = t

@@ -10,11 +10,13 @@ Differences from rosbag2, all documented in `--help`:
 - no std_srvs / rosbag2_interfaces here, so no `~/pause`, `~/resume`, ... services. Pause/resume: SPACE on a
   terminal (also CURSOR_RIGHT play next, CURSOR_UP/DOWN rate +-10%), or `kill -USR1 <pid>` toggles pause from
   anywhere (the way to resume a `--start-paused` player whose stdin is not a terminal);
-- before the first message it waits until every played topic has a matched subscription (so that `ros2 bag record
-  -a` started before it records everything): by default up to 5 s while no topic has one (nobody listening: it
-  plays then), and while some have, until all have, at most 10 s, or once no new one matched for 1 s;
-  `--wait-for-subscribers TIMEOUT` (extension) sets one limit instead, 0 does not wait. rosbag2 publishes at once;
-  its `--delay` (sleep before each loop) exists here too;
+- before the first message it waits as long as discovery needs (rosbag2 publishes at once, and a `record -a` or
+  `topic echo` started just before it then misses the first messages): until discovery settled
+  (ros2cli_lite/discovery.py: at least one participant announcement period, 3.5 s with localhost discovery; a
+  subscriber that subscribes once it sees our publishers, as `record -a` and `topic echo` do, is on the graph by
+  then), then until the played topics' subscriptions on the graph are matched (at most 5 s);
+  `--wait-for-subscribers TIMEOUT` (extension) waits instead until every played topic has a matched subscription, at
+  most TIMEOUT, 0 does not wait. rosbag2's `--delay` (sleep before each loop) exists here too;
 - after the last message it waits (up to 10 s, or `--wait-for-all-acked` ms) until reliable subscribers
   acknowledged everything, so that a short playback is not cut off by the process exit (Fast-DDS repairs a lost
   sample only after a heartbeat, every 3 s);
@@ -39,13 +41,11 @@ from typing import Any, Sequence
 
 from hdd_common.node_cli import split_ros_args
 from hdd_tools.rostools.action_topics import message_class
+from hdd_tools.rostools.ros2cli_lite.discovery import POLL_S, DiscoverySettle, snapshot
 
 PROG = "ros2 bag play"
-DEFAULT_SUBSCRIBER_WAIT_S = 10.0  # some played topic has a subscriber: wait this long for the others
-# no played topic has a subscriber: give discovery this long, then play (a `record -a` polling the graph took more
-# than 2 s to subscribe with both cores busy)
-DEFAULT_NOBODY_WAIT_S = 5.0
-DEFAULT_SETTLE_S = 1.0  # ... or play once no further subscription matched for this long
+MATCH_WAIT_S = 5.0  # discovery settled: how long the subscriptions on the graph may take to match our publishers
+READER_MATCH_S = 0.25  # our writer matched a reader: let the reader side match our writer too
 DEFAULT_ACK_WAIT_S = 10.0
 # Playback depth when the recorded one is 0/unknown (Fast-DDS reports remote publishers so). rosbag2 takes 10; a
 # reliable keep-last writer drops what its history cannot hold until acknowledged, and a simulated-time bag played
@@ -141,8 +141,9 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
                    "for RELIABLE publishers. Default: wait at most 10 s.")
     p.add_argument("--wait-for-subscribers", type=_not_negative_float, default=None, metavar="TIMEOUT",
                    help="(hdd_tools extension) Before playing, wait up to TIMEOUT seconds until every played "
-                   "topic has a matched subscription; 0: no wait. Default: up to 5 s while no topic has one; "
-                   "while some have, until all have (at most 10 s, or 1 s after the last new match).")
+                   "topic has a matched subscription; 0: no wait. Default: until discovery settled (at least one "
+                   "participant announcement period, 3.5 s), then until the subscriptions on the graph are matched "
+                   "(at most 5 s).")
     p.add_argument("--disable-loan-message", action="store_true", help="Accepted for compatibility; no effect.")
     p.add_argument("--message-order", default="received", choices=["received", "sent"],
                    help="The reference to use for bag message chronological ordering. Choices: reception "
@@ -402,8 +403,10 @@ class Player:
     """Publishes the selected messages of an opened bag from a `rosbag2_player` node."""
 
     def __init__(self, node: Any, bag: Any, topics: list[str], args: argparse.Namespace, controls: Controls,
-                 qos_overrides: dict[str, Any]) -> None:
+                 qos_overrides: dict[str, Any], discovery_started: float | None = None) -> None:
+        """``discovery_started``: when the node was created (monotonic), for the discovery wait."""
         self.node, self.bag, self.args, self.controls = node, bag, args, controls
+        self.discovery_started = time.monotonic() if discovery_started is None else discovery_started
         self.log = node.get_logger()
         self.publishers: dict[str, Any] = {}
         for name in topics:
@@ -445,31 +448,43 @@ class Player:
     # -- waiting
 
     def wait_for_discovery(self) -> None:
-        """Until every played topic has a matched subscription, within the limits of --wait-for-subscribers."""
+        """Before the first message: the default waits until discovery settled (the subscribers on the graph known,
+        including those that subscribe once they see our publishers, as `record -a` and `topic echo` do), then
+        until each played topic's subscriptions on the graph are matched by our publisher (at most MATCH_WAIT_S).
+        --wait-for-subscribers TIMEOUT: until every played topic has a matched subscription, at most TIMEOUT."""
         timeout = self.args.wait_for_subscribers
-        start = changed = time.monotonic()
-        last: dict[str, int] = {}
+        if timeout is not None:
+            self._wait_every_topic_matched(timeout)
+            return
+        rule = DiscoverySettle(self.discovery_started)
+        while not self.controls.stop.is_set() and not rule.update(time.monotonic(), snapshot(self.node)):
+            self.controls.stop.wait(POLL_S)
+        deadline = time.monotonic() + MATCH_WAIT_S
         while not self.controls.stop.is_set():
-            counts = {p.topic_name: p.get_subscription_count() for p in self.publishers.values()}
-            if counts != last:
-                last, changed = counts, time.monotonic()
-            waiting = [name for name, count in counts.items() if count == 0]
+            unmatched = [p.topic_name for p in self.publishers.values()
+                         if p.get_subscription_count() < self.node.count_subscribers(p.topic_name)]
+            if not unmatched:
+                break
+            if time.monotonic() >= deadline:
+                self.log.warn(f"Subscribers on the graph not matched after {MATCH_WAIT_S:.0f} s on: "
+                              + " ".join(unmatched))
+                break
+            self.controls.stop.wait(POLL_S)
+        if any(p.get_subscription_count() for p in self.publishers.values()):
+            self.controls.stop.wait(READER_MATCH_S)  # let the subscriber side match our writer too
+
+    def _wait_every_topic_matched(self, timeout: float) -> None:
+        deadline = time.monotonic() + timeout
+        while not self.controls.stop.is_set():
+            waiting = [p.topic_name for p in self.publishers.values() if p.get_subscription_count() == 0]
             if not waiting:
-                self.controls.stop.wait(0.25)  # let the subscriber side match our writer too
+                self.controls.stop.wait(READER_MATCH_S)
                 return
-            now = time.monotonic()
-            waited = now - start
-            if timeout is not None:
-                limit = timeout
-            elif len(waiting) < len(counts):  # some are listened to: until all are, or no new match for a while
-                limit = min(DEFAULT_SUBSCRIBER_WAIT_S, max(DEFAULT_NOBODY_WAIT_S, changed - start + DEFAULT_SETTLE_S))
-            else:
-                limit = DEFAULT_NOBODY_WAIT_S
-            if waited >= limit:
-                if len(waiting) < len(counts) or timeout:
-                    self.log.warn("No subscriber after %.1f s on: %s" % (waited, " ".join(waiting)))
+            if time.monotonic() >= deadline:
+                if timeout:
+                    self.log.warn("No subscriber after %.1f s on: %s" % (timeout, " ".join(waiting)))
                 return
-            self.controls.stop.wait(0.02)
+            self.controls.stop.wait(POLL_S)
 
     def wait_for_acks(self) -> None:
         from rclpy.duration import Duration
@@ -634,10 +649,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     node = keyboard = None
     try:
         remaps = [x for rule in args.remap for x in ("--remap", rule)]
+        started = time.monotonic()
         node = rclpy.create_node("rosbag2_player", cli_args=["--ros-args", *remaps] if remaps else None)
         if args.log_level:
             node.get_logger().set_level(getattr(LoggingSeverity, args.log_level.upper()))
-        player = Player(node, bag, topics, args, controls, overrides)
+        player = Player(node, bag, topics, args, controls, overrides, discovery_started=started)
         if not args.disable_keyboard_controls and Keyboard.available():
             keyboard = Keyboard(controls)
             keyboard.start()

@@ -1,8 +1,8 @@
 """Recorder: `ros2 bag record` for machines without rosbag2, writing rosbag2's MCAP layout.
 
 It polls the graph, subscribes raw (serialized CDR, no deserialisation) to each requested topic once a publisher
-shows its type, and appends what arrives to a BagWriter. Reliable subscriptions with a deep history: nothing is
-dropped at the loop's rate. SIGINT/SIGTERM finalise the bag (summary, metadata.yaml). Which topics: as rosbag2 Jazzy decides (hidden ones,
+shows its type, and appends what arrives to a BagWriter. Subscriptions with a deep history, reliable unless a
+publisher is best effort (as rosbag2 adapts): nothing is dropped at the loop's rate. SIGINT/SIGTERM finalise the bag (summary, metadata.yaml). Which topics: as rosbag2 Jazzy decides (hidden ones,
 e.g. an action's feedback and status, only with --include-hidden-topics; rostools/action_topics.py).
 
 A loop recording (`--expect-samples N`, as graph_runner and composed start it) leaves out the parameter
@@ -120,6 +120,16 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     return args
 
 
+def subscription_policies(infos: list) -> dict:
+    """Reliability and durability of the recorder's subscription to a topic with these publishers, as rosbag2's
+    adapt_request_to_offers: reliable / transient local only when every publisher offers it. A reliable reader of a
+    best-effort writer matches nothing and both sides warn of incompatible QoS (the display mirrors did)."""
+    reliable = all(info.qos_profile.reliability == ReliabilityPolicy.RELIABLE for info in infos)
+    latched = all(info.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for info in infos)
+    return {"reliability": ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+            "durability": DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE}
+
+
 def _qos_dict(qos: QoSProfile) -> dict:
     history = {HistoryPolicy.KEEP_ALL: "keep_all", HistoryPolicy.KEEP_LAST: "keep_last"}.get(qos.history, "unknown")
     reliability = "best_effort" if qos.reliability == ReliabilityPolicy.BEST_EFFORT else "reliable"
@@ -193,11 +203,7 @@ class RecorderNode(Node):
             type_hash = str(getattr(infos[0], "topic_type_hash", "") or "")
             self.writer.add_topic(name, type_name, offered, type_hash if type_hash.startswith("RIHS01_") else "",
                                   schema_text=schema)
-            durability = (DurabilityPolicy.TRANSIENT_LOCAL
-                          if all(info.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for info in infos)
-                          else DurabilityPolicy.VOLATILE)
-            qos = QoSProfile(depth=topics.RECORDER_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=durability)
+            qos = QoSProfile(depth=topics.RECORDER_DEPTH, **subscription_policies(infos))
             if self.bus is not None and self.bus.serves(name):
                 self.subscriptions_by_topic[name] = self.bus.subscribe(name, self._writer_for(name, msg_type))
                 self.get_logger().info(f"Subscribed to topic '{name}' (intra-process)")

@@ -8,7 +8,7 @@ PlotJuggler decode ros2msg/cdr natively, showing the real field names and types.
 JSON channel (PLOT_TOPIC) instead, so that a browser needs no CDR decoder.
 
 Each channel carries the loop topic's name and type, and is fed from the topic's display mirror
-(hdd_common.display: /hdd/display/<name>, the same bytes at the nodes' display_rate), never from the loop topic:
+(hdd_common.display: /hdd/_display/<name>, the same bytes at the nodes' display_rate), never from the loop topic:
 a reader of a loop topic would cost the loop a delivery at every sample.
 """
 from __future__ import annotations

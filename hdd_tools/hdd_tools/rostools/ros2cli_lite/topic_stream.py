@@ -2,7 +2,8 @@
 
 As ros2topic (Jazzy): the type comes from the graph (waiting, with one warning, until the topic is published), the
 subscription QoS is --qos-profile (sensor_data) with reliability and durability adapted to the publishers unless
-given; hz subscribes with sensor_data QoS (raw bytes unless --filter needs the message) and prints once per second
+given (one deviation: a reliable subscription keeps all messages unless --qos-depth or --qos-history is given, so
+that a reliable echo receives every message however slowly it prints); hz subscribes with sensor_data QoS (raw bytes unless --filter needs the message) and prints once per second
 of receive time `average rate: R\\n\\tmin: ..s max: ..s std dev: ..s window: N`.
 """
 from __future__ import annotations
@@ -69,6 +70,10 @@ def choose_qos(node, args):  # noqa: ANN001, ANN201 - rclpy Node, QoSProfile
         qos.durability = DurabilityPolicy.get_from_short_key(args.qos_durability)
     if args.qos_history is not None:
         qos.history = HistoryPolicy.get_from_short_key(args.qos_history)
+    elif qos.reliability == ReliabilityPolicy.RELIABLE and args.qos_depth < 0:
+        # The preset's history of 5 drops what a slow printer has not taken yet, reliable or not (echo got 332 of
+        # a 600-message bag played at rate 0.1): a reliable echo keeps every message unless given a depth.
+        qos.history = HistoryPolicy.KEEP_ALL
     if args.qos_depth >= 0:
         qos.depth = args.qos_depth
     return qos
