@@ -4,7 +4,8 @@
     ros2 run hdd_tools live_view --host 0.0.0.0 --http-port -1   # all interfaces, no page
 
 In Foxglove: Open connection -> Foxglove WebSocket -> ws://<host>:8765. In PlotJuggler 4: the Foxglove WebSocket
-streamer, same address. The data come from the loop nodes' display mirrors /hdd/display/*, at their display_rate
+streamer, same address; Lichtblick and other clients of either subprotocol (foxglove.sdk.v1, foxglove.websocket.v1)
+connect there too. The data come from the loop nodes' display mirrors /hdd/_display/*, at their display_rate
 parameter (50 Hz by default; e.g. ros2 param set /hdd_controller display_rate 200). Exit codes: 0 stopped by
 SIGINT/SIGTERM, 2 bad arguments or a port in use.
 """
@@ -60,14 +61,14 @@ def main(argv: list[str] | None = None) -> int:
         page = ""
         if args.http_port >= 0:
             try:
-                web = start_web_server(args.host, args.http_port, node.server.port)
+                web = start_web_server(args.host, args.http_port, node.port)
             except (WebAssetsMissing, OSError) as exc:
                 node.close()
                 node.destroy_node()
                 raise StartupError(f"plot page on {args.host}:{args.http_port}: {exc}") from None
             node.closers.append(web.shutdown)
             page = f", plot page http://{args.host}:{web.server_address[1]}/"
-        print(f"live view ready: Foxglove WebSocket ws://{args.host}:{node.server.port}{page}", flush=True)
+        print(f"live view ready: Foxglove WebSocket ws://{args.host}:{node.port}{page}", flush=True)
         return node
 
     return run_node("live_view", factory, ["live_view", *ros_args], exit_process=True)

@@ -3,14 +3,15 @@
 The live view never reads a loop topic: DDS would deliver every sample of it to this process, at the loop's
 expense (benchmarks/bench_live_view.py measured 14-31 % of the loop's rate for six topics on 2 cores). The loop
 nodes decimate at the source instead (hdd_common.display): at most ``display_rate`` times a second they also
-publish a sample's loop messages, the same CDR bytes, on /hdd/display/<name>, and only while a reader of that
+publish a sample's loop messages, the same CDR bytes, on /hdd/_display/<name>, and only while a reader of that
 mirror is matched. This node reads a mirror only while some WebSocket client subscribes to its channel (or, for
 /hdd/controller_state, to the plot page's channel), so with nobody watching the loop pays nothing. Its readers are
 best effort (a display never holds the loop back); their node is spun by no executor, and a timer takes what
 arrived POLL_PERIOD_S apart, so Python handles the display rate's messages, in batches. The bytes are forwarded
 untouched, stamped with their simulated time; the server's time (Capability.Time) is the newest stamp forwarded
 (simulated time, as foxglove_bridge gives with use_sim_time). /parameter_events is forwarded to clients that
-subscribed to parameter updates.
+subscribed to parameter updates. Clients offering either WebSocket subprotocol, `foxglove.sdk.v1` or
+`foxglove.websocket.v1`, are served (subprotocols.py).
 """
 from __future__ import annotations
 
@@ -30,6 +31,7 @@ from hdd_common.display import display_topic
 from hdd_tools.rostools.live_view.channels import PLOT_SCHEMA, PLOT_TOPIC, LOOP_TYPES, loop_channel_specs
 from hdd_tools.rostools.live_view.decimation import PlotBatch, stamp_and_sample
 from hdd_tools.rostools.live_view.parameters import ParameterBridge, to_foxglove
+from hdd_tools.rostools.live_view.subprotocols import SubprotocolFront
 
 NODE_NAME = "live_view"
 PLOT_PERIOD_S = 0.05  # the plot page gets a batch 20 times a second
@@ -97,14 +99,22 @@ class LiveViewNode(Node):
         params_node = Node(f"_{NODE_NAME}_parameters", context=self.context, start_parameter_services=False,
                            enable_rosout=False)
         self.parameters = ParameterBridge(params_node, self.warn_clients, exclude={self.get_fully_qualified_name()})
+        # The SDK's server on a loopback port of its own, behind a front on host:port that also takes clients of
+        # the protocol's earlier name, foxglove.websocket.v1 (subprotocols.py).
         self.server = foxglove.start_server(
-            name="hdd servo loop (live view)", host=host, port=port, context=self.fox_context,
+            name="hdd servo loop (live view)", host="127.0.0.1", port=0, context=self.fox_context,
             capabilities=[Capability.Parameters, Capability.Time], server_listener=_Listener(self))
+        try:
+            self.front = SubprotocolFront(host, port, self.server.port)
+        except OSError as exc:
+            self.server.stop()
+            raise RuntimeError(str(exc)) from None
+        self.port = self.front.port  # where clients connect
         self.create_subscription(ParameterEvent, "/parameter_events", self._on_parameter_event, 100)
         self.create_timer(SYNC_PERIOD_S, self._sync_subscriptions)
         self.create_timer(PLOT_PERIOD_S, self._flush)
         self.create_timer(POLL_PERIOD_S, self._poll)
-        self.get_logger().info(f"Foxglove WebSocket server on ws://{host}:{self.server.port} "
+        self.get_logger().info(f"Foxglove WebSocket server on ws://{host}:{self.port} "
                                f"({', '.join(self.channels)}, from their display mirrors)")
         if on_ready is not None:
             on_ready(self)
@@ -187,6 +197,7 @@ class LiveViewNode(Node):
     def close(self) -> None:
         for closer in self.closers:
             closer()
+        self.front.close()
         self.server.stop()
         self.parameters.close()
         self.parameters.node.destroy_node()

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 from websockets.sync.client import connect
 
-SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
+SUBPROTOCOLS = ("foxglove.sdk.v1", "foxglove.websocket.v1")
 _MESSAGE_DATA = 0x01
 _DATA_HEADER = struct.Struct("<BIQ")
 _TIME = 0x02  # u8 opcode, u64 server time [ns]
@@ -37,10 +37,13 @@ class FoxgloveClient:
     statuses: list[dict] = field(default_factory=list)
     parameter_updates: list[dict] = field(default_factory=list)  # parameterValues without a request id
     messages: list[Received] = field(default_factory=list)
+    subprotocols: tuple[str, ...] = SUBPROTOCOLS  # offered, in order of preference
 
     def __post_init__(self) -> None:
-        self._connection = connect(self.url, subprotocols=SUBPROTOCOLS, max_size=None, open_timeout=self.timeout)
+        self._connection = connect(self.url, subprotocols=list(self.subprotocols), max_size=None,
+                                   open_timeout=self.timeout)
         self.ws = self._connection.__enter__()  # websockets wants connect() entered as a context manager
+        self.subprotocol = self.ws.subprotocol  # the one the server chose
         self.subscriptions: dict[int, str] = {}
         self.replies: dict[str, dict] = {}
         self.server_time: int | None = None  # last Time frame (Capability.Time)
