@@ -176,7 +176,9 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
         if node is not None:
             close = getattr(node, "close", None)
             if close is not None:
-                close()
+                closed = close()  # a node may report a failure found while closing (the recorder: a full disk)
+                if isinstance(closed, int) and closed and not code:
+                    code = closed
             node.destroy_node()
         if rclpy.ok():
             rclpy.try_shutdown()

@@ -1,6 +1,7 @@
 """rosbag2-compatible MCAP bags without ROS: write, read, inspect and decode to numpy."""
 
 from .errors import (
+    BagDiskFullError,
     BagError,
     BagExistsError,
     BagNotFoundError,
@@ -16,7 +17,7 @@ from .typehash import type_hash
 from .writer import DEFAULT_CHUNK_SIZE, BagWriter
 
 __all__ = [
-    "Bag", "BagError", "BagExistsError", "BagMessage", "BagNotFoundError", "BagWriter",
+    "Bag", "BagDiskFullError", "BagError", "BagExistsError", "BagMessage", "BagNotFoundError", "BagWriter",
     "DEFAULT_CHUNK_SIZE", "EmptyBagError", "MessageDefinitionError", "NotABagError",
     "TopicInfo", "message_definition", "open_bag", "parse_definition", "qos_profile",
     "read_series", "type_hash",

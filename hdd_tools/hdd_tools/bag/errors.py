@@ -25,3 +25,7 @@ class BagExistsError(BagError):
 
 class MessageDefinitionError(BagError):
     """A message definition could not be found or parsed."""
+
+
+class BagDiskFullError(BagError):
+    """The bag's filesystem is full: the message names the path and the space left; complete chunks are kept."""

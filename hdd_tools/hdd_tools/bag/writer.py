@@ -14,6 +14,14 @@ message indexes, counts and crc32 are worked out once per chunk when it is close
 byte for byte what mcap's Python ``Writer`` 1.6.0 wrote for the same calls (the tests read it back
 with mcap's, rosbags' and our readers). A complete chunk is written and flushed to the OS when it is
 closed, so a killed recorder loses at most the chunk in progress.
+
+A full filesystem (ENOSPC, EDQUOT, EFBIG) raises :class:`BagDiskFullError`, one line naming the file and
+the space left, after the file is cut back to its last complete record: a chunk that did not fit is dropped
+(its messages counted in ``lost_messages``), which frees the space it took, and the space held in reserve
+since the bag was opened (RESERVE_BYTES, a file beside it) is given back, so that what closes the bag fits:
+``close()`` then writes the last chunk, the summary and metadata.yaml, in that order, and raises
+BagDiskFullError if some of it still did not fit (the reader recovers every complete chunk of a bag left
+without its summary).
 """
 
 from __future__ import annotations
@@ -28,9 +36,10 @@ from mcap.well_known import MessageEncoding, Profile, SchemaEncoding
 from mcap.writer import LIBRARY_IDENTIFIER
 
 from . import mcap_records as rec
-from .errors import BagError, BagExistsError
+from .errors import BagDiskFullError, BagError, BagExistsError
 from .metadata import TopicRecord, build_metadata, dump_metadata, dump_qos_profiles
 from .msgdefs import message_definition
+from .space import disk_full_message, is_disk_full
 from .typehash import type_hash as compute_type_hash
 
 DEFAULT_CHUNK_SIZE = 768 * 1024
@@ -42,6 +51,12 @@ Measurement 36 + VcmCommand 52 (68 with two u_inputs) + PlantState 84 + Controll
 of payload, about 520 bytes recorded, so a chunk holds about 1500 samples (~2400 PD samples).
 A crash therefore loses at most that many samples: the reader recovers every complete chunk.
 """
+
+RESERVE_BYTES = 256 * 1024
+"""Disk space held from the start (``.space_reserve`` in the bag directory) and given back when the disk
+fills up or the bag closes: room for the summary (about 80 bytes per chunk: 3000 chunks, a 2 GiB bag) and
+metadata.yaml."""
+RESERVE_NAME = ".space_reserve"
 
 _COMPRESSION = {None: "", "": "", "zstd": "zstd", "lz4": "lz4"}
 _MESSAGE_HEAD = rec.MESSAGE_HEAD.pack
@@ -117,7 +132,12 @@ class BagWriter:
         self._start_ns: int | None = None  # log-time range of the closed chunks
         self._end_ns: int | None = None
         self._closed = False
-        self._stream = open(self.mcap_path, "wb")
+        self.disk_full = False  # a write failed for want of space (BagDiskFullError)
+        self.lost_messages = 0  # messages of chunks that did not fit
+        # Unbuffered: chunks are written whole, and a write that fails for want of space is cut back exactly.
+        self._stream = open(self.mcap_path, "wb", buffering=0)
+        self._reserve = self.bag_dir / RESERVE_NAME
+        self._hold_reserve()
         self._offset = 0  # bytes written to the file
         # library string unchanged: the file is still mcap-python 1.6.0's layout, byte for byte
         self._emit(rec.MAGIC, rec.header(Profile.ROS2, f"hdd_tools.bag; {LIBRARY_IDENTIFIER}"))
@@ -192,13 +212,11 @@ class BagWriter:
         """Write an MCAP Metadata record now; unlike custom_data it survives a crash."""
         self._check_open()
         self._write_metadata(name, {str(k): str(v) for k, v in data.items()})
-        self._stream.flush()
 
     def flush(self) -> None:
         """Close the chunk in progress and flush it to disk (bounds what a crash loses)."""
         self._check_open()
         self._close_chunk()
-        self._stream.flush()
 
     @property
     def message_count(self) -> int:
@@ -226,21 +244,76 @@ class BagWriter:
         self._closed = True
         self._hot.clear()  # write() now raises
         text = dump_metadata(self.metadata_document())
+        full: BagDiskFullError | None = None
         try:
             self._write_metadata("rosbag2", {"serialized_metadata": text})
-            self._close_chunk()
+            self._close_chunk()  # each step only if the one before fitted
             self._write_summary()
+        except BagDiskFullError as exc:
+            full = exc
+            text = dump_metadata(self.metadata_document())  # what the file holds
         finally:
             self._stream.close()
-        (self.bag_dir / "metadata.yaml").write_text(text, encoding="utf-8")
+            self._release_reserve()
+        metadata = self.bag_dir / "metadata.yaml"
+        try:
+            metadata.write_text(text, encoding="utf-8")
+        except OSError as exc:
+            if not is_disk_full(exc):
+                raise
+            metadata.unlink(missing_ok=True)
+            full = full or BagDiskFullError(disk_full_message(metadata, "metadata.yaml"))
+        if full is not None:
+            raise full
+
+    # -- disk space --------------------------------------------------------------------------
+
+    def _hold_reserve(self) -> None:
+        try:
+            fd = os.open(self._reserve, os.O_CREAT | os.O_WRONLY | os.O_TRUNC, 0o644)
+        except OSError:
+            return
+        try:
+            os.posix_fallocate(fd, 0, RESERVE_BYTES)
+        except OSError:  # no room even for that, or no fallocate here: the bag has no reserve
+            os.close(fd)
+            self._reserve.unlink(missing_ok=True)
+            return
+        os.close(fd)
+
+    def _release_reserve(self) -> None:
+        try:
+            self._reserve.unlink(missing_ok=True)
+        except OSError:
+            pass
 
     # -- records ---------------------------------------------------------------------------
 
     def _emit(self, *records: bytes | bytearray) -> None:
-        """Append records to the file (through its buffer) and advance the offset."""
-        for record in records:
-            self._stream.write(record)
-            self._offset += len(record)
+        """Append records to the file and advance the offset; all of them or, for want of space, none (the file cut
+        back to where it was, BagDiskFullError)."""
+        start = self._offset
+        try:
+            for record in records:
+                done, size = 0, len(record)
+                with memoryview(record) as whole:  # released even on error: the chunk's bytearray is reused
+                    while done < size:
+                        with whole[done:] as rest:
+                            done += self._stream.write(rest)
+                self._offset += size
+        except OSError as exc:
+            if not is_disk_full(exc):
+                raise
+            self.disk_full = True
+            self._offset = start
+            try:
+                os.ftruncate(self._stream.fileno(), start)
+                self._stream.seek(start)
+            except OSError:
+                pass  # the reader still stops at the last complete record
+            message = disk_full_message(self.mcap_path)  # the space left before the reserve comes back
+            self._release_reserve()
+            raise BagDiskFullError(message) from None
 
     def _add_to_chunk(self, summary_records: list[bytes], record: bytes) -> None:
         """A schema or channel record: into the open chunk, and remembered for the summary."""
@@ -251,8 +324,9 @@ class BagWriter:
 
     def _write_metadata(self, name: str, data: dict[str, str]) -> None:
         record = rec.metadata(name, data)
-        self._metadata_indexes.append(rec.metadata_index(self._offset, len(record), name))
+        index = rec.metadata_index(self._offset, len(record), name)
         self._emit(record)
+        self._metadata_indexes.append(index)
 
     @staticmethod
     def _time_range(start: int | None, end: int | None,
@@ -287,10 +361,17 @@ class BagWriter:
             index_offsets.append((channel_id, position))
             message_indexes.append(record)
             position += len(record)
+        try:
+            self._emit(head, compressed, *message_indexes)  # unbuffered: a complete chunk survives a killed process
+        except BagDiskFullError:
+            for _, _, index in used:  # dropped: the space it took is free again for what follows
+                self.lost_messages += len(index) // 2
+                index.clear()
+            records.clear()
+            raise
+        for _, channel_id, index in used:
             self._counts[channel_id] = self._counts.get(channel_id, 0) + len(index) // 2
             index.clear()
-        self._emit(head, compressed, *message_indexes)
-        self._stream.flush()  # a complete chunk survives a killed process
         self._chunk_indexes.append(rec.chunk_index(
             start, end, chunk_offset, chunk_length, index_offsets,
             position - chunk_offset - chunk_length, self._compression, len(compressed), len(records)))

@@ -19,6 +19,13 @@ the controller's topics have been quiet for DRAIN_QUIET (what a controller sent 
 arrived). Leaving then also ends the plant's wait for acknowledgements: its writers count a reader that is gone as
 having acknowledged, so the run ends well before the writers' next heartbeat (~3 s; issue 16).
 
+A full filesystem stops the recording safely (exit code EXIT_DISK_FULL): one line names the bag file and the space
+left; the recorder publishes a fault event (node rosbag2_recorder, kind disk_full, action stop) on /hdd/fault,
+which a bringup watching the recorder or the fault topic answers by stopping the loop, and writes it into the bag
+where it still fits (the chunk that did not fit was dropped, which freed its space); then the bag is closed as far
+as space allows (bag/writer.py): every complete chunk is kept and read back, with a "bag truncated" warning when
+its summary did not fit.
+
 Run information (`--run-info FILE.json`, a flat string map: scenario, seed, versions, every node parameter)
 is stored both as the MCAP metadata record `run_info` (written first, so it survives a crash) and in
 metadata.yaml's custom_data.
@@ -35,6 +42,7 @@ from datetime import datetime
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
@@ -42,7 +50,8 @@ from hdd_common.loop_transport import IntraProcessBus
 from hdd_common import topics, wire
 from hdd_common.node_cli import split_ros_args
 from hdd_common.ros_runtime import DRAIN_QUIET, StartupError, run_node
-from hdd_tools.bag import BagError, BagWriter
+from hdd_interfaces.msg import FaultEvent
+from hdd_tools.bag import BagDiskFullError, BagError, BagWriter
 from hdd_tools.bag.metadata import qos_profile
 from hdd_tools.rostools.action_topics import (HIDDEN_TOPICS_WARNING, action_message_definition, excluded,
                                               message_class, topic_is_hidden, wanted)
@@ -50,6 +59,10 @@ from hdd_tools.rostools.action_topics import (HIDDEN_TOPICS_WARNING, action_mess
 PARAMETER_EVENTS = "/parameter_events"
 PLANT_TOPICS = (topics.CLOCK, topics.MEASUREMENT, topics.PLANT_STATE)  # one message per sample 0..k, also k
 CONTROLLER_TOPICS = tuple(t for t in topics.LOOP_TOPICS if t not in PLANT_TOPICS)
+EXIT_DISK_FULL = 3  # the bag's filesystem is full: recording stopped, the bag closed as far as space allows
+DISK_FULL_KIND = "disk_full"
+# As the loop nodes publish their fault events: reliable, transient local (a late subscriber still gets them).
+FAULT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 STOP_CHECK_PERIOD = 0.05  # s: once the plant stopped, how often the recorder looks whether it holds everything
 
 
@@ -77,7 +90,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         prog="ros2 bag record", description="Record ROS data to a bag (MCAP)",
         epilog="ROS arguments go after --ros-args. SIGINT/SIGTERM: what already arrived is written, then the bag "
         "is finalised (summary, metadata.yaml). Exit codes: 0 recorded (stopped by a signal, or --expect-samples "
-        "reached); 2 bad argument or unusable output directory.")
+        "reached); 2 bad argument or unusable output directory; 3 the filesystem is full (recording stopped, a "
+        "disk_full fault event published, the bag closed as far as space allows).")
     parser.add_argument("topics", nargs="*", help="Space-delimited list of topics to record.")
     parser.add_argument("-a", "--all", action="store_true", help="Record all topics (hidden ones excluded).")
     parser.add_argument("--include-hidden-topics", action="store_true",
@@ -159,7 +173,10 @@ class RecorderNode(Node):
                 raise StartupError(f"--run-info {args.run_info}: {exc}") from None
         run_info.update(dict(item.split("=", 1) for item in args.custom_data))
         if run_info:
-            self.writer.add_metadata("run_info", run_info)
+            try:
+                self.writer.add_metadata("run_info", run_info)
+            except BagError as exc:
+                raise StartupError(str(exc)) from None
         for key, value in run_info.items():
             self.writer.set_custom_data(key, value)
         if args.use_sim_time:  # `ros2 bag info` then shows simulated seconds, not a 1970 date
@@ -174,6 +191,8 @@ class RecorderNode(Node):
         self.plant_stopped_at: int | None = None  # last sample of a plant stopped by a fault (loop recordings)
         self.controller_heard = time.monotonic()  # wall time of the last message on a controller topic
         self.stop_check = None
+        self.disk_full = False
+        self.pub_fault = self.create_publisher(FaultEvent, topics.FAULT, FAULT_QOS)
         self.get_logger().info(f"Recording to '{out}'")
         self._discover()
         self.discovery = self.create_timer(0.02, self._discover)
@@ -223,8 +242,14 @@ class RecorderNode(Node):
         def on_message(data: bytes) -> None:
             # No MessageInfo: rclpy 7.1's EventsExecutor fails ("null argument to internal routine") on raw
             # subscriptions whose callback takes it. Receive time is taken here instead.
+            if self.disk_full:
+                return
             now = time_ns()
-            write(topic, data, self.sim_time_ns if use_sim else now, now)
+            try:
+                write(topic, data, self.sim_time_ns if use_sim else now, now)
+            except BagDiskFullError as exc:
+                self._stop_for_disk_full(exc)
+                return
             self.count += 1
             if counted:
                 n = counts[topic] = counts[topic] + 1
@@ -302,9 +327,36 @@ class RecorderNode(Node):
         self.get_logger().info(f"holding the plant's samples 0..{k} and the fault event: recording complete")
         self.done.set_result(0)
 
-    def close(self) -> None:
-        self.writer.close()
+    def _stop_for_disk_full(self, exc: BagDiskFullError) -> None:
+        """Stop recording: one line, a fault event (published, and in the bag where it fits), exit EXIT_DISK_FULL."""
+        self.disk_full = True
+        lost = self.writer.lost_messages
+        self.get_logger().error(f"{exc}; recording stopped ({lost} messages of the last chunk dropped)")
+        event = FaultEvent(node="rosbag2_recorder", kind=DISK_FULL_KIND, action="stop", detail=str(exc))
+        held = self.loop_counts[topics.MEASUREMENT] - lost  # roughly: the chunk dropped held all topics
+        event.sample = max(held - 1, 0)
+        event.stamp.sec, event.stamp.nanosec = divmod(self.sim_time_ns, 1_000_000_000)
+        self.pub_fault.publish(event)
+        if topics.FAULT in self.subscriptions_by_topic:
+            now = time_ns()
+            try:  # into the chunk now open, written at close if it fits
+                self.writer.write(topics.FAULT, serialize_message(event), self.sim_time_ns or now, now)
+            except BagError:
+                pass
+        if not self.done.done():
+            self.done.set_result(EXIT_DISK_FULL)
+
+    def close(self) -> int:
+        """Finalise the bag; EXIT_DISK_FULL when some of it did not fit (one line said so), else 0."""
+        code = 0
+        try:
+            self.writer.close()
+        except BagDiskFullError as exc:
+            if not self.disk_full:
+                self.get_logger().error(str(exc))
+            code = EXIT_DISK_FULL
         print(f"[rosbag2_recorder] Recording stopped: {self.count} messages", file=sys.stderr)
+        return EXIT_DISK_FULL if self.disk_full else code
 
 
 def main(argv: list[str] | None = None) -> int:
