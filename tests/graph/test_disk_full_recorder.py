@@ -1,0 +1,75 @@
+"""`ros2 bag record -a` onto a small filesystem while a loop runs: it stops recording safely when the disk is full.
+
+A 6 MiB tmpfs (`mount -t tmpfs -o size=6m`; CI runs as root, skipped with the reason where mounting is not
+permitted); recorder, controller and plant are real subprocesses of our ros2cli_lite on the test's domain, the plant
+asked for far more samples than fit. Expected: exit code 3 (recorder_node.EXIT_DISK_FULL), one error line naming
+the bag file and the space left, no traceback; a disk_full fault event of rosbag2_recorder in the bag; the bag
+closed (metadata.yaml, summary) with its complete chunks, the measurements one run's consecutive samples.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+
+import pytest
+
+pytest.importorskip("rclpy")
+from graph_helpers import fault_events  # noqa: E402
+from hdd_common import topics  # noqa: E402
+from hdd_tools.bag import open_bag, read_series  # noqa: E402
+from hdd_tools.rostools.recorder_node import DISK_FULL_KIND, EXIT_DISK_FULL  # noqa: E402
+
+
+def _cli(*args: str) -> list[str]:
+    return [sys.executable, "-m", "hdd_tools.rostools.ros2cli_lite", *args]
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    mount = tmp_path / "small_disk"
+    mount.mkdir()
+    if shutil.which("mount") is None:
+        pytest.skip("no mount command")
+    result = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=6m", "tmpfs", str(mount)], capture_output=True,
+                            text=True)
+    if result.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {result.stderr.strip() or result.returncode}")
+    try:
+        yield mount
+    finally:
+        subprocess.run(["umount", "-l", str(mount)], check=False)
+
+
+def test_recorder_stops_safely_on_a_full_disk(ros_domain, small_disk, tmp_path):
+    env = dict(os.environ, HDD_FORCE_ROS2CLI_LITE="1", PYTHONUNBUFFERED="1")
+    bag = small_disk / "bag"
+    procs = []
+    try:
+        recorder = subprocess.Popen(_cli("bag", "record", "-a", "-o", str(bag)), env=env, stdout=subprocess.PIPE,
+                                    stderr=subprocess.STDOUT, text=True, stdin=subprocess.DEVNULL,
+                                    start_new_session=True)
+        procs.append(recorder)
+        for name, args in (("controller", ["run", "hdd_controller_pkg", "pd"]),
+                           ("plant", ["run", "hdd_plant_pkg", "plant", "--ros-args", "-p", "num_samples:=50000000"])):
+            with open(tmp_path / f"{name}.log", "wb") as out:
+                procs.append(subprocess.Popen(_cli(*args), env=env, stdout=out, stderr=subprocess.STDOUT,
+                                              stdin=subprocess.DEVNULL, start_new_session=True))
+        output, _ = recorder.communicate(timeout=300)
+    finally:
+        for proc in procs:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGTERM)
+        for proc in procs:
+            proc.wait(60)
+    assert recorder.returncode == EXIT_DISK_FULL, output
+    assert "Traceback" not in output, output
+    errors = [line for line in output.splitlines() if "no space left" in line]
+    assert len(errors) == 1 and str(bag / "bag_0.mcap") in errors[0] and " free)" in errors[0], output
+    assert (bag / "metadata.yaml").is_file() and not open_bag(bag).truncated
+    events = fault_events(bag, node="rosbag2_recorder", kinds=(DISK_FULL_KIND,))
+    assert len(events) == 1 and events[0].action == "stop" and str(bag) in events[0].detail
+    samples = read_series(bag, [topics.MEASUREMENT])[topics.MEASUREMENT]["sample"]
+    assert len(samples) > 1000 and all(b == a + 1 for a, b in zip(samples, samples[1:]))
