@@ -77,3 +77,14 @@ def test_first_node_and_action_calls_are_complete(lone_controller):
         assert (result.returncode, result.stdout) == (0, "/hdd/seek\n"), (args, result.stderr)
     info = _ros2(lone_controller, "action", "info", "/hdd/seek")
     assert info.stdout == "Action: /hdd/seek\nAction clients: 0\nAction servers: 1\n    /_hdd_seek\n", info.stderr
+
+
+def test_a_daemon_exits_once_its_domain_is_empty(ros_domain):
+    # No node on the domain but the daemon's own: it goes after HDD_ROS2_DAEMON_EMPTY seconds (30 by default), so
+    # that no daemon is left per domain ever used.
+    env = dict(os.environ, HDD_FORCE_ROS2CLI_LITE="1", HDD_ROS2_DAEMON_EMPTY="1")
+    assert _ros2(env, "daemon", "start").stdout == "The daemon has been started\n"
+    deadline = time.monotonic() + 60
+    while _ros2(env, "daemon", "status").stdout == "The daemon is running\n":
+        assert time.monotonic() < deadline, "the daemon of an empty domain did not exit"
+        time.sleep(0.5)
