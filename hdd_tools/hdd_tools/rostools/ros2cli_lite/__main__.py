@@ -41,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="ros2",
         description="ros2 is an extensible command-line tool for ROS 2 "
-        "(this project's subset: run, bag, param, topic, node, daemon).",
+        f"(this project's subset: {', '.join(VERBS)}).",
     )
     sub = parser.add_subparsers(title="Commands", dest="_verb", metavar="")
     for name, (_, help_text) in VERBS.items():
