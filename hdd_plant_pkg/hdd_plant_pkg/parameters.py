@@ -37,6 +37,8 @@ PLANT_MODELS = ("lugre_vcm", "hdd_benchmark")
 hdd_benchmark: the IEEJ/NSS HDD benchmark's discrete LTI plant (docs/hdd-benchmark.md), its benchmark.* parameters.
 The benchmark's run length is num_samples (220 per revolution), so benchmark.revolutions is not a plant parameter."""
 BENCHMARK_RUN_LENGTH_PARAMETER = "benchmark.revolutions"
+COMMAND_UNITS = {"lugre_vcm": "V", "hdd_benchmark": "A"}
+"""The unit of the command u each plant takes: the VCM's voltage, the benchmark's current (benchmark/model.py)."""
 
 NOISE_STD_VARIANCE_READING = math.sqrt(9e-9) * 1e-6  # variance 9e-9 um^2 -> 9.49e-11 m
 NOISE_STD_POWER_READING = math.sqrt(9e-9 / 5e-5) * 1e-6  # power 9e-9 um^2 at Te=50us -> 1.34e-8 m

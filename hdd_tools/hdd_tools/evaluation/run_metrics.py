@@ -57,13 +57,18 @@ def run_metrics(setting: RunSetting, t: np.ndarray, e1: np.ndarray, u: np.ndarra
         settle = {b: metrics.band_entry_time(t, e1, b * abs(amp), t_step) for b in (band, .05, .02)}
         after_period = t >= t_step + (1.0 / freq if freq > 0 else 0.0)
         out["overshoot_pct"] = 100.0 * metrics.max_abs(e1[after_period]) / abs(amp)
+    elif target == float(head[min(i0, t.size - 1)]):
+        # Track following (the HDD benchmark's task): the reference is where the head starts, there is no step,
+        # and settling and overshoot have no step to refer to. PES 3-sigma then covers the run from t_step.
+        settle = {}
     else:
         settle = {b: metrics.settling_time(t, output, target, b, t_step, y0) for b in (band, .05, .02)}
         before = t < t_d if disturbed else np.ones(t.shape, dtype=bool)
         out["overshoot_pct"] = metrics.max_overshoot(output[before & (t >= t_step)], y0, target)
-    out["settling_ms"] = _ms(settle[band])
-    out["settling_5pct_ms"] = _ms(settle[0.05])
-    out["settling_2pct_ms"] = _ms(settle[0.02])
+    if settle:
+        out["settling_ms"] = _ms(settle[band])
+        out["settling_5pct_ms"] = _ms(settle[0.05])
+        out["settling_2pct_ms"] = _ms(settle[0.02])
     if disturbed:
         scale = step if step != 0 else setting.disturbance_amplitude
         # The impulse is added to the measurement only (y = q + w_out): recovery and peak are those of the
@@ -78,7 +83,7 @@ def run_metrics(setting: RunSetting, t: np.ndarray, e1: np.ndarray, u: np.ndarra
     out["energy_window_ms"] = [_ms(window[0]), _ms(window[1])]
     out["rms_error_um"] = metrics.rms(e1) * 1e6
     out["peak_error_um"] = metrics.peak_error(e1) * 1e6
-    t_settled = t_step + settle[0.05]
+    t_settled = t_step + settle.get(0.05, 0.0)
     pes_end = t_d if disturbed else float(t[-1])
     if math.isfinite(t_settled) and t_settled < pes_end:
         out["pes_3sigma_um"] = metrics.pes_3sigma(e1, t, (t_settled, pes_end)) * 1e6

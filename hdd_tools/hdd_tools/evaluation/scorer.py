@@ -31,7 +31,8 @@ the *error* is ControllerState.e1 (what the controller measured); u is Controlle
 Topics are found by message type, so their names do not matter.
 
 Metrics: step settling (5 % and 2 % of |r - y0|, python-control's definition), overshoot in % of
-the step, max |u|, energy E = sum |u_k| over the stated window (default the whole run), RMS and
+the step (neither for track following: a step reference that stays where the head starts, as the HDD
+benchmark's), max |u| (V for the VCM, A for the benchmark plant: key "command_unit"), energy E = sum |u_k| over the stated window (default the whole run), RMS and
 peak error, PES 3-sigma (3 std of e1 from the 5 % settling time to the end, or to t_d). With a
 disturbance: recovery time from t_d until the head position q (the output without the measured impulse) stays within band * |r - y0| again and the
 peak deviation after t_d in % of the step. Sine reading (the paper does not define it):
@@ -59,6 +60,7 @@ import numpy as np
 
 from hdd_tools.evaluation.table2 import PAPER_TABLE2, paper_value_for_key  # noqa: F401 - PAPER_TABLE2 re-exported
 from hdd_plant_pkg.benchmark.parameter_sets import SECTORS_PER_REVOLUTION, TRACK_PITCH
+from hdd_plant_pkg.parameters import COMMAND_UNITS
 from hdd_tools.bag import Bag, BagError, open_bag, read_series
 from hdd_tools.evaluation.pes import position_error_tracks, score_pes, transient_samples
 from hdd_tools.evaluation.run_metrics import RunSetting, run_metrics
@@ -178,6 +180,7 @@ def score_signals(
     out: dict[str, Any] = {
         "scenario": scenario, "controller": controller, "seed": info.get("seed"), "reference": ref_type,
         "samples": int(t.size), "band": band,
+        "command_unit": COMMAND_UNITS.get(info.get("plant.plant_model", "lugre_vcm"), "V"),
     }
     out.update(run_metrics(setting, t, e1, u, output, head, band, energy_window))
     return out
@@ -271,6 +274,8 @@ def to_markdown(scores: list[dict[str, Any]], paper: bool = False) -> str:
     for label, key in ROWS:
         if all(key not in s for s in scores):
             continue
+        if key == "max_abs_u":  # volts for the VCM, amperes for the benchmark plant
+            label = label.replace("[V]", "[" + "/".join(sorted({s.get("command_unit", "V") for s in scores})) + "]")
         cells = []
         for s in scores:
             cell = _fmt(s.get(key))
