@@ -37,6 +37,9 @@ EXIT_BAD_INPUT, EXIT_FAILED, EXIT_DIFFERS, EXIT_INTERRUPTED = 1, 2, 3, 130
 SPEC_OPTIONS = ("--inertia-error", "--gain-scale", "--lugre")
 
 
+DEFAULT_OUT = Path("output/sweep")
+
+
 def joined_negative_specs(argv: list[str]) -> list[str]:
     """`--inertia-error -0.5:0.8:5` as `--inertia-error=-0.5:0.8:5`: argparse takes a value starting with '-' that
     is not a plain number for an option."""
@@ -84,7 +87,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--scheduler", help="Dask scheduler address (default: $DASK_SCHEDULER_ADDRESS, else embedded)")
     p.add_argument("--workers", type=int, help="workers of the embedded cluster (default: one per core)")
     p.add_argument("--batch-size", type=int, help="runs per Dask task (default: >= 4 tasks per worker)")
-    p.add_argument("--out", type=Path, default=Path("output/sweep"), help="output directory (default: %(default)s)")
+    p.add_argument("--out", type=Path, default=None,
+                   help=f"output directory (default: {DEFAULT_OUT}); with --rerun the re-run's directory (default: "
+                   "reruns/row<ROW> beside RESULTS)")
     p.add_argument("--metric", help="main metric of the report (default: the scenario's first Table 2 row)")
     p.add_argument("--no-report", action="store_true", help="results only")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -92,6 +97,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--row", type=int, help="the row to re-run (with --rerun)")
     p.add_argument("--composed", action="store_true", help="re-run with all nodes in one process")
     args = p.parse_args(joined_negative_specs(argv))
+    if args.rerun is None and args.out is None:
+        args.out = DEFAULT_OUT
     if (args.rerun is None) != (args.row is None):
         p.error("--rerun and --row go together")
     if args.revolutions is not None and args.scenario != BENCHMARK_SCENARIO:
@@ -131,11 +138,16 @@ def make_plan(args: argparse.Namespace) -> SweepPlan:
                      overrides=tuple(overrides))
 
 
+def rerun_directory(results: Path, row: int, out: Path | None) -> Path:
+    """Where a re-run of a sweep row writes its run (bag, logs): --out, else reruns/row<ROW> beside the results."""
+    return out if out is not None else results.parent / "reruns" / f"row{row}"
+
+
 def rerun(args: argparse.Namespace) -> int:
     from hdd_tools.evaluation.sweep.rerun import comparison_markdown, rerun_row
     from hdd_tools.rostools.graph_runner import RunFailed
 
-    run_dir = args.out / "reruns" / f"row{args.row}"
+    run_dir = rerun_directory(args.rerun, args.row, args.out)
     try:
         record, comparisons = rerun_row(args.rerun, args.row, run_dir, composed=args.composed)
     except RunFailed as exc:

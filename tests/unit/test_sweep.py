@@ -192,3 +192,14 @@ def test_cli_refuses_bad_input_in_one_line(tmp_path, capsys):
     # A negative SPEC after its option is its value, not an option.
     assert cli.joined_negative_specs(["--inertia-error", "-0.5:0.8:5", "--seeds", "2"]) == [
         "--inertia-error=-0.5:0.8:5", "--seeds", "2"]
+
+
+def test_a_rerun_writes_where_it_is_told(tmp_path):
+    cli = load_cli()
+    results = tmp_path / "sweep_random" / "results.parquet"
+    assert cli.rerun_directory(results, 17, None) == tmp_path / "sweep_random" / "reruns" / "row17"
+    assert cli.rerun_directory(results, 17, tmp_path / "mine") == tmp_path / "mine"
+    args = cli.parse_args(["--rerun", str(results), "--row", "17", "--out", str(tmp_path / "mine")])
+    assert args.out == tmp_path / "mine"
+    assert cli.parse_args(["--rerun", str(results), "--row", "17"]).out is None  # then beside the results
+    assert cli.parse_args(["--seeds", "2"]).out == cli.DEFAULT_OUT  # a sweep's default is unchanged
