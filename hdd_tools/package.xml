@@ -20,8 +20,13 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
-  <!-- From PyPI (no rosdep key; requirements/project.txt pins them): mcap, mcap-ros2-support (bag reading),
-       control (margins), dask, distributed, pyarrow, tqdm (sweeps), foxglove-sdk (live view). -->
+  <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-websockets</exec_depend>
+  <exec_depend>action_msgs</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <!-- From PyPI, without a rosdep key (rosdistro's rosdep/python.yaml has none; requirements/project.txt pins
+       them): mcap, mcap-ros2-support (bags), control (margins), distributed, pyarrow (sweeps), foxglove-sdk (live
+       view), zstandard, lz4 (compressed bag chunks), rosbags (tests). -->
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -14,6 +14,7 @@ setup(
         ("share/" + package_name + "/config", glob("config/*.yaml")),
     ],
     install_requires=["setuptools"],
+    tests_require=["pytest"],  # `colcon test` runs test/ with pytest (the package's part of tests/)
     zip_safe=True,
     maintainer="HDD servo maintainers",
     maintainer_email="maintainers@hdd-servo.example.org",
