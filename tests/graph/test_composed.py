@@ -80,3 +80,11 @@ def test_composed_loop_takes_parameter_changes_while_running(ros_domain, tmp_pat
     assert 0 < k and u[k] != before[k]  # the change acted from sample k (found from the commands)
     after = simulate(plant, ctrl, n, changes={k: ({}, {"pd.kp": 1.0e7})}).u
     assert np.array_equal(u, after)  # ... exactly once; everything else as simulated, to the last bit
+    # The scorer's segment opened by the change starts at that sample, not one pump slice (~100 samples) later.
+    from hdd_tools.bag import open_bag
+    from hdd_tools.evaluation.segments import segment_scores
+
+    opened = [seg for seg in segment_scores(open_bag(result["run"].bag))
+              if any("pd.kp=10000000.0" in change for change in seg["changes"])]
+    t_k = s["/hdd/controller_state"]["t"][k]
+    assert len(opened) == 1 and opened[0]["start_ms"] == t_k * 1e3, (opened, k)
