@@ -2,7 +2,8 @@
 
 As ros2topic (Jazzy): the type comes from the graph (waiting, with one warning, until the topic is published), the
 subscription QoS is --qos-profile (sensor_data) with reliability and durability adapted to the publishers unless
-given; hz subscribes with sensor_data QoS (raw bytes unless --filter needs the message) and prints once per second
+given (one deviation: a reliable subscription keeps all messages unless --qos-depth or --qos-history is given, so
+that a reliable echo receives every message however slowly it prints); hz subscribes with sensor_data QoS (raw bytes unless --filter needs the message) and prints once per second
 of receive time `average rate: R\\n\\tmin: ..s max: ..s std dev: ..s window: N`.
 """
 from __future__ import annotations
@@ -12,6 +13,8 @@ import sys
 import threading
 import time
 from collections import deque
+
+from hdd_tools.rostools.ros2cli_lite.discovery import default_floor
 
 
 def _message_class(type_name: str):
@@ -28,7 +31,7 @@ def _message_class(type_name: str):
         raise CliError(f"The message type '{type_name}' is invalid") from None
 
 
-def wait_for_type(cli, topic: str, spin_time: float) -> str:  # a param_api.CliNode
+def wait_for_type(cli, topic: str, spin_time: float | None) -> str:
     """The topic's type once it is in the graph (ros2topic's get_msg_class(blocking=True)); the warning only once
     discovery had `spin_time` to find it."""
     from hdd_tools.rostools.ros2cli_lite.param_api import CliError
@@ -41,7 +44,7 @@ def wait_for_type(cli, topic: str, spin_time: float) -> str:  # a param_api.CliN
                 raise CliError(f"Cannot echo topic '{topic}', as it contains more than one type: "
                                f"[{', '.join(types)}]")
             return types[0]
-        if not warned and time.monotonic() - cli.started >= spin_time:
+        if not warned and time.monotonic() - cli.started >= (default_floor() if spin_time is None else spin_time):
             print(f"WARNING: topic [{topic}] does not appear to be published yet", file=sys.stderr)
             warned = True
         time.sleep(0.02)
@@ -67,6 +70,10 @@ def choose_qos(node, args):  # rclpy Node, QoSProfile
         qos.durability = DurabilityPolicy.get_from_short_key(args.qos_durability)
     if args.qos_history is not None:
         qos.history = HistoryPolicy.get_from_short_key(args.qos_history)
+    elif qos.reliability == ReliabilityPolicy.RELIABLE and args.qos_depth < 0:
+        # The preset's history of 5 drops what a slow printer has not taken yet, reliable or not (echo got 332 of
+        # a 600-message bag played at rate 0.1): a reliable echo keeps every message unless given a depth.
+        qos.history = HistoryPolicy.KEEP_ALL
     if args.qos_depth >= 0:
         qos.depth = args.qos_depth
     return qos
