@@ -29,7 +29,7 @@ PACKAGES = ("hdd_common", "hdd_plant_pkg", "hdd_controller_pkg", "hdd_tools")
 
 _GLUE = r"(ros_runtime|ros_params|loop_transport|wire|recorder_match)"
 _ANALYSIS = r"(metrics|pes|scorer|margins|segments|run_metrics|seek_metrics|table2|plots|benchmark_reference)"
-_STANDINS = r"(ros2cli_lite|recorder_node|player_node|action_topics)"
+_STANDINS = r"(ros2cli_lite|recorder_node|player_node|action_topics|topic_names)"
 # (layer, pattern over the dotted module name); the first match wins.
 LAYERS: tuple[tuple[str, str], ...] = (
     ("glue", rf"hdd_common\.(ros(\..*)?|{_GLUE})"),

@@ -39,11 +39,12 @@ def free_bytes(path: str | os.PathLike[str]) -> int | None:
 def human_bytes(n: int | None) -> str:
     if n is None:
         return "unknown"
+    x = float(n)
     for unit in ("B", "KiB", "MiB", "GiB"):
-        if abs(n) < 1024 or unit == "GiB":
-            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
-        n /= 1024
-    return f"{n:.1f} TiB"  # unreachable; keeps the type checker content
+        if abs(x) < 1024 or unit == "GiB":
+            return f"{x:.0f} {unit}" if unit == "B" else f"{x:.1f} {unit}"
+        x /= 1024
+    return f"{x:.1f} TiB"  # unreachable; keeps the type checker content
 
 
 def disk_full_message(path: str | os.PathLike[str], what: str = "bag") -> str:

@@ -54,7 +54,7 @@ FEEDFORWARDS = ("none", "static", "dynamic", "inverse")  # index = the code in i
 
 
 @jit_parallel
-def learning_chunk(pp, ps, cp, cs, noise, k0: int, k1: int, period: int, ideal_ff, ff_z, acc,  # type: ignore[no-untyped-def]
+def learning_chunk(pp, ps, cp, cs, noise, k0: int, k1: int, period: int, ideal_ff, ff_z, acc,
                    diverged_at, block: int) -> None:
     """Samples [k0, k1) of every run (noise[:, k - k0] is sample k's), the per-period sums into acc (N, periods,
     ACCUMULATORS) at period k // period. pp (P, N), ps (S, N), cp (N, C), cs (N, X) as run_loop's, changed in
@@ -180,7 +180,7 @@ def simulate_learning(runs: Sequence[RunValues], periods: int, period_samples: i
 
 
 @jit
-def _period_sums(e, period: int, sum_sq, peak) -> None:  # type: ignore[no-untyped-def]
+def _period_sums(e, period: int, sum_sq, peak) -> None:
     """Per period p: sum of e^2 (left to right, as the loop's accumulator) and peak |e| of the rows of e (R, n)."""
     for r in range(e.shape[0]):
         for p in range(sum_sq.shape[1]):

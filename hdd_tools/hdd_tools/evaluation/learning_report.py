@@ -36,7 +36,7 @@ def _v(row: Row | None, key: str) -> tuple[float, float]:
     if row is None:
         return math.nan, math.nan
     d = row[key]
-    return float(d["mean"]), float(d["ci95"])  # type: ignore[index]
+    return float(d["mean"]), float(d["ci95"])
 
 
 def _pm(row: Row | None, key: str, digits: int = 3) -> str:
@@ -60,7 +60,7 @@ def _significant(row: Row | None, key: str = "change_late_rms_pct") -> bool:
 
 # --- figures ---------------------------------------------------------------------------------------------------
 
-def _band(ax, curves: np.ndarray, label: str, colour: str, style: str = "-") -> None:  # type: ignore[no-untyped-def]
+def _band(ax, curves: np.ndarray, label: str, colour: str, style: str = "-") -> None:
     x = np.arange(1, curves.shape[1] + 1)
     if curves.shape[0] > 1:
         mean, half = mean_interval(curves * 1e9)
@@ -107,7 +107,7 @@ def weights_figure(cells: Sequence[Cell], path: Path) -> None:
     if not tasks:
         return
     fig, axes = plt.subplots(1, len(tasks), figsize=(5.2 * len(tasks), 3.8), squeeze=False)
-    colours = plt.cm.viridis(np.linspace(0.0, 0.9, len(STABILITY_K)))  # type: ignore[attr-defined]
+    colours = plt.cm.viridis(np.linspace(0.0, 0.9, len(STABILITY_K)))
     for ax, task in zip(axes[0], tasks):
         for kappa, style in zip(STABILITY_KAPPA, ("-", "--")):
             for k, colour in zip(STABILITY_K, colours):
@@ -141,7 +141,7 @@ def friction_figure(rows: Sequence[Row], path: Path) -> None:
         return
     fig, axes = plt.subplots(len(tasks), 1, figsize=(9, 2.5 * len(tasks)), squeeze=False)
     width = 0.8 / len(FRICTION_CONTROLLERS)
-    colours = plt.cm.tab10(np.arange(len(FRICTION_CONTROLLERS)))  # type: ignore[attr-defined]
+    colours = plt.cm.tab10(np.arange(len(FRICTION_CONTROLLERS)))
     for ax, task in zip(axes[:, 0], tasks):
         for j, (name, colour) in enumerate(zip(FRICTION_CONTROLLERS, colours)):
             means, halves = [], []
@@ -211,7 +211,7 @@ def _stability_table(rows: Sequence[Row]) -> list[str]:
         if r["part"] != "stability" or r["config"] == NN_OFF.name:
             continue
         ov = r["overrides"]
-        k, kappa = float(ov["nn.K"]), float(ov["nn.kappa"])  # type: ignore[index, call-overload]
+        k, kappa = float(ov["nn.K"]), float(ov["nn.kappa"])
         leak = "none" if kappa == 0.0 else f"{1.0 / (k * kappa):.3g} s"
         out.append(f"| {r['task']} | {k:g} | {kappa:g} | {leak} | {_pm(r, 'weight_norm_mid')} | "
                    f"{_pm(r, 'weight_norm_end')} | {_pm(r, 'weight_growth_second_half')} | {_pct(r)} | "

@@ -22,9 +22,9 @@ import numpy as np
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-from hdd_common.wire import decode_measurement
 from hdd_tools.evaluation import metrics
 from hdd_tools.bag import Bag, read_series
+from hdd_tools.bag.series import topic_series
 
 PARAMETER_EVENTS = "/parameter_events"
 _VALUE_FIELDS = {1: "bool_value", 2: "integer_value", 3: "double_value", 4: "string_value"}
@@ -86,12 +86,10 @@ def _applying_sample_time(bag: Bag, topic: str):
         return lambda _stamp, log_time: log_time
     if topic not in bag.topics:
         return lambda _stamp, log_time: log_time
-    received, sample_times = [], []
-    for message in bag.messages(topics=[topic]):
-        sec, nanosec = decode_measurement(message.data)[:2]
-        received.append(message.publish_time)
-        sample_times.append(sec * 1_000_000_000 + nanosec)  # the sample's own time
-    order = np.asarray(received, dtype=np.int64)
+    cols = topic_series(bag, topic)
+    order = np.asarray(cols["publish_time"], dtype=np.int64)
+    # the sample's own time
+    sample_times = cols["stamp.sec"].astype(np.int64) * 1_000_000_000 + cols["stamp.nanosec"].astype(np.int64)
     if order.size == 0 or np.any(np.diff(order) < 0):
         return lambda _stamp, log_time: log_time
 
@@ -99,7 +97,7 @@ def _applying_sample_time(bag: Bag, topic: str):
         i = int(np.searchsorted(order, stamp, side="left"))
         if i >= order.size or sample_times[i] > log_time:
             return log_time  # no sample after it, or one after the event's own arrival: clocks that disagree
-        return sample_times[i]
+        return int(sample_times[i])
 
     return applied_at
 

@@ -94,7 +94,7 @@ def _checked(name: str, kind: str, value: object) -> object:
     return value
 
 
-def verb_list(cli, args) -> int:  # type: ignore[no-untyped-def]
+def verb_list(cli, args) -> int:
     from rclpy.action import get_action_names_and_types
 
     cli.wait_discovered(args.spin_time)
@@ -107,7 +107,7 @@ def verb_list(cli, args) -> int:  # type: ignore[no-untyped-def]
     return 0
 
 
-def verb_info(cli, args) -> int:  # type: ignore[no-untyped-def]
+def verb_info(cli, args) -> int:
     cli.wait_discovered(args.spin_time)
     clients, servers = _endpoints(cli.node, args.action_name)
     print(f"Action: {args.action_name}")
@@ -119,7 +119,7 @@ def verb_info(cli, args) -> int:  # type: ignore[no-untyped-def]
     return 0
 
 
-def _endpoints(node, action_name: str):  # type: ignore[no-untyped-def]
+def _endpoints(node, action_name: str):
     from rclpy.action.graph import (get_action_client_names_and_types_by_node,
                                     get_action_server_names_and_types_by_node)
 
