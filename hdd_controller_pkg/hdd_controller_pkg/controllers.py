@@ -21,6 +21,7 @@ from hdd_controller_pkg.anti_windup import ANTI_WINDUP_STRATEGIES
 from hdd_controller_pkg.derivative import filter_pole
 from hdd_controller_pkg.nn import grid_centres
 from hdd_controller_pkg.reference import Reference
+from hdd_controller_pkg.state_space import StateSpaceLaw, law_of
 
 
 @dataclass(slots=True)
@@ -100,7 +101,17 @@ class SampledController:
         # The latest sample's output row (_out[0] as a list) while _last is not built from it and _w yet: command()
         # leaves the ControlOutput to last_output, off the node's critical path.
         self._pending_row: list[float] | None = None
-        self._baseline = BaselineArrays(self.sample_time) if self.controller_type == "benchmark_baseline" else None
+        self._baseline: BaselineArrays | None = None  # the state-space laws' matrices and state
+        if self.controller_type == "benchmark_baseline":
+            self._baseline = BaselineArrays(self.sample_time)
+        elif self.controller_type == "state_space":
+            self._baseline = StateSpaceArrays(law_of(str(values["state_space.file"]), self.sample_time))
+
+    @property
+    def state_space_law(self) -> StateSpaceLaw | None:
+        """controller_type state_space: the law of state_space.file (None for any other law)."""
+        b = self._baseline
+        return b.law if isinstance(b, StateSpaceArrays) else None
 
     @property
     def state(self) -> np.ndarray:
@@ -162,8 +173,12 @@ class SampledController:
     def _baseline_update(self, k: int, y: float) -> ControlOutput:
         b = self._baseline
         assert b is not None
-        K.baseline_update(self._cp[0], self._cs[0], float(k), y, self._out[0], *b.matrices, b.x, b.x_next, b.error,
-                          b.u, b.position_unit)
+        if isinstance(b, StateSpaceArrays):
+            K.state_space_update(self._cp[0], self._cs[0], float(k), y, self._out[0], *b.matrices, b.bumpless_gain,
+                                 b.x, b.x_next, b.error, b.u, b.position_unit)
+        else:
+            K.baseline_update(self._cp[0], self._cs[0], float(k), y, self._out[0], *b.matrices, b.x, b.x_next,
+                              b.error, b.u, b.position_unit)
         self._last_k = k
         self._pending_row = None
         qd, qd_dot, qd_ddot, y_, e1, e1_dot, e2, mu, nn, norm, u_raw, u, saturated = self._out[0].tolist()
@@ -184,7 +199,12 @@ class SampledController:
         self._last = old.last_output
         self._pending_row = None
         if self._baseline is not None and old._baseline is not None:  # noqa: SLF001 - same class
-            self._baseline.x[:] = old._baseline.x  # noqa: SLF001
+            if self._baseline.same_law(old._baseline):  # noqa: SLF001
+                self._baseline.x[:] = old._baseline.x  # noqa: SLF001
+            elif self._cs[0, K.X_LAST_K] >= 0.0:
+                # Another state-space law (another file): start fresh, bumpless from the last command.
+                self._cs[0, K.X_BUMPLESS] = 1.0
+                self._cs[0, K.X_BUMPLESS_TARGET] = old._cs[0, K.X_LAST_U]  # noqa: SLF001
 
 
     def continue_from_state(self, state: np.ndarray, last: ControlOutput | None) -> None:
@@ -214,6 +234,28 @@ class BaselineArrays:
         self.error = np.zeros(1)
         self.u = np.zeros(model.num_outputs)
         self.position_unit = TRACK_PITCH
+
+
+    def same_law(self, other: BaselineArrays) -> bool:
+        """Whether ``other`` steps the same matrices (its state carries over on a retune)."""
+        return type(other) is type(self) and all(a.shape == b.shape and np.array_equal(a, b)
+                                                  for a, b in zip(self.matrices, other.matrices))
+
+
+class StateSpaceArrays(BaselineArrays):
+    """What kernels.state_space_update steps: a state_space.file law's matrices, its bumpless gain C^+, its state
+    and scratch, and its input unit."""
+
+    def __init__(self, law: StateSpaceLaw) -> None:  # noqa: D107 - not BaselineArrays' model
+        m = law.model
+        self.law = law
+        self.matrices = (m.A, m.B, m.C, m.D)
+        self.bumpless_gain = law.bumpless_gain()
+        self.x = np.zeros(m.num_states)
+        self.x_next = np.zeros(m.num_states)
+        self.error = np.zeros(1)
+        self.u = np.zeros(m.num_outputs)
+        self.position_unit = law.input_unit
 
 
 def make_controller(values: Mapping[str, object]) -> SampledController:

@@ -14,14 +14,15 @@ e1' = qd' - v, then the law:
 
 ``baseline_update`` is the HDD benchmark's example controller (benchmark_baseline.py): a discrete state space from
 the error [track] to one command per plant input, stepped with hdd_common.lti.lti_step (the node sends its two
-half-sample commands in VcmCommand.u_inputs).
+half-sample commands in VcmCommand.u_inputs). ``state_space_update`` is the generic state-space law
+(state_space.py): the same step on the matrices of a file, after a bumpless state step on its first sample.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from hdd_common.jit import jit
-from hdd_common.lti import lti_step
+from hdd_common.lti import lti_output, lti_step
 from hdd_common.saturation import sat
 from hdd_controller_pkg.anti_windup import integral_next
 from hdd_controller_pkg.derivative import filtered_difference
@@ -30,8 +31,8 @@ from hdd_controller_pkg.pd import pd_law
 from hdd_controller_pkg.reference import reference_at
 from hdd_controller_pkg.rise import rise_output, rise_rate
 
-LAW_PD, LAW_RISE_NN, LAW_PID, LAW_BENCHMARK_BASELINE = range(4)
-LAWS = ("pd", "rise_nn", "pid", "benchmark_baseline")  # index = the law code in C_LAW
+LAW_PD, LAW_RISE_NN, LAW_PID, LAW_BENCHMARK_BASELINE, LAW_STATE_SPACE = range(5)
+LAWS = ("pd", "rise_nn", "pid", "benchmark_baseline", "state_space")  # index = the law code in C_LAW
 
 # Parameter vector. Reference: kind code, target, step time, amplitude, w, a w, -a w w. Derivative filter pole.
 # PD: Kp, Kd, decay of the bumpless offset per sample. RISE: alpha1, ks + 1, alpha2, beta1. PID: Kp, Ki, Kd, Kff.
@@ -218,6 +219,28 @@ def baseline_update(cp, cs, k: float, y: float, out, A, B, C, D, x, x_next, erro
     out[O_MU] = u[0]
     out[O_U_RAW] = u[0]
     out[O_U] = cs[X_LAST_U] = u[0]
+
+
+@jit
+def state_space_update(cp, cs, k: float, y: float, out, A, B, C, D, bumpless_gain, x, x_next, error, u,  # type: ignore[no-untyped-def]
+                       input_unit: float) -> None:
+    """The state-space law (state_space.py) for y_k [m] of sample k: on the first sample after a switch of
+    controller_type (X_BUMPLESS), x += bumpless_gain (u_last - C x - D e) so every command equals the last command
+    of the law before; then baseline_update's step with the law's matrices (u = C x + D e, x <- A x + B e)."""
+    if cs[X_BUMPLESS] != 0.0:
+        qd, qd_dot, qd_ddot = reference_at(int(cp[C_REF_KIND]), cp[C_REF_TARGET], cp[C_REF_STEP_TIME],
+                                           cp[C_REF_AMP], cp[C_REF_W], cp[C_REF_AW], cp[C_REF_MAWW], k * cp[C_TE])
+        error[0] = (qd - y) / input_unit
+        lti_output(C, D, x, error, u)
+        for j in range(u.shape[0]):
+            u[j] = cs[X_BUMPLESS_TARGET] - u[j]
+        for i in range(x.shape[0]):
+            acc = x[i]
+            for j in range(u.shape[0]):
+                acc += bumpless_gain[i, j] * u[j]
+            x[i] = acc
+        cs[X_BUMPLESS] = 0.0
+    baseline_update(cp, cs, k, y, out, A, B, C, D, x, x_next, error, u, input_unit)
 
 
 @jit

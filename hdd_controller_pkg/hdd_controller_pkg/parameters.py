@@ -14,8 +14,10 @@ from hdd_common.display import DISPLAY_RATE
 from hdd_common.param_spec import ParamSpec, defaults_of, validate
 from hdd_controller_pkg.anti_windup import ANTI_WINDUP_STRATEGIES
 from hdd_controller_pkg.reference import REFERENCE_TYPES
+from hdd_controller_pkg.state_space import STATE_SPACE_PARAMETERS, state_space_reasons
 
-CONTROLLER_TYPES = ("rise_nn", "pd", "pid", "benchmark_baseline")  # the last: HDD benchmark plant only
+CONTROLLER_TYPES = ("rise_nn", "pd", "pid", "benchmark_baseline", "state_space")  # the last two: HDD benchmark
+# plant only (several commands per sample); state_space's matrices come from state_space.file (state_space.py)
 
 # Derivative filter default: off (0). With the default noise (9.5e-11 m) a filter only adds
 # phase lag: at 3 kHz the PD 5 % settling time grows from 7.5 to 8.1 ms and RISE-NN max|u| from
@@ -112,6 +114,7 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               "new law's offset from the last command decays (RISE absorbs it in its integral instead)", "s",
               min=0.0, min_exclusive=True),
     *SEEK_PARAMETERS,
+    *STATE_SPACE_PARAMETERS,
 )
 
 
@@ -151,7 +154,7 @@ def _consistency(values: Mapping[str, object]) -> list[str]:
     return reasons
 
 
-CHECKS = (_consistency,)
+CHECKS = (_consistency, state_space_reasons)
 
 
 def defaults() -> dict[str, object]:

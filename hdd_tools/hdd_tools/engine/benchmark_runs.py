@@ -67,17 +67,41 @@ class _Packed:
     controller_state: np.ndarray
     num_samples: int
     nn_size: int
+    state_space: tuple = ()
+    """run_benchmark_loop's state_space and state_space_state arguments (state_space_arrays)."""
 
     def loop_prefix(self) -> tuple:
         return self.batch.measure_arguments(), self.batch.advance_arguments(), self.controller_parameters, \
             self.controller_state
 
     def baseline_arguments(self) -> tuple:
-        """(baseline matrices, a fresh baseline state per run, track pitch)."""
+        """(baseline matrices, a fresh baseline state per run, track pitch, the state_space laws' matrices and
+        their state per run)."""
         baseline = baseline_model()
         N, nb = len(self.controller_types), baseline.num_states
         return ((baseline.A, baseline.B, baseline.C, baseline.D),
-                (np.zeros((N, nb)), np.zeros((N, nb)), np.zeros((N, 1))), TRACK_PITCH)
+                (np.zeros((N, nb)), np.zeros((N, nb)), np.zeros((N, 1))), TRACK_PITCH, *self.state_space)
+
+
+def state_space_arrays(controllers: Sequence[SampledController], m: int) -> tuple:
+    """The state_space laws of a batch as run_benchmark_loop's per-run arrays, zero-padded to the largest state
+    (the other runs' rows stay zero); ValueError naming the run whose law has not m commands per sample."""
+    laws = [c.state_space_law for c in controllers]
+    ns = max([law.model.num_states for law in laws if law is not None], default=0)
+    N = len(controllers)
+    A, B, C, D = np.zeros((N, ns, ns)), np.zeros((N, ns, 1)), np.zeros((N, m, ns)), np.zeros((N, m, 1))
+    G, unit = np.zeros((N, ns, m)), np.ones(N)
+    for i, law in enumerate(laws):
+        if law is None:
+            continue
+        model, n = law.model, law.model.num_states
+        if model.num_outputs != m:
+            raise ValueError(f"run {i}: state_space.file has {model.num_outputs} commands per sample, the plant "
+                             f"takes {m} (benchmark.input_rate_factor)")
+        A[i, :n, :n], B[i, :n], C[i, :, :n], D[i] = model.A, model.B, model.C, model.D
+        G[i, :n] = law.bumpless_gain()
+        unit[i] = law.input_unit
+    return (A, B, C, D, G), (np.zeros((N, ns)), np.zeros((N, ns)), np.zeros((N, 1)), unit)
 
 
 def _pack(runs: Sequence[tuple[Mapping[str, object], Mapping[str, object]]], num_samples: int | None) -> _Packed:
@@ -108,7 +132,8 @@ def _pack(runs: Sequence[tuple[Mapping[str, object], Mapping[str, object]]], num
                              f"{baseline.num_outputs}, got {batch.num_inputs}")
     cp = np.array([c.parameters for c in controllers])
     cs = np.tile(ck.initial_state(nn_size), (len(runs), 1))
-    return _Packed(batch, [c.controller_type for c in controllers], cp, cs, n, nn_size)
+    return _Packed(batch, [c.controller_type for c in controllers], cp, cs, n, nn_size,
+                   state_space_arrays(controllers, batch.num_inputs))
 
 
 def _block(runs: int, workers: int) -> int:

@@ -11,8 +11,8 @@ import math
 import numpy as np
 
 from hdd_common.jit import jit, jit_parallel, prange
-from hdd_controller_pkg.kernels import (C_LAW, LAW_BENCHMARK_BASELINE, O_U, baseline_update, control_update,
-                                        control_update_rows)
+from hdd_controller_pkg.kernels import (C_LAW, LAW_BENCHMARK_BASELINE, LAW_STATE_SPACE, O_U, baseline_update,
+                                        control_update, control_update_rows, state_space_update)
 from hdd_plant_pkg.benchmark.kernels import benchmark_advance_batch, benchmark_measure_batch
 from hdd_plant_pkg.kernels import M_Y, PLANT_WORK, plant_advance_batch, plant_measure_batch
 
@@ -77,13 +77,17 @@ def run_loop(pp, ps, cp, cs, noise, k0: int, k1: int, meas, ctrl, weights, keep_
 @jit_parallel
 def run_benchmark_loop(plant_measure, plant_advance, cp, cs, k0: int, k1: int, meas, ctrl, weights,  # type: ignore[no-untyped-def]
                        keep_weights: bool, diverged_at, u, commands, baseline, baseline_state,
-                       position_unit: float, record_offset: int, block: int) -> None:
+                       position_unit: float, state_space, state_space_state, record_offset: int,
+                       block: int) -> None:
     """Samples [k0, k1) of every run on the HDD benchmark plant, in the same order as run_loop (measure, control,
     advance). plant_measure / plant_advance: the arrays of hdd_plant_pkg.benchmark.plant.BenchmarkBatch
     (measure_arguments(), advance_arguments()); u (N, m): the commands of a sample, one per plant input (a
     single-rate law's u repeated; the benchmark baseline's own m commands), kept in commands (N, n, m).
     baseline = its (A, B, C, D), baseline_state = (x (N, nb), x_next (N, nb), error (N, 1)); position_unit: the
-    track pitch [m] (the baseline's error is in tracks). Sample k is recorded at index k - record_offset of meas,
+    track pitch [m] (the baseline's error is in tracks). state_space = the state_space law's matrices per run
+    (A (N, ns, ns), B (N, ns, 1), C (N, m, ns), D (N, m, 1), bumpless gain (N, ns, m); zero-padded to the batch's
+    largest ns, which leaves every sum's value unchanged), state_space_state = (x, x_next (N, ns), error (N, 1),
+    input unit (N,)). Sample k is recorded at index k - record_offset of meas,
     ctrl, weights (with keep_weights) and commands: a caller may step a long run through a short window of records
     (the disturbances stay indexed by k). block: runs per thread's block (any value gives the same bits: runs are
     independent; a batch smaller than run_loop's BLOCK still spreads over the threads)."""
@@ -91,6 +95,8 @@ def run_benchmark_loop(plant_measure, plant_advance, cp, cs, k0: int, k1: int, m
     (A, B, x_a, x_next), (force_a, plant_input, held_a) = plant_advance
     bA, bB, bC, bD = baseline
     bx, bx_next, berror = baseline_state
+    sA, sB, sC, sD, sG = state_space
+    sx, sx_next, serror, sunit = state_space_state
     n_runs = x.shape[0]
     m = u.shape[1]
     for b in prange((n_runs + block - 1) // block):
@@ -108,9 +114,13 @@ def run_benchmark_loop(plant_measure, plant_advance, cp, cs, k0: int, k1: int, m
                     diverged_at[i] = k
                     continue
                 y = meas[i, r, M_Y]
-                if int(cp[i, C_LAW]) == LAW_BENCHMARK_BASELINE:
+                law = int(cp[i, C_LAW])
+                if law == LAW_BENCHMARK_BASELINE:
                     baseline_update(cp[i], cs[i], float(k), y, ctrl[i, r], bA, bB, bC, bD, bx[i], bx_next[i],
                                     berror[i], u[i], position_unit)
+                elif law == LAW_STATE_SPACE:
+                    state_space_update(cp[i], cs[i], float(k), y, ctrl[i, r], sA[i], sB[i], sC[i], sD[i], sG[i],
+                                       sx[i], sx_next[i], serror[i], u[i], sunit[i])
                 else:
                     control_update(cp[i], cs[i], float(k), y, ctrl[i, r], weights[i, r if keep_weights else 0])
                     for j in range(m):

@@ -109,6 +109,14 @@ class PackedRuns:
         return out
 
 
+def vcm_controller(controller: SampledController) -> SampledController:
+    """``controller`` if the LuGre VCM loop (run_loop) can step its law; ValueError for state_space."""
+    if controller.state_space_law is not None:
+        raise ValueError("controller_type state_space runs on plant_model hdd_benchmark only (its commands per "
+                         "sample are the benchmark plant's inputs)")
+    return controller
+
+
 def shared(values: set, what: str) -> object:
     """The one value every run of a batch has; ValueError naming ``what`` when they differ."""
     if len(values) != 1:
@@ -150,7 +158,7 @@ def pack_runs(runs: Sequence[RunValues], num_samples: int | None = None) -> Pack
             if kp not in plants:
                 plants[kp] = make_plant(pv)
             if kc not in controllers:
-                controllers[kc] = make_controller(cv)
+                controllers[kc] = vcm_controller(make_controller(cv))
             seed = pv.get("noise.seed", seed_spec.default)
             reason = seed_spec.check(seed)
             if reason:

@@ -19,6 +19,7 @@ from hdd_plant_pkg.plant import make_plant
 from hdd_plant_pkg.plant import retuned as retuned_plant
 from hdd_tools.engine.benchmark_runs import is_benchmark
 from hdd_tools.engine.loop import run_loop
+from hdd_tools.engine.packing import vcm_controller
 from hdd_tools.engine.records import Records
 from hdd_tools.engine.trajectory import CONTROL_SERIES, PLANT_SERIES, Trajectory, series_fields
 
@@ -43,7 +44,7 @@ def simulate(
     if te_plant != te_ctrl:
         raise ValueError(f"sample_time mismatch: plant {te_plant!r} s, controller {te_ctrl!r} s")
     plant = make_plant(plant_values)
-    ctrl = make_controller(controller_values)
+    ctrl = vcm_controller(make_controller(controller_values))
     n = int(plant_values.get("num_samples", plant_defaults()["num_samples"])  # type: ignore[call-overload]
             if num_samples is None else num_samples)
     if n < 1:
@@ -61,7 +62,7 @@ def simulate(
             plant = retuned_plant(plant, plant_values)
         if controller_change:
             controller_values.update(controller_change)
-            new = retuned_controller(ctrl, controller_values)
+            new = vcm_controller(retuned_controller(ctrl, controller_values))
             if new.nn_size != ctrl.nn_size:
                 raise ValueError(f"sample {k0}: simulate() cannot change the network size (nn.neurons) mid-run")
             ctrl = new
