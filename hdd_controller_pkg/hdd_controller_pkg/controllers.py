@@ -8,6 +8,7 @@ kernel's vector, hands state over on a run-time change, and checks the protocol.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -19,6 +20,7 @@ from hdd_controller_pkg import kernels as K
 from hdd_controller_pkg import parameters
 from hdd_controller_pkg.anti_windup import ANTI_WINDUP_STRATEGIES
 from hdd_controller_pkg.derivative import filter_pole
+from hdd_controller_pkg.excitation import Excitation
 from hdd_controller_pkg.nn import grid_centres
 from hdd_controller_pkg.reference import Reference
 from hdd_controller_pkg.state_space import StateSpaceLaw, law_of
@@ -101,6 +103,17 @@ class SampledController:
         # The latest sample's output row (_out[0] as a list) while _last is not built from it and _w yet: command()
         # leaves the ControlOutput to last_output, off the node's critical path.
         self._pending_row: list[float] | None = None
+        excitation = Excitation.from_values(values)
+        # The excitation's samples, precomputed for its window (a pure function of k): added to the error or to
+        # the command in _run_law (the engine refuses an active excitation: it steps the kernels alone).
+        self.excitation: Excitation | None = excitation if excitation.active else None
+        self._excitation_first = 0
+        self._excitation_samples = np.zeros(0)
+        if self.excitation is not None:
+            te = self.sample_time
+            self._excitation_first = int(math.floor(excitation.start_time / te))
+            last = int(math.ceil((excitation.start_time + excitation.duration) / te)) + 1
+            self._excitation_samples = excitation.signal(last)
         self._baseline: BaselineArrays | None = None  # the state-space laws' matrices and state
         if self.controller_type == "benchmark_baseline":
             self._baseline = BaselineArrays(self.sample_time)
@@ -162,13 +175,37 @@ class SampledController:
             raise ValueError(f"update({k}) out of order: expected sample {last_k + 1}")
         if not math.isfinite(y):
             raise ValueError(f"update({k}): measurement must be finite, got {y!r}")
+        r = 0.0
+        if self.excitation is not None:
+            r = self.excitation_at(k)
+            if self.excitation.point == "error":
+                y = y - r  # the law's error qd - y gets + r
         if self._baseline is not None:
             self._baseline_update(k, y)
+            if r != 0.0 and self.excitation is not None and self.excitation.point == "input":
+                self._add_to_command(r)
             return False
         self._y[0] = y
         K.control_update_batch(self._cp, self._cs, float(k), self._y, self._out, self._w)
         self._last_k = k
+        if r != 0.0 and self.excitation is not None and self.excitation.point == "input":
+            self._out[0, K.O_U] += r
+            self._out[0, K.O_U_RAW] += r
         return True
+
+    def excitation_at(self, k: int) -> float:
+        """The excitation's value at sample k (0 outside its window or without one)."""
+        i = k
+        if self.excitation is None or not 0 <= i < len(self._excitation_samples):
+            return 0.0
+        return float(self._excitation_samples[i])
+
+    def _add_to_command(self, r: float) -> None:
+        """An input excitation on a state-space law: every half-sample command gets r (the law's state does not)."""
+        last = self._last
+        assert last is not None and self._baseline is not None
+        inputs = tuple(v + r for v in last.u_inputs)
+        self._last = dataclasses.replace(last, u=last.u + r, u_raw=last.u_raw + r, u_inputs=inputs)
 
     def _baseline_update(self, k: int, y: float) -> ControlOutput:
         b = self._baseline

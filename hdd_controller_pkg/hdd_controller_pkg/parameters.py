@@ -14,6 +14,7 @@ from hdd_common.display import DISPLAY_RATE
 from hdd_common.param_spec import ParamSpec, defaults_of, validate
 from hdd_controller_pkg.anti_windup import ANTI_WINDUP_STRATEGIES
 from hdd_controller_pkg.reference import REFERENCE_TYPES
+from hdd_controller_pkg.excitation import EXCITATION_PARAMETERS, excitation_reasons
 from hdd_controller_pkg.state_space import STATE_SPACE_PARAMETERS, state_space_reasons
 
 CONTROLLER_TYPES = ("rise_nn", "pd", "pid", "benchmark_baseline", "state_space")  # the last two: HDD benchmark
@@ -115,6 +116,7 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               min=0.0, min_exclusive=True),
     *SEEK_PARAMETERS,
     *STATE_SPACE_PARAMETERS,
+    *EXCITATION_PARAMETERS,
 )
 
 
@@ -154,7 +156,7 @@ def _consistency(values: Mapping[str, object]) -> list[str]:
     return reasons
 
 
-CHECKS = (_consistency, state_space_reasons)
+CHECKS = (_consistency, state_space_reasons, excitation_reasons)
 
 
 def defaults() -> dict[str, object]:

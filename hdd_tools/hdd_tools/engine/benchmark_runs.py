@@ -24,7 +24,7 @@ from hdd_plant_pkg import parameters as plant_parameters
 from hdd_plant_pkg.benchmark.parameter_sets import SAMPLE_TIME, TRACK_PITCH
 from hdd_plant_pkg.benchmark.plant import BenchmarkBatch
 from hdd_tools.engine.loop import run_benchmark_loop
-from hdd_tools.engine.packing import batch_length, shared
+from hdd_tools.engine.packing import batch_length, refuse_excitation, shared
 from hdd_tools.engine.records import Records
 
 BENCHMARK_MODEL = "hdd_benchmark"
@@ -114,7 +114,7 @@ def _pack(runs: Sequence[tuple[Mapping[str, object], Mapping[str, object]]], num
             if not is_benchmark(pv):
                 raise ValueError("a batch cannot mix plant_model lugre_vcm and hdd_benchmark")
             plants.append(merged_or_raise(plant_parameters.PARAMETERS, pv, plant_parameters.CHECKS))
-            controllers.append(make_controller(cv))
+            controllers.append(refuse_excitation(make_controller(cv)))
         except ValueError as exc:
             raise ValueError(f"run {i}: {exc}") from None
         c = controllers[-1]

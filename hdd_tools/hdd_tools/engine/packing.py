@@ -109,8 +109,18 @@ class PackedRuns:
         return out
 
 
+def refuse_excitation(controller: SampledController) -> SampledController:
+    """ValueError for an active excitation: it is added by the node's law object (controllers.SampledController),
+    not by the kernels the engine steps."""
+    if controller.excitation is not None:
+        raise ValueError("excitation.kind: the engine runs no excitation (measure frequency responses through "
+                         "the node's objects or the nodes: docs/workbench.md)")
+    return controller
+
+
 def vcm_controller(controller: SampledController) -> SampledController:
     """``controller`` if the LuGre VCM loop (run_loop) can step its law; ValueError for state_space."""
+    refuse_excitation(controller)
     if controller.state_space_law is not None:
         raise ValueError("controller_type state_space runs on plant_model hdd_benchmark only (its commands per "
                          "sample are the benchmark plant's inputs)")
