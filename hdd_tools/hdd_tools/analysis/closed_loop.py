@@ -74,6 +74,16 @@ def closed_loop(plant: PlantModel, dist: DisturbanceModel, controller: StateSpac
     return ClosedLoop(A, Bw, W, C_pes, D_pes, C_mid, D_mid, C_u, D_u)
 
 
+def lyapunov(A: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """X = A X A' + Q, solved on the diagonally balanced A (the loop's states span many decades: tracks, tracks/s,
+    amperes; unbalanced, the solution loses most of its digits)."""
+    _, (scaling, _) = scipy.linalg.matrix_balance(A, permute=False, separate=True)
+    Ab = A * (1.0 / scaling)[:, None] * scaling[None, :]
+    Qb = Q * (1.0 / scaling)[:, None] * (1.0 / scaling)[None, :]
+    Xb = scipy.linalg.solve_discrete_lyapunov(Ab, Qb, method="bilinear")
+    return Xb * scaling[:, None] * scaling[None, :]
+
+
 def sensitivity(loop: ClosedLoop, frequencies_hz: np.ndarray, sample_time: float) -> np.ndarray:
     """S(e^{j w Ts}): from an output disturbance (entering as the sensor noise does) to the PES."""
     z = np.exp(2j * math.pi * np.asarray(frequencies_hz) * sample_time)
@@ -104,7 +114,7 @@ def score(plant: PlantModel, dist: DisturbanceModel, controller: StateSpace,
     radius = float(np.max(np.abs(np.linalg.eigvals(loop.A))))
     if radius >= 1.0:
         return LoopScore(False, radius, math.inf, math.inf, math.inf, math.inf)
-    X = scipy.linalg.solve_discrete_lyapunov(loop.A, loop.Bw @ loop.W @ loop.Bw.T)
+    X = lyapunov(loop.A, loop.Bw @ loop.W @ loop.Bw.T)
 
     def var(C: np.ndarray, D: np.ndarray) -> np.ndarray:
         # a loop with a pole near |z| = 1 leaves the Lyapunov solution ill-conditioned: never below 0

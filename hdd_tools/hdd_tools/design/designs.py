@@ -9,6 +9,8 @@ Designs (assumptions in docs/workbench.md):
 * ``multimodel``: the same structure with the knobs of multimodel.search, tuned for the worst closed-form NRPE
   3 sigma over the 30 v1 plants with the mid-sample 3 sigma kept below the baseline's worst (MULTIMODEL_KNOBS).
 * ``multimodel_peaks``: multimodel with the RRO's three spindle harmonics in the design model (peak filters).
+* ``multimodel_h2``: every matrix of the LQG (r_u = 500) tuned by h2_multimodel.design for the p-norm (p = 8) of
+  the H2 costs (PES + mid-sample error) over the 30 v1 plants (250 L-BFGS iterations, ~5 min on one core).
 """
 from __future__ import annotations
 
@@ -23,6 +25,7 @@ from hdd_controller_pkg.benchmark_baseline import baseline_controller
 from hdd_controller_pkg.state_space import from_pes_controller, save_law
 from hdd_plant_pkg.benchmark.parameter_sets import SAMPLE_TIME, TRACK_PITCH
 from hdd_tools.analysis.closed_loop import score
+from hdd_tools.design.h2_multimodel import design as h2_design
 from hdd_tools.design.models import disturbance_model, plant_model
 from hdd_tools.design.multimodel import DesignKnobs, design, search
 
@@ -32,16 +35,21 @@ MULTIMODEL_KNOBS = DesignKnobs(r_u=593.8958, q_mid=1.569323, damping_factor=2.59
 """multimodel.search from LQG_KNOBS, maxiter 50, mid_limit = the baseline's worst closed-form mid-sample 3 sigma
 over the v1 plants (``--search`` reproduces it: cost 7.206)."""
 PEAKS_KNOBS = dataclasses.replace(MULTIMODEL_KNOBS, rro_std=1e-3)
+H2_START_KNOBS = DesignKnobs(r_u=500.0)
 
 DESIGNS: dict[str, Callable[[], StateSpace]] = {
     "lqg_mid": lambda: design(LQG_KNOBS, disturbance_model(1)),
     "multimodel": lambda: design(MULTIMODEL_KNOBS, disturbance_model(1)),
     "multimodel_peaks": lambda: design(PEAKS_KNOBS, disturbance_model(1)),
+    "multimodel_h2": lambda: h2_design(design(H2_START_KNOBS, disturbance_model(1)),
+                                       [plant_model(1, i) for i in range(30)], disturbance_model(1), q_mid=1.0,
+                                       maxiter=250)[0],
 }
 DESCRIPTIONS = {
     "lqg_mid": "LQG, nominal v1 plant, q_sampled = q_mid = 1, r_u = 1e3 (hdd_tools.design.designs)",
     "multimodel": "multi-model LQG over the 30 v1 plants (hdd_tools.design.designs.MULTIMODEL_KNOBS)",
     "multimodel_peaks": "multimodel + RRO peaks at 120/240/360 Hz (hdd_tools.design.designs.PEAKS_KNOBS)",
+    "multimodel_h2": "every matrix tuned for the worst H2 cost over the 30 v1 plants (hdd_tools.design.h2_multimodel)",
 }
 
 
