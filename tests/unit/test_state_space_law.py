@@ -141,3 +141,21 @@ def test_unstable_law_is_reported_not_refused(tmp_path):
     assert not law.stable and not loaded.stable and "UNSTABLE" in loaded.summary()
     assert loaded.spectral_radius == pytest.approx(1.0001)
     assert load_law(path, SAMPLE_TIME * (1 + 1e-12)).model.dt == SAMPLE_TIME  # a rounded Ts is the same rate
+
+
+def test_sweep_plan_takes_a_state_space_file_on_the_benchmark_plant(files):
+    """The Dask sweep's plan: state_space on the benchmark plant with its file as an override (not a default
+    controller), refused on the paper plant and without a file."""
+    from hdd_tools.engine.run_config import ConfigError  # noqa: PLC0415 - only this test needs the sweep
+    from hdd_tools.evaluation.sweep.plan import SweepPlan, controller_types  # noqa: PLC0415
+
+    _, small = files
+    plan = SweepPlan(scenario="benchmark", controllers=("benchmark_baseline", "state_space"),
+                     plant_variations=("nss_v1_00",), overrides=(f"state_space.file:={small}", "num_samples:=800"))
+    plan.check()
+    assert "state_space" not in controller_types("benchmark")
+    with pytest.raises(ConfigError, match="state_space"):
+        SweepPlan(scenario="step", controllers=("state_space",)).check()
+    with pytest.raises(ConfigError, match="needs a file"):
+        SweepPlan(scenario="benchmark", controllers=("state_space",), plant_variations=("nss_v1_00",),
+                  overrides=("num_samples:=800",)).check()

@@ -82,7 +82,7 @@ def controller_types(scenario: str) -> tuple[str, ...]:
 def controller_overrides(scenario: str, controller: str) -> tuple[str, ...]:
     """The controller's gains for ``scenario`` as overrides: the benchmark study's (PES-tuned) on the benchmark
     plant, none (the scenario file's) on the paper plant."""
-    if scenario != BENCHMARK_SCENARIO:
+    if scenario != BENCHMARK_SCENARIO or controller == "state_space":
         return ()
     from hdd_tools.evaluation.benchmark_study import controller_values
 
@@ -203,6 +203,9 @@ class SweepPlan:
             if len(set(seq)) != len(seq):
                 raise ConfigError(f"{name}: {', '.join(seq)}: one appears twice")
         allowed = controller_types(self.scenario)
+        if self.scenario == BENCHMARK_SCENARIO:
+            # not a default: its law is the file given as -p state_space.file:=... (docs/workbench.md)
+            allowed = (*allowed, "state_space")
         for c in self.controllers:
             if c not in allowed:
                 raise ConfigError(f"unknown controller {c!r} for scenario {self.scenario}, must be one of "
