@@ -17,16 +17,20 @@ import time
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402 - after matplotlib.use
 import numpy as np  # noqa: E402
 
-from hdd_controller_pkg.benchmark_baseline import baseline_controller  # noqa: E402
-from hdd_controller_pkg.state_space import load_law, to_pes_controller  # noqa: E402
-from hdd_plant_pkg.benchmark import SAMPLE_TIME, SECTORS_PER_REVOLUTION, TRACK_PITCH, benchmark_run  # noqa: E402
-from hdd_plant_pkg.benchmark import num_variations  # noqa: E402
+from hdd_common.lti import StateSpace  # noqa: E402
+from hdd_controller_pkg.benchmark_baseline import baseline_controller, error_to_command  # noqa: E402
+from hdd_controller_pkg.controllers import make_controller  # noqa: E402
+from hdd_controller_pkg.state_space import load_law, save_law, to_pes_controller  # noqa: E402
+from hdd_plant_pkg.benchmark import (SAMPLE_TIME, SECTORS_PER_REVOLUTION, TRACK_PITCH,  # noqa: E402
+                                     benchmark_run, num_variations)
 from hdd_plant_pkg.benchmark.disturbances import rro_revolution  # noqa: E402
 from hdd_plant_pkg.benchmark.parameter_sets import DISTURBANCE_SETS  # noqa: E402
+from hdd_plant_pkg.plant import make_plant  # noqa: E402
 from hdd_tools.analysis.closed_loop import closed_loop, score, sensitivity  # noqa: E402
+from hdd_tools.analysis.frequency_response import from_input_excitation  # noqa: E402
 from hdd_tools.analysis.mid_sample import mid_sample_error  # noqa: E402
 from hdd_tools.analysis.pes_spectrum import pes_spectrum  # noqa: E402
 from hdd_tools.design.designs import DESCRIPTIONS, write_designs  # noqa: E402
@@ -208,13 +212,6 @@ def measured_response_figure(out_dir: str, path: str, periods: int = 48, period:
     """Measured through the loop (the node's objects: make_plant / make_controller, a multisine added to the
     command by the law) against the analytic curves, on the nominal v1 plant with the baseline's PID + notches
     holding its first half-sample command (a single-rate law, so P, C, L, S, T are SISO responses)."""
-    from hdd_common.lti import StateSpace  # noqa: PLC0415
-    from hdd_controller_pkg.benchmark_baseline import error_to_command  # noqa: PLC0415
-    from hdd_controller_pkg.controllers import make_controller  # noqa: PLC0415
-    from hdd_controller_pkg.state_space import save_law  # noqa: PLC0415
-    from hdd_plant_pkg.plant import make_plant  # noqa: PLC0415
-    from hdd_tools.analysis.frequency_response import from_input_excitation  # noqa: PLC0415
-
     m = error_to_command(SAMPLE_TIME)
     law = StateSpace(m.A, m.B, np.vstack([m.C[0], m.C[0]]), np.vstack([m.D[0], m.D[0]]), SAMPLE_TIME)
     law_path = os.path.join(out_dir, "controllers", "baseline_held_output.npz")

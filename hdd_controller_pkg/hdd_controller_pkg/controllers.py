@@ -283,7 +283,7 @@ class StateSpaceArrays(BaselineArrays):
     """What kernels.state_space_update steps: a state_space.file law's matrices, its bumpless gain C^+, its state
     and scratch, and its input unit."""
 
-    def __init__(self, law: StateSpaceLaw) -> None:  # noqa: D107 - not BaselineArrays' model
+    def __init__(self, law: StateSpaceLaw) -> None:
         m = law.model
         self.law = law
         self.matrices = (m.A, m.B, m.C, m.D)

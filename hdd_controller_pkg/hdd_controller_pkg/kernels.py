@@ -228,8 +228,8 @@ def state_space_update(cp, cs, k: float, y: float, out, A, B, C, D, bumpless_gai
     controller_type (X_BUMPLESS), x += bumpless_gain (u_last - C x - D e) so every command equals the last command
     of the law before; then baseline_update's step with the law's matrices (u = C x + D e, x <- A x + B e)."""
     if cs[X_BUMPLESS] != 0.0:
-        qd, qd_dot, qd_ddot = reference_at(int(cp[C_REF_KIND]), cp[C_REF_TARGET], cp[C_REF_STEP_TIME],
-                                           cp[C_REF_AMP], cp[C_REF_W], cp[C_REF_AW], cp[C_REF_MAWW], k * cp[C_TE])
+        qd = reference_at(int(cp[C_REF_KIND]), cp[C_REF_TARGET], cp[C_REF_STEP_TIME], cp[C_REF_AMP], cp[C_REF_W],
+                          cp[C_REF_AW], cp[C_REF_MAWW], k * cp[C_TE])[0]
         error[0] = (qd - y) / input_unit
         lti_output(C, D, x, error, u)
         for j in range(u.shape[0]):
