@@ -8,6 +8,7 @@ kernel's vector, hands state over on a run-time change, and checks the protocol.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -21,8 +22,10 @@ from hdd_controller_pkg import parameters
 from hdd_controller_pkg.anti_windup import ANTI_WINDUP_STRATEGIES
 from hdd_controller_pkg.benchmark_baseline import error_to_command
 from hdd_controller_pkg.derivative import filter_pole
+from hdd_controller_pkg.excitation import Excitation
 from hdd_controller_pkg.nn import grid_centres
 from hdd_controller_pkg.reference import Reference
+from hdd_controller_pkg.state_space import StateSpaceLaw, law_of
 
 
 @dataclass(slots=True)
@@ -102,7 +105,28 @@ class SampledController:
         # The latest sample's output row (_out[0] as a list) while _last is not built from it and _w yet: command()
         # leaves the ControlOutput to last_output, off the node's critical path.
         self._pending_row: list[float] | None = None
-        self._baseline = BaselineArrays(self.sample_time) if self.controller_type == "benchmark_baseline" else None
+        excitation = Excitation.from_values(values)
+        # The excitation's samples, precomputed for its window (a pure function of k): added to the error or to
+        # the command in _run_law (the engine refuses an active excitation: it steps the kernels alone).
+        self.excitation: Excitation | None = excitation if excitation.active else None
+        self._excitation_first = 0
+        self._excitation_samples = np.zeros(0)
+        if self.excitation is not None:
+            te = self.sample_time
+            self._excitation_first = int(math.floor(excitation.start_time / te))
+            last = int(math.ceil((excitation.start_time + excitation.duration) / te)) + 1
+            self._excitation_samples = excitation.signal(last)
+        self._baseline: BaselineArrays | None = None  # the state-space laws' matrices and state
+        if self.controller_type == "benchmark_baseline":
+            self._baseline = BaselineArrays(self.sample_time)
+        elif self.controller_type == "state_space":
+            self._baseline = StateSpaceArrays(law_of(str(values["state_space.file"]), self.sample_time))
+
+    @property
+    def state_space_law(self) -> StateSpaceLaw | None:
+        """controller_type state_space: the law of state_space.file (None for any other law)."""
+        b = self._baseline
+        return b.law if isinstance(b, StateSpaceArrays) else None
 
     @property
     def state(self) -> np.ndarray:
@@ -153,19 +177,47 @@ class SampledController:
             raise ValueError(f"update({k}) out of order: expected sample {last_k + 1}")
         if not math.isfinite(y):
             raise ValueError(f"update({k}): measurement must be finite, got {y!r}")
+        r = 0.0
+        if self.excitation is not None:
+            r = self.excitation_at(k)
+            if self.excitation.point == "error":
+                y = y - r  # the law's error qd - y gets + r
         if self._baseline is not None:
             self._baseline_update(k, y)
+            if r != 0.0 and self.excitation is not None and self.excitation.point == "input":
+                self._add_to_command(r)
             return False
         self._y[0] = y
         K.control_update_batch(self._cp, self._cs, float(k), self._y, self._out, self._w)
         self._last_k = k
+        if r != 0.0 and self.excitation is not None and self.excitation.point == "input":
+            self._out[0, K.O_U] += r
+            self._out[0, K.O_U_RAW] += r
         return True
+
+    def excitation_at(self, k: int) -> float:
+        """The excitation's value at sample k (0 outside its window or without one)."""
+        i = k
+        if self.excitation is None or not 0 <= i < len(self._excitation_samples):
+            return 0.0
+        return float(self._excitation_samples[i])
+
+    def _add_to_command(self, r: float) -> None:
+        """An input excitation on a state-space law: every half-sample command gets r (the law's state does not)."""
+        last = self._last
+        assert last is not None and self._baseline is not None
+        inputs = tuple(v + r for v in last.u_inputs)
+        self._last = dataclasses.replace(last, u=last.u + r, u_raw=last.u_raw + r, u_inputs=inputs)
 
     def _baseline_update(self, k: int, y: float) -> ControlOutput:
         b = self._baseline
         assert b is not None
-        K.baseline_update(self._cp[0], self._cs[0], float(k), y, self._out[0], *b.matrices, b.x, b.x_next, b.error,
-                          b.u, b.position_unit)
+        if isinstance(b, StateSpaceArrays):
+            K.state_space_update(self._cp[0], self._cs[0], float(k), y, self._out[0], *b.matrices, b.bumpless_gain,
+                                 b.x, b.x_next, b.error, b.u, b.position_unit)
+        else:
+            K.baseline_update(self._cp[0], self._cs[0], float(k), y, self._out[0], *b.matrices, b.x, b.x_next,
+                              b.error, b.u, b.position_unit)
         self._last_k = k
         self._pending_row = None
         qd, qd_dot, qd_ddot, y_, e1, e1_dot, e2, mu, nn, norm, u_raw, u, saturated = self._out[0].tolist()
@@ -185,8 +237,13 @@ class SampledController:
         self._last_k = None if last_k < 0 else last_k
         self._last = old.last_output
         self._pending_row = None
-        if self._baseline is not None and old._baseline is not None:  # same class
-            self._baseline.x[:] = old._baseline.x
+        if self._baseline is not None and old._baseline is not None:
+            if self._baseline.same_law(old._baseline):
+                self._baseline.x[:] = old._baseline.x
+            elif self._cs[0, K.X_LAST_K] >= 0.0:
+                # Another state-space law (another file): start fresh, bumpless from the last command.
+                self._cs[0, K.X_BUMPLESS] = 1.0
+                self._cs[0, K.X_BUMPLESS_TARGET] = old._cs[0, K.X_LAST_U]
 
 
     def continue_from_state(self, state: np.ndarray, last: ControlOutput | None) -> None:
@@ -212,6 +269,28 @@ class BaselineArrays:
         self.error = np.zeros(1)
         self.u = np.zeros(model.num_outputs)
         self.position_unit = TRACK_PITCH
+
+
+    def same_law(self, other: BaselineArrays) -> bool:
+        """Whether ``other`` steps the same matrices (its state carries over on a retune)."""
+        return type(other) is type(self) and all(a.shape == b.shape and np.array_equal(a, b)
+                                                  for a, b in zip(self.matrices, other.matrices))
+
+
+class StateSpaceArrays(BaselineArrays):
+    """What kernels.state_space_update steps: a state_space.file law's matrices, its bumpless gain C^+, its state
+    and scratch, and its input unit."""
+
+    def __init__(self, law: StateSpaceLaw) -> None:
+        m = law.model
+        self.law = law
+        self.matrices = (m.A, m.B, m.C, m.D)
+        self.bumpless_gain = law.bumpless_gain()
+        self.x = np.zeros(m.num_states)
+        self.x_next = np.zeros(m.num_states)
+        self.error = np.zeros(1)
+        self.u = np.zeros(m.num_outputs)
+        self.position_unit = law.input_unit
 
 
 def make_controller(values: Mapping[str, object]) -> SampledController:

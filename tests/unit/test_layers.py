@@ -7,7 +7,9 @@ Layers, lowest first (a module may import its own layer and the layers listed as
 - plant, controller: the plant and controller math; neither package imports the other
 - bag: MCAP bag I/O
 - engine: the in-process and batch simulation engine, run configurations and named scenarios
-- analysis: metrics, PES, the scorer, margins, segments, Table 2, plots (never ROS tooling)
+- models: the linear design models of the plants (hdd_tools.design.models)
+- analysis: metrics, PES, the scorer, margins, segments, Table 2, plots, frequency responses (never ROS tooling)
+- design: the model-based controller designs (LQG/H2, multi-model, RRO peaks) that write state-space files
 - standins: the ROS stand-ins (ros2cli_lite, the recorder and player nodes)
 - nodes: the plant and controller nodes, the graph runner, composed mode, the live view
 - experiments: the paper study, the tuner, sweeps, the seek and benchmark studies
@@ -39,6 +41,8 @@ LAYERS: tuple[tuple[str, str], ...] = (
     ("controller", r"hdd_controller_pkg(\..*)?"),
     ("bag", r"hdd_tools\.bag(\..*)?"),
     ("engine", r"hdd_tools\.engine(\..*)?|hdd_tools\.evaluation\.study_scenarios"),
+    ("models", r"hdd_tools\.design\.models"),
+    ("design", r"hdd_tools\.design(\..*)?"),
     ("analysis", rf"hdd_tools\.analysis(\..*)?|hdd_tools\.evaluation(\.{_ANALYSIS})?"),
     ("experiments", r"hdd_tools\.experiments(\..*)?|hdd_tools\.evaluation\..*"),
     ("standins", rf"hdd_tools\.standins(\..*)?|hdd_tools\.rostools\.{_STANDINS}(\..*)?"),
@@ -51,13 +55,16 @@ ALLOWED: dict[str, set[str]] = {
     "controller": {"numerics"},
     "bag": {"numerics"},
     "engine": {"numerics", "plant", "controller"},
-    "analysis": {"numerics", "plant", "controller", "bag", "engine"},
+    "models": {"numerics", "plant", "controller"},
+    "analysis": {"numerics", "plant", "controller", "bag", "engine", "models"},
+    "design": {"numerics", "plant", "controller", "engine", "models", "analysis"},
     "standins": {"numerics", "glue", "bag"},
     "nodes": {"numerics", "glue", "plant", "controller", "bag", "engine", "standins"},
-    "experiments": {"numerics", "glue", "plant", "controller", "bag", "engine", "analysis", "nodes"},
+    "experiments": {"numerics", "glue", "plant", "controller", "bag", "engine", "models", "analysis", "design",
+                    "nodes"},
 }
 # Layers that run without ROS: no import of rclpy, ROS messages or ROS tools, anywhere in them.
-ROS_FREE = ("numerics", "plant", "controller", "bag", "engine", "analysis")
+ROS_FREE = ("numerics", "plant", "controller", "bag", "engine", "models", "analysis", "design")
 ROS_MODULES = re.compile(r"(rclpy|rosidl_\w+|rosbag2_py|ros2\w*|launch(_ros)?|rcl_interfaces|\w+_msgs|"
                          r"hdd_interfaces)(\.|$)")
 
