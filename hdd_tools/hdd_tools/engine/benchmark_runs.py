@@ -58,7 +58,7 @@ cache, and a long run needs no records of its whole length."""
 
 
 @dataclass(slots=True)
-class _Packed:
+class PackedBenchmarkRuns:
     """A validated benchmark batch, ready for run_benchmark_loop."""
 
     batch: BenchmarkBatch
@@ -80,7 +80,8 @@ class _Packed:
                 (np.zeros((N, nb)), np.zeros((N, nb)), np.zeros((N, 1))), TRACK_PITCH)
 
 
-def _pack(runs: Sequence[tuple[Mapping[str, object], Mapping[str, object]]], num_samples: int | None) -> _Packed:
+def pack_benchmark_runs(runs: Sequence[tuple[Mapping[str, object], Mapping[str, object]]],
+                        num_samples: int | None) -> PackedBenchmarkRuns:
     """Validate and pack benchmark runs; ValueError naming the run for a bad one."""
     plants: list[dict[str, object]] = []
     controllers: list[SampledController] = []
@@ -108,7 +109,7 @@ def _pack(runs: Sequence[tuple[Mapping[str, object], Mapping[str, object]]], num
                              f"{baseline.num_outputs}, got {batch.num_inputs}")
     cp = np.array([c.parameters for c in controllers])
     cs = np.tile(ck.initial_state(nn_size), (len(runs), 1))
-    return _Packed(batch, [c.controller_type for c in controllers], cp, cs, n, nn_size)
+    return PackedBenchmarkRuns(batch, [c.controller_type for c in controllers], cp, cs, n, nn_size)
 
 
 def _block(runs: int, workers: int) -> int:
@@ -119,7 +120,7 @@ def _block(runs: int, workers: int) -> int:
 def run_benchmark_batch(runs: Sequence[tuple[Mapping[str, object], Mapping[str, object]]],
                         num_samples: int | None, keep_weights: bool, workers: int) -> BenchmarkResult:
     """Validate, pack and run benchmark runs, every sample recorded; ValueError naming the run for a bad one."""
-    packed = _pack(runs, num_samples)
+    packed = pack_benchmark_runs(runs, num_samples)
     N, n, m = len(runs), packed.num_samples, packed.batch.num_inputs
     records = Records.allocate(N, n, packed.nn_size, keep_weights)
     commands = np.zeros((N, n, m))
@@ -148,7 +149,7 @@ def run_benchmark_series(runs: Sequence[tuple[Mapping[str, object], Mapping[str,
     (16 bytes a sample instead of about 200). For long runs and sweeps."""
     if isinstance(window, bool) or not isinstance(window, int) or window < 1:
         raise ValueError(f"window must be an integer >= 1, got {window!r}")
-    packed = _pack(runs, num_samples)
+    packed = pack_benchmark_runs(runs, num_samples)
     N, n, m = len(runs), packed.num_samples, packed.batch.num_inputs
     w = min(window, max(1, n))
     records = Records.allocate(N, w, packed.nn_size, False)
