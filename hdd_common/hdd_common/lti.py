@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from hdd_common.jit import jit
+from hdd_common.jit import jit, jit_inline
 
 FloatArray = NDArray[np.float64]
 
@@ -64,18 +64,43 @@ class StateSpace:
 # Per-sample kernels (numba subset)
 # ---------------------------------------------------------------------------------------------------------------
 
-@jit
-def affine_map(M: FloatArray, N: FloatArray, x: FloatArray, u: FloatArray, out: FloatArray) -> None:
-    """out = M x + N u (``out`` must not be ``x``); each row summed left to right, state terms first."""
-    n = x.shape[0]
-    m = u.shape[0]
-    for i in range(out.shape[0]):
+@jit_inline
+def affine_map_row(M: FloatArray, N: FloatArray, x: FloatArray, u: FloatArray, out: FloatArray, row: int) -> None:
+    """out[row] = M x[row] + N u[row] for stacked (runs, ...) vectors x, u, out and shared M, N: each row of the
+    result summed left to right, state terms first. Rows rather than views: a view made per run and sample costs
+    an atomic reference count on an array a batch's threads share."""
+    n = x.shape[1]
+    m = u.shape[1]
+    for i in range(out.shape[1]):
         acc = 0.0
         for j in range(n):
-            acc += M[i, j] * x[j]
+            acc += M[i, j] * x[row, j]
         for j in range(m):
-            acc += N[i, j] * u[j]
-        out[i] = acc
+            acc += N[i, j] * u[row, j]
+        out[row, i] = acc
+
+
+@jit_inline
+def stacked_affine_map_row(M: FloatArray, N: FloatArray, x: FloatArray, u: FloatArray, out: FloatArray, row: int,
+                           u_row: int) -> None:
+    """out[row] = M[row] x[row] + N[row] u[u_row] for stacked (runs, ...) matrices and vectors: affine_map_row's
+    sums, in its order, with a matrix per run."""
+    n = x.shape[1]
+    m = u.shape[1]
+    for i in range(out.shape[1]):
+        acc = 0.0
+        for j in range(n):
+            acc += M[row, i, j] * x[row, j]
+        for j in range(m):
+            acc += N[row, i, j] * u[u_row, j]
+        out[row, i] = acc
+
+
+@jit
+def affine_map(M: FloatArray, N: FloatArray, x: FloatArray, u: FloatArray, out: FloatArray) -> None:
+    """out = M x + N u (``out`` must not be ``x``); each row summed left to right, state terms first
+    (affine_map_row on vectors of one row)."""
+    affine_map_row(M, N, x.reshape(1, -1), u.reshape(1, -1), out.reshape(1, -1), 0)
 
 
 @jit

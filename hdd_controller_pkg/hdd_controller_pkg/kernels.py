@@ -13,15 +13,15 @@ e1' = qd' - v, then the law:
 * PID: u = Kp e1 + I + Kd e1' + Kff qd'', I_{k+1} = I_k + Te Ki e1 with anti-windup (anti_windup.py).
 
 ``baseline_update`` is the HDD benchmark's example controller (benchmark_baseline.py): a discrete state space from
-the error [track] to one command per plant input, stepped with hdd_common.lti.lti_step (the node sends its two
+the error [track] to one command per plant input, stepped with hdd_common.lti's sums (the node sends its two
 half-sample commands in VcmCommand.u_inputs).
 """
 from __future__ import annotations
 
 import numpy as np
 
-from hdd_common.jit import jit
-from hdd_common.lti import lti_step
+from hdd_common.jit import jit, jit_inline
+from hdd_common.lti import affine_map_row
 from hdd_common.saturation import sat
 from hdd_controller_pkg.anti_windup import integral_next
 from hdd_controller_pkg.derivative import filtered_difference
@@ -193,31 +193,43 @@ def control_update(cp, cs, k: float, y: float, out, w_k) -> None:  # type: ignor
                         NONE_SKIPPED)
 
 
+@jit_inline
+def baseline_update_row(cp, cs, i: int, k: float, y: float, out, r: int, A, B, C, D, x, x_next, error, u,  # type: ignore[no-untyped-def]
+                        position_unit: float) -> None:
+    """The benchmark baseline of run i of (runs, ...) arrays for y_k [m] of sample k: error = (qd - y) /
+    position_unit [track] (qd = 0 in track following), u[i] (one command per plant input, [A]) = C x[i] + D error,
+    x[i] <- A x[i] + B error (x_next, error (runs, 1): scratch). ``out[i, r]`` gets the record (u = u_raw = the
+    first command; no saturation: the benchmark's loop has none). Rows rather than row views, as
+    control_update_rows."""
+    qd, qd_dot, qd_ddot = reference_at(int(cp[i, C_REF_KIND]), cp[i, C_REF_TARGET], cp[i, C_REF_STEP_TIME],
+                                       cp[i, C_REF_AMP], cp[i, C_REF_W], cp[i, C_REF_AW], cp[i, C_REF_MAWW],
+                                       k * cp[i, C_TE])
+    cs[i, X_LAST_K] = k
+    e1 = qd - y
+    error[i, 0] = e1 / position_unit
+    affine_map_row(C, D, x, error, u, i)  # u = C x + D e
+    affine_map_row(A, B, x, error, x_next, i)  # x_next = A x + B e
+    for j in range(x.shape[1]):
+        x[i, j] = x_next[i, j]
+    for j in range(out.shape[2]):
+        out[i, r, j] = 0.0
+    out[i, r, O_QD] = qd
+    out[i, r, O_QD_DOT] = qd_dot
+    out[i, r, O_QD_DDOT] = qd_ddot
+    out[i, r, O_Y] = y
+    out[i, r, O_E1] = e1
+    out[i, r, O_MU] = u[i, 0]
+    out[i, r, O_U_RAW] = u[i, 0]
+    out[i, r, O_U] = cs[i, X_LAST_U] = u[i, 0]
+
+
 @jit
 def baseline_update(cp, cs, k: float, y: float, out, A, B, C, D, x, x_next, error, u, position_unit: float  # type: ignore[no-untyped-def]
                     ) -> None:
-    """The benchmark baseline for y_k [m] of sample k: error = (qd - y) / position_unit [track] (qd = 0 in track
-    following), u (one command per plant input, [A]) = C x + D error, x <- A x + B error (lti_step; x_next, error
-    (1,): scratch). ``out`` gets the record (u = u_raw = the first command; no saturation: the benchmark's loop
-    has none)."""
-    qd, qd_dot, qd_ddot = reference_at(int(cp[C_REF_KIND]), cp[C_REF_TARGET], cp[C_REF_STEP_TIME], cp[C_REF_AMP],
-                                       cp[C_REF_W], cp[C_REF_AW], cp[C_REF_MAWW], k * cp[C_TE])
-    cs[X_LAST_K] = k
-    e1 = qd - y
-    error[0] = e1 / position_unit
-    lti_step(A, B, C, D, x, error, x_next, u)
-    for i in range(x.shape[0]):
-        x[i] = x_next[i]
-    for i in range(out.shape[0]):
-        out[i] = 0.0
-    out[O_QD] = qd
-    out[O_QD_DOT] = qd_dot
-    out[O_QD_DDOT] = qd_ddot
-    out[O_Y] = y
-    out[O_E1] = e1
-    out[O_MU] = u[0]
-    out[O_U_RAW] = u[0]
-    out[O_U] = cs[X_LAST_U] = u[0]
+    """One run's baseline (1-D vectors cp, cs, out, x, x_next, error, u): baseline_update_row on a batch of one."""
+    baseline_update_row(cp.reshape(1, -1), cs.reshape(1, -1), 0, k, y, out.reshape(1, 1, -1), 0, A, B, C, D,
+                        x.reshape(1, -1), x_next.reshape(1, -1), error.reshape(1, -1), u.reshape(1, -1),
+                        position_unit)
 
 
 @jit

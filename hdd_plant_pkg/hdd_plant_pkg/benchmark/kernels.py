@@ -15,38 +15,38 @@ A single run (the plant node, the in-process simulator) is a batch of one, so a 
 """
 from __future__ import annotations
 
-from hdd_common.jit import jit
-from hdd_common.lti import lti_output, lti_state_update
+from hdd_common.jit import jit, jit_inline
+from hdd_common.lti import stacked_affine_map_row
 from hdd_plant_pkg.benchmark.parameter_sets import SAMPLE_TIME, TRACK_PITCH
 from hdd_plant_pkg.kernels import M_FRICTION, M_NOISE, M_Q, M_T, M_U_APPLIED, M_V, M_W_IN, M_W_OUT, M_Y, M_Z
 
 
-@jit
+@jit_inline
 def benchmark_measure_batch(Cy, Dy, x, zero_u, output, force, held, y2, meas, k: int, record: int, lo: int,  # type: ignore[no-untyped-def]
                             hi: int) -> None:
     """The measurement rows meas[i, record] of runs [lo, hi) at sample k (layout hdd_plant_pkg.kernels.M_*; the
     engine's record = k, a node's one-sample record = 0), in metres: y = (C x + output[k, 0]) * track pitch,
     q = C x * track pitch, q' = Cv x * track pitch, w_in = force[k, 0] [A], w_out = output[k, 0] (every output
     disturbance) and noise = output[k, 1] (its sensor-noise part) in metres, u_applied = the first command held
-    over the last sample; z = friction = 0 (no friction in this plant). y2 (N, 2): scratch of lti_output."""
-    for i in range(lo, hi):
-        row = meas[i, record]
-        lti_output(Cy[i], Dy[i], x[i], zero_u, y2[i])
+    over the last sample; z = friction = 0 (no friction in this plant). zero_u (1, m): zeros; y2 (N, 2): scratch
+    of the output equation."""
+    for i in range(lo, hi):  # rows, not row views (see hdd_common.lti.affine_map_row)
+        stacked_affine_map_row(Cy, Dy, x, zero_u, y2, i, 0)  # y2 = Cy x + Dy 0, the output equation
         position = y2[i, 0]
         pes = position + output[i, k, 0]
-        row[M_T] = float(k) * SAMPLE_TIME
-        row[M_Y] = pes * TRACK_PITCH
-        row[M_Q] = position * TRACK_PITCH
-        row[M_V] = y2[i, 1] * TRACK_PITCH
-        row[M_Z] = 0.0
-        row[M_FRICTION] = 0.0
-        row[M_W_IN] = force[i, k, 0]
-        row[M_W_OUT] = output[i, k, 0] * TRACK_PITCH
-        row[M_NOISE] = output[i, k, 1] * TRACK_PITCH
-        row[M_U_APPLIED] = held[i]
+        meas[i, record, M_T] = float(k) * SAMPLE_TIME
+        meas[i, record, M_Y] = pes * TRACK_PITCH
+        meas[i, record, M_Q] = position * TRACK_PITCH
+        meas[i, record, M_V] = y2[i, 1] * TRACK_PITCH
+        meas[i, record, M_Z] = 0.0
+        meas[i, record, M_FRICTION] = 0.0
+        meas[i, record, M_W_IN] = force[i, k, 0]
+        meas[i, record, M_W_OUT] = output[i, k, 0] * TRACK_PITCH
+        meas[i, record, M_NOISE] = output[i, k, 1] * TRACK_PITCH
+        meas[i, record, M_U_APPLIED] = held[i]
 
 
-@jit
+@jit_inline
 def benchmark_advance_batch(A, B, x, x_next, u, force, plant_input, held, k: int, lo: int, hi: int) -> None:  # type: ignore[no-untyped-def]
     """x <- A x + B (u + force[k]) for runs [lo, hi) (u: (N, m) commands [A]; plant_input (N, m) scratch);
     held[i] = u[i, 0]."""
@@ -55,7 +55,7 @@ def benchmark_advance_batch(A, B, x, x_next, u, force, plant_input, held, k: int
     for i in range(lo, hi):
         for j in range(m):
             plant_input[i, j] = u[i, j] + force[i, k, j]
-        lti_state_update(A[i], B[i], x[i], plant_input[i], x_next[i])
+        stacked_affine_map_row(A, B, x, plant_input, x_next, i, i)  # x_next = A x + B (u + force)
         for s in range(nx):
             x[i, s] = x_next[i, s]
         held[i] = u[i, 0]

@@ -56,7 +56,7 @@ class BenchmarkBatch:
     held: np.ndarray  # (N,) first command of the last sample
     plant_input: np.ndarray  # (N, m) scratch
     y2: np.ndarray  # (N, 2) scratch
-    zero_u: np.ndarray  # (m,)
+    zero_u: np.ndarray  # (1, m): the measurement's input (zeros)
 
     @property
     def num_inputs(self) -> int:
@@ -95,7 +95,7 @@ class BenchmarkBatch:
         return cls(stack([p.A for p, _ in models]), stack([p.B for p, _ in models]),
                    stack([np.vstack([p.C, cv]) for p, cv in models]), np.zeros((N, 2, m)), np.zeros((N, nx)),
                    np.zeros((N, nx)), output, stack(forces).reshape(N, n, m), np.zeros(N), np.zeros((N, m)),
-                   np.zeros((N, 2)), np.zeros(m))
+                   np.zeros((N, 2)), np.zeros((1, m)))
 
     def measure_arguments(self) -> tuple:
         """benchmark_measure_batch's arguments before (meas, k, record, lo, hi)."""

@@ -11,8 +11,7 @@ import math
 import numpy as np
 
 from hdd_common.jit import jit, jit_parallel, prange
-from hdd_controller_pkg.kernels import (C_LAW, LAW_BENCHMARK_BASELINE, O_U, baseline_update, control_update,
-                                        control_update_rows)
+from hdd_controller_pkg.kernels import C_LAW, LAW_BENCHMARK_BASELINE, O_U, baseline_update_row, control_update_rows
 from hdd_plant_pkg.benchmark.kernels import benchmark_advance_batch, benchmark_measure_batch
 from hdd_plant_pkg.kernels import M_Y, PLANT_WORK, plant_advance_batch, plant_measure_batch
 
@@ -96,25 +95,26 @@ def run_benchmark_loop(plant_measure, plant_advance, cp, cs, k0: int, k1: int, m
     for b in prange((n_runs + block - 1) // block):
         lo = b * block
         hi = min(n_runs, lo + block)
-        for k in range(k0, k1):
-            r = k - record_offset
-            benchmark_measure_batch(Cy, Dy, x, zero_u, output, force, held, y2, meas, k, r, lo, hi)
-            for i in range(lo, hi):
+        # Run by run, each through the samples [k0, k1): runs are independent, so the order changes no bit, and
+        # one run's matrices stay in L1 (a block's, one sample at a time, did not).
+        for i in range(lo, hi):
+            for k in range(k0, k1):
+                r = k - record_offset
+                benchmark_measure_batch(Cy, Dy, x, zero_u, output, force, held, y2, meas, k, r, i, i + 1)
                 for j in range(m):
                     u[i, j] = 0.0
-                if diverged_at[i] >= 0:
-                    continue
-                if not math.isfinite(meas[i, r, M_Y]):  # measured_finite, with the record index r of sample k
+                if diverged_at[i] < 0 and not math.isfinite(meas[i, r, M_Y]):  # measured_finite, at record r
                     diverged_at[i] = k
-                    continue
-                y = meas[i, r, M_Y]
-                if int(cp[i, C_LAW]) == LAW_BENCHMARK_BASELINE:
-                    baseline_update(cp[i], cs[i], float(k), y, ctrl[i, r], bA, bB, bC, bD, bx[i], bx_next[i],
-                                    berror[i], u[i], position_unit)
-                else:
-                    control_update(cp[i], cs[i], float(k), y, ctrl[i, r], weights[i, r if keep_weights else 0])
+                if diverged_at[i] < 0:
+                    y = meas[i, r, M_Y]
+                    if int(cp[i, C_LAW]) == LAW_BENCHMARK_BASELINE:
+                        baseline_update_row(cp, cs, i, float(k), y, ctrl, r, bA, bB, bC, bD, bx, bx_next, berror,
+                                            u, position_unit)
+                    else:
+                        control_update_rows(cp, cs, float(k), meas[:, r, M_Y], ctrl[:, r],
+                                            weights[:, r if keep_weights else 0], i, i + 1, diverged_at)
+                        for j in range(m):
+                            u[i, j] = ctrl[i, r, O_U]
                     for j in range(m):
-                        u[i, j] = ctrl[i, r, O_U]
-                for j in range(m):
-                    commands[i, r, j] = u[i, j]
-            benchmark_advance_batch(A, B, x_a, x_next, u, force_a, plant_input, held_a, k, lo, hi)
+                        commands[i, r, j] = u[i, j]
+                benchmark_advance_batch(A, B, x_a, x_next, u, force_a, plant_input, held_a, k, i, i + 1)
