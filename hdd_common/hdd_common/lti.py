@@ -65,25 +65,33 @@ class StateSpace:
 # ---------------------------------------------------------------------------------------------------------------
 
 @jit_inline
-def affine_map_row(M: FloatArray, N: FloatArray, x: FloatArray, u: FloatArray, out: FloatArray, row: int) -> None:
-    """out[row] = M x[row] + N u[row] for stacked (runs, ...) vectors x, u, out and shared M, N: each row of the
-    result summed left to right, state terms first. Rows rather than views: a view made per run and sample costs
-    an atomic reference count on an array a batch's threads share."""
+def affine_rows(M: FloatArray, N: FloatArray, x: FloatArray, x_row: int, u: FloatArray, u_row: int,
+                out: FloatArray, out_row: int) -> None:
+    """out[out_row] = M x[x_row] + N u[u_row] for 2-D (rows, ...) vectors and shared M, N: each row of the result
+    summed left to right, state terms first (the one implementation of the sum; ``out`` must not be ``x``). Rows
+    rather than views: a view made per run and sample costs an atomic reference count on an array a batch's
+    threads share."""
     n = x.shape[1]
     m = u.shape[1]
     for i in range(out.shape[1]):
         acc = 0.0
         for j in range(n):
-            acc += M[i, j] * x[row, j]
+            acc += M[i, j] * x[x_row, j]
         for j in range(m):
-            acc += N[i, j] * u[row, j]
-        out[row, i] = acc
+            acc += N[i, j] * u[u_row, j]
+        out[out_row, i] = acc
+
+
+@jit_inline
+def affine_map_row(M: FloatArray, N: FloatArray, x: FloatArray, u: FloatArray, out: FloatArray, row: int) -> None:
+    """out[row] = M x[row] + N u[row] for stacked (runs, ...) vectors x, u, out and shared M, N (affine_rows)."""
+    affine_rows(M, N, x, row, u, row, out, row)
 
 
 @jit_inline
 def stacked_affine_map_row(M: FloatArray, N: FloatArray, x: FloatArray, u: FloatArray, out: FloatArray, row: int,
                            u_row: int) -> None:
-    """out[row] = M[row] x[row] + N[row] u[u_row] for stacked (runs, ...) matrices and vectors: affine_map_row's
+    """out[row] = M[row] x[row] + N[row] u[u_row] for stacked (runs, ...) matrices and vectors: affine_rows'
     sums, in its order, with a matrix per run."""
     n = x.shape[1]
     m = u.shape[1]
@@ -98,9 +106,8 @@ def stacked_affine_map_row(M: FloatArray, N: FloatArray, x: FloatArray, u: Float
 
 @jit
 def affine_map(M: FloatArray, N: FloatArray, x: FloatArray, u: FloatArray, out: FloatArray) -> None:
-    """out = M x + N u (``out`` must not be ``x``); each row summed left to right, state terms first
-    (affine_map_row on vectors of one row)."""
-    affine_map_row(M, N, x.reshape(1, -1), u.reshape(1, -1), out.reshape(1, -1), 0)
+    """out = M x + N u (``out`` must not be ``x``): affine_rows on vectors of one row."""
+    affine_rows(M, N, x.reshape(1, -1), 0, u.reshape(1, -1), 0, out.reshape(1, -1), 0)
 
 
 @jit
@@ -129,11 +136,13 @@ def lti_simulate_into(A: FloatArray, B: FloatArray, C: FloatArray, D: FloatArray
                       U: FloatArray, Y: FloatArray) -> None:
     """Run ``U.shape[0]`` samples from state ``x`` (updated in place to the final state): Y[k] = output at k."""
     n = x.shape[0]
-    x_next = x.copy()
-    for k in range(U.shape[0]):
-        lti_step(A, B, C, D, x, U[k], x_next, Y[k])
+    xr = x.reshape(1, -1)
+    x_next = x.copy().reshape(1, -1)
+    for k in range(U.shape[0]):  # lti_step's sums, on rows of U and Y (no view per sample)
+        affine_rows(C, D, xr, 0, U, k, Y, k)
+        affine_rows(A, B, xr, 0, U, k, x_next, 0)
         for i in range(n):
-            x[i] = x_next[i]
+            xr[0, i] = x_next[0, i]
 
 
 def simulate(sys: StateSpace, inputs: FloatArray, x0: FloatArray | None = None) -> FloatArray:
