@@ -7,16 +7,25 @@ Wall time and process CPU time (user + sys of all threads) are both reported: on
 sample is the steadier figure. Each configuration runs once cold (its records' buffers and noise rows not yet made:
 a first call) and then --repeat times warm (what a tuner or a sweep calling the engine again sees: records from the
 pool, noise rows cached); the best warm wall time is reported beside the cold one.
+
+Each configuration is also run, warm, best of --repeat, by the C reference (benchmarks/c_reference: the same
+arithmetic as a plain C loop, compiled here with the system's cc) on the same runs and threads, and the engine's
+warm rate is printed as a ratio to it ("/ C"): a figure that does not depend on how busy the machine is. Without
+a C compiler those columns say why they are empty.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import sys
 import time
 
+import c_reference
+import numpy as np
+
 from hdd_tools.engine.batch_simulator import simulate_batch
-from hdd_tools.engine.packing import NOISE_CACHE
+from hdd_tools.engine.packing import NOISE_CACHE, pack_runs
 from hdd_tools.engine.records import RECORD_POOL
 from hdd_tools.engine.run_config import build_run_config
 
@@ -37,9 +46,26 @@ def measure(controller: str, runs: int, samples: int, workers: int, repeat: int)
         best_wall = min(best_wall, time.perf_counter() - t0)
         best_cpu = min(best_cpu, time.process_time() - c0)
     n = runs * samples
-    return {"controller": controller, "runs": runs, "samples": samples, "workers": workers,
+    c_rate = c_reference_rate(batch, controller, workers, repeat)
+    return {"c_samples_per_s": c_rate, "ratio_to_c": n / best_wall / c_rate if c_rate else None, **{"controller": controller, "runs": runs, "samples": samples, "workers": workers,
             "samples_per_s": n / best_wall, "cpu_ns_per_sample": best_cpu / n * 1e9, "wall_s": best_wall,
-            "cold_samples_per_s": n / cold_wall, "cold_cpu_ns_per_sample": cold_cpu / n * 1e9}
+            "cold_samples_per_s": n / cold_wall, "cold_cpu_ns_per_sample": cold_cpu / n * 1e9}}
+
+
+def c_reference_rate(batch: list, controller: str, workers: int, repeat: int) -> float | None:
+    """Samples/s of the C reference on ``batch`` with ``workers`` threads, warm, best of ``repeat`` (None without
+    a compiler). Its packing (validation, noise) is outside the timing: the loop alone."""
+    if c_reference.load() is None:
+        return None
+    packed = pack_runs(batch)
+    out = np.empty((5, packed.num_runs, packed.num_samples))
+    c_reference.lugre(packed, controller, workers, out)
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        c_reference.lugre(packed, controller, workers, out)
+        best = min(best, time.perf_counter() - t0)
+    return packed.num_runs * packed.num_samples / best
 
 
 def main() -> int:
@@ -52,20 +78,26 @@ def main() -> int:
     args = parser.parse_args()
     rows = []
     print(f"load average at start: {os.getloadavg()[0]:.2f}")
-    print("| controller | runs | workers | samples/s (warm) | CPU ns/sample | ratio to 5M | samples/s (cold) | "
-          "CPU ns/sample |\n|---|---|---|---|---|---|---|---|")
+    if c_reference.load() is None:
+        print(f"C reference skipped: {c_reference.why_not()}")
+    print("| controller | runs | workers | samples/s (warm) | CPU ns/sample | C reference samples/s | / C | "
+          "ratio to 5M | samples/s (cold) | CPU ns/sample |\n|---|---|---|---|---|---|---|---|---|---|")
     for controller in ("pd", "rise_nn"):
         for runs in args.batch_sizes:
             for workers in args.workers:
                 r = measure(controller, runs, args.samples, workers, args.repeat)
                 rows.append(r)
+                c_rate = f"{r['c_samples_per_s'] / 1e6:.2f}M" if r["c_samples_per_s"] else "-"
+                ratio = f"{r['ratio_to_c']:.2f}" if r["ratio_to_c"] else "-"
                 print(f"| {controller} | {runs} | {workers} | {r['samples_per_s'] / 1e6:.2f}M | "
-                      f"{r['cpu_ns_per_sample']:.0f} | {r['samples_per_s'] / 5e6:.2f} | "
+                      f"{r['cpu_ns_per_sample']:.0f} | {c_rate} | {ratio} | {r['samples_per_s'] / 5e6:.2f} | "
                       f"{r['cold_samples_per_s'] / 1e6:.2f}M | {r['cold_cpu_ns_per_sample']:.0f} |", flush=True)
     print(f"load average at end: {os.getloadavg()[0]:.2f}")
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
-            json.dump(rows, f, indent=1)
+            json.dump({"command": "python benchmarks/bench_batch.py " + " ".join(sys.argv[1:]),
+                       "c_reference": c_reference.why_not() or " ".join(c_reference.FLAGS), "rows": rows,
+                       "time": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}, f, indent=1)
     return 0
 
 

@@ -17,6 +17,12 @@ sweeps on one cluster. samples/s = runs x samples / wall seconds from the first 
 ``cpu/s`` is the same over the workers' CPU seconds (steadier on a shared machine); ``speed-up`` is the wall
 rate over the 1-worker rate of this run. Each sweep's table is checked to equal the first's, bit for bit. Not a
 test: speed is reported, not asserted.
+
+In the same run, the C reference (benchmarks/c_reference: the engine's loop as plain C, compiled here with the
+system's cc) steps the sweep's runs (the paper plant: every run of every controller; the benchmark plant with its
+baseline: one task's batch, seed 1's variations) on as many threads as the sweep has workers, warm, best of 3,
+and "/ C" is the sweep's wall rate over that rate: what the sweep keeps of the machine's speed once its
+disturbances, scoring, tasks and transfers are counted. Without a compiler the column says why it is empty.
 """
 from __future__ import annotations
 
@@ -28,14 +34,54 @@ import resource
 import sys
 import time
 
+import c_reference
+
+from hdd_controller_pkg import kernels as ck
+from hdd_plant_pkg.benchmark.parameter_sets import TRACK_PITCH
+from hdd_tools.engine.benchmark_runs import baseline_model, pack_benchmark_runs
+from hdd_tools.engine.packing import pack_runs
 from hdd_tools.evaluation.sweep.plan import BENCHMARK_SCENARIO, VARIATION_GROUPS, SweepPlan, parse_axis
 from hdd_tools.evaluation.sweep.results import same_results
-from hdd_tools.evaluation.sweep.runner import dask_client, run_sweep
+from hdd_tools.evaluation.sweep.runner import dask_client, groups_of, run_sweep
+from hdd_tools.evaluation.sweep.tasks import run_configs
 
 
 def _cpu_seconds() -> float:
     usage = resource.getrusage(resource.RUSAGE_SELF)
     return usage.ru_utime + usage.ru_stime
+
+
+def _best_of(call, repeat: int = 3) -> float:  # noqa: ANN001
+    call()
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        call()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def c_reference_rate(plan: SweepPlan, threads: int) -> tuple[float | None, str]:
+    """(samples/s of the C reference on the sweep's runs with ``threads`` threads, what it ran) or (None, why)."""
+    if c_reference.load() is None:
+        return None, c_reference.why_not()
+    if plan.scenario == BENCHMARK_SCENARIO:
+        group = groups_of(plan.runs())[0]
+        specs = [s for s in group if s.seed == group[0].seed]
+        if any(s.controller != "benchmark_baseline" for s in specs):
+            return None, "the C reference steps the benchmark baseline only"
+        packed = pack_benchmark_runs([c.physics() for c in run_configs(plan.scenario, specs)], None)
+        cp = packed.controller_parameters
+        seconds = _best_of(lambda: c_reference.benchmark(
+            packed.batch, baseline_model(), cp[0, ck.C_TE], cp[0, ck.C_REF_STEP_TIME], cp[0, ck.C_REF_TARGET],
+            TRACK_PITCH, threads))
+        return len(specs) * packed.num_samples / seconds, f"benchmark loop, {len(specs)} runs (one task)"
+    samples, seconds = 0, 0.0
+    for group in groups_of(plan.runs()):
+        packed = pack_runs([c.physics() for c in run_configs(plan.scenario, group)])
+        seconds += _best_of(lambda: c_reference.lugre(packed, group[0].controller, threads))  # noqa: B023
+        samples += packed.num_runs * packed.num_samples
+    return samples / seconds, "LuGre loop, every run"
 
 
 def measure(plan: SweepPlan, workers: int, batch_size: int | None, repeat: int, reference) -> dict:  # noqa: ANN001
@@ -93,19 +139,27 @@ def main(argv: list[str] | None = None) -> int:
           f"{batch or 'default'}, best of {repeat}; load average {os.getloadavg()[0]:.2f} before", file=sys.stderr)
     reference = [None]
     rows = [measure(plan, w, batch, repeat, reference) for w in workers]
+    for r in rows:
+        r["c_samples_per_s"], r["c_reference"] = c_reference_rate(plan, r["workers"])
+        r["ratio_to_c"] = r["samples_per_s"] / r["c_samples_per_s"] if r["c_samples_per_s"] else None
     base = next((r["samples_per_s"] for r in rows if r["workers"] == 1), rows[0]["samples_per_s"])
     lines = ["| workers | runs | samples | tasks | wall [s] | samples/s | speed-up | worker CPU [s] | samples/cpu-s | "
-             "load average before / after |", "|---|---|---|---|---|---|---|---|---|---|"]
+             "C reference samples/s | / C | load average before / after |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         r["speed_up"] = r["samples_per_s"] / base
         lines.append(f"| {r['workers']} | {r['runs']} | {r['samples']:,} | {r['tasks']} | {r['wall_s']:.2f} | "
                      f"{r['samples_per_s']:,.0f} | {r['speed_up']:.2f} | {r['cpu_s']:.2f} | "
-                     f"{r['samples_per_cpu_s']:,.0f} | {r['load_before']:.1f} / {r['load_after']:.1f} |")
+                     f"{r['samples_per_cpu_s']:,.0f} | "
+                     + (f"{r['c_samples_per_s']:,.0f} | {r['ratio_to_c']:.2f} | " if r["c_samples_per_s"] else "- | - | ")
+                     + f"{r['load_before']:.1f} / {r['load_after']:.1f} |")
     print("\n".join(lines))
+    print(f"C reference: {rows[0]['c_reference']}", file=sys.stderr)
     print(f"load average {os.getloadavg()[0]:.2f} after; every sweep's table equal to the first's", file=sys.stderr)
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
-            json.dump({"args": vars(args), "rows": rows, "time": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+            json.dump({"command": "python benchmarks/bench_sweep.py " + " ".join(sys.argv[1:]),
+                       "c_reference_flags": " ".join(c_reference.FLAGS), "args": vars(args), "rows": rows, "time": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
                        "table": "\n".join(lines)}, fh, indent=1)
     return 0
 
