@@ -7,6 +7,11 @@ samples/s sector rate, and the same graph on the paper's LuGre plant in the same
 Rows: composed_benchmark_pd_rec (plant_model hdd_benchmark, scenario "benchmark", PD) and composed_lugre_pd_rec
 (scenario "step", PD), each samples/s as the plant reports it and its ratio to 26,400 samples/s (the benchmark's
 7200 rpm x 220 sectors). The machine has 2 cores shared with other work: compare ratios within one run, and repeat.
+
+Rows engine_loop_threads<k>: the engine's benchmark loop alone (hdd_tools.engine.loop.run_benchmark_loop, through
+run_benchmark_series: the 30 variations of parameter set 1, seed 1, the baseline controller, the disturbances
+drawn beforehand and outside the timing) on k threads, warm, best of 3, and its ratio to the C reference
+(benchmarks/c_reference) on the same runs and threads in the same run.
 """
 from __future__ import annotations
 
@@ -32,6 +37,47 @@ def composed(scenario: str, samples: int, tmp: Path) -> dict:
             "samples": samples, "ratio_to_sector_rate": result.samples_per_second / SECTOR_RATE}
 
 
+def engine_loop(samples: int, threads: int) -> dict:
+    import numpy as np
+
+    import c_reference
+    from hdd_controller_pkg import kernels as ck
+    from hdd_plant_pkg.benchmark.parameter_sets import TRACK_PITCH
+    from hdd_tools.engine.benchmark_runs import (WINDOW, baseline_model, pack_benchmark_runs,
+                                                 run_packed_benchmark_series)
+    from hdd_tools.engine.run_config import build_run_config
+
+    p, c = build_run_config("benchmark", "benchmark_baseline", overrides=[f"num_samples:={samples}"]).physics()
+    runs = [({**p, "benchmark.variation": v}, c) for v in range(30)]
+
+    def best(call) -> float:  # noqa: ANN001
+        call()
+        out = float("inf")
+        for _ in range(3):
+            t0 = time.perf_counter()
+            call()
+            out = min(out, time.perf_counter() - t0)
+        return out
+
+    def engine() -> None:
+        run_packed_benchmark_series(pack_benchmark_runs(runs, None), threads, WINDOW)
+
+    seconds = best(engine) - best(lambda: pack_benchmark_runs(runs, None))
+    n = len(runs) * samples
+    row = {"samples_per_s": n / seconds, "threads": threads, "runs": len(runs), "samples": samples}
+    if c_reference.load() is None:
+        row["c_reference"] = c_reference.why_not()
+        return row
+    packed = pack_benchmark_runs(runs, None)
+    cp = packed.controller_parameters
+    out = np.empty((2, len(runs), samples))
+    c_seconds = best(lambda: c_reference.benchmark(packed.batch, baseline_model(), cp[0, ck.C_TE],
+                                                   cp[0, ck.C_REF_STEP_TIME], cp[0, ck.C_REF_TARGET], TRACK_PITCH,
+                                                   threads, out))
+    row.update(c_samples_per_s=n / c_seconds, ratio_to_c=c_seconds / seconds)
+    return row
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--samples", type=int, default=22_000, help="samples per run (22,000 = 100 revolutions)")
@@ -43,10 +89,13 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         rows = {"composed_benchmark_pd_rec": composed("benchmark", args.samples, Path(tmp)),
                 "composed_lugre_pd_rec": composed("step", args.samples, Path(tmp))}
-    print(f"{'row':28s} {'samples/s':>10s} {'/ 26,400':>9s}")
+    for threads in (1, 2):
+        rows[f"engine_loop_threads{threads}"] = engine_loop(args.samples, threads)
+    print(f"{'row':28s} {'samples/s':>10s} {'/ 26,400':>9s} {'C samples/s':>12s} {'/ C':>5s}")
     for name, row in rows.items():
-        print(f"{name:28s} {row['samples_per_s']:10.0f} {row['ratio_to_sector_rate']:9.2f}")
-    out = {"rows": rows, "load_before": load0, "load_after": os.getloadavg(), "cpus": os.cpu_count()}
+        c_rate = f"{row['c_samples_per_s']:12.0f} {row['ratio_to_c']:5.2f}" if "ratio_to_c" in row else ""
+        print(f"{name:28s} {row['samples_per_s']:10.0f} {row['samples_per_s'] / SECTOR_RATE:9.2f} {c_rate}")
+    out = {"command": "python benchmarks/bench_benchmark_plant.py " + " ".join(sys.argv[1:]), "rows": rows, "load_before": load0, "load_after": os.getloadavg(), "cpus": os.cpu_count()}
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=1))
     return 0

@@ -147,10 +147,20 @@ def run_benchmark_series(runs: Sequence[tuple[Mapping[str, object], Mapping[str,
     """The runs' y and qd, bit for bit those of run_benchmark_batch (the same loop), without records of the whole
     run: the loop steps through a window of ``window`` samples of records, reused, and only y and qd are kept
     (16 bytes a sample instead of about 200). For long runs and sweeps."""
+    _check_window(window)
+    return run_packed_benchmark_series(pack_benchmark_runs(runs, num_samples), workers, window)
+
+
+def _check_window(window: object) -> None:
     if isinstance(window, bool) or not isinstance(window, int) or window < 1:
         raise ValueError(f"window must be an integer >= 1, got {window!r}")
-    packed = pack_benchmark_runs(runs, num_samples)
-    N, n, m = len(runs), packed.num_samples, packed.batch.num_inputs
+
+
+def run_packed_benchmark_series(packed: PackedBenchmarkRuns, workers: int = 1,
+                                window: int = WINDOW) -> BenchmarkSeries:
+    """run_benchmark_series on runs packed by pack_benchmark_runs (stepped in place: pack again to rerun)."""
+    _check_window(window)
+    N, n, m = len(packed.controller_types), packed.num_samples, packed.batch.num_inputs
     w = min(window, max(1, n))
     records = Records.allocate(N, w, packed.nn_size, False)
     commands = np.zeros((N, w, m))
