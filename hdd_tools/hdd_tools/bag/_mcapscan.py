@@ -3,6 +3,10 @@
 Records are framed here (opcode, length) and parsed with mcap's record classes, except message
 records inside chunks, split with ``struct`` because that is several times faster than one mcap
 ``Message`` object per record. A file cut at any byte yields every complete chunk before the cut.
+
+Every pass counts the messages of each channel and their first and last log time; it keeps the messages
+themselves only of the topics asked for (all by default), and can hand them over chunk by chunk
+(``iter_mcap_chunks``), so a pass over a long run holds one chunk's messages at a time.
 """
 
 from __future__ import annotations
@@ -11,6 +15,7 @@ import struct
 from dataclasses import dataclass, field
 from io import BytesIO
 from pathlib import Path
+from collections.abc import Container, Iterator
 from typing import BinaryIO
 
 from mcap.data_stream import ReadDataStream
@@ -61,6 +66,27 @@ class FileScan:
     statistics: Statistics | None = None
     complete: bool = False
     error: str = ""
+    counts: dict[int, int] = field(default_factory=dict)  # channel id -> messages, kept or not
+    first_log: dict[int, int] = field(default_factory=dict)
+    last_log: dict[int, int] = field(default_factory=dict)
+    topics: Container[str] | None = None  # the topics whose messages are kept (None: all)
+    kept: set[int] = field(default_factory=set)  # their channel ids (known once their Channel record is read)
+
+    def add_channel(self, channel: Channel) -> None:
+        self.channels.setdefault(channel.id, channel)
+        if self.topics is None or channel.topic in self.topics:
+            self.kept.add(channel.id)
+
+    def count(self, channel_id: int, log_time: int) -> None:
+        n = self.counts.get(channel_id, 0)
+        self.counts[channel_id] = n + 1
+        if n == 0:
+            self.first_log[channel_id] = self.last_log[channel_id] = log_time
+        else:
+            if log_time < self.first_log[channel_id]:
+                self.first_log[channel_id] = log_time
+            if log_time > self.last_log[channel_id]:
+                self.last_log[channel_id] = log_time
 
 
 def _decompress(chunk: Chunk) -> bytes:
@@ -82,7 +108,8 @@ def _decompress(chunk: Chunk) -> bytes:
 def _split_chunk(buf: bytes, scan: FileScan) -> None:
     pos, end = 0, len(buf)
     unpack_len, unpack_head = _U64.unpack_from, _MESSAGE_HEAD.unpack_from
-    messages = scan.messages
+    messages, kept, counts = scan.messages, scan.kept, scan.counts
+    first, last = scan.first_log, scan.last_log
     while pos < end:
         op = buf[pos]
         start = pos + 9
@@ -91,23 +118,33 @@ def _split_chunk(buf: bytes, scan: FileScan) -> None:
             raise McapError("record runs past the end of its chunk")
         if op == _OP_MESSAGE:
             channel_id, _seq, log_time, publish_time = unpack_head(buf, start)
-            per = messages.get(channel_id)
-            if per is None:
-                per = messages[channel_id] = ChannelMessages()
-            per.log_times.append(log_time)
-            per.publish_times.append(publish_time)
-            per.data.append(buf[start + 22 : stop])
+            n = counts.get(channel_id, 0)
+            counts[channel_id] = n + 1
+            if n == 0:
+                first[channel_id] = last[channel_id] = log_time
+            elif log_time > last[channel_id]:
+                last[channel_id] = log_time
+            elif log_time < first[channel_id]:
+                first[channel_id] = log_time
+            if channel_id in kept:
+                per = messages.get(channel_id)
+                if per is None:
+                    per = messages[channel_id] = ChannelMessages()
+                per.log_times.append(log_time)
+                per.publish_times.append(publish_time)
+                per.data.append(buf[start + 22 : stop])
         elif op == _OP_SCHEMA:
             schema = Schema.read(ReadDataStream(BytesIO(buf[start:stop])))
             scan.schemas[schema.id] = schema
         elif op == _OP_CHANNEL:
             channel = Channel.read(ReadDataStream(BytesIO(buf[start:stop])))
-            scan.channels[channel.id] = channel
+            scan.channels.pop(channel.id, None)
+            scan.add_channel(channel)
         pos = stop
 
 
-def _read_records(stream: BinaryIO, scan: FileScan, path: Path, size: int) -> None:
-    """Walk the top-level records. Message indexes and other summary indexes are skipped by
+def _read_records(stream: BinaryIO, scan: FileScan, path: Path, size: int) -> Iterator[None]:
+    """Walk the top-level records, yielding after each chunk or message record. Message indexes and other summary indexes are skipped by
     length: parsing them (as mcap's StreamReader does) costs more than reading the messages."""
     magic = stream.read(len(MCAP0_MAGIC))
     if magic != MCAP0_MAGIC:
@@ -128,15 +165,19 @@ def _read_records(stream: BinaryIO, scan: FileScan, path: Path, size: int) -> No
         record = reader.read(ReadDataStream(BytesIO(body)))
         if isinstance(record, Chunk):
             _split_chunk(_decompress(record), scan)
+            yield
         elif isinstance(record, Message):  # unchunked files
-            per = scan.messages.setdefault(record.channel_id, ChannelMessages())
-            per.log_times.append(record.log_time)
-            per.publish_times.append(record.publish_time)
-            per.data.append(record.data)
+            scan.count(record.channel_id, record.log_time)
+            if record.channel_id in scan.kept:
+                per = scan.messages.setdefault(record.channel_id, ChannelMessages())
+                per.log_times.append(record.log_time)
+                per.publish_times.append(record.publish_time)
+                per.data.append(record.data)
+            yield
         elif isinstance(record, Schema):
             scan.schemas.setdefault(record.id, record)
         elif isinstance(record, Channel):
-            scan.channels.setdefault(record.id, record)
+            scan.add_channel(record)
         elif isinstance(record, Metadata):
             scan.metadata.append(record)
         elif isinstance(record, Statistics):
@@ -150,16 +191,34 @@ def _read_records(stream: BinaryIO, scan: FileScan, path: Path, size: int) -> No
             return
 
 
-def scan_mcap(path: Path) -> FileScan:
-    """Read ``path`` once; raise NotABagError/EmptyBagError for foreign or empty files and
-    return a scan with ``complete=False`` (and ``error`` set) when the file ends early."""
+def _scan(path: Path, scan: FileScan) -> Iterator[None]:
     if path.stat().st_size == 0:
         raise EmptyBagError(f"empty file: {path}")
-    scan = FileScan()
     with open(path, "rb") as stream:
         try:
-            _read_records(stream, scan, path, path.stat().st_size)
+            yield from _read_records(stream, scan, path, path.stat().st_size)
         except (McapError, struct.error, ValueError, UnicodeDecodeError, EOFError) as exc:
             # the opening magic was valid: an MCAP file cut short (or damaged after that point)
             scan.complete, scan.error = False, str(exc) or type(exc).__name__
+
+
+def scan_mcap(path: Path, topics: Container[str] | None = None) -> FileScan:
+    """Read ``path`` once; raise NotABagError/EmptyBagError for foreign or empty files and
+    return a scan with ``complete=False`` (and ``error`` set) when the file ends early.
+
+    ``topics``: keep the messages of these topics only (None: every topic; an empty set: none, for the counts
+    and times alone)."""
+    scan = FileScan(topics=topics)
+    for _ in _scan(path, scan):
+        pass
     return scan
+
+
+def iter_mcap_chunks(path: Path, topics: Container[str]) -> Iterator[dict[int, ChannelMessages]]:
+    """The messages of ``topics`` in ``path``, one chunk's at a time ({channel id: messages}), as scan_mcap reads
+    them (a file cut short gives its complete chunks)."""
+    scan = FileScan(topics=topics)
+    for _ in _scan(path, scan):
+        if scan.messages:
+            yield scan.messages
+            scan.messages = {}

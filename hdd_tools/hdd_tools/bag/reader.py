@@ -1,8 +1,10 @@
 """Read rosbag2 MCAP bags (a bag directory or a single ``.mcap`` file) without ROS.
 
-``open_bag`` reads the whole file once. A file cut short (recorder killed, disk full) is read up
-to its last complete chunk and the bag is flagged ``truncated``; bad input raises a
-:class:`~hdd_tools.bag.errors.BagError` subclass whose message is one line.
+``open_bag`` reads the files once for their topics, message counts and times, without keeping a message, so
+opening a bag takes memory for its topics only, however long the run. A topic's messages are read when asked for
+(``raw``, ``messages``), or chunk by chunk (``iter_chunks``: what read_series decodes into arrays). A file cut
+short (recorder killed, disk full) is read up to its last complete chunk and the bag is flagged ``truncated``;
+bad input raises a :class:`~hdd_tools.bag.errors.BagError` subclass whose message is one line.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from typing import Any, Iterable, Iterator, NamedTuple
 
 import yaml
 
-from ._mcapscan import ChannelMessages, FileScan, scan_mcap
+from ._mcapscan import ChannelMessages, FileScan, iter_mcap_chunks, scan_mcap
 from .errors import BagNotFoundError, NotABagError
 from .metadata import load_qos_profiles, parse_metadata
 
@@ -56,7 +58,8 @@ class Bag:
     metadata: dict[str, Any] | None
     truncated: bool = False
     truncation_detail: str = ""
-    _messages: dict[str, ChannelMessages] = field(default_factory=dict, repr=False)
+    _messages: dict[str, ChannelMessages] = field(default_factory=dict, repr=False)  # the topics read so far
+    _times: dict[str, tuple[int, int]] = field(default_factory=dict, repr=False)  # topic -> first, last log time
 
     @property
     def message_count(self) -> int:
@@ -66,13 +69,13 @@ class Bag:
     @property
     def start_ns(self) -> int:
         """Earliest log time, 0 for a bag without messages."""
-        starts = [min(m.log_times) for m in self._messages.values() if m.data]
+        starts = [first for first, _ in self._times.values()]
         return min(starts) if starts else 0
 
     @property
     def end_ns(self) -> int:
         """Latest log time, 0 for a bag without messages."""
-        ends = [max(m.log_times) for m in self._messages.values() if m.data]
+        ends = [last for _, last in self._times.values()]
         return max(ends) if ends else 0
 
     @property
@@ -103,8 +106,26 @@ class Bag:
         return f"bag truncated: read {self.message_count} messages up to the last complete chunk"
 
     def raw(self, topic: str) -> ChannelMessages:
-        """All messages of one topic in file order (fast path for typed readers)."""
-        return self._messages.get(topic, ChannelMessages())
+        """All messages of one topic in file order (read on the first call, then kept)."""
+        if topic not in self._messages:
+            into = ChannelMessages()
+            for part in self.iter_chunks(topic):
+                into.log_times += part.log_times
+                into.publish_times += part.publish_times
+                into.data += part.data
+            self._messages[topic] = into
+        return self._messages[topic]
+
+    def iter_chunks(self, topic: str) -> Iterator[ChannelMessages]:
+        """The messages of ``topic`` in file order, chunk by chunk (one chunk's messages in memory at a time)."""
+        if topic in self._messages:
+            yield self._messages[topic]
+            return
+        if topic not in self.topics:
+            return
+        for f in self.files:
+            for messages in iter_mcap_chunks(f, {topic}):
+                yield from messages.values()
 
     def messages(
         self, topics: Iterable[str] | str | None = None, start_offset_ns: int = 0
@@ -116,7 +137,7 @@ class Bag:
         threshold = self.start_ns + start_offset_ns
 
         def one(name: str, rank: int) -> Iterator[tuple[int, int, int, BagMessage]]:
-            per, typ = self._messages.get(name, ChannelMessages()), self.topics[name].type
+            per, typ = self.raw(name), self.topics[name].type
             order = sorted(range(len(per.data)), key=per.log_times.__getitem__)
             for i in order:
                 if per.log_times[i] >= threshold:
@@ -171,34 +192,38 @@ def _embedded_metadata(scans: list[FileScan]) -> dict[str, Any] | None:
 
 
 def open_bag(path: str | os.PathLike[str]) -> Bag:
-    """Open a bag directory or an ``.mcap`` file and read all its messages.
+    """Open a bag directory or an ``.mcap`` file: its topics, counts and times (the messages are read when asked
+    for).
 
     Raises BagNotFoundError, NotABagError or EmptyBagError (all BagError) for bad input.
     """
     bag_path = Path(path)
     files, metadata = _bag_files(bag_path)
-    scans = [scan_mcap(f) for f in files]
+    scans = [scan_mcap(f, topics=()) for f in files]  # counts and times; no message kept
     for f, scan in zip(files, scans):
         if scan.header is not None and scan.header.profile not in ("ros2", ""):
             raise NotABagError(f"MCAP profile {scan.header.profile!r} is not ros2: {f}")
     if metadata is None:
         metadata = _embedded_metadata(scans)
 
-    merged: dict[str, ChannelMessages] = {}
+    counts: dict[str, int] = {}
+    times: dict[str, tuple[int, int]] = {}
     topics: dict[str, TopicInfo] = {}
     for scan in scans:
         for cid, channel in scan.channels.items():
             schema = scan.schemas.get(channel.schema_id)
-            per = scan.messages.get(cid, ChannelMessages())
-            into = merged.setdefault(channel.topic, ChannelMessages())
-            into.log_times += per.log_times
-            into.publish_times += per.publish_times
-            into.data += per.data
+            n = scan.counts.get(cid, 0)
+            counts[channel.topic] = counts.get(channel.topic, 0) + n
+            if n:
+                first, last = scan.first_log[cid], scan.last_log[cid]
+                old_times = times.get(channel.topic)
+                times[channel.topic] = (first, last) if old_times is None else (
+                    min(first, old_times[0]), max(last, old_times[1]))
             old = topics.get(channel.topic)
             topics[channel.topic] = TopicInfo(
                 name=channel.topic,
                 type=schema.name if schema else (old.type if old else ""),
-                count=len(into.data),
+                count=counts[channel.topic],
                 serialization_format=channel.message_encoding,
                 offered_qos_profiles=load_qos_profiles(
                     channel.metadata.get("offered_qos_profiles")
@@ -223,5 +248,5 @@ def open_bag(path: str | os.PathLike[str]) -> Bag:
         metadata=metadata,
         truncated=bool(incomplete),
         truncation_detail="; ".join(s.error for s in incomplete),
-        _messages=merged,
+        _times=times,
     )

@@ -13,19 +13,48 @@ from .reader import Bag, open_bag
 TIME_TYPE = "builtin_interfaces/msg/Time"
 
 
+def _concatenate(arrays: list[np.ndarray]) -> np.ndarray:
+    """The columns of consecutive chunks as one: a sequence field whose widths or types differ between chunks is
+    ragged over the whole topic, padded with NaN to the longest as decode_columns pads it."""
+    if arrays[0].ndim == 2 and len({(a.shape[1], a.dtype) for a in arrays}) > 1:
+        width = max(a.shape[1] for a in arrays)
+        out = np.full((sum(a.shape[0] for a in arrays), width), np.nan)
+        row = 0
+        for a in arrays:
+            out[row:row + a.shape[0], :a.shape[1]] = a
+            row += a.shape[0]
+        return out
+    return np.concatenate(arrays)
+
+
 def topic_series(bag: Bag, topic: str) -> Columns:
     """Decode one topic: every field (dotted names for nested ones), plus ``t`` in seconds
-    from ``stamp`` when the type has a Time stamp, and ``log_time``/``publish_time`` in ns."""
+    from ``stamp`` when the type has a Time stamp, and ``log_time``/``publish_time`` in ns.
+
+    Decoded chunk by chunk: the bag's messages are never all in memory as Python objects, only one chunk's and
+    the columns (what a long run's scoring needs)."""
     info = bag.topics[topic]
     type_name = full_type_name(info.type)
     defs = parse_definition(type_name, info.schema_text)
-    raw = bag.raw(topic)
-    cols = decode_columns(type_name, defs, raw.data)
+    parts: list[Columns] = []
+    log_times: list[np.ndarray] = []
+    publish_times: list[np.ndarray] = []
+    for raw in bag.iter_chunks(topic):
+        parts.append(decode_columns(type_name, defs, raw.data))
+        log_times.append(np.asarray(raw.log_times, dtype=np.int64))
+        publish_times.append(np.asarray(raw.publish_times, dtype=np.int64))
+    if not parts:
+        cols = decode_columns(type_name, defs, [])
+    elif len(parts) == 1:
+        cols = parts[0]
+    else:
+        cols = {name: _concatenate([p[name] for p in parts]) for name in parts[0]}
+    del parts
     stamp = next((f for f in defs[type_name] if f.name == "stamp"), None)
     if stamp is not None and stamp.base == TIME_TYPE and stamp.array_size is None:
         cols["t"] = cols["stamp.sec"].astype(np.float64) + cols["stamp.nanosec"] * 1e-9
-    cols["log_time"] = np.asarray(raw.log_times, dtype=np.int64)
-    cols["publish_time"] = np.asarray(raw.publish_times, dtype=np.int64)
+    cols["log_time"] = np.concatenate(log_times) if log_times else np.zeros(0, dtype=np.int64)
+    cols["publish_time"] = np.concatenate(publish_times) if publish_times else np.zeros(0, dtype=np.int64)
     return cols
 
 
