@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Collection, Mapping
 
 import numpy as np
 
@@ -11,6 +12,7 @@ from .msgdefs import full_type_name, parse_definition
 from .reader import Bag, open_bag
 
 TIME_TYPE = "builtin_interfaces/msg/Time"
+STAMP_FIELDS = ("stamp.sec", "stamp.nanosec")
 
 
 def _concatenate(arrays: list[np.ndarray]) -> np.ndarray:
@@ -27,24 +29,29 @@ def _concatenate(arrays: list[np.ndarray]) -> np.ndarray:
     return np.concatenate(arrays)
 
 
-def topic_series(bag: Bag, topic: str) -> Columns:
+def topic_series(bag: Bag, topic: str, fields: Collection[str] | None = None) -> Columns:
     """Decode one topic: every field (dotted names for nested ones), plus ``t`` in seconds
     from ``stamp`` when the type has a Time stamp, and ``log_time``/``publish_time`` in ns.
 
     Decoded chunk by chunk: the bag's messages are never all in memory as Python objects, only one chunk's and
-    the columns (what a long run's scoring needs)."""
+    the columns. ``fields``: keep these columns only (and log_time, publish_time), each chunk's others dropped
+    once decoded, so a long run's scoring holds the columns it uses."""
     info = bag.topics[topic]
     type_name = full_type_name(info.type)
     defs = parse_definition(type_name, info.schema_text)
     parts: list[Columns] = []
     log_times: list[np.ndarray] = []
     publish_times: list[np.ndarray] = []
+    keep = None if fields is None else {*fields, *(STAMP_FIELDS if "t" in fields else ())}
     for raw in bag.iter_chunks(topic):
-        parts.append(decode_columns(type_name, defs, raw.data))
+        part = decode_columns(type_name, defs, raw.data)
+        parts.append(part if keep is None else {k: v for k, v in part.items() if k in keep})
         log_times.append(np.asarray(raw.log_times, dtype=np.int64))
         publish_times.append(np.asarray(raw.publish_times, dtype=np.int64))
     if not parts:
         cols = decode_columns(type_name, defs, [])
+        if keep is not None:
+            cols = {k: v for k, v in cols.items() if k in keep}
     elif len(parts) == 1:
         cols = parts[0]
     else:
@@ -53,19 +60,23 @@ def topic_series(bag: Bag, topic: str) -> Columns:
     stamp = next((f for f in defs[type_name] if f.name == "stamp"), None)
     if stamp is not None and stamp.base == TIME_TYPE and stamp.array_size is None:
         cols["t"] = cols["stamp.sec"].astype(np.float64) + cols["stamp.nanosec"] * 1e-9
+    if fields is not None:
+        cols = {k: v for k, v in cols.items() if k in fields}
     cols["log_time"] = np.concatenate(log_times) if log_times else np.zeros(0, dtype=np.int64)
     cols["publish_time"] = np.concatenate(publish_times) if publish_times else np.zeros(0, dtype=np.int64)
     return cols
 
 
 def read_series(
-    bag: Bag | str | os.PathLike[str], topics: list[str] | None = None
+    bag: Bag | str | os.PathLike[str], topics: list[str] | None = None,
+    fields: Mapping[str, Collection[str]] | None = None,
 ) -> dict[str, Columns]:
     """Decode the topics of ``bag`` (an opened Bag or a path) into ``{topic: {field: array}}``.
 
     Rows are in recording (file) order, which for our lock-step loop is sample order. Topics whose
     schema is not ``ros2msg`` are skipped; with ``topics=None``, so are topics the fast decoder
-    cannot handle (arrays of messages, e.g. /parameter_events), while a named one raises CdrError."""
+    cannot handle (arrays of messages, e.g. /parameter_events), while a named one raises CdrError.
+    ``fields``: {topic: the columns to keep} (topic_series; a topic not in it keeps all)."""
     opened = bag if isinstance(bag, Bag) else open_bag(bag)
     names = topics if topics is not None else list(opened.topics)
     out: dict[str, Columns] = {}
@@ -73,7 +84,7 @@ def read_series(
         if name not in opened.topics or opened.topics[name].schema_encoding != "ros2msg":
             continue
         try:
-            out[name] = topic_series(opened, name)
+            out[name] = topic_series(opened, name, None if fields is None else fields.get(name))
         except CdrError:
             if topics is not None:
                 raise

@@ -113,6 +113,11 @@ def _topic_of(bag: Bag, type_name: str) -> str | None:
     return next((t.name for t in bag.topics.values() if t.type == type_name), None)
 
 
+# The columns score_bag reads (ControllerState, PlantState).
+SCORED_CONTROLLER_FIELDS = ("t", "e1", "u", "y", "qd", "controller_type", "sample")
+SCORED_PLANT_FIELDS = ("t", "q", "w_out")
+
+
 def score_bag(
     bag: Bag | str | os.PathLike[str],
     band: float = 0.05,
@@ -131,7 +136,9 @@ def score_bag(
     if cs_topic is None or opened.topics[cs_topic].count == 0:
         raise ScoreError(f"no {CONTROLLER_STATE} messages in {opened.path}")
     ps_topic = _topic_of(opened, PLANT_STATE)
-    series = read_series(opened, [x for x in (cs_topic, ps_topic) if x])
+    # The columns scoring uses, decoded chunk by chunk (hdd_tools.bag.series): memory in proportion to them.
+    wanted = {cs_topic: SCORED_CONTROLLER_FIELDS, **({ps_topic: SCORED_PLANT_FIELDS} if ps_topic else {})}
+    series = read_series(opened, list(wanted), wanted)
     cs = series[cs_topic]
     plant = series[ps_topic] if ps_topic and series[ps_topic]["t"].shape == cs["t"].shape else None
     info = run_info(opened)
