@@ -8,7 +8,7 @@ sample is the steadier figure. Each configuration runs once cold (its records' b
 a first call) and then --repeat times warm (what a tuner or a sweep calling the engine again sees: records from the
 pool, noise rows cached); the best warm wall time is reported beside the cold one.
 
-Each configuration is also run, warm, best of --repeat, by the C reference (benchmarks/c_reference: the same
+Each configuration is also run, warm, best of --repeat, in turns with the engine's runs, by the C reference (benchmarks/c_reference: the same
 arithmetic as a plain C loop, compiled here with the system's cc) on the same runs and threads, and the engine's
 warm rate is printed as a ratio to it ("/ C"): a figure that does not depend on how busy the machine is. Without
 a C compiler those columns say why they are empty.
@@ -39,33 +39,38 @@ def measure(controller: str, runs: int, samples: int, workers: int, repeat: int)
     c0, t0 = time.process_time(), time.perf_counter()
     simulate_batch(batch, workers=workers)
     cold_wall, cold_cpu = time.perf_counter() - t0, time.process_time() - c0
-    best_wall, best_cpu = float("inf"), float("inf")
-    for _ in range(repeat):
+    c_run = c_reference_run(batch, controller, workers)
+    best_wall, best_cpu, best_c = float("inf"), float("inf"), float("inf")
+    for _ in range(repeat):  # the engine and the C reference in turns: both see the same load
         c0, t0 = time.process_time(), time.perf_counter()
         simulate_batch(batch, workers=workers)
         best_wall = min(best_wall, time.perf_counter() - t0)
         best_cpu = min(best_cpu, time.process_time() - c0)
+        if c_run is not None:
+            t0 = time.perf_counter()
+            c_run()
+            best_c = min(best_c, time.perf_counter() - t0)
     n = runs * samples
-    c_rate = c_reference_rate(batch, controller, workers, repeat)
-    return {"c_samples_per_s": c_rate, "ratio_to_c": n / best_wall / c_rate if c_rate else None, **{"controller": controller, "runs": runs, "samples": samples, "workers": workers,
+    c_rate = n / best_c if c_run is not None else None
+    return {"controller": controller, "runs": runs, "samples": samples, "workers": workers,
             "samples_per_s": n / best_wall, "cpu_ns_per_sample": best_cpu / n * 1e9, "wall_s": best_wall,
-            "cold_samples_per_s": n / cold_wall, "cold_cpu_ns_per_sample": cold_cpu / n * 1e9}}
+            "cold_samples_per_s": n / cold_wall, "cold_cpu_ns_per_sample": cold_cpu / n * 1e9,
+            "c_samples_per_s": c_rate, "ratio_to_c": n / best_wall / c_rate if c_rate else None}
 
 
-def c_reference_rate(batch: list, controller: str, workers: int, repeat: int) -> float | None:
-    """Samples/s of the C reference on ``batch`` with ``workers`` threads, warm, best of ``repeat`` (None without
-    a compiler). Its packing (validation, noise) is outside the timing: the loop alone."""
+def c_reference_run(batch: list, controller: str, workers: int):  # noqa: ANN201
+    """A call running the C reference on ``batch`` with ``workers`` threads (None without a compiler), warmed
+    once. Its packing (validation, noise) is done here, outside the timing: the loop alone."""
     if c_reference.load() is None:
         return None
     packed = pack_runs(batch)
     out = np.empty((5, packed.num_runs, packed.num_samples))
-    c_reference.lugre(packed, controller, workers, out)
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
+
+    def run() -> None:
         c_reference.lugre(packed, controller, workers, out)
-        best = min(best, time.perf_counter() - t0)
-    return packed.num_runs * packed.num_samples / best
+
+    run()
+    return run
 
 
 def main() -> int:
@@ -73,7 +78,7 @@ def main() -> int:
     parser.add_argument("--batch-sizes", type=int, nargs="+", default=[4096])
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--samples", type=int, default=400)
-    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--json", help="write the rows to this file")
     args = parser.parse_args()
     rows = []
