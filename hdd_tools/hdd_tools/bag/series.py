@@ -34,8 +34,8 @@ def topic_series(bag: Bag, topic: str, fields: Collection[str] | None = None) ->
     from ``stamp`` when the type has a Time stamp, and ``log_time``/``publish_time`` in ns.
 
     Decoded chunk by chunk: the bag's messages are never all in memory as Python objects, only one chunk's and
-    the columns. ``fields``: keep these columns only (and log_time, publish_time), each chunk's others dropped
-    once decoded, so a long run's scoring holds the columns it uses."""
+    the columns. ``fields``: keep these columns only (log_time and publish_time included only if named), each
+    chunk's others dropped once decoded, so a long run's scoring holds the columns it uses."""
     info = bag.topics[topic]
     type_name = full_type_name(info.type)
     defs = parse_definition(type_name, info.schema_text)
@@ -62,8 +62,9 @@ def topic_series(bag: Bag, topic: str, fields: Collection[str] | None = None) ->
         cols["t"] = cols["stamp.sec"].astype(np.float64) + cols["stamp.nanosec"] * 1e-9
     if fields is not None:
         cols = {k: v for k, v in cols.items() if k in fields}
-    cols["log_time"] = np.concatenate(log_times) if log_times else np.zeros(0, dtype=np.int64)
-    cols["publish_time"] = np.concatenate(publish_times) if publish_times else np.zeros(0, dtype=np.int64)
+    for name, times in (("log_time", log_times), ("publish_time", publish_times)):
+        if fields is None or name in fields:
+            cols[name] = np.concatenate(times) if times else np.zeros(0, dtype=np.int64)
     return cols
 
 
