@@ -58,7 +58,7 @@ cache, and a long run needs no records of its whole length."""
 
 
 @dataclass(slots=True)
-class _Packed:
+class PackedBenchmarkRuns:
     """A validated benchmark batch, ready for run_benchmark_loop."""
 
     batch: BenchmarkBatch
@@ -104,7 +104,8 @@ def state_space_arrays(controllers: Sequence[SampledController], m: int) -> tupl
     return (A, B, C, D, G), (np.zeros((N, ns)), np.zeros((N, ns)), np.zeros((N, 1)), unit)
 
 
-def _pack(runs: Sequence[tuple[Mapping[str, object], Mapping[str, object]]], num_samples: int | None) -> _Packed:
+def pack_benchmark_runs(runs: Sequence[tuple[Mapping[str, object], Mapping[str, object]]],
+                        num_samples: int | None) -> PackedBenchmarkRuns:
     """Validate and pack benchmark runs; ValueError naming the run for a bad one."""
     plants: list[dict[str, object]] = []
     controllers: list[SampledController] = []
@@ -132,8 +133,8 @@ def _pack(runs: Sequence[tuple[Mapping[str, object], Mapping[str, object]]], num
                              f"{baseline.num_outputs}, got {batch.num_inputs}")
     cp = np.array([c.parameters for c in controllers])
     cs = np.tile(ck.initial_state(nn_size), (len(runs), 1))
-    return _Packed(batch, [c.controller_type for c in controllers], cp, cs, n, nn_size,
-                   state_space_arrays(controllers, batch.num_inputs))
+    return PackedBenchmarkRuns(batch, [c.controller_type for c in controllers], cp, cs, n, nn_size,
+                               state_space_arrays(controllers, batch.num_inputs))
 
 
 def _block(runs: int, workers: int) -> int:
@@ -144,7 +145,7 @@ def _block(runs: int, workers: int) -> int:
 def run_benchmark_batch(runs: Sequence[tuple[Mapping[str, object], Mapping[str, object]]],
                         num_samples: int | None, keep_weights: bool, workers: int) -> BenchmarkResult:
     """Validate, pack and run benchmark runs, every sample recorded; ValueError naming the run for a bad one."""
-    packed = _pack(runs, num_samples)
+    packed = pack_benchmark_runs(runs, num_samples)
     N, n, m = len(runs), packed.num_samples, packed.batch.num_inputs
     records = Records.allocate(N, n, packed.nn_size, keep_weights)
     commands = np.zeros((N, n, m))
@@ -171,10 +172,20 @@ def run_benchmark_series(runs: Sequence[tuple[Mapping[str, object], Mapping[str,
     """The runs' y and qd, bit for bit those of run_benchmark_batch (the same loop), without records of the whole
     run: the loop steps through a window of ``window`` samples of records, reused, and only y and qd are kept
     (16 bytes a sample instead of about 200). For long runs and sweeps."""
+    _check_window(window)
+    return run_packed_benchmark_series(pack_benchmark_runs(runs, num_samples), workers, window)
+
+
+def _check_window(window: object) -> None:
     if isinstance(window, bool) or not isinstance(window, int) or window < 1:
         raise ValueError(f"window must be an integer >= 1, got {window!r}")
-    packed = _pack(runs, num_samples)
-    N, n, m = len(runs), packed.num_samples, packed.batch.num_inputs
+
+
+def run_packed_benchmark_series(packed: PackedBenchmarkRuns, workers: int = 1,
+                                window: int = WINDOW) -> BenchmarkSeries:
+    """run_benchmark_series on runs packed by pack_benchmark_runs (stepped in place: pack again to rerun)."""
+    _check_window(window)
+    N, n, m = len(packed.controller_types), packed.num_samples, packed.batch.num_inputs
     w = min(window, max(1, n))
     records = Records.allocate(N, w, packed.nn_size, False)
     commands = np.zeros((N, w, m))
