@@ -28,7 +28,7 @@ from hdd_plant_pkg.benchmark import (SAMPLE_TIME, SECTORS_PER_REVOLUTION, TRACK_
                                      benchmark_run, num_variations)
 from hdd_plant_pkg.benchmark.disturbances import rro_revolution
 from hdd_plant_pkg.benchmark.parameter_sets import DISTURBANCE_SETS
-from hdd_plant_pkg.plant import make_plant
+from hdd_plant_pkg.factory import make_plant
 from hdd_tools.analysis.closed_loop import closed_loop, score, sensitivity
 from hdd_tools.analysis.frequency_response import from_input_excitation
 from hdd_tools.analysis.mid_sample import mid_sample_error

@@ -12,7 +12,7 @@ from hdd_controller_pkg.controllers import make_controller
 from hdd_controller_pkg.excitation import Excitation
 from hdd_controller_pkg.state_space import save_law
 from hdd_plant_pkg.benchmark import SAMPLE_TIME, TRACK_PITCH
-from hdd_plant_pkg.plant import make_plant
+from hdd_plant_pkg.factory import make_plant
 from hdd_tools.analysis.frequency_response import from_error_excitation, from_input_excitation
 from hdd_tools.design.models import plant_model
 from hdd_tools.engine.simulator import simulate

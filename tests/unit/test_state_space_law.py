@@ -11,7 +11,7 @@ from hdd_controller_pkg.benchmark_baseline import error_to_command
 from hdd_controller_pkg.controllers import make_controller, retuned
 from hdd_controller_pkg.state_space import load_law, save_law
 from hdd_plant_pkg.benchmark import SAMPLE_TIME, TRACK_PITCH
-from hdd_plant_pkg.plant import make_plant
+from hdd_plant_pkg.factory import make_plant
 from hdd_tools.engine.batch_simulator import simulate_batch
 from hdd_tools.engine.simulator import simulate
 
