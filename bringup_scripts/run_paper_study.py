@@ -25,7 +25,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--readme", action="store_true",
                         help="then rewrite the Table 2 block of README.md from the report")
     args = parser.parse_args(argv)
-    ensure_own_domain()
+    ensure_own_domain("run_paper_study")
     out = Path(args.out)
     try:
         scores = run_study(out, args.param, force=args.force, composed=args.composed)

@@ -94,7 +94,7 @@ def main() -> int:
     from hdd_tools.bag import read_series
     from hdd_tools.rostools.ros_domain import ensure_own_domain
 
-    ensure_own_domain()
+    ensure_own_domain("run_rogue_experiment")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rows = []

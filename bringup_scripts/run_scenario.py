@@ -23,7 +23,7 @@ import sys
 from pathlib import Path
 
 from hdd_tools.rostools.graph_runner import RunFailed, run_graph
-from hdd_tools.rostools.ros_domain import ensure_own_domain
+from hdd_tools.rostools.ros_domain import ensure_own_domain, user_domain
 from hdd_tools.engine.run_config import OTHER_SCENARIOS, SCENARIOS, ConfigError, build_run_config
 
 
@@ -53,8 +53,11 @@ def main(argv: list[str] | None = None) -> int:
                         "DDS over UDPv4 only; discovery: ROS_STATIC_PEERS + SUBNET (static, the default) or "
                         "SUBNET multicast only (needs root; docs/two-hosts.md)")
     parser.add_argument("--timeout", type=float, default=300.0, help="wall-time limit of the run [s]")
+    parser.add_argument("--private-domain", action="store_true",
+                        help="take a free private ROS_DOMAIN_ID (printed) unless ROS_DOMAIN_ID is set, for runs in "
+                        "parallel; default: ROS_DOMAIN_ID, or domain 0 when unset, as `ros2 launch` does")
     args = parser.parse_args(argv)
-    ensure_own_domain()
+    domain = ensure_own_domain("run_scenario") if args.private_domain else user_domain()
     try:
         cfg = build_run_config(args.scenario, args.controller, args.params_file, args.param)
     except ConfigError as exc:
@@ -81,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"run_scenario: {exc}", file=sys.stderr)
             return 2
         print(f"live view: Foxglove WebSocket {live.ws_url}" + (f", plot page {live.page_url}" if live.page_url else ""))
-    print(f"running {cfg.name()} ({layout}): {cfg.num_samples} samples, "
+    print(f"running {cfg.name()} ({layout}) on ROS_DOMAIN_ID={domain}: {cfg.num_samples} samples, "
           f"bag {'off' if args.no_record else run_dir / 'bag'}")
     try:
         if args.composed:

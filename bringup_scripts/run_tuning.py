@@ -85,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
                         metavar="SCENARIO", help="verified through the full node graph (the others in composed "
                         "mode, loop topics through the middleware; default: %(default)s)")
     args = parser.parse_args(argv)
-    ensure_own_domain()
+    ensure_own_domain("run_tuning")
     command = "bash bringup_scripts/run_tuning.sh" + ("".join(f" {a}" for a in (argv or sys.argv[1:])))
     version = project_version()  # before the tuned files are written (which would make the tree dirty)
     t_start = time.monotonic()
