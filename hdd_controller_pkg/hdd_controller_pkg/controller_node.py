@@ -12,42 +12,77 @@ import time
 
 from hdd_common import ros_params, topics, wire
 from hdd_common.display import DisplayGate
-from hdd_common.commander_guard import TRUSTED, PublisherGuard, Verdict, publishers_of, settle_names
+from hdd_common.commander_guard import ABSENT, Verdict, publishers_of
+from hdd_common.fault_reporter import FaultReporter, drain
+from hdd_common.loop_supervision import EXIT_FAULT_STOP, FAULT_TOPIC, TrustBinding, trusted_again
 from hdd_common.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription, matched_writer_count
+from hdd_common.managed_node import ManagedLoopNode, destroy_loop_entities
 from hdd_common.node_cli import NodeUsage, TopicUse
 from hdd_common.recorder_match import recorder_reads
 from hdd_common.ros_runtime import StartupError, run_node
-from hdd_interfaces.msg import ControllerState, FaultEvent, Measurement, VcmCommand
+from hdd_interfaces.msg import ControllerState, Measurement, VcmCommand
 from rclpy.duration import Duration
-from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.task import Future
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from hdd_controller_pkg import parameters
 from hdd_controller_pkg.controllers import ControlOutput, make_controller, retuned
 from hdd_controller_pkg.seek_action import SeekActionServer
 
-FAULT_TOPIC = "/hdd/fault"
-FAULT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.TRANSIENT_LOCAL)  # same as the plant's (docs/faults.md)
-EXIT_FAULT_STOP = 4  # stopped by a fault (a second publisher of measurements, fault.plant_action = stop)
-PLANT_GONE_TIMEOUT = 2.0  # s: once running, exit when no plant publishes measurements for this long
+# s: a plant run is over when no plant publishes measurements for this long; the controller then waits for the next
+PLANT_GONE_TIMEOUT = 2.0
 
-class ControllerNode(Node):
+
+class ControllerNode(ManagedLoopNode):
+    """Managed node (hdd_common.managed_node): configure makes the law and the loop topics, activate answers
+    measurements. It outlives plant runs: each new plant's run starts the law from its initial state."""
+
     def __init__(self, controller_type: str | None = None, bus: IntraProcessBus | None = None,
                  **node_kwargs) -> None:
         super().__init__("hdd_controller", **node_kwargs)
-        self.done = Future()  # the controller runs until it is stopped (SIGINT/SIGTERM)
-        preset = {"controller_type": controller_type} if controller_type else None
+        self.bus = bus
+        self.preset = {"controller_type": controller_type} if controller_type else None
         law, plumbing = ros_params.declare_checked(self, parameters.PARAMETERS, parameters.NODE_PARAMETERS,
-                                                   parameters.validate_values, preset)
+                                                   parameters.validate_values, self.preset)
         self.values = law
         self.executor_kind = str(plumbing["executor"])
+        self.faults = FaultReporter(self, "hdd_controller")
+        self.pub_fault = self.faults  # what recorder_match and the drain look at
+        self.active = False
+        self.configured = False
+        self.seek = None
+        self.pub_cmd = self.pub_state = self.sub_meas = self.plant_watch = None
+        self.next_k: int | None = None
+        self.ignored = self.refused = 0
+        # Runtime changes: validated when set, applied once at the start of the next sample.
+        self.pending: dict[str, object] = {}
+        ros_params.change_validator(self, (*parameters.PARAMETERS, *parameters.NODE_PARAMETERS),
+                                    parameters.validate_values, self.values, self.values, self.pending)
+        self.start(bool(plumbing["autostart"]))
+
+    # --- lifecycle (hdd_common.managed_node)
+    def configure_loop(self) -> None:
+        """Read and validate the parameters in effect, make the law and the loop topics."""
+        law = {spec.name: self.get_parameter(spec.name).value for spec in parameters.PARAMETERS}
+        plumbing = {spec.name: self.get_parameter(spec.name).value for spec in parameters.NODE_PARAMETERS}
+        reasons = parameters.validate_values(law)
+        if reasons:
+            raise StartupError("; ".join(reasons))
+        self.pending.clear()
+        self.values.clear()
+        self.values.update(law)
         self.wait_for_recorder = bool(plumbing["wait_for_recorder"])
+        self.plant_action = str(plumbing["fault.plant_action"])
         self.controller = make_controller(law)
         make_controller(law).update(0, 0.0)  # a throwaway one: load the compiled kernels now, not in sample 0
         self.sample_time = float(law["sample_time"])
+        if not self.configured:
+            self._create_loop_topics(plumbing)
+        self.configured = True
+        self._new_plant_run()
+        self.get_logger().info(f"{law['controller_type']} controller configured, Te = {self.sample_time:g} s")
 
+    def _create_loop_topics(self, plumbing: dict[str, object]) -> None:
+        bus = self.bus
         # The Seek action (seek_action.py), on unless seek_action:=false: it drives the law while a seek runs.
         # Made before the loop's topics: a plant starts once it matches them, and the server's set-up (its node,
         # executor and thread) would otherwise delay this node's first answer (seen: a controller killed right
@@ -60,19 +95,42 @@ class ControllerNode(Node):
         self.sub_meas = create_loop_subscription(self, Measurement, topics.MEASUREMENT, self._on_measurement, qos,
                                                  bus)
         self._plants_matched_now = matched_writer_count(self.sub_meas)  # read per measurement
-        self.pub_fault = self.create_publisher(FaultEvent, FAULT_TOPIC, FAULT_QOS)
-        self.refused = 0  # non-finite measurements (answered with the last command, the law not updated)
+        self.plant_watch = self.create_timer(0.1, self._watch_plant)
+        self.plant_bus_fed = bus is not None  # composed: measurements come over the bus, outsiders cannot reach us
+
+    def activate_loop(self) -> None:
+        self.active = True
+        self.get_logger().info(f"{self.values['controller_type']} controller ready, Te = {self.sample_time:g} s")
+
+    def deactivate_loop(self) -> None:
+        self.active = False
+        self._new_plant_run()  # an activation later answers its first measurement with the law's initial state
+
+    def cleanup_loop(self) -> None:
+        if self.seek is not None:
+            self.seek.close()
+            self.seek = None
+        if self.plant_watch is not None:
+            self.destroy_timer(self.plant_watch)
+        if self.bus is None:
+            destroy_loop_entities(self, self.pub_cmd, self.pub_state, self.sub_meas)
+        self.pub_cmd = self.pub_state = self.sub_meas = self.plant_watch = None
+        self.configured = False
+
+    def _new_plant_run(self) -> None:
+        """The state a freshly started controller has before its first measurement: the law at its initial state,
+        no plant trusted yet, nothing held, nothing counted (each plant run is answered as by a new process)."""
+        self.controller = make_controller(self.values)
+        self.next_k = None
         self.last_y: float | None = None  # last good measurement (held for a refused one)
         self.plant_seen_at: float | None = None  # last wall time a plant publisher was matched, once running
-        self.plant_watch = self.create_timer(0.1, self._watch_plant)
-        self.next_k: int | None = None  # first measurement received fixes the start
-        # Runtime changes: validated when set, applied once at the start of the next sample.
-        self.pending: dict[str, object] = {}
-        ros_params.change_validator(self, (*parameters.PARAMETERS, *parameters.NODE_PARAMETERS),
-                                    parameters.validate_values, self.values, self.values, self.pending)
+        self.plant_binding = TrustBinding()
+        self.plant_untrusted_k0: int | None = None  # first sample answered untrusted; None = trusted
+        self.held_command: tuple[float, float, bool] = (0.0, 0.0, False)  # (u, u_raw, saturated) last computed
+        self.measurements_untrusted = 0
+        self._fault_k, self._fault_stamp = 0, None
         self.ignored = 0
-        self._init_plant_guard(plumbing, bus)
-        self.get_logger().info(f"{law['controller_type']} controller ready, Te = {self.sample_time:g} s")
+        self.refused = 0  # non-finite measurements (answered with the last command, the law not updated)
 
     def _wait_for_recorder(self, timeout: float = 30.0) -> None:
         deadline = time.monotonic() + timeout
@@ -85,6 +143,8 @@ class ControllerNode(Node):
             time.sleep(0.005)  # matching happens in the middleware's threads, not in this executor
 
     def _on_measurement(self, data: bytes) -> None:
+        if not self.active:
+            return  # inactive (a manager deactivated us): no answer, the plant's command_timeout decides
         try:
             try:
                 sec, nanosec, k, sample_time, y = wire.decode_measurement(data)
@@ -108,6 +168,11 @@ class ControllerNode(Node):
                 self.pub_cmd.wait_for_all_acked(Duration(seconds=5.0))
                 self.done.set_result(2)
             return
+        if k == 0 and self.next_k is not None:
+            # Sample 0 again from the trusted plant: a new run of it (a managed plant activated again). Answered as
+            # a freshly started controller would.
+            self._new_plant_run()
+            self._fault_k, self._fault_stamp = k, stamp
         if self.next_k is not None and k != self.next_k:
             if k < self.next_k:
                 self.ignored += 1  # stale or duplicated: never computed twice
@@ -147,53 +212,45 @@ class ControllerNode(Node):
 
     def _fault(self, k: int, stamp: tuple[int, int] | None, kind: str, action: str, detail: str,
                publishers: list[str] | None = None) -> None:
-        ev = FaultEvent()
-        if stamp is not None:
-            ev.stamp.sec, ev.stamp.nanosec = stamp
-        ev.sample, ev.node, ev.kind, ev.action, ev.detail = k, "hdd_controller", kind, action, detail
-        ev.ignored, ev.refused = self.ignored, self.refused
-        ev.publishers = publishers or []
-        self.pub_fault.publish(ev)
-        self.get_logger().warning(f"fault {kind} at sample {k}: {detail} -> {action}")
+        self.faults.report(k, stamp, kind, action, detail, self.ignored, self.refused, publishers)
 
     def _watch_plant(self) -> None:
-        if not self.done.done() and (self.next_k is not None or self.plant_guard.trusted is not None):
-            if self.next_k is not None:
-                # Found between measurements: the law already served the last one, so the fault acts from the
-                # next (its event names the first sample the law does not see).
-                self._fault_k = self.next_k
-            self._check_plants()  # also catches a replacement that kept the matched count
+        if self.done.done() or not self.active:
+            return
+        if self.next_k is None and self.plant_binding.trusted is None:
+            return  # no plant run yet: the first plant seen alone is trusted at its first measurement
+        if self.next_k is not None:
+            # Found between measurements: the law already served the last one, so the fault acts from the
+            # next (its event names the first sample the law does not see).
+            self._fault_k = self.next_k
+        self._check_plants()  # also catches a replacement that kept the matched count, and a plant that left
         if self.next_k is None or self.done.done():
             return
         now = time.monotonic()
         if self.sub_meas.get_publisher_count() > 0 or self.plant_seen_at is None:
             self.plant_seen_at = now
         elif now - self.plant_seen_at > PLANT_GONE_TIMEOUT:
-            self._fault(self.next_k, None, "plant_gone", "exit",
-                        f"no plant on {topics.MEASUREMENT} for {PLANT_GONE_TIMEOUT:g} s after sample {self.next_k - 1}")
-            self.done.set_result(0)
+            self._plant_gone(f"no plant on {topics.MEASUREMENT} for {PLANT_GONE_TIMEOUT:g} s")
 
-    # --- who sends measurements (docs/security.md): one trusted publisher of /hdd/measurement, decided by
-    # hdd_common.commander_guard; a second one (or a replacement) stops the controller or holds its last command
-    def _init_plant_guard(self, plumbing: dict[str, object], bus: IntraProcessBus | None) -> None:
-        self.plant_action = str(plumbing["fault.plant_action"])
-        self.plant_guard = PublisherGuard()
-        self.plant_bus_fed = bus is not None  # composed: measurements come over the bus, outsiders cannot reach us
-        self.plants_matched = -1
-        self.plant_guard_unsettled = False
-        self.plant_guard_last: tuple | None = None
-        self.plant_untrusted_k0: int | None = None  # first sample answered untrusted; None = trusted
-        self.held_command: tuple[float, float, bool] = (0.0, 0.0, False)  # (u, u_raw, saturated) last computed
-        self.measurements_untrusted = 0
-        self._fault_k, self._fault_stamp = 0, None
+    def _plant_gone(self, why: str) -> None:
+        """The plant run is over (the trusted plant left the graph, or was unmatched for PLANT_GONE_TIMEOUT): wait for
+        the next plant, which is trusted and answered as by a freshly started controller."""
+        last = "before its first sample" if self.next_k is None else f"after sample {self.next_k - 1}"
+        self._fault(self.next_k or 0, None, "plant_gone", "wait",
+                    f"{why} {last}; {self.ignored} measurements ignored, {self.refused} refused; the next plant's run "
+                    "starts the law from its initial state")
+        self.faults.renew()  # the next run's bag holds the next run's events only, as with a fresh controller
+        self._new_plant_run()
 
+    # --- who sends measurements (docs/security.md): one trusted publisher of /hdd/measurement per plant run, decided
+    # by hdd_common.commander_guard; a second one (or a replacement) stops the controller or holds its last command
     def _measurement_trusted(self, k: int, stamp: tuple[int, int]) -> bool:
         """Per measurement (multi-process): look at the graph again when our reader matched or lost a writer. An
         untrusted one is answered with the held command (hold) and never reaches the law."""
         self._fault_k, self._fault_stamp = k, stamp
         if not self.plant_bus_fed:
             matched = self._plants_matched_now()
-            if matched != self.plants_matched or self.plant_guard_unsettled:
+            if self.plant_binding.needs_look(matched):
                 self._check_plants(matched)
         if self.plant_untrusted_k0 is None and not self.done.done():
             return True
@@ -207,36 +264,25 @@ class ControllerNode(Node):
         listed = publishers_of(self.get_publishers_info_by_topic(topics.MEASUREMENT))
         if not self.plant_bus_fed:
             matched = self.sub_meas.get_publisher_count() if matched is None else matched
-            self.plants_matched = matched
-        return self.plant_guard.check(listed, matched)
+        return self.plant_binding.check(listed, matched if not self.plant_bus_fed else None)
 
     def _check_plants(self, matched: int | None = None) -> None:
-        verdict = self._judge_plants(matched)
-        if verdict.fault and not verdict.fully_named and verdict.key() != self.plant_guard_last:
-            # No measurement reaches the law while we wait here (in the executor's callback): name the publishers.
-            named = settle_names(self._judge_plants)
-            verdict = named if named.key() == verdict.key() else verdict
-        self.plant_guard_unsettled = verdict.unlisted > 0
-        if verdict.key() == self.plant_guard_last:
+        binding = self.plant_binding
+        # No measurement reaches the law while we wait here (in the executor's callback): name the publishers.
+        verdict = binding.settle(self._judge_plants(matched), self._judge_plants)
+        if (verdict.kind == ABSENT and verdict.trusted is not None and not self.plant_bus_fed
+                and binding.matched == 0 and self.plant_untrusted_k0 is None):
+            self._plant_gone(f"the trusted plant left {topics.MEASUREMENT}")  # a clean exit leaves the graph at once
             return
-        self.plant_guard_last = verdict.key()
+        if not binding.is_new(verdict):
+            return
         if verdict.fault:
             self._on_plant_untrusted(verdict)
-        elif verdict.kind == TRUSTED and self.plant_untrusted_k0 is not None:
+        elif trusted_again(verdict) and self.plant_untrusted_k0 is not None:
             self._fault(self._fault_k, self._fault_stamp, "publisher_trusted", "resume",
                         f"{verdict.detail(topics.MEASUREMENT)} again; {self.measurements_untrusted} measurements "
                         "answered with the held command", verdict.publishers())
             self.plant_untrusted_k0 = None
-
-    def _wait_fault_acked(self, timeout: float = 3.0) -> None:
-        """Before exiting: let the readers of /hdd/fault (the recorder) acknowledge the event (bounded: a dead reader
-        never does); seen lost otherwise when the controller exits right after publishing it."""
-        from rclpy.duration import Duration
-
-        try:
-            self.pub_fault.wait_for_all_acked(Duration(nanoseconds=int(timeout * 1e9)))
-        except Exception:  # noqa: BLE001 - a context already shut down: nothing to wait for
-            pass
 
     def _on_plant_untrusted(self, verdict: Verdict) -> None:
         detail = verdict.detail(topics.MEASUREMENT)
@@ -248,7 +294,7 @@ class ControllerNode(Node):
         if self.plant_action == "stop":
             self._fault(k, stamp, verdict.kind, "stop", detail + "; no further command", verdict.publishers())
             self.get_logger().error(f"{detail}; stopped (fault.plant_action = stop)")
-            self._wait_fault_acked()
+            drain([self.faults])
             self.done.set_result(EXIT_FAULT_STOP)
             return
         if self.plant_untrusted_k0 is None:
@@ -261,13 +307,8 @@ class ControllerNode(Node):
             self.seek.close()
         # Let a recorder acknowledge the last commands and states before the writers go (bounded: a dead reader
         # never acknowledges). After SIGINT/SIGTERM the context is still up (ros_runtime handles the signals).
-        from rclpy.duration import Duration
-
-        for pub in (self.pub_cmd, self.pub_state):
-            try:
-                pub.wait_for_all_acked(Duration(nanoseconds=int(drain_timeout / 2 * 1e9)))
-            except Exception:  # noqa: BLE001 - a context already shut down: nothing to wait for
-                break
+        writers = [w for w in (self.pub_cmd, self.pub_state) if w is not None]
+        drain(writers, drain_timeout, {id(w): drain_timeout / 2 for w in writers})
         # printed, not logged: the ROS context may already be shut down
         where = "before its first sample" if self.next_k is None else f"at sample {self.next_k}"
         print(f"[hdd_controller] stopped {where}: {self.ignored} measurements ignored, "
@@ -307,7 +348,8 @@ def usage(executable: str, controller_type: str | None) -> NodeUsage:
     return NodeUsage(
         program=program, node_name="hdd_controller",
         summary="HDD servo controller: answers each measurement y_k with the saturated VCM command u_k, in "
-                "lock-step with the plant. " + preset,
+                "lock-step with the plant. A managed (lifecycle) node that outlives plant runs: each new plant's run is "
+                "answered from the law's initial state, as by a freshly started controller. " + preset,
         parameter_groups=(("control-law parameters", parameters.PARAMETERS),
                           ("node parameters", parameters.NODE_PARAMETERS)),
         topics=(TopicUse("sub", topics.MEASUREMENT, "hdd_interfaces/msg/Measurement", "y_k from the plant"),
@@ -315,9 +357,10 @@ def usage(executable: str, controller_type: str | None) -> NodeUsage:
                 TopicUse("pub", topics.CONTROLLER_STATE, "hdd_interfaces/msg/ControllerState",
                          "reference, errors, NN output (recorded)"),
                 TopicUse("pub", FAULT_TOPIC, "hdd_interfaces/msg/FaultEvent", "faults (transient local)")),
-        exit_codes=((0, "stopped by SIGINT/SIGTERM, or the plant went away after the run"),
+        exit_codes=((0, "stopped by SIGINT/SIGTERM, or by the lifecycle transition shutdown"),
                     (2, "bad argument or parameter, sample_time mismatch with the plant, or no recorder "
                         "(wait_for_recorder)")),
+        notes=("Lifecycle (autostart:=false, `ros2 lifecycle set /hdd_controller configure`): docs/lifecycle.md.",),
         examples=(f"{program}", f"{program} --ros-args -p pd.kp:=3e7 -p u_max:=2.5",
                   f"{program} --ros-args --params-file hdd_tools/config/step.yaml"))
 

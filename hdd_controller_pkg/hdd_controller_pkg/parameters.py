@@ -11,6 +11,7 @@ import math
 from collections.abc import Mapping
 
 from hdd_common.display import DISPLAY_RATE
+from hdd_common.loop_supervision import AUTOSTART
 from hdd_common.param_spec import ParamSpec, defaults_of, validate
 from hdd_controller_pkg.anti_windup import ANTI_WINDUP_STRATEGIES
 from hdd_controller_pkg.reference import REFERENCE_TYPES
@@ -129,6 +130,7 @@ NODE_PARAMETERS = (
     ParamSpec("seek_action", True, "serve the Seek action on /hdd/seek (docs/seek.md); false: no companion node "
               "_hdd_seek, the law alone", read_only=True),
     DISPLAY_RATE,  # the live view's source (hdd_common.display)
+    AUTOSTART,  # configure and activate at start-up (hdd_common.managed_node)
 )
 
 

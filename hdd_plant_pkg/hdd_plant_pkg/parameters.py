@@ -27,6 +27,7 @@ import math
 from collections.abc import Mapping
 
 from hdd_common.display import DISPLAY_RATE
+from hdd_common.loop_supervision import AUTOSTART
 from hdd_common.param_spec import ParamSpec, defaults_of, validate
 from hdd_plant_pkg.benchmark import parameters as benchmark_parameters
 from hdd_plant_pkg.benchmark.parameter_sets import SAMPLE_TIME as BENCHMARK_SAMPLE_TIME
@@ -110,6 +111,7 @@ NODE_PARAMETERS = (
     ParamSpec("fault.command_limit", 10.0, "commands with |u| > fault.command_limit * u_max (or not finite) are "
               "refused", "", min=1.0),
     DISPLAY_RATE,  # the live view's source (hdd_common.display)
+    AUTOSTART,  # configure and activate at start-up (hdd_common.managed_node)
 )
 
 

@@ -14,43 +14,77 @@ from array import array
 
 from hdd_common import ros_params, topics, wire
 from hdd_common.display import DisplayGate
-from hdd_common.commander_guard import (NAMING_TIMEOUT, RESTART_NAMING_TIMEOUT, TRUSTED, PublisherGuard, Verdict,
-                                        publishers_of, settle_names)
+from hdd_common.commander_guard import (ABSENT, NAMING_TIMEOUT, RESTART_NAMING_TIMEOUT, TRUSTED, PublisherGuard,
+                                        Verdict, publishers_of, settle_names)
+from hdd_common.fault_reporter import FaultReporter, drain
 from hdd_common.histogram import histogram_percentiles
+from hdd_common.loop_supervision import (EXIT_FAULT_COMPLETE, EXIT_FAULT_STOP, EXIT_NO_PEER, EXIT_USAGE,
+                                         FAULT_TOPIC)
 from hdd_common.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription, matched_writer_count
+from hdd_common.managed_node import ManagedLoopNode, destroy_loop_entities
 from hdd_common.node_cli import NodeUsage, TopicUse
 from hdd_common.recorder_match import recorder_reads
-from hdd_common.ros_runtime import run_node
+from hdd_common.ros_runtime import StartupError, run_node
 from hdd_common.sim_time import stamp_at, stamper
-from hdd_interfaces.msg import FaultEvent, Measurement, PlantState, VcmCommand
-from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.task import Future
+from hdd_interfaces.msg import Measurement, PlantState, VcmCommand
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from hdd_plant_pkg import parameters
 from hdd_plant_pkg.plant import make_plant, retuned
 
-FAULT_TOPIC = topics.FAULT
-# Reliable and transient local: a recorder or tool that subscribes late still gets the fault events.
-FAULT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
-EXIT_FAULT_STOP = 4  # the run was stopped by a fault (safe action stop, or no controller within recovery_timeout)
-EXIT_FAULT_COMPLETE = 5  # every sample was run, but faults happened (safe commands applied on some samples)
 # s: drain bound of the measurement writer once the controller is silent (_drain): a dead reader never acknowledges
 SILENT_CONTROLLER_DRAIN = 0.3
 WAITING_LOG_PERIOD = 5.0  # s: how often a plant waiting for its peers says so
 ROUND_TRIP_BINS = 100_000  # 1-us bins of the round-trip histogram (0.1 s)
 
-class PlantNode(Node):
+
+class PlantNode(ManagedLoopNode):
+    """Managed node (hdd_common.managed_node): configure makes the model and the loop topics, activate runs
+    num_samples samples from sample 0. With autostart (`ros2 run`) the process exits at the end of its run;
+    managed (autostart:=false) it goes back to inactive and a new activate runs again from sample 0."""
+
     def __init__(self, bus: IntraProcessBus | None = None, **node_kwargs) -> None:
         super().__init__("hdd_plant", **node_kwargs)
         self.t_joined = time.monotonic()  # our participant is on the domain from here on (fault.discovery_wait)
-        self.done = Future()
         physics, plumbing = ros_params.declare_checked(self, parameters.PARAMETERS, parameters.NODE_PARAMETERS,
                                                        parameters.validate_values)
         self.values = physics
+        self.plumbing = plumbing
+        self.bus = bus
+        self.autostart = bool(plumbing["autostart"])
         self.executor_kind = str(plumbing["executor"])
+        self.faults = FaultReporter(self, "hdd_plant")
+        self.pub_fault = self.faults  # what recorder_match and the drain look at
+        self.configured = False
+        self.runs = 0  # activations so far
+        self.last_exit_code: int | None = None  # of the last run (managed: the process goes on)
+        self.watchdog = self.fault_timer = self.untrusted_timer = None
+        self.started = False
+        self.finished = True  # no run in progress (until an activate)
+        self.k = 0
+        self.t_wait = self.t_run0 = time.monotonic()
+        self.round_trip_hist = array("q", bytes(8 * (ROUND_TRIP_BINS + 1)))
+        # Runtime changes: validated when set, applied once between advancing sample k and measuring k+1.
+        self.pending: dict[str, object] = {}
+        ros_params.change_validator(self, (*parameters.PARAMETERS, *parameters.NODE_PARAMETERS),
+                                    parameters.validate_values, self.values, {**self.values, **plumbing},
+                                    self.pending)
+        self.start(self.autostart)
+
+    # --- lifecycle (hdd_common.managed_node)
+    def configure_loop(self) -> None:
+        """Read and validate the parameters in effect, make the model and the loop topics."""
+        physics = {spec.name: self.get_parameter(spec.name).value for spec in parameters.PARAMETERS}
+        plumbing = {spec.name: self.get_parameter(spec.name).value for spec in parameters.NODE_PARAMETERS}
+        reasons = parameters.validate_values(physics)
+        reasons += [r for spec in parameters.NODE_PARAMETERS if (r := spec.check(plumbing[spec.name])) is not None]
+        if reasons:
+            raise StartupError("; ".join(reasons))
+        self.pending.clear()
+        self.values.clear()
+        self.values.update(physics)
+        self.plumbing = plumbing
         self.command_timeout = float(plumbing["command_timeout"])
         self.startup_timeout = float(plumbing["startup_timeout"])
         self.wait_for_recorder = bool(plumbing["wait_for_recorder"])
@@ -65,7 +99,16 @@ class PlantNode(Node):
         self.sample_time = float(physics["sample_time"])
         self.plant_inputs = int(getattr(self.plant, "num_inputs", 1))  # commands per sample it takes (u_inputs)
         self.num_samples = int(physics["num_samples"])
+        self._stamp = stamper(self.sample_time)
+        if not self.configured:
+            self._create_loop_topics(plumbing)
+        else:
+            self.display.set_rate(float(plumbing["display_rate"]))
+        self.configured = True
+        self.runs = 0
 
+    def _create_loop_topics(self, plumbing: dict[str, object]) -> None:
+        bus = self.bus
         qos = QoSProfile(depth=topics.LOCKSTEP_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
         self.pub_clock = LoopPublisher(self, Clock, topics.CLOCK, qos, bus)
         self.display = DisplayGate(float(plumbing["display_rate"]))  # the display mirrors (hdd_common.display)
@@ -74,12 +117,16 @@ class PlantNode(Node):
                                       display=self.display)
         self.sub_cmd = create_loop_subscription(self, VcmCommand, topics.COMMAND, self._on_command, qos, bus)
         self._commanders_matched_now = matched_writer_count(self.sub_cmd)  # read per command
-        self.pub_fault = self.create_publisher(FaultEvent, FAULT_TOPIC, FAULT_QOS)
         if bus is not None:
             bus.attach(self)
-        self._stamp = stamper(self.sample_time)
-        self._init_commander_guard(plumbing, bus)
 
+    def activate_loop(self) -> None:
+        """A run from sample 0: a fresh model (the first run's is the one configure made), every counter at zero."""
+        if self.runs > 0:
+            self.plant = make_plant(self.values)
+            self.faults.renew()  # the run's bag holds its own fault events only, as with a fresh plant
+        self.runs += 1
+        self._init_commander_guard(self.plumbing, self.bus)
         self.k = 0  # sample whose command we wait for
         self.ignored = 0  # stale, duplicated or out-of-order commands
         self.refused = 0  # non-finite or far out-of-range commands (the safe action is applied instead)
@@ -87,10 +134,12 @@ class PlantNode(Node):
         self.last_u = 0.0  # last good command applied (the "hold" safe action)
         self.fault_since: float | None = None  # wall time the controller went silent; None = no fault
         self.fault_k0 = 0  # first sample advanced without the controller
-        self.fault_timer = None
         self.fault_paused_until = 0.0  # wall time until which fault steps wait for a catching-up controller
         self.started = False
+        self.finished = False
         self.controller_silent = False  # in fault for want of commands: its reader will not acknowledge anything
+        self.left_since: float | None = None  # wall time the trusted controller left the graph; None = it did not
+        self.left_k = 0
         self.ready_ticks = 0
         self.t_wait = time.monotonic()
         self.t_run0 = 0.0
@@ -100,11 +149,21 @@ class PlantNode(Node):
         self._t_meas = 0
         self.watchdog = self.create_timer(0.05, self._watchdog)
         self._log_waiting(self.t_wait)
-        # Runtime changes: validated when set, applied once between advancing sample k and measuring k+1.
-        self.pending: dict[str, object] = {}
-        ros_params.change_validator(self, (*parameters.PARAMETERS, *parameters.NODE_PARAMETERS),
-                                    parameters.validate_values, self.values, {**self.values, **plumbing},
-                                    self.pending)
+
+    def deactivate_loop(self) -> None:
+        self.finished = True  # commands are ignored from now on
+        for timer in (self.watchdog, self.fault_timer, self.untrusted_timer):
+            if timer is not None:
+                timer.cancel()
+
+    def cleanup_loop(self) -> None:
+        for timer in (self.watchdog, self.fault_timer, self.untrusted_timer):
+            if timer is not None:
+                self.destroy_timer(timer)
+        self.watchdog = self.fault_timer = self.untrusted_timer = None
+        if self.bus is None:
+            destroy_loop_entities(self, self.pub_clock, self.pub_state, self.pub_meas, self.sub_cmd)
+        self.configured = False
 
     def _log_waiting(self, now: float) -> None:
         """Say what the plant waits for, at once and every WAITING_LOG_PERIOD (a plant alone is not hung)."""
@@ -130,7 +189,7 @@ class PlantNode(Node):
             # Matched on our side does not mean matched on the peer's: a reliable message sent in between is
             # lost (seen with 8 loops at once on 2 cores). Ready on two watchdog ticks in a row, 50 ms apart.
             ready = self._peers_ready() and self._commanders_allow_start() and self._discovery_waited(now)
-            if self.done.done():
+            if self.finished:
                 return
             self.ready_ticks = self.ready_ticks + 1 if ready else 0
             if ready and self.ready_ticks >= 2:
@@ -140,20 +199,23 @@ class PlantNode(Node):
                 self.t_run0 = self.t_wait = now
                 self._publish(0)
             elif now - self.t_wait > self.startup_timeout:
-                self._finish(3, f"no controller on {topics.COMMAND} after {self.startup_timeout:g} s"
+                self._finish(EXIT_NO_PEER, f"no controller on {topics.COMMAND} after {self.startup_timeout:g} s"
                              + (" (or no recorder)" if self.wait_for_recorder else ""))
             elif now >= self.next_waiting_log:
                 self._log_waiting(now)
             return
+        if self.left_since is not None:
+            self._wait_for_new_controller(now)
+            return
         self._check_commanders()
-        if self.done.done():
+        if self.finished or self.left_since is not None:
             return
         if self.fault_since is None and now - self.t_wait > self.command_timeout:
             if self.k == 0:
                 # Start-up handshake: no sample is advanced, not even in fault hold, before the controller's
                 # answer to sample 0 (which carries its sample_time) has been checked; a slow start is no fault.
                 if now - self.t_wait > self.startup_timeout:
-                    self._finish(3, f"no answer to sample 0 on {topics.COMMAND} within startup_timeout = "
+                    self._finish(EXIT_NO_PEER, f"no answer to sample 0 on {topics.COMMAND} within startup_timeout = "
                                     f"{self.startup_timeout:g} s")
                 return
             self._enter_fault(now)
@@ -163,17 +225,8 @@ class PlantNode(Node):
                harmless: bool = False) -> None:
         """``harmless``: reported, but no sample was affected (the run's exit code stays 0)."""
         self.fault_events += 0 if harmless else 1
-        ev = FaultEvent()
-        ev.stamp.sec, ev.stamp.nanosec = stamp_at(self.k, self.sample_time)
-        ev.sample, ev.node, ev.kind, ev.action, ev.detail = self.k, "hdd_plant", kind, action, detail
-        ev.ignored, ev.refused = self.ignored, self.refused
-        ev.publishers = publishers or []
-        self.pub_fault.publish(ev)
-        text = f"fault {kind} at sample {self.k}: {detail} -> {action}"
-        if action == "resume":  # rclpy refuses one call site logging at two severities
-            self.get_logger().info(text)
-        else:
-            self.get_logger().warning(text)
+        self.faults.report(self.k, stamp_at(self.k, self.sample_time), kind, action, detail, self.ignored,
+                           self.refused, publishers)
 
     # --- who commands the plant (docs/security.md): one trusted publisher of /hdd/command, decided by
     # hdd_common.commander_guard; a second one (or a replacement) stops the run or holds the last command
@@ -203,7 +256,7 @@ class PlantNode(Node):
             matched = self._commanders_matched_now()
             if matched != self.commanders_matched or self.guard_unsettled:
                 self._check_commanders(matched)
-        if self.untrusted_since is None and not self.done.done():
+        if self.untrusted_since is None and not self.finished:
             return True
         self.untrusted_refused += 1
         return False
@@ -233,7 +286,7 @@ class PlantNode(Node):
         return self.guard.check(listed, matched)
 
     def _check_commanders(self, matched: int | None = None) -> None:
-        if self.done.done():
+        if self.finished:
             return
         verdict = self._judge_commanders(matched)
         if verdict.fault and not verdict.fully_named and verdict.key() != self.guard_last:
@@ -242,6 +295,10 @@ class PlantNode(Node):
             named = settle_names(self._judge_commanders, RESTART_NAMING_TIMEOUT if restart else NAMING_TIMEOUT)
             verdict = named if named.key() == verdict.key() else verdict
         self.guard_unsettled = verdict.unlisted > 0
+        if (verdict.kind == ABSENT and verdict.trusted is not None and self.started and self.left_since is None
+                and self.accept_restarted and not self.bus_fed and self.commanders_matched == 0):
+            self._controller_left()
+            return
         if (verdict.fault and verdict.trusted is not None and self.fault_since is not None and self.accept_restarted
                 and len(verdict.others) == 1 and not verdict.unlisted):
             # The trusted commander has been silent for command_timeout: take the newcomer as its restart.
@@ -259,6 +316,55 @@ class PlantNode(Node):
             self._on_untrusted(verdict)
         elif verdict.kind == TRUSTED and self.untrusted_since is not None:
             self._trust_again(verdict)
+
+    # --- a controller that left the graph (stopped cleanly: Ctrl-C, SIGTERM, lifecycle shutdown): its writer is gone
+    # at once, unlike a killed one's (listed until its DDS lease ends, 20 s). Simulated time pauses at sample k; a new
+    # controller resumes the run there, as at start-up (fault.accept_restarted_commander; docs/lifecycle.md).
+    def _controller_left(self) -> None:
+        now = time.monotonic()
+        in_fault = self.fault_since is not None
+        if self.fault_timer is not None:
+            self.fault_timer.cancel()
+            self.destroy_timer(self.fault_timer)
+            self.fault_timer = None
+        ran_safe = (f"; samples {self.fault_k0}..{self.k - 1} ran with the safe command ({self.safe_action})"
+                    if in_fault else "")
+        self.fault_since = None
+        self.controller_silent = False
+        self.left_since, self.left_k = now, self.k
+        left = self.guard.trusted
+        self.guard = PublisherGuard()  # the next commander seen alone is trusted, as at start-up
+        self.commanders_matched, self.guard_unsettled, self.guard_last = -1, False, None
+        self.ready_ticks = 0
+        self._fault("controller_left", "wait", f"the trusted controller left {topics.COMMAND} before answering sample "
+                    f"{self.k}{ran_safe}; simulated time paused, waiting up to startup_timeout = "
+                    f"{self.startup_timeout:g} s for a new controller", [left.label()] if left else [])
+
+    def _wait_for_new_controller(self, now: float) -> None:
+        """Paused: once a new commander is matched both ways (two ticks) and trusted, send measurement k again (the
+        one the old controller never answered): the new controller's law starts there."""
+        ready = self._peers_ready() and self._commanders_allow_start()
+        if self.finished:
+            return
+        self.ready_ticks = self.ready_ticks + 1 if ready else 0
+        if ready and self.ready_ticks >= 2:
+            self._fault("controller_resumed", "resume", f"a new controller answers from sample {self.k}; simulated "
+                        f"time was paused at sample {self.left_k} for {now - self.left_since:.1f} s",
+                        [self.guard.trusted.label()], harmless=True)
+            self.left_since = None
+            self.t_wait = now
+            if self.pub_meas.wanted():
+                sec, nanosec = self._stamp(self.k)
+                self.pub_meas.publish(wire.encode_measurement(sec, nanosec, self.k, self.sample_time,
+                                                              self.plant.measurement(self.k)))
+                self._t_meas = time.perf_counter_ns()
+        elif now - self.left_since > self.startup_timeout:
+            self._finish(EXIT_NO_PEER, f"no controller on {topics.COMMAND} within startup_timeout = "
+                         f"{self.startup_timeout:g} s after the controller left at sample {self.left_k}")
+        elif now >= self.next_waiting_log:
+            self.next_waiting_log = now + WAITING_LOG_PERIOD
+            self.get_logger().info(f"paused at sample {self.k}: waiting for a controller on {topics.COMMAND} "
+                                   f"({self.startup_timeout - (now - self.left_since):.0f} s left)")
 
     def _on_untrusted(self, verdict: Verdict) -> None:
         detail = verdict.detail(topics.COMMAND)
@@ -291,7 +397,7 @@ class PlantNode(Node):
 
     def _untrusted_step(self) -> None:
         """While untrusted (hold): advance one sample with the held command, like the command-timeout fault."""
-        if self.done.done() or self.untrusted_since is None or self.fault_since is not None:
+        if self.finished or self.untrusted_since is None or self.fault_since is not None:
             return  # (in command-timeout fault its own steps run; they never leave it while untrusted)
         if time.monotonic() - self.untrusted_since > self.recovery_timeout:
             detail = (f"commands untrusted since sample {self.untrusted_k0} for longer than fault.recovery_timeout "
@@ -317,7 +423,7 @@ class PlantNode(Node):
     def _fault_step(self) -> None:
         """In fault: advance one sample with the safe command and publish its measurement (a new controller
         answers whichever measurement it sees first)."""
-        if self.done.done() or self.fault_since is None:
+        if self.finished or self.fault_since is None:
             return
         now = time.monotonic()
         if now < self.fault_paused_until:
@@ -373,18 +479,18 @@ class PlantNode(Node):
             return
         if not self._command_trusted():
             return
-        if self.started and sample_time != self.sample_time and not self.done.done():
+        if self.started and sample_time != self.sample_time and not self.finished:
             # Whatever its sample index (a stale one from a controller that started late included).
-            self._finish(2, f"sample_time mismatch: plant {self.sample_time:g} s, controller {sample_time:g} s;"
+            self._finish(EXIT_USAGE, f"sample_time mismatch: plant {self.sample_time:g} s, controller {sample_time:g} s;"
                          " give both nodes the same sample_time")
             return
-        if self.started and u_inputs and len(u_inputs) != self.plant_inputs and not self.done.done():
+        if self.started and u_inputs and len(u_inputs) != self.plant_inputs and not self.finished:
             # A law for another plant (benchmark_baseline's two half-sample commands on a one-input plant).
-            self._finish(2, f"the controller sends {len(u_inputs)} commands per sample (u_inputs), the plant has "
+            self._finish(EXIT_USAGE, f"the controller sends {len(u_inputs)} commands per sample (u_inputs), the plant has "
                          f"{self.plant_inputs} input(s) per sample: benchmark_baseline needs plant_model:=hdd_benchmark "
                          "with benchmark.input_rate_factor:=2")
             return
-        if not self.started or sample != self.k or self.done.done():
+        if not self.started or sample != self.k or self.finished or self.left_since is not None:
             self.ignored += 1  # never applied twice, never applied early
             if self.fault_since is not None and sample < self.k:
                 # A (restarted) controller is working through measurements already run with the safe command:
@@ -471,16 +577,23 @@ class PlantNode(Node):
         self.get_logger().info(f"sample {self.k}: applied " + ", ".join(f"{n}={v!r}" for n, v in applied.items()))
 
     def _finish(self, code: int, text: str) -> None:
-        if self.done.done():
+        """End of the run (complete, or stopped): drain, then exit with ``code`` (autostart) or, managed, go back to
+        inactive with the code kept in ``last_exit_code`` (logged) for the next activate."""
+        if self.finished:
             return
         (self.get_logger().info if code == 0 else self.get_logger().error)(text)
-        self.watchdog.cancel()
-        if self.fault_timer is not None:
-            self.fault_timer.cancel()
-        if self.untrusted_timer is not None:
-            self.untrusted_timer.cancel()
+        self.finished = True
+        for timer in (self.watchdog, self.fault_timer, self.untrusted_timer):
+            if timer is not None:
+                timer.cancel()
         self._drain()
-        self.done.set_result(code)
+        self.last_exit_code = code
+        if self.autostart:
+            if not self.done.done():
+                self.done.set_result(code)
+            return
+        self.get_logger().info(f"run {self.runs} ended with exit code {code}; inactive until the next activate")
+        self.trigger_deactivate()
 
     def _drain(self, timeout: float = 3.0) -> None:
         """Before exiting, let every reader acknowledge what we published: a lagging recorder would otherwise lose
@@ -491,10 +604,7 @@ class PlantNode(Node):
 
         A reader that leaves counts as having acknowledged: the project's recorder leaves as soon as it holds every
         sample and the fault event of a fault stop (recorder_node), which ends these waits long before the next
-        periodic heartbeat (~3 s) would have brought the acknowledgement of the fault event (issue 16)."""
-        from rclpy.duration import Duration
-
-        end = time.monotonic() + timeout
+        periodic heartbeat (~3 s) would have brought the acknowledgement of the fault event."""
         # The fault writer last: with one message in its history, its acknowledgement comes with its next periodic
         # heartbeat; first it took the whole timeout and left none for the loop writers.
         writers = [self.pub_state, self.pub_clock] + ([self.pub_meas] if self.wait_for_recorder else [])
@@ -502,18 +612,10 @@ class PlantNode(Node):
             # A dead controller's reader never acknowledges (it stays matched until its lease expires): its bound
             # is spent first, while the recorder takes the last samples, rather than after the others.
             writers.insert(0, writers.pop())
-        for pub in (*writers, self.pub_fault):
-            left = end - time.monotonic()
-            if pub is self.pub_meas and self.controller_silent:
-                # The full timeout would only delay the end of the run (3 s of the 3.5 s after a killed
-                # controller). The recorder had command_timeout to receive the last measurement already.
-                left = min(left, SILENT_CONTROLLER_DRAIN)
-            if left <= 0:
-                break
-            try:
-                pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
-            except Exception:  # noqa: BLE001 - a context already shut down: nothing to wait for
-                break
+        # The full timeout on a silent controller's measurement reader would only delay the end of the run (3 s of
+        # the 3.5 s after a killed controller). The recorder had command_timeout to receive the last measurement.
+        bounds = {id(self.pub_meas): SILENT_CONTROLLER_DRAIN} if self.controller_silent else None
+        drain((*writers, self.faults), timeout, bounds)
 
 
 def usage() -> NodeUsage:
@@ -531,13 +633,17 @@ def usage() -> NodeUsage:
                 TopicUse("pub", topics.PLANT_STATE, "hdd_interfaces/msg/PlantState", "true state (recorded)"),
                 TopicUse("sub", topics.COMMAND, "hdd_interfaces/msg/VcmCommand", "u_k from the controller"),
                 TopicUse("pub", FAULT_TOPIC, "hdd_interfaces/msg/FaultEvent", "faults (transient local)")),
-        exit_codes=((0, "every sample run, or stopped by SIGINT/SIGTERM"),
-                    (2, "bad argument or parameter, or sample_time mismatch with the controller"),
-                    (3, "no controller (or recorder) within startup_timeout"),
+        exit_codes=((0, "every sample run, or stopped by SIGINT/SIGTERM (or the lifecycle transition shutdown)"),
+                    (EXIT_USAGE, "bad argument or parameter, or sample_time mismatch with the controller"),
+                    (EXIT_NO_PEER, "no controller (or recorder) within startup_timeout, also after the controller "
+                                   "left the graph mid-run"),
                     (EXIT_FAULT_STOP, "stopped by a fault (safe action stop, or no controller within "
                                       "fault.recovery_timeout)"),
                     (EXIT_FAULT_COMPLETE, "every sample run, but faults happened (safe commands applied)")),
-        notes=("Faults and safe actions: docs/faults.md.",),
+        notes=("Faults and safe actions: docs/faults.md. A controller stopped cleanly (Ctrl-C) leaves the graph: the "
+               "plant pauses simulated time at its sample and waits up to startup_timeout for a new controller, "
+               "which resumes the run (docs/lifecycle.md).",
+               "Lifecycle (autostart:=false, `ros2 lifecycle set /hdd_plant configure`): docs/lifecycle.md."),
         examples=(f"{program} --ros-args -p num_samples:=2000",
                   f"{program} --ros-args --params-file hdd_tools/config/step.yaml"))
 

@@ -360,14 +360,25 @@ _FAKE_PLANT = textwrap.dedent('''
 ''')
 
 
-def test_bad_measurements_refused_and_controller_exits_when_the_plant_is_gone(ros_domain, tmp_path):
+def test_bad_measurements_refused_and_controller_waits_for_the_next_plant_once_the_plant_is_gone(ros_domain,
+                                                                                                  tmp_path):
+    """The controller is a managed node that outlives plant runs (docs/lifecycle.md): once the plant is gone it
+    says so and waits for the next one, until it is stopped."""
     script = tmp_path / "fake_plant.py"
     script.write_text(_FAKE_PLANT)
-    ctrl = subprocess.Popen(["ros2", "run", "hdd_controller_pkg", "pd"], stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    log = tmp_path / "controller.log"
+    with open(log, "w") as out:
+        ctrl = subprocess.Popen(["ros2", "run", "hdd_controller_pkg", "pd"], stdout=out, stderr=subprocess.STDOUT,
+                                text=True, start_new_session=True)
     try:
         fake = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=60)
-        rest, _ = ctrl.communicate(timeout=60)  # it exits by itself once the plant is gone
+        deadline = time.monotonic() + 60
+        while "fault plant_gone" not in log.read_text():  # the plant left: the controller waits for the next
+            assert ctrl.poll() is None and time.monotonic() < deadline, log.read_text()
+            time.sleep(0.05)
+        ctrl.send_signal(signal.SIGINT)
+        ctrl.wait(60)
+        rest = log.read_text()
     finally:
         if ctrl.poll() is None:
             ctrl.kill()

@@ -217,8 +217,10 @@ class GraphRun:
                         os.replace(controller.log, controller.log.with_suffix(f".{self.restarts}.log"))
                         controller = self._start("controller", controller_cmd)
                         continue
-                    if other is controller:
+                    if other is controller and other.popen.returncode != 0:
                         continue  # the plant notices (command_timeout), applies its safe action and decides
+                    # A controller stopped cleanly (a signal from outside, exit 0) left the graph: the plant would
+                    # pause and wait startup_timeout for a new one (docs/lifecycle.md); nobody starts one here.
                     codes = {p.name: p.popen.returncode for p in self.processes if p.popen.poll() is not None}
                     self.stop_all()
                     raise RunFailed(f"{other.name} exited early with code {other.popen.returncode}: "

@@ -17,6 +17,7 @@ VERBS: dict[str, tuple[str, str]] = {
     "topic": ("hdd_tools.rostools.ros2cli_lite.topic", "Various topic related sub-commands"),
     "node": ("hdd_tools.rostools.ros2cli_lite.node", "Various node related sub-commands"),
     "daemon": ("hdd_tools.rostools.ros2cli_lite.daemon", "Various daemon related sub-commands"),
+    "lifecycle": ("hdd_tools.rostools.ros2cli_lite.lifecycle", "Various lifecycle related sub-commands"),
 }
 
 

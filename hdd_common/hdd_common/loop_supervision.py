@@ -1,0 +1,80 @@
+"""What plant and controller share to supervise the loop, without ROS: exit codes, the fault topic's settings, the
+`autostart` parameter, and the binding of a node to the one publisher of its input topic it trusts.
+
+The ROS side (hdd_common.fault_reporter: the FaultEvent writer, its QoS and the drain on exit; hdd_common.managed_node:
+the lifecycle transitions) reads its settings from here, so both nodes use the same ones.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+
+from hdd_common import topics
+from hdd_common.commander_guard import NAMING_TIMEOUT, TRUSTED, Publisher, PublisherGuard, Verdict, settle_names
+from hdd_common.param_spec import ParamSpec
+
+EXIT_OK = 0  # every sample run (plant), or stopped by SIGINT/SIGTERM
+EXIT_USAGE = 2  # bad argument or parameter, or a mismatch found at start-up (hdd_common.node_cli)
+EXIT_NO_PEER = 3  # the plant: no controller (or recorder) within startup_timeout
+EXIT_FAULT_STOP = 4  # stopped by a fault (safe action stop, no controller within fault.recovery_timeout, a rogue)
+EXIT_FAULT_COMPLETE = 5  # every sample run, but faults happened (safe commands applied on some samples)
+
+FAULT_TOPIC = topics.FAULT
+# Reliable and transient local, deep: a recorder or tool that subscribes late still gets every fault event.
+FAULT_DEPTH = 1000
+DRAIN_TIMEOUT = 3.0  # s: bound of the wait for the readers' acknowledgements before a node exits (a dead reader never)
+
+AUTOSTART = ParamSpec(
+    "autostart", True, "configure and activate at start-up (what `ros2 run` does); false: stay unconfigured for a "
+    "manager, which drives `ros2 lifecycle set <node> configure|activate|deactivate|cleanup|shutdown` "
+    "(docs/lifecycle.md)", read_only=True)
+
+
+@dataclass
+class TrustBinding:
+    """The trusted publisher of one input topic, as a node looks at it over a run (commander_guard's rules).
+
+    ``look(matched)`` lists the graph and judges it (the node's ``get_publishers_info_by_topic`` and the writers its
+    reader matched); a node asks ``needs_look(matched)`` per message (cheap) and ``judge`` when it says yes. A
+    situation is reported once (``is_new``)."""
+
+    guard: PublisherGuard = field(default_factory=PublisherGuard)
+    matched: int = -1  # writers our reader had matched at the last look
+    unsettled: bool = False  # a matched writer the graph did not list yet: look again at every message
+    last: tuple | None = None  # key of the last situation reported
+
+    def needs_look(self, matched: int) -> bool:
+        return matched != self.matched or self.unsettled
+
+    def check(self, listed: Iterable[Publisher], matched: int | None) -> Verdict:
+        if matched is not None:
+            self.matched = matched
+        return self.guard.check(listed, matched)
+
+    def settle(self, verdict: Verdict, look: Callable[[], Verdict], timeout: float = NAMING_TIMEOUT) -> Verdict:
+        """A new fault whose publishers are not all named yet: look again until they are (commander_guard)."""
+        if verdict.fault and not verdict.fully_named and verdict.key() != self.last:
+            named = settle_names(look, timeout)
+            verdict = named if named.key() == verdict.key() else verdict
+        self.unsettled = verdict.unlisted > 0
+        return verdict
+
+    def is_new(self, verdict: Verdict) -> bool:
+        """First time this situation is seen (then it is reported)."""
+        if verdict.key() == self.last:
+            return False
+        self.last = verdict.key()
+        return True
+
+    @property
+    def trusted(self) -> Publisher | None:
+        return self.guard.trusted
+
+    def release(self) -> None:
+        """Forget the trusted publisher (it left the graph): the next one seen alone is trusted, as at start-up."""
+        self.guard = PublisherGuard()
+        self.matched, self.unsettled, self.last = -1, False, None
+
+
+def trusted_again(verdict: Verdict) -> bool:
+    return verdict.kind == TRUSTED
