@@ -53,6 +53,7 @@ class ControllerNode(ManagedLoopNode):
         self.pub_cmd = self.pub_state = self.sub_meas = self.plant_watch = None
         self.next_k: int | None = None
         self.ignored = self.refused = 0
+        self.last_run: tuple[int, int, int] | None = None  # (next sample, ignored, refused) of the last plant run
         # Runtime changes: validated when set, applied once at the start of the next sample.
         self.pending: dict[str, object] = {}
         ros_params.change_validator(self, (*parameters.PARAMETERS, *parameters.NODE_PARAMETERS),
@@ -240,6 +241,8 @@ class ControllerNode(ManagedLoopNode):
                     f"{why} {last}; {self.ignored} measurements ignored, {self.refused} refused; the next plant's run "
                     "starts the law from its initial state")
         self.faults.renew()  # the next run's bag holds the next run's events only, as with a fresh controller
+        if self.next_k is not None:
+            self.last_run = (self.next_k, self.ignored, self.refused)
         self._new_plant_run()
 
     # --- who sends measurements (docs/security.md): one trusted publisher of /hdd/measurement per plant run, decided
@@ -310,6 +313,11 @@ class ControllerNode(ManagedLoopNode):
         writers = [w for w in (self.pub_cmd, self.pub_state) if w is not None]
         drain(writers, drain_timeout, {id(w): drain_timeout / 2 for w in writers})
         # printed, not logged: the ROS context may already be shut down
+        if self.next_k is None and self.last_run is not None:  # between plant runs: tell how the last one ended
+            next_k, ignored, refused = self.last_run
+            print(f"[hdd_controller] stopped at sample {next_k}: {ignored} measurements ignored, {refused} refused "
+                  "(in the last plant run; none since)", file=sys.stderr)
+            return
         where = "before its first sample" if self.next_k is None else f"at sample {self.next_k}"
         print(f"[hdd_controller] stopped {where}: {self.ignored} measurements ignored, "
               f"{self.refused} refused", file=sys.stderr)

@@ -15,11 +15,11 @@ from array import array
 from hdd_common import ros_params, topics, wire
 from hdd_common.display import DisplayGate
 from hdd_common.commander_guard import (ABSENT, NAMING_TIMEOUT, RESTART_NAMING_TIMEOUT, TRUSTED, PublisherGuard,
-                                        Verdict, publishers_of, settle_names)
+                                        Verdict, publishers_of)
 from hdd_common.fault_reporter import FaultReporter, drain
 from hdd_common.histogram import histogram_percentiles
 from hdd_common.loop_supervision import (EXIT_FAULT_COMPLETE, EXIT_FAULT_STOP, EXIT_NO_PEER, EXIT_USAGE,
-                                         FAULT_TOPIC)
+                                         FAULT_TOPIC, TrustBinding)
 from hdd_common.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription, matched_writer_count
 from hdd_common.managed_node import ManagedLoopNode, destroy_loop_entities
 from hdd_common.node_cli import NodeUsage, TopicUse
@@ -32,10 +32,12 @@ from rosgraph_msgs.msg import Clock
 
 from hdd_plant_pkg import parameters
 from hdd_plant_pkg.plant import make_plant, retuned
+from hdd_plant_pkg.supervisor import (ADVANCE, COMMAND_TIMEOUT, FAULT_HOLD, HANDSHAKE_TIMEOUT, LOG_WAITING,
+                                      RECOVERY_TIMEOUT, RESUME, RUNNING, START, STARTUP_TIMEOUT, WAITING,
+                                      PlantSupervisor)
 
 # s: drain bound of the measurement writer once the controller is silent (_drain): a dead reader never acknowledges
 SILENT_CONTROLLER_DRAIN = 0.3
-WAITING_LOG_PERIOD = 5.0  # s: how often a plant waiting for its peers says so
 ROUND_TRIP_BINS = 100_000  # 1-us bins of the round-trip histogram (0.1 s)
 
 
@@ -60,10 +62,10 @@ class PlantNode(ManagedLoopNode):
         self.runs = 0  # activations so far
         self.last_exit_code: int | None = None  # of the last run (managed: the process goes on)
         self.watchdog = self.fault_timer = self.untrusted_timer = None
-        self.started = False
         self.finished = True  # no run in progress (until an activate)
         self.k = 0
-        self.t_wait = self.t_run0 = time.monotonic()
+        self.t_run0 = 0.0
+        self.sup: PlantSupervisor | None = None  # the run's phases, made by each activate
         self.round_trip_hist = array("q", bytes(8 * (ROUND_TRIP_BINS + 1)))
         # Runtime changes: validated when set, applied once between advancing sample k and measuring k+1.
         self.pending: dict[str, object] = {}
@@ -127,31 +129,29 @@ class PlantNode(ManagedLoopNode):
             self.faults.renew()  # the run's bag holds its own fault events only, as with a fresh plant
         self.runs += 1
         self._init_commander_guard(self.plumbing, self.bus)
+        now = time.monotonic()
+        self.sup = PlantSupervisor(self.command_timeout, self.startup_timeout, self.recovery_timeout,
+                                   self.discovery_wait, self.t_joined, self.bus_fed)
+        self.sup.begin(now)
         self.k = 0  # sample whose command we wait for
         self.ignored = 0  # stale, duplicated or out-of-order commands
         self.refused = 0  # non-finite or far out-of-range commands (the safe action is applied instead)
         self.fault_events = 0
         self.last_u = 0.0  # last good command applied (the "hold" safe action)
-        self.fault_since: float | None = None  # wall time the controller went silent; None = no fault
-        self.fault_k0 = 0  # first sample advanced without the controller
-        self.fault_paused_until = 0.0  # wall time until which fault steps wait for a catching-up controller
-        self.started = False
         self.finished = False
         self.controller_silent = False  # in fault for want of commands: its reader will not acknowledge anything
-        self.left_since: float | None = None  # wall time the trusted controller left the graph; None = it did not
-        self.left_k = 0
-        self.ready_ticks = 0
-        self.t_wait = time.monotonic()
         self.t_run0 = 0.0
         # Lock-step round trip (measurement k published -> command k received) in 1-us bins, the last bin for >= 0.1 s:
         # bounded memory whatever the run length; percentiles at the end.
         self.round_trip_hist = array("q", bytes(8 * (ROUND_TRIP_BINS + 1)))
         self._t_meas = 0
         self.watchdog = self.create_timer(0.05, self._watchdog)
-        self._log_waiting(self.t_wait)
+        self._log_waiting(now)
 
     def deactivate_loop(self) -> None:
         self.finished = True  # commands are ignored from now on
+        if self.sup is not None and not self.sup.done:
+            self.sup.finish()
         for timer in (self.watchdog, self.fault_timer, self.untrusted_timer):
             if timer is not None:
                 timer.cancel()
@@ -165,10 +165,19 @@ class PlantNode(ManagedLoopNode):
             destroy_loop_entities(self, self.pub_clock, self.pub_state, self.pub_meas, self.sub_cmd)
         self.configured = False
 
+    @property
+    def t_wait(self) -> float:
+        """Wall time of the last progress (the last sample advanced, at the end: the run's end)."""
+        return self.t_run0 if self.sup is None else self.sup.t_wait
+
     def _log_waiting(self, now: float) -> None:
         """Say what the plant waits for, at once and every WAITING_LOG_PERIOD (a plant alone is not hung)."""
-        self.next_waiting_log = now + WAITING_LOG_PERIOD
-        left = self.startup_timeout - (now - self.t_wait)
+        if self.sup.paused:
+            left = self.startup_timeout - (now - self.sup.left_since)
+            self.get_logger().info(f"paused at sample {self.k}: waiting for a controller on {topics.COMMAND} "
+                                   f"({left:.0f} s left)")
+            return
+        left = self.startup_timeout - (now - self.sup.t_wait)
         self.get_logger().info(f"waiting for a controller on {topics.COMMAND}"
                                + (" and a recorder" if self.wait_for_recorder else "")
                                + f" (startup_timeout: {left:.0f} s left)")
@@ -184,40 +193,41 @@ class PlantNode(ManagedLoopNode):
             (self.pub_clock, topics.CLOCK), (self.pub_fault, FAULT_TOPIC)))
 
     def _watchdog(self) -> None:
+        """Every 50 ms: what the supervisor makes of the time and the graph (hdd_plant_pkg.supervisor)."""
         now = time.monotonic()
-        if not self.started:
-            # Matched on our side does not mean matched on the peer's: a reliable message sent in between is
-            # lost (seen with 8 loops at once on 2 cores). Ready on two watchdog ticks in a row, 50 ms apart.
-            ready = self._peers_ready() and self._commanders_allow_start() and self._discovery_waited(now)
+        sup = self.sup
+        if not sup.started:
+            ready = self._peers_ready() and self._commanders_allow_start()
             if self.finished:
                 return
-            self.ready_ticks = self.ready_ticks + 1 if ready else 0
-            if ready and self.ready_ticks >= 2:
-                self.started = True
-                self.get_logger().info(
-                    f"starting {self.num_samples} samples at Te = {self.sample_time:g} s")
-                self.t_run0 = self.t_wait = now
+            if sup.discovery_waited(now) or not ready:
+                self.discovery_logged = self.discovery_logged or not ready
+            elif not self.discovery_logged:
+                self.discovery_logged = True
+                self.get_logger().info(f"peers matched; looking for other publishers of {topics.COMMAND} until "
+                                       f"{self.discovery_wait:g} s after start-up (fault.discovery_wait)")
+            step = sup.waiting_look(now, ready)
+            if step == START:
+                self.get_logger().info(f"starting {self.num_samples} samples at Te = {self.sample_time:g} s")
+                self.t_run0 = now
                 self._publish(0)
-            elif now - self.t_wait > self.startup_timeout:
+            elif step == STARTUP_TIMEOUT:
                 self._finish(EXIT_NO_PEER, f"no controller on {topics.COMMAND} after {self.startup_timeout:g} s"
                              + (" (or no recorder)" if self.wait_for_recorder else ""))
-            elif now >= self.next_waiting_log:
+            elif step == LOG_WAITING:
                 self._log_waiting(now)
             return
-        if self.left_since is not None:
+        if sup.paused:
             self._wait_for_new_controller(now)
             return
         self._check_commanders()
-        if self.finished or self.left_since is not None:
+        if self.finished or sup.paused:
             return
-        if self.fault_since is None and now - self.t_wait > self.command_timeout:
-            if self.k == 0:
-                # Start-up handshake: no sample is advanced, not even in fault hold, before the controller's
-                # answer to sample 0 (which carries its sample_time) has been checked; a slow start is no fault.
-                if now - self.t_wait > self.startup_timeout:
-                    self._finish(EXIT_NO_PEER, f"no answer to sample 0 on {topics.COMMAND} within startup_timeout = "
-                                    f"{self.startup_timeout:g} s")
-                return
+        step = sup.running_look(now, self.k)
+        if step == HANDSHAKE_TIMEOUT:
+            self._finish(EXIT_NO_PEER, f"no answer to sample 0 on {topics.COMMAND} within startup_timeout = "
+                                       f"{self.startup_timeout:g} s")
+        elif step == COMMAND_TIMEOUT:
             self._enter_fault(now)
 
     # --- faults (docs/faults.md)
@@ -235,71 +245,53 @@ class PlantNode(ManagedLoopNode):
         self.accept_restarted = bool(plumbing["fault.accept_restarted_commander"])
         self.discovery_wait = float(plumbing["fault.discovery_wait"])
         self.discovery_logged = False
-        self.guard = PublisherGuard()
         # Composed mode: commands come over the in-process bus, which no outside publisher reaches, so an outside
         # publisher is reported and needs no action (its messages are refused by construction).
         self.bus_fed = bus is not None
-        self.commanders_matched = -1  # writers our command reader had matched at the last look
-        self.guard_unsettled = False  # a matched writer the graph did not list yet: look again at every command
-        self.guard_last: tuple | None = None  # the last situation reported
-        self.untrusted_since: float | None = None  # wall time commands stopped being trusted; None = trusted
-        self.untrusted_k0 = 0
-        self.untrusted_refused = 0  # commands refused because their sender could not be trusted
-        self.held_u = 0.0  # command held while untrusted (fault.commander_action = hold)
+        self.binding = TrustBinding()
         self.untrusted_timer = None
         self.replacement: tuple[str, list[str]] | None = None  # an accepted restart, told by controller_resumed
+
+    @property
+    def guard(self) -> PublisherGuard:
+        return self.binding.guard
 
     def _command_trusted(self) -> bool:
         """Per command (multi-process): look at the graph again when our reader matched or lost a writer, so a
         rogue is caught at the first command after its writer matched ours (0.8 us per command otherwise)."""
         if not self.bus_fed:
             matched = self._commanders_matched_now()
-            if matched != self.commanders_matched or self.guard_unsettled:
+            if self.binding.needs_look(matched):
                 self._check_commanders(matched)
-        if self.untrusted_since is None and not self.finished:
+        if self.sup.untrusted_since is None and not self.finished:
             return True
-        self.untrusted_refused += 1
+        self.sup.refused_untrusted()
         return False
 
     def _commanders_allow_start(self) -> bool:
         self._check_commanders()
         if self.bus_fed:  # composed: the commander is the in-process controller whatever else is on the graph
             return True
-        return self.untrusted_since is None and self.guard.trusted is not None
-
-    def _discovery_waited(self, now: float) -> bool:
-        """Multi-process: the plant has been on the domain for fault.discovery_wait, so that a rogue commander
-        already there has announced itself (composed: no outside publisher reaches the bus, nothing to wait for)."""
-        if self.bus_fed or now - self.t_joined >= self.discovery_wait:
-            return True
-        if not self.discovery_logged:
-            self.discovery_logged = True
-            self.get_logger().info(f"peers matched; looking for other publishers of {topics.COMMAND} until "
-                                   f"{self.discovery_wait:g} s after start-up (fault.discovery_wait)")
-        return False
+        return not self.sup.untrusted and self.guard.trusted is not None
 
     def _judge_commanders(self, matched: int | None = None) -> Verdict:
         listed = publishers_of(self.get_publishers_info_by_topic(topics.COMMAND))
         if not self.bus_fed:
             matched = self.sub_cmd.get_publisher_count() if matched is None else matched
-            self.commanders_matched = matched
-        return self.guard.check(listed, matched)
+        return self.binding.check(listed, None if self.bus_fed else matched)
 
     def _check_commanders(self, matched: int | None = None) -> None:
         if self.finished:
             return
-        verdict = self._judge_commanders(matched)
-        if verdict.fault and not verdict.fully_named and verdict.key() != self.guard_last:
-            # No command is applied while we wait here (we are in the executor's callback): name the publishers.
-            restart = self.fault_since is not None and self.accept_restarted and verdict.trusted is not None
-            named = settle_names(self._judge_commanders, RESTART_NAMING_TIMEOUT if restart else NAMING_TIMEOUT)
-            verdict = named if named.key() == verdict.key() else verdict
-        self.guard_unsettled = verdict.unlisted > 0
-        if (verdict.kind == ABSENT and verdict.trusted is not None and self.started and self.left_since is None
-                and self.accept_restarted and not self.bus_fed and self.commanders_matched == 0):
+        sup = self.sup
+        restart = sup.in_fault and self.accept_restarted and self.guard.trusted is not None
+        verdict = self.binding.settle(self._judge_commanders(matched), self._judge_commanders,
+                                      RESTART_NAMING_TIMEOUT if restart else NAMING_TIMEOUT)
+        if (verdict.kind == ABSENT and verdict.trusted is not None and sup.started and not sup.paused
+                and self.accept_restarted and not self.bus_fed and self.binding.matched == 0):
             self._controller_left()
             return
-        if (verdict.fault and verdict.trusted is not None and self.fault_since is not None and self.accept_restarted
+        if (verdict.fault and verdict.trusted is not None and sup.in_fault and self.accept_restarted
                 and len(verdict.others) == 1 and not verdict.unlisted):
             # The trusted commander has been silent for command_timeout: take the newcomer as its restart.
             # Logged now; the fault event is the controller_resumed one that follows (it names both publishers),
@@ -309,12 +301,11 @@ class PlantNode(ManagedLoopNode):
                                 "trusted one was silent for command_timeout)", verdict.publishers())
             self.get_logger().warning(f"fault {self.replacement[0]} at sample {self.k} -> accept")
             verdict = self._judge_commanders()
-        if verdict.key() == self.guard_last:
+        if not self.binding.is_new(verdict):
             return
-        self.guard_last = verdict.key()
         if verdict.fault:
             self._on_untrusted(verdict)
-        elif verdict.kind == TRUSTED and self.untrusted_since is not None:
+        elif verdict.kind == TRUSTED and sup.untrusted:
             self._trust_again(verdict)
 
     # --- a controller that left the graph (stopped cleanly: Ctrl-C, SIGTERM, lifecycle shutdown): its writer is gone
@@ -322,49 +313,40 @@ class PlantNode(ManagedLoopNode):
     # controller resumes the run there, as at start-up (fault.accept_restarted_commander; docs/lifecycle.md).
     def _controller_left(self) -> None:
         now = time.monotonic()
-        in_fault = self.fault_since is not None
-        if self.fault_timer is not None:
-            self.fault_timer.cancel()
-            self.destroy_timer(self.fault_timer)
-            self.fault_timer = None
-        ran_safe = (f"; samples {self.fault_k0}..{self.k - 1} ran with the safe command ({self.safe_action})"
-                    if in_fault else "")
-        self.fault_since = None
+        self._cancel(self.fault_timer, self.untrusted_timer)
+        self.fault_timer = self.untrusted_timer = None
+        fault_k0 = self.sup.controller_left(now, self.k)
+        ran_safe = (f"; samples {fault_k0}..{self.k - 1} ran with the safe command ({self.safe_action})"
+                    if fault_k0 is not None else "")
         self.controller_silent = False
-        self.left_since, self.left_k = now, self.k
         left = self.guard.trusted
-        self.guard = PublisherGuard()  # the next commander seen alone is trusted, as at start-up
-        self.commanders_matched, self.guard_unsettled, self.guard_last = -1, False, None
-        self.ready_ticks = 0
+        self.binding.release()  # the next commander seen alone is trusted, as at start-up
         self._fault("controller_left", "wait", f"the trusted controller left {topics.COMMAND} before answering sample "
                     f"{self.k}{ran_safe}; simulated time paused, waiting up to startup_timeout = "
                     f"{self.startup_timeout:g} s for a new controller", [left.label()] if left else [])
 
     def _wait_for_new_controller(self, now: float) -> None:
-        """Paused: once a new commander is matched both ways (two ticks) and trusted, send measurement k again (the
+        """Paused: once a new commander is matched both ways (two looks) and trusted, send measurement k again (the
         one the old controller never answered): the new controller's law starts there."""
         ready = self._peers_ready() and self._commanders_allow_start()
         if self.finished:
             return
-        self.ready_ticks = self.ready_ticks + 1 if ready else 0
-        if ready and self.ready_ticks >= 2:
+        paused_at, since = self.sup.left_k, self.sup.left_since
+        step = self.sup.paused_look(now, ready)
+        if step == RESUME:
             self._fault("controller_resumed", "resume", f"a new controller answers from sample {self.k}; simulated "
-                        f"time was paused at sample {self.left_k} for {now - self.left_since:.1f} s",
+                        f"time was paused at sample {paused_at} for {now - since:.1f} s",
                         [self.guard.trusted.label()], harmless=True)
-            self.left_since = None
-            self.t_wait = now
             if self.pub_meas.wanted():
                 sec, nanosec = self._stamp(self.k)
                 self.pub_meas.publish(wire.encode_measurement(sec, nanosec, self.k, self.sample_time,
                                                               self.plant.measurement(self.k)))
                 self._t_meas = time.perf_counter_ns()
-        elif now - self.left_since > self.startup_timeout:
+        elif step == STARTUP_TIMEOUT:
             self._finish(EXIT_NO_PEER, f"no controller on {topics.COMMAND} within startup_timeout = "
-                         f"{self.startup_timeout:g} s after the controller left at sample {self.left_k}")
-        elif now >= self.next_waiting_log:
-            self.next_waiting_log = now + WAITING_LOG_PERIOD
-            self.get_logger().info(f"paused at sample {self.k}: waiting for a controller on {topics.COMMAND} "
-                                   f"({self.startup_timeout - (now - self.left_since):.0f} s left)")
+                         f"{self.startup_timeout:g} s after the controller left at sample {paused_at}")
+        elif step == LOG_WAITING:
+            self._log_waiting(now)
 
     def _on_untrusted(self, verdict: Verdict) -> None:
         detail = verdict.detail(topics.COMMAND)
@@ -376,36 +358,33 @@ class PlantNode(ManagedLoopNode):
             self._fault(verdict.kind, "stop", detail, verdict.publishers())
             self._finish(EXIT_FAULT_STOP, f"{detail}; stopped (fault.commander_action = stop)")
             return
-        if self.untrusted_since is None:
-            self.untrusted_since, self.untrusted_k0, self.held_u = time.monotonic(), self.k, self.last_u
-            if self.started:
-                self.untrusted_timer = self.create_timer(self.fault_step_period, self._untrusted_step)
-        self._fault(verdict.kind, "hold", f"{detail}; every command refused, u = {self.held_u:g} V held until the "
+        if self.sup.distrust(time.monotonic(), self.k, self.last_u):
+            self.untrusted_timer = self.create_timer(self.fault_step_period, self._untrusted_step)
+        self._fault(verdict.kind, "hold", f"{detail}; every command refused, u = {self.sup.held_u:g} V held until the "
                     "trusted commander is alone", verdict.publishers())
 
     def _trust_again(self, verdict: Verdict) -> None:
-        if self.untrusted_timer is not None:
-            self.untrusted_timer.cancel()
-            self.destroy_timer(self.untrusted_timer)
-            self.untrusted_timer = None
+        self._cancel(self.untrusted_timer)
+        self.untrusted_timer = None
+        sup = self.sup
         self._fault("publisher_trusted", "resume", f"{verdict.detail(topics.COMMAND)} again; samples "
-                    f"{self.untrusted_k0}..{self.k - 1} ran with u = {self.held_u:g} V held, "
-                    f"{self.untrusted_refused} commands refused", verdict.publishers())
-        self.untrusted_since = None
-        if self.started and self.fault_since is None:
-            self._advance(self.held_u)  # sample k was answered (and refused) already: a fresh one to answer
+                    f"{sup.untrusted_k0}..{self.k - 1} ran with u = {sup.held_u:g} V held, "
+                    f"{sup.untrusted_refused} commands refused", verdict.publishers())
+        if sup.trust_again():
+            self._advance(sup.held_u)  # sample k was answered (and refused) already: a fresh one to answer
 
     def _untrusted_step(self) -> None:
         """While untrusted (hold): advance one sample with the held command, like the command-timeout fault."""
-        if self.finished or self.untrusted_since is None or self.fault_since is not None:
-            return  # (in command-timeout fault its own steps run; they never leave it while untrusted)
-        if time.monotonic() - self.untrusted_since > self.recovery_timeout:
-            detail = (f"commands untrusted since sample {self.untrusted_k0} for longer than fault.recovery_timeout "
-                      f"= {self.recovery_timeout:g} s")
+        if self.finished:
+            return
+        step = self.sup.untrusted_look(time.monotonic())
+        if step == RECOVERY_TIMEOUT:
+            detail = (f"commands untrusted since sample {self.sup.untrusted_k0} for longer than "
+                      f"fault.recovery_timeout = {self.recovery_timeout:g} s")
             self._fault("recovery_timeout", "stop", detail)
             self._finish(EXIT_FAULT_STOP, detail)
-            return
-        self._advance(self.held_u)
+        elif step == ADVANCE:
+            self._advance(self.sup.held_u)
 
     def _safe_u(self) -> float:
         return self.last_u if self.safe_action == "hold" else 0.0
@@ -417,38 +396,38 @@ class PlantNode(ManagedLoopNode):
         if self.safe_action == "stop":
             self._finish(EXIT_FAULT_STOP, detail)
             return
-        self.fault_since, self.fault_k0 = now, self.k
+        self.sup.enter_fault(now, self.k)
         self.fault_timer = self.create_timer(self.fault_step_period, self._fault_step)
 
     def _fault_step(self) -> None:
         """In fault: advance one sample with the safe command and publish its measurement (a new controller
         answers whichever measurement it sees first)."""
-        if self.finished or self.fault_since is None:
+        if self.finished:
             return
-        now = time.monotonic()
-        if now < self.fault_paused_until:
-            self.fault_since = max(self.fault_since, now - self.recovery_timeout / 2)  # a controller is there
-            return
-        if now - self.fault_since > self.recovery_timeout:
-            detail = (f"no controller since sample {self.fault_k0} within fault.recovery_timeout = "
+        step = self.sup.fault_look(time.monotonic())
+        if step == RECOVERY_TIMEOUT:
+            detail = (f"no controller since sample {self.sup.fault_k0} within fault.recovery_timeout = "
                       f"{self.recovery_timeout:g} s")
             self._fault("recovery_timeout", "stop", detail)
             self._finish(EXIT_FAULT_STOP, detail)
-            return
-        self._advance(self._safe_u())
+        elif step == ADVANCE:
+            self._advance(self._safe_u())
 
-    def _leave_fault(self) -> None:
-        if self.fault_timer is not None:
-            self.fault_timer.cancel()
-            self.destroy_timer(self.fault_timer)
-            self.fault_timer = None
+    def _leave_fault(self, fault_k0: int) -> None:
+        self._cancel(self.fault_timer)
+        self.fault_timer = None
         note, publishers = self.replacement or ("", [])
         self.replacement = None
         self._fault("controller_resumed", "resume",
-                    f"controller answers again; samples {self.fault_k0}..{self.k - 1} ran with the safe command "
+                    f"controller answers again; samples {fault_k0}..{self.k - 1} ran with the safe command "
                     f"({self.safe_action})" + (f"; {note}" if note else ""), publishers)
-        self.fault_since = None
         self.controller_silent = False
+
+    def _cancel(self, *timers: object) -> None:
+        for timer in timers:
+            if timer is not None:
+                timer.cancel()
+                self.destroy_timer(timer)
 
     def _publish(self, k: int) -> None:
         """Measure sample k and send it: /clock, y_k, then (recorded) the true state."""
@@ -477,29 +456,34 @@ class PlantNode(ManagedLoopNode):
             self.ignored += 1
             self.get_logger().warning(f"unreadable command ignored: {exc}", throttle_duration_sec=1.0)
             return
+        if self.finished:  # no run (inactive, or over): never applied
+            self.ignored += 1
+            return
         if not self._command_trusted():
             return
-        if self.started and sample_time != self.sample_time and not self.finished:
+        phase = self.sup.phase
+        started = phase is not WAITING
+        if started and sample_time != self.sample_time and not self.finished:
             # Whatever its sample index (a stale one from a controller that started late included).
-            self._finish(EXIT_USAGE, f"sample_time mismatch: plant {self.sample_time:g} s, controller {sample_time:g} s;"
-                         " give both nodes the same sample_time")
+            self._finish(EXIT_USAGE, f"sample_time mismatch: plant {self.sample_time:g} s, controller "
+                         f"{sample_time:g} s; give both nodes the same sample_time")
             return
-        if self.started and u_inputs and len(u_inputs) != self.plant_inputs and not self.finished:
+        if started and u_inputs and len(u_inputs) != self.plant_inputs and not self.finished:
             # A law for another plant (benchmark_baseline's two half-sample commands on a one-input plant).
-            self._finish(EXIT_USAGE, f"the controller sends {len(u_inputs)} commands per sample (u_inputs), the plant has "
-                         f"{self.plant_inputs} input(s) per sample: benchmark_baseline needs plant_model:=hdd_benchmark "
-                         "with benchmark.input_rate_factor:=2")
+            self._finish(EXIT_USAGE, f"the controller sends {len(u_inputs)} commands per sample (u_inputs), the plant "
+                         f"has {self.plant_inputs} input(s) per sample: benchmark_baseline needs "
+                         "plant_model:=hdd_benchmark with benchmark.input_rate_factor:=2")
             return
-        if not self.started or sample != self.k or self.finished or self.left_since is not None:
+        if sample != self.k or (phase is not RUNNING and phase is not FAULT_HOLD) or self.finished:
             self.ignored += 1  # never applied twice, never applied early
-            if self.fault_since is not None and sample < self.k:
-                # A (restarted) controller is working through measurements already run with the safe command:
-                # stop advancing so that it catches up with the sample we wait on.
-                self.fault_paused_until = time.monotonic() + self.command_timeout
+            if sample < self.k:
+                # A (restarted) controller is working through measurements already run with the safe command
+                # (in fault hold): stop advancing so that it catches up with the sample we wait on.
+                self.sup.stale_command(time.monotonic())
             return
         round_trip_ns = time.perf_counter_ns() - self._t_meas
-        if self.fault_since is not None:
-            self._leave_fault()
+        if phase is FAULT_HOLD:
+            self._leave_fault(self.sup.answered())
         limit = self.command_limit * float(self.values["u_max"])
         if u_inputs:
             bad = next((c for c in (u, *u_inputs) if not (math.isfinite(c) and abs(c) <= limit)), None)
@@ -529,9 +513,9 @@ class PlantNode(ManagedLoopNode):
         if self.pending:
             self._apply_pending()
         if self.k >= self.num_samples:
-            self.t_wait = time.monotonic()
+            self.sup.t_wait = now = time.monotonic()
             self._note_round_trip(round_trip_ns)
-            rate = self.k / max(self.t_wait - self.t_run0, 1e-9)
+            rate = self.k / max(now - self.t_run0, 1e-9)
             code = EXIT_FAULT_COMPLETE if self.fault_events else 0
             p50, p99 = self.round_trip_percentiles()
             self._finish(code, f"run complete: {self.k} samples, {rate:.0f} samples/s, round trip p50 {p50:.0f} us "
@@ -542,7 +526,7 @@ class PlantNode(ManagedLoopNode):
         # The bookkeeping after the publish: the controller is already computing (each microsecond spent before the
         # publish is one the loop waits for, and Python on the loop's path runs several times slower than in a
         # micro-benchmark; docs/performance.md).
-        self.t_wait = time.monotonic()
+        self.sup.t_wait = time.monotonic()
         self._note_round_trip(round_trip_ns)
 
     def _note_round_trip(self, round_trip_ns: int) -> None:
@@ -570,6 +554,9 @@ class PlantNode(ManagedLoopNode):
                                  ("fault.command_limit", "command_limit", float)):
             if name in changes:
                 setattr(self, attr, kind(changes.pop(name)))
+        sup = self.sup
+        sup.command_timeout, sup.startup_timeout = self.command_timeout, self.startup_timeout
+        sup.recovery_timeout = self.recovery_timeout
         if changes:
             self.values.update(changes)
             self.plant = retuned(self.plant, self.values)
@@ -583,6 +570,7 @@ class PlantNode(ManagedLoopNode):
             return
         (self.get_logger().info if code == 0 else self.get_logger().error)(text)
         self.finished = True
+        self.sup.finish()
         for timer in (self.watchdog, self.fault_timer, self.untrusted_timer):
             if timer is not None:
                 timer.cancel()

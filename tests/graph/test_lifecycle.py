@@ -193,8 +193,9 @@ def test_a_managed_controller_goes_through_every_transition(ros_domain, tmp_path
 def test_ctrl_c_on_the_controller_pauses_the_plant_until_a_new_one(ros_domain, tmp_path, new_controller):
     """No fault hold and no exit 4: the plant pauses simulated time and a new controller resumes the run (exit 5,
     the run is not a clean one); with none, it stops after startup_timeout with exit 3."""
+    wait = 60.0 if new_controller else 4.0  # (a controller's start-up takes seconds on a busy machine)
     plant = Node(["ros2", "run", "hdd_plant_pkg", "plant", "--ros-args", "-p", "num_samples:=4000000",
-                  "-p", "startup_timeout:=4.0", "-p", "fault.recovery_timeout:=60.0"])
+                  "-p", f"startup_timeout:={wait}", "-p", "fault.recovery_timeout:=60.0"])
     first = Node(["ros2", "run", "hdd_controller_pkg", "pd"])
     second = None
     try:
@@ -203,7 +204,7 @@ def test_ctrl_c_on_the_controller_pauses_the_plant_until_a_new_one(ros_domain, t
         plant.wait_line("fault controller_left")
         if new_controller:
             second = Node(["ros2", "run", "hdd_controller_pkg", "pd"])
-            plant.wait_line("fault controller_resumed")
+            plant.wait_line("fault controller_resumed", timeout=90.0)
             assert plant.popen.poll() is None
             got = ros2("param", "set", "/hdd_plant", "num_samples", "1")  # end the run at the next sample
             assert got.returncode == 0, got.stderr

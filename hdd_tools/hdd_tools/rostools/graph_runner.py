@@ -12,7 +12,9 @@ calls run() and waits for it does).
 
 Faults (docs/faults.md): the plant exits 4 when a fault stopped the run and 5 when it ran every sample but
 applied its safe action on some; both raise RunFailed (with the exit codes), unless `restart_controller` asked for
-the controller to be restarted when it dies, in which case a completed run (5) is a result. Shared-memory files a
+the controller to be restarted when it dies, in which case a completed run (5) is a result. A controller that exits
+0 during the run (stopped from outside: it left the graph, and the plant would pause for a new one,
+docs/lifecycle.md) ends the run with RunFailed. Shared-memory files a
 killed child left in /dev/shm are removed (`fastdds shm clean`).
 """
 from __future__ import annotations
