@@ -22,13 +22,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--force", action="store_true", help="re-run even where an identical bag exists")
     parser.add_argument("--composed", action="store_true",
                         help="run each scenario's nodes in one process (intra-process loop topics); same bags")
+    parser.add_argument("--fresh-nodes", action="store_true",
+                        help="start a plant and a controller process per run (default: once per sample time, driven "
+                        "through their lifecycle transitions run by run; the same bags, docs/lifecycle.md)")
     parser.add_argument("--readme", action="store_true",
                         help="then rewrite the Table 2 block of README.md from the report")
     args = parser.parse_args(argv)
     ensure_own_domain("run_paper_study")
     out = Path(args.out)
     try:
-        scores = run_study(out, args.param, force=args.force, composed=args.composed)
+        scores = run_study(out, args.param, force=args.force, composed=args.composed,
+                           nodes_once=not args.fresh_nodes)
     except (ConfigError, RunFailed) as exc:
         print(f"run_paper_study: FAILED: {exc}", file=sys.stderr)
         return 1

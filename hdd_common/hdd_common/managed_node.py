@@ -37,6 +37,13 @@ class ManagedLoopNode(LifecycleNode):
         if self.trigger_activate() != SUCCESS:
             raise StartupError(self.refusal or "activate failed")
 
+    def destroy_node(self) -> None:
+        """rclpy's LifecycleNode keeps its state machine (which holds the node handle) until garbage collection, so
+        the node's participant and its Fast-DDS shared-memory files outlived destroy_node: the state machine's
+        services go with the node's, then the state machine itself, then the node."""
+        super().destroy_node()
+        self._state_machine.destroy_when_not_in_use()
+
     @property
     def lifecycle_state(self) -> str:
         return self._state_machine.current_state[1]

@@ -63,6 +63,16 @@ class ControllerNode(ManagedLoopNode):
     # --- lifecycle (hdd_common.managed_node)
     def configure_loop(self) -> None:
         """Read and validate the parameters in effect, make the law and the loop topics."""
+        plumbing = self._read_parameters()
+        make_controller(self.values).update(0, 0.0)  # a throwaway law: load the compiled kernels now, not in sample 0
+        if not self.configured:
+            self._create_loop_topics(plumbing)
+        self.configured = True
+        self._new_plant_run()
+        self.get_logger().info(f"{self.values['controller_type']} controller configured, Te = {self.sample_time:g} s")
+
+    def _read_parameters(self) -> dict[str, object]:
+        """The parameters in effect (those set since the last read included), validated; returns the plumbing."""
         law = {spec.name: self.get_parameter(spec.name).value for spec in parameters.PARAMETERS}
         plumbing = {spec.name: self.get_parameter(spec.name).value for spec in parameters.NODE_PARAMETERS}
         reasons = parameters.validate_values(law)
@@ -73,14 +83,10 @@ class ControllerNode(ManagedLoopNode):
         self.values.update(law)
         self.wait_for_recorder = bool(plumbing["wait_for_recorder"])
         self.plant_action = str(plumbing["fault.plant_action"])
-        self.controller = make_controller(law)
-        make_controller(law).update(0, 0.0)  # a throwaway one: load the compiled kernels now, not in sample 0
         self.sample_time = float(law["sample_time"])
-        if not self.configured:
-            self._create_loop_topics(plumbing)
-        self.configured = True
-        self._new_plant_run()
-        self.get_logger().info(f"{law['controller_type']} controller configured, Te = {self.sample_time:g} s")
+        if self.configured:
+            self.display.set_rate(float(plumbing["display_rate"]))
+        return plumbing
 
     def _create_loop_topics(self, plumbing: dict[str, object]) -> None:
         bus = self.bus
@@ -100,11 +106,16 @@ class ControllerNode(ManagedLoopNode):
         self.plant_bus_fed = bus is not None  # composed: measurements come over the bus, outsiders cannot reach us
 
     def activate_loop(self) -> None:
+        """Answer measurements from now on, with the parameters in effect now (set while inactive included): the
+        first plant run is answered as by a controller started with them."""
+        self._read_parameters()
+        self._new_plant_run()
         self.active = True
         self.get_logger().info(f"{self.values['controller_type']} controller ready, Te = {self.sample_time:g} s")
 
     def deactivate_loop(self) -> None:
         self.active = False
+        self.faults.renew()  # the next run's bag holds the next run's events only
         self._new_plant_run()  # an activation later answers its first measurement with the law's initial state
 
     def cleanup_loop(self) -> None:

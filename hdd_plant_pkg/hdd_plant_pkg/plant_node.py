@@ -11,12 +11,13 @@ import math
 import sys
 import time
 from array import array
+from collections import ChainMap
 
 from hdd_common import ros_params, topics, wire
 from hdd_common.display import DisplayGate
 from hdd_common.commander_guard import (ABSENT, NAMING_TIMEOUT, RESTART_NAMING_TIMEOUT, TRUSTED, PublisherGuard,
                                         Verdict, publishers_of)
-from hdd_common.fault_reporter import FaultReporter, drain
+from hdd_common.fault_reporter import FAULT_QOS, FaultReporter, drain
 from hdd_common.histogram import histogram_percentiles
 from hdd_common.loop_supervision import (EXIT_FAULT_COMPLETE, EXIT_FAULT_STOP, EXIT_NO_PEER, EXIT_USAGE,
                                          FAULT_TOPIC, TrustBinding)
@@ -26,7 +27,7 @@ from hdd_common.node_cli import NodeUsage, TopicUse
 from hdd_common.recorder_match import recorder_reads
 from hdd_common.ros_runtime import StartupError, run_node
 from hdd_common.sim_time import stamp_at, stamper
-from hdd_interfaces.msg import Measurement, PlantState, VcmCommand
+from hdd_interfaces.msg import FaultEvent, Measurement, PlantState, VcmCommand
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
@@ -70,13 +71,24 @@ class PlantNode(ManagedLoopNode):
         # Runtime changes: validated when set, applied once between advancing sample k and measuring k+1.
         self.pending: dict[str, object] = {}
         ros_params.change_validator(self, (*parameters.PARAMETERS, *parameters.NODE_PARAMETERS),
-                                    parameters.validate_values, self.values, {**self.values, **plumbing},
+                                    parameters.validate_values, self.values, ChainMap(self.values, self.plumbing),
                                     self.pending)
         self.start(self.autostart)
 
     # --- lifecycle (hdd_common.managed_node)
     def configure_loop(self) -> None:
         """Read and validate the parameters in effect, make the model and the loop topics."""
+        plumbing = self._read_parameters()
+        warm = make_plant(self.values)  # a throwaway plant: load the compiled kernels now, not in sample 0 (~0.3 s)
+        warm.measure(0)
+        warm.advance(0.0)
+        if not self.configured:
+            self._create_loop_topics(plumbing)
+        self.configured = True
+        self.runs = 0
+
+    def _read_parameters(self) -> dict[str, object]:
+        """The parameters in effect (those set since the last read included), validated; returns the plumbing."""
         physics = {spec.name: self.get_parameter(spec.name).value for spec in parameters.PARAMETERS}
         plumbing = {spec.name: self.get_parameter(spec.name).value for spec in parameters.NODE_PARAMETERS}
         reasons = parameters.validate_values(physics)
@@ -86,7 +98,8 @@ class PlantNode(ManagedLoopNode):
         self.pending.clear()
         self.values.clear()
         self.values.update(physics)
-        self.plumbing = plumbing
+        self.plumbing.clear()
+        self.plumbing.update(plumbing)
         self.command_timeout = float(plumbing["command_timeout"])
         self.startup_timeout = float(plumbing["startup_timeout"])
         self.wait_for_recorder = bool(plumbing["wait_for_recorder"])
@@ -95,19 +108,13 @@ class PlantNode(ManagedLoopNode):
         self.recovery_timeout = float(plumbing["fault.recovery_timeout"])
         self.command_limit = float(plumbing["fault.command_limit"])
         self.plant = make_plant(physics)
-        warm = make_plant(physics)  # a throwaway plant: load the compiled kernels now, not in sample 0 (~0.3 s)
-        warm.measure(0)
-        warm.advance(0.0)
         self.sample_time = float(physics["sample_time"])
         self.plant_inputs = int(getattr(self.plant, "num_inputs", 1))  # commands per sample it takes (u_inputs)
         self.num_samples = int(physics["num_samples"])
         self._stamp = stamper(self.sample_time)
-        if not self.configured:
-            self._create_loop_topics(plumbing)
-        else:
+        if self.configured:
             self.display.set_rate(float(plumbing["display_rate"]))
-        self.configured = True
-        self.runs = 0
+        return plumbing
 
     def _create_loop_topics(self, plumbing: dict[str, object]) -> None:
         bus = self.bus
@@ -121,12 +128,20 @@ class PlantNode(ManagedLoopNode):
         self._commanders_matched_now = matched_writer_count(self.sub_cmd)  # read per command
         if bus is not None:
             bus.attach(self)
+        else:
+            # The controller's own fault stops (a rogue plant): its leaving the graph then is a fault, not a pause.
+            self.sub_fault = self.create_subscription(FaultEvent, FAULT_TOPIC, self._on_fault_event, FAULT_QOS)
+
+    def _on_fault_event(self, event: FaultEvent) -> None:
+        if event.node == "hdd_controller" and event.action == "stop":
+            self.controller_fault_stop = True
 
     def activate_loop(self) -> None:
         """A run from sample 0: a fresh model (the first run's is the one configure made), every counter at zero."""
-        if self.runs > 0:
-            self.plant = make_plant(self.values)
-            self.faults.renew()  # the run's bag holds its own fault events only, as with a fresh plant
+        self._cancel(self.watchdog, self.fault_timer, self.untrusted_timer)  # the last run's (cancelled) timers
+        self.watchdog = self.fault_timer = self.untrusted_timer = None
+        self._read_parameters()  # those set while inactive included; a fresh model
+        self.faults.renew()  # the run's bag holds its own fault events only, as with a fresh plant
         self.runs += 1
         self._init_commander_guard(self.plumbing, self.bus)
         now = time.monotonic()
@@ -139,6 +154,7 @@ class PlantNode(ManagedLoopNode):
         self.fault_events = 0
         self.last_u = 0.0  # last good command applied (the "hold" safe action)
         self.finished = False
+        self.controller_fault_stop = False  # the controller reported a fault stop (it leaves: no pause)
         self.controller_silent = False  # in fault for want of commands: its reader will not acknowledge anything
         self.t_run0 = 0.0
         # Lock-step round trip (measurement k published -> command k received) in 1-us bins, the last bin for >= 0.1 s:
@@ -162,7 +178,7 @@ class PlantNode(ManagedLoopNode):
                 self.destroy_timer(timer)
         self.watchdog = self.fault_timer = self.untrusted_timer = None
         if self.bus is None:
-            destroy_loop_entities(self, self.pub_clock, self.pub_state, self.pub_meas, self.sub_cmd)
+            destroy_loop_entities(self, self.pub_clock, self.pub_state, self.pub_meas, self.sub_cmd, self.sub_fault)
         self.configured = False
 
     @property
@@ -288,7 +304,8 @@ class PlantNode(ManagedLoopNode):
         verdict = self.binding.settle(self._judge_commanders(matched), self._judge_commanders,
                                       RESTART_NAMING_TIMEOUT if restart else NAMING_TIMEOUT)
         if (verdict.kind == ABSENT and verdict.trusted is not None and sup.started and not sup.paused
-                and self.accept_restarted and not self.bus_fed and self.binding.matched == 0):
+                and self.accept_restarted and not self.bus_fed and self.binding.matched == 0
+                and not self.controller_fault_stop):
             self._controller_left()
             return
         if (verdict.fault and verdict.trusted is not None and sup.in_fault and self.accept_restarted

@@ -109,9 +109,27 @@ def _reusable(run_dir: Path, cfg: RunConfig, mode: str) -> bool:
 
 def run_study(out: Path, overrides: list[str] | None = None, force: bool = False,
               progress: Callable[[str], None] = print, composed: bool = False,
-              runs: Sequence[StudyRun] | None = None) -> list[dict[str, Any]]:
-    """``composed``: each run's nodes in one process (hdd_tools.rostools.composed), else separate processes."""
+              runs: Sequence[StudyRun] | None = None, nodes_once: bool = False) -> list[dict[str, Any]]:
+    """``composed``: each run's nodes in one process (hdd_tools.rostools.composed), else separate processes.
+    ``nodes_once``: separate processes started once (per set of read-only values) and driven through their lifecycle
+    transitions run by run (hdd_tools.rostools.managed_graph); the same bags."""
     runs = list(runs) if runs is not None else study_configs(overrides)
+    if nodes_once and not composed:
+        from hdd_tools.rostools.managed_graph import ManagedGraph
+
+        # Grouped by sample time (read only on a running node: one node pair per group), scores in the study's order.
+        order = sorted(range(len(runs)), key=lambda i: float(runs[i].cfg.plant["sample_time"]))  # type: ignore[arg-type]
+        with ManagedGraph(out / "nodes", timeout=600) as graph:
+            done = _run_all(out, [runs[i] for i in order], force, progress, composed, graph)
+        scores: list[dict[str, Any]] = [{}] * len(runs)
+        for score, i in zip(done, order):
+            scores[i] = score
+        return scores
+    return _run_all(out, runs, force, progress, composed, None)
+
+
+def _run_all(out: Path, runs: Sequence[StudyRun], force: bool, progress: Callable[[str], None], composed: bool,
+             graph: Any) -> list[dict[str, Any]]:
     mode = "composed" if composed else "node_graph"
     scores = []
     for i, run in enumerate(runs, 1):
@@ -129,6 +147,8 @@ def run_study(out: Path, overrides: list[str] | None = None, force: bool = False
                 from hdd_tools.rostools.composed import run_composed
 
                 result: RunResult = run_composed(cfg, run_dir, record=True, timeout=600, quiet=True)
+            elif graph is not None:
+                result = graph.run(cfg, run_dir)
             else:
                 result = run_graph(cfg, run_dir, record=True, timeout=600)
             progress(f"{prefix}: {cfg.num_samples} samples in {time.monotonic() - t0:.1f} s "

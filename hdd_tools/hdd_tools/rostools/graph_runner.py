@@ -38,12 +38,17 @@ from hdd_common.topics import CLOCK, LOOP_TOPICS, MEASUREMENT, PLANT_STATE
 from hdd_tools.engine.run_config import RunConfig, run_info
 
 
+# The nodes' lifecycle transitions (docs/lifecycle.md): which of them fall inside a recording depends on who drives
+# them and when, so a run's bag leaves them out, as it leaves out the display mirrors.
+TRANSITION_EVENT_REGEX = "^/hdd_(plant|controller)/transition_event$"
+
+
 def recorder_args(bag: Path, info: Path, samples: int) -> list[str]:
     """`ros2 bag record` arguments of a bringup run (multi-process and composed): every topic, the Seek action's
     hidden feedback and status too, but not the display mirrors (hdd_common.display: which samples they carry
-    depends on wall time, so a bag of the same seed would differ)."""
-    return ["-a", "--include-hidden-topics", "--exclude-regex", DISPLAY_TOPIC_REGEX, "-o", str(bag), "--use-sim-time",
-            "--run-info", str(info), "--expect-samples", str(samples)]
+    depends on wall time, so a bag of the same seed would differ) nor the nodes' lifecycle transition events."""
+    return ["-a", "--include-hidden-topics", "--exclude-regex", f"{DISPLAY_TOPIC_REGEX}|{TRANSITION_EVENT_REGEX}",
+            "-o", str(bag), "--use-sim-time", "--run-info", str(info), "--expect-samples", str(samples)]
 
 
 class RunFailed(RuntimeError):
@@ -236,7 +241,7 @@ class GraphRun:
         if plant.popen.returncode == -signal.SIGKILL:
             self.killed = True
         try:
-            samples = _samples_from_log(plant.log)  # num_samples may have been changed while running
+            samples = samples_from_log(plant.log)  # num_samples may have been changed while running
         except RunFailed:
             samples = -1  # the plant did not complete (killed, fault stop): stop the others, then report
         if self.record:
@@ -269,8 +274,8 @@ class GraphRun:
             raise RunFailed(f"{name} exited with code {failed[name]}{meaning}: {proc.last_lines()}", codes, bag)
         if bag is not None:
             check_bag(bag, samples, with_gaps=codes["plant"] != 0)
-        rate = _rate_from_log(plant.log)
-        return RunResult(cfg, self.run_dir, bag, wall, rate, codes, self.restarts, _round_trip_from_log(plant.log))
+        rate = rate_from_log(plant.log)
+        return RunResult(cfg, self.run_dir, bag, wall, rate, codes, self.restarts, round_trip_from_log(plant.log))
 
 
 SHM = Path("/dev/shm")
@@ -347,14 +352,14 @@ def _plant_ended(log: Path) -> bool:
     return "run complete: " in text or any(" fault " in line and line.endswith("-> stop") for line in text.splitlines())
 
 
-def _samples_from_log(log: Path) -> int:
+def samples_from_log(log: Path) -> int:
     for line in reversed(log.read_text(errors="replace").splitlines()):
         if "run complete: " in line:
             return int(line.split("run complete: ")[1].split(" samples")[0])
     raise RunFailed(f"plant log {log} has no 'run complete' line")
 
 
-def _rate_from_log(log: Path) -> float:
+def rate_from_log(log: Path) -> float:
     # The plant reports "run complete: N samples, R samples/s" (lock-step rate, start-up excluded).
     for line in reversed(log.read_text(errors="replace").splitlines()):
         if "samples/s" in line:
@@ -365,7 +370,7 @@ def _rate_from_log(log: Path) -> float:
     return float("nan")
 
 
-def _round_trip_from_log(log: Path) -> tuple[float, float]:
+def round_trip_from_log(log: Path) -> tuple[float, float]:
     # "... samples/s, round trip p50 A us p99 B us, ..."
     for line in reversed(log.read_text(errors="replace").splitlines()):
         if "round trip p50 " in line:

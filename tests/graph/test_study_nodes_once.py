@@ -1,0 +1,38 @@
+"""The main job with its nodes started once (hdd_tools.rostools.managed_graph): each run's bag and scores equal those
+of the path that starts fresh nodes per run (graph_runner), bit for bit on every loop topic."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hdd_common.topics import CLOCK, LOOP_TOPICS
+from hdd_tools.bag import read_series
+from hdd_tools.evaluation.study import run_study, study_configs
+
+
+def same_scores(a: dict, b: dict) -> bool:
+    """Equal, NaN equal to NaN (a metric that does not apply)."""
+    return a.keys() == b.keys() and all(
+        x == y or (isinstance(x, float) and isinstance(y, float) and math.isnan(x) and math.isnan(y))
+        for x, y in ((a[k], b[k]) for k in a))
+
+
+def test_runs_through_nodes_started_once_equal_runs_through_fresh_nodes(ros_domain, tmp_path):
+    runs = study_configs(["num_samples:=400"])
+    # Two laws at one sample time (one node pair, new parameters each run), then another sample time (a new pair).
+    te = {float(r.cfg.plant["sample_time"]) for r in runs}
+    first = [r for r in runs if float(r.cfg.plant["sample_time"]) == min(te) and r.configuration.name == "paper"][:2]
+    other = [r for r in runs if float(r.cfg.plant["sample_time"]) == max(te) and r.configuration.name == "paper"][:1]
+    chosen = [*first, *other, first[0]]  # and back to the first configuration on the running pair
+    assert len({r.cfg.controller_type for r in first}) == 2 and len(chosen) == 4
+    fresh = run_study(tmp_path / "fresh", runs=chosen[:3], force=True, progress=lambda _m: None)
+    once = run_study(tmp_path / "once", runs=chosen, force=True, progress=lambda _m: None, nodes_once=True)
+    for i, run in enumerate(chosen):
+        j = i if i < 3 else 0
+        assert same_scores(once[i], fresh[j]), (run.name, once[i], fresh[j])
+        a = read_series(tmp_path / "fresh" / "runs" / chosen[j].name / "bag")
+        b = read_series(tmp_path / "once" / "runs" / run.name / "bag")
+        for topic in (*LOOP_TOPICS, CLOCK):
+            assert a[topic].keys() == b[topic].keys()
+            for field in a[topic]:
+                np.testing.assert_array_equal(a[topic][field], b[topic][field], err_msg=f"{run.name} {topic} {field}")
