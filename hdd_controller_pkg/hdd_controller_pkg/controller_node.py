@@ -264,7 +264,8 @@ class ControllerNode(ManagedLoopNode):
         self._fault_k, self._fault_stamp = k, stamp
         if not self.plant_bus_fed:
             matched = self._plants_matched_now()
-            if self.plant_binding.needs_look(matched):
+            binding = self.plant_binding  # (TrustBinding.needs_look inline: per measurement, on the loop's path)
+            if matched != binding.matched or binding.unsettled:
                 self._check_plants(matched)
         if self.plant_untrusted_k0 is None and not self.done.done():
             return True

@@ -277,7 +277,8 @@ class PlantNode(ManagedLoopNode):
         rogue is caught at the first command after its writer matched ours (0.8 us per command otherwise)."""
         if not self.bus_fed:
             matched = self._commanders_matched_now()
-            if self.binding.needs_look(matched):
+            binding = self.binding  # (TrustBinding.needs_look inline: per command, on the loop's path)
+            if matched != binding.matched or binding.unsettled:
                 self._check_commanders(matched)
         if self.sup.untrusted_since is None and not self.finished:
             return True

@@ -3,12 +3,10 @@
 simulator, which equals a fresh graph run to the last bit, test_loop_graph.py). Every wait is for an event."""
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
 import threading
-import time
 from pathlib import Path
 
 import numpy as np

@@ -4,17 +4,16 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from hdd_common.topics import CLOCK, LOOP_TOPICS
-from hdd_tools.bag import read_series
+from hdd_tools.bag import open_bag
 from hdd_tools.evaluation.study import run_study, study_configs
 
 
 def same_scores(a: dict, b: dict) -> bool:
-    """Equal, NaN equal to NaN (a metric that does not apply)."""
+    """Equal but for the bag's path, NaN equal to NaN (a metric that does not apply)."""
     return a.keys() == b.keys() and all(
         x == y or (isinstance(x, float) and isinstance(y, float) and math.isnan(x) and math.isnan(y))
-        for x, y in ((a[k], b[k]) for k in a))
+        for x, y in ((a[k], b[k]) for k in a if k != "bag"))
 
 
 def test_runs_through_nodes_started_once_equal_runs_through_fresh_nodes(ros_domain, tmp_path):
@@ -30,9 +29,11 @@ def test_runs_through_nodes_started_once_equal_runs_through_fresh_nodes(ros_doma
     for i, run in enumerate(chosen):
         j = i if i < 3 else 0
         assert same_scores(once[i], fresh[j]), (run.name, once[i], fresh[j])
-        a = read_series(tmp_path / "fresh" / "runs" / chosen[j].name / "bag")
-        b = read_series(tmp_path / "once" / "runs" / run.name / "bag")
+        a = open_bag(tmp_path / "fresh" / "runs" / chosen[j].name / "bag")
+        b = open_bag(tmp_path / "once" / "runs" / run.name / "bag")
         for topic in (*LOOP_TOPICS, CLOCK):
-            assert a[topic].keys() == b[topic].keys()
-            for field in a[topic]:
-                np.testing.assert_array_equal(a[topic][field], b[topic][field], err_msg=f"{run.name} {topic} {field}")
+            # Every message byte for byte (their stamps are simulated time). Not the log and publish times: the
+            # recorder's clock follows /clock as it arrives, beside the other topics, and publish times are wall time.
+            assert list(a.raw(topic).data) == list(b.raw(topic).data), f"{run.name} {topic}"
+    fresh_info = (tmp_path / "fresh" / "runs" / chosen[0].name / "run_info.json").read_text()
+    assert (tmp_path / "once" / "runs" / chosen[0].name / "run_info.json").read_text() == fresh_info
