@@ -17,7 +17,7 @@ from hdd_common import ros_params, topics, wire
 from hdd_common.display import DisplayGate
 from hdd_common.commander_guard import (ABSENT, NAMING_TIMEOUT, RESTART_NAMING_TIMEOUT, TRUSTED, PublisherGuard,
                                         Verdict, publishers_of)
-from hdd_common.fault_reporter import FAULT_QOS, FaultReporter, drain
+from hdd_common.fault_reporter import FaultReporter, drain
 from hdd_common.histogram import histogram_percentiles
 from hdd_common.loop_supervision import (EXIT_FAULT_COMPLETE, EXIT_FAULT_STOP, EXIT_NO_PEER, EXIT_USAGE,
                                          FAULT_TOPIC, TrustBinding)
@@ -27,7 +27,7 @@ from hdd_common.node_cli import NodeUsage, TopicUse
 from hdd_common.recorder_match import recorder_reads
 from hdd_common.ros_runtime import StartupError, run_node
 from hdd_common.sim_time import stamp_at, stamper
-from hdd_interfaces.msg import FaultEvent, Measurement, PlantState, VcmCommand
+from hdd_interfaces.msg import Measurement, PlantState, VcmCommand
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
@@ -128,13 +128,6 @@ class PlantNode(ManagedLoopNode):
         self._commanders_matched_now = matched_writer_count(self.sub_cmd)  # read per command
         if bus is not None:
             bus.attach(self)
-        else:
-            # The controller's own fault stops (a rogue plant): its leaving the graph then is a fault, not a pause.
-            self.sub_fault = self.create_subscription(FaultEvent, FAULT_TOPIC, self._on_fault_event, FAULT_QOS)
-
-    def _on_fault_event(self, event: FaultEvent) -> None:
-        if event.node == "hdd_controller" and event.action == "stop":
-            self.controller_fault_stop = True
 
     def activate_loop(self) -> None:
         """A run from sample 0: a fresh model (the first run's is the one configure made), every counter at zero."""
@@ -154,7 +147,6 @@ class PlantNode(ManagedLoopNode):
         self.fault_events = 0
         self.last_u = 0.0  # last good command applied (the "hold" safe action)
         self.finished = False
-        self.controller_fault_stop = False  # the controller reported a fault stop (it leaves: no pause)
         self.controller_silent = False  # in fault for want of commands: its reader will not acknowledge anything
         self.t_run0 = 0.0
         # Lock-step round trip (measurement k published -> command k received) in 1-us bins, the last bin for >= 0.1 s:
@@ -178,7 +170,7 @@ class PlantNode(ManagedLoopNode):
                 self.destroy_timer(timer)
         self.watchdog = self.fault_timer = self.untrusted_timer = None
         if self.bus is None:
-            destroy_loop_entities(self, self.pub_clock, self.pub_state, self.pub_meas, self.sub_cmd, self.sub_fault)
+            destroy_loop_entities(self, self.pub_clock, self.pub_state, self.pub_meas, self.sub_cmd)
         self.configured = False
 
     @property
@@ -306,7 +298,7 @@ class PlantNode(ManagedLoopNode):
                                       RESTART_NAMING_TIMEOUT if restart else NAMING_TIMEOUT)
         if (verdict.kind == ABSENT and verdict.trusted is not None and sup.started and not sup.paused
                 and self.accept_restarted and not self.bus_fed and self.binding.matched == 0
-                and not self.controller_fault_stop):
+                and not self._measurement_rogue()):
             self._controller_left()
             return
         if (verdict.fault and verdict.trusted is not None and sup.in_fault and self.accept_restarted
@@ -342,6 +334,11 @@ class PlantNode(ManagedLoopNode):
         self._fault("controller_left", "wait", f"the trusted controller left {topics.COMMAND} before answering sample "
                     f"{self.k}{ran_safe}; simulated time paused, waiting up to startup_timeout = "
                     f"{self.startup_timeout:g} s for a new controller", [left.label()] if left else [])
+
+    def _measurement_rogue(self) -> bool:
+        """Another publisher of /hdd/measurement than ours is on the graph: the controller that left stopped on it
+        (fault.plant_action = stop, its only fault stop), so its leaving is a fault (safe action), not a pause."""
+        return len(self.get_publishers_info_by_topic(topics.MEASUREMENT)) > 1
 
     def _wait_for_new_controller(self, now: float) -> None:
         """Paused: once a new commander is matched both ways (two looks) and trusted, send measurement k again (the

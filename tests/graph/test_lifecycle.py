@@ -88,12 +88,14 @@ def test_three_plant_runs_against_one_controller_each_equal_a_fresh_controller(r
     cfg, params = params_file(tmp_path, "rise_nn")
     ros_args = ["--ros-args", "--params-file", str(params), "-p", "wait_for_recorder:=true"]
     controller = Node(["ros2", "run", "hdd_controller_pkg", "rise_nn", *ros_args])
+    recorders: list[Node] = []
     try:
         controller.wait_line("controller ready")
         for run in range(3):
             bag = tmp_path / f"run{run}" / "bag"
             bag.parent.mkdir()
             rec = recorder(bag)
+            recorders.append(rec)
             plant = subprocess.run(["ros2", "run", "hdd_plant_pkg", "plant", *ros_args], capture_output=True,
                                    text=True, timeout=120)
             assert plant.returncode == 0, plant.stderr
@@ -104,6 +106,8 @@ def test_three_plant_runs_against_one_controller_each_equal_a_fresh_controller(r
         assert not fault_events(tmp_path / "run2" / "bag")  # the controller's plant_gone comes after the bag's end
     finally:
         code = controller.stop()
+        for rec in recorders:
+            rec.stop()
     assert code == 0, controller.text
     assert "Traceback" not in controller.text
 
@@ -118,10 +122,12 @@ def test_a_managed_plant_runs_three_times_for_three_controllers_through_ros2_lif
     cfg, params = params_file(tmp_path, "pd")
     ros_args = ["--ros-args", "--params-file", str(params), "-p", "wait_for_recorder:=true"]
     plant = Node(["ros2", "run", "hdd_plant_pkg", "plant", *ros_args, "-p", "autostart:=false"])
+    others: list[Node] = []  # every process started, stopped whatever happens (none may outlive the test's domain)
     try:
         plant.wait_line("autostart:=false")
         assert lifecycle_state("/hdd_plant") == "unconfigured [1]"
-        nodes = ros2("lifecycle", "nodes")
+        # Direct, with ros2cli's discovery spin: the daemon's graph can miss nodes (a known fault of the daemon).
+        nodes = ros2("lifecycle", "nodes", "--no-daemon", "--spin-time", "3.0")
         assert nodes.returncode == 0 and nodes.stdout == "/hdd_plant\n", nodes
         listed = ros2("lifecycle", "list", "/hdd_plant")
         assert listed.returncode == 0, listed.stderr
@@ -138,6 +144,7 @@ def test_a_managed_plant_runs_three_times_for_three_controllers_through_ros2_lif
             bag.parent.mkdir()
             rec = recorder(bag)
             controller = Node(["ros2", "run", "hdd_controller_pkg", "pd", *ros_args])
+            others += [rec, controller]
             controller.wait_line("controller ready")
             done = ros2("lifecycle", "set", "/hdd_plant", "activate")
             assert (done.returncode, done.stdout) == (0, "Transitioning successful\n"), done
@@ -146,13 +153,14 @@ def test_a_managed_plant_runs_three_times_for_three_controllers_through_ros2_lif
             assert controller.stop() == 0, controller.text
             assert lifecycle_state("/hdd_plant") == "inactive [2]"
             assert_equals_fresh_run(bag, cfg)
-        everyone = ros2("lifecycle", "get")
+        everyone = ros2("lifecycle", "get", "--no-daemon", "--spin-time", "3.0")
         assert everyone.returncode == 0 and everyone.stdout == "/hdd_plant: inactive [2]\n", everyone
         done = ros2("lifecycle", "set", "/hdd_plant", "shutdown")
         assert (done.returncode, done.stdout) == (0, "Transitioning successful\n"), done
         assert plant.popen.wait(30) == 0, plant.text  # finalized: the process ends
     finally:
-        plant.stop()
+        for node in (plant, *others):
+            node.stop()
     assert "Traceback" not in plant.text
 
 
@@ -212,6 +220,7 @@ def test_ctrl_c_on_the_controller_pauses_the_plant_until_a_new_one(ros_domain, t
             assert "after the controller left at sample" in plant.text
     finally:
         plant.stop()
+        first.stop()
         if second is not None:
             second.stop()
     assert "fault command_timeout" not in plant.text and "fault recovery_timeout" not in plant.text

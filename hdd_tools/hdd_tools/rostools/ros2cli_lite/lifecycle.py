@@ -57,14 +57,23 @@ def lifecycle_node_names(node, include_hidden_nodes: bool = False) -> list[str]:
                    if GET_STATE_TYPE in services.get(f"{n.full_name}/get_state", ())})
 
 
+def _graph_complete(node, include_hidden: bool) -> bool:  # noqa: ANN001
+    """Every node listed has its services listed too (each of ours serves at least its parameters): a graph still
+    being discovered lists a node before its services."""
+    services = [name for name, _types in node.get_service_names_and_types()]
+    return all(any(s.startswith(n.full_name + "/") for s in services) for n in get_node_names(node, include_hidden))
+
+
 def _find(cli, name: str | None, include_hidden: bool, spin_time: float) -> list[str]:  # noqa: ANN001
-    """The managed nodes, after ros2cli's discovery spin; a node asked for by name is looked for a little longer (a
-    direct call's fresh participant may not have discovered it yet)."""
+    """The managed nodes, after ros2cli's discovery spin; looked for a little longer while a node asked for by name
+    is missing, or a listed node's services are (a direct call's fresh participant, or the daemon's graph, may not
+    have discovered them yet)."""
     cli.wait_age(spin_time)
     deadline = time.monotonic() + NAMED_NODE_DISCOVERY
     while True:
         names = lifecycle_node_names(cli.node, include_hidden)
-        if name is None or name in names or time.monotonic() >= deadline:
+        found = name in names if name is not None else _graph_complete(cli.node, include_hidden)
+        if found or time.monotonic() >= deadline:
             return names
         time.sleep(0.05)
 
