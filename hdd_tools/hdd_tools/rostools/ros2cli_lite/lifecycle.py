@@ -24,6 +24,7 @@ VERBS = {
 GET_STATE_TYPE = "lifecycle_msgs/srv/GetState"
 NAMED_NODE_DISCOVERY = 5.0  # s: how long a direct call looks for a node it was given by name (a fresh participant)
 SERVICE_TIMEOUT = 10.0  # s: a lifecycle service that does not answer within this long is reported
+GRAPH_SETTLED = 0.5  # s: without a node name, the graph is taken as discovered once unchanged for this long
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -57,24 +58,26 @@ def lifecycle_node_names(node, include_hidden_nodes: bool = False) -> list[str]:
                    if GET_STATE_TYPE in services.get(f"{n.full_name}/get_state", ())})
 
 
-def _graph_complete(node, include_hidden: bool) -> bool:  # noqa: ANN001
-    """Every node listed has its services listed too (each of ours serves at least its parameters): a graph still
-    being discovered lists a node before its services."""
-    services = [name for name, _types in node.get_service_names_and_types()]
-    return all(any(s.startswith(n.full_name + "/") for s in services) for n in get_node_names(node, include_hidden))
-
-
 def _find(cli, name: str | None, include_hidden: bool, spin_time: float) -> list[str]:  # noqa: ANN001
-    """The managed nodes, after ros2cli's discovery spin; looked for a little longer while a node asked for by name
-    is missing, or a listed node's services are (a direct call's fresh participant, or the daemon's graph, may not
-    have discovered them yet)."""
+    """The managed nodes, after ros2cli's discovery spin. Then looked for a little longer (a direct call's fresh
+    participant, or the daemon's graph, may not have discovered everything yet): until a node asked for by name is
+    there, or, without a name, until the graph's nodes and services have not changed for GRAPH_SETTLED (a node's
+    services are discovered one by one, its lifecycle ones after its parameter ones)."""
     cli.wait_age(spin_time)
     deadline = time.monotonic() + NAMED_NODE_DISCOVERY
+    last, since = None, time.monotonic()
     while True:
         names = lifecycle_node_names(cli.node, include_hidden)
-        found = name in names if name is not None else _graph_complete(cli.node, include_hidden)
-        if found or time.monotonic() >= deadline:
-            return names
+        if name is not None:
+            if name in names or time.monotonic() >= deadline:
+                return names
+        else:
+            graph = (tuple(sorted(cli.node.get_node_names_and_namespaces())),
+                     tuple(sorted(n for n, _t in cli.node.get_service_names_and_types())))
+            if graph != last:
+                last, since = graph, time.monotonic()
+            elif time.monotonic() - since >= GRAPH_SETTLED or time.monotonic() >= deadline:
+                return names
         time.sleep(0.05)
 
 
