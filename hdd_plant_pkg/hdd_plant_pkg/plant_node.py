@@ -11,46 +11,95 @@ import math
 import sys
 import time
 from array import array
+from collections import ChainMap
 
 from hdd_common import ros_params, topics, wire
 from hdd_common.display import DisplayGate
-from hdd_common.commander_guard import (NAMING_TIMEOUT, RESTART_NAMING_TIMEOUT, TRUSTED, PublisherGuard, Verdict,
-                                        publishers_of, settle_names)
+from hdd_common.commander_guard import (ABSENT, NAMING_TIMEOUT, RESTART_NAMING_TIMEOUT, TRUSTED, PublisherGuard,
+                                        Verdict, publishers_of)
+from hdd_common.fault_reporter import FaultReporter, drain
 from hdd_common.histogram import histogram_percentiles
+from hdd_common.loop_supervision import (EXIT_FAULT_COMPLETE, EXIT_FAULT_STOP, EXIT_NO_PEER, EXIT_USAGE,
+                                         FAULT_TOPIC, TrustBinding)
 from hdd_common.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription, matched_writer_count
+from hdd_common.managed_node import ManagedLoopNode, destroy_loop_entities
 from hdd_common.node_cli import NodeUsage, TopicUse
 from hdd_common.recorder_match import recorder_reads
-from hdd_common.ros_runtime import run_node
+from hdd_common.ros_runtime import StartupError, run_node
 from hdd_common.sim_time import stamp_at, stamper
-from hdd_interfaces.msg import FaultEvent, Measurement, PlantState, VcmCommand
-from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.task import Future
+from hdd_interfaces.msg import Measurement, PlantState, VcmCommand
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from hdd_plant_pkg import parameters
 from hdd_plant_pkg.factory import make_plant, retuned
+from hdd_plant_pkg.supervisor import (ADVANCE, COMMAND_TIMEOUT, FAULT_HOLD, HANDSHAKE_TIMEOUT, LOG_WAITING,
+                                      RECOVERY_TIMEOUT, RESUME, RUNNING, START, STARTUP_TIMEOUT, WAITING,
+                                      PlantSupervisor)
 
-FAULT_TOPIC = topics.FAULT
-# Reliable and transient local: a recorder or tool that subscribes late still gets the fault events.
-FAULT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
-EXIT_FAULT_STOP = 4  # the run was stopped by a fault (safe action stop, or no controller within recovery_timeout)
-EXIT_FAULT_COMPLETE = 5  # every sample was run, but faults happened (safe commands applied on some samples)
 # s: drain bound of the measurement writer once the controller is silent (_drain): a dead reader never acknowledges
 SILENT_CONTROLLER_DRAIN = 0.3
-WAITING_LOG_PERIOD = 5.0  # s: how often a plant waiting for its peers says so
 ROUND_TRIP_BINS = 100_000  # 1-us bins of the round-trip histogram (0.1 s)
 
-class PlantNode(Node):
+
+class PlantNode(ManagedLoopNode):
+    """Managed node (hdd_common.managed_node): configure makes the model and the loop topics, activate runs
+    num_samples samples from sample 0. With autostart (`ros2 run`) the process exits at the end of its run;
+    managed (autostart:=false) it goes back to inactive and a new activate runs again from sample 0."""
+
     def __init__(self, bus: IntraProcessBus | None = None, **node_kwargs) -> None:
         super().__init__("hdd_plant", **node_kwargs)
         self.t_joined = time.monotonic()  # our participant is on the domain from here on (fault.discovery_wait)
-        self.done = Future()
         physics, plumbing = ros_params.declare_checked(self, parameters.PARAMETERS, parameters.NODE_PARAMETERS,
                                                        parameters.validate_values)
         self.values = physics
+        self.plumbing = plumbing
+        self.bus = bus
+        self.autostart = bool(plumbing["autostart"])
         self.executor_kind = str(plumbing["executor"])
+        self.faults = FaultReporter(self, "hdd_plant")
+        self.pub_fault = self.faults  # what recorder_match and the drain look at
+        self.configured = False
+        self.runs = 0  # activations so far
+        self.last_exit_code: int | None = None  # of the last run (managed: the process goes on)
+        self.watchdog = self.fault_timer = self.untrusted_timer = None
+        self.finished = True  # no run in progress (until an activate)
+        self.k = 0
+        self.t_run0 = 0.0
+        self.sup: PlantSupervisor | None = None  # the run's phases, made by each activate
+        self.round_trip_hist = array("q", bytes(8 * (ROUND_TRIP_BINS + 1)))
+        # Runtime changes: validated when set, applied once between advancing sample k and measuring k+1.
+        self.pending: dict[str, object] = {}
+        ros_params.change_validator(self, (*parameters.PARAMETERS, *parameters.NODE_PARAMETERS),
+                                    parameters.validate_values, self.values, ChainMap(self.values, self.plumbing),
+                                    self.pending)
+        self.start(self.autostart)
+
+    # --- lifecycle (hdd_common.managed_node)
+    def configure_loop(self) -> None:
+        """Read and validate the parameters in effect, make the model and the loop topics."""
+        plumbing = self._read_parameters()
+        warm = make_plant(self.values)  # a throwaway plant: load the compiled kernels now, not in sample 0 (~0.3 s)
+        warm.measure(0)
+        warm.advance(0.0)
+        if not self.configured:
+            self._create_loop_topics(plumbing)
+        self.configured = True
+        self.runs = 0
+
+    def _read_parameters(self) -> dict[str, object]:
+        """The parameters in effect (those set since the last read included), validated; returns the plumbing."""
+        physics = {spec.name: self.get_parameter(spec.name).value for spec in parameters.PARAMETERS}
+        plumbing = {spec.name: self.get_parameter(spec.name).value for spec in parameters.NODE_PARAMETERS}
+        reasons = parameters.validate_values(physics)
+        reasons += [r for spec in parameters.NODE_PARAMETERS if (r := spec.check(plumbing[spec.name])) is not None]
+        if reasons:
+            raise StartupError("; ".join(reasons))
+        self.pending.clear()
+        self.values.clear()
+        self.values.update(physics)
+        self.plumbing.clear()
+        self.plumbing.update(plumbing)
         self.command_timeout = float(plumbing["command_timeout"])
         self.startup_timeout = float(plumbing["startup_timeout"])
         self.wait_for_recorder = bool(plumbing["wait_for_recorder"])
@@ -59,13 +108,16 @@ class PlantNode(Node):
         self.recovery_timeout = float(plumbing["fault.recovery_timeout"])
         self.command_limit = float(plumbing["fault.command_limit"])
         self.plant = make_plant(physics)
-        warm = make_plant(physics)  # a throwaway plant: load the compiled kernels now, not in sample 0 (~0.3 s)
-        warm.measure(0)
-        warm.advance(0.0)
         self.sample_time = float(physics["sample_time"])
         self.plant_inputs = int(getattr(self.plant, "num_inputs", 1))  # commands per sample it takes (u_inputs)
         self.num_samples = int(physics["num_samples"])
+        self._stamp = stamper(self.sample_time)
+        if self.configured:
+            self.display.set_rate(float(plumbing["display_rate"]))
+        return plumbing
 
+    def _create_loop_topics(self, plumbing: dict[str, object]) -> None:
+        bus = self.bus
         qos = QoSProfile(depth=topics.LOCKSTEP_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
         self.pub_clock = LoopPublisher(self, Clock, topics.CLOCK, qos, bus)
         self.display = DisplayGate(float(plumbing["display_rate"]))  # the display mirrors (hdd_common.display)
@@ -74,42 +126,66 @@ class PlantNode(Node):
                                       display=self.display)
         self.sub_cmd = create_loop_subscription(self, VcmCommand, topics.COMMAND, self._on_command, qos, bus)
         self._commanders_matched_now = matched_writer_count(self.sub_cmd)  # read per command
-        self.pub_fault = self.create_publisher(FaultEvent, FAULT_TOPIC, FAULT_QOS)
         if bus is not None:
             bus.attach(self)
-        self._stamp = stamper(self.sample_time)
-        self._init_commander_guard(plumbing, bus)
 
+    def activate_loop(self) -> None:
+        """A run from sample 0: a fresh model (the first run's is the one configure made), every counter at zero."""
+        self._cancel(self.watchdog, self.fault_timer, self.untrusted_timer)  # the last run's (cancelled) timers
+        self.watchdog = self.fault_timer = self.untrusted_timer = None
+        self._read_parameters()  # those set while inactive included; a fresh model
+        self.faults.renew()  # the run's bag holds its own fault events only, as with a fresh plant
+        self.runs += 1
+        self._init_commander_guard(self.plumbing, self.bus)
+        now = time.monotonic()
+        self.sup = PlantSupervisor(self.command_timeout, self.startup_timeout, self.recovery_timeout,
+                                   self.discovery_wait, self.t_joined, self.bus_fed)
+        self.sup.begin(now)
         self.k = 0  # sample whose command we wait for
         self.ignored = 0  # stale, duplicated or out-of-order commands
         self.refused = 0  # non-finite or far out-of-range commands (the safe action is applied instead)
         self.fault_events = 0
         self.last_u = 0.0  # last good command applied (the "hold" safe action)
-        self.fault_since: float | None = None  # wall time the controller went silent; None = no fault
-        self.fault_k0 = 0  # first sample advanced without the controller
-        self.fault_timer = None
-        self.fault_paused_until = 0.0  # wall time until which fault steps wait for a catching-up controller
-        self.started = False
+        self.finished = False
         self.controller_silent = False  # in fault for want of commands: its reader will not acknowledge anything
-        self.ready_ticks = 0
-        self.t_wait = time.monotonic()
         self.t_run0 = 0.0
         # Lock-step round trip (measurement k published -> command k received) in 1-us bins, the last bin for >= 0.1 s:
         # bounded memory whatever the run length; percentiles at the end.
         self.round_trip_hist = array("q", bytes(8 * (ROUND_TRIP_BINS + 1)))
         self._t_meas = 0
         self.watchdog = self.create_timer(0.05, self._watchdog)
-        self._log_waiting(self.t_wait)
-        # Runtime changes: validated when set, applied once between advancing sample k and measuring k+1.
-        self.pending: dict[str, object] = {}
-        ros_params.change_validator(self, (*parameters.PARAMETERS, *parameters.NODE_PARAMETERS),
-                                    parameters.validate_values, self.values, {**self.values, **plumbing},
-                                    self.pending)
+        self._log_waiting(now)
+
+    def deactivate_loop(self) -> None:
+        self.finished = True  # commands are ignored from now on
+        if self.sup is not None and not self.sup.done:
+            self.sup.finish()
+        for timer in (self.watchdog, self.fault_timer, self.untrusted_timer):
+            if timer is not None:
+                timer.cancel()
+
+    def cleanup_loop(self) -> None:
+        for timer in (self.watchdog, self.fault_timer, self.untrusted_timer):
+            if timer is not None:
+                self.destroy_timer(timer)
+        self.watchdog = self.fault_timer = self.untrusted_timer = None
+        if self.bus is None:
+            destroy_loop_entities(self, self.pub_clock, self.pub_state, self.pub_meas, self.sub_cmd)
+        self.configured = False
+
+    @property
+    def t_wait(self) -> float:
+        """Wall time of the last progress (the last sample advanced, at the end: the run's end)."""
+        return self.t_run0 if self.sup is None else self.sup.t_wait
 
     def _log_waiting(self, now: float) -> None:
         """Say what the plant waits for, at once and every WAITING_LOG_PERIOD (a plant alone is not hung)."""
-        self.next_waiting_log = now + WAITING_LOG_PERIOD
-        left = self.startup_timeout - (now - self.t_wait)
+        if self.sup.paused:
+            left = self.startup_timeout - (now - self.sup.left_since)
+            self.get_logger().info(f"paused at sample {self.k}: waiting for a controller on {topics.COMMAND} "
+                                   f"({left:.0f} s left)")
+            return
+        left = self.startup_timeout - (now - self.sup.t_wait)
         self.get_logger().info(f"waiting for a controller on {topics.COMMAND}"
                                + (" and a recorder" if self.wait_for_recorder else "")
                                + f" (startup_timeout: {left:.0f} s left)")
@@ -125,37 +201,41 @@ class PlantNode(Node):
             (self.pub_clock, topics.CLOCK), (self.pub_fault, FAULT_TOPIC)))
 
     def _watchdog(self) -> None:
+        """Every 50 ms: what the supervisor makes of the time and the graph (hdd_plant_pkg.supervisor)."""
         now = time.monotonic()
-        if not self.started:
-            # Matched on our side does not mean matched on the peer's: a reliable message sent in between is
-            # lost (seen with 8 loops at once on 2 cores). Ready on two watchdog ticks in a row, 50 ms apart.
-            ready = self._peers_ready() and self._commanders_allow_start() and self._discovery_waited(now)
-            if self.done.done():
+        sup = self.sup
+        if not sup.started:
+            ready = self._peers_ready() and self._commanders_allow_start()
+            if self.finished:
                 return
-            self.ready_ticks = self.ready_ticks + 1 if ready else 0
-            if ready and self.ready_ticks >= 2:
-                self.started = True
-                self.get_logger().info(
-                    f"starting {self.num_samples} samples at Te = {self.sample_time:g} s")
-                self.t_run0 = self.t_wait = now
+            if sup.discovery_waited(now) or not ready:
+                self.discovery_logged = self.discovery_logged or not ready
+            elif not self.discovery_logged:
+                self.discovery_logged = True
+                self.get_logger().info(f"peers matched; looking for other publishers of {topics.COMMAND} until "
+                                       f"{self.discovery_wait:g} s after start-up (fault.discovery_wait)")
+            step = sup.waiting_look(now, ready)
+            if step == START:
+                self.get_logger().info(f"starting {self.num_samples} samples at Te = {self.sample_time:g} s")
+                self.t_run0 = now
                 self._publish(0)
-            elif now - self.t_wait > self.startup_timeout:
-                self._finish(3, f"no controller on {topics.COMMAND} after {self.startup_timeout:g} s"
+            elif step == STARTUP_TIMEOUT:
+                self._finish(EXIT_NO_PEER, f"no controller on {topics.COMMAND} after {self.startup_timeout:g} s"
                              + (" (or no recorder)" if self.wait_for_recorder else ""))
-            elif now >= self.next_waiting_log:
+            elif step == LOG_WAITING:
                 self._log_waiting(now)
             return
-        self._check_commanders()
-        if self.done.done():
+        if sup.paused:
+            self._wait_for_new_controller(now)
             return
-        if self.fault_since is None and now - self.t_wait > self.command_timeout:
-            if self.k == 0:
-                # Start-up handshake: no sample is advanced, not even in fault hold, before the controller's
-                # answer to sample 0 (which carries its sample_time) has been checked; a slow start is no fault.
-                if now - self.t_wait > self.startup_timeout:
-                    self._finish(3, f"no answer to sample 0 on {topics.COMMAND} within startup_timeout = "
-                                    f"{self.startup_timeout:g} s")
-                return
+        self._check_commanders()
+        if self.finished or sup.paused:
+            return
+        step = sup.running_look(now, self.k)
+        if step == HANDSHAKE_TIMEOUT:
+            self._finish(EXIT_NO_PEER, f"no answer to sample 0 on {topics.COMMAND} within startup_timeout = "
+                                       f"{self.startup_timeout:g} s")
+        elif step == COMMAND_TIMEOUT:
             self._enter_fault(now)
 
     # --- faults (docs/faults.md)
@@ -163,17 +243,8 @@ class PlantNode(Node):
                harmless: bool = False) -> None:
         """``harmless``: reported, but no sample was affected (the run's exit code stays 0)."""
         self.fault_events += 0 if harmless else 1
-        ev = FaultEvent()
-        ev.stamp.sec, ev.stamp.nanosec = stamp_at(self.k, self.sample_time)
-        ev.sample, ev.node, ev.kind, ev.action, ev.detail = self.k, "hdd_plant", kind, action, detail
-        ev.ignored, ev.refused = self.ignored, self.refused
-        ev.publishers = publishers or []
-        self.pub_fault.publish(ev)
-        text = f"fault {kind} at sample {self.k}: {detail} -> {action}"
-        if action == "resume":  # rclpy refuses one call site logging at two severities
-            self.get_logger().info(text)
-        else:
-            self.get_logger().warning(text)
+        self.faults.report(self.k, stamp_at(self.k, self.sample_time), kind, action, detail, self.ignored,
+                           self.refused, publishers)
 
     # --- who commands the plant (docs/security.md): one trusted publisher of /hdd/command, decided by
     # hdd_common.commander_guard; a second one (or a replacement) stops the run or holds the last command
@@ -182,67 +253,55 @@ class PlantNode(Node):
         self.accept_restarted = bool(plumbing["fault.accept_restarted_commander"])
         self.discovery_wait = float(plumbing["fault.discovery_wait"])
         self.discovery_logged = False
-        self.guard = PublisherGuard()
         # Composed mode: commands come over the in-process bus, which no outside publisher reaches, so an outside
         # publisher is reported and needs no action (its messages are refused by construction).
         self.bus_fed = bus is not None
-        self.commanders_matched = -1  # writers our command reader had matched at the last look
-        self.guard_unsettled = False  # a matched writer the graph did not list yet: look again at every command
-        self.guard_last: tuple | None = None  # the last situation reported
-        self.untrusted_since: float | None = None  # wall time commands stopped being trusted; None = trusted
-        self.untrusted_k0 = 0
-        self.untrusted_refused = 0  # commands refused because their sender could not be trusted
-        self.held_u = 0.0  # command held while untrusted (fault.commander_action = hold)
+        self.binding = TrustBinding()
         self.untrusted_timer = None
         self.replacement: tuple[str, list[str]] | None = None  # an accepted restart, told by controller_resumed
+
+    @property
+    def guard(self) -> PublisherGuard:
+        return self.binding.guard
 
     def _command_trusted(self) -> bool:
         """Per command (multi-process): look at the graph again when our reader matched or lost a writer, so a
         rogue is caught at the first command after its writer matched ours (0.8 us per command otherwise)."""
         if not self.bus_fed:
             matched = self._commanders_matched_now()
-            if matched != self.commanders_matched or self.guard_unsettled:
+            binding = self.binding  # (TrustBinding.needs_look inline: per command, on the loop's path)
+            if matched != binding.matched or binding.unsettled:
                 self._check_commanders(matched)
-        if self.untrusted_since is None and not self.done.done():
+        if self.sup.untrusted_since is None and not self.finished:
             return True
-        self.untrusted_refused += 1
+        self.sup.refused_untrusted()
         return False
 
     def _commanders_allow_start(self) -> bool:
         self._check_commanders()
         if self.bus_fed:  # composed: the commander is the in-process controller whatever else is on the graph
             return True
-        return self.untrusted_since is None and self.guard.trusted is not None
-
-    def _discovery_waited(self, now: float) -> bool:
-        """Multi-process: the plant has been on the domain for fault.discovery_wait, so that a rogue commander
-        already there has announced itself (composed: no outside publisher reaches the bus, nothing to wait for)."""
-        if self.bus_fed or now - self.t_joined >= self.discovery_wait:
-            return True
-        if not self.discovery_logged:
-            self.discovery_logged = True
-            self.get_logger().info(f"peers matched; looking for other publishers of {topics.COMMAND} until "
-                                   f"{self.discovery_wait:g} s after start-up (fault.discovery_wait)")
-        return False
+        return not self.sup.untrusted and self.guard.trusted is not None
 
     def _judge_commanders(self, matched: int | None = None) -> Verdict:
         listed = publishers_of(self.get_publishers_info_by_topic(topics.COMMAND))
         if not self.bus_fed:
             matched = self.sub_cmd.get_publisher_count() if matched is None else matched
-            self.commanders_matched = matched
-        return self.guard.check(listed, matched)
+        return self.binding.check(listed, None if self.bus_fed else matched)
 
     def _check_commanders(self, matched: int | None = None) -> None:
-        if self.done.done():
+        if self.finished:
             return
-        verdict = self._judge_commanders(matched)
-        if verdict.fault and not verdict.fully_named and verdict.key() != self.guard_last:
-            # No command is applied while we wait here (we are in the executor's callback): name the publishers.
-            restart = self.fault_since is not None and self.accept_restarted and verdict.trusted is not None
-            named = settle_names(self._judge_commanders, RESTART_NAMING_TIMEOUT if restart else NAMING_TIMEOUT)
-            verdict = named if named.key() == verdict.key() else verdict
-        self.guard_unsettled = verdict.unlisted > 0
-        if (verdict.fault and verdict.trusted is not None and self.fault_since is not None and self.accept_restarted
+        sup = self.sup
+        restart = sup.in_fault and self.accept_restarted and self.guard.trusted is not None
+        verdict = self.binding.settle(self._judge_commanders(matched), self._judge_commanders,
+                                      RESTART_NAMING_TIMEOUT if restart else NAMING_TIMEOUT)
+        if (verdict.kind == ABSENT and verdict.trusted is not None and sup.started and not sup.paused
+                and self.accept_restarted and not self.bus_fed and self.binding.matched == 0
+                and not self._measurement_rogue()):
+            self._controller_left()
+            return
+        if (verdict.fault and verdict.trusted is not None and sup.in_fault and self.accept_restarted
                 and len(verdict.others) == 1 and not verdict.unlisted):
             # The trusted commander has been silent for command_timeout: take the newcomer as its restart.
             # Logged now; the fault event is the controller_resumed one that follows (it names both publishers),
@@ -252,13 +311,57 @@ class PlantNode(Node):
                                 "trusted one was silent for command_timeout)", verdict.publishers())
             self.get_logger().warning(f"fault {self.replacement[0]} at sample {self.k} -> accept")
             verdict = self._judge_commanders()
-        if verdict.key() == self.guard_last:
+        if not self.binding.is_new(verdict):
             return
-        self.guard_last = verdict.key()
         if verdict.fault:
             self._on_untrusted(verdict)
-        elif verdict.kind == TRUSTED and self.untrusted_since is not None:
+        elif verdict.kind == TRUSTED and sup.untrusted:
             self._trust_again(verdict)
+
+    # --- a controller that left the graph (stopped cleanly: Ctrl-C, SIGTERM, lifecycle shutdown): its writer is gone
+    # at once, unlike a killed one's (listed until its DDS lease ends, 20 s). Simulated time pauses at sample k; a new
+    # controller resumes the run there, as at start-up (fault.accept_restarted_commander; docs/lifecycle.md).
+    def _controller_left(self) -> None:
+        now = time.monotonic()
+        self._cancel(self.fault_timer, self.untrusted_timer)
+        self.fault_timer = self.untrusted_timer = None
+        fault_k0 = self.sup.controller_left(now, self.k)
+        ran_safe = (f"; samples {fault_k0}..{self.k - 1} ran with the safe command ({self.safe_action})"
+                    if fault_k0 is not None else "")
+        self.controller_silent = False
+        left = self.guard.trusted
+        self.binding.release()  # the next commander seen alone is trusted, as at start-up
+        self._fault("controller_left", "wait", f"the trusted controller left {topics.COMMAND} before answering sample "
+                    f"{self.k}{ran_safe}; simulated time paused, waiting up to startup_timeout = "
+                    f"{self.startup_timeout:g} s for a new controller", [left.label()] if left else [])
+
+    def _measurement_rogue(self) -> bool:
+        """Another publisher of /hdd/measurement than ours is on the graph: the controller that left stopped on it
+        (fault.plant_action = stop, its only fault stop), so its leaving is a fault (safe action), not a pause."""
+        return len(self.get_publishers_info_by_topic(topics.MEASUREMENT)) > 1
+
+    def _wait_for_new_controller(self, now: float) -> None:
+        """Paused: once a new commander is matched both ways (two looks) and trusted, send measurement k again (the
+        one the old controller never answered): the new controller's law starts there."""
+        ready = self._peers_ready() and self._commanders_allow_start()
+        if self.finished:
+            return
+        paused_at, since = self.sup.left_k, self.sup.left_since
+        step = self.sup.paused_look(now, ready)
+        if step == RESUME:
+            self._fault("controller_resumed", "resume", f"a new controller answers from sample {self.k}; simulated "
+                        f"time was paused at sample {paused_at} for {now - since:.1f} s",
+                        [self.guard.trusted.label()], harmless=True)
+            if self.pub_meas.wanted():
+                sec, nanosec = self._stamp(self.k)
+                self.pub_meas.publish(wire.encode_measurement(sec, nanosec, self.k, self.sample_time,
+                                                              self.plant.measurement(self.k)))
+                self._t_meas = time.perf_counter_ns()
+        elif step == STARTUP_TIMEOUT:
+            self._finish(EXIT_NO_PEER, f"no controller on {topics.COMMAND} within startup_timeout = "
+                         f"{self.startup_timeout:g} s after the controller left at sample {paused_at}")
+        elif step == LOG_WAITING:
+            self._log_waiting(now)
 
     def _on_untrusted(self, verdict: Verdict) -> None:
         detail = verdict.detail(topics.COMMAND)
@@ -270,36 +373,33 @@ class PlantNode(Node):
             self._fault(verdict.kind, "stop", detail, verdict.publishers())
             self._finish(EXIT_FAULT_STOP, f"{detail}; stopped (fault.commander_action = stop)")
             return
-        if self.untrusted_since is None:
-            self.untrusted_since, self.untrusted_k0, self.held_u = time.monotonic(), self.k, self.last_u
-            if self.started:
-                self.untrusted_timer = self.create_timer(self.fault_step_period, self._untrusted_step)
-        self._fault(verdict.kind, "hold", f"{detail}; every command refused, u = {self.held_u:g} V held until the "
+        if self.sup.distrust(time.monotonic(), self.k, self.last_u):
+            self.untrusted_timer = self.create_timer(self.fault_step_period, self._untrusted_step)
+        self._fault(verdict.kind, "hold", f"{detail}; every command refused, u = {self.sup.held_u:g} V held until the "
                     "trusted commander is alone", verdict.publishers())
 
     def _trust_again(self, verdict: Verdict) -> None:
-        if self.untrusted_timer is not None:
-            self.untrusted_timer.cancel()
-            self.destroy_timer(self.untrusted_timer)
-            self.untrusted_timer = None
+        self._cancel(self.untrusted_timer)
+        self.untrusted_timer = None
+        sup = self.sup
         self._fault("publisher_trusted", "resume", f"{verdict.detail(topics.COMMAND)} again; samples "
-                    f"{self.untrusted_k0}..{self.k - 1} ran with u = {self.held_u:g} V held, "
-                    f"{self.untrusted_refused} commands refused", verdict.publishers())
-        self.untrusted_since = None
-        if self.started and self.fault_since is None:
-            self._advance(self.held_u)  # sample k was answered (and refused) already: a fresh one to answer
+                    f"{sup.untrusted_k0}..{self.k - 1} ran with u = {sup.held_u:g} V held, "
+                    f"{sup.untrusted_refused} commands refused", verdict.publishers())
+        if sup.trust_again():
+            self._advance(sup.held_u)  # sample k was answered (and refused) already: a fresh one to answer
 
     def _untrusted_step(self) -> None:
         """While untrusted (hold): advance one sample with the held command, like the command-timeout fault."""
-        if self.done.done() or self.untrusted_since is None or self.fault_since is not None:
-            return  # (in command-timeout fault its own steps run; they never leave it while untrusted)
-        if time.monotonic() - self.untrusted_since > self.recovery_timeout:
-            detail = (f"commands untrusted since sample {self.untrusted_k0} for longer than fault.recovery_timeout "
-                      f"= {self.recovery_timeout:g} s")
+        if self.finished:
+            return
+        step = self.sup.untrusted_look(time.monotonic())
+        if step == RECOVERY_TIMEOUT:
+            detail = (f"commands untrusted since sample {self.sup.untrusted_k0} for longer than "
+                      f"fault.recovery_timeout = {self.recovery_timeout:g} s")
             self._fault("recovery_timeout", "stop", detail)
             self._finish(EXIT_FAULT_STOP, detail)
-            return
-        self._advance(self.held_u)
+        elif step == ADVANCE:
+            self._advance(self.sup.held_u)
 
     def _safe_u(self) -> float:
         return self.last_u if self.safe_action == "hold" else 0.0
@@ -311,38 +411,38 @@ class PlantNode(Node):
         if self.safe_action == "stop":
             self._finish(EXIT_FAULT_STOP, detail)
             return
-        self.fault_since, self.fault_k0 = now, self.k
+        self.sup.enter_fault(now, self.k)
         self.fault_timer = self.create_timer(self.fault_step_period, self._fault_step)
 
     def _fault_step(self) -> None:
         """In fault: advance one sample with the safe command and publish its measurement (a new controller
         answers whichever measurement it sees first)."""
-        if self.done.done() or self.fault_since is None:
+        if self.finished:
             return
-        now = time.monotonic()
-        if now < self.fault_paused_until:
-            self.fault_since = max(self.fault_since, now - self.recovery_timeout / 2)  # a controller is there
-            return
-        if now - self.fault_since > self.recovery_timeout:
-            detail = (f"no controller since sample {self.fault_k0} within fault.recovery_timeout = "
+        step = self.sup.fault_look(time.monotonic())
+        if step == RECOVERY_TIMEOUT:
+            detail = (f"no controller since sample {self.sup.fault_k0} within fault.recovery_timeout = "
                       f"{self.recovery_timeout:g} s")
             self._fault("recovery_timeout", "stop", detail)
             self._finish(EXIT_FAULT_STOP, detail)
-            return
-        self._advance(self._safe_u())
+        elif step == ADVANCE:
+            self._advance(self._safe_u())
 
-    def _leave_fault(self) -> None:
-        if self.fault_timer is not None:
-            self.fault_timer.cancel()
-            self.destroy_timer(self.fault_timer)
-            self.fault_timer = None
+    def _leave_fault(self, fault_k0: int) -> None:
+        self._cancel(self.fault_timer)
+        self.fault_timer = None
         note, publishers = self.replacement or ("", [])
         self.replacement = None
         self._fault("controller_resumed", "resume",
-                    f"controller answers again; samples {self.fault_k0}..{self.k - 1} ran with the safe command "
+                    f"controller answers again; samples {fault_k0}..{self.k - 1} ran with the safe command "
                     f"({self.safe_action})" + (f"; {note}" if note else ""), publishers)
-        self.fault_since = None
         self.controller_silent = False
+
+    def _cancel(self, *timers: object) -> None:
+        for timer in timers:
+            if timer is not None:
+                timer.cancel()
+                self.destroy_timer(timer)
 
     def _publish(self, k: int) -> None:
         """Measure sample k and send it: /clock, y_k, then (recorded) the true state."""
@@ -371,29 +471,34 @@ class PlantNode(Node):
             self.ignored += 1
             self.get_logger().warning(f"unreadable command ignored: {exc}", throttle_duration_sec=1.0)
             return
+        if self.finished:  # no run (inactive, or over): never applied
+            self.ignored += 1
+            return
         if not self._command_trusted():
             return
-        if self.started and sample_time != self.sample_time and not self.done.done():
+        phase = self.sup.phase
+        started = phase is not WAITING
+        if started and sample_time != self.sample_time and not self.finished:
             # Whatever its sample index (a stale one from a controller that started late included).
-            self._finish(2, f"sample_time mismatch: plant {self.sample_time:g} s, controller {sample_time:g} s;"
-                         " give both nodes the same sample_time")
+            self._finish(EXIT_USAGE, f"sample_time mismatch: plant {self.sample_time:g} s, controller "
+                         f"{sample_time:g} s; give both nodes the same sample_time")
             return
-        if self.started and u_inputs and len(u_inputs) != self.plant_inputs and not self.done.done():
+        if started and u_inputs and len(u_inputs) != self.plant_inputs and not self.finished:
             # A law for another plant (benchmark_baseline's two half-sample commands on a one-input plant).
-            self._finish(2, f"the controller sends {len(u_inputs)} commands per sample (u_inputs), the plant has "
-                         f"{self.plant_inputs} input(s) per sample: benchmark_baseline needs plant_model:=hdd_benchmark "
-                         "with benchmark.input_rate_factor:=2")
+            self._finish(EXIT_USAGE, f"the controller sends {len(u_inputs)} commands per sample (u_inputs), the plant "
+                         f"has {self.plant_inputs} input(s) per sample: benchmark_baseline needs "
+                         "plant_model:=hdd_benchmark with benchmark.input_rate_factor:=2")
             return
-        if not self.started or sample != self.k or self.done.done():
+        if sample != self.k or (phase is not RUNNING and phase is not FAULT_HOLD) or self.finished:
             self.ignored += 1  # never applied twice, never applied early
-            if self.fault_since is not None and sample < self.k:
-                # A (restarted) controller is working through measurements already run with the safe command:
-                # stop advancing so that it catches up with the sample we wait on.
-                self.fault_paused_until = time.monotonic() + self.command_timeout
+            if sample < self.k:
+                # A (restarted) controller is working through measurements already run with the safe command
+                # (in fault hold): stop advancing so that it catches up with the sample we wait on.
+                self.sup.stale_command(time.monotonic())
             return
         round_trip_ns = time.perf_counter_ns() - self._t_meas
-        if self.fault_since is not None:
-            self._leave_fault()
+        if phase is FAULT_HOLD:
+            self._leave_fault(self.sup.answered())
         limit = self.command_limit * float(self.values["u_max"])
         if u_inputs:
             bad = next((c for c in (u, *u_inputs) if not (math.isfinite(c) and abs(c) <= limit)), None)
@@ -423,9 +528,9 @@ class PlantNode(Node):
         if self.pending:
             self._apply_pending()
         if self.k >= self.num_samples:
-            self.t_wait = time.monotonic()
+            self.sup.t_wait = now = time.monotonic()
             self._note_round_trip(round_trip_ns)
-            rate = self.k / max(self.t_wait - self.t_run0, 1e-9)
+            rate = self.k / max(now - self.t_run0, 1e-9)
             code = EXIT_FAULT_COMPLETE if self.fault_events else 0
             p50, p99 = self.round_trip_percentiles()
             self._finish(code, f"run complete: {self.k} samples, {rate:.0f} samples/s, round trip p50 {p50:.0f} us "
@@ -436,7 +541,7 @@ class PlantNode(Node):
         # The bookkeeping after the publish: the controller is already computing (each microsecond spent before the
         # publish is one the loop waits for, and Python on the loop's path runs several times slower than in a
         # micro-benchmark; docs/performance.md).
-        self.t_wait = time.monotonic()
+        self.sup.t_wait = time.monotonic()
         self._note_round_trip(round_trip_ns)
 
     def _note_round_trip(self, round_trip_ns: int) -> None:
@@ -464,6 +569,9 @@ class PlantNode(Node):
                                  ("fault.command_limit", "command_limit", float)):
             if name in changes:
                 setattr(self, attr, kind(changes.pop(name)))
+        sup = self.sup
+        sup.command_timeout, sup.startup_timeout = self.command_timeout, self.startup_timeout
+        sup.recovery_timeout = self.recovery_timeout
         if changes:
             self.values.update(changes)
             self.plant = retuned(self.plant, self.values)
@@ -471,16 +579,24 @@ class PlantNode(Node):
         self.get_logger().info(f"sample {self.k}: applied " + ", ".join(f"{n}={v!r}" for n, v in applied.items()))
 
     def _finish(self, code: int, text: str) -> None:
-        if self.done.done():
+        """End of the run (complete, or stopped): drain, then exit with ``code`` (autostart) or, managed, go back to
+        inactive with the code kept in ``last_exit_code`` (logged) for the next activate."""
+        if self.finished:
             return
         (self.get_logger().info if code == 0 else self.get_logger().error)(text)
-        self.watchdog.cancel()
-        if self.fault_timer is not None:
-            self.fault_timer.cancel()
-        if self.untrusted_timer is not None:
-            self.untrusted_timer.cancel()
+        self.finished = True
+        self.sup.finish()
+        for timer in (self.watchdog, self.fault_timer, self.untrusted_timer):
+            if timer is not None:
+                timer.cancel()
         self._drain()
-        self.done.set_result(code)
+        self.last_exit_code = code
+        if self.autostart:
+            if not self.done.done():
+                self.done.set_result(code)
+            return
+        self.get_logger().info(f"run {self.runs} ended with exit code {code}; inactive until the next activate")
+        self.trigger_deactivate()
 
     def _drain(self, timeout: float = 3.0) -> None:
         """Before exiting, let every reader acknowledge what we published: a lagging recorder would otherwise lose
@@ -492,9 +608,6 @@ class PlantNode(Node):
         A reader that leaves counts as having acknowledged: the project's recorder leaves as soon as it holds every
         sample and the fault event of a fault stop (recorder_node), which ends these waits long before the next
         periodic heartbeat (~3 s) would have brought the acknowledgement of the fault event."""
-        from rclpy.duration import Duration
-
-        end = time.monotonic() + timeout
         # The fault writer last: with one message in its history, its acknowledgement comes with its next periodic
         # heartbeat; first it took the whole timeout and left none for the loop writers.
         writers = [self.pub_state, self.pub_clock] + ([self.pub_meas] if self.wait_for_recorder else [])
@@ -502,18 +615,10 @@ class PlantNode(Node):
             # A dead controller's reader never acknowledges (it stays matched until its lease expires): its bound
             # is spent first, while the recorder takes the last samples, rather than after the others.
             writers.insert(0, writers.pop())
-        for pub in (*writers, self.pub_fault):
-            left = end - time.monotonic()
-            if pub is self.pub_meas and self.controller_silent:
-                # The full timeout would only delay the end of the run (3 s of the 3.5 s after a killed
-                # controller). The recorder had command_timeout to receive the last measurement already.
-                left = min(left, SILENT_CONTROLLER_DRAIN)
-            if left <= 0:
-                break
-            try:
-                pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
-            except Exception:  # noqa: BLE001 - a context already shut down: nothing to wait for
-                break
+        # The full timeout on a silent controller's measurement reader would only delay the end of the run (3 s of
+        # the 3.5 s after a killed controller). The recorder had command_timeout to receive the last measurement.
+        bounds = {id(self.pub_meas): SILENT_CONTROLLER_DRAIN} if self.controller_silent else None
+        drain((*writers, self.faults), timeout, bounds)
 
 
 def usage() -> NodeUsage:
@@ -531,13 +636,17 @@ def usage() -> NodeUsage:
                 TopicUse("pub", topics.PLANT_STATE, "hdd_interfaces/msg/PlantState", "true state (recorded)"),
                 TopicUse("sub", topics.COMMAND, "hdd_interfaces/msg/VcmCommand", "u_k from the controller"),
                 TopicUse("pub", FAULT_TOPIC, "hdd_interfaces/msg/FaultEvent", "faults (transient local)")),
-        exit_codes=((0, "every sample run, or stopped by SIGINT/SIGTERM"),
-                    (2, "bad argument or parameter, or sample_time mismatch with the controller"),
-                    (3, "no controller (or recorder) within startup_timeout"),
+        exit_codes=((0, "every sample run, or stopped by SIGINT/SIGTERM (or the lifecycle transition shutdown)"),
+                    (EXIT_USAGE, "bad argument or parameter, or sample_time mismatch with the controller"),
+                    (EXIT_NO_PEER, "no controller (or recorder) within startup_timeout, also after the controller "
+                                   "left the graph mid-run"),
                     (EXIT_FAULT_STOP, "stopped by a fault (safe action stop, or no controller within "
                                       "fault.recovery_timeout)"),
                     (EXIT_FAULT_COMPLETE, "every sample run, but faults happened (safe commands applied)")),
-        notes=("Faults and safe actions: docs/faults.md.",),
+        notes=("Faults and safe actions: docs/faults.md. A controller stopped cleanly (Ctrl-C) leaves the graph: the "
+               "plant pauses simulated time at its sample and waits up to startup_timeout for a new controller, "
+               "which resumes the run (docs/lifecycle.md).",
+               "Lifecycle (autostart:=false, `ros2 lifecycle set /hdd_plant configure`): docs/lifecycle.md."),
         examples=(f"{program} --ros-args -p num_samples:=2000",
                   f"{program} --ros-args --params-file hdd_tools/config/step.yaml"))
 
