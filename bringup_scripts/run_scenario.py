@@ -11,7 +11,9 @@
 
 Parameters: the scenario file (hdd_tools/config/<scenario>.yaml), then each --params-file (ROS layout:
 `hdd_plant:` / `hdd_controller:` / `/**:` sections with `ros__parameters`), then each `-p [node:]name:=value`.
-Prints what happened and exits non-zero if anything failed (after stopping every process it started).
+Prints what happened and exits non-zero if anything failed (after stopping every process it started): 1 a failed
+run, 2 bad arguments, 3 no room on the disk for the run's bag (checked before the run starts, against the bag size
+the run is expected to need), 130 interrupted.
 Run it in the project's environment: `source bringup_scripts/env.sh` first.
 """
 from __future__ import annotations
@@ -22,9 +24,12 @@ import shlex
 import sys
 from pathlib import Path
 
+from hdd_tools.bag.space import check_free_space, disk_full_message, is_disk_full
 from hdd_tools.rostools.graph_runner import RunFailed, run_graph
 from hdd_tools.rostools.ros_domain import ensure_own_domain, user_domain
 from hdd_tools.engine.run_config import OTHER_SCENARIOS, SCENARIOS, ConfigError, build_run_config
+
+EXIT_DISK_FULL = 3  # as the recorder's own exit code on a full disk
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -67,6 +72,11 @@ def main(argv: list[str] | None = None) -> int:
     if (run_dir / "bag").exists() and not args.no_record:
         print(f"run_scenario: {run_dir / 'bag'} exists; choose another --out or remove it", file=sys.stderr)
         return 2
+    if not args.no_record:
+        no_room = check_free_space(run_dir, cfg.num_samples, cfg.controller_type)
+        if no_room is not None:
+            print(f"run_scenario: {no_room}", file=sys.stderr)
+            return EXIT_DISK_FULL
     if args.two_hosts and (args.composed or args.live):
         print("run_scenario: --two-hosts runs separate processes; it does not combine with --composed or --live",
               file=sys.stderr)
@@ -109,6 +119,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt as exc:
         print(f"run_scenario: interrupted ({exc}); every process stopped", file=sys.stderr)
         return 130
+    except OSError as exc:
+        if not is_disk_full(exc):
+            raise
+        print(f"run_scenario: {disk_full_message(exc.filename or run_dir, 'run files')}", file=sys.stderr)
+        return EXIT_DISK_FULL
     finally:
         if live is not None:
             live.stop()
