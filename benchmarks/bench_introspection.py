@@ -37,7 +37,7 @@ REFERENCE_SPIN_S = "10"
 
 
 def _cli(*args: str) -> list[str]:
-    return [sys.executable, "-m", "hdd_tools.rostools.ros2cli_lite", *args]
+    return [sys.executable, "-m", "hdd_tools.standins.ros2cli_lite", *args]
 
 
 def ros2(env: dict[str, str], *args: str) -> tuple[float, subprocess.CompletedProcess]:

@@ -15,7 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from hdd_tools.evaluation.study import run_study, study_configs
+from hdd_tools.experiments.study import run_study, study_configs
 from hdd_tools.rostools.ros_domain import ensure_own_domain
 
 

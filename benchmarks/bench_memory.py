@@ -4,7 +4,7 @@
     source bringup_scripts/env.sh && python benchmarks/bench_memory.py --samples 100000 400000 [--json PATH]
 
 Per N: ``run_scenario.py --composed --scenario step -p num_samples:=N --out DIR`` (plant, controller and recorder in
-one process, recording), then ``python -m hdd_tools.evaluation.scorer DIR/bag`` (score_bag), each run as a child
+one process, recording), then ``python -m hdd_tools.analysis.scorer DIR/bag`` (score_bag), each run as a child
 whose peak resident set (getrusage of the children, ru_maxrss) is the row. The slope is the least-squares line
 through (N, peak RSS) of each kind, in bytes per sample: memory flat in run length is a slope near 0. Not a test.
 """
@@ -57,7 +57,7 @@ def main() -> int:
                                              "--composed", "--scenario", "step", "-p", f"num_samples:={n}",
                                              "--out", str(out), "--timeout", "3600"])
             bag = next(p.parent for p in out.rglob("metadata.yaml"))
-            score_rss, score_wall = peak_rss_of([sys.executable, "-m", "hdd_tools.evaluation.scorer", str(bag),
+            score_rss, score_wall = peak_rss_of([sys.executable, "-m", "hdd_tools.analysis.scorer", str(bag),
                                                  "--json"])
             size = sum(f.stat().st_size for f in bag.iterdir())
             rows.append({"samples": n, "run_peak_rss": run_rss, "run_wall_s": run_wall, "score_peak_rss": score_rss,

@@ -40,10 +40,10 @@ from hdd_controller_pkg import kernels as ck
 from hdd_plant_pkg.benchmark.parameter_sets import TRACK_PITCH
 from hdd_tools.engine.benchmark_runs import baseline_model, pack_benchmark_runs
 from hdd_tools.engine.packing import pack_runs
-from hdd_tools.evaluation.sweep.plan import BENCHMARK_SCENARIO, VARIATION_GROUPS, SweepPlan, parse_axis
-from hdd_tools.evaluation.sweep.results import same_results
-from hdd_tools.evaluation.sweep.runner import dask_client, groups_of, run_sweep
-from hdd_tools.evaluation.sweep.tasks import run_configs
+from hdd_tools.experiments.sweep.plan import BENCHMARK_SCENARIO, VARIATION_GROUPS, SweepPlan, parse_axis
+from hdd_tools.experiments.sweep.results import same_results
+from hdd_tools.experiments.sweep.runner import dask_client, groups_of, run_sweep
+from hdd_tools.experiments.sweep.tasks import run_configs
 
 
 def _cpu_seconds() -> float:

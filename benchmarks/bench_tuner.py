@@ -3,7 +3,7 @@
 
     source bringup_scripts/env.sh && python benchmarks/bench_tuner.py --baseline 600b2ec
 
-Both run `python -m hdd_tools.evaluation.tuner` (the baseline from `git archive <rev>` in a temporary folder, with
+Both run `python -m hdd_tools.experiments.tuner` (the baseline from `git archive <rev>` in a temporary folder, with
 its own sources first on sys.path), one after the other, on one core each (--workers 1). Reported: wall and CPU
 time (the child's user + sys, steadier on a shared machine), their ratios, and the final cost J of each, which must
 be equal or lower for ours.
@@ -30,7 +30,7 @@ def run_tuner(tree: Path, tuner_args: list[str]) -> dict:
            "AMENT_PREFIX_PATH": os.environ.get("AMENT_PREFIX_PATH", "")}
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    out = subprocess.run([sys.executable, "-m", "hdd_tools.evaluation.tuner", *tuner_args], env=env, cwd=tree,
+    out = subprocess.run([sys.executable, "-m", "hdd_tools.experiments.tuner", *tuner_args], env=env, cwd=tree,
                          capture_output=True, text=True, check=True).stdout
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)

@@ -78,8 +78,8 @@ _hdd_ensure_ros2_command() {
   # Our `ros2` (run, bag, param verbs) only where the real ros2cli is absent.
   local shim="$_hdd_venv/bin/ros2"
   if "$_hdd_venv/bin/python" -c 'import ros2cli' 2>/dev/null; then rm -f "$shim"; return 0; fi
-  if ! grep -qs "hdd_tools.rostools.ros2cli_lite" "$shim"; then
-    printf '#!/bin/sh\nexec "%s" -m hdd_tools.rostools.ros2cli_lite "$@"\n' "$_hdd_venv/bin/python" > "$shim"
+  if ! grep -qs "hdd_tools.standins.ros2cli_lite" "$shim"; then
+    printf '#!/bin/sh\nexec "%s" -m hdd_tools.standins.ros2cli_lite "$@"\n' "$_hdd_venv/bin/python" > "$shim"
     chmod +x "$shim"
   fi
 }

@@ -19,7 +19,7 @@ revolutions="${BENCHMARK_SWEEP_REVOLUTIONS:-200}"
 table_revolutions="${BENCHMARK_TABLE_REVOLUTIONS:-1000}"
 mkdir -p "$out" || exit 1
 start=$SECONDS
-python -m hdd_tools.evaluation.benchmark_study --revolutions "$table_revolutions" --seed 1 --workers "$(nproc)" \
+python -m hdd_tools.experiments.benchmark_study --revolutions "$table_revolutions" --seed 1 --workers "$(nproc)" \
     --markdown "$out/benchmark_table.md" || exit $?
 echo "benchmark study: table $out/benchmark_table.md ($((SECONDS - start)) s)"
 python bringup_scripts/run_sweep.py --scenario benchmark --plant-variations nss --seeds "$seeds" \

@@ -3,7 +3,7 @@
 
 Learning curves (RMS and peak tracking error per period) of long periodic runs on the batch engine's kernels:
 the NN's parameters swept, the friction changed away from the paper's, ideal feedforwards and the tuned PD as
-references, the weights' norm over K with and without leakage (hdd_tools.evaluation.learning_study).
+references, the weights' norm over K with and without leakage (hdd_tools.experiments.learning_study).
 
     python bringup_scripts/run_learning_study.py                 # default: 500 periods, 20 seeds; a few minutes
     python bringup_scripts/run_learning_study.py --periods 20 --seeds 3 --friction-seeds 2 --out /tmp/learning
@@ -16,9 +16,9 @@ import time
 from pathlib import Path
 
 from hdd_tools.engine.run_config import project_version
-from hdd_tools.evaluation.learning_report import write_report
-from hdd_tools.evaluation.learning_study import StudySize, run_study, summarize
-from hdd_tools.evaluation.learning_tasks import TASKS
+from hdd_tools.experiments.learning_report import write_report
+from hdd_tools.experiments.learning_study import StudySize, run_study, summarize
+from hdd_tools.experiments.learning_tasks import TASKS
 
 REPO = Path(__file__).resolve().parent.parent
 

@@ -11,7 +11,7 @@ from pathlib import Path
 from hdd_tools.rostools.graph_runner import RunFailed
 from hdd_tools.rostools.ros_domain import ensure_own_domain
 from hdd_tools.engine.run_config import ConfigError
-from hdd_tools.evaluation.study import run_study, table2_markdown, write_report
+from hdd_tools.experiments.study import run_study, table2_markdown, write_report
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -26,10 +26,10 @@ from pathlib import Path
 
 from hdd_plant_pkg.benchmark import SECTORS_PER_REVOLUTION
 from hdd_tools.engine.run_config import SCENARIOS, ConfigError, project_version
-from hdd_tools.evaluation.sweep.plan import (BENCHMARK_SCENARIO, GAIN_SCALE, INERTIA_ERROR, LUGRE_PARAMETERS,
+from hdd_tools.experiments.sweep.plan import (BENCHMARK_SCENARIO, GAIN_SCALE, INERTIA_ERROR, LUGRE_PARAMETERS,
                                              SweepPlan, controller_types, expand_variations, parse_axis,
                                              parse_seeds)
-from hdd_tools.evaluation.sweep.results import ResultsError
+from hdd_tools.experiments.sweep.results import ResultsError
 
 EXIT_BAD_INPUT, EXIT_FAILED, EXIT_DIFFERS, EXIT_INTERRUPTED = 1, 2, 3, 130
 
@@ -144,7 +144,7 @@ def rerun_directory(results: Path, row: int, out: Path | None) -> Path:
 
 
 def rerun(args: argparse.Namespace) -> int:
-    from hdd_tools.evaluation.sweep.rerun import comparison_markdown, rerun_row
+    from hdd_tools.experiments.sweep.rerun import comparison_markdown, rerun_row
     from hdd_tools.rostools.graph_runner import RunFailed
 
     run_dir = rerun_directory(args.rerun, args.row, args.out)
@@ -164,10 +164,10 @@ def rerun(args: argparse.Namespace) -> int:
 
 
 def sweep(args: argparse.Namespace, argv: list[str]) -> int:
-    from hdd_tools.evaluation.sweep.results import write_results
-    from hdd_tools.evaluation.sweep.runner import SweepError, dask_client, run_sweep, scheduler_address
+    from hdd_tools.experiments.sweep.results import write_results
+    from hdd_tools.experiments.sweep.runner import SweepError, dask_client, run_sweep, scheduler_address
 
-    from hdd_tools.evaluation.sweep.tasks import metrics_of
+    from hdd_tools.experiments.sweep.tasks import metrics_of
 
     metrics = metrics_of(args.scenario)
     if args.metric is not None and args.metric not in metrics:
@@ -193,7 +193,7 @@ def sweep(args: argparse.Namespace, argv: list[str]) -> int:
     print(f"sweep: {runs} runs, {result.samples} samples in {result.wall_time:.2f} s ({rate:,.0f} samples/s, "
           f"{result.workers} worker(s), {result.tasks} tasks) -> {path}", file=sys.stderr)
     if not args.no_report:
-        from hdd_tools.evaluation.sweep.report import write_report
+        from hdd_tools.experiments.sweep.report import write_report
 
         report = write_report(path, args.out, metric=args.metric)
         print(f"sweep: report {report}", file=sys.stderr)

@@ -19,15 +19,15 @@ from pathlib import Path
 from hdd_tools.rostools.graph_runner import RunFailed
 from hdd_tools.rostools.ros_domain import ensure_own_domain
 from hdd_tools.engine.run_config import ConfigError, project_version
-from hdd_tools.evaluation.scorer import PAPER_TABLE2
-from hdd_tools.evaluation.tuner import DEFAULT_SCENARIOS, METHODS, SCENARIO_SET, evaluate, gain_overrides, tune, write_params
-from hdd_tools.evaluation.tuning_report import (AgreementError, VERIFY_SCENARIOS, in_process_scores, min_move_time, verify,
+from hdd_tools.analysis.scorer import PAPER_TABLE2
+from hdd_tools.experiments.tuner import DEFAULT_SCENARIOS, METHODS, SCENARIO_SET, evaluate, gain_overrides, tune, write_params
+from hdd_tools.experiments.tuning_report import (AgreementError, VERIFY_SCENARIOS, in_process_scores, min_move_time, verify,
                                      write_report)
 
 REPO = Path(__file__).resolve().parent.parent
 
 METHOD_NOTE = (
-    "Measured on the RISE-NN cost (7 gains, in process, `python -m hdd_tools.evaluation.tuner --controller rise_nn "
+    "Measured on the RISE-NN cost (7 gains, in process, `python -m hdd_tools.experiments.tuner --controller rise_nn "
     "--method M ...`, seed 1, this machine):\n\n"
     "| method | evaluations | wall time | J (Table 1: 41.83) |\n|---|---|---|---|\n"
     "| Nelder-Mead from Table 1, log space (`--method nelder-mead --maxiter 450`) | 511 (converged at 287) "
@@ -52,7 +52,7 @@ def nn_contribution(params_file: Path, gains: dict[str, float]) -> str:
     import numpy as np
 
     from hdd_tools.engine.simulator import simulate
-    from hdd_tools.evaluation.tuning_report import _config
+    from hdd_tools.experiments.tuning_report import _config
 
     rows = ["What the NN contributes with the tuned gains (in process, full runs; F_hat = NN output, u = command, "
             "at the end of the run; 'NN off' column above: same gains with `nn.enabled:=false`):", "",

@@ -37,8 +37,8 @@ from hdd_tools.design.designs import DESCRIPTIONS, write_designs
 from hdd_tools.design.lqg import h2_limit_percent
 from hdd_tools.design.models import augmented, disturbance_model, plant_model
 from hdd_tools.engine.benchmark_runs import run_benchmark_series
-from hdd_tools.evaluation.benchmark_study import UNSTABLE_PES_TRACKS, controller_values, plant_values
-from hdd_tools.evaluation.pes import position_error_tracks, score_pes, transient_samples
+from hdd_tools.experiments.benchmark_study import UNSTABLE_PES_TRACKS, controller_values, plant_values
+from hdd_tools.analysis.pes import position_error_tracks, score_pes, transient_samples
 
 BASELINE = "benchmark_baseline"
 BATCH = 10

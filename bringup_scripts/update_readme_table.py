@@ -11,7 +11,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from hdd_tools.evaluation.study import TABLE2_BEGIN, TABLE2_END
+from hdd_tools.experiments.study import TABLE2_BEGIN, TABLE2_END
 
 REPO = Path(__file__).resolve().parents[1]
 

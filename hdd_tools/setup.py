@@ -21,9 +21,9 @@ setup(
     description="Tools of the HDD servo loop: in-process simulator, MCAP recorder and player, scorer, plots, ros2 command fallback.",
     license="Apache-2.0",
     entry_points={"console_scripts": [
-        "recorder = hdd_tools.rostools.recorder_node:main",
-        "player = hdd_tools.rostools.player_node:main",
-        "score = hdd_tools.evaluation.scorer:main",
+        "recorder = hdd_tools.standins.recorder_node:main",
+        "player = hdd_tools.standins.player_node:main",
+        "score = hdd_tools.analysis.scorer:main",
         "live_view = hdd_tools.rostools.live_view.main:main",
     ]},
 )

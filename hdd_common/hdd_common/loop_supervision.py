@@ -1,7 +1,7 @@
 """What plant and controller share to supervise the loop, without ROS: exit codes, the fault topic's settings, the
 `autostart` parameter, and the binding of a node to the one publisher of its input topic it trusts.
 
-The ROS side (hdd_common.fault_reporter: the FaultEvent writer, its QoS and the drain on exit; hdd_common.managed_node:
+The ROS side (hdd_common.ros.fault_reporter: the FaultEvent writer, its QoS and the drain on exit; hdd_common.ros.managed_node:
 the lifecycle transitions) reads its settings from here, so both nodes use the same ones.
 """
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 `controller_type` selects the law (rise_nn or pd); the console scripts `rise_nn` and `pd` preset it. The laws
 live in controllers.py (RISE in rise.py, NN in nn.py, PD in pd.py); this file only moves messages, as CDR bytes
-(hdd_common.wire) over raw DDS or, in composed mode, the intra-process bus (hdd_common.loop_transport).
+(hdd_common.ros.wire) over raw DDS or, in composed mode, the intra-process bus (hdd_common.ros.loop_transport).
 """
 from __future__ import annotations
 
@@ -10,16 +10,17 @@ import math
 import sys
 import time
 
-from hdd_common import ros_params, topics, wire
+from hdd_common import topics
+from hdd_common.ros import ros_params, wire
 from hdd_common.display import DisplayGate
 from hdd_common.commander_guard import ABSENT, Verdict, publishers_of
-from hdd_common.fault_reporter import FaultReporter, drain
+from hdd_common.ros.fault_reporter import FaultReporter, drain
 from hdd_common.loop_supervision import EXIT_FAULT_STOP, FAULT_TOPIC, TrustBinding, trusted_again
-from hdd_common.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription, matched_writer_count
-from hdd_common.managed_node import ManagedLoopNode, destroy_loop_entities
+from hdd_common.ros.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription, matched_writer_count
+from hdd_common.ros.managed_node import ManagedLoopNode, destroy_loop_entities
 from hdd_common.node_cli import NodeUsage, TopicUse
-from hdd_common.recorder_match import recorder_reads
-from hdd_common.ros_runtime import StartupError, run_node
+from hdd_common.ros.recorder_match import recorder_reads
+from hdd_common.ros.ros_runtime import StartupError, run_node
 from hdd_interfaces.msg import ControllerState, Measurement, VcmCommand
 from rclpy.duration import Duration
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -33,7 +34,7 @@ PLANT_GONE_TIMEOUT = 2.0
 
 
 class ControllerNode(ManagedLoopNode):
-    """Managed node (hdd_common.managed_node): configure makes the law and the loop topics, activate answers
+    """Managed node (hdd_common.ros.managed_node): configure makes the law and the loop topics, activate answers
     measurements. It outlives plant runs: each new plant's run starts the law from its initial state."""
 
     def __init__(self, controller_type: str | None = None, bus: IntraProcessBus | None = None,
@@ -60,7 +61,7 @@ class ControllerNode(ManagedLoopNode):
                                     parameters.validate_values, self.values, self.values, self.pending)
         self.start(bool(plumbing["autostart"]))
 
-    # --- lifecycle (hdd_common.managed_node)
+    # --- lifecycle (hdd_common.ros.managed_node)
     def configure_loop(self) -> None:
         """Read and validate the parameters in effect, make the law and the loop topics."""
         plumbing = self._read_parameters()

@@ -135,7 +135,7 @@ NODE_PARAMETERS = (
     ParamSpec("seek_action", True, "serve the Seek action on /hdd/seek (docs/seek.md); false: no companion node "
               "_hdd_seek, the law alone", read_only=True),
     DISPLAY_RATE,  # the live view's source (hdd_common.display)
-    AUTOSTART,  # configure and activate at start-up (hdd_common.managed_node)
+    AUTOSTART,  # configure and activate at start-up (hdd_common.ros.managed_node)
 )
 
 

@@ -85,7 +85,7 @@ class SeekActionServer:
             # as a SampledController: the baseline's in-process follower (seek_baseline.py) cannot be taken over
             # that way yet, so its seeks run in the seek study only.
             reason = ("the Seek action hands over to pd, rise_nn or pid; benchmark_baseline follows seeks in the "
-                      "seek study only (python -m hdd_tools.evaluation.seek_study)")
+                      "seek study only (python -m hdd_tools.experiments.seek_study)")
         if reason is not None:
             self.controller.get_logger().warning(f"seek goal refused: {reason}")
             return GoalResponse.REJECT

@@ -118,7 +118,7 @@ NODE_PARAMETERS = (
     ParamSpec("fault.command_limit", 10.0, "commands with |u| > fault.command_limit * u_max (or not finite) are "
               "refused", "", min=1.0),
     DISPLAY_RATE,  # the live view's source (hdd_common.display)
-    AUTOSTART,  # configure and activate at start-up (hdd_common.managed_node)
+    AUTOSTART,  # configure and activate at start-up (hdd_common.ros.managed_node)
 )
 
 

@@ -3,7 +3,7 @@
 Per sample k: publish /clock = t_k, the measurement y_k and the plant state; wait for the command answering
 sample k; advance the model over [t_k, t_k+1) with it held; repeat until `num_samples` measurements are
 answered, then exit 0. The equations live in plant.py; this file only moves messages, as CDR bytes
-(hdd_common.wire) over raw DDS or, in composed mode, the intra-process bus (hdd_common.loop_transport).
+(hdd_common.ros.wire) over raw DDS or, in composed mode, the intra-process bus (hdd_common.ros.loop_transport).
 """
 from __future__ import annotations
 
@@ -13,19 +13,20 @@ import time
 from array import array
 from collections import ChainMap
 
-from hdd_common import ros_params, topics, wire
+from hdd_common import topics
+from hdd_common.ros import ros_params, wire
 from hdd_common.display import DisplayGate
 from hdd_common.commander_guard import (ABSENT, NAMING_TIMEOUT, RESTART_NAMING_TIMEOUT, TRUSTED, PublisherGuard,
                                         Verdict, publishers_of)
-from hdd_common.fault_reporter import FaultReporter, drain
+from hdd_common.ros.fault_reporter import FaultReporter, drain
 from hdd_common.histogram import histogram_percentiles
 from hdd_common.loop_supervision import (EXIT_FAULT_COMPLETE, EXIT_FAULT_STOP, EXIT_NO_PEER, EXIT_USAGE,
                                          FAULT_TOPIC, TrustBinding)
-from hdd_common.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription, matched_writer_count
-from hdd_common.managed_node import ManagedLoopNode, destroy_loop_entities
+from hdd_common.ros.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription, matched_writer_count
+from hdd_common.ros.managed_node import ManagedLoopNode, destroy_loop_entities
 from hdd_common.node_cli import NodeUsage, TopicUse
-from hdd_common.recorder_match import recorder_reads
-from hdd_common.ros_runtime import StartupError, run_node
+from hdd_common.ros.recorder_match import recorder_reads
+from hdd_common.ros.ros_runtime import StartupError, run_node
 from hdd_common.sim_time import stamp_at, stamper
 from hdd_interfaces.msg import Measurement, PlantState, VcmCommand
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -43,7 +44,7 @@ ROUND_TRIP_BINS = 100_000  # 1-us bins of the round-trip histogram (0.1 s)
 
 
 class PlantNode(ManagedLoopNode):
-    """Managed node (hdd_common.managed_node): configure makes the model and the loop topics, activate runs
+    """Managed node (hdd_common.ros.managed_node): configure makes the model and the loop topics, activate runs
     num_samples samples from sample 0. With autostart (`ros2 run`) the process exits at the end of its run;
     managed (autostart:=false) it goes back to inactive and a new activate runs again from sample 0."""
 
@@ -75,7 +76,7 @@ class PlantNode(ManagedLoopNode):
                                     self.pending)
         self.start(self.autostart)
 
-    # --- lifecycle (hdd_common.managed_node)
+    # --- lifecycle (hdd_common.ros.managed_node)
     def configure_loop(self) -> None:
         """Read and validate the parameters in effect, make the model and the loop topics."""
         plumbing = self._read_parameters()

@@ -1,4 +1,4 @@
-# Tuned rise_nn gains (hdd_tools.evaluation.tuner): Te = 50 us, de+nm, seed 1, maxiter 12.
+# Tuned rise_nn gains (hdd_tools.experiments.tuner): Te = 50 us, de+nm, seed 1, maxiter 12.
 # Cost J over step, inertia, inertia_minus, disturbance, sine: Table 1 41.83 -> 15.15 (824 evaluations, 6 s). See docs/tuning.md.
 # Made by: bash bringup_scripts/run_tuning.sh
 # Use: python bringup_scripts/run_scenario.py --scenario step --params-file <this file>

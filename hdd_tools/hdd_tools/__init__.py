@@ -1,7 +1,8 @@
 """Tools of the HDD servo loop, one subpackage per concern:
-
 - ``engine``: the simulation engine (in-process and batch runs on the compiled kernels, run configurations);
 - ``bag``: rosbag2-compatible MCAP bags (write, read, inspect, decode to numpy), without ROS;
-- ``evaluation``: metrics, scoring from bags, the paper study, the tuner, reports and plots;
-- ``rostools``: ROS tooling (recorder and player nodes, the ``ros2`` command fallback, graph runner, composed mode).
+- ``analysis``: metrics, PES, the scorer, margins, segments, Table 2 and plots (no ROS tooling);
+- ``experiments``: the paper study, the tuner, sweeps, the seek and benchmark studies;
+- ``rostools``: ROS tooling (graph runner, composed mode, live view, two hosts);
+- ``standins``: stand-ins for ros2cli and rosbag2 where they are missing (``ros2`` command, recorder, player).
 """

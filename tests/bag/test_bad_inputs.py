@@ -67,7 +67,7 @@ def test_reader_raises_bag_errors(tmp_path: Path) -> None:
         assert "\n" not in str(info.value), name
 
 
-@pytest.mark.parametrize("module", ["hdd_tools.bag.info", "hdd_tools.evaluation.scorer"])
+@pytest.mark.parametrize("module", ["hdd_tools.bag.info", "hdd_tools.analysis.scorer"])
 def test_cli_one_line_no_traceback(tmp_path: Path, module: str) -> None:
     for name, (path, _) in _bad_paths(tmp_path).items():
         result = _run(module, str(path))
@@ -114,7 +114,7 @@ def test_truncated_in_bag_dir(tmp_path: Path, synth: SimpleNamespace) -> None:
     assert bag.metadata_records["run_info"]["controller_type"] == "pd"
 
 
-@pytest.mark.parametrize("module", ["hdd_tools.bag.info", "hdd_tools.evaluation.scorer"])
+@pytest.mark.parametrize("module", ["hdd_tools.bag.info", "hdd_tools.analysis.scorer"])
 def test_cli_truncated(tmp_path: Path, synth: SimpleNamespace, module: str) -> None:
     bag_dir = tmp_path / "full"
     synth.write_run(bag_dir, n=400, chunk_size=4096, custom={"scenario": "step"})

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from hdd_tools.evaluation import metrics
+from hdd_tools.analysis import metrics
 
 
 def step_response(t: np.ndarray, wn: float, zeta: float) -> np.ndarray:

@@ -13,9 +13,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from hdd_tools.evaluation import metrics
+from hdd_tools.analysis import metrics
 from hdd_tools.bag import BagWriter, message_definition, qos_profile
-from hdd_tools.evaluation.scorer import PAPER_TABLE2, main, score_bag, to_markdown
+from hdd_tools.analysis.scorer import PAPER_TABLE2, main, score_bag, to_markdown
 
 CS = "/hdd/controller_state"
 
@@ -128,7 +128,7 @@ def test_cli_module_runs(run_bag: tuple[Path, dict]) -> None:
     bag_dir, _ = run_bag
     env_path = os.pathsep.join(str(Path(__file__).resolve().parents[2] / p) for p in
                                ("hdd_tools", "hdd_plant_pkg", "hdd_common"))
-    result = subprocess.run([sys.executable, "-m", "hdd_tools.evaluation.scorer", str(bag_dir), "--json"],
+    result = subprocess.run([sys.executable, "-m", "hdd_tools.analysis.scorer", str(bag_dir), "--json"],
                             capture_output=True, text=True, env={"PYTHONPATH": env_path},
                             timeout=120)
     assert result.returncode == 0, result.stderr

@@ -5,7 +5,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
-from hdd_tools.evaluation.scorer import column_labels, main
+from hdd_tools.analysis.scorer import column_labels, main
 
 
 def test_markdown_into_a_missing_directory_is_one_line(tmp_path: Path, synth: SimpleNamespace,

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hdd_tools.evaluation.scorer import score_signals, to_markdown
+from hdd_tools.analysis.scorer import score_signals, to_markdown
 
 T = np.arange(2000) * 3.8e-5
 ERROR = 1e-9 * np.sin(2 * np.pi * 120 * T)

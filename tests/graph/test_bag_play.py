@@ -1,4 +1,4 @@
-"""`ros2 bag play` (hdd_tools.rostools.player_node through the ros2cli_lite `bag` verb) against a raw subscriber.
+"""`ros2 bag play` (hdd_tools.standins.player_node through the ros2cli_lite `bag` verb) against a raw subscriber.
 
 A bag of CDR Measurement / VcmCommand messages is written with BagWriter; the player runs in a subprocess (its own
 ROS_DOMAIN_ID from the `ros_domain` fixture) and a raw, reliable keep-all subscriber in this process must receive
@@ -112,7 +112,7 @@ def _play(*args: str, timeout: float = 30.0) -> subprocess.CompletedProcess:
     env = dict(os.environ, HDD_FORCE_ROS2CLI_LITE="1")
     env["PYTHONPATH"] = os.pathsep.join(
         [str(REPO / "hdd_tools"), *filter(None, [env.get("PYTHONPATH")])])
-    return subprocess.run([sys.executable, "-m", "hdd_tools.rostools.ros2cli_lite", "bag", "play", *args],
+    return subprocess.run([sys.executable, "-m", "hdd_tools.standins.ros2cli_lite", "bag", "play", *args],
                           env=env, capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL)
 
 
@@ -224,7 +224,7 @@ def test_truncated_bag_plays_what_was_read(tmp_path: Path, receiver_factory) -> 
 
 
 def test_playback_qos_rebuilt_from_recorded_offers() -> None:
-    from hdd_tools.rostools.player_node import UNKNOWN_DEPTH, adapt_offered_qos
+    from hdd_tools.standins.player_node import UNKNOWN_DEPTH, adapt_offered_qos
 
     fastdds_remote = qos_profile(depth=0, history="unknown")
     qos, notes = adapt_offered_qos([fastdds_remote])
@@ -241,7 +241,7 @@ def test_playback_qos_rebuilt_from_recorded_offers() -> None:
 def test_topic_selection_options(recorded) -> None:
     from types import SimpleNamespace
 
-    from hdd_tools.rostools.player_node import build_parser, select_topics
+    from hdd_tools.standins.player_node import build_parser, select_topics
 
     fake = SimpleNamespace(topics={"/clock": None, MEAS: None, CMD: None, "/hdd/plant_state": None})
 
@@ -266,7 +266,7 @@ def test_topic_selection_options(recorded) -> None:
     (["--wait-for-all-acked", "-3"], "argument --wait-for-all-acked: Value -3 is less than zero."),
 ])
 def test_bad_numbers_refused_in_one_line(argv: list[str], message: str, capsys) -> None:
-    from hdd_tools.rostools.player_node import build_parser
+    from hdd_tools.standins.player_node import build_parser
 
     with pytest.raises(SystemExit) as exit_:
         build_parser().parse_args(["bag", *argv])
@@ -275,7 +275,7 @@ def test_bad_numbers_refused_in_one_line(argv: list[str], message: str, capsys) 
 
 
 def test_bounds_accept_their_edges() -> None:
-    from hdd_tools.rostools.player_node import build_parser
+    from hdd_tools.standins.player_node import build_parser
 
     args = build_parser().parse_args(["bag", "--delay", "0", "--start-offset", "0", "--wait-for-all-acked", "0",
                                       "--rate", "0.01"])

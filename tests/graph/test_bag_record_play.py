@@ -25,7 +25,7 @@ LOOP = (*topics.LOOP_TOPICS, topics.CLOCK)
 
 
 def _ros2(*args: str) -> list[str]:
-    return [sys.executable, "-m", "hdd_tools.rostools.ros2cli_lite", *args]
+    return [sys.executable, "-m", "hdd_tools.standins.ros2cli_lite", *args]
 
 
 def _env() -> dict[str, str]:

@@ -9,8 +9,8 @@ from hdd_plant_pkg.benchmark import SAMPLE_TIME, TRACK_PITCH
 from hdd_tools.bag import read_series
 from hdd_tools.engine.run_config import build_run_config
 from hdd_tools.engine.simulator import simulate
-from hdd_tools.evaluation.pes import score_pes, transient_samples
-from hdd_tools.evaluation.scorer import score_bag
+from hdd_tools.analysis.pes import score_pes, transient_samples
+from hdd_tools.analysis.scorer import score_bag
 from hdd_tools.rostools.composed import run_composed
 from hdd_tools.rostools.graph_runner import run_graph
 

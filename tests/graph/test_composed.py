@@ -82,7 +82,7 @@ def test_composed_loop_takes_parameter_changes_while_running(ros_domain, tmp_pat
     assert np.array_equal(u, after)  # ... exactly once; everything else as simulated, to the last bit
     # The scorer's segment opened by the change starts at that sample, not one pump slice (~100 samples) later.
     from hdd_tools.bag import open_bag
-    from hdd_tools.evaluation.segments import segment_scores
+    from hdd_tools.analysis.segments import segment_scores
 
     opened = [seg for seg in segment_scores(open_bag(result["run"].bag))
               if any("pd.kp=10000000.0" in change for change in seg["changes"])]

@@ -20,11 +20,11 @@ pytest.importorskip("rclpy")
 from graph_helpers import fault_events
 from hdd_common import topics
 from hdd_tools.bag import open_bag, read_series
-from hdd_tools.rostools.recorder_node import DISK_FULL_KIND, EXIT_DISK_FULL
+from hdd_tools.standins.recorder_node import DISK_FULL_KIND, EXIT_DISK_FULL
 
 
 def _cli(*args: str) -> list[str]:
-    return [sys.executable, "-m", "hdd_tools.rostools.ros2cli_lite", *args]
+    return [sys.executable, "-m", "hdd_tools.standins.ros2cli_lite", *args]
 
 
 @pytest.fixture

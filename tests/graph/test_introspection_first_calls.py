@@ -25,7 +25,7 @@ FIRST_CALLS = 3
 
 
 def _cli(*args: str) -> list[str]:
-    return [sys.executable, "-m", "hdd_tools.rostools.ros2cli_lite", *args]
+    return [sys.executable, "-m", "hdd_tools.standins.ros2cli_lite", *args]
 
 
 def _ros2(env: dict[str, str], *args: str) -> subprocess.CompletedProcess:

@@ -68,7 +68,7 @@ def params_file(tmp_path: Path, controller: str) -> tuple[object, Path]:
 def recorder(bag: Path) -> Node:
     info = bag.parent / "run_info.json"
     info.write_text("{}")
-    return Node([sys.executable, "-m", "hdd_tools.rostools.recorder_node", *recorder_args(bag, info, N)])
+    return Node([sys.executable, "-m", "hdd_tools.standins.recorder_node", *recorder_args(bag, info, N)])
 
 
 def assert_equals_fresh_run(bag: Path, cfg) -> None:

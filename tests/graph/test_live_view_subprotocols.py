@@ -27,7 +27,7 @@ from hdd_tools.rostools.live_view.ws_client import FoxgloveClient
 
 
 def _cli(*args: str) -> list[str]:
-    return [sys.executable, "-m", "hdd_tools.rostools.ros2cli_lite", *args]
+    return [sys.executable, "-m", "hdd_tools.standins.ros2cli_lite", *args]
 
 
 def _handshake_status(url: str, protocols: str | None) -> bytes:

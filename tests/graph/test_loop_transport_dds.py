@@ -1,11 +1,11 @@
 """LoopPublisher and the loop subscriptions on real rclpy objects: the direct handle calls (publish_raw,
-get_publisher_count; hdd_common.loop_transport's docstring) do what rclpy's wrappers do."""
+get_publisher_count; hdd_common.ros.loop_transport's docstring) do what rclpy's wrappers do."""
 from __future__ import annotations
 
 import time
 
-from hdd_common import wire
-from hdd_common.loop_transport import LoopPublisher, create_loop_subscription, matched_writer_count
+from hdd_common.ros import wire
+from hdd_common.ros.loop_transport import LoopPublisher, create_loop_subscription, matched_writer_count
 from hdd_interfaces.msg import Measurement
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 from hdd_common.params_file import load_params_file, params_for_node
 from hdd_tools.engine.run_config import ConfigError, build_run_config
-from hdd_tools.evaluation import tuner
+from hdd_tools.experiments import tuner
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -25,7 +25,7 @@ REPO = Path(__file__).resolve().parents[2]
 # declaration with descriptors) and stops it at once; prints the values it declared, or run_node's exit code.
 _NODE_START = textwrap.dedent('''
     import json, sys
-    from hdd_common.ros_runtime import run_node
+    from hdd_common.ros.ros_runtime import run_node
     from hdd_controller_pkg.controller_node import ControllerNode
     from hdd_plant_pkg.plant_node import PlantNode
 

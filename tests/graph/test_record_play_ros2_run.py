@@ -28,7 +28,7 @@ SAMPLES = 600
 
 
 def _cli(*args: str) -> list[str]:
-    return [sys.executable, "-m", "hdd_tools.rostools.ros2cli_lite", *args]
+    return [sys.executable, "-m", "hdd_tools.standins.ros2cli_lite", *args]
 
 
 def _start(env: dict[str, str], log: Path, *args: str) -> subprocess.Popen:

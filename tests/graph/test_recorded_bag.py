@@ -80,7 +80,7 @@ def test_mcap_ros2_decodes_the_real_bag_and_its_records(real_bag):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_finalises_the_recording(ros_domain, tmp_path, sig):
     bag = tmp_path / "bag"
-    rec = subprocess.Popen([sys.executable, "-m", "hdd_tools.rostools.recorder_node", "/chatter", "-o", str(bag)],
+    rec = subprocess.Popen([sys.executable, "-m", "hdd_tools.standins.recorder_node", "/chatter", "-o", str(bag)],
                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     pub = subprocess.Popen([sys.executable, "-c", (
         "import rclpy, time\nfrom rclpy.duration import Duration\nfrom std_msgs.msg import String\nrclpy.init()\n"

@@ -273,7 +273,7 @@ def test_a_second_recorder_is_not_a_fault(ros_domain, tmp_path):
     run = BackgroundRun(GraphRun(cfg_for(n), tmp_path / "run", timeout=120))
     wait_for(lambda: run.log_has("plant", "starting"), "the plant to start")
     with open(log, "wb") as out:
-        reader = subprocess.Popen([sys.executable, "-m", "hdd_tools.rostools.recorder_node", "-a", "-o", str(second)],
+        reader = subprocess.Popen([sys.executable, "-m", "hdd_tools.standins.recorder_node", "-a", "-o", str(second)],
                                   stdout=out, stderr=subprocess.STDOUT, start_new_session=True,
                                   env={**os.environ, "PYTHONUNBUFFERED": "1"})
     try:

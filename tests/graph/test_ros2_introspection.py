@@ -1,7 +1,7 @@
 """`ros2 topic list|info|echo|hz`, `ros2 node list|info` and `ros2 daemon` (our ros2cli_lite) against a running loop.
 
 One long PD run (plant + controller as two processes, no recorder, `run_graph` in a thread) on a locked ROS_DOMAIN_ID
-for the module; every command is a real subprocess `python -m hdd_tools.rostools.ros2cli_lite ...` with
+for the module; every command is a real subprocess `python -m hdd_tools.standins.ros2cli_lite ...` with
 HDD_FORCE_ROS2CLI_LITE=1. Oracles: the topic names and message classes of hdd_common.topics / hdd_interfaces, the
 node names the loop nodes use. The run is ended by `ros2 param set /hdd_plant num_samples 1` and the daemon stopped.
 """
@@ -28,7 +28,7 @@ LOOP_TYPES = {topics.MEASUREMENT: "hdd_interfaces/msg/Measurement", topics.COMMA
 
 
 def _cmd(*args: str) -> list[str]:
-    return [sys.executable, "-m", "hdd_tools.rostools.ros2cli_lite", *args]
+    return [sys.executable, "-m", "hdd_tools.standins.ros2cli_lite", *args]
 
 
 @pytest.fixture(scope="module")

@@ -1,8 +1,8 @@
-"""`ros2 param` (hdd_tools.rostools.ros2cli_lite.param) against a live /hdd_controller node (`ros2 run hdd_controller_pkg rise_nn`).
+"""`ros2 param` (hdd_tools.standins.ros2cli_lite.param) against a live /hdd_controller node (`ros2 run hdd_controller_pkg rise_nn`).
 
 One node for the module, on a ROS_DOMAIN_ID locked the same way as conftest.py's `ros_domain` fixture (a
 module-scoped fixture cannot use the function-scoped one, so it calls the same hdd_tools.rostools.ros_domain.take_free_domain). Every command is
-a real subprocess: `python -m hdd_tools.rostools.ros2cli_lite param ...` with HDD_FORCE_ROS2CLI_LITE=1, so this tests our
+a real subprocess: `python -m hdd_tools.standins.ros2cli_lite param ...` with HDD_FORCE_ROS2CLI_LITE=1, so this tests our
 verb even where a real ros2cli is installed. Tests that change a parameter put it back.
 
 Run: cd /work/main && source bringup_scripts/env.sh && PYTEST_DISABLE_PLUGIN_AUTOLOAD=1 python -m pytest tests/graph/test_ros2_param.py -q
@@ -50,7 +50,7 @@ def controller(ros_env, tmp_path_factory):
     """`ros2 run hdd_controller_pkg rise_nn` in its own session; SIGINT at the end, nothing left running."""
     log_path = tmp_path_factory.mktemp("ros2_param") / "rise_nn.log"
     with open(log_path, "wb") as log:
-        proc = subprocess.Popen([sys.executable, "-m", "hdd_tools.rostools.ros2cli_lite", "run", "hdd_controller_pkg", "rise_nn"],
+        proc = subprocess.Popen([sys.executable, "-m", "hdd_tools.standins.ros2cli_lite", "run", "hdd_controller_pkg", "rise_nn"],
                                 env=ros_env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
     try:
         deadline = time.monotonic() + 20.0
@@ -78,7 +78,7 @@ def controller(ros_env, tmp_path_factory):
 
 
 def _cmd(*args: str) -> list[str]:
-    return [sys.executable, "-m", "hdd_tools.rostools.ros2cli_lite", "param", *args]
+    return [sys.executable, "-m", "hdd_tools.standins.ros2cli_lite", "param", *args]
 
 
 def _checked(result: subprocess.CompletedProcess) -> subprocess.CompletedProcess:

@@ -157,7 +157,7 @@ def test_the_bag_records_the_parameter_events(tuned_run):
 
 def test_the_scorer_reports_segments_between_changes(tuned_run):
     from hdd_tools.bag import open_bag
-    from hdd_tools.evaluation.segments import segment_scores
+    from hdd_tools.analysis.segments import segment_scores
 
     _, run, _ = tuned_run
     segments = segment_scores(open_bag(run.bag))

@@ -171,7 +171,7 @@ def test_the_action_topics_are_recorded_and_the_scorer_reads_the_seeks_as_the_ac
     from pathlib import Path
 
     from hdd_tools.bag import open_bag
-    from hdd_tools.evaluation.scorer import score_bag
+    from hdd_tools.analysis.scorer import score_bag
     from rosbags.highlevel import AnyReader
 
     run, answers = seek_run

@@ -8,7 +8,7 @@ import json
 import math
 from pathlib import Path
 
-from hdd_tools.evaluation.study import run_study, study_configs
+from hdd_tools.experiments.study import run_study, study_configs
 
 RECORDED = Path(__file__).resolve().parents[2] / "docs" / "results" / "scores.json"
 

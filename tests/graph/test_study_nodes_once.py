@@ -6,7 +6,7 @@ import math
 
 from hdd_common.topics import CLOCK, LOOP_TOPICS
 from hdd_tools.bag import open_bag
-from hdd_tools.evaluation.study import run_study, study_configs
+from hdd_tools.experiments.study import run_study, study_configs
 
 
 def same_scores(a: dict, b: dict) -> bool:

@@ -4,11 +4,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hdd_tools.evaluation.sweep.plan import SweepPlan, parse_axis
-from hdd_tools.evaluation.sweep.rerun import RTOL, Comparison, rerun_row
-from hdd_tools.evaluation.sweep.results import write_results
-from hdd_tools.evaluation.sweep.runner import results_table
-from hdd_tools.evaluation.sweep.tasks import run_batch
+from hdd_tools.experiments.sweep.plan import SweepPlan, parse_axis
+from hdd_tools.experiments.sweep.rerun import RTOL, Comparison, rerun_row
+from hdd_tools.experiments.sweep.results import write_results
+from hdd_tools.experiments.sweep.runner import results_table
+from hdd_tools.experiments.sweep.tasks import run_batch
 
 
 def test_rows_rerun_through_the_node_graph_give_the_rows_metrics(ros_domain, tmp_path):
@@ -46,7 +46,7 @@ def test_benchmark_rows_rerun_through_the_node_graph_give_the_rows_pes(ros_domai
     """Three rows of a sweep on the HDD benchmark plant (PD on a v1 plant and the benchmark's 2x multirate
     baseline on a v2 plant, composed; RISE-NN on a v2 plant, as processes), 4 revolutions: the bag's PES scores
     (scorer --pes) equal the row's."""
-    from hdd_tools.evaluation.sweep.tasks import PES_METRICS
+    from hdd_tools.experiments.sweep.tasks import PES_METRICS
 
     plan = SweepPlan(scenario="benchmark", controllers=("benchmark_baseline", "pd", "rise_nn"), seeds=(3,),
                      plant_variations=("nss_v1_14", "nss_v2_05"), overrides=("num_samples:=880",))

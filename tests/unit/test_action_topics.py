@@ -1,14 +1,14 @@
 """Topic selection as rosbag2 Jazzy records (hidden topics only with --include-hidden-topics), and the ros2msg
-definition of an action's feedback message (rostools/action_topics.py)."""
+definition of an action's feedback message (standins/action_topics.py)."""
 from __future__ import annotations
 
 import pytest
 from hdd_tools.bag.errors import MessageDefinitionError
 from hdd_tools.bag.msgdefs import parse_definition
 from hdd_common.display import DISPLAY_TOPIC_REGEX, display_topic
-from hdd_tools.rostools.action_topics import (action_message_definition, excluded, message_class, topic_is_hidden,
+from hdd_tools.standins.action_topics import (action_message_definition, excluded, message_class, topic_is_hidden,
                                               wanted)
-from hdd_tools.rostools.recorder_node import parse_args
+from hdd_tools.standins.recorder_node import parse_args
 
 FEEDBACK, STATUS = "/hdd/seek/_action/feedback", "/hdd/seek/_action/status"
 

@@ -20,7 +20,7 @@ from hdd_controller_pkg.benchmark_baseline import (
 )
 from hdd_plant_pkg.benchmark import benchmark_run, discrete_plant, num_variations
 from hdd_plant_pkg.benchmark.parameter_sets import SAMPLE_TIME as TS
-from hdd_tools.evaluation.benchmark_reference import (
+from hdd_tools.analysis.benchmark_reference import (
     closed_loop_state_space,
     main_crossover,
     main,

@@ -1,5 +1,5 @@
 """The HDD benchmark plant in the engine: a batch row equals the run alone bit for bit; the benchmark baseline
-through the engine equals the independent reference loop (hdd_tools.evaluation.benchmark_reference) within
+through the engine equals the independent reference loop (hdd_tools.analysis.benchmark_reference) within
 rounding; the plant node's object (BenchmarkPlant) and the controller node's (the baseline too) equal the engine;
 bad inputs are refused with a reason."""
 from __future__ import annotations
@@ -12,8 +12,8 @@ from hdd_plant_pkg.benchmark import SAMPLE_TIME, TRACK_PITCH, benchmark_run
 from hdd_plant_pkg.factory import make_plant
 from hdd_tools.engine.batch_simulator import simulate_batch
 from hdd_tools.engine.simulator import simulate
-from hdd_tools.evaluation.benchmark_reference import simulate_loop
-from hdd_tools.evaluation.pes import score_pes, transient_samples
+from hdd_tools.analysis.benchmark_reference import simulate_loop
+from hdd_tools.analysis.pes import score_pes, transient_samples
 
 N = 220 * 6
 PLANT = {"plant_model": "hdd_benchmark", "sample_time": SAMPLE_TIME, "num_samples": N}

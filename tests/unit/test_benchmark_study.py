@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import pytest
-from hdd_tools.evaluation.benchmark_reference import run_reference
-from hdd_tools.evaluation.benchmark_study import format_table, main, run_study
-from hdd_tools.evaluation.pes import summarise
+from hdd_tools.analysis.benchmark_reference import run_reference
+from hdd_tools.experiments.benchmark_study import format_table, main, run_study
+from hdd_tools.analysis.pes import summarise
 
 
 @pytest.mark.parametrize("case", ["all", "rro"])

@@ -17,7 +17,7 @@ from hdd_tools.engine.batch_simulator import simulate_batch
 from hdd_tools.engine.benchmark_runs import baseline_model, pack_benchmark_runs, run_benchmark_batch
 from hdd_tools.engine.packing import pack_runs
 from hdd_tools.engine.run_config import build_run_config
-from hdd_tools.evaluation.sweep.plan import BENCHMARK_SCENARIO
+from hdd_tools.experiments.sweep.plan import BENCHMARK_SCENARIO
 
 pytestmark = pytest.mark.skipif(c_reference.load() is None, reason=c_reference.why_not() or "no C reference")
 

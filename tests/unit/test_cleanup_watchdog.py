@@ -13,7 +13,7 @@ import pytest
 
 CHILD = textwrap.dedent('''
     import sys, time
-    import hdd_common.ros_runtime as rt
+    import hdd_common.ros.ros_runtime as rt
     rt.CLEANUP_LIMIT, rt.CLEANUP_BACKSTOP = 1.0, 2.0
     rt.CleanupWatchdog("child", lambda: 4)
     print("armed", flush=True)

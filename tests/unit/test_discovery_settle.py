@@ -1,7 +1,7 @@
 """ros2cli_lite.discovery.DiscoverySettle: when a CLI node's graph is taken as discovered (hand-made timelines)."""
 from __future__ import annotations
 
-from hdd_tools.rostools.ros2cli_lite.discovery import (ANNOUNCEMENT_PERIOD_S, LIMIT_S, QUIET_S, DiscoverySettle,
+from hdd_tools.standins.ros2cli_lite.discovery import (ANNOUNCEMENT_PERIOD_S, LIMIT_S, QUIET_S, DiscoverySettle,
                                                        GraphSnapshot, default_floor)
 
 EMPTY = GraphSnapshot(frozenset({("_ros2cli_lite_1", "/")}), frozenset({("/parameter_events", ("x",))}),

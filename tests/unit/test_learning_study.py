@@ -14,12 +14,12 @@ from hdd_plant_pkg.lugre import LuGre
 from hdd_plant_pkg.parameters import validate_values
 from hdd_tools.engine.batch_simulator import simulate_batch
 from hdd_tools.engine.simulator import simulate
-from hdd_tools.evaluation import learning_curves
-from hdd_tools.evaluation.learning_curves import (mean_interval, period_metrics, simulate_learning,
+from hdd_tools.experiments import learning_curves
+from hdd_tools.experiments.learning_curves import (mean_interval, period_metrics, simulate_learning,
                                                   static_feedforward_force)
-from hdd_tools.evaluation.learning_study import (NN_OFF, StudySize, periods_to_fraction, run_cells, summarize,
+from hdd_tools.experiments.learning_study import (NN_OFF, StudySize, periods_to_fraction, run_cells, summarize,
                                                  Config)
-from hdd_tools.evaluation.learning_tasks import FRICTIONS, TASKS, run_values, tuned_rise_nn
+from hdd_tools.experiments.learning_tasks import FRICTIONS, TASKS, run_values, tuned_rise_nn
 
 SINE = TASKS["paper_sine"]  # 200 samples per period
 

@@ -3,9 +3,9 @@ from __future__ import annotations
 
 import pytest
 
-from hdd_common import loop_transport
+from hdd_common.ros import loop_transport
 from hdd_common.display import DisplayGate
-from hdd_common.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription
+from hdd_common.ros.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription
 
 
 class FakeTimer:

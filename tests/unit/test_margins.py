@@ -1,4 +1,4 @@
-"""Stability margins (hdd_tools.evaluation.margins) against cases worked by hand and independent computations:
+"""Stability margins (hdd_tools.analysis.margins) against cases worked by hand and independent computations:
 closed forms (pure mass + PD, continuous; integrator + P and pure mass + PD, sampled), the real controller and
 plant code, scipy's ZOH, and simulations of the linear loop (unstable iff a closed-loop pole is outside)."""
 from __future__ import annotations
@@ -14,7 +14,7 @@ from hdd_controller_pkg.controllers import make_controller
 from hdd_controller_pkg.parameters import defaults as controller_defaults
 from hdd_plant_pkg.parameters import defaults as plant_defaults
 from hdd_plant_pkg.factory import make_plant
-from hdd_tools.evaluation import margins
+from hdd_tools.analysis import margins
 
 TE = 5e-5
 

@@ -7,7 +7,7 @@ import pytest
 
 from hdd_tools.engine.run_config import build_run_config
 from hdd_tools.engine.simulator import simulate
-from hdd_tools.evaluation import metrics
+from hdd_tools.analysis import metrics
 
 
 @pytest.mark.parametrize("controller", ["pd", "rise_nn", "pid"])

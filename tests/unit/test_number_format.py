@@ -48,9 +48,9 @@ def test_a_missing_value_is_a_dash_without_unit() -> None:
     assert NOT_A_NUMBER != ABSENT
 
 
-REPORTS = ["hdd_tools/hdd_tools/evaluation/scorer.py", "hdd_tools/hdd_tools/evaluation/study.py",
-           "hdd_tools/hdd_tools/evaluation/tuning_report.py", "hdd_tools/hdd_tools/evaluation/margins.py",
-           "hdd_tools/hdd_tools/evaluation/sweep/report.py", "hdd_tools/hdd_tools/evaluation/sweep/pes_report.py",
+REPORTS = ["hdd_tools/hdd_tools/analysis/scorer.py", "hdd_tools/hdd_tools/experiments/study.py",
+           "hdd_tools/hdd_tools/experiments/tuning_report.py", "hdd_tools/hdd_tools/analysis/margins.py",
+           "hdd_tools/hdd_tools/experiments/sweep/report.py", "hdd_tools/hdd_tools/experiments/sweep/pes_report.py",
            "benchmarks/bench_loop.py"]
 
 

@@ -1,4 +1,4 @@
-"""PES scoring as the HDD benchmark does it (hdd_tools.evaluation.pes): synthetic signals with known answers."""
+"""PES scoring as the HDD benchmark does it (hdd_tools.analysis.pes): synthetic signals with known answers."""
 from __future__ import annotations
 
 import math
@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from hdd_tools.evaluation.pes import pes_psd, score_pes, summarise, transient_samples
+from hdd_tools.analysis.pes import pes_psd, score_pes, summarise, transient_samples
 
 SECTORS = 220
 TS = 60.0 / 7200.0 / SECTORS

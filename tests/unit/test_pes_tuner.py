@@ -5,8 +5,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hdd_tools.evaluation.benchmark_study import GRID_GAINS as GAINS
-from hdd_tools.evaluation.pes_tuner import INVALID, SPACES, PesCost, main
+from hdd_tools.experiments.benchmark_study import GRID_GAINS as GAINS
+from hdd_tools.experiments.pes_tuner import INVALID, SPACES, PesCost, main
 
 
 def _x(gains: dict) -> np.ndarray:

@@ -10,9 +10,10 @@ from pathlib import Path
 
 import numpy as np
 
-from hdd_tools.evaluation import study, table2, tuning_report
-from hdd_tools.evaluation.plots import Trace, is_unstable, plot_scenario, saturated_fraction
-from hdd_tools.evaluation.scorer import PAPER_TABLE2, to_markdown
+from hdd_tools.experiments import study, tuning_report
+from hdd_tools.analysis import table2
+from hdd_tools.analysis.plots import Trace, is_unstable, plot_scenario, saturated_fraction
+from hdd_tools.analysis.scorer import PAPER_TABLE2, to_markdown
 
 REPO = Path(__file__).resolve().parents[2]
 RECORDED = REPO / "docs" / "results" / "scores.json"

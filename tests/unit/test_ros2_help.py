@@ -5,11 +5,11 @@ import os
 import subprocess
 import sys
 
-from hdd_tools.rostools.ros2cli_lite.__main__ import VERBS
+from hdd_tools.standins.ros2cli_lite.__main__ import VERBS
 
 
 def test_help_names_every_verb() -> None:
-    result = subprocess.run([sys.executable, "-m", "hdd_tools.rostools.ros2cli_lite", "--help"], capture_output=True,
+    result = subprocess.run([sys.executable, "-m", "hdd_tools.standins.ros2cli_lite", "--help"], capture_output=True,
                             text=True, timeout=60, env=dict(os.environ, HDD_FORCE_ROS2CLI_LITE="1"))
     assert result.returncode == 0, result.stderr
     assert {"run", "bag", "param", "action", "topic", "node", "daemon"} <= set(VERBS)

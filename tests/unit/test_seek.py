@@ -118,7 +118,7 @@ BASELINE_BUMPLESS_BOUND = 1e-12  # A: |each of the first two baseline commands -
 def baseline_seek_run(tracks: int, variation: int = 0):
     """Hold track 0 with the baseline, seek at sample START; returns the servo, commands per sample, modes, y."""
     from hdd_controller_pkg.seek_servo import make_follower
-    from hdd_tools.evaluation import seek_study as study
+    from hdd_tools.experiments import seek_study as study
 
     values = study.benchmark_values("benchmark_baseline")
     n = study.samples_needed(values, [(tracks * study.BENCHMARK_PITCH, 0.0)])
@@ -178,7 +178,7 @@ def test_the_baseline_takes_over_a_seek_bumpless_and_settles(tracks, variation):
 
 def test_the_baseline_refuses_samples_out_of_order_and_a_measurement_not_finite():
     from hdd_controller_pkg.seek_baseline import BaselineFollower
-    from hdd_tools.evaluation import seek_study as study
+    from hdd_tools.experiments import seek_study as study
 
     law = BaselineFollower({**study.benchmark_values("benchmark_baseline"), "reference.target": 0.0})
     first = law.update(0, 1e-8)

@@ -1,11 +1,11 @@
-"""Seek metrics (hdd_tools.evaluation.seek_metrics) on synthetic signals, against values worked out by hand."""
+"""Seek metrics (hdd_tools.analysis.seek_metrics) on synthetic signals, against values worked out by hand."""
 from __future__ import annotations
 
 import math
 
 import numpy as np
 import pytest
-from hdd_tools.evaluation.seek_metrics import run_seeks, seek_metrics, seek_starts, seeks_markdown
+from hdd_tools.analysis.seek_metrics import run_seeks, seek_metrics, seek_starts, seeks_markdown
 
 TE = 0.5e-3  # s
 PITCH = 1.0  # positions in tracks: the bands are 0.10 and 0.15

@@ -3,7 +3,7 @@ the metrics find, and the benchmark plant's seek test meets the benchmark's over
 from __future__ import annotations
 
 import pytest
-from hdd_tools.evaluation import seek_study as S
+from hdd_tools.experiments import seek_study as S
 
 PITCH = 254e-9
 

@@ -147,7 +147,7 @@ def test_sweep_plan_takes_a_state_space_file_on_the_benchmark_plant(files):
     """The Dask sweep's plan: state_space on the benchmark plant with its file as an override (not a default
     controller), refused on the paper plant and without a file."""
     from hdd_tools.engine.run_config import ConfigError
-    from hdd_tools.evaluation.sweep.plan import SweepPlan, controller_types
+    from hdd_tools.experiments.sweep.plan import SweepPlan, controller_types
 
     _, small = files
     plan = SweepPlan(scenario="benchmark", controllers=("benchmark_baseline", "state_space"),

@@ -10,12 +10,12 @@ import pyarrow as pa
 import pytest
 from hdd_tools.engine.run_config import ConfigError, build_run_config, run_description
 from hdd_tools.engine.simulator import simulate
-from hdd_tools.evaluation.scorer import score_signals
-from hdd_tools.evaluation.sweep.plan import GAINS, SweepPlan, parse_axis, parse_seeds
-from hdd_tools.evaluation.sweep.results import (ResultsError, read_results, row_config, row_of, same_results,
+from hdd_tools.analysis.scorer import score_signals
+from hdd_tools.experiments.sweep.plan import GAINS, SweepPlan, parse_axis, parse_seeds
+from hdd_tools.experiments.sweep.results import (ResultsError, read_results, row_config, row_of, same_results,
                                                 write_results)
-from hdd_tools.evaluation.sweep.runner import batches, results_table
-from hdd_tools.evaluation.sweep.tasks import METRICS, run_batch, run_configs
+from hdd_tools.experiments.sweep.runner import batches, results_table
+from hdd_tools.experiments.sweep.tasks import METRICS, run_batch, run_configs
 
 REPO = Path(__file__).resolve().parents[2]
 SAMPLES = 300
@@ -134,7 +134,7 @@ def test_results_file_errors(tmp_path):
 
 
 def test_report_statistics_and_figures(tmp_path):
-    from hdd_tools.evaluation.sweep.report import stats, write_report
+    from hdd_tools.experiments.sweep.report import stats, write_report
 
     plan = small_plan()
     runs = plan.runs()

@@ -11,12 +11,12 @@ from hdd_plant_pkg.benchmark import SAMPLE_TIME, SECTORS_PER_REVOLUTION, TRACK_P
 from hdd_tools.engine.batch_simulator import simulate_batch
 from hdd_tools.engine.benchmark_runs import run_benchmark_series
 from hdd_tools.engine.run_config import ConfigError, build_run_config
-from hdd_tools.evaluation.benchmark_study import GAINS, controller_values, plant_values
-from hdd_tools.evaluation.pes import position_error_tracks, score_pes, transient_samples
-from hdd_tools.evaluation.sweep.plan import VARIATION_GROUPS, SweepPlan, expand_variations, parse_axis
-from hdd_tools.evaluation.sweep.results import read_results, same_results, write_results
-from hdd_tools.evaluation.sweep.runner import batches, benchmark_batches, results_table
-from hdd_tools.evaluation.sweep.tasks import PES_METRICS, run_batch, run_configs
+from hdd_tools.experiments.benchmark_study import GAINS, controller_values, plant_values
+from hdd_tools.analysis.pes import position_error_tracks, score_pes, transient_samples
+from hdd_tools.experiments.sweep.plan import VARIATION_GROUPS, SweepPlan, expand_variations, parse_axis
+from hdd_tools.experiments.sweep.results import read_results, same_results, write_results
+from hdd_tools.experiments.sweep.runner import batches, benchmark_batches, results_table
+from hdd_tools.experiments.sweep.tasks import PES_METRICS, run_batch, run_configs
 
 REVOLUTIONS = 4
 VARIATIONS = ("nss_v1_00", "nss_v1_14", "nss_v1_29", "nss_v2_05", "nss_v2_53")
@@ -103,8 +103,8 @@ def test_rows_are_the_studys_pes_scores_and_do_not_depend_on_batching(tmp_path):
 
 
 def test_benchmark_report_and_figures(tmp_path):
-    from hdd_tools.evaluation.sweep.pes_report import over_variations
-    from hdd_tools.evaluation.sweep.report import write_report
+    from hdd_tools.experiments.sweep.pes_report import over_variations
+    from hdd_tools.experiments.sweep.report import write_report
 
     p = plan(controllers=("benchmark_baseline", "pd"))
     runs = p.runs()

@@ -12,7 +12,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from hdd_tools.evaluation.sweep.results import read_results, same_results
+from hdd_tools.experiments.sweep.results import read_results, same_results
 
 REPO = Path(__file__).resolve().parents[2]
 DASK = os.path.join(os.path.dirname(sys.executable), "dask")

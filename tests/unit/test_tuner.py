@@ -1,4 +1,4 @@
-"""The gain tuner (hdd_tools.evaluation.tuner): cost on hand-checkable cases, params file output, reproducibility, and that a
+"""The gain tuner (hdd_tools.experiments.tuner): cost on hand-checkable cases, params file output, reproducibility, and that a
 tiny search improves on Table 1. In process only, fast."""
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 from hdd_common.params_file import load_params_file
-from hdd_tools.evaluation import tuner
+from hdd_tools.experiments import tuner
 from hdd_tools.engine.run_config import build_run_config
 from hdd_tools.engine.simulator import simulate
 

@@ -1,4 +1,4 @@
-"""hdd_common.wire: hand-written CDR matches rclpy's serialize_message / deserialize_message."""
+"""hdd_common.ros.wire: hand-written CDR matches rclpy's serialize_message / deserialize_message."""
 
 import itertools
 import math
@@ -15,7 +15,7 @@ from builtin_interfaces.msg import Time
 from hdd_interfaces.msg import ControllerState, Measurement, PlantState, VcmCommand
 from rosgraph_msgs.msg import Clock
 
-from hdd_common import wire
+from hdd_common.ros import wire
 
 serialize_message = rclpy_serialization.serialize_message
 deserialize_message = rclpy_serialization.deserialize_message
@@ -316,5 +316,5 @@ def test_fallback_error_when_rclpy_fails_too() -> None:
 def test_wire_imports_no_rclpy() -> None:
     root = Path(__file__).resolve().parents[2]
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(root / "hdd_common"), os.environ.get("PYTHONPATH", "")]))
-    code = "import sys, hdd_common.wire; assert 'rclpy' not in sys.modules, 'rclpy imported'"
+    code = "import sys, hdd_common.ros.wire; assert 'rclpy' not in sys.modules, 'rclpy imported'"
     subprocess.run([sys.executable, "-c", code], env=env, check=True)

@@ -17,8 +17,8 @@ from hdd_tools.design.designs import DESIGNS
 from hdd_tools.design.lqg import h2_limit_percent
 from hdd_tools.design.models import augmented, disturbance_model, plant_model
 from hdd_tools.engine.simulator import simulate
-from hdd_tools.evaluation.benchmark_reference import simulate_loop
-from hdd_tools.evaluation.pes import score_pes, transient_samples
+from hdd_tools.analysis.benchmark_reference import simulate_loop
+from hdd_tools.analysis.pes import score_pes, transient_samples
 
 DIST = disturbance_model(1)
 

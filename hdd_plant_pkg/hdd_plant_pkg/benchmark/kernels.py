@@ -5,7 +5,7 @@ nx), B (N, nx, m), the read-out Cy (N, 2, nx) = (the plant's C; the velocity's) 
 (N, nx) and the disturbance sequences precomputed per run from its seed
 (hdd_plant_pkg.benchmark.run.benchmark_disturbances). Few arguments: the node calls these every sample, and numba's
 dispatch costs per argument.
-The order of one sample is the reference loop's (hdd_tools.evaluation.benchmark_reference.closed_loop_into):
+The order of one sample is the reference loop's (hdd_tools.analysis.benchmark_reference.closed_loop_into):
 
     measure:  pes = C x + d_out[k]                [track];  y = pes * track pitch   [m]
     control:  m commands u (a single-rate controller repeats its u into every input)

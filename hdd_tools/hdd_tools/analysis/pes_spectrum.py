@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.signal
 
-from hdd_tools.evaluation.pes import score_pes
+from hdd_tools.analysis.pes import score_pes
 
 
 @dataclass(frozen=True)

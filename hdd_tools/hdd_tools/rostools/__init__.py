@@ -1,1 +1,1 @@
-"""ROS tooling: recorder and player nodes, the ros2 command fallback, the graph runner and composed mode."""
+"""ROS tooling: the graph runner, composed mode, the live view and two hosts."""

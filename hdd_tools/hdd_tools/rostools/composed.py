@@ -7,7 +7,7 @@ SingleThreadedExecutor answered every request within 0.25 s. ``executor_kind="ev
 
 The same node classes as the multi-process graph, each with its own parameters (``parameter_overrides`` built from
 the RunConfig, ``use_global_arguments=False`` so no node sees another's command line), on a private rclpy context.
-By default the loop topics travel intra-process (hdd_common.loop_transport.IntraProcessBus, rclpy's counterpart of
+By default the loop topics travel intra-process (hdd_common.ros.loop_transport.IntraProcessBus, rclpy's counterpart of
 rclcpp's use_intra_process_comms): the bytes go from publisher to in-process subscribers without the middleware,
 and on DDS too whenever something outside the process subscribes. Parameters, services, /parameter_events,
 /rosout and /hdd/fault stay on DDS. ``intra_process=False`` sends the loop topics through the middleware as well
@@ -44,13 +44,13 @@ def run_composed(cfg: RunConfig, run_dir: Path, record: bool = True, timeout: fl
     Raises RunFailed (like run_graph) when a node fails to start, the plant stops with a non-zero code, the
     run times out, or the bag does not hold one message per sample on every loop topic."""
     import rclpy
-    from hdd_common.loop_transport import IntraProcessBus
+    from hdd_common.ros.loop_transport import IntraProcessBus
     import rclpy.logging
     from rclpy.logging import LoggingSeverity
-    from hdd_common.ros_runtime import StartupError
+    from hdd_common.ros.ros_runtime import StartupError
     from hdd_controller_pkg.controller_node import ControllerNode
     from hdd_plant_pkg.plant_node import PlantNode
-    from hdd_tools.rostools.recorder_node import RecorderNode, parse_args
+    from hdd_tools.standins.recorder_node import RecorderNode, parse_args
 
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)

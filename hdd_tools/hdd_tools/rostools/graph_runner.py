@@ -197,7 +197,7 @@ class GraphRun:
         bag = None
         if self.record:
             bag = self.run_dir / "bag"
-            recorder = self._start("recorder", [sys.executable, "-m", "hdd_tools.rostools.recorder_node",
+            recorder = self._start("recorder", [sys.executable, "-m", "hdd_tools.standins.recorder_node",
                                                 *recorder_args(bag, info, cfg.num_samples)])
         controller_cmd = [executable("hdd_controller_pkg", "controller"), *ros_args]
         controller = self._start("controller", controller_cmd)

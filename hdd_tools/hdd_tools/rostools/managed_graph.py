@@ -225,7 +225,7 @@ class ManagedGraph:
         plant = self.processes["plant"]
         log_start = plant.log.stat().st_size  # this run's lines come after
         bag = run_dir / "bag"
-        recorder = self._start("recorder", [sys.executable, "-m", "hdd_tools.rostools.recorder_node",
+        recorder = self._start("recorder", [sys.executable, "-m", "hdd_tools.standins.recorder_node",
                                             *recorder_args(bag, info, cfg.num_samples)], run_dir / "logs" / "recorder.log")
         try:
             self.client.transition(NODES["controller"], "activate")

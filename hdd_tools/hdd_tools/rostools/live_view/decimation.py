@@ -8,9 +8,9 @@ from __future__ import annotations
 import math
 import struct
 
-from hdd_common import wire
+from hdd_common.ros import wire
 
-# Every loop message starts with the CDR header, stamp.sec, stamp.nanosec and the sample index (hdd_common.wire).
+# Every loop message starts with the CDR header, stamp.sec, stamp.nanosec and the sample index (hdd_common.ros.wire).
 _STAMP_AND_SAMPLE = struct.Struct("<iIQ")
 
 

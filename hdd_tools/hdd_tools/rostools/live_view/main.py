@@ -15,7 +15,7 @@ import argparse
 import sys
 
 from hdd_common.node_cli import split_ros_args
-from hdd_common.ros_runtime import StartupError, run_node
+from hdd_common.ros.ros_runtime import StartupError, run_node
 from hdd_tools.rostools.live_view.channels import LOOP_TYPES
 
 

@@ -1,1 +1,0 @@
-"""Evaluation: metrics, scoring from bags, the paper study, the tuner, reports and plots."""

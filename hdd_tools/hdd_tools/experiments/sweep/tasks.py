@@ -1,0 +1,113 @@
+"""One Dask task: a batch of sweep runs through the batch simulator, every row scored as its bag would be.
+
+On the paper plant a row has the scorer's metrics (score_signals, as score_bag); on the HDD benchmark plant its PES
+scores (scorer.pes_of_run, as ``score_bag(..., pes=True)``) from y and qd of engine.benchmark_runs.run_benchmark_series
+(the engine's loop without records of the whole run). Plain functions of picklable arguments (RunSpec lists),
+importable on any worker that has the project on its path.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from hdd_plant_pkg.benchmark import SAMPLE_TIME
+from hdd_tools.engine.batch_simulator import BatchTrajectory, simulate_batch
+from hdd_tools.engine.benchmark_runs import BenchmarkSeries, run_benchmark_series
+from hdd_tools.engine.run_config import RunConfig, build_run_config, run_description
+from hdd_tools.analysis.scorer import pes_of_run, score_signals
+
+from .plan import BENCHMARK_SCENARIO, RunSpec, controller_types, seed_parameter, seedless
+
+# The scorer's numeric metrics kept per row (those a scenario does not define are NaN).
+METRICS = ("settling_ms", "settling_5pct_ms", "settling_2pct_ms", "overshoot_pct", "recovery_ms",
+           "disturbance_peak_pct", "max_abs_u", "energy", "rms_error_um", "peak_error_um", "pes_3sigma_um")
+# The benchmark plant's row: column -> key of scorer.pes_of_run (all in % of the track pitch).
+PES_METRICS: dict[str, str] = {"nrpe_3sigma_pct": "nrpe_3sigma_percent_track", "rpe_pp_pct": "rpe_pp_percent_track",
+                               "total_3sigma_pct": "total_3sigma_percent_track",
+                               "tpe_pp_pct": "tpe_pp_percent_track"}
+
+
+def metrics_of(scenario: str) -> tuple[str, ...]:
+    """The metric columns of a sweep of ``scenario``."""
+    return tuple(PES_METRICS) if scenario == BENCHMARK_SCENARIO else METRICS
+
+
+def run_configs(scenario: str, specs: Sequence[RunSpec]) -> list[RunConfig]:
+    """The RunConfig of each run, equal to ``build_run_config(scenario, spec.controller, spec.overrides)``.
+
+    Runs that differ only by their seed share one build (validation parses YAML: ~2 ms a run, more than the
+    simulation of a short run); the seed, a plain validated integer, is then set in a copy."""
+    built: dict[tuple, RunConfig] = {}
+    out = []
+    for spec in specs:
+        key = (spec.controller, seedless(spec.overrides))
+        base = built.get(key)
+        if base is None:
+            base = built[key] = build_run_config(scenario, spec.controller, overrides=list(key[1]))
+        out.append(RunConfig(scenario, {**base.plant, seed_parameter(scenario): int(spec.seed)},
+                             dict(base.controller)))
+    return out
+
+
+def score_row(cfg: RunConfig, bt: BatchTrajectory, i: int) -> dict[str, float]:
+    """Row i of a batch scored by the scorer (the same function as a recorded bag of that run)."""
+    score = score_signals(bt.t, bt.e1[i], bt.u[i], bt.y[i], bt.qd[i], run_description(cfg),
+                          bt.q[i], bt.w_out[i])
+    return {m: float(score.get(m, math.nan)) for m in METRICS}
+
+
+def simulate_runs(scenario: str, specs: Sequence[RunSpec]) -> tuple[list[RunConfig], BatchTrajectory]:
+    cfgs = run_configs(scenario, specs)
+    return cfgs, simulate_batch([c.physics() for c in cfgs])
+
+
+def pes_row(series: BenchmarkSeries, i: int) -> dict[str, float]:
+    """Row i of a benchmark batch scored as ``score_bag(bag, pes=True)["pes"]`` scores its bag (NaN: diverged)."""
+    if series.diverged_at[i] >= 0 or not np.all(np.isfinite(series.y[i])):
+        return {m: math.nan for m in PES_METRICS}
+    pes = pes_of_run(series.y[i], series.qd[i], SAMPLE_TIME)
+    return {m: float(pes[key]) for m, key in PES_METRICS.items()}
+
+
+def simulate_benchmark_runs(specs: Sequence[RunSpec]) -> tuple[list[RunConfig], BenchmarkSeries]:
+    cfgs = run_configs(BENCHMARK_SCENARIO, specs)
+    return cfgs, run_benchmark_series([c.physics() for c in cfgs])
+
+
+def run_batch(scenario: str, specs: Sequence[RunSpec]) -> dict[str, np.ndarray]:
+    """Simulate and score one batch: columns ``row``, ``num_samples``, ``diverged_at`` and every metric of
+    ``metrics_of(scenario)``, in specs order."""
+    if scenario == BENCHMARK_SCENARIO:
+        cfgs, series = simulate_benchmark_runs(specs)
+        rows = [pes_row(series, i) for i in range(len(specs))]
+        columns = {"row": np.array([s.row for s in specs], dtype=np.int64),
+                   "num_samples": np.full(len(specs), series.y.shape[1], dtype=np.int64),
+                   "diverged_at": np.asarray(series.diverged_at, dtype=np.int64)}
+        columns.update({m: np.array([r[m] for r in rows], dtype=np.float64) for m in PES_METRICS})
+        return columns
+    cfgs, bt = simulate_runs(scenario, specs)
+    scores = [score_row(cfg, bt, i) for i, cfg in enumerate(cfgs)]
+    columns = {"row": np.array([s.row for s in specs], dtype=np.int64),
+               "num_samples": np.full(len(specs), bt.y.shape[1], dtype=np.int64),
+               "diverged_at": np.asarray(bt.diverged_at, dtype=np.int64)}
+    columns.update({m: np.array([s[m] for s in scores], dtype=np.float64) for m in METRICS})
+    return columns
+
+
+def warm_up(scenario: str = "step") -> float:
+    """Load (or compile) the numba kernels and build a config in this process, before any timed task; seconds."""
+    import time
+
+    t0 = time.perf_counter()
+    if scenario == BENCHMARK_SCENARIO:
+        from .plan import MIN_BENCHMARK_SAMPLES, controller_overrides
+
+        run_benchmark_series([build_run_config(scenario, c, overrides=[
+            *controller_overrides(scenario, c), f"num_samples:={MIN_BENCHMARK_SAMPLES}"]).physics()
+            for c in controller_types(scenario)])
+    else:
+        simulate_batch([build_run_config(scenario, c, overrides=["num_samples:=20"]).physics()
+                        for c in controller_types(scenario)])
+    return time.perf_counter() - t0
