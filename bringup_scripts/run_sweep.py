@@ -91,6 +91,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                    help=f"output directory (default: {DEFAULT_OUT}); with --rerun the re-run's directory (default: "
                    "reruns/row<ROW> beside RESULTS)")
     p.add_argument("--metric", help="main metric of the report (default: the scenario's first Table 2 row)")
+    p.add_argument("--recorded-scores", action="store_true",
+                   help="benchmark runs: score each run from its recorded y and qd (as a re-run does) instead of "
+                        "the loop's online PES sums (NRPE and total 3 sigma equal to 1e-12 relative)")
     p.add_argument("--no-report", action="store_true", help="results only")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--rerun", type=Path, metavar="RESULTS", help="re-run one row of RESULTS through the node graph")
@@ -180,7 +183,8 @@ def sweep(args: argparse.Namespace, argv: list[str]) -> int:
           f"{address or 'an embedded LocalCluster'}", file=sys.stderr)
     try:
         with dask_client(address, args.workers) as client:
-            result = run_sweep(plan, client, args.batch_size, progress=not args.no_progress)
+            result = run_sweep(plan, client, args.batch_size, progress=not args.no_progress,
+                               online=not args.recorded_scores)
     except SweepError as exc:
         print(f"run_sweep: error: {exc}", file=sys.stderr)
         return EXIT_FAILED

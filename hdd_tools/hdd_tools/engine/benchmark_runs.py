@@ -4,10 +4,13 @@ The plant's arrays are hdd_plant_pkg.benchmark.plant.BenchmarkBatch (matrices pe
 its seed: a run's sequences are the same in any batch); the controllers are packed by make_controller as for the
 VCM; the loop is hdd_tools.engine.loop.run_benchmark_loop (measure, control, advance, as the nodes). A batch is
 all benchmark runs (no mix with the LuGre VCM) of one plant size (parameter set, input_rate_factor).
+run_benchmark_series keeps y and qd of the whole run; run_benchmark_pes_sums keeps only the online PES sums
+(engine.pes_sums) that PES scoring needs.
 """
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import math
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -25,6 +28,7 @@ from hdd_plant_pkg.benchmark.parameter_sets import SAMPLE_TIME, TRACK_PITCH
 from hdd_plant_pkg.benchmark.plant import BenchmarkBatch
 from hdd_tools.engine.loop import run_benchmark_loop
 from hdd_tools.engine.packing import batch_length, refuse_excitation, shared
+from hdd_tools.engine.pes_sums import PesSums, accumulate_pes
 from hdd_tools.engine.records import Records
 
 BENCHMARK_MODEL = "hdd_benchmark"
@@ -55,6 +59,7 @@ class BenchmarkResult:
 WINDOW = 440
 """Samples per window of records in run_benchmark_series (2 revolutions): the records of a batch's window stay in
 cache, and a long run needs no records of its whole length."""
+Y_FIELD, QD_FIELD = pk.MEASUREMENT_FIELDS.index("y"), ck.OUTPUT_FIELDS.index("qd")
 
 
 @dataclass(slots=True)
@@ -181,17 +186,14 @@ def _check_window(window: object) -> None:
         raise ValueError(f"window must be an integer >= 1, got {window!r}")
 
 
-def run_packed_benchmark_series(packed: PackedBenchmarkRuns, workers: int = 1,
-                                window: int = WINDOW) -> BenchmarkSeries:
-    """run_benchmark_series on runs packed by pack_benchmark_runs (stepped in place: pack again to rerun)."""
-    _check_window(window)
+def _stepped_windows(packed: PackedBenchmarkRuns, workers: int, window: int) -> Iterator[tuple[int, int, Records]]:
+    """Step the packed runs through windows of ``window`` samples of records, reused: (k0, k1, records) after
+    samples [k0, k1) (recorded at index k - k0); the records' diverged_at is the runs' so far."""
     N, n, m = len(packed.controller_types), packed.num_samples, packed.batch.num_inputs
     w = min(window, max(1, n))
     records = Records.allocate(N, w, packed.nn_size, False)
     commands = np.zeros((N, w, m))
     u = np.zeros((N, m))
-    y, qd = np.empty((N, n)), np.empty((N, n))
-    y_field, qd_field = pk.MEASUREMENT_FIELDS.index("y"), ck.OUTPUT_FIELDS.index("qd")
     block = _block(N, workers)
     baseline = packed.baseline_arguments()
     prefix = packed.loop_prefix()
@@ -199,10 +201,58 @@ def run_packed_benchmark_series(packed: PackedBenchmarkRuns, workers: int = 1,
         k1 = min(n, k0 + w)
         run_benchmark_loop(*prefix, k0, k1, records.meas, records.ctrl, records.weights, False,
                            records.diverged_at, u, commands, *baseline, k0, block)
-        y[:, k0:k1] = records.meas[:, :k1 - k0, y_field]
-        qd[:, k0:k1] = records.ctrl[:, :k1 - k0, qd_field]
-    for i in np.flatnonzero(records.diverged_at >= 0):  # as Records.mark_diverged
-        k = int(records.diverged_at[i])
+        yield k0, k1, records
+
+
+def run_packed_benchmark_series(packed: PackedBenchmarkRuns, workers: int = 1,
+                                window: int = WINDOW) -> BenchmarkSeries:
+    """run_benchmark_series on runs packed by pack_benchmark_runs (stepped in place: pack again to rerun)."""
+    _check_window(window)
+    N, n = len(packed.controller_types), packed.num_samples
+    y, qd = np.empty((N, n)), np.empty((N, n))
+    diverged_at = np.full(N, -1, dtype=np.int64)
+    for k0, k1, records in _stepped_windows(packed, workers, window):
+        y[:, k0:k1] = records.meas[:, :k1 - k0, Y_FIELD]
+        qd[:, k0:k1] = records.ctrl[:, :k1 - k0, QD_FIELD]
+        diverged_at = records.diverged_at
+    for i in np.flatnonzero(diverged_at >= 0):  # as Records.mark_diverged
+        k = int(diverged_at[i])
         y[i, k + 1:] = np.nan
         qd[i, k:] = np.nan
-    return BenchmarkSeries(y, qd, records.diverged_at.copy(), packed.controller_types)
+    return BenchmarkSeries(y, qd, diverged_at.copy(), packed.controller_types)
+
+
+@dataclass(slots=True)
+class BenchmarkPesSums:
+    """What PES scoring needs of each run, accumulated online (engine.pes_sums.PesSums), and diverged_at (N,)."""
+
+    sums: PesSums
+    diverged_at: np.ndarray
+    controller_types: list[str]
+    num_samples: int
+
+
+def run_benchmark_pes_sums(runs: Sequence[tuple[Mapping[str, object], Mapping[str, object]]], skip: int,
+                           sectors: int, pitch: float, scale: float, num_samples: int | None = None,
+                           workers: int = 1, window: int = WINDOW) -> BenchmarkPesSums:
+    """The runs' online PES sums of x = ((y - qd) / pitch) * scale after ``skip`` samples, ``sectors`` a
+    revolution: the loop of run_benchmark_series (the same y and qd), each window added to the sums
+    (engine.pes_sums.accumulate_pes) instead of kept. A run that diverged has sums of its samples before and
+    stale ones after: its diverged_at says so."""
+    _check_window(window)
+    if isinstance(sectors, bool) or not isinstance(sectors, int) or sectors < 1:
+        raise ValueError(f"sectors per revolution must be an integer >= 1, got {sectors!r}")
+    if isinstance(skip, bool) or not isinstance(skip, int) or skip < 0:
+        raise ValueError(f"skip must be an integer >= 0, got {skip!r}")
+    if not (math.isfinite(pitch) and pitch > 0.0 and math.isfinite(scale)):
+        raise ValueError(f"pitch must be finite and > 0 and scale finite, got {pitch!r}, {scale!r}")
+    packed = pack_benchmark_runs(runs, num_samples)
+    N, n = len(packed.controller_types), packed.num_samples
+    sums = PesSums.allocate(N, n, skip, sectors)
+    diverged_at = np.full(N, -1, dtype=np.int64)
+    for k0, k1, records in _stepped_windows(packed, workers, window):
+        accumulate_pes(records.meas, records.ctrl, Y_FIELD, QD_FIELD, k0, k1, skip, sectors, sums.revolutions,
+                       float(pitch), float(scale), sums.sector_sum, sums.shift, sums.shifted_sum,
+                       sums.shifted_square, sums.tail, sums.extremes, sums.finite)
+        diverged_at = records.diverged_at
+    return BenchmarkPesSums(sums, diverged_at.copy(), packed.controller_types, n)

@@ -78,6 +78,59 @@ def score_pes(pes: ArrayLike, sectors_per_revolution: int, skip: int = 0, scale:
     )
 
 
+ONLINE_RTOL = 1e-12
+"""Largest relative difference of score_pes_sums' NRPE 3 sigma and total 3 sigma from score_pes' (RPE p-p, TPE
+p-p and the RPE are equal bit for bit). score_pes takes each variance in two passes (deviations from the mean, then
+their squares); the online sums cannot know the mean before the end, so they sum x - c and (x - c)^2 with c one
+of the sector's own samples. Both round each of R (revolutions) additions once: the sums' relative error is at
+most R eps (998 revolutions: 2.2e-13), and the one-pass difference scales it by 1 + (mean - c)^2 / variance, a few
+for a shift c within 2 sigma of the mean. Measured on the 66M-sample benchmark sweep (300 runs of 998 revolutions):
+at most 5.6e-16, a few units in the last place."""
+
+
+def score_pes_sums(sector_sum: ArrayLike, shift: ArrayLike, shifted_sum: ArrayLike, shifted_square: ArrayLike,
+                   tail: ArrayLike, minimum: float, maximum: float, finite: bool, revolutions: int,
+                   skip: int = 0) -> PesScore:
+    """score_pes from one run's online sums (engine.pes_sums: per sector, the sum of x over the complete
+    revolutions, revolution 0's x as shift c, the sums of x - c and (x - c)^2; the samples after the last complete
+    revolution; min, max and whether every scored x is finite), x already scaled. The RPE and its p-p and the TPE
+    p-p equal score_pes' bit for bit; NRPE 3 sigma and total 3 sigma to ONLINE_RTOL. The same refusals as
+    score_pes (fewer than 2 revolutions, a non-finite PES)."""
+    sums = np.asarray(sector_sum, dtype=np.float64)
+    sectors = sums.size
+    rest = np.asarray(tail, dtype=np.float64)
+    if revolutions < 2:
+        raise ValueError(f"need at least 2 complete revolutions of {sectors} samples after skipping {skip}, got "
+                         f"{revolutions * sectors + rest.size} samples")
+    if not finite:
+        raise ValueError("PES contains NaN or infinite values (an unstable loop?)")
+    rpe = sums / revolutions
+    d_sum = np.asarray(shifted_sum, dtype=np.float64)
+    spread = np.maximum(np.asarray(shifted_square, dtype=np.float64) - d_sum * d_sum / revolutions, 0.0)
+    nrpe_sigma = np.sqrt(spread / (revolutions - 1))
+    count = revolutions * sectors + rest.size
+    # Chan et al.'s combination of groups: the sectors' spreads about their means, the means' spread about the
+    # mean of all, the samples after the table. Every mean is taken relative to the first sample c0 from the
+    # shifted sums (sector mean - c0 = (c - c0) + shifted_sum / R), not from the RPE: a PES whose mean is large
+    # against its spread would otherwise lose the RPE's rounding, squared.
+    c = np.asarray(shift, dtype=np.float64)
+    c0 = float(c[0])
+    offsets = (c - c0) + d_sum / revolutions
+    rest_offsets = rest - c0
+    mean_offset = (revolutions * float(np.sum(offsets)) + float(np.sum(rest_offsets))) / count
+    total_spread = float(np.sum(spread)) + revolutions * float(np.sum((offsets - mean_offset) ** 2)) \
+        + float(np.sum((rest_offsets - mean_offset) ** 2))
+    return PesScore(
+        nrpe_3sigma=3.0 * math.sqrt(float(np.mean(nrpe_sigma ** 2))),
+        rpe_pp=float(rpe.max() - rpe.min()),
+        total_3sigma=3.0 * math.sqrt(total_spread / (count - 1)),
+        tpe_pp=float(maximum - minimum),
+        revolutions=revolutions,
+        rpe=rpe,
+        nrpe_sigma_per_sector=nrpe_sigma,
+    )
+
+
 @dataclass(frozen=True)
 class PesSummary:
     """Mean and worst (largest) of each score over plant variations, as the benchmark's problem statement asks

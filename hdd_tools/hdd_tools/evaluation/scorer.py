@@ -63,7 +63,9 @@ from hdd_common.number_format import format_number
 from hdd_plant_pkg.benchmark.parameter_sets import SECTORS_PER_REVOLUTION, TRACK_PITCH
 from hdd_plant_pkg.parameters import COMMAND_UNITS
 from hdd_tools.bag import Bag, BagError, open_bag, read_series
-from hdd_tools.evaluation.pes import position_error_tracks, score_pes, transient_samples
+from hdd_tools.engine.pes_sums import PesSums
+from hdd_tools.evaluation.pes import (PERCENT_PER_TRACK, PesScore, position_error_tracks, score_pes, score_pes_sums,
+                                       transient_samples)
 from hdd_tools.evaluation.run_metrics import RunSetting, run_metrics
 from hdd_tools.evaluation.seek_metrics import SEEK_MODES, run_seeks, seeks_markdown
 from hdd_tools.evaluation.segments import segment_scores, segments_markdown
@@ -241,6 +243,34 @@ def pes_of_run(y: np.ndarray, qd: np.ndarray, sample_time: float, track_pitch: f
                           transient_samples(sample_time))
     except ValueError as exc:
         raise ScoreError(f"PES scoring: {exc}") from None
+    return _pes_dict(score, track_pitch, sectors_per_revolution)
+
+
+def pes_of_sums(sums: PesSums, i: int, sample_time: float, track_pitch: float = TRACK_PITCH) -> dict[str, Any]:
+    """pes_of_run's scores of run i from its online sums (engine.pes_sums, accumulated with pes_sums_arguments'
+    skip, pitch and scale): equal to pes_of_run's, NRPE and total 3 sigma to pes.ONLINE_RTOL (ScoreError as
+    pes_of_run)."""
+    try:
+        score = score_pes_sums(sums.sector_sum[i], sums.shift[i], sums.shifted_sum[i], sums.shifted_square[i],
+                               sums.tail[i, :sums.tail_samples], float(sums.extremes[i, 0]),
+                               float(sums.extremes[i, 1]), bool(sums.finite[i]), sums.revolutions,
+                               transient_samples(sample_time))
+    except ValueError as exc:
+        raise ScoreError(f"PES scoring: {exc}") from None
+    return _pes_dict(score, track_pitch, int(sums.sector_sum.shape[1]))
+
+
+def pes_sums_arguments(sample_time: float, track_pitch: float = TRACK_PITCH,
+                       sectors_per_revolution: int = SECTORS_PER_REVOLUTION) -> dict[str, Any]:
+    """The skip, sectors, pitch and scale with which the engine's online sums reproduce pes_of_run's PES
+    (engine.benchmark_runs.run_benchmark_pes_sums' keyword arguments)."""
+    if not (math.isfinite(track_pitch) and track_pitch > 0.0):
+        raise ScoreError(f"track pitch must be finite and > 0, got {track_pitch!r}")
+    return {"skip": transient_samples(sample_time), "sectors": sectors_per_revolution, "pitch": track_pitch,
+            "scale": PERCENT_PER_TRACK}
+
+
+def _pes_dict(score: PesScore, track_pitch: float, sectors_per_revolution: int) -> dict[str, Any]:
     return {"nrpe_3sigma_percent_track": score.nrpe_3sigma, "rpe_pp_percent_track": score.rpe_pp,
             "total_3sigma_percent_track": score.total_3sigma, "tpe_pp_percent_track": score.tpe_pp,
             "revolutions": score.revolutions, "track_pitch_m": track_pitch,

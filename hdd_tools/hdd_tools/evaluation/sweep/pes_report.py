@@ -25,7 +25,7 @@ from hdd_tools.evaluation.pes import PERCENT_PER_TRACK, pes_psd, position_error_
 
 from .plan import RunSpec
 from .results import row_of
-from .tasks import PES_METRICS, pes_row, simulate_benchmark_runs
+from .tasks import ONLINE_RTOL, PES_METRICS, pes_row, same_pes_scores, simulate_benchmark_runs
 
 LABELS = {"benchmark_baseline": "baseline (PID + notches)", "pd": "PD", "rise_nn": "RISE-NN"}
 NAMES = {"nrpe_3sigma_pct": "NRPE 3σ", "rpe_pp_pct": "RPE p-p", "total_3sigma_pct": "total 3σ",
@@ -223,7 +223,7 @@ def worst_runs(table: pa.Table) -> dict[str, dict[str, Any]]:
                        tuple(json.loads(record["overrides"])))
         _, series = simulate_benchmark_runs([spec])
         again = pes_row(series, 0)
-        same = all(again[m] == record[m] for m in PES_METRICS)
+        same = same_pes_scores(again, record)  # the row may come from the online sums
         skip = transient_samples(SAMPLE_TIME)
         pes = position_error_tracks(series.y[0], series.qd[0], TRACK_PITCH)[skip:] * PERCENT_PER_TRACK
         f, psd = pes_psd(pes, SAMPLE_TIME, nfft=min(SPECTRUM_NFFT, 2 * (pes.size // 4)))
@@ -269,7 +269,8 @@ def benchmark_sections(table: pa.Table, results: Path, figures: Path) -> list[st
         "", "![NRPE 3 sigma per variation](figures/nrpe_3sigma_per_variation.png)", "",
         "## Worst runs and their PES spectra", "",
         "Each controller's worst stable run by NRPE 3σ, re-simulated from its row (scores equal to the row's: "
-        + ", ".join(f"{LABELS.get(c, c)} {'yes' if w['same'] else 'NO'}" for c, w in worst.items()) + ").", "",
+        + ", ".join(f"{LABELS.get(c, c)} {'yes' if w['same'] else 'NO'}" for c, w in worst.items()) + "; "
+        f"NRPE and total 3σ to {ONLINE_RTOL:g} relative, as the sweep's online sums give them).", "",
         "| controller | row | variation | seed | NRPE 3σ | RPE p-p | total 3σ | re-run through the node graph |",
         "|---|---|---|---|---|---|---|---|",
     ]

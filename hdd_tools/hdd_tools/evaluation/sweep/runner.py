@@ -107,8 +107,10 @@ class SweepResult:
 
 
 def run_sweep(plan: SweepPlan, client, batch_size: int | None = None, progress: bool = True,
-              num_samples: int | None = None) -> SweepResult:
-    """Run every run of ``plan`` on ``client`` (a distributed.Client); a progress bar with ETA on stderr."""
+              num_samples: int | None = None, online: bool = True) -> SweepResult:
+    """Run every run of ``plan`` on ``client`` (a distributed.Client); a progress bar with ETA on stderr.
+    ``online``: the benchmark plant's rows from the loop's online PES sums (tasks.run_batch), no trajectory kept;
+    False: from the recorded y and qd."""
     from distributed import as_completed
     from tqdm import tqdm
 
@@ -120,7 +122,7 @@ def run_sweep(plan: SweepPlan, client, batch_size: int | None = None, progress: 
         groups = batches(specs, batch_size or default_batch_size(len(specs), workers))
     client.run(warm_up, plan.scenario)  # every worker loads the kernels before the clock starts
     t0 = time.perf_counter()
-    futures = [client.submit(run_batch, plan.scenario, group, pure=False) for group in groups]
+    futures = [client.submit(run_batch, plan.scenario, group, online, pure=False) for group in groups]
     parts: list[dict[str, np.ndarray]] = []
     bar = tqdm(total=len(specs), unit="run", desc="sweep", disable=not progress, smoothing=0.1)
     try:

@@ -2,8 +2,10 @@
 
 On the paper plant a row has the scorer's metrics (score_signals, as score_bag); on the HDD benchmark plant its PES
 scores (scorer.pes_of_run, as ``score_bag(..., pes=True)``) from y and qd of engine.benchmark_runs.run_benchmark_series
-(the engine's loop without records of the whole run). Plain functions of picklable arguments (RunSpec lists),
-importable on any worker that has the project on its path.
+(the engine's loop without records of the whole run), or, ``online``, from the PES sums the loop accumulates
+(run_benchmark_pes_sums, scorer.pes_of_sums: no y or qd kept; NRPE and total 3 sigma to pes.ONLINE_RTOL, the rest
+bit for bit). Plain functions of picklable arguments (RunSpec lists), importable on any worker that has the project
+on its path.
 """
 from __future__ import annotations
 
@@ -14,9 +16,11 @@ import numpy as np
 
 from hdd_plant_pkg.benchmark import SAMPLE_TIME
 from hdd_tools.engine.batch_simulator import BatchTrajectory, simulate_batch
-from hdd_tools.engine.benchmark_runs import BenchmarkSeries, run_benchmark_series
+from hdd_tools.engine.benchmark_runs import (BenchmarkPesSums, BenchmarkSeries, run_benchmark_pes_sums,
+                                             run_benchmark_series)
 from hdd_tools.engine.run_config import RunConfig, build_run_config, run_description
-from hdd_tools.evaluation.scorer import pes_of_run, score_signals
+from hdd_tools.evaluation.pes import ONLINE_RTOL
+from hdd_tools.evaluation.scorer import pes_of_run, pes_of_sums, pes_sums_arguments, score_signals
 
 from .plan import BENCHMARK_SCENARIO, RunSpec, controller_types, seed_parameter, seedless
 
@@ -76,15 +80,52 @@ def simulate_benchmark_runs(specs: Sequence[RunSpec]) -> tuple[list[RunConfig], 
     return cfgs, run_benchmark_series([c.physics() for c in cfgs])
 
 
-def run_batch(scenario: str, specs: Sequence[RunSpec]) -> dict[str, np.ndarray]:
+def pes_sums_row(sums: BenchmarkPesSums, i: int) -> dict[str, float]:
+    """pes_row from the online sums of the batch (NaN: diverged)."""
+    if sums.diverged_at[i] >= 0:
+        return {m: math.nan for m in PES_METRICS}
+    pes = pes_of_sums(sums.sums, i, SAMPLE_TIME)
+    return {m: float(pes[key]) for m, key in PES_METRICS.items()}
+
+
+# The online sums' NRPE and total 3 sigma equal the recorded scores to pes.ONLINE_RTOL; the p-p scores bit for bit.
+ONLINE_ROUNDED = ("nrpe_3sigma_pct", "total_3sigma_pct")
+
+
+def same_pes_scores(a: dict[str, float], b: dict[str, float]) -> bool:
+    """Whether two rows' PES scores agree as the online and recorded paths do (NaN equals NaN)."""
+    for m in PES_METRICS:
+        x, y = float(a[m]), float(b[m])
+        if math.isnan(x) or math.isnan(y):
+            if not (math.isnan(x) and math.isnan(y)):
+                return False
+        elif x != y and not (m in ONLINE_ROUNDED and abs(x - y) <= ONLINE_RTOL * max(abs(x), abs(y))):
+            return False
+    return True
+
+
+def simulate_benchmark_scores(specs: Sequence[RunSpec]) -> tuple[list[RunConfig], BenchmarkPesSums]:
+    """The batch's online PES sums (no trajectory kept), accumulated as pes_row's scores need them."""
+    cfgs = run_configs(BENCHMARK_SCENARIO, specs)
+    return cfgs, run_benchmark_pes_sums([c.physics() for c in cfgs], **pes_sums_arguments(SAMPLE_TIME))
+
+
+def run_batch(scenario: str, specs: Sequence[RunSpec], online: bool = False) -> dict[str, np.ndarray]:
     """Simulate and score one batch: columns ``row``, ``num_samples``, ``diverged_at`` and every metric of
-    ``metrics_of(scenario)``, in specs order."""
+    ``metrics_of(scenario)``, in specs order. ``online`` (the benchmark plant): scores from the loop's online
+    sums, no trajectory kept (pes.ONLINE_RTOL); otherwise from the recorded y and qd, as a re-run scores them."""
     if scenario == BENCHMARK_SCENARIO:
-        cfgs, series = simulate_benchmark_runs(specs)
-        rows = [pes_row(series, i) for i in range(len(specs))]
+        if online:
+            cfgs, sums = simulate_benchmark_scores(specs)
+            rows = [pes_sums_row(sums, i) for i in range(len(specs))]
+            num_samples, diverged_at = sums.num_samples, sums.diverged_at
+        else:
+            cfgs, series = simulate_benchmark_runs(specs)
+            rows = [pes_row(series, i) for i in range(len(specs))]
+            num_samples, diverged_at = series.y.shape[1], series.diverged_at
         columns = {"row": np.array([s.row for s in specs], dtype=np.int64),
-                   "num_samples": np.full(len(specs), series.y.shape[1], dtype=np.int64),
-                   "diverged_at": np.asarray(series.diverged_at, dtype=np.int64)}
+                   "num_samples": np.full(len(specs), num_samples, dtype=np.int64),
+                   "diverged_at": np.asarray(diverged_at, dtype=np.int64)}
         columns.update({m: np.array([r[m] for r in rows], dtype=np.float64) for m in PES_METRICS})
         return columns
     cfgs, bt = simulate_runs(scenario, specs)
@@ -104,9 +145,11 @@ def warm_up(scenario: str = "step") -> float:
     if scenario == BENCHMARK_SCENARIO:
         from .plan import MIN_BENCHMARK_SAMPLES, controller_overrides
 
-        run_benchmark_series([build_run_config(scenario, c, overrides=[
-            *controller_overrides(scenario, c), f"num_samples:={MIN_BENCHMARK_SAMPLES}"]).physics()
-            for c in controller_types(scenario)])
+        runs = [build_run_config(scenario, c, overrides=[*controller_overrides(scenario, c),
+                                                         f"num_samples:={MIN_BENCHMARK_SAMPLES}"]).physics()
+                for c in controller_types(scenario)]
+        run_benchmark_series(runs)
+        run_benchmark_pes_sums(runs, **pes_sums_arguments(SAMPLE_TIME))
     else:
         simulate_batch([build_run_config(scenario, c, overrides=["num_samples:=20"]).physics()
                         for c in controller_types(scenario)])
