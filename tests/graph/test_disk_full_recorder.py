@@ -73,3 +73,30 @@ def test_recorder_stops_safely_on_a_full_disk(ros_domain, small_disk, tmp_path):
     assert len(events) == 1 and events[0].action == "stop" and str(bag) in events[0].detail
     samples = read_series(bag, [topics.MEASUREMENT])[topics.MEASUREMENT]["sample"]
     assert len(samples) > 1000 and all(b == a + 1 for a, b in zip(samples, samples[1:]))
+
+
+COMPOSED_ON_A_FULL_DISK = """
+import sys
+from hdd_tools.engine.run_config import build_run_config
+from hdd_tools.rostools.composed import run_composed
+from hdd_tools.rostools.graph_runner import RunFailed
+cfg = build_run_config("step", "pd", [], ["num_samples:=2000000"])
+try:
+    run_composed(cfg, sys.argv[1], record=True, timeout=300)
+except RunFailed as exc:
+    print(f"FAILED: {exc}")
+    sys.exit(1)
+print("ran to the end")
+"""
+
+
+def test_composed_run_stops_when_the_recorder_stops_on_a_full_disk(ros_domain, small_disk):
+    """In one process the plant must not run on to num_samples once the recorder stopped for a full disk."""
+    done = subprocess.run([sys.executable, "-c", COMPOSED_ON_A_FULL_DISK, str(small_disk / "run")],
+                          capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
+    out = done.stdout + done.stderr
+    assert done.returncode == 1, out
+    assert f"recorder stopped with code {EXIT_DISK_FULL}" in out, out
+    stopped_at = int(out.split("recorder stopped with code 3 at sample ")[1].split()[0])
+    assert stopped_at < 2_000_000, out
+    assert "Traceback" not in out, out

@@ -110,6 +110,10 @@ def run_composed(cfg: RunConfig, run_dir: Path, record: bool = True, timeout: fl
                 raise RunFailed(f"composed: run timed out after {timeout:g} s at sample {plant.k}")
             if controller.done.done():
                 raise RunFailed(f"composed: controller stopped with code {controller.done.result()}")
+            if recorder is not None and recorder.done.done():
+                # The recorder stops early only on a fault of its own (a full disk): a run it no longer records
+                # is stopped rather than run to its end.
+                raise RunFailed(f"composed: recorder stopped with code {recorder.done.result()} at sample {plant.k}")
             # Always with a timeout: rclpy 7.1's EventsExecutor never fires timers when spun without one.
             executor.spin_until_future_complete(plant.done, timeout_sec=1.0)
         code = int(plant.done.result())
