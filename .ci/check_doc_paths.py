@@ -6,7 +6,7 @@ written from the repository root, from the Markdown file's folder, from a ROS pa
 (`hdd_common/jit.py` for hdd_common/hdd_common/jit.py) or from inside a package (`engine/simulator.py` for
 hdd_tools/hdd_tools/engine/simulator.py). A token whose first folder is nowhere in the repository (the benchmark's
 own `example1/...` files, `/tmp/...`) names something outside it and is not checked. CHANGELOG.md names files of
-the past and is not checked.
+the past and is not checked, nor are paths under output/, which the commands write.
 
     python .ci/check_doc_paths.py    # exit 0: every path found; 1: the missing ones are listed
 """
@@ -21,6 +21,8 @@ REPO = Path(__file__).resolve().parents[1]
 EXTENSIONS = ("py", "sh", "md", "json", "yaml", "yml", "xml", "toml", "txt", "msg", "srv", "action", "cfg", "html",
               "js", "ts", "css", "csv", "parquet", "png", "svg", "policy.xml", "ini")
 SKIPPED = ("CHANGELOG.md",)
+# Folders the commands write into (git-ignored): what the docs name there exists only after a run.
+GENERATED = ("output",)
 _EXT = "|".join(re.escape(e) for e in sorted(EXTENSIONS, key=len, reverse=True))
 # A relative path with at least one folder and a known extension, or a folder ending in '/', not part of a URL.
 PATH = re.compile(rf"(?<![\w/.:~$<{{-])((?:[A-Za-z0-9_.-]+/)+(?:[A-Za-z0-9_.-]+\.(?:{_EXT})|))(?![\w/*{{<]|\.\w)")
@@ -51,7 +53,7 @@ def _bases(doc: Path) -> list[Path]:
 def _claims_repo(token: str, bases: list[Path]) -> bool:
     """Whether the token's first folder is a folder of the repository from one of the bases."""
     first = token.split("/", 1)[0]
-    return first not in ("", ".", "..") and any((b / first).is_dir() for b in bases) or token.startswith("../")
+    return first not in ("", ".", "..", *GENERATED) and any((b / first).is_dir() for b in bases) or token.startswith("../")
 
 
 def missing_paths(doc: Path) -> list[str]:
