@@ -63,7 +63,7 @@ def _find(cli, name: str | None, include_hidden: bool, spin_time: float) -> list
     participant, or the daemon's graph, may not have discovered everything yet): until a node asked for by name is
     there, or, without a name, until the graph's nodes and services have not changed for GRAPH_SETTLED (a node's
     services are discovered one by one, its lifecycle ones after its parameter ones)."""
-    cli.wait_age(spin_time)
+    cli.wait_discovered(spin_time)
     deadline = time.monotonic() + NAMED_NODE_DISCOVERY
     last, since = None, time.monotonic()
     while True:
