@@ -23,6 +23,7 @@
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-websockets</exec_depend>
   <exec_depend>action_msgs</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <!-- From PyPI, without a rosdep key (rosdistro's rosdep/python.yaml has none; requirements/project.txt pins
        them): mcap, mcap-ros2-support (bags), control (margins), distributed, pyarrow (sweeps), foxglove-sdk (live

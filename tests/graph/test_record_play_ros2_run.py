@@ -90,8 +90,10 @@ def test_record_all_prints_no_qos_warning_and_records_no_empty_topic(recorded):
     counts = {name: info.count for name, info in bag.topics.items()}
     assert not [name for name in counts if name.startswith(DISPLAY_PREFIX)]
     # Event topics carry nothing in a clean run once the nodes are up (rosbag2 lists such topics with 0 messages
-    # too); every other topic has messages.
-    assert {name for name, count in counts.items() if count == 0} <= {topics.FAULT, "/parameter_events"}
+    # too): the fault topic, parameter events, and the managed nodes' lifecycle transition events (their
+    # autostart transitions may come before the recorder subscribes); every other topic has messages.
+    events = {topics.FAULT, "/parameter_events", "/hdd_plant/transition_event", "/hdd_controller/transition_event"}
+    assert {name for name, count in counts.items() if count == 0} <= events
     assert counts[topics.MEASUREMENT] == SAMPLES
 
 

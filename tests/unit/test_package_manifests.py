@@ -19,6 +19,7 @@ PACKAGES = ("hdd_common", "hdd_plant_pkg", "hdd_controller_pkg", "hdd_tools")
 ROSDEP_KEYS = {"numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-yaml", "numba": "python3-numba",
                "matplotlib": "python3-matplotlib", "tqdm": "python3-tqdm", "websockets": "python3-websockets"}
 ROS_PACKAGES = {"rclpy", "rcl_interfaces", "builtin_interfaces", "rosgraph_msgs", "action_msgs", "ament_index_python",
+                "lifecycle_msgs",
                 "hdd_interfaces", *PACKAGES}
 PYPI_WITHOUT_KEY = {"mcap": "mcap", "mcap_ros2": "mcap-ros2-support", "control": "control", "dask": "dask",
                     "distributed": "distributed", "pyarrow": "pyarrow", "foxglove": "foxglove-sdk",

@@ -16,4 +16,6 @@ def test_help_names_every_verb() -> None:
     description = " ".join(result.stdout.split()).split("subset: ", 1)[1].split(")", 1)[0]
     assert description.split(", ") == list(VERBS)
     commands = result.stdout.split("Commands:", 1)[1].splitlines()
-    assert [line.split()[0] for line in commands if line.startswith("    ")] == list(VERBS)
+    # A verb's line is indented by 4; argparse wraps the help of a long verb name onto a deeper-indented line.
+    verb_lines = [line for line in commands if line.startswith("    ") and not line.startswith("     ")]
+    assert [line.split()[0] for line in verb_lines] == list(VERBS)
