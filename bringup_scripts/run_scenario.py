@@ -24,6 +24,7 @@ import shlex
 import sys
 from pathlib import Path
 
+from hdd_controller_pkg.parameters import CONTROLLER_TYPES
 from hdd_tools.bag.space import check_free_space, disk_full_message, is_disk_full
 from hdd_tools.rostools.graph_runner import RunFailed, run_graph
 from hdd_tools.rostools.ros_domain import ensure_own_domain, user_domain
@@ -36,8 +37,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--scenario", default="step", choices=(*SCENARIOS, *OTHER_SCENARIOS),
                         help="paper scenario, or benchmark: the HDD benchmark plant (%(default)s)")
-    parser.add_argument("--controller", choices=("rise_nn", "pd", "benchmark_baseline"),
-                        help="controller_type (default: from params; benchmark_baseline: --scenario benchmark only)")
+    parser.add_argument("--controller", choices=CONTROLLER_TYPES,
+                        help="controller_type (default: from params; benchmark_baseline and state_space: --scenario "
+                        "benchmark only)")
     parser.add_argument("--params-file", action="append", default=[], help="ROS params YAML (repeatable)")
     parser.add_argument("-p", "--param", action="append", default=[], metavar="[NODE:]NAME:=VALUE",
                         help="parameter override (repeatable)")

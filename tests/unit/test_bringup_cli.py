@@ -41,3 +41,13 @@ def test_run_scenario_refuses_a_run_whose_bag_cannot_fit(tmp_path: Path) -> None
     assert len(lines) == 1 and "not enough free space" in lines[0] and str(out) in lines[0], done.stderr
     assert "Traceback" not in done.stderr
     assert not out.exists()
+
+
+def test_run_scenario_offers_every_controller_type() -> None:
+    from hdd_controller_pkg.parameters import CONTROLLER_TYPES
+
+    done = subprocess.run([sys.executable, str(REPO / "bringup_scripts" / "run_scenario.py"), "--help"],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    offered = " ".join(done.stdout.split()).split("--controller {", 1)[1].split("}", 1)[0].split(",")
+    assert "pid" in offered and offered == list(CONTROLLER_TYPES)
