@@ -131,12 +131,17 @@ class PlantSupervisor:
     def waiting_look(self, now: float, ready: bool) -> str:
         """A look before sample 0; ``ready``: peers matched and the commander trusted (discovery_waited apart)."""
         ready = ready and not self.untrusted and self.discovery_waited(now)
+        return self._look_for_peers(now, ready, self.t_wait, START)
+
+    def _look_for_peers(self, now: float, ready: bool, since: float | None, found: str) -> str:
+        """READY_LOOKS ready looks in a row run the loop (``found``); startup_timeout s after ``since`` without
+        them, STARTUP_TIMEOUT; otherwise a waiting log line when one is due."""
         self.ready_looks = self.ready_looks + 1 if ready else 0
         if ready and self.ready_looks >= READY_LOOKS:
             self._to(Phase.RUNNING)
             self.t_wait = now
-            return START
-        if now - self.t_wait > self.startup_timeout:
+            return found
+        if since is not None and now - since > self.startup_timeout:
             return STARTUP_TIMEOUT
         return self._log_due(now)
 
@@ -231,12 +236,4 @@ class PlantSupervisor:
     def paused_look(self, now: float, ready: bool) -> str:
         if self.phase is not Phase.PAUSED:
             return NOTHING
-        ready = ready and not self.untrusted
-        self.ready_looks = self.ready_looks + 1 if ready else 0
-        if ready and self.ready_looks >= READY_LOOKS:
-            self._to(Phase.RUNNING)
-            self.t_wait = now
-            return RESUME
-        if now - self.left_since > self.startup_timeout:
-            return STARTUP_TIMEOUT
-        return self._log_due(now)
+        return self._look_for_peers(now, ready and not self.untrusted, self.left_since, RESUME)

@@ -11,14 +11,12 @@ import errno
 import os
 import shutil
 import struct
-import subprocess
 from pathlib import Path
 
 import pytest
-from mcap.reader import make_reader
-
 from hdd_tools.bag import BagDiskFullError, BagWriter, open_bag, qos_profile
 from hdd_tools.bag.space import check_free_space, expected_bag_bytes, free_bytes
+from mcap.reader import make_reader
 
 TOPIC, TYPE = "/hdd/measurement", "hdd_interfaces/msg/Measurement"
 REPO = Path(__file__).resolve().parents[2]
@@ -96,24 +94,8 @@ def test_no_room_for_the_summary_leaves_the_complete_chunks_readable(tmp_path):
     assert bag.truncated and _indices(tmp_path / "bag") == list(range(kept))
 
 
-@pytest.fixture
-def small_tmpfs(tmp_path):
-    """A 4 MiB tmpfs, unmounted afterwards; skipped (with the reason) where mounting is not permitted."""
-    mount = tmp_path / "small_disk"
-    mount.mkdir()
-    if shutil.which("mount") is None:
-        pytest.skip("no mount command")
-    result = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4m", "tmpfs", str(mount)], capture_output=True,
-                            text=True)
-    if result.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs here: {result.stderr.strip() or result.returncode}")
-    try:
-        yield mount
-    finally:
-        subprocess.run(["umount", str(mount)], check=False)
-
-
-def test_on_a_real_small_filesystem(small_tmpfs):
+def test_on_a_real_small_filesystem(mount_tmpfs):
+    small_tmpfs = mount_tmpfs(4)
     writer = _writer(small_tmpfs / "bag")
     written, exc = _fill(writer)
     assert str(small_tmpfs / "bag") in str(exc) and " free" in str(exc)

@@ -5,6 +5,10 @@ limit that fails the test with what was awaited.
 """
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -15,6 +19,27 @@ from hdd_tools.bag import open_bag
 from hdd_tools.rostools.graph_runner import GraphRun, Process
 
 POLL = 0.02  # s: how often a condition is looked at
+
+
+def ros2cli_lite(*args: str) -> list[str]:
+    """The command line of `ros2 <args>` through our ros2cli stand-in, in this interpreter."""
+    return [sys.executable, "-m", "hdd_tools.standins.ros2cli_lite", *args]
+
+
+def start_logged(cmd: list[str], log: Path, env: dict[str, str]) -> subprocess.Popen:
+    """Start ``cmd`` in a session of its own (its group can be signalled), output to ``log``, no stdin."""
+    with open(log, "wb") as out:
+        return subprocess.Popen(cmd, env=env, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                start_new_session=True)
+
+
+def stop_groups(procs: list[subprocess.Popen], timeout: float = 60.0) -> None:
+    """SIGTERM to the process group of each process still running, all first, then wait for each."""
+    for proc in procs:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGTERM)
+    for proc in procs:
+        proc.wait(timeout)
 
 
 def wait_for(condition: Callable[[], object], what: str, timeout: float = 60.0,
@@ -54,8 +79,9 @@ def wait_recorded(bag: Path, at_least: int = 1, timeout: float = 60.0,
 
 def fault_events(bag: Path, node: str | None = None, kinds: tuple[str, ...] | None = None) -> list:
     """The bag's /hdd/fault events (hdd_interfaces/msg/FaultEvent), of one node and of some kinds only."""
-    from hdd_interfaces.msg import FaultEvent
     from rclpy.serialization import deserialize_message
+
+    from hdd_interfaces.msg import FaultEvent
 
     events = [deserialize_message(d, FaultEvent) for d in open_bag(bag).raw(FAULT).data]
     return [e for e in events if (node is None or e.node == node) and (kinds is None or e.kind in kinds)]

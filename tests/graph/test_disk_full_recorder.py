@@ -9,61 +9,35 @@ closed (metadata.yaml, summary) with its complete chunks, the measurements one r
 from __future__ import annotations
 
 import os
-import shutil
-import signal
 import subprocess
 import sys
 
 import pytest
 
 pytest.importorskip("rclpy")
-from graph_helpers import fault_events
-from hdd_common import topics
+from graph_helpers import fault_events, ros2cli_lite, start_logged, stop_groups
 from hdd_tools.bag import open_bag, read_series
 from hdd_tools.standins.recorder_node import DISK_FULL_KIND, EXIT_DISK_FULL
 
-
-def _cli(*args: str) -> list[str]:
-    return [sys.executable, "-m", "hdd_tools.standins.ros2cli_lite", *args]
+from hdd_common import topics
 
 
-@pytest.fixture
-def small_disk(tmp_path):
-    mount = tmp_path / "small_disk"
-    mount.mkdir()
-    if shutil.which("mount") is None:
-        pytest.skip("no mount command")
-    result = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=6m", "tmpfs", str(mount)], capture_output=True,
-                            text=True)
-    if result.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs here: {result.stderr.strip() or result.returncode}")
-    try:
-        yield mount
-    finally:
-        subprocess.run(["umount", "-l", str(mount)], check=False)
-
-
-def test_recorder_stops_safely_on_a_full_disk(ros_domain, small_disk, tmp_path):
+def test_recorder_stops_safely_on_a_full_disk(ros_domain, mount_tmpfs, tmp_path):
+    small_disk = mount_tmpfs(6)
     env = dict(os.environ, HDD_FORCE_ROS2CLI_LITE="1", PYTHONUNBUFFERED="1")
     bag = small_disk / "bag"
     procs = []
     try:
-        recorder = subprocess.Popen(_cli("bag", "record", "-a", "-o", str(bag)), env=env, stdout=subprocess.PIPE,
+        recorder = subprocess.Popen(ros2cli_lite("bag", "record", "-a", "-o", str(bag)), env=env, stdout=subprocess.PIPE,
                                     stderr=subprocess.STDOUT, text=True, stdin=subprocess.DEVNULL,
                                     start_new_session=True)
         procs.append(recorder)
         for name, args in (("controller", ["run", "hdd_controller_pkg", "pd"]),
                            ("plant", ["run", "hdd_plant_pkg", "plant", "--ros-args", "-p", "num_samples:=50000000"])):
-            with open(tmp_path / f"{name}.log", "wb") as out:
-                procs.append(subprocess.Popen(_cli(*args), env=env, stdout=out, stderr=subprocess.STDOUT,
-                                              stdin=subprocess.DEVNULL, start_new_session=True))
+            procs.append(start_logged(ros2cli_lite(*args), tmp_path / f"{name}.log", env))
         output, _ = recorder.communicate(timeout=300)
     finally:
-        for proc in procs:
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGTERM)
-        for proc in procs:
-            proc.wait(60)
+        stop_groups(procs)
     assert recorder.returncode == EXIT_DISK_FULL, output
     assert "Traceback" not in output, output
     errors = [line for line in output.splitlines() if "no space left" in line]
@@ -90,8 +64,9 @@ print("ran to the end")
 """
 
 
-def test_composed_run_stops_when_the_recorder_stops_on_a_full_disk(ros_domain, small_disk):
+def test_composed_run_stops_when_the_recorder_stops_on_a_full_disk(ros_domain, mount_tmpfs):
     """In one process the plant must not run on to num_samples once the recorder stopped for a full disk."""
+    small_disk = mount_tmpfs(6)
     done = subprocess.run([sys.executable, "-c", COMPOSED_ON_A_FULL_DISK, str(small_disk / "run")],
                           capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
     out = done.stdout + done.stderr

@@ -9,14 +9,14 @@ subscribes to, its node name, the Seek action's name. Every call is a real subpr
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
-import sys
 import time
 
 import pytest
 
 pytest.importorskip("rclpy")
+from graph_helpers import ros2cli_lite, start_logged, stop_groups
+
 from hdd_common import topics
 
 CONTROLLER_TOPICS = {topics.COMMAND, topics.CONTROLLER_STATE, topics.FAULT, topics.MEASUREMENT, "/parameter_events",
@@ -24,12 +24,8 @@ CONTROLLER_TOPICS = {topics.COMMAND, topics.CONTROLLER_STATE, topics.FAULT, topi
 FIRST_CALLS = 3
 
 
-def _cli(*args: str) -> list[str]:
-    return [sys.executable, "-m", "hdd_tools.standins.ros2cli_lite", *args]
-
-
 def _ros2(env: dict[str, str], *args: str) -> subprocess.CompletedProcess:
-    result = subprocess.run(_cli(*args), env=env, capture_output=True, text=True, timeout=120,
+    result = subprocess.run(ros2cli_lite(*args), env=env, capture_output=True, text=True, timeout=120,
                             stdin=subprocess.DEVNULL)
     assert "Traceback" not in result.stderr, result.stderr
     return result
@@ -39,9 +35,7 @@ def _ros2(env: dict[str, str], *args: str) -> subprocess.CompletedProcess:
 def lone_controller(ros_domain, tmp_path):
     env = dict(os.environ, HDD_FORCE_ROS2CLI_LITE="1", HDD_ROS2_DAEMON_IDLE="60")
     log = tmp_path / "controller.log"
-    with open(log, "w") as out:
-        proc = subprocess.Popen(_cli("run", "hdd_controller_pkg", "pd"), env=env, stdout=out,
-                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, start_new_session=True)
+    proc = start_logged(ros2cli_lite("run", "hdd_controller_pkg", "pd"), log, env)
     try:
         deadline = time.monotonic() + 120
         while "controller ready" not in log.read_text(errors="replace"):
@@ -51,8 +45,7 @@ def lone_controller(ros_domain, tmp_path):
         yield env
     finally:
         _ros2(env, "daemon", "stop")
-        os.killpg(proc.pid, signal.SIGTERM)
-        proc.wait(60)
+        stop_groups([proc])
 
 
 def test_each_first_call_lists_every_topic(lone_controller):

@@ -12,7 +12,6 @@ import base64
 import json
 import os
 import shutil
-import signal
 import subprocess
 import sys
 import time
@@ -24,10 +23,10 @@ import pytest
 
 pytest.importorskip("rclpy")
 pytest.importorskip("foxglove")
-from websockets.sync.client import connect
-
+from hdd_tools.rostools.graph_runner import terminate
 from hdd_tools.rostools.live_view.launch import start_live_view
 from hdd_tools.rostools.live_view.web import WEB_ROOT, WebAssetsMissing, check_assets
+from websockets.sync.client import connect
 
 REPO = Path(__file__).resolve().parents[2]
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
@@ -102,13 +101,7 @@ class DevTools:
 
 
 def _stop_group(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        os.killpg(proc.pid, signal.SIGTERM)
-        try:
-            proc.wait(20)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
+    terminate(proc, 20, group=True)
 
 
 def test_page_plots_r_y_e_u_of_a_running_loop_without_errors(ros_domain, tmp_path):

@@ -8,26 +8,19 @@ messages' own sample indices (increasing, as decimated samples of one run).
 from __future__ import annotations
 
 import os
-import signal
 import socket
-import subprocess
-import sys
 
 import pytest
 
 pytest.importorskip("rclpy")
 pytest.importorskip("foxglove")
-from mcap.records import Schema
-from mcap_ros2.decoder import DecoderFactory
-
+from graph_helpers import ros2cli_lite, start_logged, stop_groups
 from hdd_tools.rostools.live_view.channels import LOOP_TYPES
 from hdd_tools.rostools.live_view.launch import start_live_view
 from hdd_tools.rostools.live_view.subprotocols import LEGACY_SUBPROTOCOL
 from hdd_tools.rostools.live_view.ws_client import FoxgloveClient
-
-
-def _cli(*args: str) -> list[str]:
-    return [sys.executable, "-m", "hdd_tools.standins.ros2cli_lite", *args]
+from mcap.records import Schema
+from mcap_ros2.decoder import DecoderFactory
 
 
 def _handshake_status(url: str, protocols: str | None) -> bytes:
@@ -60,9 +53,7 @@ def test_legacy_subprotocol_client_receives_the_loop_topics(ros_domain, tmp_path
             for name, args in (("controller", ["run", "hdd_controller_pkg", "pd"]),
                                ("plant", ["run", "hdd_plant_pkg", "plant", "--ros-args", "-p",
                                           "num_samples:=2000000000"])):
-                with open(tmp_path / f"{name}.log", "wb") as out:
-                    procs.append(subprocess.Popen(_cli(*args), env=env, stdout=out, stderr=subprocess.STDOUT,
-                                                  stdin=subprocess.DEVNULL, start_new_session=True))
+                procs.append(start_logged(ros2cli_lite(*args), tmp_path / f"{name}.log", env))
             client.wait_for(lambda: all(sum(m.topic == t for m in client.messages) >= 5 for t in LOOP_TYPES),
                             "five messages of each loop topic", timeout=180)
             factory = DecoderFactory()
@@ -74,9 +65,5 @@ def test_legacy_subprotocol_client_receives_the_loop_topics(ros_domain, tmp_path
                 samples = [decode(m.payload).sample for m in client.messages if m.topic == topic]
                 assert all(b > a for a, b in zip(samples, samples[1:])), (topic, samples)
     finally:
-        for proc in procs:
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGTERM)
-        for proc in procs:
-            proc.wait(60)
+        stop_groups(procs)
         assert live.stop() == 0, live.log.read_text()

@@ -13,28 +13,23 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
 
 pytest.importorskip("rclpy")
-from hdd_common import topics
+from graph_helpers import ros2cli_lite, start_logged
 from hdd_common.display import DISPLAY_PREFIX
 from hdd_tools.bag import open_bag
+
+from hdd_common import topics
 
 SAMPLES = 600
 
 
-def _cli(*args: str) -> list[str]:
-    return [sys.executable, "-m", "hdd_tools.standins.ros2cli_lite", *args]
-
-
 def _start(env: dict[str, str], log: Path, *args: str) -> subprocess.Popen:
-    with open(log, "wb") as out:
-        return subprocess.Popen(_cli(*args), env=env, stdout=out, stderr=subprocess.STDOUT,
-                                stdin=subprocess.DEVNULL, start_new_session=True)
+    return start_logged(ros2cli_lite(*args), log, env)
 
 
 def _wait_text(log: Path, text: str, proc: subprocess.Popen, timeout: float = 120.0) -> None:
@@ -105,7 +100,7 @@ def test_reliable_echo_beside_play_at_rate_1_gets_every_message(recorded, tmp_pa
                   "--qos-reliability", "reliable", "--csv")
     try:
         # echo subscribes at once (its type given); the player's discovery wait finds and matches it
-        play = subprocess.run(_cli("bag", "play", str(bag_dir), "--topics", topics.MEASUREMENT), env=env,
+        play = subprocess.run(ros2cli_lite("bag", "play", str(bag_dir), "--topics", topics.MEASUREMENT), env=env,
                               capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL)
         assert play.returncode == 0, play.stderr
         deadline = time.monotonic() + 60
@@ -116,8 +111,9 @@ def test_reliable_echo_beside_play_at_rate_1_gets_every_message(recorded, tmp_pa
     lines = log.read_text(errors="replace").splitlines()
     assert len(lines) == len(expected) == SAMPLES, play.stderr
     # --csv flattens stamp.sec, stamp.nanosec, sample, sample_time, y: column 2 against the bag's sample indices
-    from hdd_interfaces.msg import Measurement
     from rclpy.serialization import deserialize_message
+
+    from hdd_interfaces.msg import Measurement
 
     samples = [deserialize_message(data, Measurement).sample for data in expected]
     assert [int(line.split(",")[2]) for line in lines] == samples

@@ -4,7 +4,6 @@ benchmark plant (both parameter sets, the three controllers, PES scores)."""
 from __future__ import annotations
 
 import os
-import signal
 import socket
 import subprocess
 import sys
@@ -13,6 +12,7 @@ from pathlib import Path
 
 import pytest
 from hdd_tools.experiments.sweep.results import read_results, same_results
+from hdd_tools.rostools.graph_runner import terminate
 
 REPO = Path(__file__).resolve().parents[2]
 DASK = os.path.join(os.path.dirname(sys.executable), "dask")
@@ -62,13 +62,7 @@ def user_cluster(tmp_path: Path) -> Iterator[str]:
         yield address
     finally:
         for proc in reversed(procs):
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGTERM)
-                try:
-                    proc.wait(60)
-                except subprocess.TimeoutExpired:
-                    os.killpg(proc.pid, signal.SIGKILL)
-                    proc.wait()
+            terminate(proc, 60, group=True)
 
 
 def run_sweep(*args: str, env: dict[str, str] | None = None, sweep: list[str] = SWEEP) -> subprocess.CompletedProcess:

@@ -7,6 +7,8 @@ is a start-up error (one line, exit 2). States and transitions: `ros2 lifecycle 
 """
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.subscription import Subscription
 from rclpy.task import Future
@@ -50,21 +52,21 @@ class ManagedLoopNode(LifecycleNode):
 
     # --- transitions (rclpy.lifecycle): each calls the subclass's part
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
-        try:
-            self.configure_loop()
-        except StartupError as exc:
-            self.refusal = str(exc)
-            self.get_logger().error(f"configure refused: {exc}")
-            return FAILURE
-        self.refusal = None
-        return SUCCESS
+        result = self._refusable("configure", self.configure_loop)
+        if result is SUCCESS:
+            self.refusal = None
+        return result
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        return self._refusable("activate", self.activate_loop)
+
+    def _refusable(self, transition: str, step: Callable[[], None]) -> TransitionCallbackReturn:
+        """Run a transition's part; a StartupError refuses the transition (logged, kept in ``refusal``)."""
         try:
-            self.activate_loop()
+            step()
         except StartupError as exc:
             self.refusal = str(exc)
-            self.get_logger().error(f"activate refused: {exc}")
+            self.get_logger().error(f"{transition} refused: {exc}")
             return FAILURE
         return SUCCESS
 

@@ -80,6 +80,21 @@ def die_with_parent(parent_pid: int) -> Callable[[], None]:
     return in_child
 
 
+def terminate(popen: subprocess.Popen, grace: float = 10.0, group: bool = False) -> int:
+    """SIGTERM (a clean rclpy shutdown) to the process, or to its process group with ``group``; SIGKILL to its
+    group after ``grace`` s. Its exit code (a negative signal number when a signal ended it)."""
+    if popen.poll() is None:
+        if group:
+            os.killpg(popen.pid, signal.SIGTERM)
+        else:
+            popen.send_signal(signal.SIGTERM)
+        try:
+            popen.wait(grace)
+        except subprocess.TimeoutExpired:
+            os.killpg(popen.pid, signal.SIGKILL)
+            popen.wait()
+    return popen.returncode
+
 
 def executable(package: str, name: str) -> str:
     """Path of `lib/<package>/<name>` in the ament index, as `ros2 run` finds it."""
@@ -156,16 +171,10 @@ class GraphRun:
         return proc
 
     def stop(self, proc: Process, grace: float = 10.0) -> int:
-        if proc.popen.poll() is None:
-            proc.popen.send_signal(signal.SIGTERM)
-            try:
-                proc.popen.wait(grace)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.popen.pid, signal.SIGKILL)
-                proc.popen.wait()
-        if proc.popen.returncode == -signal.SIGKILL:
+        code = terminate(proc.popen, grace)
+        if code == -signal.SIGKILL:
             self.killed = True
-        return proc.popen.returncode
+        return code
 
     def stop_all(self) -> None:
         """Stop every process, the last started first; a second Ctrl-C does not leave any behind."""

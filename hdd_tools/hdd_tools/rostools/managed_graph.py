@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import subprocess
 import sys
 import threading
@@ -29,7 +28,8 @@ from hdd_plant_pkg import parameters as plant_parameters
 
 from hdd_tools.engine.run_config import RunConfig, run_info
 from hdd_tools.rostools.graph_runner import (EXIT_MEANING, Process, RunFailed, RunResult, check_bag, die_with_parent,
-                                             executable, rate_from_log, recorder_args, round_trip_from_log)
+                                             executable, rate_from_log, recorder_args, round_trip_from_log,
+                                             terminate)
 
 NODES = {"plant": "/hdd_plant", "controller": "/hdd_controller"}
 READ_ONLY = {
@@ -166,14 +166,7 @@ class ManagedGraph:
 
     @staticmethod
     def _stop(proc: Process, grace: float = 10.0) -> int:
-        if proc.popen.poll() is None:
-            proc.popen.send_signal(signal.SIGTERM)
-            try:
-                proc.popen.wait(grace)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.popen.pid, signal.SIGKILL)
-                proc.popen.wait()
-        return proc.popen.returncode
+        return terminate(proc.popen, grace)
 
     def _stop_nodes(self) -> None:
         for name in ("plant", "controller"):

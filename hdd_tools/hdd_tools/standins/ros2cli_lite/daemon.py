@@ -97,10 +97,10 @@ def spawn():
                                 start_new_session=True, close_fds=True)
 
 
-def _key_is_locked() -> bool:
-    """Does a daemon (serving or still starting) hold this key's lock?"""
+def _is_locked(path: str) -> bool:
+    """Does some process hold an flock on ``path``? (False when the file does not exist.)"""
     try:
-        fd = os.open(_paths()[1], os.O_RDWR)
+        fd = os.open(path, os.O_RDWR)
     except OSError:
         return False
     try:
@@ -111,6 +111,11 @@ def _key_is_locked() -> bool:
         return True
     finally:
         os.close(fd)
+
+
+def _key_is_locked() -> bool:
+    """Does a daemon (serving or still starting) hold this key's lock?"""
+    return _is_locked(_paths()[1])
 
 
 def start_and_request(module_name: str, args: dict, timeout: float = READY_TIMEOUT_S) -> dict | None:
@@ -157,19 +162,7 @@ class _PerThreadStream(io.TextIOBase):
 
 def _domain_lock_is_free() -> bool:
     """Is the ros_domain lock of our ROS_DOMAIN_ID free (no run or test holds the domain)?"""
-    path = f"/tmp/hdd-ros-domain-{os.environ.get('ROS_DOMAIN_ID', '0')}.lock"
-    try:
-        fd = os.open(path, os.O_RDWR)
-    except OSError:
-        return True
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        fcntl.flock(fd, fcntl.LOCK_UN)
-        return True
-    except OSError:
-        return False
-    finally:
-        os.close(fd)
+    return not _is_locked(f"/tmp/hdd-ros-domain-{os.environ.get('ROS_DOMAIN_ID', '0')}.lock")
 
 
 class Server:
