@@ -24,6 +24,7 @@ import time
 from pathlib import Path
 
 from hdd_tools.bag import open_bag, read_series
+from hdd_tools.rostools.processes import alive, children
 from hdd_tools.rostools.ros_domain import ensure_own_domain
 
 REPO = Path(__file__).resolve().parents[1]
@@ -34,27 +35,12 @@ CMD = [sys.executable, str(REPO / "bringup_scripts" / "run_scenario.py"), "--sce
 
 def _children(pid: int) -> dict[str, int]:
     found = {}
-    for entry in filter(str.isdigit, os.listdir("/proc")):
-        try:
-            with open(f"/proc/{entry}/stat", encoding="ascii", errors="replace") as f:
-                if int(f.read().rsplit(")", 1)[1].split()[1]) != pid:
-                    continue
-            with open(f"/proc/{entry}/cmdline", "rb") as f:
-                head = f.read().replace(b"\0", b" ").decode(errors="replace").split(" --")[0]
-        except (OSError, IndexError, ValueError):
-            continue
+    for child, cmdline in children(pid).items():
+        head = cmdline.split(" --")[0]
         for name in ("recorder", "controller", "plant"):
             if name in head:
-                found[name] = int(entry)
+                found[name] = child
     return found
-
-
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat", encoding="ascii", errors="replace") as f:
-            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
 
 
 FIRST_CHUNK = 200_000  # bytes of the .mcap file: more than its header, so the loop has run samples
@@ -85,7 +71,7 @@ def one_run(run_dir: Path) -> dict[str, float]:
         ends: dict[str, float] = {}
         while runner.poll() is None:
             for name in ("plant", "recorder"):
-                if name not in ends and not _alive(nodes[name]):
+                if name not in ends and not alive(nodes[name]):
                     ends[name] = time.monotonic() - t_fault
             time.sleep(0.005)
         ends["run_scenario"] = time.monotonic() - t_fault

@@ -23,7 +23,7 @@ import pytest
 
 pytest.importorskip("rclpy")
 pytest.importorskip("foxglove")
-from hdd_tools.rostools.graph_runner import terminate
+from hdd_tools.rostools.processes import terminate
 from hdd_tools.rostools.live_view.launch import start_live_view
 from hdd_tools.rostools.live_view.web import WEB_ROOT, WebAssetsMissing, check_assets
 from websockets.sync.client import connect

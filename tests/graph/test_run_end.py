@@ -13,37 +13,13 @@ import time
 from pathlib import Path
 
 from hdd_tools.bag import open_bag, read_series
+from hdd_tools.rostools.processes import alive, children
 
 from graph_helpers import wait_for, wait_recorded
 
 REPO = Path(__file__).resolve().parents[2]
 LIMIT = 180.0  # s: generous limits for every wait (the 2-core machine is shared)
 LONG_RUN = ["--scenario", "step", "--controller", "rise_nn", "-p", "num_samples:=400000"]
-
-
-def children(pid: int) -> dict[int, str]:
-    """Living child processes of pid: {pid: command line}."""
-    found = {}
-    for entry in os.listdir("/proc"):
-        if not entry.isdigit():
-            continue
-        try:
-            with open(f"/proc/{entry}/stat", encoding="ascii", errors="replace") as f:
-                fields = f.read().rsplit(")", 1)[1].split()
-            if int(fields[1]) == pid and fields[0] != "Z":
-                with open(f"/proc/{entry}/cmdline", "rb") as f:
-                    found[int(entry)] = f.read().replace(b"\0", b" ").decode(errors="replace")
-        except (OSError, IndexError, ValueError):
-            continue
-    return found
-
-
-def alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat", encoding="ascii", errors="replace") as f:
-            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
 
 
 def start_scenario(run_dir: Path, *extra: str) -> subprocess.Popen:

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 from hdd_tools.experiments.sweep.results import read_results, same_results
-from hdd_tools.rostools.graph_runner import terminate
+from hdd_tools.rostools.processes import terminate
 
 REPO = Path(__file__).resolve().parents[2]
 DASK = os.path.join(os.path.dirname(sys.executable), "dask")

@@ -131,6 +131,14 @@ def met(ours: float | None, paper: float) -> bool:
     return ours is not None and math.isfinite(ours) and float(f"{ours:.3g}") <= paper
 
 
+def _energy_window(run_ms: int) -> str:
+    return f"E over our {run_ms} ms run; the paper's window is not given"
+
+
+def _energy_holding(run_ms: int) -> str:
+    return f"E over our {run_ms} ms run includes the holding command"
+
+
 # One line per cell whose value differs from the paper's by more than 10 % in some configuration of the study;
 # key (scenario, controller, our score key). docs/paper-readings.md has the longer story.
 REASONS: dict[tuple[str, str, str], str] = {
@@ -146,7 +154,7 @@ REASONS: dict[tuple[str, str, str], str] = {
     ("sine", "rise_nn", "energy"): "window not given; at 50 us without anti-windup the diverging run sits at 3 V",
     ("step", "pd", "settling_ms"): "matches at Te/10; at 50 us the sampling delay costs damping (PM 9.9 vs 16 deg)",
     ("step", "pd", "overshoot_pct"): "at 50 us the sampling delay costs damping (PM 9.9 deg vs 16.1 at Te/10)",
-    ("step", "pd", "energy"): "E over our 30 ms run; the paper's window is not given",
+    ("step", "pd", "energy"): _energy_window(30),
     ("step", "rise_nn", "settling_ms"): "the integral must build the presliding holding force s0 z (0.1 N at 1 um) "
                                          "at the rate the Table 1 gains allow",
     ("step", "rise_nn", "overshoot_pct"): "10 % of the paper's 1.5 % is 1.5 nm; ours are 1.0-1.7 %, the same size "
@@ -157,7 +165,7 @@ REASONS: dict[tuple[str, str, str], str] = {
     ("disturbance", "pd", "recovery_ms"): "within 10 % at 50 us; at Te/10 PD recovers faster (2.1 ms)",
     ("disturbance", "pd", "disturbance_peak_pct"): "the impulse's shape and width are not given: our 0.3 um, "
                                                     "0.25 ms measured pulse kicks PD's derivative to 3 V",
-    ("disturbance", "pd", "energy"): "E over our 60 ms run; the paper's window is not given",
+    ("disturbance", "pd", "energy"): _energy_window(60),
     ("disturbance", "rise_nn", "recovery_ms"): "the impulse's shape and width are not given (ours: 0.3 um, 0.25 ms, "
                                                 "measured only); ours recovers sooner, with anti-windup sooner still "
                                                 "(the integral no longer winds up during the 3 V kick)",
@@ -166,17 +174,17 @@ REASONS: dict[tuple[str, str, str], str] = {
                                                          "swing after it)",
     ("disturbance", "rise_nn", "max_abs_u"): "the 0.3 um measured jump over one sample is a 6 mm/s velocity spike "
                                               "times (ks+1): saturated for a sample",
-    ("disturbance", "rise_nn", "energy"): "E over our 60 ms run includes the holding command",
+    ("disturbance", "rise_nn", "energy"): _energy_holding(60),
     ("inertia", "pd", "settling_ms"): "matches at Te/10; at 50 us the sampling delay costs damping (PM 7.6 deg)",
     ("inertia", "pd", "overshoot_pct"): "matches at Te/10; at 50 us the sampling delay costs damping (PM 7.6 vs "
                                          "12.1 deg)",
-    ("inertia", "pd", "energy"): "E over our 40 ms run; the paper's window is not given",
+    ("inertia", "pd", "energy"): _energy_window(40),
     ("inertia", "rise_nn", "settling_ms"): "M = 1.8 slows the presliding response (crossover 283 vs 401 Hz, PM "
                                             "10 deg at 50 us); the integral builds the holding force slowly",
     ("inertia", "rise_nn", "overshoot_pct"): "PM 10-15 deg with M = 1.8 (margins table): a lightly damped loop",
     ("inertia", "rise_nn", "max_abs_u"): "not traced: 1.7 V at both samplings; the larger mass swings further "
                                           "before the integral catches it",
-    ("inertia", "rise_nn", "energy"): "E over our 40 ms run includes the holding command",
+    ("inertia", "rise_nn", "energy"): _energy_holding(40),
 }
 NO_REASON = "no reason recorded (add one to table2.REASONS)"
 

@@ -36,6 +36,7 @@ from pathlib import Path
 from hdd_common.display import DISPLAY_TOPIC_REGEX
 from hdd_common.topics import CLOCK, LOOP_TOPICS, MEASUREMENT, PLANT_STATE
 from hdd_tools.engine.run_config import RunConfig, run_info
+from hdd_tools.rostools.processes import terminate
 
 
 # The nodes' lifecycle transitions (docs/lifecycle.md): which of them fall inside a recording depends on who drives
@@ -78,22 +79,6 @@ def die_with_parent(parent_pid: int) -> Callable[[], None]:
             os.kill(os.getpid(), signal.SIGTERM)
 
     return in_child
-
-
-def terminate(popen: subprocess.Popen, grace: float = 10.0, group: bool = False) -> int:
-    """SIGTERM (a clean rclpy shutdown) to the process, or to its process group with ``group``; SIGKILL to its
-    group after ``grace`` s. Its exit code (a negative signal number when a signal ended it)."""
-    if popen.poll() is None:
-        if group:
-            os.killpg(popen.pid, signal.SIGTERM)
-        else:
-            popen.send_signal(signal.SIGTERM)
-        try:
-            popen.wait(grace)
-        except subprocess.TimeoutExpired:
-            os.killpg(popen.pid, signal.SIGKILL)
-            popen.wait()
-    return popen.returncode
 
 
 def executable(package: str, name: str) -> str:

@@ -28,8 +28,8 @@ from hdd_plant_pkg import parameters as plant_parameters
 
 from hdd_tools.engine.run_config import RunConfig, run_info
 from hdd_tools.rostools.graph_runner import (EXIT_MEANING, Process, RunFailed, RunResult, check_bag, die_with_parent,
-                                             executable, rate_from_log, recorder_args, round_trip_from_log,
-                                             terminate)
+                                             executable, rate_from_log, recorder_args, round_trip_from_log)
+from hdd_tools.rostools.processes import terminate
 
 NODES = {"plant": "/hdd_plant", "controller": "/hdd_controller"}
 READ_ONLY = {

@@ -219,20 +219,22 @@ def adapt_offered_qos(profiles: list[dict[str, Any]], topic: str = "") -> tuple[
     dur = {str(p.get("durability", "volatile")).lower() for p in profiles}
     hist = {str(p.get("history", "keep_last")).lower() for p in profiles}
     depth = max([int(p.get("depth") or 0) for p in profiles] + [0]) or UNKNOWN_DEPTH
-    rel = {"reliable" if r in ("system_default", "unknown", "best_available") else r for r in rel}
-    dur = {"volatile" if r in ("system_default", "unknown", "best_available") else r for r in dur}
-    if rel == {"reliable"}:
-        reliability = ReliabilityPolicy.RELIABLE
-    else:
-        reliability = ReliabilityPolicy.BEST_EFFORT
-        if len(rel) > 1:
-            warnings.append(f"{topic}: recorded publishers mix reliability policies; playing best effort")
-    if dur == {"transient_local"}:
-        durability = DurabilityPolicy.TRANSIENT_LOCAL
-    else:
-        durability = DurabilityPolicy.VOLATILE
-        if len(dur) > 1:
-            warnings.append(f"{topic}: recorded publishers mix durability policies; playing volatile")
+    unset = ("system_default", "unknown", "best_available")
+    rel = {"reliable" if r in unset else r for r in rel}
+    dur = {"volatile" if r in unset else r for r in dur}
+
+    def agreed(offers: set[str], strict: str, strict_policy: Any, loose: str, loose_policy: Any, what: str) -> Any:
+        """The strict policy only when every offer asks for it; else the loose one (a warning when they mix)."""
+        if offers == {strict}:
+            return strict_policy
+        if len(offers) > 1:
+            warnings.append(f"{topic}: recorded publishers mix {what} policies; playing {loose}")
+        return loose_policy
+
+    reliability = agreed(rel, "reliable", ReliabilityPolicy.RELIABLE, "best effort", ReliabilityPolicy.BEST_EFFORT,
+                         "reliability")
+    durability = agreed(dur, "transient_local", DurabilityPolicy.TRANSIENT_LOCAL, "volatile",
+                        DurabilityPolicy.VOLATILE, "durability")
     if hist == {"keep_all"}:
         qos = QoSProfile(history=HistoryPolicy.KEEP_ALL)
     else:

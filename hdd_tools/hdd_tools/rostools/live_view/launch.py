@@ -8,7 +8,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from hdd_tools.rostools.graph_runner import terminate
+from hdd_tools.rostools.processes import terminate
 
 READY = "live view ready: "
 
