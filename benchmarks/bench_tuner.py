@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The tuner on the batch engine against a previous revision's tuner, same search, same budget, in one run.
 
-    source bringup_scripts/env.sh && python benchmarks/bench_tuner.py --baseline 600b2ec
+    source bringup_scripts/env.sh && python benchmarks/bench_tuner.py --baseline REV
 
 Both run `python -m hdd_tools.experiments.tuner` (the baseline from `git archive <rev>` in a temporary folder, with
 its own sources first on sys.path), one after the other, on one core each (--workers 1). Reported: wall and CPU

@@ -17,6 +17,7 @@ import json
 import os
 import re
 import shutil
+import signal
 import statistics
 import subprocess
 import sys
@@ -39,9 +40,16 @@ class Bench:
 
 
 def _read_batch(json_path: Path, _stdout: str) -> dict[str, float]:
-    rows = json.loads(json_path.read_text(encoding="utf-8"))["rows"]
-    return {f"{r['controller']}_runs{r['runs']}_workers{r['workers']}_samples_per_s": float(r["samples_per_s"])
-            for r in rows}
+    """Per configuration: samples/s (wall), samples per CPU second, and the engine's rate over the C reference's
+    (timed in turns in the same process: the figure the machine's load moves least)."""
+    out = {}
+    for r in json.loads(json_path.read_text(encoding="utf-8"))["rows"]:
+        key = f"{r['controller']}_workers{r['workers']}"
+        out[f"{key}_samples_per_s"] = float(r["samples_per_s"])
+        out[f"{key}_samples_per_cpu_s"] = 1e9 / float(r["cpu_ns_per_sample"])
+        if r.get("ratio_to_c"):
+            out[f"{key}_engine_over_c"] = float(r["ratio_to_c"])
+    return out
 
 
 _SIMULATOR_LINE = re.compile(r"^(\w+)\s+in-process\s+([0-9.]+) samples/s", re.MULTILINE)
@@ -134,6 +142,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.rounds < 1:
         parser.error("--rounds must be at least 1")
+    # A SIGTERM or Ctrl-C (also when started in the background, where SIGINT is ignored) still removes the worktree.
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         result = compare(args.base, args.bench, args.rounds)
     except subprocess.CalledProcessError as exc:

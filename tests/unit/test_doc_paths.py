@@ -1,14 +1,11 @@
 """The docs name only paths that exist (.ci/check_doc_paths.py), and the check itself finds a missing one."""
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[2]
-_spec = importlib.util.spec_from_file_location("check_doc_paths", REPO / ".ci" / "check_doc_paths.py")
-assert _spec is not None and _spec.loader is not None
-check = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(check)
+from scripts import REPO, load_script
+
+check = load_script(".ci/check_doc_paths.py")
 
 
 def test_every_path_the_docs_name_exists() -> None:
