@@ -4,8 +4,8 @@
 Flags, in every tracked Markdown file but CHANGELOG.md and the generated ones, and in the comments and docstrings of
 every tracked .py file:
 - a commit-like hash: 7 to 40 hex digits with at least one digit and one letter a-f (not after `0x`);
-- an ISO date (2024-05-31);
-- an issue number ("issue 23", "issues #4").
+- an ISO date (YYYY-MM-DD);
+- an issue number (the word issue, or issues, then a number, with or without '#').
 History goes into CHANGELOG.md and git. Generated reports may name the version they were made at, so GENERATED
 files and the generated blocks inside a doc (between `<!-- begin results:...` / `<!-- end results:...`, or
 `<!-- table2:begin` / `<!-- table2:end` markers) are not checked.
@@ -42,7 +42,7 @@ PATTERNS = (("a commit hash", HASH), ("a date", DATE), ("an issue number", ISSUE
 
 
 def findings(text: str) -> list[str]:
-    """What one line (or comment) names that is history: 'a date: 2024-05-31', ..."""
+    """What one line (or comment) names that is history: ['a date: YYYY-MM-DD', ...]."""
     return [f"{what}: {m.group(0)}" for what, pattern in PATTERNS for m in pattern.finditer(text)
             if m.group(0) not in ALLOWED]
 

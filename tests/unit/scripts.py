@@ -10,11 +10,10 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def load_script(relative: str) -> ModuleType:
-    """The script at ``relative`` (from the repository root), executed once as a module named after its file."""
+    """The script at ``relative`` (from the repository root), executed afresh as a module named after its file
+    (registered in sys.modules, as dataclasses need)."""
     path = REPO / relative
     name = path.stem
-    if name in sys.modules and getattr(sys.modules[name], "__file__", None) == str(path):
-        return sys.modules[name]
     spec = importlib.util.spec_from_file_location(name, path)
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)

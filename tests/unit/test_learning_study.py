@@ -2,14 +2,13 @@
 ideal feedforward and the friction ripple against their definitions, and the study's summary on a tiny grid."""
 from __future__ import annotations
 
-import importlib.util
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy import stats
 
+from scripts import load_script
 from hdd_plant_pkg.lugre import LuGre
 from hdd_plant_pkg.parameters import validate_values
 from hdd_tools.engine.batch_simulator import simulate_batch
@@ -155,10 +154,7 @@ def test_summary_of_a_tiny_grid() -> None:
 
 def test_the_command_writes_the_report(tmp_path) -> None:  # type: ignore[no-untyped-def]
     """The study's command on a tiny grid: report, figures and numbers written; a bad size refused."""
-    script = Path(__file__).resolve().parents[2] / "bringup_scripts" / "run_learning_study.py"
-    spec = importlib.util.spec_from_file_location("run_learning_study", script)
-    module = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
-    spec.loader.exec_module(module)  # type: ignore[union-attr]
+    module = load_script("bringup_scripts/run_learning_study.py")
     assert module.main(["--periods", "4", "--seeds", "2", "--friction-seeds", "2", "--late", "2", "--tasks",
                         "paper_sine", "--workers", "1", "--out", str(tmp_path)]) == 0
     for name in ("report.md", "results.json", "learning_curves.png", "weights.png", "friction.png"):

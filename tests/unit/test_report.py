@@ -3,13 +3,13 @@ anti-windup columns only with the parameter, the README block generated, the tun
 and figures that mark and clip a diverging run."""
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 from pathlib import Path
 
 import numpy as np
 
+from scripts import load_script
 from hdd_tools.experiments import study, tuning_report
 from hdd_tools.analysis import table2
 from hdd_tools.analysis.plots import Trace, is_unstable, plot_scenario, saturated_fraction
@@ -93,10 +93,7 @@ def test_study_runs_are_named_uniquely():
 
 
 def _load_script(name: str):
-    spec = importlib.util.spec_from_file_location(name, REPO / "bringup_scripts" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)  # type: ignore[union-attr]
-    return module
+    return load_script(f"bringup_scripts/{name}.py")
 
 
 def test_readme_block_is_generated_from_the_report(tmp_path):

@@ -1,13 +1,13 @@
 """Sweep plan, tasks, results file and report, in process (no Dask cluster: tests/unit/test_sweep_cluster.py)."""
 from __future__ import annotations
 
-import importlib.util
 import math
 from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
 import pytest
+from scripts import load_script
 from hdd_tools.engine.run_config import ConfigError, build_run_config, run_description
 from hdd_tools.engine.simulator import simulate
 from hdd_tools.analysis.scorer import score_signals
@@ -152,10 +152,7 @@ def test_report_statistics_and_figures(tmp_path):
 
 
 def load_cli():
-    spec = importlib.util.spec_from_file_location("run_sweep_cli", REPO / "bringup_scripts" / "run_sweep.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("bringup_scripts/run_sweep.py")
 
 
 def test_cli_refuses_bad_input_in_one_line(tmp_path, capsys):
