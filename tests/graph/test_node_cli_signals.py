@@ -100,17 +100,23 @@ def send_signals(proc: subprocess.Popen, sig: int, count: int, group: bool) -> N
         time.sleep(0.02)  # spread them over the node's shutdown
 
 
-@pytest.mark.parametrize("count", [1, 2, 5])
-def test_controller_stops_cleanly_for_any_number_of_sigints(ros_domain: int, count: int) -> None:
-    proc, out = start(["ros2", "run", "hdd_controller_pkg", "pd"])
+def signalled_once_ready(cmd: list[str], ready: str, sig: int, count: int, group: bool) -> tuple[int, str]:
+    """Start ``cmd``, wait for its ``ready`` line, send ``count`` signals; its exit code and all it printed."""
+    proc, out = start(cmd)
     try:
-        assert out.wait_for("pd controller ready"), "".join(out.lines)
-        send_signals(proc, signal.SIGINT, count, group=True)
+        assert out.wait_for(ready), "".join(out.lines)
+        send_signals(proc, sig, count, group=group)
         code = proc.wait(timeout=120)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
-    text = out.rest()
+    return code, out.rest()
+
+
+@pytest.mark.parametrize("count", [1, 2, 5])
+def test_controller_stops_cleanly_for_any_number_of_sigints(ros_domain: int, count: int) -> None:
+    code, text = signalled_once_ready(["ros2", "run", "hdd_controller_pkg", "pd"], "pd controller ready",
+                                      signal.SIGINT, count, group=True)
     assert "Traceback" not in text and "KeyboardInterrupt" not in text, text
     assert code == 0, text
     assert "[hdd_controller] stopped before its first sample" in text  # not "at sample None"
@@ -118,15 +124,8 @@ def test_controller_stops_cleanly_for_any_number_of_sigints(ros_domain: int, cou
 
 @pytest.mark.parametrize("count", [1, 2, 5])
 def test_plant_alone_says_it_waits_and_stops_cleanly_for_sigterms(ros_domain: int, count: int) -> None:
-    proc, out = start([executable("hdd_plant_pkg", "plant")])
-    try:
-        # said at once, not after startup_timeout (30 s)
-        assert out.wait_for("waiting for a controller on /hdd/command"), "".join(out.lines)
-        send_signals(proc, signal.SIGTERM, count, group=False)
-        code = proc.wait(timeout=120)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-    text = out.rest()
+    # said at once, not after startup_timeout (30 s)
+    code, text = signalled_once_ready([executable("hdd_plant_pkg", "plant")], "waiting for a controller on /hdd/command",
+                                      signal.SIGTERM, count, group=False)
     assert "Traceback" not in text, text
     assert code == 0, text
