@@ -145,10 +145,16 @@ def verb_get(cli, args) -> int:
     return 0
 
 
-def verb_list(cli, args) -> int:
+def _existing_node(cli, args) -> str:
+    """The absolute name of the node the verb names; CliError "Node not found" when the graph has no such node."""
     name = get_absolute_node_name(args.node_name)
     if name not in _find(cli, name, args.include_hidden_nodes, args.spin_time):
         raise CliError("Node not found")
+    return name
+
+
+def verb_list(cli, args) -> int:
+    name = _existing_node(cli, args)
     for t in _transitions(cli, name, graph=args.all):
         print(f"- {t.transition.label} [{t.transition.id}]\n\tStart: {t.start_state.label}\n\tGoal: {t.goal_state.label}")
     return 0
@@ -157,9 +163,7 @@ def verb_list(cli, args) -> int:
 def verb_set(cli, args) -> int:
     from lifecycle_msgs.srv import ChangeState
 
-    name = get_absolute_node_name(args.node_name)
-    if name not in _find(cli, name, args.include_hidden_nodes, args.spin_time):
-        raise CliError("Node not found")
+    name = _existing_node(cli, args)
     transitions = _transitions(cli, name)
     chosen = next((t.transition for t in transitions if t.transition.label == args.transition), None)
     if chosen is None:
