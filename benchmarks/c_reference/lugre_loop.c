@@ -75,6 +75,20 @@ static inline double sat(double u, double limit) { return u > limit ? limit : (u
         f = p[P_S0 * N + g] * (z) + p[P_S1 * N + g] * zd + p[P_S2 * N + g] * (v);                          \
     } while (0)
 
+/* Run g's step reference and filtered velocity estimate at sample k (reference.reference_at,
+ * derivative.filtered_difference): the tracking error e1 and its rate; updates the run's filter state. */
+#define STEP_ERRORS(e1, e1_dot)                                                                              \
+    do {                                                                                                     \
+        double te_ = p[C_TE * N + g];                                                                       \
+        double qd_ = kf * te_ >= p[C_STEP_TIME * N + g] ? p[C_TARGET * N + g] : 0.0;                        \
+        double vv_ = vel[i];                                                                                 \
+        if (k > 0) vv_ = p[C_POLE * N + g] * vv_ + (1.0 - p[C_POLE * N + g]) * ((y[i] - prev[i]) / te_);    \
+        vel[i] = vv_;                                                                                        \
+        prev[i] = y[i];                                                                                      \
+        e1 = qd_ - y[i];                                                                                     \
+        e1_dot = 0.0 - vv_;                                                                                  \
+    } while (0)
+
 /* Runs [lo, hi) of N for n samples. law 0: PD, 1: RISE-NN with L weights and centres (N, 3 (L - 1)). noise
  * (N, n); rec (5, N, n). Returns 0, or -1 for a block of runs whose sub-step counts differ. */
 int lugre_loop(int law, long N, long n, long lo, long hi, long L, const double *p, const double *centres,
@@ -114,13 +128,8 @@ int lugre_loop(int law, long N, long n, long lo, long hi, long L, const double *
             if (law == 0) {
                 for (long i = 0; i < m; i++) {
                     long g = b0 + i;
-                    double te = p[C_TE * N + g];
-                    double qd = kf * te >= p[C_STEP_TIME * N + g] ? p[C_TARGET * N + g] : 0.0;
-                    double vv = vel[i];
-                    if (k > 0) vv = p[C_POLE * N + g] * vv + (1.0 - p[C_POLE * N + g]) * ((y[i] - prev[i]) / te);
-                    vel[i] = vv;
-                    prev[i] = y[i];
-                    double e1 = qd - y[i], e1_dot = 0.0 - vv;
+                    double e1, e1_dot;
+                    STEP_ERRORS(e1, e1_dot);
                     double mu = p[C_KP * N + g] * e1 + p[C_KD * N + g] * e1_dot;
                     mu += offset[i];
                     offset[i] = offset[i] * p[C_DECAY * N + g];
@@ -147,13 +156,8 @@ int lugre_loop(int law, long N, long n, long lo, long hi, long L, const double *
                 }
                 for (long i = 0; i < m; i++) {
                     long g = b0 + i;
-                    double te = p[C_TE * N + g];
-                    double qd = kf * te >= p[C_STEP_TIME * N + g] ? p[C_TARGET * N + g] : 0.0;
-                    double vv = vel[i];
-                    if (k > 0) vv = p[C_POLE * N + g] * vv + (1.0 - p[C_POLE * N + g]) * ((y[i] - prev[i]) / te);
-                    vel[i] = vv;
-                    prev[i] = y[i];
-                    double e1 = qd - y[i], e1_dot = 0.0 - vv;
+                    double e1, e1_dot;
+                    STEP_ERRORS(e1, e1_dot);
                     double e2 = e1_dot + p[C_ALPHA1 * N + g] * e1;
                     if (k == 0) e2_0[i] = e2;
                     e2s[i] = e2;
