@@ -1,14 +1,15 @@
 #!/usr/bin/env python3
 """Speed of this checkout against an older revision, side by side: HEAD / REV ratios measured in one run.
 
-    source bringup_scripts/env.sh && nice -n 10 python benchmarks/compare_revisions.py --base REV \\
+    source bringup_scripts/env.sh && nice -n 10 python benchmarks/compare_revisions.py --base REV [--head HEAD] \\
         [--bench bench_batch.py bench_simulator.py] [--rounds 5] [--json benchmarks/results_compare.json]
 
-REV is checked out into a temporary git worktree (removed at the end, also on an error or Ctrl-C). Its packages
-are put first on PYTHONPATH, so it runs with this checkout's venv and ROS workspace (messages and the `ros2`
-command); the Python sources and the benchmark script are REV's own. The benchmarks run at REV and at HEAD in
-turns, round after round, so both see the same load; each round gives the ratio HEAD / REV of every figure
-(rates: above 1 means HEAD is faster) and the JSON keeps every round and the median.
+REV and HEAD (a commit: what is committed, not the working tree's edits) are each checked out into a temporary
+git worktree (removed at the end, also on an error, SIGTERM or Ctrl-C). A worktree's packages are put first on
+PYTHONPATH, so it runs with this checkout's venv and ROS workspace (messages and the `ros2` command); the Python
+sources and the benchmark script are the revision's own. The benchmarks run at REV and at HEAD in turns, round
+after round, so both see the same load; each round gives the ratio HEAD / REV of every figure (rates: above 1
+means HEAD is faster) and the JSON keeps every round and the median.
 """
 from __future__ import annotations
 
@@ -102,20 +103,22 @@ def _git(*args: str) -> str:
                           check=True).stdout.strip()
 
 
-def compare(base: str, names: list[str], rounds: int, log: Callable[[str], None] = print) -> dict:
+def compare(base: str, names: list[str], rounds: int, head: str = "HEAD",
+            log: Callable[[str], None] = print) -> dict:
     """Every round runs each benchmark at REV and at HEAD (which goes first alternates); the ratios HEAD / REV."""
     base_commit = _git("rev-parse", "--verify", f"{base}^{{commit}}")
-    head_commit = _git("rev-parse", "HEAD")
-    tmp = Path(tempfile.mkdtemp(prefix="hdd-compare-base-"))
-    worktree = tmp / "base"
-    _git("worktree", "add", "--detach", str(worktree), base_commit)
+    head_commit = _git("rev-parse", "--verify", f"{head}^{{commit}}")
+    tmp = Path(tempfile.mkdtemp(prefix="hdd-compare-"))
+    worktree, head_tree = tmp / "base", tmp / "head"
     try:
+        _git("worktree", "add", "--detach", str(worktree), base_commit)
+        _git("worktree", "add", "--detach", str(head_tree), head_commit)
         result: dict = {"base": base_commit, "head": head_commit, "rounds": rounds,
                         "load_average_start": os.getloadavg()[0], "benchmarks": {}}
         for name in names:
             per_round: list[dict[str, float]] = []
             for k in range(rounds):
-                order = [(REPO, "head"), (worktree, "base")]
+                order = [(head_tree, "head"), (worktree, "base")]
                 if k % 2:
                     order.reverse()
                 figures = {side: run_bench(checkout, name, BENCHES[name]) for checkout, side in order}
@@ -125,8 +128,9 @@ def compare(base: str, names: list[str], rounds: int, log: Callable[[str], None]
         result["load_average_end"] = os.getloadavg()[0]
         return result
     finally:
-        subprocess.run(["git", "-C", str(REPO), "worktree", "remove", "--force", str(worktree)], check=False,
-                       capture_output=True)
+        for tree in (worktree, head_tree):
+            subprocess.run(["git", "-C", str(REPO), "worktree", "remove", "--force", str(tree)], check=False,
+                           capture_output=True)
         shutil.rmtree(tmp, ignore_errors=True)
         subprocess.run(["git", "-C", str(REPO), "worktree", "prune"], check=False, capture_output=True)
 
@@ -134,6 +138,7 @@ def compare(base: str, names: list[str], rounds: int, log: Callable[[str], None]
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--base", required=True, help="the revision to compare with (a commit, tag or branch)")
+    parser.add_argument("--head", default="HEAD", help="the revision measured against it (%(default)s)")
     parser.add_argument("--bench", nargs="+", default=["bench_batch.py"], choices=sorted(BENCHES),
                         help="benchmarks to run (default: %(default)s)")
     parser.add_argument("--rounds", type=int, default=5, help="rounds, each HEAD and REV once (%(default)s)")
@@ -146,7 +151,7 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
-        result = compare(args.base, args.bench, args.rounds)
+        result = compare(args.base, args.bench, args.rounds, args.head)
     except subprocess.CalledProcessError as exc:
         print(f"compare_revisions: error: {' '.join(exc.cmd)}: {exc.stderr.strip()}", file=sys.stderr)
         return 1
