@@ -5,8 +5,8 @@
 
 Without --bag it writes the synthetic 12,000-message RISE-NN run of the bag tests (tests/bag/conftest.py,
 3000 samples, 11 NN weights, 768 KiB chunks) to a temporary directory. Best of --repeat for each reader, run
-one after the other. It used to be a test asserting read_series <= rosbags: a timing race on a shared machine,
-so it is reported here as a ratio instead (bench_loop.py does the same on the largest bag of its run).
+one after the other. A test asserting read_series <= rosbags would be a timing race on a shared machine, so it is
+reported here as a ratio instead (bench_loop.py does the same on the largest bag of its run).
 """
 from __future__ import annotations
 

@@ -26,8 +26,8 @@ def main() -> None:
     ensure_own_domain()
     for controller in ("pd", "rise_nn"):
         cfg = build_run_config("step", controller, overrides=[f"num_samples:={args.samples}"])
-        # Load the compiled kernels outside the timing (the first call of a process loads them from numba's cache:
-        # ~0.3 s, which the first controller measured used to carry).
+        # Load the compiled kernels outside the timing: the first call of a process loads them from numba's cache,
+        # which the first controller measured would otherwise carry.
         simulate(*build_run_config("step", controller, overrides=["num_samples:=10"]).physics())
         t0 = time.perf_counter()
         simulate(*cfg.physics())

@@ -1,8 +1,8 @@
 """The Seek action (hdd_interfaces/action/Seek), served for the controller node (docs/seek.md).
 
 The action server lives on a companion node, ``_hdd_seek``, spun by its own multi-threaded executor in a thread of
-the controller's process: rclpy 7.1.6's EventsExecutor (the loop's default) never answers action goal requests
-(measured here), and the action's blocking execute callbacks must not hold up the lock-step loop. The two threads
+the controller's process: rclpy 7.1.6's EventsExecutor (the loop's default) never answers action goal requests,
+and the action's blocking execute callbacks must not hold up the lock-step loop. The two threads
 meet in :class:`SeekActionServer`: the action thread queues goals and cancels; the loop thread applies them at the
 start of a sample, steps the servo (seek_servo.py) and posts feedback and results. So a goal acts at a sample
 boundary, and a goal or cancel never blocks or changes a sample already under way.

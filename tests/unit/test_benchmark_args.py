@@ -1,4 +1,4 @@
-"""The benchmarks refuse counts that would time nothing (0 rounds used to end in a StatisticsError)."""
+"""The benchmarks refuse counts that would time nothing (0 rounds would end in a StatisticsError)."""
 from __future__ import annotations
 
 import subprocess

@@ -6,9 +6,8 @@ installed: they raise KeyboardInterrupt wherever the main thread happens to be (
 `finally`), which printed tracebacks when a second signal came (`ros2 run` forwards SIGINT, so a Ctrl-C arrives
 twice). Any number of signals now gives one clean stop.
 
-Executor: rclpy's EventsExecutor where it exists (measured here: ~4.3k lock-step round trips/s between two
-processes against ~3k for the SingleThreadedExecutor, at half the CPU); the MultiThreadedExecutor is unusable
-for lock-step (< 20/s).
+Executor: rclpy's EventsExecutor where it exists (more lock-step round trips per second between two processes
+than the SingleThreadedExecutor, at less CPU); the MultiThreadedExecutor is far too slow for lock-step.
 """
 from __future__ import annotations
 
