@@ -34,10 +34,12 @@ PACKAGES = ("hdd_common", "hdd_plant_pkg", "hdd_controller_pkg", "hdd_tools")
 
 @dataclass(frozen=True)
 class Bench:
-    """How to run one benchmark quickly and read its rates (higher is better) from what it writes."""
+    """How to run one benchmark quickly and read its rates (higher is better) from what it writes: the revision's
+    own benchmarks/<name> with ``args``, or, with ``code``, that Python source through the revision's public API."""
 
     args: tuple[str, ...]
     read: Callable[[Path, str], dict[str, float]]  # (its --json file, its stdout) -> {figure: rate}
+    code: str | None = None
 
 
 def _read_batch(json_path: Path, _stdout: str) -> dict[str, float]:
@@ -63,9 +65,26 @@ def _read_simulator(_json_path: Path, stdout: str) -> dict[str, float]:
     return found
 
 
+# The in-process simulator, best of 7 calls of a 100,000-sample run in one process (bench_simulator.py times one).
+SIMULATE_BEST_OF = """
+import time
+from hdd_tools.engine.run_config import build_run_config
+from hdd_tools.engine.simulator import simulate
+for controller in ("pd", "rise_nn"):
+    simulate(*build_run_config("step", controller, overrides=["num_samples:=10"]).physics())
+    physics = build_run_config("step", controller, overrides=["num_samples:=100000"]).physics()
+    best = float("inf")
+    for _ in range(7):
+        t0 = time.perf_counter()
+        simulate(*physics)
+        best = min(best, time.perf_counter() - t0)
+    print(f"{controller} in-process {100000 / best:.0f} samples/s")
+"""
+
 BENCHES: dict[str, Bench] = {
     "bench_batch.py": Bench(("--repeat", "3", "--json", "{json}"), _read_batch),
     "bench_simulator.py": Bench(("--no-graph", "--samples", "100000"), _read_simulator),
+    "simulate_best_of_7": Bench((), _read_simulator, SIMULATE_BEST_OF),
 }
 
 
@@ -91,8 +110,9 @@ def run_bench(checkout: Path, name: str, bench: Bench) -> dict[str, float]:
     with tempfile.TemporaryDirectory(prefix="hdd-compare-") as tmp:
         json_path = Path(tmp) / "out.json"
         args = [a.replace("{json}", str(json_path)) for a in bench.args]
-        proc = subprocess.run([sys.executable, str(checkout / "benchmarks" / name), *args], cwd=checkout, env=env,
-                              capture_output=True, text=True, check=False)
+        cmd = ["-c", bench.code] if bench.code else [str(checkout / "benchmarks" / name), *args]
+        proc = subprocess.run([sys.executable, *cmd], cwd=checkout, env=env, capture_output=True, text=True,
+                              check=False)
         if proc.returncode != 0:
             raise RuntimeError(f"{name} at {checkout} exited {proc.returncode}:\n{proc.stdout}\n{proc.stderr}")
         return bench.read(json_path, proc.stdout)
