@@ -163,6 +163,7 @@ BLOCKS: tuple[Block, ...] = (
     Block("sweep_1e9", "docs/speed.md", "benchmarks/results_sweep_1e9.json", render_sweep),
     Block("memory", "docs/speed.md", "benchmarks/results_memory.json", render_memory),
     Block("compare", "docs/speed.md", "benchmarks/results_compare.json", render_compare),
+    Block("compare_simulator", "docs/speed.md", "benchmarks/results_compare_simulator.json", render_compare),
 )
 
 
