@@ -21,3 +21,15 @@ repos:
         language: system
         files: \.md$
         pass_filenames: false
+      - id: no-history
+        name: no commit hash, date or issue number in the docs and comments
+        entry: python .ci/check_no_history.py
+        language: system
+        files: \.(md|py)$
+        pass_filenames: false
+      - id: generated-figures
+        name: the docs' figures are the benchmarks' JSON
+        entry: python benchmarks/render_results.py --check
+        language: system
+        files: (\.md|benchmarks/.*\.json)$
+        pass_filenames: false
