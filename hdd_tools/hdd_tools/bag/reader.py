@@ -1,7 +1,9 @@
 """Read rosbag2 MCAP bags (a bag directory or a single ``.mcap`` file) without ROS.
 
-``open_bag`` reads the files once for their topics, message counts and times, without keeping a message, so
-opening a bag takes memory for its topics only, however long the run. A topic's messages are read when asked for
+``open_bag`` takes a file's topics, message counts and times from its MCAP summary (the Statistics record's
+``channel_message_counts``) without reading a chunk; a file whose summary is missing or damaged is read once instead,
+counting without keeping a message (``Bag.counts_source`` says which). Opening a bag takes memory for its topics
+only, however long the run. A topic's messages are read when asked for
 (``raw``, ``messages``), or chunk by chunk (``iter_chunks``: what read_series decodes into arrays). A file cut
 short (recorder killed, disk full) is read up to its last complete chunk and the bag is flagged ``truncated``;
 bad input raises a :class:`~hdd_tools.bag.errors.BagError` subclass whose message is one line.
@@ -10,6 +12,7 @@ bad input raises a :class:`~hdd_tools.bag.errors.BagError` subclass whose messag
 from __future__ import annotations
 
 import heapq
+import logging
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,8 +21,13 @@ from typing import Any, Iterable, Iterator, NamedTuple
 import yaml
 
 from ._mcapscan import ChannelMessages, FileScan, iter_mcap_chunks, scan_mcap
+from ._mcapsummary import read_summary
 from .errors import BagNotFoundError, NotABagError
 from .metadata import load_qos_profiles, parse_metadata
+
+COUNTS_FROM_SUMMARY = "summary"  # Bag.counts_source: every file's counts from its MCAP summary
+COUNTS_FROM_SCAN = "scan"  # at least one file read through (its summary missing or damaged)
+_log = logging.getLogger(__name__)
 
 
 class BagMessage(NamedTuple):
@@ -58,6 +66,8 @@ class Bag:
     metadata: dict[str, Any] | None
     truncated: bool = False
     truncation_detail: str = ""
+    counts_source: str = COUNTS_FROM_SCAN  # COUNTS_FROM_SUMMARY or COUNTS_FROM_SCAN
+    summary_problem: str = ""  # why a file's summary was not used ("" when every summary was)
     _messages: dict[str, ChannelMessages] = field(default_factory=dict, repr=False)  # the topics read so far
     _times: dict[str, tuple[int, int]] = field(default_factory=dict, repr=False)  # topic -> first, last log time
 
@@ -199,7 +209,15 @@ def open_bag(path: str | os.PathLike[str]) -> Bag:
     """
     bag_path = Path(path)
     files, metadata = _bag_files(bag_path)
-    scans = [scan_mcap(f, topics=()) for f in files]  # counts and times; no message kept
+    scans: list[FileScan] = []
+    problems: list[str] = []
+    for f in files:
+        scan, problem = read_summary(f)
+        if scan is None:  # counts and times in one pass, no message kept
+            _log.info("%s: counting messages in one pass: %s", f, problem)
+            problems.append(f"{f.name}: {problem}")
+            scan = scan_mcap(f, topics=())
+        scans.append(scan)
     for f, scan in zip(files, scans):
         if scan.header is not None and scan.header.profile not in ("ros2", ""):
             raise NotABagError(f"MCAP profile {scan.header.profile!r} is not ros2: {f}")
@@ -248,5 +266,7 @@ def open_bag(path: str | os.PathLike[str]) -> Bag:
         metadata=metadata,
         truncated=bool(incomplete),
         truncation_detail="; ".join(s.error for s in incomplete),
+        counts_source=COUNTS_FROM_SCAN if problems else COUNTS_FROM_SUMMARY,
+        summary_problem="; ".join(problems),
         _times=times,
     )
