@@ -69,6 +69,7 @@ from hdd_tools.analysis.pes import (PERCENT_PER_TRACK, PesScore, position_error_
 from hdd_tools.analysis.run_metrics import RunSetting, run_metrics
 from hdd_tools.analysis.seek_metrics import SEEK_MODES, run_seeks, seeks_markdown
 from hdd_tools.analysis.segments import segment_scores, segments_markdown
+from hdd_tools.analysis.streamed_scores import stream_run_metrics
 
 CONTROLLER_STATE = "hdd_interfaces/msg/ControllerState"
 PLANT_STATE = "hdd_interfaces/msg/PlantState"
@@ -142,15 +143,23 @@ def score_bag(
     if cs_topic is None or opened.topics[cs_topic].count == 0:
         raise ScoreError(f"no {CONTROLLER_STATE} messages in {opened.path}")
     ps_topic = _topic_of(opened, PLANT_STATE)
+    info = run_info(opened)
+    out: dict[str, Any] = {"bag": str(opened.path), "truncated": opened.truncated}
+    streamed = _streamed_scores(opened, cs_topic, ps_topic, info, band, energy_window) if not pes else None
+    if streamed is not None:
+        scores, samples, first_mode = streamed
+        if not info.get("controller_type"):
+            info["controller_type"] = first_mode
+        out.update(_score_header(info, samples, band))
+        out.update(scores)
+        return out
     # The columns scoring uses, decoded chunk by chunk (hdd_tools.bag.series): memory in proportion to them.
     wanted = {cs_topic: SCORED_CONTROLLER_FIELDS, **({ps_topic: SCORED_PLANT_FIELDS} if ps_topic else {})}
     series = read_series(opened, list(wanted), wanted)
     cs = series[cs_topic]
     plant = series[ps_topic] if ps_topic and series[ps_topic]["t"].shape == cs["t"].shape else None
-    info = run_info(opened)
     if not info.get("controller_type"):
         info["controller_type"] = str(cs["controller_type"][0])
-    out: dict[str, Any] = {"bag": str(opened.path), "truncated": opened.truncated}
     out.update(score_signals(cs["t"], cs["e1"], cs["u"], cs["y"], cs["qd"], info,
                              None if plant is None else plant["q"], None if plant is None else plant["w_out"],
                              band, energy_window))
@@ -162,6 +171,50 @@ def score_bag(
         sample_time = _float(info, "plant.sample_time", float(t[1] - t[0]) if t.size > 1 else float("nan"))
         out["pes"] = pes_of_run(cs["y"], cs["qd"], sample_time, track_pitch, sectors_per_revolution)
     return out
+
+
+# Run-info keys whose defaults come from the reference series (score_signals): with them given, a run can be scored
+# without keeping the reference.
+_REFERENCE_KEYS = ("controller.reference.target", "controller.reference.amplitude")
+
+
+def _streamed_scores(bag: Bag, cs_topic: str, ps_topic: str | None, info: dict[str, str], band: float,
+                     energy_window: tuple[float, float] | None) -> tuple[dict[str, Any], int, str] | None:
+    """score_signals' run metrics in one pass over the bag without keeping the output signals
+    (analysis.streamed_scores), or None where that pass does not apply: a run-info without the reference's
+    target and amplitude, a run with seeks, or a disturbance before the step."""
+    if any(math.isnan(_float(info, key)) for key in _REFERENCE_KEYS):
+        return None
+    if any(name.endswith("/_action/feedback") and topic.type.endswith(SEEK_FEEDBACK_SUFFIX) and topic.count
+           for name, topic in bag.topics.items()):
+        return None
+    setting = _run_setting(info, math.nan, math.nan)
+    if setting.disturbed and not setting.disturbance_time >= setting.step_time:
+        return None
+    count = bag.topics[cs_topic].count
+    plant = ps_topic if ps_topic is not None and bag.topics[ps_topic].count == count else None
+    return stream_run_metrics(bag, cs_topic, plant, setting, band, energy_window)
+
+
+def _run_setting(info: dict[str, str], target: float, amplitude: float) -> RunSetting:
+    """The run's reference and disturbance from its run-info (``target``, ``amplitude``: where it has none)."""
+    return RunSetting(
+        info.get("controller.reference.type", "step"), _float(info, "controller.reference.step_time", 0.0),
+        _float(info, "controller.reference.target", target),
+        _float(info, "controller.reference.amplitude", amplitude),
+        _float(info, "controller.reference.frequency", 0.0), _float(info, "plant.output_disturbance.amplitude", 0.0),
+        _float(info, "plant.output_disturbance.time"))
+
+
+def _score_header(info: dict[str, str], samples: int, band: float) -> dict[str, Any]:
+    """The keys of a score before its metrics."""
+    ref_type = info.get("controller.reference.type", "step")
+    return {
+        "scenario": info.get("scenario", "sine" if ref_type == "sine" else "step"),
+        "controller": info.get("controller_type", ""), "seed": info.get("seed"), "reference": ref_type,
+        "samples": samples, "band": band,
+        "command_unit": COMMAND_UNITS.get(info.get("plant.plant_model", "lugre_vcm"), "V"),
+    }
 
 
 def score_signals(
@@ -178,21 +231,8 @@ def score_signals(
     if q is not None and w_out is not None:
         head = q
         output = head + w_out
-
-    controller = info.get("controller_type", "")
-    ref_type = info.get("controller.reference.type", "step")
-    scenario = info.get("scenario", "sine" if ref_type == "sine" else "step")
-    setting = RunSetting(
-        ref_type, _float(info, "controller.reference.step_time", 0.0),
-        _float(info, "controller.reference.target", float(qd[-1])),
-        _float(info, "controller.reference.amplitude", float(np.max(np.abs(qd)))),
-        _float(info, "controller.reference.frequency", 0.0), _float(info, "plant.output_disturbance.amplitude", 0.0),
-        _float(info, "plant.output_disturbance.time"))
-    out: dict[str, Any] = {
-        "scenario": scenario, "controller": controller, "seed": info.get("seed"), "reference": ref_type,
-        "samples": int(t.size), "band": band,
-        "command_unit": COMMAND_UNITS.get(info.get("plant.plant_model", "lugre_vcm"), "V"),
-    }
+    setting = _run_setting(info, float(qd[-1]), float(np.max(np.abs(qd))))
+    out = _score_header(info, int(t.size), band)
     out.update(run_metrics(setting, t, e1, u, output, head, band, energy_window))
     return out
 

@@ -222,3 +222,20 @@ def iter_mcap_chunks(path: Path, topics: Container[str]) -> Iterator[dict[int, C
         if scan.messages:
             yield scan.messages
             scan.messages = {}
+
+
+def iter_mcap_topic_chunks(path: Path, topics: Container[str]) -> Iterator[dict[str, ChannelMessages]]:
+    """As iter_mcap_chunks, keyed by topic name: one chunk's messages of ``topics`` at a time."""
+    scan = FileScan(topics=topics)
+    for _ in _scan(path, scan):
+        if scan.messages:
+            by_topic: dict[str, ChannelMessages] = {}
+            for cid, part in scan.messages.items():
+                into = by_topic.setdefault(scan.channels[cid].topic, part)
+                if into is part:
+                    continue
+                into.log_times += part.log_times
+                into.publish_times += part.publish_times
+                into.data += part.data
+            yield by_topic
+            scan.messages = {}

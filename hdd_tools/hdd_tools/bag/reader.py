@@ -20,7 +20,7 @@ from typing import Any, Iterable, Iterator, NamedTuple
 
 import yaml
 
-from ._mcapscan import ChannelMessages, FileScan, iter_mcap_chunks, scan_mcap
+from ._mcapscan import ChannelMessages, FileScan, iter_mcap_chunks, iter_mcap_topic_chunks, scan_mcap
 from ._mcapsummary import read_summary
 from .errors import BagNotFoundError, NotABagError
 from .metadata import load_qos_profiles, parse_metadata
@@ -136,6 +136,13 @@ class Bag:
         for f in self.files:
             for messages in iter_mcap_chunks(f, {topic}):
                 yield from messages.values()
+
+    def iter_topic_chunks(self, topics: Iterable[str]) -> Iterator[dict[str, ChannelMessages]]:
+        """The messages of several topics in one pass over the files, chunk by chunk: {topic: that chunk's}."""
+        wanted = {t for t in topics if t in self.topics}
+        if wanted:
+            for f in self.files:
+                yield from iter_mcap_topic_chunks(f, wanted)
 
     def messages(
         self, topics: Iterable[str] | str | None = None, start_offset_ns: int = 0

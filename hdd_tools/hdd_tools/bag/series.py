@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Collection, Mapping
+from collections.abc import Collection, Iterator, Mapping
 
 import numpy as np
 
 from .cdr import CdrError, Columns, decode_columns
 from .msgdefs import full_type_name, parse_definition
+from ._mcapscan import ChannelMessages
 from .reader import Bag, open_bag
 
 TIME_TYPE = "builtin_interfaces/msg/Time"
@@ -29,6 +30,37 @@ def _concatenate(arrays: list[np.ndarray]) -> np.ndarray:
     return np.concatenate(arrays)
 
 
+class TopicDecoder:
+    """Decodes one topic's messages, a chunk at a time, into numpy columns (the fields of its definition in the
+    bag, dotted names for nested ones), plus ``t`` in seconds from a Time ``stamp`` and ``log_time`` /
+    ``publish_time`` in ns. ``fields``: keep these columns only (log_time and publish_time only if named)."""
+
+    def __init__(self, bag: Bag, topic: str, fields: Collection[str] | None = None) -> None:
+        info = bag.topics[topic]
+        self.type_name = full_type_name(info.type)
+        self.defs = parse_definition(self.type_name, info.schema_text)
+        self.fields = fields
+        self.keep = None if fields is None else {*fields, *(STAMP_FIELDS if "t" in fields else ())}
+        stamp = next((f for f in self.defs[self.type_name] if f.name == "stamp"), None)
+        self.stamped = stamp is not None and stamp.base == TIME_TYPE and stamp.array_size is None and (
+            fields is None or "t" in fields)
+
+    def decode(self, raw: ChannelMessages | None) -> Columns:
+        """The columns of ``raw``'s messages (None: of no message, with their dtypes)."""
+        cols = decode_columns(self.type_name, self.defs, [] if raw is None else raw.data)
+        if self.keep is not None:
+            cols = {k: v for k, v in cols.items() if k in self.keep}
+        if self.stamped:
+            cols["t"] = cols["stamp.sec"].astype(np.float64) + cols["stamp.nanosec"] * 1e-9
+        if self.fields is not None:
+            cols = {k: v for k, v in cols.items() if k in self.fields}
+        for name in ("log_time", "publish_time"):
+            if self.fields is None or name in self.fields:
+                times = [] if raw is None else getattr(raw, name + "s")
+                cols[name] = np.asarray(times, dtype=np.int64)
+        return cols
+
+
 def topic_series(bag: Bag, topic: str, fields: Collection[str] | None = None) -> Columns:
     """Decode one topic: every field (dotted names for nested ones), plus ``t`` in seconds
     from ``stamp`` when the type has a Time stamp, and ``log_time``/``publish_time`` in ns.
@@ -36,36 +68,39 @@ def topic_series(bag: Bag, topic: str, fields: Collection[str] | None = None) ->
     Decoded chunk by chunk: the bag's messages are never all in memory as Python objects, only one chunk's and
     the columns. ``fields``: keep these columns only (log_time and publish_time included only if named), each
     chunk's others dropped once decoded, so a long run's scoring holds the columns it uses."""
-    info = bag.topics[topic]
-    type_name = full_type_name(info.type)
-    defs = parse_definition(type_name, info.schema_text)
-    parts: list[Columns] = []
-    log_times: list[np.ndarray] = []
-    publish_times: list[np.ndarray] = []
-    keep = None if fields is None else {*fields, *(STAMP_FIELDS if "t" in fields else ())}
-    for raw in bag.iter_chunks(topic):
-        part = decode_columns(type_name, defs, raw.data)
-        parts.append(part if keep is None else {k: v for k, v in part.items() if k in keep})
-        log_times.append(np.asarray(raw.log_times, dtype=np.int64))
-        publish_times.append(np.asarray(raw.publish_times, dtype=np.int64))
+    decoder = TopicDecoder(bag, topic, fields)
+    parts = [decoder.decode(raw) for raw in bag.iter_chunks(topic)]
     if not parts:
-        cols = decode_columns(type_name, defs, [])
-        if keep is not None:
-            cols = {k: v for k, v in cols.items() if k in keep}
-    elif len(parts) == 1:
-        cols = parts[0]
-    else:
-        cols = {name: _concatenate([p[name] for p in parts]) for name in parts[0]}
-    del parts
-    stamp = next((f for f in defs[type_name] if f.name == "stamp"), None)
-    if stamp is not None and stamp.base == TIME_TYPE and stamp.array_size is None:
-        cols["t"] = cols["stamp.sec"].astype(np.float64) + cols["stamp.nanosec"] * 1e-9
-    if fields is not None:
-        cols = {k: v for k, v in cols.items() if k in fields}
-    for name, times in (("log_time", log_times), ("publish_time", publish_times)):
-        if fields is None or name in fields:
-            cols[name] = np.concatenate(times) if times else np.zeros(0, dtype=np.int64)
-    return cols
+        return decoder.decode(None)
+    if len(parts) == 1:
+        return parts[0]
+    return {name: _concatenate([p.pop(name) for p in parts]) for name in list(parts[0])}
+
+
+def iter_row_blocks(bag: Bag, fields: Mapping[str, Collection[str] | None]) -> Iterator[tuple[int, dict[str, Columns]]]:
+    """The topics of ``fields`` ({topic: columns to keep}, as topic_series) decoded in one pass over the bag, chunk
+    by chunk: ``(first row, {topic: columns})`` blocks that hold the same rows (the same message indices) of every
+    topic, in file order. Rows past the end of the shortest topic are not yielded."""
+    decoders = {topic: TopicDecoder(bag, topic, wanted) for topic, wanted in fields.items()}
+    pending: dict[str, list[Columns]] = {topic: [] for topic in decoders}
+    lengths = dict.fromkeys(decoders, 0)
+    row = 0
+    for chunk in bag.iter_topic_chunks(decoders):
+        for topic, raw in chunk.items():
+            pending[topic].append(decoders[topic].decode(raw))
+            lengths[topic] += len(raw.data)
+        ready = min(lengths.values())
+        if ready == 0:
+            continue
+        block: dict[str, Columns] = {}
+        for topic, parts in pending.items():
+            cols = parts[0] if len(parts) == 1 else {k: _concatenate([p[k] for p in parts]) for k in parts[0]}
+            block[topic] = {k: v[:ready] for k, v in cols.items()}
+            rest = {k: v[ready:] for k, v in cols.items()}
+            lengths[topic] -= ready
+            pending[topic] = [rest] if lengths[topic] else []
+        yield row, block
+        row += ready
 
 
 def read_series(
