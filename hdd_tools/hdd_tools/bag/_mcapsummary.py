@@ -14,6 +14,7 @@ import struct
 import zlib
 from io import BytesIO
 from pathlib import Path
+from typing import BinaryIO
 
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
@@ -27,7 +28,7 @@ _RECORD_HEAD = struct.Struct("<BQ")
 _FOOTER = struct.Struct("<BQQQI")  # opcode, length 20, summary start, summary offset start, summary crc
 _FOOTER_CRC_COVERS = _FOOTER.size - 4  # the footer's bytes before its crc
 _TAIL = _FOOTER.size + len(MCAP0_MAGIC)
-_SUMMARY_RECORDS = {
+_SUMMARY_RECORDS: dict[int, type[Schema | Channel | Statistics | ChunkIndex | MetadataIndex]] = {
     Opcode.SCHEMA: Schema, Opcode.CHANNEL: Channel, Opcode.STATISTICS: Statistics,
     Opcode.CHUNK_INDEX: ChunkIndex, Opcode.METADATA_INDEX: MetadataIndex,
 }
@@ -54,14 +55,14 @@ def _records(data: bytes) -> list[object]:
     return out
 
 
-def _read_header(stream: BytesIO | object, path: Path) -> Header:
-    head = stream.read(len(MCAP0_MAGIC) + _RECORD_HEAD.size)  # type: ignore[attr-defined]
+def _read_header(stream: BinaryIO, path: Path) -> Header:
+    head = stream.read(len(MCAP0_MAGIC) + _RECORD_HEAD.size)
     if head[:len(MCAP0_MAGIC)] != MCAP0_MAGIC:
         raise SummaryUnusable(f"not an MCAP file (bad magic): {path}")
     opcode, length = _RECORD_HEAD.unpack_from(head, len(MCAP0_MAGIC))
     if opcode != Opcode.HEADER:
         raise SummaryUnusable("the first record is no Header")
-    return Header.read(ReadDataStream(BytesIO(stream.read(length))))  # type: ignore[attr-defined]
+    return Header.read(ReadDataStream(BytesIO(stream.read(length))))
 
 
 def _summary_scan(path: Path) -> FileScan:
@@ -124,11 +125,11 @@ def _summary_scan(path: Path) -> FileScan:
     return scan
 
 
-def _metadata_at(stream: object, index: MetadataIndex, data_end: int) -> Metadata:
+def _metadata_at(stream: BinaryIO, index: MetadataIndex, data_end: int) -> Metadata:
     if not 0 < index.offset < data_end or index.offset + index.length > data_end:
         raise SummaryUnusable(f"metadata index {index.name!r} points outside the data section")
-    stream.seek(index.offset)  # type: ignore[attr-defined]
-    record = stream.read(index.length)  # type: ignore[attr-defined]
+    stream.seek(index.offset)
+    record = stream.read(index.length)
     opcode, length = _RECORD_HEAD.unpack_from(record) if len(record) >= _RECORD_HEAD.size else (0, 0)
     if opcode != Opcode.METADATA or _RECORD_HEAD.size + length != index.length:
         raise SummaryUnusable(f"metadata index {index.name!r} does not point to a Metadata record")
