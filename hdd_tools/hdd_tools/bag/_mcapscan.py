@@ -18,6 +18,8 @@ from pathlib import Path
 from collections.abc import Container, Iterator
 from typing import BinaryIO
 
+import numpy as np
+
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
@@ -36,8 +38,11 @@ except ImportError:  # pragma: no cover
     lz4_frame = None
 
 _U64 = struct.Struct("<Q")
+_U32 = struct.Struct("<I")
+_U16 = struct.Struct("<H")
 _MESSAGE_HEAD = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
 _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE = Opcode.SCHEMA, Opcode.CHANNEL, Opcode.MESSAGE
+_OP_MESSAGE_INDEX = Opcode.MESSAGE_INDEX
 _RECORDS = {
     Opcode.HEADER: Header, Opcode.FOOTER: Footer, Opcode.SCHEMA: Schema,
     Opcode.CHANNEL: Channel, Opcode.MESSAGE: Message, Opcode.CHUNK: Chunk,
@@ -143,29 +148,85 @@ def _split_chunk(buf: bytes, scan: FileScan) -> None:
         pos = stop
 
 
+def _take_indexed(buf: bytes, indexes: dict[int, bytes], scan: FileScan) -> bool:
+    """Read a chunk's messages through its Message Index records (offsets of each channel's messages), without a
+    Python step per record: False, and nothing taken, unless the indexed messages are all the chunk holds (no
+    Schema or Channel record inside) and belong to known channels."""
+    if not indexes or not set(indexes) <= set(scan.channels):
+        return False
+    raw = np.frombuffer(buf, dtype=np.uint8)
+    offsets = {cid: np.frombuffer(body, dtype="<u8", count=_U32.unpack_from(body, 2)[0] // 8,
+                                  offset=6).reshape(-1, 2)[:, 1].astype(np.int64) for cid, body in indexes.items()}
+    every = np.sort(np.concatenate(list(offsets.values())))
+    if every.size == 0 or every[-1] + _MESSAGE_HEAD.size + 9 > raw.size or np.any(raw[every] != _OP_MESSAGE):
+        return False
+    ends = every + 9 + _gather_u64(raw, every + 1).astype(np.int64)
+    if every[0] != 0 or ends[-1] != raw.size or np.any(every[1:] != ends[:-1]):  # the messages tile the chunk
+        return False
+    for cid, at in offsets.items():
+        at = np.sort(at)
+        log_times = _gather_u64(raw, at + 15)
+        n = scan.counts.get(cid, 0)
+        first, last = int(log_times.min()), int(log_times.max())
+        scan.counts[cid] = n + at.size
+        scan.first_log[cid] = first if n == 0 else min(first, scan.first_log[cid])
+        scan.last_log[cid] = last if n == 0 else max(last, scan.last_log[cid])
+        if cid in scan.kept:
+            per = scan.messages.get(cid)
+            if per is None:
+                per = scan.messages[cid] = ChannelMessages()
+            ends = at + 9 + _gather_u64(raw, at + 1).astype(np.int64)
+            per.log_times += log_times.tolist()
+            per.publish_times += _gather_u64(raw, at + 23).tolist()
+            per.data += [buf[a:b] for a, b in zip((at + 31).tolist(), ends.tolist())]
+    return True
+
+
+def _gather_u64(raw: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """The little-endian uint64 at each byte offset ``at`` of ``raw``."""
+    return raw[at[:, None] + np.arange(8)].view("<u8").ravel()
+
+
 def _read_records(stream: BinaryIO, scan: FileScan, path: Path, size: int) -> Iterator[None]:
-    """Walk the top-level records, yielding after each chunk or message record. Message indexes and other summary indexes are skipped by
-    length: parsing them (as mcap's StreamReader does) costs more than reading the messages."""
+    """Walk the top-level records, yielding after each chunk or message record. A chunk is read through the
+    Message Index records that follow it when they cover it (_take_indexed), else record by record; summary
+    indexes are skipped by length: parsing them (as mcap's StreamReader does) costs more than reading the
+    messages."""
     magic = stream.read(len(MCAP0_MAGIC))
     if magic != MCAP0_MAGIC:
         raise NotABagError(f"not an MCAP file (bad magic): {path}")
+    pending: bytes | None = None  # the last chunk's records, read once its message indexes are known
+    indexes: dict[int, bytes] = {}
     while True:
-        head = stream.read(9)
-        if len(head) < 9:
-            raise McapError("file ends inside a record header")
-        opcode, length = head[0], _U64.unpack_from(head, 1)[0]
-        if length > size - stream.tell():  # cut short (or garbage): do not allocate it
-            raise McapError(f"file ends inside a record (opcode {opcode:#04x})")
-        body = stream.read(length)
-        if len(body) < length:
-            raise McapError(f"file ends inside a record (opcode {opcode:#04x})")
+        try:
+            head = stream.read(9)
+            if len(head) < 9:
+                raise McapError("file ends inside a record header")
+            opcode, length = head[0], _U64.unpack_from(head, 1)[0]
+            if length > size - stream.tell():  # cut short (or garbage): do not allocate it
+                raise McapError(f"file ends inside a record (opcode {opcode:#04x})")
+            body = stream.read(length)
+            if len(body) < length:
+                raise McapError(f"file ends inside a record (opcode {opcode:#04x})")
+        except McapError:
+            if pending is not None:  # a complete chunk whose indexes were cut off
+                _split_chunk(pending, scan)
+                yield
+            raise
+        if pending is not None:
+            if opcode == _OP_MESSAGE_INDEX and length >= 6:
+                indexes[_U16.unpack_from(body)[0]] = body
+                continue
+            if not _take_indexed(pending, indexes, scan):
+                _split_chunk(pending, scan)
+            pending = None
+            yield
         reader = _RECORDS.get(opcode)
         if reader is None:
             continue
         record = reader.read(ReadDataStream(BytesIO(body)))
         if isinstance(record, Chunk):
-            _split_chunk(_decompress(record), scan)
-            yield
+            pending, indexes = _decompress(record), {}
         elif isinstance(record, Message):  # unchunked files
             scan.count(record.channel_id, record.log_time)
             if record.channel_id in scan.kept:
