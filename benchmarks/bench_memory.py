@@ -8,7 +8,8 @@ Per N: ``run_scenario.py --composed --scenario step -p num_samples:=N --out DIR 
 controller and recorder in one process, recording), then ``python -m hdd_tools.analysis.scorer DIR/bag --json``
 (score_bag), each run as a child whose peak resident set (``/usr/bin/time -f %M``) is the row. The slope is the
 least-squares line through (N, peak RSS) of each kind, in bytes per sample: memory flat in run length is a slope
-near 0; it is printed and written to the JSON ("slopes"). A 1M-sample bag takes about 0.8 GB of disk.
+near 0; it is printed and written to the JSON ("slopes_bytes_per_sample"). A row's "samples" is what the bag holds
+(ControllerState messages): N, or fewer for a run stopped early (Ctrl-C: the recorder closes the bag). A 1M-sample bag takes about 0.8 GB of disk.
 
 ``--work-dir``: record there instead of a temporary directory; a run directory that already holds its bag and
 ``run_peak.json`` (written after each recording) is scored again without recording it anew, so a long run
@@ -28,7 +29,10 @@ import time
 from pathlib import Path
 from typing import Any
 
+from hdd_tools.bag import open_bag
+
 ROOT = Path(__file__).resolve().parents[1]
+CONTROLLER_STATE = "hdd_interfaces/msg/ControllerState"
 
 
 def peak_rss_of(cmd: list[str]) -> tuple[int, float]:
@@ -84,12 +88,13 @@ def main() -> int:
             out = work / f"run_{n}"
             run = recorded_run(n, out)
             bag = next(p.parent for p in out.rglob("metadata.yaml"))
+            samples = next(t.count for t in open_bag(bag).topics.values() if t.type == CONTROLLER_STATE)
             score_rss, score_wall = peak_rss_of([sys.executable, "-m", "hdd_tools.analysis.scorer", str(bag),
                                                  "--json"])
             size = sum(f.stat().st_size for f in bag.iterdir())
-            rows.append({"samples": n, **run, "score_peak_rss": score_rss, "score_wall_s": score_wall,
+            rows.append({"samples": samples, "num_samples": n, **run, "score_peak_rss": score_rss, "score_wall_s": score_wall,
                          "bag_bytes": size})
-            print(f"N = {n:>10,}: run {run['run_peak_rss'] / 2**20:7.0f} MB ({run['run_wall_s']:6.1f} s), scoring "
+            print(f"N = {samples:>10,}: run {run['run_peak_rss'] / 2**20:7.0f} MB ({run['run_wall_s']:6.1f} s), scoring "
                   f"{score_rss / 2**20:7.0f} MB ({score_wall:6.1f} s), bag {size / 2**20:7.0f} MB", flush=True)
             if not args.keep:
                 shutil.rmtree(out, ignore_errors=True)
