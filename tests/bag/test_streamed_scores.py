@@ -93,3 +93,16 @@ def test_band_entry_and_peak_keep_the_deciding_samples() -> None:
         peak.feed(err[lo:hi], np.abs(err[lo:hi]))
     assert test.time(t) == metrics.band_entry_time(t, err, 0.5, 0.15) == t[7] - 0.15
     assert metrics.max_abs(peak.array()) == metrics.max_abs(err) == 2.0
+
+
+@pytest.mark.parametrize("case", ["step", "track following"])
+def test_streamed_pes_equals_the_record_based_one(tmp_path: Path, synth: SimpleNamespace, case: str) -> None:
+    bag_dir = tmp_path / "run"
+    synth.write_run(bag_dir, n=1500, **CASES[case])
+    streamed = score_bag(bag_dir, pes=True, track_pitch=1e-7, sectors_per_revolution=100)
+    bag = open_bag(bag_dir)
+    cs = read_series(bag, [CS], {CS: scorer.SCORED_CONTROLLER_FIELDS})[CS]
+    expected = {**_record_based(bag_dir), "pes": scorer.pes_of_run(cs["y"], cs["qd"], float(cs["t"][1] - cs["t"][0]),
+                                                                   1e-7, 100)}
+    assert streamed["pes"]["revolutions"] >= 10
+    assert _json(streamed) == _json(expected)

@@ -39,6 +39,11 @@ peak deviation after t_d in % of the step. Sine reading (the paper does not defi
 settling = time after which |e1| stays below band * A; overshoot = peak |e1| after the first
 period, in % of A.
 
+Memory: a run is scored in one pass over its bag keeping t, e1 and u whole (y and qd too with ``pes``), the other
+scores from the samples that decide them (analysis.streamed_scores); a run with seeks, stamps that do not
+increase or a run-info without the reference's target and amplitude is scored from the records of the columns
+the scores use.
+
 Seeks (key "seeks", and a table after the metrics): when the run has Seek action samples (controller_type seek or
 settle) or a recorded Seek feedback topic, every seek is scored by evaluation.seek_metrics (seek time to +-10 % and
 +-15 % of the pitch, settle time after the mode switch, overshoot in tracks, peak and RMS command, residual
@@ -145,13 +150,15 @@ def score_bag(
     ps_topic = _topic_of(opened, PLANT_STATE)
     info = run_info(opened)
     out: dict[str, Any] = {"bag": str(opened.path), "truncated": opened.truncated}
-    streamed = _streamed_scores(opened, cs_topic, ps_topic, info, band, energy_window) if not pes else None
+    streamed = _streamed_scores(opened, cs_topic, ps_topic, info, band, energy_window, ("y", "qd") if pes else ())
     if streamed is not None:
-        scores, samples, first_mode = streamed
+        scores, samples, first_mode, kept = streamed
         if not info.get("controller_type"):
             info["controller_type"] = first_mode
         out.update(_score_header(info, samples, band))
         out.update(scores)
+        if pes:
+            out["pes"] = _pes_of_columns(kept, info, track_pitch, sectors_per_revolution)
         return out
     # The columns scoring uses, decoded chunk by chunk (hdd_tools.bag.series): memory in proportion to them.
     wanted = {cs_topic: SCORED_CONTROLLER_FIELDS, **({ps_topic: SCORED_PLANT_FIELDS} if ps_topic else {})}
@@ -167,10 +174,15 @@ def score_bag(
     if seeks:
         out["seeks"] = seeks
     if pes:
-        t = cs["t"]
-        sample_time = _float(info, "plant.sample_time", float(t[1] - t[0]) if t.size > 1 else float("nan"))
-        out["pes"] = pes_of_run(cs["y"], cs["qd"], sample_time, track_pitch, sectors_per_revolution)
+        out["pes"] = _pes_of_columns(cs, info, track_pitch, sectors_per_revolution)
     return out
+
+
+def _pes_of_columns(cs: dict[str, np.ndarray], info: dict[str, str], track_pitch: float,
+                    sectors_per_revolution: int) -> dict[str, Any]:
+    t = cs["t"]
+    sample_time = _float(info, "plant.sample_time", float(t[1] - t[0]) if t.size > 1 else float("nan"))
+    return pes_of_run(cs["y"], cs["qd"], sample_time, track_pitch, sectors_per_revolution)
 
 
 # Run-info keys whose defaults come from the reference series (score_signals): with them given, a run can be scored
@@ -179,7 +191,8 @@ _REFERENCE_KEYS = ("controller.reference.target", "controller.reference.amplitud
 
 
 def _streamed_scores(bag: Bag, cs_topic: str, ps_topic: str | None, info: dict[str, str], band: float,
-                     energy_window: tuple[float, float] | None) -> tuple[dict[str, Any], int, str] | None:
+                     energy_window: tuple[float, float] | None, keep: tuple[str, ...],
+                     ) -> tuple[dict[str, Any], int, str, dict[str, np.ndarray]] | None:
     """score_signals' run metrics in one pass over the bag without keeping the output signals
     (analysis.streamed_scores), or None where that pass does not apply: a run-info without the reference's
     target and amplitude, a run with seeks, or a disturbance before the step."""
@@ -193,7 +206,7 @@ def _streamed_scores(bag: Bag, cs_topic: str, ps_topic: str | None, info: dict[s
         return None
     count = bag.topics[cs_topic].count
     plant = ps_topic if ps_topic is not None and bag.topics[ps_topic].count == count else None
-    return stream_run_metrics(bag, cs_topic, plant, setting, band, energy_window)
+    return stream_run_metrics(bag, cs_topic, plant, setting, band, energy_window, keep)
 
 
 def _run_setting(info: dict[str, str], target: float, amplitude: float) -> RunSetting:

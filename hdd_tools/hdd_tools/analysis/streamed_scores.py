@@ -16,6 +16,7 @@ returns None as soon as it sees one, and the scorer reads the records instead.
 from __future__ import annotations
 
 import math
+from collections.abc import Collection
 from typing import Any
 
 import numpy as np
@@ -78,9 +79,10 @@ class Peak:
 class _Scores:
     """The reductions of one run while its chunks stream by."""
 
-    def __init__(self, setting: RunSetting, band: float, n: int) -> None:
+    def __init__(self, setting: RunSetting, band: float, n: int, keep: Collection[str] = ()) -> None:
         self.setting, self.band = setting, band
         self.t, self.e1, self.u = np.empty(n), np.empty(n), np.empty(n)
+        self.kept = {name: np.empty(n) for name in keep}
         self.bands = (band, .05, .02)
         self.y0: float | None = None
         self.head0 = self.last_output = self.last_head = math.nan
@@ -182,15 +184,16 @@ def _rows(t: np.ndarray, window: tuple[float, float]) -> slice:
 
 def stream_run_metrics(bag: Bag, controller_topic: str, plant_topic: str | None, setting: RunSetting,
                        band: float = 0.05, energy_window: tuple[float, float] | None = None,
-                       ) -> tuple[dict[str, Any], int, str] | None:
-    """``(run_metrics' scores, samples, the first sample's controller_type)`` of the run recorded in ``bag``, in one
-    pass over it (``plant_topic``: its PlantState topic when it holds one message per sample, else None: the output
-    is then the measured y). None when the run cannot be scored so (the module docstring)."""
+                       keep: Collection[str] = ()) -> tuple[dict[str, Any], int, str, dict[str, np.ndarray]] | None:
+    """``(run_metrics' scores, samples, the first sample's controller_type, columns)`` of the run recorded in
+    ``bag``, in one pass over it (``plant_topic``: its PlantState topic when it holds one message per sample, else
+    None: the output is then the measured y). ``keep``: ControllerState columns to return whole (with ``t``, in
+    ``columns``), e.g. y and qd for the PES. None when the run cannot be scored so (the module docstring)."""
     n = bag.topics[controller_topic].count
-    fields: dict[str, tuple[str, ...]] = {controller_topic: STREAMED_CONTROLLER_FIELDS}
+    fields: dict[str, tuple[str, ...]] = {controller_topic: (*STREAMED_CONTROLLER_FIELDS, *keep)}
     if plant_topic is not None:
         fields[plant_topic] = STREAMED_PLANT_FIELDS
-    scores = _Scores(setting, band, n)
+    scores = _Scores(setting, band, n, keep)
     rows = 0
     for row, block in iter_row_blocks(bag, fields):
         cs = block[controller_topic]
@@ -204,9 +207,11 @@ def stream_run_metrics(bag: Bag, controller_topic: str, plant_topic: str | None,
             head = block[plant_topic]["q"]
             output = head + block[plant_topic]["w_out"]
         scores.feed(row, cs["t"], cs["e1"], cs["u"], output, head)
+        for name, column in scores.kept.items():
+            column[row:row + cs[name].size] = cs[name]
         if not scores.sorted:
             return None
         rows = row + cs["t"].size
     if rows != n or scores.first_mode is None:
         return None
-    return scores.result(energy_window), n, scores.first_mode
+    return scores.result(energy_window), n, scores.first_mode, {"t": scores.t, **scores.kept}
