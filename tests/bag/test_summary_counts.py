@@ -109,3 +109,27 @@ def test_footer_pointing_outside_the_file_counts_in_one_pass(recorded: Path) -> 
     bag = open_bag(recorded)
     assert bag.counts_source == COUNTS_FROM_SCAN and "outside the file" in bag.summary_problem
     assert bag.message_count == 4 * N
+
+
+def test_chunks_read_through_their_indexes_equal_a_record_walk(recorded: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The message-index path and the record-by-record walk of the same chunks give the same messages, counts
+    and times (and the index path is taken: one walk per chunk with schema or channel records at most)."""
+    from hdd_tools.bag import _mcapscan
+
+    path = _mcap_of(recorded)
+    topics = {"/hdd/controller_state", "/hdd/plant_state"}
+
+    def read() -> tuple[list[tuple[str, list[int], list[int], list[bytes]]], dict[int, int]]:
+        got = [(topic, m.log_times, m.publish_times, m.data)
+               for chunk in _mcapscan.iter_mcap_topic_chunks(path, topics) for topic, m in chunk.items()]
+        scan = _mcapscan.scan_mcap(path, topics)
+        return got, {**scan.counts, **{-k: v for k, v in scan.first_log.items()}}
+
+    walks = []
+    split = _mcapscan._split_chunk
+    monkeypatch.setattr(_mcapscan, "_split_chunk", lambda buf, scan: walks.append(1) or split(buf, scan))
+    indexed = read()
+    chunks = len(walks)
+    monkeypatch.setattr(_mcapscan, "_take_indexed", lambda *a: False)
+    walked = read()
+    assert indexed == walked and len(walks) > 10 * chunks
