@@ -26,7 +26,7 @@ from hdd_common.lti import affine_map_row, stacked_affine_map_row
 from hdd_common.saturation import sat
 from hdd_controller_pkg.anti_windup import integral_next
 from hdd_controller_pkg.derivative import filtered_difference
-from hdd_controller_pkg.nn import nn_update
+from hdd_controller_pkg.nn import nn_features, nn_weight_step_rows
 from hdd_controller_pkg.pd import pd_law
 from hdd_controller_pkg.reference import reference_at
 from hdd_controller_pkg.rise import rise_output, rise_rate
@@ -94,7 +94,14 @@ def control_update_rows(cp, cs, k: float, ys, out, w_k, lo: int, hi: int, skip) 
 
     The loop over the runs is inside: a kernel called once per run and sample, with row views as its arguments,
     spent more time on the arrays' reference counts (atomic, shared by the threads) than on the law (measured:
-    PD 120 ns per update this way, 22 ns per run in the loop)."""
+    PD 120 ns per update this way, 22 ns per run in the loop). The NN weights of the runs that have them are
+    stepped after that loop, all together (nn_weight_step_rows): u_k uses F_hat_k, not the new weights. The runs
+    [lo, hi) share one network size (C_NN_SIZE), as a batch's runs do (packing checks it)."""
+    # The runs whose NN weights step this sample, and what their step needs.
+    nn_active = np.zeros(hi - lo, dtype=np.int64)
+    nn_step_gain, nn_kappa, nn_e2, nn_f_hat = np.empty(hi - lo), np.empty(hi - lo), np.empty(hi - lo), np.empty(hi - lo)
+    nn_w_sigma, nn_ww = np.empty(hi - lo), np.empty(hi - lo)
+    nn_size = 0
     for i in range(lo, hi):
         if skip.shape[0] != 0 and skip[i] >= 0:
             continue
@@ -142,11 +149,15 @@ def control_update_rows(cp, cs, k: float, ys, out, w_k, lo: int, hi: int, skip) 
             mu = rise_output(gain, e2, cs[i, X_E2_0], cs[i, X_INTEGRAL])
             if nn_on:
                 f_hat = cs[i, X_F_HAT]
-                f_next, ww = nn_update(cp, cs, w_k, i, C_CENTRES, X_W, X_W + n, X_CACHE, n, cp[i, C_INV_TWO_W2],
-                                       qd / cp[i, C_SQ], qd_dot / cp[i, C_SV], qd_ddot / cp[i, C_SA], te,
-                                       cp[i, C_NN_K], cp[i, C_NN_KAPPA], e2, f_hat)
-                cs[i, X_F_HAT] = f_next
-                w_norm = np.sqrt(ww)
+                nn_features(cp, cs, i, C_CENTRES, X_W + n, X_CACHE, n, cp[i, C_INV_TWO_W2], qd / cp[i, C_SQ],
+                            qd_dot / cp[i, C_SV], qd_ddot / cp[i, C_SA])
+                r = i - lo
+                nn_active[r] = 1
+                nn_step_gain[r] = te * cp[i, C_NN_K]
+                nn_kappa[r] = cp[i, C_NN_KAPPA]
+                nn_e2[r] = e2
+                nn_f_hat[r] = f_hat
+                nn_size = n  # a batch's runs share one network size (packing checks it)
             else:
                 ww = 0.0  # W . W summed left to right, as nn_update does
                 for j in range(n):
@@ -180,6 +191,13 @@ def control_update_rows(cp, cs, k: float, ys, out, w_k, lo: int, hi: int, skip) 
         out[i, O_U_RAW] = u_raw
         out[i, O_U] = cs[i, X_LAST_U] = sat(u_raw, u_max)
         out[i, O_SATURATED] = 1.0 if abs(u_raw) > u_max else 0.0
+    if nn_size > 0:
+        nn_weight_step_rows(cs, w_k, lo, hi, nn_active, X_W, X_W + nn_size, nn_size, nn_step_gain, nn_kappa, nn_e2,
+                            nn_w_sigma, nn_ww)
+        for i in range(lo, hi):
+            if nn_active[i - lo] != 0:
+                cs[i, X_F_HAT] = nn_f_hat[i - lo] + cp[i, C_TE] * nn_w_sigma[i - lo]
+                out[i, O_W_NORM] = np.sqrt(nn_ww[i - lo])
 
 
 NONE_SKIPPED = np.empty(0, dtype=np.int64)

@@ -29,7 +29,7 @@ import itertools
 
 import numpy as np
 
-from hdd_common.jit import jit
+from hdd_common.jit import jit, jit_inline
 from hdd_common.polynomial_exp import polynomial_exp
 
 
@@ -53,18 +53,12 @@ def rbf_features(centres, inv_two_w2: float, x0: float, x1: float, x2: float, ou
         out[i + np.uint64(1)] = polynomial_exp(-(d0 * d0 + d1 * d1 + d2 * d2) * inv_two_w2)
 
 
-@jit
-def nn_update(p, s, w_k, row: int, centres_at: int, w_at: int, sigma_at: int, cache_at: int, size: int,
-              inv_two_w2: float, x0: float, x1: float, x2: float, te: float, gain: float, kappa: float, e2: float,
-              f_hat: float) -> tuple[float, float]:
-    """One sample of the feedforward of run ``row`` of (runs, ...) arrays: copy W_k = s[row, w_at:w_at + size] into
-    w_k[row], advance it to W_{k+1} in place and return (F_hat_{k+1}, W_k . W_k). sigma = s[row, sigma_at:][:size]
-    holds the features of the centres p[row, centres_at:] at x; s[row, cache_at:][:4] = (valid, x0, x1, x2) caches
-    them: after a step the reference, hence x, stays the same every sample and the L exps need not be redone (same
-    values either way).
-
-    Rows and offsets rather than row views: a view made per run and sample costs an atomic reference count on an
-    array the threads share, more than this update (measured: 189 -> 88 ns for a RISE-NN update)."""
+@jit_inline
+def nn_features(p, s, row: int, centres_at: int, sigma_at: int, cache_at: int, size: int, inv_two_w2: float,
+                x0: float, x1: float, x2: float) -> None:
+    """sigma = s[row, sigma_at:][:size], the features of the centres p[row, centres_at:] at x, for run ``row`` of
+    (runs, ...) arrays; s[row, cache_at:][:4] = (valid, x0, x1, x2) caches them: after a step the reference, hence
+    x, stays the same every sample and the L exps need not be redone (same values either way)."""
     if not (s[row, cache_at] != 0.0 and x0 == s[row, cache_at + 1] and x1 == s[row, cache_at + 2]
             and x2 == s[row, cache_at + 3]):
         rbf_features(p[row, centres_at:centres_at + 3 * (size - 1)], inv_two_w2, x0, x1, x2,
@@ -73,15 +67,44 @@ def nn_update(p, s, w_k, row: int, centres_at: int, w_at: int, sigma_at: int, ca
         s[row, cache_at + 1] = x0
         s[row, cache_at + 2] = x1
         s[row, cache_at + 3] = x2
-    # One pass: W_k . sigma and W_k . W_k (each summed left to right) and the update of W.
-    c = te * gain
-    w_sigma = 0.0
-    ww = 0.0
+
+
+@jit_inline
+def nn_weight_step_rows(s, w_k, lo: int, hi: int, active, w_at: int, sigma_at: int, size: int, step_gain, kappa,
+                        e2, w_sigma, ww) -> None:
+    """The weights' sample step of the runs i in [lo, hi) of (runs, ...) arrays with active[i - lo] != 0, their
+    features sigma given: copy W_k = s[i, w_at:w_at + size] into w_k[i], sum w_sigma[i - lo] = W_k . sigma and
+    ww[i - lo] = W_k . W_k (each left to right from 0) and advance W_{k+1} = W_k + step_gain (sigma e2 - kappa W_k)
+    in place (step_gain = Te K; step_gain, kappa, e2 indexed as w_sigma).
+
+    Weight by weight over the runs, a loop LLVM vectorises when s and w_k hold the runs side by side (the engine's
+    loop passes its blocks so): each run's sums are still its own, in its own order (the same bits)."""
+    for i in range(lo, hi):
+        w_sigma[i - lo] = 0.0
+        ww[i - lo] = 0.0
     for j in range(size):
-        wi = s[row, w_at + j]
-        sg = s[row, sigma_at + j]
-        w_sigma += wi * sg
-        ww += wi * wi
-        w_k[row, j] = wi
-        s[row, w_at + j] = wi + c * (sg * e2 - kappa * wi)
-    return f_hat + te * w_sigma, ww
+        for i in range(lo, hi):
+            r = i - lo
+            if active[r] != 0:
+                wi = s[i, w_at + j]
+                sg = s[i, sigma_at + j]
+                w_sigma[r] += wi * sg
+                ww[r] += wi * wi
+                w_k[i, j] = wi
+                s[i, w_at + j] = wi + step_gain[r] * (sg * e2[r] - kappa[r] * wi)
+
+
+@jit_inline
+def nn_update(p, s, w_k, row: int, centres_at: int, w_at: int, sigma_at: int, cache_at: int, size: int,
+              inv_two_w2: float, x0: float, x1: float, x2: float, te: float, gain: float, kappa: float, e2: float,
+              f_hat: float) -> tuple[float, float]:
+    """One sample of the feedforward of run ``row`` of (runs, ...) arrays: copy W_k = s[row, w_at:w_at + size] into
+    w_k[row], advance it to W_{k+1} in place and return (F_hat_{k+1}, W_k . W_k): nn_features, then
+    nn_weight_step_rows on that one run (control_update_rows does the weights of a block's runs together)."""
+    nn_features(p, s, row, centres_at, sigma_at, cache_at, size, inv_two_w2, x0, x1, x2)
+    active = np.ones(1, dtype=np.int64)
+    step_gain, kappa_row, e2_row = np.full(1, te * gain), np.full(1, kappa), np.full(1, e2)
+    w_sigma, ww = np.empty(1), np.empty(1)
+    nn_weight_step_rows(s, w_k, row, row + 1, active, w_at, sigma_at, size, step_gain, kappa_row, e2_row, w_sigma,
+                        ww)
+    return f_hat + te * w_sigma[0], ww[0]

@@ -30,12 +30,16 @@ __all__ = ["BatchTrajectory", "simulate_batch"]
 
 
 def simulate_batch(runs: Sequence[RunValues], num_samples: int | None = None,
-                   keep_weights: bool = False, workers: int = 1) -> BatchTrajectory:
+                   keep_weights: bool = False, workers: int = 1,
+                   fields: Sequence[str] | None = None) -> BatchTrajectory:
     """Run every (plant_values, controller_values) of ``runs`` for ``num_samples`` (default: the runs' common
     plant num_samples) and return all trajectories; row i equals ``simulate(*runs[i], num_samples)`` (a diverged
     run's row is NaN from its ``diverged_at`` sample on, where simulate raises).
 
-    ``workers``: threads that take the runs in parallel; it changes no value."""
+    ``workers``: threads that take the runs in parallel; it changes no value. ``fields``: the series to record
+    (names of hdd_plant_pkg.kernels.MEASUREMENT_FIELDS and hdd_controller_pkg.kernels.OUTPUT_FIELDS; None: every
+    one); the others read NaN (saturated: False), and the recorded ones keep their bits. The HDD benchmark plant's
+    runs record every field."""
     if int(workers) < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
     if runs and is_benchmark(runs[0][0]):
@@ -44,7 +48,7 @@ def simulate_batch(runs: Sequence[RunValues], num_samples: int | None = None,
                              result.nn_size, keep_weights, result.commands)
     packed = pack_runs(runs, num_samples)
     N, n = packed.num_runs, packed.num_samples
-    records = Records.allocate(N, n, packed.nn_size, keep_weights)
+    records = Records.allocate(N, n, packed.nn_size, keep_weights, fields)
     set_threads(int(workers))
     cs = packed.controller_state
     run_loop(packed.plant_parameters, packed.plant_state, packed.controller_parameters, cs, packed.noise(), 0, n,

@@ -11,10 +11,13 @@ import math
 import numpy as np
 
 from hdd_common.jit import jit, jit_parallel, prange
-from hdd_controller_pkg.kernels import (C_LAW, LAW_BENCHMARK_BASELINE, LAW_STATE_SPACE, O_U, baseline_update_row,
-                                        control_update_rows, state_space_update_row)
+from hdd_controller_pkg.kernels import (C_LAW, LAW_BENCHMARK_BASELINE, LAW_STATE_SPACE, O_U, OUTPUT_FIELDS,
+                                        baseline_update_row, control_update_rows, state_space_update_row)
 from hdd_plant_pkg.benchmark.kernels import benchmark_advance_batch, benchmark_measure_batch
-from hdd_plant_pkg.kernels import M_Y, PLANT_WORK, plant_advance_batch, plant_measure_batch
+from hdd_plant_pkg.kernels import M_Y, MEASUREMENT_FIELDS, PLANT_WORK, plant_advance_batch, plant_measure_batch
+
+MEASUREMENT_ROW = len(MEASUREMENT_FIELDS)
+OUTPUT_ROW = len(OUTPUT_FIELDS)
 
 # Runs stepped together by one thread. The plant's RK4 loops over a block's runs are vectorised (several runs per
 # instruction) and the CPU overlaps consecutive iterations, so a block needs enough runs to fill both, and few
@@ -34,16 +37,30 @@ def measured_finite(meas, diverged_at, i: int, k: int) -> bool:
     return False
 
 
+@jit
+def column_major_copy(rows):
+    """A column-major copy of the (m, c) array ``rows``: (m, c) with the m values of a column side by side (a copy
+    even when rows is already so, as one row is)."""
+    columns = np.empty((rows.shape[1], rows.shape[0]))
+    for i in range(rows.shape[0]):
+        for j in range(rows.shape[1]):
+            columns[j, i] = rows[i, j]
+    return columns.T
+
+
 @jit_parallel
 def run_loop(pp, ps, cp, cs, noise, k0: int, k1: int, meas, ctrl, weights, keep_weights: bool,
-             diverged_at) -> None:
+             diverged_at, selected, columns) -> None:
     """Samples [k0, k1) of every run. pp (P, N), ps (S, N): the plant parameters and states (columns = runs); cp
-    (N, C), cs (N, X): the controllers' (rows = runs); changed in place. noise: (N, >= k1); meas (N, n, 10), ctrl
-    (N, n, 13): the records, indexed by k; weights: (N, n, L+1) with keep_weights, else (N, 1, L+1) holding the
-    latest W_k. A run whose measurement is not finite stops there (a single run raises at that sample):
-    diverged_at[i] = k, its later records are left as they were, and its plant is held (command 0) while the
-    others go on."""
+    (N, C), cs (N, X): the controllers' (rows = runs); changed in place. noise: (N, >= k1). The records, indexed
+    by k: with an empty ``columns``, meas (N, n, 10) and ctrl (N, n, 13), every field; else only the fields
+    ``columns`` names (indices into a measurement row followed by a controller row, 10 + O_*), selected[f, i, k]
+    = field columns[f] of run i (meas and ctrl unused). weights: (N, n, L+1) with keep_weights, else (N, 1, L+1)
+    holding the latest W_k. A run whose measurement is not finite stops there (a single run raises at that
+    sample): diverged_at[i] = k, its later records are left as they were, and its plant is held (command 0)
+    while the others go on."""
     n_runs = ps.shape[1]
+    every_field = columns.shape[0] == 0
     for b in prange((n_runs + RUN_BLOCK - 1) // RUN_BLOCK):
         lo = b * RUN_BLOCK
         hi = min(n_runs, lo + RUN_BLOCK)
@@ -55,23 +72,51 @@ def run_loop(pp, ps, cp, cs, noise, k0: int, k1: int, meas, ctrl, weights, keep_
         bps = np.ascontiguousarray(ps[:, lo:hi])
         work = np.empty((PLANT_WORK, m))
         u = np.empty(m)
-        # Views of the block's rows, made once: a view per sample costs an atomic reference count on an array
-        # the threads share.
-        bcp, bcs, bnoise, bmeas, bctrl = cp[lo:hi], cs[lo:hi], noise[lo:hi], meas[lo:hi], ctrl[lo:hi]
-        bweights, bdiverged = weights[lo:hi], diverged_at[lo:hi]
+        # The block's controller rows and divergence copied, the other arrays viewed, once; the kernels write
+        # the sample's rows into the block's own (m, 1, 10) and (m, 13), which the loop copies into the records.
+        # Each kernel call takes a reference to its array arguments: an atomic count that, on an array both
+        # threads share, moves between the cores.
+        # The controller rows go in column-major (m, C) and (m, X) arrays: the runs side by side, so the loops
+        # over runs (the NN weights' step) read and write consecutive values.
+        bcp, bcs = column_major_copy(cp[lo:hi]), column_major_copy(cs[lo:hi])
+        bdiverged = diverged_at[lo:hi].copy()
+        bnoise, bweights = noise[lo:hi], weights[lo:hi]
+        w_k = column_major_copy(weights[lo:hi, 0])
+        row_meas = np.empty((m, 1, MEASUREMENT_ROW))
+        row_ctrl = np.empty((m, OUTPUT_ROW))
         for k in range(k0, k1):
-            plant_measure_batch(bpp, bps, bnoise, bmeas, k, 0, m)
+            plant_measure_batch(bpp, bps, bnoise[:, k:k + 1], row_meas, 0, 0, m)
             for i in range(m):
                 # measured_finite without its call: per run and sample, an array argument costs an atomic
-                # reference count on an array both threads share.
-                if bdiverged[i] < 0 and not math.isfinite(bmeas[i, k, M_Y]):
+                # reference count.
+                if bdiverged[i] < 0 and not math.isfinite(row_meas[i, 0, M_Y]):
                     bdiverged[i] = k
-            control_update_rows(bcp, bcs, float(k), bmeas[:, k, M_Y], bctrl[:, k],
-                                bweights[:, k if keep_weights else 0], 0, m, bdiverged)
+            control_update_rows(bcp, bcs, float(k), row_meas[:, 0, M_Y], row_ctrl, w_k, 0, m, bdiverged)
+            if keep_weights:
+                bweights[:, k] = w_k
             for i in range(m):
-                u[i] = bctrl[i, k, O_U] if bdiverged[i] < 0 else 0.0
+                u[i] = row_ctrl[i, O_U] if bdiverged[i] < 0 else 0.0
+            if every_field:
+                for i in range(m):
+                    for c in range(MEASUREMENT_ROW):
+                        meas[lo + i, k, c] = row_meas[i, 0, c]
+                    for c in range(OUTPUT_ROW):
+                        ctrl[lo + i, k, c] = row_ctrl[i, c]
+            else:
+                for f in range(columns.shape[0]):
+                    c = columns[f]
+                    if c < MEASUREMENT_ROW:
+                        for i in range(m):
+                            selected[f, lo + i, k] = row_meas[i, 0, c]
+                    else:
+                        for i in range(m):
+                            selected[f, lo + i, k] = row_ctrl[i, c - MEASUREMENT_ROW]
             plant_advance_batch(bpp, bps, u, work, 0, m)
         ps[:, lo:hi] = bps
+        cs[lo:hi] = bcs
+        diverged_at[lo:hi] = bdiverged
+        if not keep_weights:
+            bweights[:, 0] = w_k
 
 
 @jit_parallel

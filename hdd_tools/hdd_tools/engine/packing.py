@@ -143,43 +143,80 @@ def batch_length(lengths: set[int]) -> int:
     return n
 
 
+class SeedVariants:
+    """Recognises plant values equal to the last ones remembered but for their noise seed, with two comparisons
+    done in C (the values, then their types: 1, 1.0 and True validate differently) instead of _key's tuple of
+    every value and its hash (~8 us a run): a batch of seeds of one set is the common case. A set that does not
+    match (another key order included) takes _key's path."""
+
+    def __init__(self) -> None:
+        self._probe: dict[str, object] | None = None
+        self._types: tuple[type, ...] = ()
+        self.plant: VcmPlant | None = None
+        self.length = 0
+
+    def remember(self, values: Mapping[str, object], plant: VcmPlant, length: int) -> None:
+        if SEED in values:
+            self._probe = dict(values)
+            self._types = tuple(map(type, values.values()))
+            self.plant, self.length = plant, length
+
+    def matches(self, values: Mapping[str, object]) -> bool:
+        probe = self._probe
+        if probe is None or len(values) != len(probe) or SEED not in values:
+            return False
+        probe[SEED] = values[SEED]
+        return values == probe and tuple(map(type, values.values())) == self._types
+
+
+SEED = "noise.seed"
+
+
 def pack_runs(runs: Sequence[RunValues], num_samples: int | None = None) -> PackedRuns:
     """Validate and stack ``runs``; ValueError naming the run for a bad one or for runs that cannot share a batch
     (every run needs the same sample time, RK4 sub-steps, number of samples and NN size)."""
     if not runs:
         raise ValueError("a batch needs at least one run")
-    plants: dict[tuple, VcmPlant] = {}
-    controllers: dict[tuple, SampledController] = {}
+    plants: dict[Hashable, VcmPlant] = {}
+    controllers: dict[Hashable, SampledController] = {}
     chosen_p: list[VcmPlant] = []
     chosen_c: list[SampledController] = []
     seeds: list[int] = []
-    seed_spec = spec_map(plant_parameters.PARAMETERS)["noise.seed"]
+    seed_spec = spec_map(plant_parameters.PARAMETERS)[SEED]
     default_n = plant_parameters.defaults()["num_samples"]
     lengths = set()
-    keys: dict[int, Hashable] = {}  # id -> key of the dicts seen in this call (a batch often repeats one dict)
+    # The controller of each values dict seen in this call, by id (a batch often repeats one dict; the runs hold
+    # the dicts for the whole call, so an id stays theirs).
+    by_id: dict[int, SampledController] = {}
+    variants = SeedVariants()
     for i, (pv, cv) in enumerate(runs):
-        # Runs differing only in their noise seed share one validated plant; the seed is checked on its own.
-        kp = keys.get(id(pv))
-        if kp is None:
-            kp = keys[id(pv)] = _key(pv, "noise.seed")
-        kc = keys.get(~id(cv))
-        if kc is None:
-            kc = keys[~id(cv)] = _key(cv)
         try:
-            if kp not in plants:
-                plants[kp] = make_plant(pv)
-            if kc not in controllers:
-                controllers[kc] = vcm_controller(make_controller(cv))
-            seed = pv.get("noise.seed", seed_spec.default)
+            # Runs differing only in their noise seed share one validated plant; the seed is checked on its own.
+            if variants.matches(pv):
+                plant, length = variants.plant, variants.length
+            else:
+                kp = _key(pv, SEED)
+                if kp not in plants:
+                    plants[kp] = make_plant(pv)
+                plant = plants[kp]
+                length = int(pv.get("num_samples", default_n)) if num_samples is None else int(num_samples)  # type: ignore[call-overload]
+                variants.remember(pv, plant, length)
+            controller = by_id.get(id(cv))
+            if controller is None:
+                kc = _key(cv)
+                if kc not in controllers:
+                    controllers[kc] = vcm_controller(make_controller(cv))
+                controller = by_id[id(cv)] = controllers[kc]
+            seed = pv.get(SEED, seed_spec.default)
             reason = seed_spec.check(seed)
             if reason:
                 raise ValueError(reason)
         except ValueError as exc:
             raise ValueError(f"run {i}: {exc}") from None
-        chosen_p.append(plants[kp])
-        chosen_c.append(controllers[kc])
+        chosen_p.append(plant)
+        chosen_c.append(controller)
         seeds.append(int(seed))  # type: ignore[call-overload]
-        lengths.add(int(pv.get("num_samples", default_n)) if num_samples is None else int(num_samples))  # type: ignore[call-overload]
+        lengths.add(length)
     te = {p.sample_time for p in chosen_p} | {c.sample_time for c in chosen_c}
     if len(te) != 1:
         raise ValueError(f"sample_time mismatch in the batch: {sorted(te)} s (plant and controller, every run)")

@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import sys
 import threading
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -88,38 +89,86 @@ def pooled_empty(shape: tuple[int, ...]) -> np.ndarray:
     return RECORD_POOL.take(int(np.prod(shape))).reshape(shape)
 
 
+NO_COLUMNS = np.empty(0, dtype=np.int64)
+_NO_RECORD = np.empty((0, 0, 0))
+
+
+def record_columns(fields: Sequence[str]) -> np.ndarray:
+    """The loop's column of each name of ``fields``: its index in a measurement row (kernels.MEASUREMENT_FIELDS),
+    else len(MEASUREMENT_FIELDS) + its index in a controller row (kernels.OUTPUT_FIELDS); ValueError for a name
+    in neither or given twice."""
+    columns = []
+    for name in fields:
+        if name in pk.MEASUREMENT_FIELDS:
+            columns.append(pk.MEASUREMENT_FIELDS.index(name))
+        elif name in ck.OUTPUT_FIELDS:
+            columns.append(len(pk.MEASUREMENT_FIELDS) + ck.OUTPUT_FIELDS.index(name))
+        else:
+            raise ValueError(f"fields: {name!r} is not a recorded field (one of "
+                             f"{', '.join(dict.fromkeys(pk.MEASUREMENT_FIELDS + ck.OUTPUT_FIELDS))})")
+    if len(set(columns)) != len(columns):
+        raise ValueError(f"fields: a name given twice in {list(fields)}")
+    return np.array(columns, dtype=np.int64)
+
+
 @dataclass(slots=True)
 class Records:
-    """meas (runs, n, 10), ctrl (runs, n, 13), weights (runs, n or 1, L+1), diverged_at (runs,) (-1: none)."""
+    """meas (runs, n, 10), ctrl (runs, n, 13), weights (runs, n or 1, L+1), diverged_at (runs,) (-1: none).
+
+    With a selection of ``fields``, meas and ctrl are empty and selected (len(fields), runs, n) holds those fields
+    alone (selected[f] is field f's (runs, n) series): 8 bytes per field and sample instead of 184."""
 
     meas: np.ndarray
     ctrl: np.ndarray
     weights: np.ndarray
     diverged_at: np.ndarray
+    fields: tuple[str, ...] = ()
+    selected: np.ndarray = field(default_factory=lambda: _NO_RECORD)
+    columns: np.ndarray = field(default_factory=lambda: NO_COLUMNS)
 
     @classmethod
-    def allocate(cls, runs: int, n: int, nn_size: int, keep_weights: bool) -> Records:
+    def allocate(cls, runs: int, n: int, nn_size: int, keep_weights: bool,
+                 fields: Sequence[str] | None = None) -> Records:
         """Records to be filled by the loop (uninitialised: the loop writes every sample of a run that does not
-        diverge; :meth:`mark_diverged` fills the rest of those that do)."""
-        return cls(pooled_empty((runs, n, len(pk.MEASUREMENT_FIELDS))), pooled_empty((runs, n, len(ck.OUTPUT_FIELDS))),
-                   np.zeros((runs, n if keep_weights else 1, nn_size)), np.full(runs, -1, dtype=np.int64))
+        diverge; :meth:`mark_diverged` fills the rest of those that do). ``fields``: record only these (None:
+        every field)."""
+        weights = np.zeros((runs, n if keep_weights else 1, nn_size))
+        diverged_at = np.full(runs, -1, dtype=np.int64)
+        if fields is None:
+            return cls(pooled_empty((runs, n, len(pk.MEASUREMENT_FIELDS))),
+                       pooled_empty((runs, n, len(ck.OUTPUT_FIELDS))), weights, diverged_at)
+        columns = record_columns(fields)
+        return cls(_NO_RECORD, _NO_RECORD, weights, diverged_at, tuple(fields),
+                   pooled_empty((len(columns), runs, n)), columns)
 
     def loop_arguments(self, keep_weights: bool) -> tuple:
         """run_loop's arguments after (pp, ps, cp, cs, noise, k0, k1)."""
-        return self.meas, self.ctrl, self.weights, keep_weights, self.diverged_at
+        return self.meas, self.ctrl, self.weights, keep_weights, self.diverged_at, self.selected, self.columns
 
     def mark_diverged(self) -> None:
         """NaN in every record of a diverged run from its diverged sample on (the measurement row of that sample
         is kept: it holds the non-finite y)."""
         for i in np.flatnonzero(self.diverged_at >= 0):
             k = int(self.diverged_at[i])
-            self.meas[i, k + 1:] = np.nan
-            self.ctrl[i, k:] = np.nan
+            if not self.fields:
+                self.meas[i, k + 1:] = np.nan
+                self.ctrl[i, k:] = np.nan
+            for f, column in enumerate(self.columns.tolist()):
+                self.selected[f, i, k + 1 if column < len(pk.MEASUREMENT_FIELDS) else k:] = np.nan
+
+    def _series(self, name: str, full: np.ndarray, names: tuple[str, ...]) -> np.ndarray:
+        if not self.fields:
+            return full[:, :, names.index(name)]
+        if name in self.fields:
+            return self.selected[self.fields.index(name)]
+        return np.broadcast_to(np.nan, self.selected.shape[1:])
 
     def plant_series(self, name: str) -> np.ndarray:
-        """(runs, n) view of one measurement field (kernels.MEASUREMENT_FIELDS)."""
-        return self.meas[:, :, pk.MEASUREMENT_FIELDS.index(name)]
+        """(runs, n) view of one measurement field (kernels.MEASUREMENT_FIELDS); a field left out of the
+        selection reads NaN (a read-only view of one value)."""
+        return self._series(name, self.meas, pk.MEASUREMENT_FIELDS)
 
     def control_series(self, name: str) -> np.ndarray:
-        """(runs, n) view of one controller field (kernels.OUTPUT_FIELDS)."""
-        return self.ctrl[:, :, ck.OUTPUT_FIELDS.index(name)]
+        """(runs, n) view of one controller field (kernels.OUTPUT_FIELDS); a field left out of the selection reads
+        NaN (a read-only view of one value)."""
+        return self._series(name, self.ctrl, ck.OUTPUT_FIELDS)

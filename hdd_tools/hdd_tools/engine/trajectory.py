@@ -39,13 +39,15 @@ class Series:
 
 def series_fields(records: Records, sample_time: float, run: int | None = None) -> dict[str, np.ndarray]:
     """Series' fields as views of the loop's records: every run's (N, n) with t = k Te, or run ``run``'s (n,) with
-    its recorded t; saturated as bool (a copy)."""
+    its recorded t; saturated as bool (a copy). A field the records leave out reads NaN (saturated: False)."""
     pick = (lambda a: a) if run is None else (lambda a: a[run])
     fields = {name: pick(records.plant_series(name)) for name in PLANT_SERIES}
     fields.update({name: pick(records.control_series(name)) for name in CONTROL_SERIES})
     if run is None:
         fields["t"] = np.arange(records.meas.shape[1]) * sample_time
-    fields["saturated"] = pick(records.control_series("saturated")) != 0.0
+    saturated = records.control_series("saturated")
+    recorded = not records.fields or "saturated" in records.fields
+    fields["saturated"] = pick(saturated != 0.0 if recorded else np.broadcast_to(False, saturated.shape))
     return fields
 
 
