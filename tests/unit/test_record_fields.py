@@ -24,7 +24,7 @@ def test_selected_fields_keep_their_bits_and_the_others_read_nan(controller):
     assert np.isnan(some.friction).all() and np.isnan(some.mu).all() and not some.saturated.any()
     assert some.friction.shape == full.friction.shape and not some.friction.flags.writeable
     assert np.array_equal(some.final_weights, full.final_weights)
-    assert np.array_equal(some.row(3).u, full.row(3).u)
+    assert np.array_equal(some.row(3).u, full.row(3).u) and np.array_equal(some.t, full.t)
 
 
 def test_selected_fields_of_a_diverged_run_are_nan_from_its_divergence():
@@ -55,3 +55,25 @@ def test_runs_differing_in_a_value_type_are_validated_each():
         simulate_batch(runs)
     seeds = simulate_batch([({**base[0], "noise.seed": s}, base[1]) for s in (3, 4, 3)])
     assert np.array_equal(seeds.y[0], seeds.y[2]) and not np.array_equal(seeds.y[0], seeds.y[1])
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, list):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if isinstance(a, float) and isinstance(b, float) and np.isnan(a):
+        return bool(np.isnan(b))
+    return a == b
+
+
+def test_tuner_costs_from_its_fields_equal_those_from_every_field(monkeypatch):
+    from hdd_tools.experiments import tuner
+
+    population = [tuner.TABLE1["rise_nn"], {**tuner.TABLE1["rise_nn"], "rise.ks": 900.0},
+                  {**tuner.TABLE1["rise_nn"], "nn.K": 1e12}]
+    scenarios = ("step", "disturbance", "sine")
+    selected = tuner.evaluate_population("rise_nn", population, scenarios)
+    monkeypatch.setattr(tuner, "COST_FIELDS", None)
+    every = tuner.evaluate_population("rise_nn", population, scenarios)
+    assert _same(selected, every) and selected[0]["scenarios"]["disturbance"]["m.recovery_ms"] > 0

@@ -141,6 +141,11 @@ class Records:
         return cls(_NO_RECORD, _NO_RECORD, weights, diverged_at, tuple(fields),
                    pooled_empty((len(columns), runs, n)), columns)
 
+    @property
+    def num_samples(self) -> int:
+        """Samples recorded per run."""
+        return self.selected.shape[2] if self.fields else self.meas.shape[1]
+
     def loop_arguments(self, keep_weights: bool) -> tuple:
         """run_loop's arguments after (pp, ps, cp, cs, noise, k0, k1)."""
         return self.meas, self.ctrl, self.weights, keep_weights, self.diverged_at, self.selected, self.columns

@@ -44,7 +44,7 @@ def series_fields(records: Records, sample_time: float, run: int | None = None) 
     fields = {name: pick(records.plant_series(name)) for name in PLANT_SERIES}
     fields.update({name: pick(records.control_series(name)) for name in CONTROL_SERIES})
     if run is None:
-        fields["t"] = np.arange(records.meas.shape[1]) * sample_time
+        fields["t"] = np.arange(records.num_samples) * sample_time
     saturated = records.control_series("saturated")
     recorded = not records.fields or "saturated" in records.fields
     fields["saturated"] = pick(saturated != 0.0 if recorded else np.broadcast_to(False, saturated.shape))

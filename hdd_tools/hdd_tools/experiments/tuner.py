@@ -136,6 +136,10 @@ def scenario_config(ts: TuningScenario, controller: str, gains: dict[str, object
     return build_run_config(ts.scenario, controller, params_files, overrides)
 
 
+# The series scenario_terms reads: a generation's batches record these alone.
+COST_FIELDS = ("q", "w_out", "e1", "u", "saturated", "weight_norm")
+
+
 def scenario_terms(ts: TuningScenario, cfg: RunConfig, tr: Trajectory) -> dict[str, float]:
     """The cost terms of one run (see the module docstring), in ms, plus the metrics they came from."""
     finite = all(np.all(np.isfinite(a)) for a in (tr.q, tr.u, tr.e1))
@@ -193,7 +197,7 @@ def evaluate_population(controller: str, population: Sequence[dict[str, object]]
             continue
         order = list(configs)
         with np.errstate(all="ignore"):
-            batch = simulate_batch([configs[i].physics() for i in order], workers=workers)
+            batch = simulate_batch([configs[i].physics() for i in order], workers=workers, fields=COST_FIELDS)
         for row, i in enumerate(order):
             if batch.diverged_at[row] >= 0:
                 results[i] = {"cost": INVALID, "scenarios": {},

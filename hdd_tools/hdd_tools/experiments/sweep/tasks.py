@@ -62,9 +62,14 @@ def score_row(cfg: RunConfig, bt: BatchTrajectory, i: int) -> dict[str, float]:
     return {m: float(score.get(m, math.nan)) for m in METRICS}
 
 
+# The series score_row reads: the batch records these alone (the others read NaN).
+SCORED_FIELDS = ("e1", "u", "y", "qd", "q", "w_out")
+
+
 def simulate_runs(scenario: str, specs: Sequence[RunSpec]) -> tuple[list[RunConfig], BatchTrajectory]:
+    """The batch of ``specs``, recording the series score_row reads (SCORED_FIELDS)."""
     cfgs = run_configs(scenario, specs)
-    return cfgs, simulate_batch([c.physics() for c in cfgs])
+    return cfgs, simulate_batch([c.physics() for c in cfgs], fields=SCORED_FIELDS)
 
 
 def pes_row(series: BenchmarkSeries, i: int) -> dict[str, float]:
