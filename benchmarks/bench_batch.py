@@ -10,7 +10,8 @@ pool, noise rows cached); the best warm wall time is reported beside the cold on
 
 Each configuration is also run, warm, best of --repeat, in turns with the engine's runs, by the C reference (benchmarks/c_reference: the same
 arithmetic as a plain C loop, compiled here with the system's cc) on the same runs and threads, and the engine's
-warm rate is printed as a ratio to it ("/ C"): a figure that does not depend on how busy the machine is. Without
+warm rate is printed as a ratio to it ("/ C"): a figure that does not depend on how busy the machine is (with the CPU
+times' ratio beside it, steadier still when other processes take the cores: "CPU: C / engine"). Without
 a C compiler those columns say why they are empty. The C loop records five fields a sample (y, u, q, q', z); so
 does the engine's run compared with it (simulate_batch's ``fields``), and the engine recording every field (all
 23, what a caller gets by default) is timed in the same turns ("all fields / C").
@@ -46,6 +47,7 @@ def measure(controller: str, runs: int, samples: int, workers: int, repeat: int)
     c_run = c_reference_run(batch, controller, workers)
     simulate_batch(batch, workers=workers, fields=C_FIELDS)  # its records' buffer into the pool
     best_wall, best_cpu, best_c, best_all = float("inf"), float("inf"), float("inf"), float("inf")
+    best_c_cpu = float("inf")
     for _ in range(repeat):  # the engine and the C reference in turns: both see the same load
         c0, t0 = time.process_time(), time.perf_counter()
         simulate_batch(batch, workers=workers, fields=C_FIELDS)
@@ -55,9 +57,10 @@ def measure(controller: str, runs: int, samples: int, workers: int, repeat: int)
         simulate_batch(batch, workers=workers)
         best_all = min(best_all, time.perf_counter() - t0)
         if c_run is not None:
-            t0 = time.perf_counter()
+            c0, t0 = time.process_time(), time.perf_counter()
             c_run()
             best_c = min(best_c, time.perf_counter() - t0)
+            best_c_cpu = min(best_c_cpu, time.process_time() - c0)
     n = runs * samples
     c_rate = n / best_c if c_run is not None else None
     return {"controller": controller, "runs": runs, "samples": samples, "workers": workers,
@@ -65,7 +68,9 @@ def measure(controller: str, runs: int, samples: int, workers: int, repeat: int)
             "cold_samples_per_s": n / cold_wall, "cold_cpu_ns_per_sample": cold_cpu / n * 1e9,
             "c_samples_per_s": c_rate, "ratio_to_c": n / best_wall / c_rate if c_rate else None,
             "fields": list(C_FIELDS), "all_fields_samples_per_s": n / best_all,
-            "all_fields_ratio_to_c": n / best_all / c_rate if c_rate else None}
+            "all_fields_ratio_to_c": n / best_all / c_rate if c_rate else None,
+            "c_cpu_ns_per_sample": best_c_cpu / n * 1e9 if c_rate else None,
+            "cpu_ratio_to_c": best_c_cpu / best_cpu if c_rate else None}
 
 
 def c_reference_run(batch: list, controller: str, workers: int):
@@ -96,8 +101,8 @@ def main() -> int:
     if c_reference.load() is None:
         print(f"C reference skipped: {c_reference.why_not()}")
     print("| controller | runs | workers | samples/s (warm) | CPU ns/sample | C reference samples/s | / C | "
-          "all fields / C | ratio to 5M | samples/s (cold) | CPU ns/sample |\n"
-          "|---|---|---|---|---|---|---|---|---|---|---|")
+          "all fields / C | C CPU ns/sample | CPU: C / engine | ratio to 5M | samples/s (cold) | CPU ns/sample |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for controller in ("pd", "rise_nn"):
         for runs in args.batch_sizes:
             for workers in args.workers:
@@ -106,8 +111,9 @@ def main() -> int:
                 c_rate = f"{r['c_samples_per_s'] / 1e6:.2f}M" if r["c_samples_per_s"] else "-"
                 ratio = f"{r['ratio_to_c']:.2f}" if r["ratio_to_c"] else "-"
                 ratio_all = f"{r['all_fields_ratio_to_c']:.2f}" if r["all_fields_ratio_to_c"] else "-"
+                c_cpu = f"{r['c_cpu_ns_per_sample']:.0f} | {r['cpu_ratio_to_c']:.2f}" if r["c_cpu_ns_per_sample"] else "- | -"
                 print(f"| {controller} | {runs} | {workers} | {r['samples_per_s'] / 1e6:.2f}M | "
-                      f"{r['cpu_ns_per_sample']:.0f} | {c_rate} | {ratio} | {ratio_all} | "
+                      f"{r['cpu_ns_per_sample']:.0f} | {c_rate} | {ratio} | {ratio_all} | {c_cpu} | "
                       f"{r['samples_per_s'] / 5e6:.2f} | "
                       f"{r['cold_samples_per_s'] / 1e6:.2f}M | {r['cold_cpu_ns_per_sample']:.0f} |", flush=True)
     print(f"load average at end: {os.getloadavg()[0]:.2f}")

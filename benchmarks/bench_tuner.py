@@ -7,6 +7,12 @@ Both run `python -m hdd_tools.experiments.tuner` (the baseline from `git archive
 its own sources first on sys.path), one after the other, on one core each (--workers 1). Reported: wall and CPU
 time (the child's user + sys, steadier on a shared machine), their ratios, and the final cost J of each, which must
 be equal or lower for ours.
+
+    python benchmarks/bench_tuner.py --generation
+
+times one generation instead (evaluate_population of --popsize candidates around Table 1 on every default scenario,
+full length), recording the series the cost reads (tuner.COST_FIELDS) and, in turns in the same process, every
+field; it prints the ratio and the records' bytes of each.
 """
 from __future__ import annotations
 
@@ -39,12 +45,56 @@ def run_tuner(tree: Path, tuner_args: list[str]) -> dict:
     return {"wall_s": wall, "cpu_s": cpu, "cost": float(match.group(1)) if match else float("nan")}
 
 
+def generation(popsize: int, repeat: int) -> int:
+    import numpy as np
+
+    from hdd_tools.engine import records
+    from hdd_tools.experiments import tuner
+
+    rng = np.random.default_rng(1)
+    x0 = tuner.to_x("rise_nn", tuner.TABLE1["rise_nn"])
+    population = [tuner.to_gains("rise_nn", x0 + rng.normal(0.0, 0.05, x0.size)) for _ in range(popsize)]
+    allocated: list[int] = []
+    real_allocate = records.Records.allocate
+
+    def counting(*args, **kwargs):  # the bytes of every record the generation allocates
+        r = real_allocate(*args, **kwargs)
+        allocated.append(r.meas.nbytes + r.ctrl.nbytes + r.selected.nbytes + r.weights.nbytes)
+        return r
+
+    records.Records.allocate = counting  # type: ignore[method-assign]
+    best = {"selected": float("inf"), "every": float("inf")}
+    nbytes = {}
+    fields = tuner.COST_FIELDS
+    for _ in range(repeat + 1):  # the first turn compiles and fills the pools
+        for name, chosen in (("selected", fields), ("every", None)):
+            tuner.COST_FIELDS = chosen  # type: ignore[assignment]
+            allocated.clear()
+            t0 = time.perf_counter()
+            tuner.evaluate_population("rise_nn", population, full_length=True)
+            best[name] = min(best[name], time.perf_counter() - t0)
+            nbytes[name] = sum(allocated)
+    print(f"one generation: {popsize} RISE-NN candidates x {len(tuner.DEFAULT_SCENARIOS)} scenarios, full length, "
+          f"best of {repeat}, load average {os.getloadavg()[0]:.2f}\n")
+    print("| records | wall [s] | records' bytes |\n|---|---|---|")
+    print(f"| {', '.join(fields)} | {best['selected']:.3f} | {nbytes['selected'] / 1e6:.1f} MB |")
+    print(f"| every field | {best['every']:.3f} | {nbytes['every'] / 1e6:.1f} MB |")
+    print(f"\nspeed-up {best['every'] / best['selected']:.2f}x, records {nbytes['every'] / nbytes['selected']:.1f}x "
+          "smaller")
+    return 0
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--generation", action="store_true", help="time one generation, its fields against all")
+    parser.add_argument("--popsize", type=int, default=60, help="candidates of --generation (%(default)s)")
+    parser.add_argument("--repeat", type=int, default=3, help="turns of --generation (%(default)s)")
     parser.add_argument("--baseline", default="600b2ec", help="git revision of the previous tuner (%(default)s)")
     parser.add_argument("--tuner-args", default="--controller rise_nn --method de --maxiter 3 --popsize 6 --seed 1",
                         help="the search both run (%(default)s)")
     args = parser.parse_args()
+    if args.generation:
+        return generation(args.popsize, args.repeat)
     tuner_args = [*args.tuner_args.split(), "--workers", "1"]
     with tempfile.TemporaryDirectory() as tmp:
         archive = Path(tmp) / "baseline.tar"
