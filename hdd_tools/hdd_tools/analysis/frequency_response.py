@@ -81,3 +81,27 @@ def from_error_excitation(r: np.ndarray, e: np.ndarray, u: np.ndarray, y: np.nda
     T = yr  # r - e = y
     L = ratio(T, S)
     return LoopResponses(P, C, L, S, T)
+
+
+@dataclass(frozen=True)
+class MultirateResponses:
+    """A loop whose law sends several commands per sample (the HDD benchmark's half-sample inputs)."""
+
+    P: Response  # the plant seen by a command held over the sample (r added to every command)
+    C: tuple[Response, ...]  # e -> each command of the sample
+    L: Response  # the loop broken at the error: T / S
+    S: Response
+    T: Response
+
+
+def from_two_excitations(error_r: np.ndarray, error_e: np.ndarray, error_u: np.ndarray, error_y: np.ndarray,
+                         input_r: np.ndarray, input_y: np.ndarray, sample_time: float, nperseg: int,
+                         window: str = "boxcar") -> MultirateResponses:
+    """Two runs with the same excitation: one at the error (e = -y + r; commands ``error_u`` (n, m)), one at the
+    input (r added to every command). The first gives S = e/r, T = y/r, L = T/S and each C_j = (u_j/r)/S; the
+    held-input plant needs the second: there y/r = P S, the same S (one linear loop), so P = (y/r)_input / S."""
+    S = h1(error_r, error_e, sample_time, nperseg, window)
+    T = h1(error_r, error_y, sample_time, nperseg, window)
+    C = tuple(ratio(h1(error_r, error_u[:, j], sample_time, nperseg, window), S) for j in range(error_u.shape[1]))
+    P = ratio(h1(input_r, input_y, sample_time, nperseg, window), S)
+    return MultirateResponses(P, C, ratio(T, S), S, T)

@@ -1,0 +1,303 @@
+#!/usr/bin/env python3
+"""Frequency responses measured through the node graph, as a servo analyser measures them: each loop runs as
+plant, controller and recorder nodes with a multisine excitation (the controller's excitation.* parameters),
+the bag is read back (excitation, commands, error, measurement), P, C, L, S and T are estimated by H1 with their
+coherence and compared with the analytic curves of the linearised model (python-control).
+
+    python bringup_scripts/run_frequency_response.py                      # docs/results/frequency_response/
+    python bringup_scripts/run_frequency_response.py --separate-processes --periods 8 --out /tmp/fr
+    python bringup_scripts/run_frequency_response.py --from-bags          # re-read the bags of the last run
+
+Loops: the LuGre VCM with the tuned PD, with RISE's linear part (tuned gains, beta1 = 0, NN off) and with the
+full tuned RISE-NN (not linear: measured to show by how much), and the HDD benchmark plant with its baseline
+PID + notches (two runs: the excitation at the error, then at the input). Composed mode (the same node objects,
+one process, one executor) by default: the multi-process loop runs at a few hundred samples/s on a loaded machine
+and a run needs 30-70 thousand samples. Writes results.json, summary.md and the figures into --out, the bags
+under --work. Exit codes: 0 done (deviations are reported, not judged), 1 a run or a bag failed, 2 bad arguments.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import shutil
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hdd_common.drive_geometry import TRACK_PITCH
+from hdd_tools.analysis.frequency_response import Response, from_input_excitation, from_two_excitations
+from hdd_tools.analysis.frequency_response_bag import LoopRecording, RecordingError, read_loop
+from hdd_tools.analysis.frequency_response_models import (COHERENCE_THRESHOLD, AnalyticLoop, benchmark_loop,
+                                                          deviation, law_model, sensitivity_figures, vcm_loop)
+from hdd_tools.analysis.frequency_response_plots import Curve, bode_figure, sensitivity_figure
+from hdd_tools.engine.run_config import ConfigError, build_run_config
+from hdd_tools.rostools.graph_runner import RunFailed, run_graph
+from hdd_tools.rostools.ros_domain import user_domain
+
+CONFIG = Path(__file__).resolve().parents[1] / "hdd_tools" / "config"
+SETTLE_PERIODS = 2  # periods dropped before the estimate: the loop's transient from rest
+
+
+@dataclass(frozen=True)
+class Case:
+    name: str
+    title: str
+    scenario: str
+    params_files: tuple[str, ...]
+    overrides: tuple[str, ...]
+    points: tuple[str, ...]  # one run per excitation point, in this order
+    amplitudes: tuple[float, ...]  # rms, in the unit of each point
+    f_min: float
+    f_max: float
+    linearised: bool  # the analytic loop is the run's loop (False: a nonlinear law, its linear part drawn)
+    note: str
+
+
+CASES = (
+    Case("vcm_pd", "LuGre VCM, tuned PD", "step", ("tuned_pd.yaml",), ("reference.target:=0.0",), ("input",),
+         (1.2,), 20.0, 9000.0, True, "PD: linear; the plant linearised in presliding about q = 0, z = 0"),
+    Case("vcm_rise_linear", "LuGre VCM, RISE's linear part (tuned gains, beta1 = 0, NN off)", "step",
+         ("tuned_rise_nn.yaml",), ("reference.target:=0.0", "rise.beta1:=0.0", "nn.enabled:=false"), ("input",),
+         (1.2,), 20.0, 9000.0, True, "RISE without its sign term and NN: (ks + 1)(D + alpha1)(1 + alpha2 / s)"),
+    Case("vcm_rise_nn", "LuGre VCM, full tuned RISE-NN (beta1 = 20.4, NN on) against its linear part", "step",
+         ("tuned_rise_nn.yaml",), ("reference.target:=0.0",), ("input",), (1.2,), 20.0, 9000.0, False,
+         "not linearisable: beta1 sign(e2) is a relay (its describing-function gain grows without bound as "
+         "e2 -> 0) and the NN adapts while the loop runs; measured against the linear part to show the gap"),
+    Case("benchmark_baseline", "HDD benchmark plant (v1 nominal, every disturbance), baseline PID + notches",
+         "benchmark", (), ("controller_type:=benchmark_baseline",), ("error", "input"),
+         (1.0 * TRACK_PITCH, 6e-3), 50.0, 12000.0, True,
+         "two commands per sample: S, T, L and C_j from the error run, P (held input) = (y/r of the input run) / S"),
+)
+
+
+def run_dirs(work: Path, case: Case) -> list[Path]:
+    return [work / f"{case.name}_{point}" for point in case.points]
+
+
+def run_case(case: Case, work: Path, period: int, periods: int, separate: bool, timeout: float) -> list[dict]:
+    """Run the case's loops through the node graph; returns per run: its bag and the loop's rate."""
+    n = period * (SETTLE_PERIODS + periods)
+    out = []
+    for run_dir, point, amplitude in zip(run_dirs(work, case), case.points, case.amplitudes):
+        cfg = build_run_config(case.scenario, None, [str(CONFIG / p) for p in case.params_files], [
+            *case.overrides, f"num_samples:={n}", "excitation.kind:=multisine", f"excitation.point:={point}",
+            f"excitation.amplitude:={amplitude!r}", f"excitation.f_min:={case.f_min!r}",
+            f"excitation.f_max:={case.f_max!r}", f"excitation.period:={period}",
+            f"excitation.duration:={(n + 1) * float(cfg_te(case))!r}"])
+        if run_dir.exists():
+            shutil.rmtree(run_dir)
+        if separate:
+            result = run_graph(cfg, run_dir, record=True, timeout=timeout)
+        else:
+            from hdd_tools.rostools.composed import run_composed
+
+            result = run_composed(cfg, run_dir, record=True, timeout=timeout, quiet=True)
+        print(f"  {case.name} {point}: {n} samples at {result.samples_per_second:.0f} samples/s "
+              f"({result.wall_time:.0f} s)", flush=True)
+        out.append({"point": point, "bag": str(result.bag), "samples": n,
+                    "samples_per_second": result.samples_per_second})
+    return out
+
+
+def cfg_te(case: Case) -> float:
+    return float(build_run_config(case.scenario, None, [str(CONFIG / p) for p in case.params_files],
+                                  list(case.overrides)).plant["sample_time"])  # type: ignore[arg-type]
+
+
+def excited_mask(rec: LoopRecording, frequency: np.ndarray) -> np.ndarray:
+    mask = np.zeros(len(frequency), dtype=bool)
+    mask[rec.excitation.bins()] = True
+    return mask
+
+
+def fine_grid(rec: LoopRecording) -> np.ndarray:
+    nyquist = 0.5 / rec.sample_time
+    return np.logspace(math.log10(rec.excitation.f_min / 2), math.log10(0.999 * nyquist), 1200)
+
+
+def estimate(case: Case, work: Path, period: int) -> tuple[dict[str, Response], AnalyticLoop, AnalyticLoop,
+                                                            np.ndarray, list[LoopRecording]]:
+    """The measured responses (by name), the analytic loop on the measured bins and on a fine grid, the mask of
+    the excited bins, and the recordings."""
+    skip = SETTLE_PERIODS * period
+    recs = [read_loop(d / "bag", skip) for d in run_dirs(work, case)]
+    rec = recs[0]
+    te = rec.sample_time
+    if case.scenario == "benchmark":
+        err, inp = recs
+        m = from_two_excitations(err.r / TRACK_PITCH, err.e / TRACK_PITCH, err.u, err.y / TRACK_PITCH, inp.r,
+                                 inp.y / TRACK_PITCH, te, period)
+        measured = {"P": m.P, **{f"C_{j}": c for j, c in enumerate(m.C)}, "L": m.L, "S": m.S, "T": m.T}
+        law = law_model(rec.controller)
+        on_bins = benchmark_loop(rec.plant, law, m.S.frequency)
+        fine = benchmark_loop(rec.plant, law, fine_grid(rec))
+    else:
+        s = from_input_excitation(rec.r, rec.u[:, 0], rec.y, te, period)
+        measured = {"P": s.P, "C": s.C, "L": s.L, "S": s.S, "T": s.T}
+        on_bins = vcm_loop(rec.plant, rec.controller, s.S.frequency)
+        fine = vcm_loop(rec.plant, rec.controller, fine_grid(rec))
+    return measured, on_bins, fine, excited_mask(rec, measured["S"].frequency), recs
+
+
+def analytic_of(loop: AnalyticLoop, name: str) -> np.ndarray:
+    if name.startswith("C_"):
+        return loop.C[int(name[2:])]
+    return loop.C[0] if name == "C" else getattr(loop, name)
+
+
+def units(case: Case) -> dict[str, str]:
+    if case.scenario == "benchmark":
+        return {"P": "track/A", "C": "A/track", "L": "", "S": "", "T": ""}
+    return {"P": "m/V", "C": "V/m", "L": "", "S": "", "T": ""}
+
+
+def analyse(case: Case, work: Path, period: int, out: Path) -> dict:
+    measured, on_bins, fine, excited, recs = estimate(case, work, period)
+    curves = {name: asdict(deviation(resp, analytic_of(on_bins, name), excited)) for name, resp in measured.items()}
+    S, L = measured["S"], measured["L"]
+    good = excited & (S.coherence > COHERENCE_THRESHOLD) & (L.coherence > COHERENCE_THRESHOLD)
+    meas_fig = sensitivity_figures(S.frequency[good], S.value[good], L.value[good])
+    ana_fig = sensitivity_figures(fine.frequency, fine.S, fine.L)
+    unit = units(case)
+
+    def curve(name: str, label: str) -> Curve:
+        return Curve(label, measured[name], excited, fine.frequency, analytic_of(fine, name))
+
+    c_names = [n for n in measured if n.startswith("C")]
+    panels = [(f"P [{unit['P']}]", [curve("P", "P")]),
+              (f"C [{unit['C']}]", [curve(n, n) for n in c_names]),
+              ("L", [curve("L", "L")])]
+    worst = {n: (c["worst_db"], c["worst_deg"]) for n, c in curves.items()}
+    text = "; ".join(f"{n} {db:.2f} dB / {deg:.2f} deg" for n, (db, deg) in worst.items())
+    bode_figure(str(out / f"{case.name}_bode.png"),
+                f"{case.title}: measured through the node graph (bag) vs linearised model\n"
+                f"worst where coherence > {COHERENCE_THRESHOLD:g}: {text}", panels)
+    sensitivity_figure(str(out / f"{case.name}_sensitivity.png"), f"{case.title}: error rejection",
+                       curve("S", "S"), curve("T", "T"), ana_fig, meas_fig)
+    rec = recs[0]
+    return {"name": case.name, "title": case.title, "linearised": case.linearised, "note": case.note,
+            "controller_type": str(rec.controller["controller_type"]),
+            "plant_model": str(rec.plant["plant_model"]), "sample_time": rec.sample_time,
+            "excitation": {"kind": rec.excitation.kind, "points": list(case.points),
+                           "amplitudes_rms": list(case.amplitudes), "f_min": rec.excitation.f_min,
+                           "f_max": rec.excitation.f_max, "period": period,
+                           "bins": int(excited.sum()), "bin_width_hz": 1.0 / (period * rec.sample_time)},
+            "reconstruction_error": max(r.reconstruction_error for r in recs),
+            "samples_averaged": int(len(rec.r)), "curves": curves,
+            "sensitivity": {"analytic": asdict(ana_fig), "measured": asdict(meas_fig)}}
+
+
+def _f(x: float, digits: int = 2) -> str:
+    return "-" if x is None or not math.isfinite(x) else f"{x:.{digits}f}"
+
+
+def _hz(x: float) -> str:
+    return "-" if x is None or not math.isfinite(x) else f"{x:.0f}"
+
+
+def summary(results: dict) -> str:
+    lines = ["# Frequency responses measured through the node graph", "",
+             f"Command: `{results['command']}` (generated; {results['wall_time_s']:.0f} s here). Each loop runs as "
+             f"plant, controller and recorder nodes ({results['mode']}) with a multisine added by the controller "
+             "(`excitation.*`); the excitation, commands, error and measurement are read back from the bag "
+             "(hdd_tools/hdd_tools/analysis/frequency_response_bag.py: the excitation rebuilt from the recorded "
+             "parameters and checked against the recorded fields), P, C, L, S and T estimated by H1 over "
+             "whole periods (boxcar window, one period per segment) and compared with the linearised model "
+             "(hdd_tools/hdd_tools/analysis/frequency_response_models.py, python-control). The check: within "
+             f"1 dB and 5 deg on every excited bin whose coherence is above {COHERENCE_THRESHOLD:g}. "
+             "Guide: [docs/frequency-response.md](../../frequency-response.md).", "",
+             "| loop | curve | worst dB | worst deg | bins with coherence > 0.9 | within 1 dB / 5 deg |",
+             "|---|---|---|---|---|---|"]
+    for case in results["cases"]:
+        for name, c in case["curves"].items():
+            ok = c["compared"] > 0 and c["worst_db"] <= 1.0 and c["worst_deg"] <= 5.0
+            verdict = ("met" if ok else "**not met**") if case["linearised"] else ("yes" if ok else "no") + \
+                " (nonlinear law: not expected)"
+            lines.append(f"| {case['name']} | {name} | {_f(c['worst_db'])} | {_f(c['worst_deg'])} | "
+                         f"{100 * c['coherent_fraction']:.0f} % ({c['compared']} of {case['excitation']['bins']}) "
+                         f"| {verdict} |")
+    lines += ["", "Error rejection: analytic (fine grid) / measured (coherent bins, "
+              "bin width in the last column). Bandwidth: the first frequency where |S| rises through -3 dB and "
+              "0 dB; crossover: where |L| falls through 0 dB.", "",
+              "| loop | peak of abs S [dB] | at [Hz] | -3 dB bandwidth [Hz] | 0 dB crossing of S [Hz] | "
+              "gain crossover of L [Hz] | bin width [Hz] |", "|---|---|---|---|---|---|---|"]
+    for case in results["cases"]:
+        a, m = case["sensitivity"]["analytic"], case["sensitivity"]["measured"]
+        lines.append(f"| {case['name']} | {_f(a['peak_db'])} / {_f(m['peak_db'])} | {_hz(a['peak_hz'])} / "
+                     f"{_hz(m['peak_hz'])} | {_hz(a['minus_3db_hz'])} / {_hz(m['minus_3db_hz'])} | "
+                     f"{_hz(a['zero_db_hz'])} / {_hz(m['zero_db_hz'])} | {_hz(a['crossover_hz'])} / "
+                     f"{_hz(m['crossover_hz'])} | {case['excitation']['bin_width_hz']:.1f} |")
+    lines += ["", "| loop | law | excitation (rms) | band [Hz] | samples averaged | runs | "
+              "max abs(rebuilt - recorded excitation) | note |", "|---|---|---|---|---|---|---|---|"]
+    for case in results["cases"]:
+        e = case["excitation"]
+        amps = ", ".join(f"{p}: {a:.3g}" for p, a in zip(e["points"], e["amplitudes_rms"]))
+        runs = ", ".join(f"{r['point']} {r['samples_per_second']:.0f} samples/s" for r in case["runs"])
+        lines.append(f"| {case['name']} | {case['controller_type']} | {amps} | {e['f_min']:g}-{e['f_max']:g} | "
+                     f"{case['samples_averaged']} | {runs} | {case['reconstruction_error']:.2g} | {case['note']} |")
+    lines += ["", "Figures: " + ", ".join(f"[{c['name']}_bode.png]({c['name']}_bode.png), "
+                                         f"[{c['name']}_sensitivity.png]({c['name']}_sensitivity.png)"
+                                         for c in results["cases"]) + ".", ""]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", default="docs/results/frequency_response", help="results, figures (%(default)s)")
+    parser.add_argument("--work", default="output/frequency_response", help="run directories, bags (%(default)s)")
+    parser.add_argument("--period", type=int, default=1024, help="multisine period [samples] (%(default)s)")
+    parser.add_argument("--periods", type=int, default=64, help="periods averaged per run (%(default)s)")
+    parser.add_argument("--case", action="append", choices=[c.name for c in CASES], help="only these (repeatable)")
+    parser.add_argument("--separate-processes", action="store_true",
+                        help="plant, controller and recorder as separate processes (default: composed)")
+    parser.add_argument("--from-bags", action="store_true", help="do not run: read the bags under --work")
+    parser.add_argument("--timeout", type=float, default=900.0, help="wall-time limit of each run [s]")
+    args = parser.parse_args(argv)
+    if args.period < 16 or args.periods < 2:
+        parser.error("--period must be >= 16 and --periods >= 2")
+    start = time.monotonic()
+    out, work = Path(args.out), Path(args.work)
+    out.mkdir(parents=True, exist_ok=True)
+    cases = [c for c in CASES if not args.case or c.name in args.case]
+    mode = "separate processes" if args.separate_processes else "composed: one process, one executor"
+    print(f"frequency responses on ROS_DOMAIN_ID={user_domain()} ({mode})", flush=True)
+    results = []
+    try:
+        for case in cases:
+            runs = []
+            if not args.from_bags:
+                runs = run_case(case, work, args.period, args.periods, args.separate_processes, args.timeout)
+            result = analyse(case, work, args.period, out)
+            result["runs"] = runs or [{"point": p, "bag": str(d / "bag"), "samples": -1,
+                                       "samples_per_second": math.nan}
+                                      for p, d in zip(case.points, run_dirs(work, case))]
+            results.append(result)
+            print(f"  {case.name}: " + "; ".join(f"{n} {c['worst_db']:.2f} dB / {c['worst_deg']:.2f} deg "
+                                                 f"({100 * c['coherent_fraction']:.0f} %)"
+                                                 for n, c in result["curves"].items()), flush=True)
+    except ConfigError as exc:
+        print(f"run_frequency_response: {exc}", file=sys.stderr)
+        return 2
+    except (RunFailed, RecordingError, OSError) as exc:
+        print(f"run_frequency_response: FAILED: {exc}", file=sys.stderr)
+        return 1
+    flags = [f"--{k.replace('_', '-')} {v}" for k, v in (("period", args.period), ("periods", args.periods))
+             if v != parser.get_default(k)]
+    flags += ["--separate-processes"] * args.separate_processes
+    command = " ".join(["python bringup_scripts/run_frequency_response.py", *flags])
+    doc = {"command": command, "mode": mode, "wall_time_s": time.monotonic() - start,
+           "coherence_threshold": COHERENCE_THRESHOLD, "cases": results}
+    with open(out / "results.json", "w") as f:
+        json.dump(doc, f, indent=1, allow_nan=True)
+        f.write("\n")
+    (out / "summary.md").write_text(summary(doc))
+    print(f"wrote {out / 'summary.md'}, results.json and {2 * len(results)} figures", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
