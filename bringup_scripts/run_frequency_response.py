@@ -29,16 +29,25 @@ from pathlib import Path
 import numpy as np
 
 from hdd_common.drive_geometry import TRACK_PITCH
+from hdd_plant_pkg.benchmark.parameter_sets import SECTORS_PER_REVOLUTION
 from hdd_tools.analysis.frequency_response import Response, from_input_excitation, from_two_excitations
 from hdd_tools.analysis.frequency_response_bag import LoopRecording, RecordingError, read_loop
 from hdd_tools.analysis.frequency_response_models import (COHERENCE_THRESHOLD, AnalyticLoop, benchmark_loop,
                                                           deviation, law_model, sensitivity_figures, vcm_loop)
+from hdd_tools.analysis.frequency_response_pes import BagPesSpectrum, bag_pes_spectrum, spectra_figure
 from hdd_tools.analysis.frequency_response_plots import Curve, bode_figure, sensitivity_figure
-from hdd_tools.engine.run_config import ConfigError, build_run_config
-from hdd_tools.rostools.graph_runner import RunFailed, run_graph
+from hdd_tools.analysis.frequency_response_report import summary
+from hdd_tools.analysis.pes import transient_samples
+from hdd_tools.engine.run_config import ConfigError, RunConfig, build_run_config
+from hdd_tools.experiments.benchmark_study import GAINS
+from hdd_tools.rostools.graph_runner import RunFailed, RunResult, run_graph
 from hdd_tools.rostools.ros_domain import user_domain
 
-CONFIG = Path(__file__).resolve().parents[1] / "hdd_tools" / "config"
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / "hdd_tools" / "config"
+DESIGNS = ROOT / "docs" / "results" / "workbench" / "controllers"  # the workbench's designed laws
+NOT_A_DESIGN = ("baseline_held_output",)  # a measurement aid of the workbench, not a controller of its table
+PES_BANDS_HZ = (0.0, 200.0, 1000.0, 3000.0, 6000.0, math.inf)
 SETTLE_PERIODS = 2  # periods dropped before the estimate: the loop's transient from rest
 
 
@@ -67,9 +76,12 @@ CASES = (
          ("tuned_rise_nn.yaml",), ("reference.target:=0.0",), ("input",), (1.2,), 20.0, 9000.0, False,
          "not linearisable: beta1 sign(e2) is a relay (its describing-function gain grows without bound as "
          "e2 -> 0) and the NN adapts while the loop runs; measured against the linear part to show the gap"),
+    Case("vcm_rise_nn_small", "LuGre VCM, full tuned RISE-NN at a twelfth of the excitation (0.1 V rms)", "step",
+         ("tuned_rise_nn.yaml",), ("reference.target:=0.0",), ("input",), (0.1,), 20.0, 9000.0, False,
+         "as vcm_rise_nn with the excitation 12 x smaller: the relay's share of the command grows"),
     Case("benchmark_baseline", "HDD benchmark plant (v1 nominal, every disturbance), baseline PID + notches",
          "benchmark", (), ("controller_type:=benchmark_baseline",), ("error", "input"),
-         (1.0 * TRACK_PITCH, 6e-3), 50.0, 12000.0, True,
+         (1.0 * TRACK_PITCH, 2e-2), 50.0, 12000.0, True,
          "two commands per sample: S, T, L and C_j from the error run, P (held input) = (y/r of the input run) / S"),
 )
 
@@ -88,19 +100,23 @@ def run_case(case: Case, work: Path, period: int, periods: int, separate: bool, 
             f"excitation.amplitude:={amplitude!r}", f"excitation.f_min:={case.f_min!r}",
             f"excitation.f_max:={case.f_max!r}", f"excitation.period:={period}",
             f"excitation.duration:={(n + 1) * float(cfg_te(case))!r}"])
-        if run_dir.exists():
-            shutil.rmtree(run_dir)
-        if separate:
-            result = run_graph(cfg, run_dir, record=True, timeout=timeout)
-        else:
-            from hdd_tools.rostools.composed import run_composed
-
-            result = run_composed(cfg, run_dir, record=True, timeout=timeout, quiet=True)
+        result = run_one(cfg, run_dir, separate, timeout)
         print(f"  {case.name} {point}: {n} samples at {result.samples_per_second:.0f} samples/s "
               f"({result.wall_time:.0f} s)", flush=True)
         out.append({"point": point, "bag": str(result.bag), "samples": n,
                     "samples_per_second": result.samples_per_second})
     return out
+
+
+def run_one(cfg: RunConfig, run_dir: Path, separate: bool, timeout: float) -> RunResult:
+    """One recorded run through the node graph into ``run_dir`` (emptied first)."""
+    if run_dir.exists():
+        shutil.rmtree(run_dir)
+    if separate:
+        return run_graph(cfg, run_dir, record=True, timeout=timeout)
+    from hdd_tools.rostools.composed import run_composed
+
+    return run_composed(cfg, run_dir, record=True, timeout=timeout, quiet=True)
 
 
 def cfg_te(case: Case) -> float:
@@ -109,8 +125,14 @@ def cfg_te(case: Case) -> float:
 
 
 def excited_mask(rec: LoopRecording, frequency: np.ndarray) -> np.ndarray:
+    """The excited bins; on the HDD benchmark without those on a spindle harmonic, where the periodic runout is
+    a sinusoid of the excitation's own frequency: coherent with it over every period, it biases the estimate while
+    the coherence stays high (bin 256 of 1024, 6600 Hz = 55 x 120 Hz)."""
     mask = np.zeros(len(frequency), dtype=bool)
-    mask[rec.excitation.bins()] = True
+    bins = rec.excitation.bins()
+    if str(rec.plant["plant_model"]) == "hdd_benchmark":
+        bins = bins[(bins * SECTORS_PER_REVOLUTION) % rec.excitation.period != 0]
+    mask[bins] = True
     return mask
 
 
@@ -191,58 +213,51 @@ def analyse(case: Case, work: Path, period: int, out: Path) -> dict:
             "sensitivity": {"analytic": asdict(ana_fig), "measured": asdict(meas_fig)}}
 
 
-def _f(x: float, digits: int = 2) -> str:
-    return "-" if x is None or not math.isfinite(x) else f"{x:.{digits}f}"
+def _override(name: str, value: object) -> str:
+    text = ("true" if value else "false") if isinstance(value, bool) else repr(value)
+    return f"{name}:={text}"
 
 
-def _hz(x: float) -> str:
-    return "-" if x is None or not math.isfinite(x) else f"{x:.0f}"
+def pes_controllers() -> dict[str, list[str]]:
+    """The benchmark table's controllers (benchmark_study.GAINS) and the workbench's designed laws, as overrides."""
+    out = {name: [f"controller_type:={name}", *(_override(k, v) for k, v in gains.items())]
+           for name, gains in GAINS.items()}
+    for path in sorted(DESIGNS.glob("*.npz")):
+        if path.stem not in NOT_A_DESIGN:
+            out[path.stem] = ["controller_type:=state_space", f"state_space.file:={path}"]
+    return out
 
 
-def summary(results: dict) -> str:
-    lines = ["# Frequency responses measured through the node graph", "",
-             f"Command: `{results['command']}` (generated; {results['wall_time_s']:.0f} s here). Each loop runs as "
-             f"plant, controller and recorder nodes ({results['mode']}) with a multisine added by the controller "
-             "(`excitation.*`); the excitation, commands, error and measurement are read back from the bag "
-             "(hdd_tools/hdd_tools/analysis/frequency_response_bag.py: the excitation rebuilt from the recorded "
-             "parameters and checked against the recorded fields), P, C, L, S and T estimated by H1 over "
-             "whole periods (boxcar window, one period per segment) and compared with the linearised model "
-             "(hdd_tools/hdd_tools/analysis/frequency_response_models.py, python-control). The check: within "
-             f"1 dB and 5 deg on every excited bin whose coherence is above {COHERENCE_THRESHOLD:g}. "
-             "Guide: [docs/frequency-response.md](../../frequency-response.md).", "",
-             "| loop | curve | worst dB | worst deg | bins with coherence > 0.9 | within 1 dB / 5 deg |",
-             "|---|---|---|---|---|---|"]
-    for case in results["cases"]:
-        for name, c in case["curves"].items():
-            ok = c["compared"] > 0 and c["worst_db"] <= 1.0 and c["worst_deg"] <= 5.0
-            verdict = ("met" if ok else "**not met**") if case["linearised"] else ("yes" if ok else "no") + \
-                " (nonlinear law: not expected)"
-            lines.append(f"| {case['name']} | {name} | {_f(c['worst_db'])} | {_f(c['worst_deg'])} | "
-                         f"{100 * c['coherent_fraction']:.0f} % ({c['compared']} of {case['excitation']['bins']}) "
-                         f"| {verdict} |")
-    lines += ["", "Error rejection: analytic (fine grid) / measured (coherent bins, "
-              "bin width in the last column). Bandwidth: the first frequency where |S| rises through -3 dB and "
-              "0 dB; crossover: where |L| falls through 0 dB.", "",
-              "| loop | peak of abs S [dB] | at [Hz] | -3 dB bandwidth [Hz] | 0 dB crossing of S [Hz] | "
-              "gain crossover of L [Hz] | bin width [Hz] |", "|---|---|---|---|---|---|---|"]
-    for case in results["cases"]:
-        a, m = case["sensitivity"]["analytic"], case["sensitivity"]["measured"]
-        lines.append(f"| {case['name']} | {_f(a['peak_db'])} / {_f(m['peak_db'])} | {_hz(a['peak_hz'])} / "
-                     f"{_hz(m['peak_hz'])} | {_hz(a['minus_3db_hz'])} / {_hz(m['minus_3db_hz'])} | "
-                     f"{_hz(a['zero_db_hz'])} / {_hz(m['zero_db_hz'])} | {_hz(a['crossover_hz'])} / "
-                     f"{_hz(m['crossover_hz'])} | {case['excitation']['bin_width_hz']:.1f} |")
-    lines += ["", "| loop | law | excitation (rms) | band [Hz] | samples averaged | runs | "
-              "max abs(rebuilt - recorded excitation) | note |", "|---|---|---|---|---|---|---|---|"]
-    for case in results["cases"]:
-        e = case["excitation"]
-        amps = ", ".join(f"{p}: {a:.3g}" for p, a in zip(e["points"], e["amplitudes_rms"]))
-        runs = ", ".join(f"{r['point']} {r['samples_per_second']:.0f} samples/s" for r in case["runs"])
-        lines.append(f"| {case['name']} | {case['controller_type']} | {amps} | {e['f_min']:g}-{e['f_max']:g} | "
-                     f"{case['samples_averaged']} | {runs} | {case['reconstruction_error']:.2g} | {case['note']} |")
-    lines += ["", "Figures: " + ", ".join(f"[{c['name']}_bode.png]({c['name']}_bode.png), "
-                                         f"[{c['name']}_sensitivity.png]({c['name']}_sensitivity.png)"
-                                         for c in results["cases"]) + ".", ""]
-    return "\n".join(lines)
+def pes_stage(work: Path, out: Path, revolutions: int, separate: bool, timeout: float, run: bool) -> list[dict]:
+    """Every controller on the nominal v1 plant with every disturbance, no excitation: the PES spectra."""
+    spectra: dict[str, BagPesSpectrum] = {}
+    rows = []
+    for name, overrides in pes_controllers().items():
+        run_dir = work / f"pes_{name}"
+        rate = math.nan
+        if run:
+            te = cfg_te(CASES[-1])
+            n = revolutions * SECTORS_PER_REVOLUTION + transient_samples(te)
+            cfg = build_run_config("benchmark", None, [], [*overrides, f"num_samples:={n}"])
+            result = run_one(cfg, run_dir, separate, timeout)
+            rate = result.samples_per_second
+            print(f"  PES {name}: {n} samples at {rate:.0f} samples/s ({result.wall_time:.0f} s)", flush=True)
+        s = spectra[name] = bag_pes_spectrum(run_dir / "bag")
+        sp = s.spectrum
+        total = sp.nrpe_cumulative_3sigma[-1] ** 2
+        shares = []
+        for lo, hi in zip(PES_BANDS_HZ[:-1], PES_BANDS_HZ[1:]):
+            band = (sp.nrpe_frequency >= lo) & (sp.nrpe_frequency < hi)
+            shares.append(float(np.sum(sp.nrpe_psd[band]) * (sp.nrpe_frequency[1] - sp.nrpe_frequency[0])
+                                * 9.0 / total))
+        rows.append({"name": name, "revolutions": s.revolutions, "samples_per_second": rate,
+                     "nrpe_cumulative_3sigma": float(sp.nrpe_cumulative_3sigma[-1]), "nrpe_3sigma": s.nrpe_3sigma,
+                     "rpe_cumulative_3sigma": float(sp.rpe_cumulative_3sigma[-1]), "rpe_3sigma": sp.rpe_3sigma,
+                     "rpe_pp": s.rpe_pp, "nrpe_variance_share_by_band": shares})
+    spectra_figure(str(out / "pes_spectra_v1_nominal.png"),
+                   f"PES spectra from node-graph bags: nominal v1 plant, every disturbance, {revolutions} revolutions, "
+                   "seed 1 (% of track pitch)", spectra, PES_BANDS_HZ)
+    return rows
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -255,17 +270,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--separate-processes", action="store_true",
                         help="plant, controller and recorder as separate processes (default: composed)")
     parser.add_argument("--from-bags", action="store_true", help="do not run: read the bags under --work")
+    parser.add_argument("--pes-revolutions", type=int, default=200,
+                        help="PES spectra: revolutions per controller, 0: none (%(default)s)")
     parser.add_argument("--timeout", type=float, default=900.0, help="wall-time limit of each run [s]")
     args = parser.parse_args(argv)
-    if args.period < 16 or args.periods < 2:
-        parser.error("--period must be >= 16 and --periods >= 2")
+    if args.period < 16 or args.periods < 2 or args.pes_revolutions < 0 or args.pes_revolutions == 1:
+        parser.error("--period must be >= 16, --periods >= 2 and --pes-revolutions 0 or >= 2")
     start = time.monotonic()
     out, work = Path(args.out), Path(args.work)
     out.mkdir(parents=True, exist_ok=True)
     cases = [c for c in CASES if not args.case or c.name in args.case]
     mode = "separate processes" if args.separate_processes else "composed: one process, one executor"
     print(f"frequency responses on ROS_DOMAIN_ID={user_domain()} ({mode})", flush=True)
-    results = []
+    results: list[dict] = []
+    pes: list[dict] = []
     try:
         for case in cases:
             runs = []
@@ -279,23 +297,28 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  {case.name}: " + "; ".join(f"{n} {c['worst_db']:.2f} dB / {c['worst_deg']:.2f} deg "
                                                  f"({100 * c['coherent_fraction']:.0f} %)"
                                                  for n, c in result["curves"].items()), flush=True)
+        if args.pes_revolutions:
+            pes = pes_stage(work, out, args.pes_revolutions, args.separate_processes, args.timeout,
+                            not args.from_bags)
     except ConfigError as exc:
         print(f"run_frequency_response: {exc}", file=sys.stderr)
         return 2
     except (RunFailed, RecordingError, OSError) as exc:
         print(f"run_frequency_response: FAILED: {exc}", file=sys.stderr)
         return 1
-    flags = [f"--{k.replace('_', '-')} {v}" for k, v in (("period", args.period), ("periods", args.periods))
+    flags = [f"--{k.replace('_', '-')} {v}" for k, v in (("period", args.period), ("periods", args.periods),
+                                                          ("pes_revolutions", args.pes_revolutions))
              if v != parser.get_default(k)]
     flags += ["--separate-processes"] * args.separate_processes
     command = " ".join(["python bringup_scripts/run_frequency_response.py", *flags])
     doc = {"command": command, "mode": mode, "wall_time_s": time.monotonic() - start,
-           "coherence_threshold": COHERENCE_THRESHOLD, "cases": results}
+           "coherence_threshold": COHERENCE_THRESHOLD, "cases": results, "pes_revolutions": args.pes_revolutions,
+           "pes_bands_hz": [b if math.isfinite(b) else None for b in PES_BANDS_HZ], "pes_spectra": pes}
     with open(out / "results.json", "w") as f:
         json.dump(doc, f, indent=1, allow_nan=True)
         f.write("\n")
     (out / "summary.md").write_text(summary(doc))
-    print(f"wrote {out / 'summary.md'}, results.json and {2 * len(results)} figures", flush=True)
+    print(f"wrote {out / 'summary.md'}, results.json and {2 * len(results) + bool(pes)} figures", flush=True)
     return 0
 
 

@@ -99,7 +99,7 @@ def sensitivity_figure(path: str, title: str, S: Curve, T: Curve, analytic: Sens
           f"{measured.zero_db_hz:.0f} Hz measured")
     axes[0].axhline(0.0, color="grey", lw=0.6)
     axes[0].set_ylabel("magnitude [dB]")
-    axes[0].set_title("error rejection |S| (e/r) and |T| = |1 - S|")
+    axes[0].set_title("error rejection |S| (output disturbance to error) and |T| = |1 - S|")
     axes[0].legend(fontsize=7, loc="lower right")
     axes[1].set_ylabel("phase [deg]")
     axes[1].set_ylim(-185, 185)

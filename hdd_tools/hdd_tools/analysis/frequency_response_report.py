@@ -1,0 +1,87 @@
+"""The generated summary of run_frequency_response.py (bringup_scripts), rendered from its results.json
+document: the worst deviation of every measured curve from its analytic one with the share of the band compared,
+the error-rejection figures analytic beside measured, the runs, and the PES spectra's cumulative 3 sigma."""
+from __future__ import annotations
+
+import math
+
+from hdd_tools.analysis.frequency_response_models import COHERENCE_THRESHOLD
+
+
+def _f(x: float, digits: int = 2) -> str:
+    return "-" if x is None or not math.isfinite(x) else f"{x:.{digits}f}"
+
+
+def _hz(x: float) -> str:
+    return "-" if x is None or not math.isfinite(x) else f"{x:.0f}"
+
+
+def summary(results: dict) -> str:
+    lines = ["# Frequency responses measured through the node graph", "",
+             f"Command: `{results['command']}` (generated; {results['wall_time_s']:.0f} s here). Each loop runs as "
+             f"plant, controller and recorder nodes ({results['mode']}) with a multisine added by the controller "
+             "(`excitation.*`); the excitation, commands, error and measurement are read back from the bag "
+             "(hdd_tools/hdd_tools/analysis/frequency_response_bag.py: the excitation rebuilt from the recorded "
+             "parameters and checked against the recorded fields), P, C, L, S and T estimated by H1 over "
+             "whole periods (boxcar window, one period per segment) and compared with the linearised model "
+             "(hdd_tools/hdd_tools/analysis/frequency_response_models.py, python-control). The check: within "
+             f"1 dB and 5 deg on every excited bin whose coherence is above {COHERENCE_THRESHOLD:g}. "
+             "Guide: [docs/frequency-response.md](../../frequency-response.md).", "",
+             "| loop | curve | worst dB | worst deg | bins with coherence > 0.9 | within 1 dB / 5 deg |",
+             "|---|---|---|---|---|---|"]
+    for case in results["cases"]:
+        for name, c in case["curves"].items():
+            ok = c["compared"] > 0 and c["worst_db"] <= 1.0 and c["worst_deg"] <= 5.0
+            verdict = ("met" if ok else "**not met**") if case["linearised"] else ("yes" if ok else "no") + \
+                " (nonlinear law: not expected)"
+            lines.append(f"| {case['name']} | {name} | {_f(c['worst_db'])} | {_f(c['worst_deg'])} | "
+                         f"{100 * c['coherent_fraction']:.0f} % ({c['compared']} of {case['excitation']['bins']}) "
+                         f"| {verdict} |")
+    lines += ["", "Error rejection: analytic (fine grid) / measured (coherent bins, "
+              "bin width in the last column). Bandwidth: the first frequency where |S| rises through -3 dB and "
+              "0 dB; crossover: where |L| falls through 0 dB.", "",
+              "| loop | peak of abs S [dB] | at [Hz] | -3 dB bandwidth [Hz] | 0 dB crossing of S [Hz] | "
+              "gain crossover of L [Hz] | bin width [Hz] |", "|---|---|---|---|---|---|---|"]
+    for case in results["cases"]:
+        a, m = case["sensitivity"]["analytic"], case["sensitivity"]["measured"]
+        lines.append(f"| {case['name']} | {_f(a['peak_db'])} / {_f(m['peak_db'])} | {_hz(a['peak_hz'])} / "
+                     f"{_hz(m['peak_hz'])} | {_hz(a['minus_3db_hz'])} / {_hz(m['minus_3db_hz'])} | "
+                     f"{_hz(a['zero_db_hz'])} / {_hz(m['zero_db_hz'])} | {_hz(a['crossover_hz'])} / "
+                     f"{_hz(m['crossover_hz'])} | {case['excitation']['bin_width_hz']:.1f} |")
+    lines += ["", "| loop | law | excitation (rms) | band [Hz] | samples averaged | runs | "
+              "max abs(rebuilt - recorded excitation) | note |", "|---|---|---|---|---|---|---|---|"]
+    for case in results["cases"]:
+        e = case["excitation"]
+        amps = ", ".join(f"{p}: {a:.3g}" for p, a in zip(e["points"], e["amplitudes_rms"]))
+        runs = ", ".join(f"{r['point']} {r['samples_per_second']:.0f} samples/s" for r in case["runs"])
+        lines.append(f"| {case['name']} | {case['controller_type']} | {amps} | {e['f_min']:g}-{e['f_max']:g} | "
+                     f"{case['samples_averaged']} | {runs} | {case['reconstruction_error']:.2g} | {case['note']} |")
+    if results["pes_spectra"]:
+        lines += pes_summary(results)
+    lines += ["", "Figures: " + ", ".join(f"[{c['name']}_bode.png]({c['name']}_bode.png), "
+                                         f"[{c['name']}_sensitivity.png]({c['name']}_sensitivity.png)"
+                                         for c in results["cases"])
+              + (", [pes_spectra_v1_nominal.png](pes_spectra_v1_nominal.png)" if results["pes_spectra"] else "")
+              + ".", ""]
+    return "\n".join(lines)
+
+
+def pes_summary(results: dict) -> list[str]:
+    bands = results["pes_bands_hz"]
+    names = [f"{lo:g}-{hi:g} Hz" if hi is not None else f"> {lo:g} Hz" for lo, hi in zip(bands[:-1], bands[1:])]
+    lines = ["", "## PES spectra", "",
+             f"Every controller of the benchmark table (benchmark_study.GAINS) and every design of the workbench "
+             f"(docs/results/workbench/controllers/) through the node graph on the nominal v1 plant, every "
+             f"disturbance, seed 1, {results['pes_revolutions']} revolutions, the first 10 ms skipped; the PES read "
+             "from the bag (hdd_tools/hdd_tools/analysis/frequency_response_pes.py, spectra by "
+             "hdd_tools/hdd_tools/analysis/pes_spectrum.py). Cumulative 3σ at the Nyquist frequency beside "
+             "score_pes's of the same window (the cumulative is of one Welch average, score_pes's of the per-sector "
+             "variances); the share of the NRPE variance each band carries. In % of the track pitch.", "",
+             "| controller | NRPE 3σ cumulative / score_pes | RPE 3σ cumulative / 3 std(RPE) | RPE p-p | "
+             + " | ".join(f"NRPE share {n}" for n in names) + " |", "|---" * (4 + len(names)) + "|"]
+    for row in results["pes_spectra"]:
+        shares = " | ".join(f"{100 * x:.0f} %" for x in row["nrpe_variance_share_by_band"])
+        lines.append(f"| {row['name']} | {row['nrpe_cumulative_3sigma']:.3f} / {row['nrpe_3sigma']:.3f} | "
+                     f"{row['rpe_cumulative_3sigma']:.3f} / {row['rpe_3sigma']:.3f} | {row['rpe_pp']:.3f} | "
+                     f"{shares} |")
+    return lines
