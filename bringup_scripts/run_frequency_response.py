@@ -33,7 +33,8 @@ from hdd_plant_pkg.benchmark.parameter_sets import SECTORS_PER_REVOLUTION
 from hdd_tools.analysis.frequency_response import Response, from_input_excitation, from_two_excitations
 from hdd_tools.analysis.frequency_response_bag import LoopRecording, RecordingError, read_loop
 from hdd_tools.analysis.frequency_response_models import (COHERENCE_THRESHOLD, AnalyticLoop, benchmark_loop,
-                                                          deviation, law_model, sensitivity_figures, vcm_loop)
+                                                          compared_bins, deviation, law_model, sensitivity_figures,
+                                                          vcm_loop)
 from hdd_tools.analysis.frequency_response_pes import BagPesSpectrum, bag_pes_spectrum, spectra_figure
 from hdd_tools.analysis.frequency_response_plots import Curve, bode_figure, sensitivity_figure
 from hdd_tools.analysis.frequency_response_report import summary
@@ -124,18 +125,6 @@ def cfg_te(case: Case) -> float:
                                   list(case.overrides)).plant["sample_time"])  # type: ignore[arg-type]
 
 
-def excited_mask(rec: LoopRecording, frequency: np.ndarray) -> np.ndarray:
-    """The excited bins; on the HDD benchmark without those on a spindle harmonic, where the periodic runout is
-    a sinusoid of the excitation's own frequency: coherent with it over every period, it biases the estimate while
-    the coherence stays high (bin 256 of 1024, 6600 Hz = 55 x 120 Hz)."""
-    mask = np.zeros(len(frequency), dtype=bool)
-    bins = rec.excitation.bins()
-    if str(rec.plant["plant_model"]) == "hdd_benchmark":
-        bins = bins[(bins * SECTORS_PER_REVOLUTION) % rec.excitation.period != 0]
-    mask[bins] = True
-    return mask
-
-
 def fine_grid(rec: LoopRecording) -> np.ndarray:
     nyquist = 0.5 / rec.sample_time
     return np.logspace(math.log10(rec.excitation.f_min / 2), math.log10(0.999 * nyquist), 1200)
@@ -162,7 +151,7 @@ def estimate(case: Case, work: Path, period: int) -> tuple[dict[str, Response], 
         measured = {"P": s.P, "C": s.C, "L": s.L, "S": s.S, "T": s.T}
         on_bins = vcm_loop(rec.plant, rec.controller, s.S.frequency)
         fine = vcm_loop(rec.plant, rec.controller, fine_grid(rec))
-    return measured, on_bins, fine, excited_mask(rec, measured["S"].frequency), recs
+    return measured, on_bins, fine, compared_bins(rec.excitation, str(rec.plant["plant_model"]), len(measured["S"].frequency)), recs
 
 
 def analytic_of(loop: AnalyticLoop, name: str) -> np.ndarray:
@@ -184,6 +173,7 @@ def analyse(case: Case, work: Path, period: int, out: Path) -> dict:
     good = excited & (S.coherence > COHERENCE_THRESHOLD) & (L.coherence > COHERENCE_THRESHOLD)
     meas_fig = sensitivity_figures(S.frequency[good], S.value[good], L.value[good])
     ana_fig = sensitivity_figures(fine.frequency, fine.S, fine.L)
+    ana_bins_fig = sensitivity_figures(S.frequency[good], on_bins.S[good], on_bins.L[good])
     unit = units(case)
 
     def curve(name: str, label: str) -> Curve:
@@ -210,7 +200,8 @@ def analyse(case: Case, work: Path, period: int, out: Path) -> dict:
                            "bins": int(excited.sum()), "bin_width_hz": 1.0 / (period * rec.sample_time)},
             "reconstruction_error": max(r.reconstruction_error for r in recs),
             "samples_averaged": int(len(rec.r)), "curves": curves,
-            "sensitivity": {"analytic": asdict(ana_fig), "measured": asdict(meas_fig)}}
+            "sensitivity": {"analytic": asdict(ana_fig), "analytic_on_bins": asdict(ana_bins_fig),
+                            "measured": asdict(meas_fig)}}
 
 
 def _override(name: str, value: object) -> str:
@@ -234,7 +225,7 @@ def pes_stage(work: Path, out: Path, revolutions: int, separate: bool, timeout: 
     rows = []
     for name, overrides in pes_controllers().items():
         run_dir = work / f"pes_{name}"
-        rate = math.nan
+        rate = None  # not run here (--from-bags)
         if run:
             te = cfg_te(CASES[-1])
             n = revolutions * SECTORS_PER_REVOLUTION + transient_samples(te)
@@ -291,7 +282,7 @@ def main(argv: list[str] | None = None) -> int:
                 runs = run_case(case, work, args.period, args.periods, args.separate_processes, args.timeout)
             result = analyse(case, work, args.period, out)
             result["runs"] = runs or [{"point": p, "bag": str(d / "bag"), "samples": -1,
-                                       "samples_per_second": math.nan}
+                                       "samples_per_second": None}
                                       for p, d in zip(case.points, run_dirs(work, case))]
             results.append(result)
             print(f"  {case.name}: " + "; ".join(f"{n} {c['worst_db']:.2f} dB / {c['worst_deg']:.2f} deg "

@@ -14,8 +14,8 @@ import scipy.signal
 
 from hdd_controller_pkg.excitation import Excitation
 from hdd_tools.analysis.frequency_response import Response, from_input_excitation, from_two_excitations
-from hdd_tools.analysis.frequency_response_models import (deviation, first_crossing, sensitivity_figures,
-                                                          vcm_loop)
+from hdd_tools.analysis.frequency_response_models import (compared_bins, deviation, first_crossing,
+                                                          sensitivity_figures, vcm_loop)
 
 TE = 1e-4
 PERIOD = 512
@@ -148,3 +148,13 @@ def test_vcm_loop_plant_is_the_zoh_discretised_presliding_plant():
     pd = 2e7 + 1e3 * (1 - 1 / z) / 5e-5  # kp + kd (y_k - y_k-1) / Te
     assert np.allclose(loop.C[0], pd, rtol=1e-12)
     assert np.allclose(loop.S, 1 / (1 + want * pd), rtol=1e-9) and np.allclose(loop.S + loop.T, 1.0)
+
+
+def test_benchmark_comparison_leaves_out_the_spindle_harmonic_bins():
+    """220 sectors a revolution: bin k of a 1024-sample period is on a spindle harmonic iff 220 k / 1024 is an
+    integer, i.e. k = 256 (6600 Hz) below the Nyquist bin."""
+    exc = Excitation("multisine", "error", 1.0, 50.0, 12000.0, 1024, 0.0, 1.0, 1 / 26400)
+    vcm = compared_bins(exc, "lugre_vcm", 513)
+    hdd = compared_bins(exc, "hdd_benchmark", 513)
+    assert vcm[exc.bins()].all() and vcm.sum() == exc.bins().size
+    assert np.flatnonzero(vcm & ~hdd).tolist() == [256] and not (hdd & ~vcm).any()

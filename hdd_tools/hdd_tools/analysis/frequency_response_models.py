@@ -23,6 +23,8 @@ import numpy as np
 
 from hdd_common.lti import StateSpace
 from hdd_controller_pkg.benchmark_baseline import error_to_command
+from hdd_controller_pkg.excitation import Excitation
+from hdd_plant_pkg.benchmark.parameter_sets import SECTORS_PER_REVOLUTION
 from hdd_tools.analysis.frequency_response import Response
 from hdd_tools.analysis.margins import controller_tf, open_loop, plant_of
 from hdd_tools.design.models import plant_model
@@ -88,6 +90,19 @@ def benchmark_loop(plant_values: Mapping[str, object], law: StateSpace, frequenc
     if Pj.shape[0] != Cj.shape[0]:
         raise ValueError(f"the law has {Cj.shape[0]} commands per sample, the plant {Pj.shape[0]} inputs")
     return _closing(Pj.sum(axis=0), tuple(Cj), np.sum(Pj * Cj, axis=0), frequency)
+
+
+def compared_bins(excitation: Excitation, plant_model: str, size: int) -> np.ndarray:
+    """Mask (``size`` bins of one period) of the excited bins a measurement is compared on: on the HDD benchmark
+    not those on a spindle harmonic, where the periodic runout is a sinusoid of the excitation's own frequency,
+    coherent with it over every period: it biases the estimate while the coherence stays high (with 1024 samples a
+    period, bin 256: 6600 Hz = 55 x 120 Hz)."""
+    bins = excitation.bins()
+    if plant_model == "hdd_benchmark":
+        bins = bins[(bins * SECTORS_PER_REVOLUTION) % excitation.period != 0]
+    mask = np.zeros(size, dtype=bool)
+    mask[bins] = True
+    return mask
 
 
 @dataclass(frozen=True)

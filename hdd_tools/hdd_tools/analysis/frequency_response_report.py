@@ -37,23 +37,24 @@ def summary(results: dict) -> str:
             lines.append(f"| {case['name']} | {name} | {_f(c['worst_db'])} | {_f(c['worst_deg'])} | "
                          f"{100 * c['coherent_fraction']:.0f} % ({c['compared']} of {case['excitation']['bins']}) "
                          f"| {verdict} |")
-    lines += ["", "Error rejection: analytic (fine grid) / measured (coherent bins, "
-              "bin width in the last column). Bandwidth: the first frequency where |S| rises through -3 dB and "
-              "0 dB; crossover: where |L| falls through 0 dB.", "",
+    lines += ["", "Error rejection, three values a cell: analytic on a fine grid / analytic on the measured (coherent) "
+              "bins / measured; the bins are a bin width apart (last column), so a peak narrower than that is seen "
+              "lower on them. Bandwidth: the first frequency where |S| rises through -3 dB and 0 dB; crossover: "
+              "where |L| falls through 0 dB.", "",
               "| loop | peak of abs S [dB] | at [Hz] | -3 dB bandwidth [Hz] | 0 dB crossing of S [Hz] | "
               "gain crossover of L [Hz] | bin width [Hz] |", "|---|---|---|---|---|---|---|"]
     for case in results["cases"]:
-        a, m = case["sensitivity"]["analytic"], case["sensitivity"]["measured"]
-        lines.append(f"| {case['name']} | {_f(a['peak_db'])} / {_f(m['peak_db'])} | {_hz(a['peak_hz'])} / "
-                     f"{_hz(m['peak_hz'])} | {_hz(a['minus_3db_hz'])} / {_hz(m['minus_3db_hz'])} | "
-                     f"{_hz(a['zero_db_hz'])} / {_hz(m['zero_db_hz'])} | {_hz(a['crossover_hz'])} / "
-                     f"{_hz(m['crossover_hz'])} | {case['excitation']['bin_width_hz']:.1f} |")
+        figs = [case["sensitivity"][k] for k in ("analytic", "analytic_on_bins", "measured")]
+        cells = [" / ".join((_f if key == "peak_db" else _hz)(f[key]) for f in figs)
+                 for key in ("peak_db", "peak_hz", "minus_3db_hz", "zero_db_hz", "crossover_hz")]
+        lines.append(f"| {case['name']} | {' | '.join(cells)} | {case['excitation']['bin_width_hz']:.1f} |")
     lines += ["", "| loop | law | excitation (rms) | band [Hz] | samples averaged | runs | "
               "max abs(rebuilt - recorded excitation) | note |", "|---|---|---|---|---|---|---|---|"]
     for case in results["cases"]:
         e = case["excitation"]
         amps = ", ".join(f"{p}: {a:.3g}" for p, a in zip(e["points"], e["amplitudes_rms"]))
-        runs = ", ".join(f"{r['point']} {r['samples_per_second']:.0f} samples/s" for r in case["runs"])
+        runs = ", ".join(f"{r['point']} " + ("(bag of an earlier run)" if r["samples_per_second"] is None
+                                              else f"{r['samples_per_second']:.0f} samples/s") for r in case["runs"])
         lines.append(f"| {case['name']} | {case['controller_type']} | {amps} | {e['f_min']:g}-{e['f_max']:g} | "
                      f"{case['samples_averaged']} | {runs} | {case['reconstruction_error']:.2g} | {case['note']} |")
     if results["pes_spectra"]:
