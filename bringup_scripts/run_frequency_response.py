@@ -91,10 +91,9 @@ def run_dirs(work: Path, case: Case) -> list[Path]:
     return [work / f"{case.name}_{point}" for point in case.points]
 
 
-def run_case(case: Case, work: Path, period: int, periods: int, separate: bool, timeout: float) -> list[dict]:
-    """Run the case's loops through the node graph; returns per run: its bag and the loop's rate."""
+def run_case(case: Case, work: Path, period: int, periods: int, separate: bool, timeout: float) -> None:
+    """Run the case's loops through the node graph, one recorded run per excitation point."""
     n = period * (SETTLE_PERIODS + periods)
-    out = []
     for run_dir, point, amplitude in zip(run_dirs(work, case), case.points, case.amplitudes):
         cfg = build_run_config(case.scenario, None, [str(CONFIG / p) for p in case.params_files], [
             *case.overrides, f"num_samples:={n}", "excitation.kind:=multisine", f"excitation.point:={point}",
@@ -104,9 +103,6 @@ def run_case(case: Case, work: Path, period: int, periods: int, separate: bool, 
         result = run_one(cfg, run_dir, separate, timeout)
         print(f"  {case.name} {point}: {n} samples at {result.samples_per_second:.0f} samples/s "
               f"({result.wall_time:.0f} s)", flush=True)
-        out.append({"point": point, "bag": str(result.bag), "samples": n,
-                    "samples_per_second": result.samples_per_second})
-    return out
 
 
 def run_one(cfg: RunConfig, run_dir: Path, separate: bool, timeout: float) -> RunResult:
@@ -199,6 +195,7 @@ def analyse(case: Case, work: Path, period: int, out: Path) -> dict:
                            "f_max": rec.excitation.f_max, "period": period,
                            "bins": int(excited.sum()), "bin_width_hz": 1.0 / (period * rec.sample_time)},
             "reconstruction_error": max(r.reconstruction_error for r in recs),
+            "runs": [{"point": p, "bag": str(d / "bag")} for p, d in zip(case.points, run_dirs(work, case))],
             "samples_averaged": int(len(rec.r)), "curves": curves,
             "sensitivity": {"analytic": asdict(ana_fig), "analytic_on_bins": asdict(ana_bins_fig),
                             "measured": asdict(meas_fig)}}
@@ -225,14 +222,13 @@ def pes_stage(work: Path, out: Path, revolutions: int, separate: bool, timeout: 
     rows = []
     for name, overrides in pes_controllers().items():
         run_dir = work / f"pes_{name}"
-        rate = None  # not run here (--from-bags)
         if run:
             te = cfg_te(CASES[-1])
             n = revolutions * SECTORS_PER_REVOLUTION + transient_samples(te)
             cfg = build_run_config("benchmark", None, [], [*overrides, f"num_samples:={n}"])
             result = run_one(cfg, run_dir, separate, timeout)
-            rate = result.samples_per_second
-            print(f"  PES {name}: {n} samples at {rate:.0f} samples/s ({result.wall_time:.0f} s)", flush=True)
+            print(f"  PES {name}: {n} samples at {result.samples_per_second:.0f} samples/s "
+                  f"({result.wall_time:.0f} s)", flush=True)
         s = spectra[name] = bag_pes_spectrum(run_dir / "bag")
         sp = s.spectrum
         total = sp.nrpe_cumulative_3sigma[-1] ** 2
@@ -241,7 +237,7 @@ def pes_stage(work: Path, out: Path, revolutions: int, separate: bool, timeout: 
             band = (sp.nrpe_frequency >= lo) & (sp.nrpe_frequency < hi)
             shares.append(float(np.sum(sp.nrpe_psd[band]) * (sp.nrpe_frequency[1] - sp.nrpe_frequency[0])
                                 * 9.0 / total))
-        rows.append({"name": name, "revolutions": s.revolutions, "samples_per_second": rate,
+        rows.append({"name": name, "revolutions": s.revolutions,
                      "nrpe_cumulative_3sigma": float(sp.nrpe_cumulative_3sigma[-1]), "nrpe_3sigma": s.nrpe_3sigma,
                      "rpe_cumulative_3sigma": float(sp.rpe_cumulative_3sigma[-1]), "rpe_3sigma": sp.rpe_3sigma,
                      "rpe_pp": s.rpe_pp, "nrpe_variance_share_by_band": shares})
@@ -277,13 +273,9 @@ def main(argv: list[str] | None = None) -> int:
     pes: list[dict] = []
     try:
         for case in cases:
-            runs = []
             if not args.from_bags:
-                runs = run_case(case, work, args.period, args.periods, args.separate_processes, args.timeout)
+                run_case(case, work, args.period, args.periods, args.separate_processes, args.timeout)
             result = analyse(case, work, args.period, out)
-            result["runs"] = runs or [{"point": p, "bag": str(d / "bag"), "samples": -1,
-                                       "samples_per_second": None}
-                                      for p, d in zip(case.points, run_dirs(work, case))]
             results.append(result)
             print(f"  {case.name}: " + "; ".join(f"{n} {c['worst_db']:.2f} dB / {c['worst_deg']:.2f} deg "
                                                  f"({100 * c['coherent_fraction']:.0f} %)"
@@ -302,7 +294,7 @@ def main(argv: list[str] | None = None) -> int:
              if v != parser.get_default(k)]
     flags += ["--separate-processes"] * args.separate_processes
     command = " ".join(["python bringup_scripts/run_frequency_response.py", *flags])
-    doc = {"command": command, "mode": mode, "wall_time_s": time.monotonic() - start,
+    doc = {"command": command, "mode": mode, "wall_time_s": time.monotonic() - start, "from_bags": args.from_bags,
            "coherence_threshold": COHERENCE_THRESHOLD, "cases": results, "pes_revolutions": args.pes_revolutions,
            "pes_bands_hz": [b if math.isfinite(b) else None for b in PES_BANDS_HZ], "pes_spectra": pes}
     with open(out / "results.json", "w") as f:

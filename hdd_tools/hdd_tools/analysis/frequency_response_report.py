@@ -18,7 +18,9 @@ def _hz(x: float) -> str:
 
 def summary(results: dict) -> str:
     lines = ["# Frequency responses measured through the node graph", "",
-             f"Command: `{results['command']}` (generated; {results['wall_time_s']:.0f} s here). Each loop runs as "
+             f"Command: `{results['command']}` (generated; "
+             + ("rendered from the bags of an earlier run of it" if results["from_bags"]
+                else f"{results['wall_time_s']:.0f} s here") + "). Each loop runs as "
              f"plant, controller and recorder nodes ({results['mode']}) with a multisine added by the controller "
              "(`excitation.*`); the excitation, commands, error and measurement are read back from the bag "
              "(hdd_tools/hdd_tools/analysis/frequency_response_bag.py: the excitation rebuilt from the recorded "
@@ -48,13 +50,12 @@ def summary(results: dict) -> str:
         cells = [" / ".join((_f if key == "peak_db" else _hz)(f[key]) for f in figs)
                  for key in ("peak_db", "peak_hz", "minus_3db_hz", "zero_db_hz", "crossover_hz")]
         lines.append(f"| {case['name']} | {' | '.join(cells)} | {case['excitation']['bin_width_hz']:.1f} |")
-    lines += ["", "| loop | law | excitation (rms) | band [Hz] | samples averaged | runs | "
+    lines += ["", "| loop | law | excitation (rms) | band [Hz] | samples averaged | runs (excitation point) | "
               "max abs(rebuilt - recorded excitation) | note |", "|---|---|---|---|---|---|---|---|"]
     for case in results["cases"]:
         e = case["excitation"]
         amps = ", ".join(f"{p}: {a:.3g}" for p, a in zip(e["points"], e["amplitudes_rms"]))
-        runs = ", ".join(f"{r['point']} " + ("(bag of an earlier run)" if r["samples_per_second"] is None
-                                              else f"{r['samples_per_second']:.0f} samples/s") for r in case["runs"])
+        runs = ", ".join(f"{r['point']}" for r in case["runs"])
         lines.append(f"| {case['name']} | {case['controller_type']} | {amps} | {e['f_min']:g}-{e['f_max']:g} | "
                      f"{case['samples_averaged']} | {runs} | {case['reconstruction_error']:.2g} | {case['note']} |")
     if results["pes_spectra"]:
