@@ -11,8 +11,14 @@ from __future__ import annotations
 import argparse
 import math
 import os
+
+# The closed-form scores solve many small (~100-state) systems: BLAS threads only contend for the cores
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+import shutil
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import matplotlib
 
@@ -39,6 +45,10 @@ from hdd_tools.design.models import augmented, disturbance_model, plant_model
 from hdd_tools.engine.benchmark_runs import run_benchmark_series
 from hdd_tools.experiments.benchmark_study import UNSTABLE_PES_TRACKS, controller_values, plant_values
 from hdd_tools.analysis.pes import position_error_tracks, score_pes, transient_samples
+from hdd_tools.analysis.scorer import score_bag
+from hdd_tools.bag import read_series
+from hdd_tools.engine.run_config import build_run_config
+from hdd_tools.rostools.graph_runner import run_graph
 
 BASELINE = "benchmark_baseline"
 BATCH = 10
@@ -84,6 +94,28 @@ def score_set(param_set: int, ctrl: dict, revolutions: int, seed: int, workers: 
     return results
 
 
+def through_nodes(path: str, variation: int, revolutions: int, seed: int, run_dir: str) -> dict:
+    """One design's state-space file through the node graph (plant, controller, recorder as processes) on v1
+    ``variation``, the bag scored as ``scorer --pes`` does, against the engine's run of the same values."""
+    n = revolutions * SECTORS_PER_REVOLUTION
+    values = {**plant_values("all", variation, 1, seed, n), "controller_type": "state_space",
+              "state_space.file": path}
+    overrides = [f"{k}:={str(v).lower() if isinstance(v, bool) else v}" for k, v in values.items()
+                 if k != "controller_type"]
+    cfg = build_run_config("benchmark", "state_space", overrides=overrides)
+    start = time.monotonic()
+    result = run_graph(cfg, Path(run_dir), record=True, timeout=max(600.0, n / 50.0))
+    seconds = time.monotonic() - start
+    nodes = score_bag(result.bag, pes=True)["pes"]
+    y_bag = read_series(result.bag, ["/hdd/measurement"])["/hdd/measurement"]["y"]
+    engine = run_benchmark_series([cfg.physics()], workers=1)
+    skip = transient_samples(SAMPLE_TIME)
+    eng = score_pes(position_error_tracks(engine.y[0], engine.qd[0], TRACK_PITCH), SECTORS_PER_REVOLUTION, skip)
+    return {"nrpe": float(nodes["nrpe_3sigma_percent_track"]), "rpe": float(nodes["rpe_pp_percent_track"]), "engine_nrpe": eng.nrpe_3sigma,
+            "engine_rpe": eng.rpe_pp, "equal": bool(np.array_equal(y_bag, engine.y[0])),
+            "max_diff": float(np.max(np.abs(y_bag - engine.y[0]))) / TRACK_PITCH, "seconds": seconds}
+
+
 def fmt(x: float) -> str:
     return "-" if x is None or not math.isfinite(x) else f"{x:.3f}"
 
@@ -126,6 +158,18 @@ def per_variation_table(res1: dict, h2: list[float]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def finish_grid(fig: plt.Figure, axes: np.ndarray, path: str) -> None:
+    """A 2 x 2 figure of frequency plots: grid and legend on each, frequency labels on the bottom row, saved."""
+    for ax in axes.ravel():
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    for ax in axes[1]:
+        ax.set_xlabel("frequency [Hz]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def spectra_figure(res1: dict, path: str) -> None:
     fig, axes = plt.subplots(2, 2, figsize=(12, 8), sharex="col")
     skip = transient_samples(SAMPLE_TIME)
@@ -147,14 +191,7 @@ def spectra_figure(res1: dict, path: str) -> None:
     axes[0, 1].set_ylabel("[(%TP)²]")
     axes[1, 1].set_title("RPE cumulative 3σ")
     axes[1, 1].set_ylabel("[%TP]")
-    for ax in axes.ravel():
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7)
-    for ax in axes[1]:
-        ax.set_xlabel("frequency [Hz]")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    finish_grid(fig, axes, path)
 
 
 def loop_figure(ctrl: dict, path: str) -> None:
@@ -182,14 +219,7 @@ def loop_figure(ctrl: dict, path: str) -> None:
     axes[0, 1].set_title("|L| = |1/S - 1| [dB] (equivalent single-rate loop)")
     axes[1, 1].set_title("phase of L [deg]")
     axes[1, 0].set_title("|S| = error rejection [dB], nominal v1 plant")
-    for ax in axes.ravel():
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7)
-    for ax in axes[1]:
-        ax.set_xlabel("frequency [Hz]")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    finish_grid(fig, axes, path)
 
 
 def variation_figure(res1: dict, h2: list[float], path: str) -> None:
@@ -297,6 +327,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("-r", "--revolutions", type=int, default=1000)
     parser.add_argument("-s", "--seed", type=int, default=1)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--nodes", default="h2_robust_peaks", help="design run through the node graph (%(default)s)")
+    parser.add_argument("--nodes-variation", type=int, default=14, help="its v1 variation (%(default)s: the "
+                        "baseline's worst)")
     args = parser.parse_args(argv)
     start = time.monotonic()
     os.makedirs(args.out, exist_ok=True)
@@ -313,6 +346,12 @@ def main(argv: list[str] | None = None) -> int:
     print("measured responses:", fr, flush=True)
     res1 = score_set(1, ctrl, args.revolutions, args.seed, args.workers)
     res2 = score_set(2, ctrl, args.revolutions, args.seed, args.workers)
+    node_dir = tempfile.mkdtemp(prefix="workbench_nodes_")
+    nodes = through_nodes(paths[args.nodes], args.nodes_variation, args.revolutions, args.seed,
+                          os.path.join(node_dir, "run"))
+    shutil.rmtree(node_dir, ignore_errors=True)
+    print("through the nodes:", nodes, flush=True)
+    table_row = res1[args.nodes]["rows"][args.nodes_variation]
     spectra_figure(res1, os.path.join(args.out, "pes_spectra_v1_nominal.png"))
     loop_figure(ctrl, os.path.join(args.out, "loop_shapes_v1_nominal.png"))
     variation_figure(res1, h2[1], os.path.join(args.out, "nrpe_per_variation_v1.png"))
@@ -331,6 +370,19 @@ def main(argv: list[str] | None = None) -> int:
         summary_table(res1, res2, closed, h2), "",
         f"Measured frequency responses (measured_bode_v1_nominal.png, measured_sensitivity_v1_nominal.png): {fr}.",
         "",
+        "## Through the node graph", "",
+        f"`{args.nodes}` on v1 variation {args.nodes_variation}, {args.revolutions} revolutions, seed {args.seed}: "
+        "the plant, controller and recorder nodes as processes (graph_runner.run_graph), the bag scored as "
+        "`scorer --pes` scores it, against the engine's run of the same values (run_benchmark_series).", "",
+        "| run | NRPE 3σ | RPE p-p | y of every sample |",
+        "|---|---|---|---|",
+        f"| node graph (bag) | {nodes['nrpe']:.4f} | {nodes['rpe']:.4f} | "
+        + ("equal to the engine's bit for bit" if nodes["equal"] else
+           f"differs from the engine's by up to {nodes['max_diff']:.2e} track") + " |",
+        f"| engine, same values | {nodes['engine_nrpe']:.4f} | {nodes['engine_rpe']:.4f} | - |",
+        "| engine, this table's row | " + ("unstable | - | - |" if table_row is None else
+                                          f"{table_row[0]:.4f} | {table_row[1]:.4f} | - |"), "",
+        f"The node graph took {nodes['seconds']:.0f} s.", "",
         "## Every v1 variation (NRPE 3σ / RPE p-p / mid-sample 3σ)", "",
         per_variation_table(res1, h2[1]), ""])
     with open(os.path.join(args.out, "table.md"), "w") as f:

@@ -3,12 +3,9 @@ engine's time simulation, every design's closed loop stable on every variation i
 spectrum's cumulative 3 sigma against score_pes, and the mid-sample replay against the recorded PES."""
 from __future__ import annotations
 
-import pathlib
-
 import numpy as np
 import pytest
 from hdd_controller_pkg.benchmark_baseline import baseline_controller
-from hdd_controller_pkg.state_space import load_law, to_pes_controller
 from hdd_plant_pkg.benchmark import SAMPLE_TIME, TRACK_PITCH, benchmark_run
 from hdd_tools.analysis.closed_loop import closed_loop, score, sensitivity
 from hdd_tools.analysis.mid_sample import mid_sample_error
@@ -59,18 +56,13 @@ def test_closed_form_rpe_matches_the_periodic_steady_state():
     assert 100.0 * np.ptp(pes[-220:]) == pytest.approx(closed.rpe_pp, rel=1e-3)
 
 
-@pytest.mark.parametrize("name", ["lqg_mid", "multimodel"])
+@pytest.mark.parametrize("name", sorted(DESIGNS))
 def test_designs_are_stable_on_every_v1_and_v2_variation(name):
     controller = DESIGNS[name]()
     for param_set, count in ((1, 30), (2, 54)):
         for i in range(count):
             s = score(plant_model(param_set, i), DIST, controller)
             assert s.stable, f"{name} unstable on v{param_set} variation {i} (radius {s.spectral_radius})"
-
-
-def test_peaks_design_is_stable_on_every_v1_variation():
-    controller = DESIGNS["multimodel_peaks"]()
-    assert all(score(plant_model(1, i), DIST, controller).stable for i in range(30))
 
 
 def test_sensitivity_is_one_at_the_controllers_zero_and_small_at_low_frequency():
@@ -101,12 +93,3 @@ def test_mid_sample_replay_reproduces_the_recorded_pes():
     mid = mid_sample_error(benchmark_run({"benchmark.variation": 14}, n=n), pes, baseline_controller(SAMPLE_TIME))
     assert mid.replay_error < 1e-12
     assert np.std(mid.error) < 0.2 and np.all(np.isfinite(mid.error))
-
-
-def test_committed_h2_multimodel_design_is_stable_on_every_v1_variation():
-    """multimodel_h2 takes minutes to design: its committed file (run_workbench.py writes it) is checked; it is
-    not stable on every v2 plant (docs/workbench.md), so only v1 is claimed."""
-    path = pathlib.Path(__file__).parents[2] / "docs/results/workbench/controllers/multimodel_h2.npz"
-    controller = to_pes_controller(load_law(str(path), SAMPLE_TIME).model)
-    assert all(score(plant_model(1, i), DIST, controller).stable for i in range(30))
-    assert not all(score(plant_model(2, i), DIST, controller).stable for i in range(54))

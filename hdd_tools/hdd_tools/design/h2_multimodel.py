@@ -6,10 +6,12 @@ matrix from (pes, xc) to (u, xc+). Its cost is J_i = var(pes) + q_mid var(mid-sa
 state, closed_loop.ClosedLoop's noise), and the gradient of each term is the classical one of an H2 norm:
 with X = A X A' + B W B', Y = A' Y A + Cz' Cz,
     dJ/dK = 2 E' (Y A X F' + Y B W Fw') + 2 H' (Cz X F' + Dz W Fw')       (z = Cz x + Dz w, Cz = Cz0 + H K F)
-The total is the p-norm (sum J_i^p)^(1/p) (p = 8: close to the worst plant's cost, smooth).
+The total is the p-norm (sum (w_i J_i)^p)^(1/p) (p = 8: close to the worst plant's weighted cost, smooth); a
+step that makes any plant's loop unstable costs 1e6 (the search stays among controllers stable on every plant of
+the set).
 
-Assumptions (docs/workbench.md): the plants are known exactly (the 30 v1 variations: the design has seen every
-plant it is scored on; v2 is the held-out check); the disturbances are the benchmark's stochastic ones; the
+Assumptions (docs/workbench.md): the plants are known exactly (the plant set is the design's: what it has not
+seen, it is not tuned for); the disturbances are the benchmark's stochastic ones; the
 controller keeps the start's order; no RRO in the cost.
 """
 from __future__ import annotations
@@ -92,10 +94,14 @@ def _unpack(K: np.ndarray, m: int, dt: float) -> StateSpace:
 
 
 def design(start: StateSpace, plants: Sequence[PlantModel], dist: DisturbanceModel, q_mid: float = 1.0,
-           r_u: float = 0.0, p: float = 8.0, maxiter: int = 150) -> tuple[StateSpace, list[float]]:
-    """The tuned controller (PES -> u_0, u_1) and each plant's final cost J_i [track^2]."""
+           r_u: float = 0.0, p: float = 8.0, maxiter: int = 150, plant_weights: Sequence[float] | None = None
+           ) -> tuple[StateSpace, list[float]]:
+    """The tuned controller (PES -> u_0, u_1) and each plant's final cost J_i [track^2]. ``plant_weights``:
+    each plant's cost is weighted in the p-norm (default 1: e.g. less than 1 for plants whose performance matters
+    less than their stability)."""
     m, nc = start.num_outputs, start.num_states
     parts = [_parts(pl, dist, nc, q_mid, r_u) for pl in plants]
+    w = np.ones(len(plants)) if plant_weights is None else np.asarray(plant_weights, float)
     shape = (m + nc, 1 + nc)
     scale = np.abs(_pack(start)) + 1e-12 * np.max(np.abs(_pack(start)))  # relative steps per entry
     x0 = _pack(start) / scale
@@ -109,10 +115,10 @@ def design(start: StateSpace, plants: Sequence[PlantModel], dist: DisturbanceMod
                 return 1e6, np.zeros_like(v)
             costs.append(J)
             grads.append(g)
-        c = np.array(costs)
+        c = w * np.array(costs)
         total = float(np.sum(c ** p) ** (1.0 / p))
-        weights = (c / total) ** (p - 1.0)
-        g = sum(w * gi for w, gi in zip(weights, grads))
+        weights = w * (c / total) ** (p - 1.0)
+        g = sum(wi * gi for wi, gi in zip(weights, grads))
         # scaled: cost in (3 sigma %)^2 units so L-BFGS sees O(1) numbers
         return total * 9e4, (g * scale).ravel() * 9e4
 
