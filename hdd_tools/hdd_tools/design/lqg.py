@@ -10,7 +10,7 @@ Kalman filter of the same model with the current PES (x_k|k), so the controller 
 
 Assumptions (docs/workbench.md): the design plant is one variation's exact discrete model (nominal unless
 given); the disturbances are the benchmark's stochastic ones (force, flutter, sensor noise) with their true
-levels; the RRO is left to peak filters (rro.py) or ignored; no saturation (the benchmark has none).
+levels; the RRO is left to the add-on peak filters (rro_peaks.py) or ignored; no saturation (the benchmark has none).
 """
 from __future__ import annotations
 
