@@ -224,7 +224,7 @@ def measured_response_figure(out_dir: str, path: str, periods: int = 48, period:
                             "excitation.period": period, "excitation.duration": n * SAMPLE_TIME})
     y, u, r = np.empty(n), np.empty(n), np.empty(n)
     for k in range(n):
-        y[k] = plant.measure(k).y
+        y[k] = plant.measure(k)
         o = ctrl.update(k, y[k])
         u[k], r[k] = o.u_inputs[0], ctrl.excitation_at(k)
         plant.advance_commands(o.u_inputs)

@@ -214,10 +214,10 @@ class ControllerNode(ManagedLoopNode):
         self.display.tick()
         state_wanted = self.pub_state.wanted()
         out = self.seek.update(k, y) if self.seek else None
-        if out is None and state_wanted:
-            out = self.controller.update(k, y)
-        if out is None:  # nothing records the state: the law's command without its whole output
-            u, u_raw, saturated, u_inputs = self.controller.command(k, y)
+        if out is None:
+            u, u_raw, saturated, u_inputs = self.controller.update(k, y)
+            if state_wanted:  # the whole output only for a reader
+                out = self.controller.last_output
         else:
             u, u_raw, saturated, u_inputs = out.u, out.u_raw, out.saturated, out.u_inputs
         self.next_k, self.last_y = k + 1, y
@@ -356,9 +356,7 @@ class ControllerNode(ManagedLoopNode):
                                                          u_inputs))
         self.held_command = (u, u_raw, saturated)  # what an untrusted measurement is answered with
         if out is not None:
-            self.pub_state.publish(wire.encode_controller_state(
-                sec, nanosec, k, out.controller_type, out.qd, out.qd_dot, out.qd_ddot, out.y, out.e1, out.e1_dot,
-                out.e2, out.mu, out.nn_output, out.weight_norm, out.weights, out.u_raw, out.u))
+            self.pub_state.publish(wire.encode_control_output(sec, nanosec, k, out))
 
 
 def usage(executable: str, controller_type: str | None) -> NodeUsage:

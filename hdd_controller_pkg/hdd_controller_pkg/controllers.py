@@ -1,7 +1,9 @@
 """The sampled controllers (RISE + NN feedforward, PD, PID) behind one interface.
 
-``update(k, y_k)`` returns everything the ControllerState / VcmCommand messages carry. Samples must arrive in order
-(k, k+1, ...); repeating the last k returns the same output without touching the state. The arithmetic is the
+``update(k, y_k)`` steps the law once and returns the sample's Command (what VcmCommand.msg carries);
+``last_output`` is the whole ControlOutput (what ControllerState.msg carries), built from the kernel's output row on
+first use, so only what records the state pays for it. Samples must arrive in order (k, k+1, ...); repeating the
+last k returns the same command without touching the state. The arithmetic is the
 controller kernel's (hdd_controller_pkg.kernels), run as a batch of one; this module packs parameters into the
 kernel's vector, hands state over on a run-time change, and checks the protocol.
 """
@@ -11,11 +13,11 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
 
 import numpy as np
 
 from hdd_common.drive_geometry import TRACK_PITCH
+from hdd_common.layouts.controller_output import OUTPUT_SIZE, Command, ControlOutput
 from hdd_common.param_spec import merged_or_raise
 from hdd_controller_pkg import kernels as K
 from hdd_controller_pkg import parameters
@@ -27,29 +29,8 @@ from hdd_controller_pkg.nn import grid_centres
 from hdd_controller_pkg.reference import Reference
 from hdd_controller_pkg.state_space import StateSpaceLaw, law_of
 
-
-@dataclass(slots=True)
-class ControlOutput:
-    """Controller state after computing u_k (mirrors ControllerState.msg / VcmCommand.msg)."""
-
-    controller_type: str
-    qd: float
-    qd_dot: float
-    qd_ddot: float
-    y: float
-    e1: float
-    e1_dot: float
-    e2: float
-    mu: float
-    nn_output: float
-    weight_norm: float
-    weights: tuple[float, ...]
-    u_raw: float
-    u: float
-    saturated: bool
-    u_inputs: tuple[float, ...] = ()
-    """One command per plant input within the sample (benchmark_baseline: the two half-sample commands, u = the
-    first); empty: u held over the whole sample (every single-rate law)."""
+__all__ = ["BaselineArrays", "Command", "ControlOutput", "SampledController", "StateSpaceArrays", "make_controller",
+           "pack_parameters", "retuned"]
 
 
 def pack_parameters(values: Mapping[str, object]) -> np.ndarray:
@@ -97,14 +78,13 @@ class SampledController:
         # Batches of one: (1, n) views are what the batch kernel takes.
         self._cp = self.parameters.reshape(1, -1)
         self._cs = K.initial_state(self.nn_size).reshape(1, -1)
-        self._out = np.zeros((1, len(K.OUTPUT_FIELDS)))
+        self._out = np.zeros((1, OUTPUT_SIZE))
         self._w = np.zeros((1, self.nn_size))
         self._y = np.zeros(1)
         self._last_k: int | None = None
+        self._command: Command | None = None  # the latest sample's
+        # The latest sample's output: built from _out and _w by last_output on first use (None: not yet).
         self._last: ControlOutput | None = None
-        # The latest sample's output row (_out[0] as a list) while _last is not built from it and _w yet: command()
-        # leaves the ControlOutput to last_output, off the node's critical path.
-        self._pending_row: list[float] | None = None
         excitation = Excitation.from_values(values)
         # The excitation's samples, precomputed for its window (a pure function of k): added to the error or to
         # the command in _run_law (the engine refuses an active excitation: it steps the kernels alone).
@@ -135,41 +115,24 @@ class SampledController:
 
     @property
     def last_output(self) -> ControlOutput | None:
-        """The latest output (None before the first sample)."""
-        row = self._pending_row
-        if row is not None:
-            self._pending_row = None
-            self._last = self._output_of(row)
-        return self._last
+        """The latest sample's whole output (None before the first sample)."""
+        last = self._last
+        if last is None and self._command is not None:
+            weights = tuple(self._w[0].tolist()) if self._reports_weights else ()
+            last = self._last = ControlOutput.of_row(self.controller_type, self._out[0].tolist(), weights)
+        return last
 
-    def _output_of(self, row: list[float]) -> ControlOutput:
-        """The ControlOutput of the kernel's output row ``row`` (_out[0] as a list) and the weights in _w."""
-        qd, qd_dot, qd_ddot, y_, e1, e1_dot, e2, mu, nn, norm, u_raw, u, saturated = row
-        weights = tuple(self._w[0].tolist()) if self._reports_weights else ()
-        return ControlOutput(self.controller_type, qd, qd_dot, qd_ddot, y_, e1, e1_dot, e2, mu, nn, norm, weights,
-                             u_raw, u, saturated != 0.0)
-
-    def update(self, k: int, y: float) -> ControlOutput:
-        """Command for measurement y_k of sample k."""
+    def update(self, k: int, y: float) -> Command:
+        """Step the law for measurement y_k of sample k: its command (last_output has the whole output)."""
         if self._run_law(k, y):
-            self._pending_row = None
-            self._last = self._output_of(self._out[0].tolist())
-        return self._last  # type: ignore[return-value]
-
-    def command(self, k: int, y: float) -> tuple[float, float, bool, tuple[float, ...]]:
-        """(u, u_raw, saturated, u_inputs) of update(k, y), without building its ControlOutput: what the node sends
-        on the loop's critical path when nothing records the state (~2-3 us less a sample); last_output has the
-        whole output afterwards."""
-        if self._run_law(k, y):
-            row = self._pending_row = self._out[0].tolist()
-            return row[K.O_U], row[K.O_U_RAW], row[K.O_SATURATED] != 0.0, ()
-        out = self.last_output
-        assert out is not None
-        return out.u, out.u_raw, out.saturated, out.u_inputs
+            self._last = None
+            self._command = Command.of_row(self._out[0].tolist())
+        return self._command  # type: ignore[return-value]
 
     def _run_law(self, k: int, y: float) -> bool:
         """Check the sample's order and y_k, then step the law. True: sample k's output row is in _out (weights in
-        _w); False: a repeated k, or the benchmark baseline, whose output is in _last already."""
+        _w); False: a repeated k, or a state-space law, whose output and command are in _last and _command
+        already."""
         last_k = self._last_k
         if last_k is not None and k != last_k + 1:
             if k == last_k:
@@ -208,8 +171,9 @@ class SampledController:
         assert last is not None and self._baseline is not None
         inputs = tuple(v + r for v in last.u_inputs)
         self._last = dataclasses.replace(last, u=last.u + r, u_raw=last.u_raw + r, u_inputs=inputs)
+        self._command = Command(last.u + r, last.u_raw + r, last.saturated, inputs)
 
-    def _baseline_update(self, k: int, y: float) -> ControlOutput:
+    def _baseline_update(self, k: int, y: float) -> None:
         b = self._baseline
         assert b is not None
         if isinstance(b, StateSpaceArrays):
@@ -219,11 +183,9 @@ class SampledController:
             K.baseline_update(self._cp[0], self._cs[0], float(k), y, self._out[0], *b.matrices, b.x, b.x_next,
                               b.error, b.u, b.position_unit)
         self._last_k = k
-        self._pending_row = None
-        qd, qd_dot, qd_ddot, y_, e1, e1_dot, e2, mu, nn, norm, u_raw, u, saturated = self._out[0].tolist()
-        out = self._last = ControlOutput(self.controller_type, qd, qd_dot, qd_ddot, y_, e1, e1_dot, e2, mu, nn, norm,
-                                         (), u_raw, u, saturated != 0.0, tuple(b.u.tolist()))
-        return out
+        row, inputs = self._out[0].tolist(), tuple(b.u.tolist())
+        self._last = ControlOutput.of_row(self.controller_type, row, (), inputs)
+        self._command = Command.of_row(row, inputs)
 
     def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """The (1, C) parameter and (1, X) state arrays the kernels step (the engine's loop steps them in place)."""
@@ -235,8 +197,7 @@ class SampledController:
                          old.nn_size == self.nn_size)
         last_k = int(self._cs[0, K.X_LAST_K])
         self._last_k = None if last_k < 0 else last_k
-        self._last = old.last_output
-        self._pending_row = None
+        self._last, self._command = old.last_output, old._command
         if self._baseline is not None and old._baseline is not None:
             if self._baseline.same_law(old._baseline):
                 self._baseline.x[:] = old._baseline.x
@@ -253,7 +214,7 @@ class SampledController:
         last_k = int(self._cs[0, K.X_LAST_K])
         self._last_k = None if last_k < 0 else last_k
         self._last = last
-        self._pending_row = None
+        self._command = None if last is None else Command(last.u, last.u_raw, last.saturated, last.u_inputs)
 
 
 class BaselineArrays:

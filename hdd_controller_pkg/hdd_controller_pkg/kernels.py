@@ -22,6 +22,10 @@ from __future__ import annotations
 import numpy as np
 
 from hdd_common.jit import jit, jit_inline
+from hdd_common.layouts.controller_output import (  # the row's layout, also importable from here
+    OUTPUT_FIELDS as OUTPUT_FIELDS, O_E1 as O_E1, O_E1_DOT as O_E1_DOT, O_E2 as O_E2, O_MU as O_MU, O_NN as O_NN,
+    O_QD as O_QD, O_QD_DDOT as O_QD_DDOT, O_QD_DOT as O_QD_DOT, O_SATURATED as O_SATURATED, O_U as O_U,
+    O_U_RAW as O_U_RAW, O_W_NORM as O_W_NORM, O_Y as O_Y)
 from hdd_common.lti import affine_map_row, stacked_affine_map_row
 from hdd_common.saturation import sat
 from hdd_controller_pkg.anti_windup import integral_next
@@ -49,10 +53,6 @@ LAWS = ("pd", "rise_nn", "pid", "benchmark_baseline", "state_space")  # index = 
 (X_LAST_K, X_LAST_U, X_HAS_PREVIOUS, X_PREVIOUS, X_VELOCITY, X_HAS_E2_0, X_E2_0, X_INTEGRAL, X_OFFSET, X_BUMPLESS,
  X_BUMPLESS_TARGET, X_F_HAT, X_CACHE, X_W) = (0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 16)
 
-# Output row: what ControlOutput / ControllerState.msg / VcmCommand.msg carry (the weights W_k go to their own row).
-(O_QD, O_QD_DOT, O_QD_DDOT, O_Y, O_E1, O_E1_DOT, O_E2, O_MU, O_NN, O_W_NORM, O_U_RAW, O_U, O_SATURATED) = range(13)
-OUTPUT_FIELDS = ("qd", "qd_dot", "qd_ddot", "y", "e1", "e1_dot", "e2", "mu", "nn_output", "weight_norm", "u_raw",
-                 "u", "saturated")
 
 
 def parameter_size(nn_size: int) -> int:

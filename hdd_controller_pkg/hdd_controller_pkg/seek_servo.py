@@ -121,10 +121,12 @@ class SeekServo:
             self.follower = make_follower(follower_values(self.values, self.target))
             self.follower.continue_from_state(self.cs, self._last)
             self.mode, self.switch = S.MODE_FOLLOW, k
-        out = self.follower.update(k, y)
+        self.follower.update(k, y)
+        followed = self.follower.last_output  # the whole output: the seek action reports it every sample
+        assert followed is not None
         self.velocity = float(self.follower.state[K.X_VELOCITY])
-        self._record(k, y, out.u)
-        return out
+        self._record(k, y, followed.u)
+        return followed
 
     def retarget(self, target: float) -> None:
         """A new goal preempts this one: seek on to ``target`` from where the head is (metrics restart)."""

@@ -14,6 +14,9 @@ from __future__ import annotations
 import numpy as np
 
 from hdd_common.jit import jit, jit_ieee, jit_inline
+from hdd_common.layouts.plant_measurement import (  # the row's layout, also importable from here
+    M_FRICTION as M_FRICTION, M_NOISE as M_NOISE, M_Q as M_Q, M_T as M_T, M_U_APPLIED as M_U_APPLIED, M_V as M_V,
+    M_W_IN as M_W_IN, M_W_OUT as M_W_OUT, M_Y as M_Y, M_Z as M_Z, MEASUREMENT_FIELDS as MEASUREMENT_FIELDS)
 from hdd_common.saturation import sat
 from hdd_plant_pkg.disturbances import input_disturbance_at, output_pulse_at
 from hdd_plant_pkg.lugre import friction_ripple_factor, lugre_rates
@@ -27,9 +30,6 @@ PLANT_PARAMS = 19
 # State vector: q, q', z at t_k, the command held over the last interval, the sample index k.
 S_Q, S_V, S_Z, S_U_HELD, S_K = range(5)
 PLANT_STATE = 5
-# A measurement row: what PlantSample / PlantState.msg carry.
-M_T, M_Y, M_Q, M_V, M_Z, M_FRICTION, M_W_IN, M_W_OUT, M_NOISE, M_U_APPLIED = range(10)
-MEASUREMENT_FIELDS = ("t", "y", "q", "q_dot", "z", "friction", "w_in", "w_out", "noise", "u_applied")
 
 
 # Scratch rows of plant_advance_batch: per run, the held command, t_k, the RK4 step h = Te / substeps (divided once

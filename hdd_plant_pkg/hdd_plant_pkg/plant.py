@@ -1,7 +1,7 @@
 """VCM plant M q'' + F(q', z) = sat(u) + w_in(t), measured as y = q + w_out + noise.
 
-Lock-step protocol: ``measure(k)`` returns y_k at t_k = k Te; the controller answers u_k;
-``advance(u_k)`` integrates [t_k, t_{k+1}) with u_k held (zero-order hold). The arithmetic is the plant kernels'
+Lock-step protocol: ``measure(k)`` returns y_k at t_k = k Te (``last_sample`` has the whole PlantSample); the
+controller answers u_k; ``advance(u_k)`` integrates [t_k, t_{k+1}) with u_k held (zero-order hold). The arithmetic is the plant kernels'
 (hdd_plant_pkg.kernels), run as a batch of one; this class adds the protocol checks and the noise stream.
 """
 
@@ -12,9 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hdd_common.layouts.plant_measurement import M_Y, MEASUREMENT_SIZE, PlantSample
 from hdd_plant_pkg import kernels
 from hdd_plant_pkg.disturbances import InputDisturbance, MeasurementNoise, OutputPulse
 from hdd_plant_pkg.lugre import LuGre
+
+__all__ = ["FrictionRipple", "MeasuredPlant", "PlantSample", "VcmPlant", "pack_parameters"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -23,23 +26,6 @@ class FrictionRipple:
 
     amplitude: float = 0.0
     wavelength: float = 1e-5
-
-
-@dataclass(slots=True)
-class PlantSample:
-    """True state and measurement at t_k (mirrors PlantState.msg + the measured y)."""
-
-    sample: int
-    t: float
-    y: float
-    q: float
-    q_dot: float
-    z: float
-    friction: float
-    w_in: float
-    w_out: float
-    noise: float
-    u_applied: float
 
 
 def pack_parameters(*, sample_time: float, substeps: int, mass: float, friction: LuGre, u_max: float,
@@ -61,23 +47,44 @@ def pack_parameters(*, sample_time: float, substeps: int, mass: float, friction:
 
 
 class MeasuredPlant:
-    """What the plants share of the lock-step protocol's measuring side: ``measurement(k)`` (the subclass's) leaves
-    sample k's measurement row in ``_row`` ((1, 1, 10), layout kernels.M_*) and returns y_k; ``measure(k)`` builds
-    the whole PlantSample from that row once, for a recorded state."""
+    """What the plants share of the lock-step protocol's measuring side: one kernel call per sample.
+
+    ``measure(k)`` returns y_k, which is all the loop needs; the subclass's ``_measure_row(k)`` leaves sample k's
+    measurement row in ``_row`` ((1, 1, MEASUREMENT_SIZE), layout M_*). ``last_sample`` is that row as a
+    PlantSample, built on first use (only what records the true state pays for it). ``_measured``: the row holds
+    sample ``_k``; a subclass's advance calls ``_advanced`` to start the next sample."""
 
     _row: np.ndarray
-    _cached: PlantSample | None
+    _k: int
+    _measured: bool
+    _sample: PlantSample | None
 
-    def measurement(self, k: int) -> float:
+    def _measure_row(self, k: int) -> None:
         raise NotImplementedError
 
-    def measure(self, k: int) -> PlantSample:
-        """Measurement and true state of sample k (must be the plant's current sample)."""
-        cached = self._cached
-        if cached is None or k != cached.sample:  # an out-of-order k: measurement() says why
-            self.measurement(k)
-            cached = self._cached = PlantSample(k, *self._row[0, 0].tolist())
-        return cached
+    def measure(self, k: int) -> float:
+        """y_k, the measurement of sample k (must be the plant's current sample; a repeated k gives the same y_k,
+        drawing no new noise)."""
+        if k != self._k:
+            raise ValueError(f"measure({k}) out of order: the plant is at sample {self._k}")
+        if not self._measured:
+            self._measure_row(k)
+            self._measured = True
+        return float(self._row[0, 0, M_Y])
+
+    @property
+    def last_sample(self) -> PlantSample:
+        """Measurement and true state of the sample last measured (ValueError before its measure(k))."""
+        sample = self._sample
+        if sample is None:
+            if not self._measured:
+                raise ValueError(f"last_sample: sample {self._k} is not measured yet (call measure({self._k}))")
+            sample = self._sample = PlantSample.of_row(self._k, self._row[0, 0].tolist())
+        return sample
+
+    def _advanced(self) -> None:
+        """The plant moved to its next sample (or took over another run): nothing measured there yet."""
+        self._measured, self._sample = False, None
 
 
 class VcmPlant(MeasuredPlant):
@@ -114,12 +121,11 @@ class VcmPlant(MeasuredPlant):
         self._pp = self.parameters.reshape(-1, 1)
         self._ps = kernels.initial_state(1)
         self._work = np.zeros((kernels.PLANT_WORK, 1))
-        self._row = np.zeros((1, 1, len(kernels.MEASUREMENT_FIELDS)))
+        self._row = np.zeros((1, 1, MEASUREMENT_SIZE))
         self._noise = np.zeros((1, 1))
         self._u = np.zeros(1)
         self._k = 0
-        self._measured = False  # _row holds sample k's measurement
-        self._cached: PlantSample | None = None
+        self._advanced()
 
     @property
     def k(self) -> int:
@@ -137,16 +143,9 @@ class VcmPlant(MeasuredPlant):
         """The kernels' state vector (layout kernels.S_*), a copy."""
         return self._ps[:, 0].copy()
 
-    def measurement(self, k: int) -> float:
-        """y_k alone, from the same kernel call as measure(k): what the node sends on the loop's critical path
-        without building the PlantSample (~2 us a sample)."""
-        if k != self._k:
-            raise ValueError(f"measure({k}) out of order: the plant is at sample {self._k}")
-        if not self._measured:
-            self._noise[0, 0] = self.noise(k)
-            kernels.plant_measure_batch(self._pp, self._ps, self._noise, self._row, 0, 0, 1)
-            self._measured = True
-        return float(self._row[0, 0, kernels.M_Y])
+    def _measure_row(self, k: int) -> None:
+        self._noise[0, 0] = self.noise(k)
+        kernels.plant_measure_batch(self._pp, self._ps, self._noise, self._row, 0, 0, 1)
 
     def advance(self, u_command: float) -> None:
         """Hold sat(u_command) over [t_k, t_{k+1}) and integrate to sample k+1."""
@@ -155,7 +154,7 @@ class VcmPlant(MeasuredPlant):
         self._u[0] = u_command
         kernels.plant_advance_batch(self._pp, self._ps, self._u, self._work, 0, 1)
         self._k += 1
-        self._measured, self._cached = False, None
+        self._advanced()
 
     def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """The (P, 1) parameter and (S, 1) state arrays the kernels step (the engine's loop steps them in place)."""
@@ -167,4 +166,4 @@ class VcmPlant(MeasuredPlant):
             raise ValueError("a run-time change cannot change plant_model")
         self._ps[:] = old._ps  # same class
         self._k = int(self._ps[kernels.S_K, 0])
-        self._measured, self._cached = False, None
+        self._advanced()

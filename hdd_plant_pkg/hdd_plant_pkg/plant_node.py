@@ -356,7 +356,7 @@ class PlantNode(ManagedLoopNode):
             if self.pub_meas.wanted():
                 sec, nanosec = self._stamp(self.k)
                 self.pub_meas.publish(wire.encode_measurement(sec, nanosec, self.k, self.sample_time,
-                                                              self.plant.measurement(self.k)))
+                                                              self.plant.measure(self.k)))
                 self._t_meas = time.perf_counter_ns()
         elif step == STARTUP_TIMEOUT:
             self._finish(EXIT_NO_PEER, f"no controller on {topics.COMMAND} within startup_timeout = "
@@ -449,17 +449,15 @@ class PlantNode(ManagedLoopNode):
         """Measure sample k and send it: /clock, y_k, then (recorded) the true state."""
         sec, nanosec = self._stamp(k)
         self.display.tick()
-        state = self.plant.measure(k) if self.pub_state.wanted() else None  # the true state only for a reader
-        y = self.plant.measurement(k) if state is None else state.y
+        y = self.plant.measure(k)
+        state = self.plant.last_sample if self.pub_state.wanted() else None  # the true state only for a reader
         if self.pub_clock.wanted():  # first: the recorder's sim-time log stamps follow /clock
             self.pub_clock.publish(wire.encode_clock(sec, nanosec))
         if self.pub_meas.wanted():  # then y, so the controller starts before the state is sent (+6 %)
             self.pub_meas.publish(wire.encode_measurement(sec, nanosec, k, self.sample_time, y))
             self._t_meas = time.perf_counter_ns()
         if state is not None:  # the true state is only recorded: sent after y, off the critical path
-            self.pub_state.publish(wire.encode_plant_state(sec, nanosec, k, state.q, state.q_dot, state.z,
-                                                           state.friction, state.w_in, state.w_out, state.noise,
-                                                           state.u_applied))
+            self.pub_state.publish(wire.encode_plant_sample(sec, nanosec, state))
 
     def _on_command(self, data: bytes) -> None:
         try:

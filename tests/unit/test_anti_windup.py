@@ -31,7 +31,8 @@ def test_integral_next_hand_worked() -> None:
 
 def test_pid_first_samples_hand_worked() -> None:
     ctrl = make_controller({"controller_type": "pid", "pid.kp": 1e6, "pid.ki": 1e8, "pid.kd": 10.0})
-    out0 = ctrl.update(0, 0.0)  # e1 = 1 um, e1' = 0: u0 = Kp e1 + I0 = 1.0; I1 = Te Ki e1 = 5e-5 * 100 = 5e-3
+    ctrl.update(0, 0.0)
+    out0 = ctrl.last_output  # e1 = 1 um, e1' = 0: u0 = Kp e1 + I0 = 1.0; I1 = Te Ki e1 = 5e-5 * 100 = 5e-3
     assert out0.u == pytest.approx(1.0) and out0.weights == () and out0.e2 == 0.0
     out1 = ctrl.update(1, 0.5e-6)  # e1 = 0.5 um, v = 0.5e-6/5e-5 = 0.01 m/s: 0.5 - 0.1 + 5e-3
     assert out1.u == pytest.approx(0.5 - 0.1 + 5e-3)
@@ -63,7 +64,8 @@ def test_strategy_switch_at_run_time_is_bumpless_and_validated() -> None:
         ctrl.update(k, 1e-7 * k)
     last = ctrl.last_output
     new = retuned(ctrl, {"reference.type": "sine", "anti_windup.strategy": "back_calculation"})
-    assert new.update(49, 0.0) is last  # same run: the repeated sample is answered from the handed-over state
+    new.update(49, 0.0)
+    assert new.last_output is last  # same run: the repeated sample is answered from the handed-over state
     out = new.update(50, 1e-7 * 50)
     assert np.isfinite(out.u)
     assert any("integral_min" in r for r in validate_values({"anti_windup.integral_min": 1.0,

@@ -71,7 +71,7 @@ def test_node_plant_object_equals_engine():
     plant, ctrl = make_plant(pv), make_controller(cv)
     y, u = np.empty(N), np.empty(N)
     for k in range(N):
-        y[k] = plant.measure(k).y
+        y[k] = plant.measure(k)
         u[k] = ctrl.update(k, y[k]).u
         plant.advance(u[k])
     sim = simulate(pv, cv)
@@ -87,7 +87,7 @@ def test_node_objects_run_the_baseline_as_the_engine():
     plant, ctrl = make_plant(pv), make_controller(cv)
     y, u, commands = np.empty(N), np.empty(N), np.empty((N, 2))
     for k in range(N):
-        y[k] = plant.measure(k).y
+        y[k] = plant.measure(k)
         out = ctrl.update(k, y[k])
         u[k], commands[k] = out.u, out.u_inputs
         plant.advance_commands(out.u_inputs)

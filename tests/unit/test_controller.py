@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hdd_controller_pkg.anti_windup import AW_NONE, integral_next
-from hdd_controller_pkg.controllers import make_controller
+from hdd_controller_pkg.controllers import ControlOutput, make_controller
 from hdd_controller_pkg.derivative import FilteredDifference
 from hdd_controller_pkg.nn import grid_centres, nn_update, rbf_features
 from hdd_controller_pkg.parameters import defaults, nn_scales, table1_gains, validate_values
@@ -110,11 +110,19 @@ def test_nn_against_numpy_reference() -> None:
     assert f == pytest.approx(f_ref, rel=1e-11)
 
 
+def output(ctrl, k: int, y: float) -> ControlOutput:
+    """update(k, y), then the sample's whole output (what the node records)."""
+    ctrl.update(k, y)
+    out = ctrl.last_output
+    assert out is not None
+    return out
+
+
 def test_pd_hand_worked_and_saturation() -> None:
     assert pd_law(2e7, 1e3, 1e-7, 1e-4) == pytest.approx(2.1)
     ctrl = make_controller({"controller_type": "pd"})
     assert ctrl.controller_type == "pd"
-    first = ctrl.update(0, 0.0)  # e1 = 1 um -> Kp e1 = 20 V
+    first = output(ctrl, 0, 0.0)  # e1 = 1 um -> Kp e1 = 20 V
     assert (first.u_raw, first.u, first.saturated) == (pytest.approx(20.0), 3.0, True)
     assert first.weights == () and first.e2 == 0.0
     ctrl = make_controller({"controller_type": "pd"})
@@ -127,14 +135,15 @@ def test_pd_hand_worked_and_saturation() -> None:
 def test_rise_nn_controller_first_samples() -> None:
     ctrl = make_controller({})
     assert ctrl.controller_type == "rise_nn"
-    out0 = ctrl.update(0, 0.0)
+    out0 = output(ctrl, 0, 0.0)
     assert out0.mu == 0.0 and out0.u == 0.0 and out0.nn_output == 0.0
     assert out0.e2 == pytest.approx(1500.0 * 1e-6)  # e1' = 0 at k = 0
     assert len(out0.weights) == 28 and out0.weight_norm == 0.0
-    out1 = ctrl.update(1, 0.0)
+    out1 = output(ctrl, 1, 0.0)
     # mu1 = I1 = Te ((ks+1) a2 e2 + b1) with e2 = 1.5e-3
     assert out1.mu == pytest.approx(5e-5 * (1851 * 1500 * 1.5e-3 + 1.0))
-    assert ctrl.update(1, 0.0) is out1  # repeated sample: same answer, no state change
+    command = ctrl.update(1, 0.0)
+    assert ctrl.update(1, 0.0) is command and ctrl.last_output is out1  # repeated sample: same answer, no state change
     with pytest.raises(ValueError, match="out of order"):
         ctrl.update(5, 0.0)
 
@@ -179,14 +188,14 @@ def test_rise_nn_controller_reports_w_k_and_never_rewrites_it() -> None:
     ctrl = make_controller({"reference.type": "sine"})
     for k in range(60):
         w_k = ctrl.state[kernels.X_W:kernels.X_W + 28]  # W_k before the update of sample k
-        out = ctrl.update(k, 1e-7 * math.sin(k))
+        out = output(ctrl, k, 1e-7 * math.sin(k))
         assert out.weights == tuple(w_k.tolist()) and all(type(v) is float for v in out.weights)
         assert out.weight_norm == pytest.approx(math.sqrt(float(w_k @ w_k)), rel=1e-14, abs=1e-300)
         w_next = ctrl.state[kernels.X_W:kernels.X_W + 28]
         assert out.e2 == 0.0 or not np.array_equal(w_next, w_k)  # W_{k+1} moved on, W_k as reported stays
     assert any(out.weights)
     off = make_controller({"nn.enabled": False})
-    outs = [off.update(k, 0.0) for k in range(3)]
+    outs = [output(off, k, 0.0) for k in range(3)]
     assert outs[0].weights == (0.0,) * 28 and outs[2].nn_output == 0.0 and outs[2].weight_norm == 0.0
 
 
@@ -204,9 +213,9 @@ def test_saturation_flags_match_sat() -> None:
 
 
 @pytest.mark.parametrize("law", ["pd", "rise_nn", "pid", "benchmark_baseline"])
-def test_command_is_update_without_the_output_built(law: str) -> None:
-    """The node's command() path sends update()'s u, u_raw, saturated and u_inputs, and last_output (built later,
-    on demand) is update's output, also across a retune half-way (the old law's output built at the hand-over)."""
+def test_update_is_the_command_of_last_output_built_or_not(law: str) -> None:
+    """The node sends update()'s u, u_raw, saturated and u_inputs, and last_output (built on demand, for a recorded
+    state) is that sample's output, also across a retune half-way (the old law's output handed over)."""
     from hdd_controller_pkg.controllers import retuned
 
     values = {"controller_type": law, "reference.target": 2e-6, "u_max": 0.05}
@@ -219,16 +228,18 @@ def test_command_is_update_without_the_output_built(law: str) -> None:
         if k == 60:
             changed = {**values, "pd.kp": 2e7, "rise.ks": 900.0}
             full, lean = retuned(full, changed), retuned(lean, changed)
-        out = full.update(k, y)
-        u, u_raw, sat, u_inputs = lean.command(k, y)
-        assert (u, u_raw, sat, u_inputs) == (out.u, out.u_raw, out.saturated, out.u_inputs)
+        command = full.update(k, y)
+        out = full.last_output
+        assert out is not None
+        u, u_raw, sat, u_inputs = lean.update(k, y)
+        assert (u, u_raw, sat, u_inputs) == (out.u, out.u_raw, out.saturated, out.u_inputs) == command
         if k % 7 == 0:  # the recorder does not take every sample in this test: some outputs are never built
             assert lean.last_output == out
-        assert lean.command(k, y) == (u, u_raw, sat, u_inputs)  # a repeated sample: same command, state untouched
+        assert lean.update(k, y) == (u, u_raw, sat, u_inputs)  # a repeated sample: same command, state untouched
         saturated += sat
     assert lean.last_output == full.last_output
     assert np.array_equal(lean.state, full.state)
     if law != "benchmark_baseline":
         assert saturated > 0  # the limit was reached: the flag is compared both ways
     with pytest.raises(ValueError, match="out of order"):
-        lean.command(200, 0.0)
+        lean.update(200, 0.0)

@@ -47,7 +47,7 @@ def run_loop(path: str, point: str, amplitude: float) -> dict[str, np.ndarray]:
                             "excitation.duration": n * SAMPLE_TIME})
     y, u, r = np.empty(n), np.empty(n), np.empty(n)
     for k in range(n):
-        y[k] = plant.measure(k).y
+        y[k] = plant.measure(k)
         out = ctrl.update(k, y[k])
         u[k], r[k] = out.u_inputs[0], ctrl.excitation_at(k)
         plant.advance_commands(out.u_inputs)

@@ -122,7 +122,8 @@ def test_presliding_plant_is_the_plant_for_small_moves():
     q_lin, q = [], []
     for uk in u:
         q_lin.append(float((c @ x)[0, 0]))
-        q.append(plant.measure(plant.k).q)
+        plant.measure(plant.k)
+        q.append(plant.last_sample.q)
         plant.advance(float(uk))
         x = a @ x + b * uk
     q_lin, q = np.array(q_lin), np.array(q)

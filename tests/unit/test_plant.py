@@ -44,7 +44,8 @@ def test_lugre_presliding_is_a_spring() -> None:
     assert z == pytest.approx(q, rel=1e-2)
     assert 1e5 * z == pytest.approx(0.01, rel=1e-6)  # at rest F = s0 z balances u exactly
     assert abs(v) < 1e-9
-    assert plant.measure(2000).friction == pytest.approx(0.01, rel=1e-6)
+    plant.measure(2000)
+    assert plant.last_sample.friction == pytest.approx(0.01, rel=1e-6)
 
 
 def _plant_vs_solve_ivp(w_in: InputDisturbance, substeps: int) -> np.ndarray:
@@ -121,12 +122,16 @@ def test_noise_reproducible_and_seed_dependent() -> None:
 
 def test_plant_protocol_and_actuator_limit() -> None:
     plant = make_plant({"noise.std": 0.0})
-    s0 = plant.measure(0)
-    assert plant.measure(0) is s0  # a repeated measure does not redraw
+    y0 = plant.measure(0)
+    s0 = plant.last_sample
+    assert plant.measure(0) == y0 and plant.last_sample is s0  # a repeated measure does not redraw
     with pytest.raises(ValueError, match="out of order"):
         plant.measure(1)
     plant.advance(10.0)
-    s1 = plant.measure(1)
+    with pytest.raises(ValueError, match="not measured"):
+        plant.last_sample  # noqa: B018 - sample 1's record before its measure(1)
+    plant.measure(1)
+    s1 = plant.last_sample
     assert s1.u_applied == 3.0 and s1.t == 5e-5
     # From rest q'' ~ 3/M, so q(Te) ~ 3 Te^2 / 2; the micro-damping s1 q' (<= 0.05 N) costs ~1 %.
     assert s1.q == pytest.approx(3.0 * 5e-5**2 / 2, rel=3e-2)
@@ -147,9 +152,9 @@ def test_plant_inertia_error_and_parameters() -> None:
 
 
 @pytest.mark.parametrize("model", ["vcm", "hdd_benchmark"])
-def test_measurement_is_measure_y_from_one_kernel_call(model: str) -> None:
-    """The node sends measurement(k) and builds measure(k) only for a recorded state: the same y, the noise drawn
-    once, and the same out-of-order refusal."""
+def test_last_sample_is_the_measured_row_from_one_kernel_call(model: str) -> None:
+    """The node sends measure(k)'s y and builds last_sample only for a recorded state: the same y, the noise drawn
+    once whether or not the record is built, and the out-of-order refusal."""
     values = {"noise.std": 1e-8, "noise.seed": 5, "num_samples": 50}
     if model == "hdd_benchmark":
         from hdd_plant_pkg.benchmark import SAMPLE_TIME
@@ -157,14 +162,13 @@ def test_measurement_is_measure_y_from_one_kernel_call(model: str) -> None:
         values = {"plant_model": "hdd_benchmark", "sample_time": SAMPLE_TIME, "num_samples": 50}
     a, b = make_plant(values), make_plant(values)
     for k in range(40):
-        y = b.measurement(k)
+        y = b.measure(k)
         if k % 3 == 0:
-            assert b.measure(k).y == y
-        s = a.measure(k)
-        assert s.y == y and b.measurement(k) == y
-        assert b.measure(k) == s
-        with pytest.raises(ValueError, match="out of order"):
-            b.measurement(k + 1)
+            assert b.last_sample.y == y
+        assert a.measure(k) == y
+        s = a.last_sample
+        assert s.y == y and s.sample == k and b.measure(k) == y
+        assert b.last_sample == s
         with pytest.raises(ValueError, match="out of order"):
             b.measure(k + 1)
         u = 0.1 * math.sin(0.3 * k)

@@ -21,11 +21,13 @@ def seek_run(tracks: int, law: str, n: int = 4000, start: int = 20):
     ctrl = make_controller(values)
     servo, u, modes, ys = None, [], [], []
     for k in range(n):
-        y = plant.measure(k).y
+        y = plant.measure(k)
         ys.append(y)
         if k == start:
             servo = SeekServo(values, tracks * PITCH, ctrl.state, ctrl.last_output)
-        out = (servo or ctrl).update(k, y)
+        law = servo or ctrl
+        law.update(k, y)
+        out = law.last_output
         u.append(out.u)
         modes.append(out.controller_type)
         plant.advance(out.u)
@@ -87,11 +89,11 @@ def test_a_new_target_preempts_the_seek():
         if k == 100:
             assert servo.mode == S.MODE_SEEK
             servo.retarget(10 * PITCH)
-        plant.advance(servo.update(k, plant.measure(k).y).u)
+        plant.advance(servo.update(k, plant.measure(k)).u)
         if k > 100 and servo.settled:
             break
     assert servo.settled and servo.target == 10 * PITCH
-    assert abs(plant.measure(plant.k).y - 10 * PITCH) < 0.1 * PITCH
+    assert abs(plant.measure(plant.k) - 10 * PITCH) < 0.1 * PITCH
 
 
 def test_goals_beyond_the_stroke_or_not_finite_are_refused_with_a_reason():
@@ -129,12 +131,13 @@ def baseline_seek_run(tracks: int, variation: int = 0):
     hold = make_follower({**values, "reference.target": 0.0})
     servo, commands, modes, ys = None, [], [], []
     for k in range(n):
-        y = plant.measure(k).y
+        y = plant.measure(k)
         ys.append(y)
         if k == study.START:
             servo = SeekServo(values, tracks * study.BENCHMARK_PITCH, hold.state, hold.last_output)
         law = servo or hold
-        out = law.update(k, y)
+        law.update(k, y)
+        out = law.last_output
         modes.append(out.controller_type)
         commands.append(law.commands or (out.u,) * plant.num_inputs)  # the seek: one command on both inputs
         plant.advance_commands(commands[-1])

@@ -79,7 +79,7 @@ def test_batch_rows_equal_runs_alone_and_node_objects(files):
     plant, ctrl = make_plant(pv), make_controller(cv)
     y, commands = np.empty(N), np.empty((N, 2))
     for k in range(N):
-        y[k] = plant.measure(k).y
+        y[k] = plant.measure(k)
         commands[k] = ctrl.update(k, y[k]).u_inputs
         plant.advance_commands(tuple(commands[k]))
     assert np.array_equal(y, bt.row(0).y) and np.array_equal(commands, bt.row(0).commands)
@@ -90,16 +90,16 @@ def test_switch_to_state_space_is_bumpless(files):
     pv = {**PLANT, "benchmark.variation": 0}
     plant, ctrl = make_plant(pv), make_controller(PD)
     for k in range(100):
-        out = ctrl.update(k, plant.measure(k).y)
+        out = ctrl.update(k, plant.measure(k))
         plant.advance(out.u)
     last = out.u
     ctrl = retuned(ctrl, _ss(small))
-    first = ctrl.update(100, plant.measure(100).y)
+    first = ctrl.update(100, plant.measure(100))
     assert first.u_inputs == pytest.approx((last, last), rel=1e-12, abs=1e-18)
     plant.advance_commands(first.u_inputs)
     # and back: PD takes the state-space law's last command
     ctrl = retuned(ctrl, PD)
-    assert ctrl.update(101, plant.measure(101).y).u == pytest.approx(first.u_inputs[0], rel=1e-12)
+    assert ctrl.update(101, plant.measure(101)).u == pytest.approx(first.u_inputs[0], rel=1e-12)
 
 
 def _write(path, **arrays):

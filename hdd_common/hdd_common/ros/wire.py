@@ -18,6 +18,10 @@ Every type starts with the stamp and (except Clock) the sample index::
         p qd  p+8 qd_dot  p+16 qd_ddot  p+24 y  p+32 e1  p+40 e1_dot  p+48 e2  p+56 mu  p+64 nn_output
         p+72 weight_norm  p+80 uint32 n  p+84 padding  p+88 n float64 weights  then u_raw, u
 
+The PlantState and ControllerState fields after the sample index are the layouts' PLANT_STATE_FIELDS and
+CONTROLLER_STATE_FIELDS (hdd_common.layouts), in that order; ``encode_plant_sample`` and ``encode_control_output``
+send those records.
+
 Padding bytes: rclpy/Fast-CDR leaves them uninitialised (they differ from call to call); we write zeros,
 so our bytes equal serialize_message's everywhere except padding, and have the same length.
 Decoders return plain tuples (orders in each docstring) and raise ValueError naming the problem for any
@@ -29,18 +33,26 @@ from __future__ import annotations
 
 import struct
 from collections.abc import Callable, Sequence
+from operator import attrgetter
 from typing import Any, TypeVar
+
+from hdd_common.layouts.controller_output import CONTROLLER_STATE_FIELDS, O_W_NORM, ControlOutput
+from hdd_common.layouts.plant_measurement import PLANT_STATE_FIELDS, PlantSample
 
 HEADER = b"\x00\x01\x00\x00"
 _HDR = 0x100  # HEADER read as a little-endian uint32
 
 _MEAS = struct.Struct("<IiIQdd")
 _VCM = struct.Struct("<IiIQddd?3xI")  # up to len(u_inputs); the float64 elements follow at 52
-_PLANT = struct.Struct("<IiIQ8d")
+_PLANT = struct.Struct(f"<IiIQ{len(PLANT_STATE_FIELDS)}d")
 _CLOCK = struct.Struct("<IiI")
 _CS_HEAD = struct.Struct("<IiIQI")  # header, sec, nanosec, sample, string length (incl. NUL)
-_CS_MID = struct.Struct("<10dI4x")  # qd .. weight_norm, len(weights), padding to 8
-_CS_TAIL = struct.Struct("<2d")  # u_raw, u
+_CS_SCALARS = O_W_NORM + 1  # qd .. weight_norm: the output row's head
+_CS_MID = struct.Struct(f"<{_CS_SCALARS}dI4x")  # qd .. weight_norm, len(weights), padding to 8
+_CS_TAIL_N = len(CONTROLLER_STATE_FIELDS) - _CS_SCALARS - 2  # u_raw, u: after the law's name, scalars and weights
+_CS_TAIL = struct.Struct(f"<{_CS_TAIL_N}d")
+_PLANT_SAMPLE_STATE = attrgetter(*PLANT_STATE_FIELDS)
+_CONTROL_OUTPUT_STATE = attrgetter(*CONTROLLER_STATE_FIELDS)
 _CS_ENC: dict[tuple[int, int], struct.Struct] = {}  # (padded string field size, n) -> whole-message Struct
 _F64S: dict[int, struct.Struct] = {}  # n -> "<nd"
 
@@ -158,6 +170,11 @@ def encode_plant_state(
     return _PLANT.pack(_HDR, sec, nanosec, sample, q, q_dot, z, friction, w_in, w_out, noise, u_applied)
 
 
+def encode_plant_sample(sec: int, nanosec: int, sample: PlantSample) -> bytes:
+    """The PlantState of a plant's record (its sample index and PLANT_STATE_FIELDS)."""
+    return _PLANT.pack(_HDR, sec, nanosec, sample.sample, *_PLANT_SAMPLE_STATE(sample))
+
+
 def decode_plant_state(data: bytes) -> tuple[Any, ...]:
     """(sec, nanosec, sample, q, q_dot, z, friction, w_in, w_out, noise, u_applied) of a PlantState."""
     try:
@@ -209,11 +226,16 @@ def encode_controller_state(
     field = ((len(text) + 28) & ~7) - 20  # chars + NUL + padding to 8 (the chars start 20 B into the data)
     s = _CS_ENC.get((field, n))
     if s is None:
-        s = _CS_ENC[(field, n)] = struct.Struct(f"<IiIQI{field}s10dI4x{n}d2d")
+        s = _CS_ENC[(field, n)] = struct.Struct(f"<IiIQI{field}s{_CS_SCALARS}dI4x{n}d{_CS_TAIL_N}d")
     return s.pack(
         _HDR, sec, nanosec, sample, len(text) + 1, text, qd, qd_dot, qd_ddot, y, e1, e1_dot, e2, mu,
         nn_output, weight_norm, n, *weights, u_raw, u,
     )
+
+
+def encode_control_output(sec: int, nanosec: int, sample: int, output: ControlOutput) -> bytes:
+    """The ControllerState of sample ``sample``'s controller record (its CONTROLLER_STATE_FIELDS)."""
+    return encode_controller_state(sec, nanosec, sample, *_CONTROL_OUTPUT_STATE(output))
 
 
 def decode_controller_state(data: bytes) -> tuple[Any, ...]:
@@ -226,7 +248,7 @@ def decode_controller_state(data: bytes) -> tuple[Any, ...]:
     if hdr != _HDR:
         raise _bad(data, "ControllerState", "at least 132")
     p = 4 + ((20 + length + 7) & ~7)
-    if p + 104 > size:
+    if p + _CS_MID.size + _CS_TAIL.size > size:
         raise ValueError(f"ControllerState: string length {length} runs past the end of {size} bytes")
     raw = bytes(data[24 : 24 + length])
     if raw.endswith(b"\x00"):
@@ -236,11 +258,13 @@ def decode_controller_state(data: bytes) -> tuple[Any, ...]:
     except UnicodeDecodeError as exc:
         raise ValueError(f"ControllerState: controller_type is not UTF-8 ({exc})") from None
     mid = _CS_MID.unpack_from(data, p)
-    n = mid[10]
-    if p + 104 + 8 * n != size:
-        raise ValueError(f"ControllerState: {size} bytes, but {n} weights need {p + 104 + 8 * n}")
-    weights = _f64s(n).unpack_from(data, p + 88)
-    return (sec, nanosec, sample, text, *mid[:10], weights, *_CS_TAIL.unpack_from(data, p + 88 + 8 * n))
+    n = mid[_CS_SCALARS]
+    end = p + _CS_MID.size + 8 * n + _CS_TAIL.size
+    if end != size:
+        raise ValueError(f"ControllerState: {size} bytes, but {n} weights need {end}")
+    weights = _f64s(n).unpack_from(data, p + _CS_MID.size)
+    return (sec, nanosec, sample, text, *mid[:_CS_SCALARS], weights,
+            *_CS_TAIL.unpack_from(data, p + _CS_MID.size + 8 * n))
 
 
 # --- fallback --------------------------------------------------------------------------------------------

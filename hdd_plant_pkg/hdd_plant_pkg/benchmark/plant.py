@@ -1,5 +1,5 @@
 """The benchmark plant as runs of the engine: its arrays for a batch (``BenchmarkBatch``) and one run with the
-plant node's protocol (``BenchmarkPlant``: measure(k) / advance(u), like VcmPlant), both stepped by the kernels of
+plant node's protocol (``BenchmarkPlant``: measure(k), last_sample, advance(u), like VcmPlant), both stepped by the kernels of
 hdd_plant_pkg.benchmark.kernels. Positions are in metres (tracks x TRACK_PITCH), so every controller and scorer of
 the project works on it unchanged; the PES in tracks is y / TRACK_PITCH.
 """
@@ -13,14 +13,14 @@ from functools import lru_cache
 import numpy as np
 
 from hdd_common.lti import StateSpace
-from hdd_plant_pkg import kernels as vcm_kernels
+from hdd_common.layouts.plant_measurement import MEASUREMENT_SIZE
 from hdd_plant_pkg.benchmark import kernels
 from hdd_plant_pkg.benchmark import parameters as benchmark_parameters
 from hdd_plant_pkg.benchmark.model import discrete_plant, variation
 from hdd_plant_pkg.benchmark.parameter_sets import SAMPLE_TIME
 from hdd_plant_pkg.benchmark.disturbances import BenchmarkDisturbances
 from hdd_plant_pkg.benchmark.run import benchmark_disturbances
-from hdd_plant_pkg.plant import MeasuredPlant, PlantSample
+from hdd_plant_pkg.plant import MeasuredPlant
 
 BENCHMARK_NAMES = frozenset(spec.name for spec in benchmark_parameters.PARAMETERS)
 MODEL_NAMES = frozenset(("benchmark.variation", "benchmark.input_delay", "benchmark.seek_mode"))
@@ -107,7 +107,8 @@ class BenchmarkBatch:
 
 
 class BenchmarkPlant(MeasuredPlant):
-    """One benchmark run with VcmPlant's protocol: measure(k) gives y_k [m]; advance(u) holds u [A] on every
+    """One benchmark run with VcmPlant's protocol: measure(k) gives y_k [m] (last_sample the whole measurement row,
+    in metres); advance(u) holds u [A] on every
     plant input (a single-rate controller); advance_commands(us) gives one command per input."""
 
     def __init__(self, values: Mapping[str, object]) -> None:
@@ -115,11 +116,10 @@ class BenchmarkPlant(MeasuredPlant):
         self.sample_time = SAMPLE_TIME
         self.num_samples = int(values["num_samples"])  # type: ignore[call-overload]
         self.batch = BenchmarkBatch.from_values([values], self.num_samples)
-        self._row = np.zeros((1, 1, len(vcm_kernels.MEASUREMENT_FIELDS)))
+        self._row = np.zeros((1, 1, MEASUREMENT_SIZE))
         self._u = np.zeros((1, self.batch.num_inputs))
         self._k = 0
-        self._measured = False  # _row holds sample k's measurement
-        self._cached: PlantSample | None = None
+        self._advanced()
         # The kernels' arguments, built once (the arrays are stepped in place): the node calls them every sample.
         self._measure_args = self.batch.measure_arguments()
         (A, B, x, x_next), (force, plant_input, held) = self.batch.advance_arguments()
@@ -139,18 +139,12 @@ class BenchmarkPlant(MeasuredPlant):
         """The plant's LTI state x (tracks, tracks/s, delayed inputs), a copy."""
         return self.batch.x[0].copy()
 
-    def measurement(self, k: int) -> float:
-        """y_k alone, from the same kernel call as measure(k) (VcmPlant.measurement); k < num_samples: the
-        disturbances are precomputed for the run."""
-        if k != self._k:
-            raise ValueError(f"measure({k}) out of order: the plant is at sample {self._k}")
+    def _measure_row(self, k: int) -> None:
+        """k < num_samples: the disturbances are precomputed for the run."""
         if k >= self.num_samples:
             raise ValueError(f"measure({k}): the benchmark plant's disturbances end at num_samples = "
                              f"{self.num_samples}")
-        if not self._measured:
-            kernels.benchmark_measure_batch(*self._measure_args, self._row, k, 0, 0, 1)
-            self._measured = True
-        return float(self._row[0, 0, vcm_kernels.M_Y])
+        kernels.benchmark_measure_batch(*self._measure_args, self._row, k, 0, 0, 1)
 
     def advance(self, u_command: float) -> None:
         """Hold u_command [A] over [t_k, t_k+1) on every plant input and step to sample k+1."""
@@ -170,7 +164,7 @@ class BenchmarkPlant(MeasuredPlant):
         # The kernels index the disturbances by the sample: a batch of one at sample k.
         kernels.benchmark_advance_batch(*self._advance_args, self._k, 0, 1)
         self._k += 1
-        self._measured, self._cached = False, None
+        self._advanced()
 
     def continue_from(self, old: BenchmarkPlant) -> None:
         """Take over ``old``'s run (state, last command, sample index); the models must have the same size."""
@@ -180,4 +174,4 @@ class BenchmarkPlant(MeasuredPlant):
         self.batch.x[:] = old.batch.x
         self.batch.held[:] = old.batch.held
         self._k = old.k
-        self._measured, self._cached = False, None
+        self._advanced()

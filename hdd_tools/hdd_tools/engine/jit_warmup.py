@@ -27,7 +27,7 @@ def main() -> int:
                                                                overrides=["num_samples:=20"]).physics()
             simulate(plant_values, controller_values)  # the engine's loop
             plant, law = make_plant(plant_values), make_controller(controller_values)  # the nodes' batches of one
-            plant.advance(law.update(0, plant.measure(0).y).u)
+            plant.advance(law.update(0, plant.measure(0)).u)
     print(f"[hdd-setup] kernels compiled/loaded in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
     return 0
 

@@ -1,6 +1,6 @@
 """In-process lock-step simulation of one run: the engine's compiled loop (a batch of one) without ROS.
 
-for k in range(N): s = plant.measure(k); out = ctrl.update(k, s.y); plant.advance(out.u) -- the nodes' loop,
+for k in range(N): y = plant.measure(k); command = ctrl.update(k, y); plant.advance(command.u) -- the nodes' loop,
 with the same kernels, so a run here equals the node graph's bit for bit.
 """
 

@@ -93,8 +93,9 @@ def serve(plant, values: Mapping[str, object], requests: Sequence[tuple[float, f
     rows: list[tuple[float, float, str, float, float]] = []
 
     def step(k: int, controller) -> None:  # a SeekServo, a SampledController, a BaselineFollower
-        y = plant.measure(k).y
-        out = controller.update(k, y)
+        y = plant.measure(k)
+        controller.update(k, y)
+        out = controller.last_output
         velocity = controller.velocity if isinstance(controller, SeekServo) else 0.0
         rows.append((y, out.u, out.controller_type, out.qd, velocity))
         commands = getattr(controller, "commands", None)  # the baseline's one command per plant input

@@ -140,7 +140,8 @@ def min_move_time(inertia_error: float = 0.0, target: float = 1e-6, band: float 
     p = make_plant(plant_values)
     reach = float("nan")
     for k in range(400):
-        if p.measure(k).q >= lo:
+        p.measure(k)
+        if p.last_sample.q >= lo:
             reach = k * te
             break
         p.advance(u_max)
