@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from array import array
 from collections.abc import Sequence
 
 
@@ -20,3 +21,21 @@ def histogram_percentiles(counts: Sequence[int], quantiles: Sequence[float]) -> 
             i += 1
         out.append(i + 0.5)
     return out
+
+
+class LatencyHistogram:
+    """Durations counted in 1-us bins, the last bin for ``bins`` us and more: bounded memory whatever the run length,
+    percentiles at the end (the plant's round trip, measurement k published -> command k received)."""
+
+    def __init__(self, bins: int = 100_000) -> None:
+        self.bins = bins
+        self.counts = array("q", bytes(8 * (bins + 1)))
+
+    def note(self, duration_ns: int) -> None:
+        """Count one duration [ns] (negative: none, not counted)."""
+        if duration_ns >= 0:
+            self.counts[min(duration_ns // 1000, self.bins)] += 1
+
+    def percentiles(self, quantiles: Sequence[float] = (0.5, 0.99)) -> list[float]:
+        """The quantiles [us] of the durations counted (histogram_percentiles; nan before any)."""
+        return histogram_percentiles(self.counts, quantiles)

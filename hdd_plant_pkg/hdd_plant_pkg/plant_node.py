@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 import sys
 import time
-from array import array
 from collections import ChainMap
 
 from hdd_common import topics
@@ -19,7 +18,7 @@ from hdd_common.display import DisplayGate
 from hdd_common.commander_guard import (ABSENT, NAMING_TIMEOUT, RESTART_NAMING_TIMEOUT, TRUSTED, PublisherGuard,
                                         Verdict, publishers_of)
 from hdd_common.ros.fault_reporter import FaultReporter, drain
-from hdd_common.histogram import histogram_percentiles
+from hdd_common.histogram import LatencyHistogram
 from hdd_common.loop_supervision import (EXIT_FAULT_COMPLETE, EXIT_FAULT_STOP, EXIT_NO_PEER, EXIT_USAGE,
                                          FAULT_TOPIC, TrustBinding)
 from hdd_common.ros.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription, matched_writer_count
@@ -68,7 +67,7 @@ class PlantNode(ManagedLoopNode):
         self.k = 0
         self.t_run0 = 0.0
         self.sup: PlantSupervisor | None = None  # the run's phases, made by each activate
-        self.round_trip_hist = array("q", bytes(8 * (ROUND_TRIP_BINS + 1)))
+        self.round_trips = LatencyHistogram(ROUND_TRIP_BINS)
         # Runtime changes: validated when set, applied once between advancing sample k and measuring k+1.
         self.pending: dict[str, object] = {}
         ros_params.change_validator(self, (*parameters.PARAMETERS, *parameters.NODE_PARAMETERS),
@@ -150,9 +149,7 @@ class PlantNode(ManagedLoopNode):
         self.finished = False
         self.controller_silent = False  # in fault for want of commands: its reader will not acknowledge anything
         self.t_run0 = 0.0
-        # Lock-step round trip (measurement k published -> command k received) in 1-us bins, the last bin for >= 0.1 s:
-        # bounded memory whatever the run length; percentiles at the end.
-        self.round_trip_hist = array("q", bytes(8 * (ROUND_TRIP_BINS + 1)))
+        self.round_trips = LatencyHistogram(ROUND_TRIP_BINS)  # measurement k published -> command k received
         self._t_meas = 0
         self.watchdog = self.create_timer(0.05, self._watchdog)
         self._log_waiting(now)
@@ -528,7 +525,7 @@ class PlantNode(ManagedLoopNode):
             self._apply_pending()
         if self.k >= self.num_samples:
             self.sup.t_wait = now = time.monotonic()
-            self._note_round_trip(round_trip_ns)
+            self.round_trips.note(round_trip_ns)
             rate = self.k / max(now - self.t_run0, 1e-9)
             code = EXIT_FAULT_COMPLETE if self.fault_events else 0
             p50, p99 = self.round_trip_percentiles()
@@ -541,15 +538,11 @@ class PlantNode(ManagedLoopNode):
         # publish is one the loop waits for, and Python on the loop's path runs several times slower than in a
         # micro-benchmark; docs/performance.md).
         self.sup.t_wait = time.monotonic()
-        self._note_round_trip(round_trip_ns)
-
-    def _note_round_trip(self, round_trip_ns: int) -> None:
-        if round_trip_ns >= 0:
-            self.round_trip_hist[min(round_trip_ns // 1000, ROUND_TRIP_BINS)] += 1
+        self.round_trips.note(round_trip_ns)
 
     def round_trip_percentiles(self) -> tuple[float, float]:
         """(p50, p99) [us] of measurement-published -> command-received over the run (nan before any)."""
-        p50, p99 = histogram_percentiles(self.round_trip_hist, (0.5, 0.99))
+        p50, p99 = self.round_trips.percentiles((0.5, 0.99))
         return (p50, p99)
 
     def _apply_pending(self) -> None:

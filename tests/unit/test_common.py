@@ -116,3 +116,14 @@ def test_histogram_percentiles_hand_worked() -> None:
     counts = [4, 0, 5, 0, 0, 0, 0, 0, 0, 1]
     assert histogram_percentiles(counts, (0.4, 0.5, 0.9, 0.99)) == [0.5, 2.5, 2.5, 9.5]
     assert all(math.isnan(x) for x in histogram_percentiles([0, 0], (0.5,)))
+
+
+def test_latency_histogram_bins_microseconds_and_caps_the_last_bin() -> None:
+    from hdd_common.histogram import LatencyHistogram
+
+    hist = LatencyHistogram(bins=10)
+    assert all(math.isnan(x) for x in hist.percentiles())
+    for ns in (-1, 0, 999, 1000, 2500, 2999, 10_000, 5_000_000):  # -1: a sample advanced without a command
+        hist.note(ns)
+    assert list(hist.counts) == [2, 1, 2, 0, 0, 0, 0, 0, 0, 0, 2]  # the last bin holds 10 us and more
+    assert hist.percentiles((0.25, 0.5, 1.0)) == [0.5, 2.5, 10.5]  # of 7: the 2nd, 4th and 7th value
