@@ -79,6 +79,7 @@ class SampledController:
         self._cp = self.parameters.reshape(1, -1)
         self._cs = K.initial_state(self.nn_size).reshape(1, -1)
         self._out = np.zeros((1, OUTPUT_SIZE))
+        self._out_view = memoryview(self._out[0])  # the row read as Python floats, without a list (per sample)
         self._w = np.zeros((1, self.nn_size))
         self._y = np.zeros(1)
         self._last_k: int | None = None
@@ -126,7 +127,8 @@ class SampledController:
         """Step the law for measurement y_k of sample k: its command (last_output has the whole output)."""
         if self._run_law(k, y):
             self._last = None
-            self._command = Command.of_row(self._out[0].tolist())
+            command = self._command = Command.of_row(self._out_view)
+            return command
         return self._command  # type: ignore[return-value]
 
     def _run_law(self, k: int, y: float) -> bool:

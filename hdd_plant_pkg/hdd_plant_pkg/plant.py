@@ -55,6 +55,7 @@ class MeasuredPlant:
     sample ``_k``; a subclass's advance calls ``_advanced`` to start the next sample."""
 
     _row: np.ndarray
+    _row_view: memoryview  # of _row[0, 0]: y_k as a Python float without numpy's indexing (per sample)
     _k: int
     _measured: bool
     _sample: PlantSample | None
@@ -70,7 +71,7 @@ class MeasuredPlant:
         if not self._measured:
             self._measure_row(k)
             self._measured = True
-        return float(self._row[0, 0, M_Y])
+        return self._row_view[M_Y]
 
     @property
     def last_sample(self) -> PlantSample:
@@ -79,7 +80,7 @@ class MeasuredPlant:
         if sample is None:
             if not self._measured:
                 raise ValueError(f"last_sample: sample {self._k} is not measured yet (call measure({self._k}))")
-            sample = self._sample = PlantSample.of_row(self._k, self._row[0, 0].tolist())
+            sample = self._sample = PlantSample(self._k, *self._row[0, 0].tolist())
         return sample
 
     def _advanced(self) -> None:
@@ -122,6 +123,7 @@ class VcmPlant(MeasuredPlant):
         self._ps = kernels.initial_state(1)
         self._work = np.zeros((kernels.PLANT_WORK, 1))
         self._row = np.zeros((1, 1, MEASUREMENT_SIZE))
+        self._row_view = memoryview(self._row[0, 0])
         self._noise = np.zeros((1, 1))
         self._u = np.zeros(1)
         self._k = 0

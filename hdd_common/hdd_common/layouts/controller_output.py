@@ -54,9 +54,9 @@ class ControlOutput:
     def of_row(cls, controller_type: str, row: Sequence[float], weights: tuple[float, ...] = (),
                u_inputs: tuple[float, ...] = ()) -> ControlOutput:
         """The record of an output row (OUTPUT_FIELDS order) of the law ``controller_type``."""
-        return cls(controller_type, row[O_QD], row[O_QD_DOT], row[O_QD_DDOT], row[O_Y], row[O_E1], row[O_E1_DOT],
-                   row[O_E2], row[O_MU], row[O_NN], row[O_W_NORM], weights, row[O_U_RAW], row[O_U],
-                   row[O_SATURATED] != 0.0, u_inputs)
+        qd, qd_dot, qd_ddot, y, e1, e1_dot, e2, mu, nn_output, weight_norm, u_raw, u, saturated = row
+        return cls(controller_type, qd, qd_dot, qd_ddot, y, e1, e1_dot, e2, mu, nn_output, weight_norm, weights, u_raw,
+                   u, saturated != 0.0, u_inputs)
 
 
 class Command(NamedTuple):
@@ -70,4 +70,5 @@ class Command(NamedTuple):
     @classmethod
     def of_row(cls, row: Sequence[float], u_inputs: tuple[float, ...] = ()) -> Command:
         """The command part of an output row (OUTPUT_FIELDS order)."""
-        return cls(row[O_U], row[O_U_RAW], row[O_SATURATED] != 0.0, u_inputs)
+        # tuple.__new__: the tuple without NamedTuple's Python-level __new__ (a controller calls this per sample).
+        return tuple.__new__(cls, (row[O_U], row[O_U_RAW], row[O_SATURATED] != 0.0, u_inputs))

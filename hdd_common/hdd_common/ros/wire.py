@@ -20,7 +20,7 @@ Every type starts with the stamp and (except Clock) the sample index::
 
 The PlantState and ControllerState fields after the sample index are the layouts' PLANT_STATE_FIELDS and
 CONTROLLER_STATE_FIELDS (hdd_common.layouts), in that order; ``encode_plant_sample`` and ``encode_control_output``
-send those records.
+send those records (tests/unit/test_layouts.py checks the encoders' order against the layouts and the .msg files).
 
 Padding bytes: rclpy/Fast-CDR leaves them uninitialised (they differ from call to call); we write zeros,
 so our bytes equal serialize_message's everywhere except padding, and have the same length.
@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import struct
 from collections.abc import Callable, Sequence
-from operator import attrgetter
 from typing import Any, TypeVar
 
 from hdd_common.layouts.controller_output import CONTROLLER_STATE_FIELDS, O_W_NORM, ControlOutput
@@ -51,8 +50,7 @@ _CS_SCALARS = O_W_NORM + 1  # qd .. weight_norm: the output row's head
 _CS_MID = struct.Struct(f"<{_CS_SCALARS}dI4x")  # qd .. weight_norm, len(weights), padding to 8
 _CS_TAIL_N = len(CONTROLLER_STATE_FIELDS) - _CS_SCALARS - 2  # u_raw, u: after the law's name, scalars and weights
 _CS_TAIL = struct.Struct(f"<{_CS_TAIL_N}d")
-_PLANT_SAMPLE_STATE = attrgetter(*PLANT_STATE_FIELDS)
-_CONTROL_OUTPUT_STATE = attrgetter(*CONTROLLER_STATE_FIELDS)
+
 _CS_ENC: dict[tuple[int, int], struct.Struct] = {}  # (padded string field size, n) -> whole-message Struct
 _F64S: dict[int, struct.Struct] = {}  # n -> "<nd"
 
@@ -170,9 +168,11 @@ def encode_plant_state(
     return _PLANT.pack(_HDR, sec, nanosec, sample, q, q_dot, z, friction, w_in, w_out, noise, u_applied)
 
 
-def encode_plant_sample(sec: int, nanosec: int, sample: PlantSample) -> bytes:
-    """The PlantState of a plant's record (its sample index and PLANT_STATE_FIELDS)."""
-    return _PLANT.pack(_HDR, sec, nanosec, sample.sample, *_PLANT_SAMPLE_STATE(sample))
+def encode_plant_sample(sec: int, nanosec: int, s: PlantSample) -> bytes:
+    """The PlantState of a plant's record: its sample index and PLANT_STATE_FIELDS (named one by one: an
+    attrgetter of the tuple costs twice as much per sample; tests/unit/test_layouts.py checks the order)."""
+    return _PLANT.pack(_HDR, sec, nanosec, s.sample, s.q, s.q_dot, s.z, s.friction, s.w_in, s.w_out, s.noise,
+                       s.u_applied)
 
 
 def decode_plant_state(data: bytes) -> tuple[Any, ...]:
@@ -233,9 +233,11 @@ def encode_controller_state(
     )
 
 
-def encode_control_output(sec: int, nanosec: int, sample: int, output: ControlOutput) -> bytes:
-    """The ControllerState of sample ``sample``'s controller record (its CONTROLLER_STATE_FIELDS)."""
-    return encode_controller_state(sec, nanosec, sample, *_CONTROL_OUTPUT_STATE(output))
+def encode_control_output(sec: int, nanosec: int, sample: int, o: ControlOutput) -> bytes:
+    """The ControllerState of sample ``sample``'s controller record: its CONTROLLER_STATE_FIELDS (named one by one,
+    as in encode_plant_sample)."""
+    return encode_controller_state(sec, nanosec, sample, o.controller_type, o.qd, o.qd_dot, o.qd_ddot, o.y, o.e1,
+                                   o.e1_dot, o.e2, o.mu, o.nn_output, o.weight_norm, o.weights, o.u_raw, o.u)
 
 
 def decode_controller_state(data: bytes) -> tuple[Any, ...]:

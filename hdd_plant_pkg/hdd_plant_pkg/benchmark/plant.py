@@ -117,6 +117,7 @@ class BenchmarkPlant(MeasuredPlant):
         self.num_samples = int(values["num_samples"])  # type: ignore[call-overload]
         self.batch = BenchmarkBatch.from_values([values], self.num_samples)
         self._row = np.zeros((1, 1, MEASUREMENT_SIZE))
+        self._row_view = memoryview(self._row[0, 0])
         self._u = np.zeros((1, self.batch.num_inputs))
         self._k = 0
         self._advanced()
