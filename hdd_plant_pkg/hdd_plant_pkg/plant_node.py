@@ -33,6 +33,7 @@ from rosgraph_msgs.msg import Clock
 
 from hdd_plant_pkg import parameters
 from hdd_plant_pkg.factory import make_plant, retuned
+from hdd_plant_pkg.node_settings import split_changes
 from hdd_plant_pkg.supervisor import (ADVANCE, COMMAND_TIMEOUT, FAULT_HOLD, HANDSHAKE_TIMEOUT, LOG_WAITING,
                                       RECOVERY_TIMEOUT, RESUME, RUNNING, START, STARTUP_TIMEOUT, WAITING,
                                       PlantSupervisor)
@@ -547,20 +548,12 @@ class PlantNode(ManagedLoopNode):
 
     def _apply_pending(self) -> None:
         applied = dict(self.pending)
-        changes = dict(applied)  # what is left once the plumbing is taken out: the plant's physics
         self.pending.clear()
-        for name in ("command_timeout", "startup_timeout"):
-            if name in changes:
-                setattr(self, name, float(changes.pop(name)))
-        if "display_rate" in changes:
-            self.display.set_rate(float(changes.pop("display_rate")))
-        for name, attr, kind in (("fault.commander_action", "commander_action", str),
-                                 ("fault.accept_restarted_commander", "accept_restarted", bool),
-                                 ("fault.safe_action", "safe_action", str), ("fault.step_period",
-                                 "fault_step_period", float), ("fault.recovery_timeout", "recovery_timeout", float),
-                                 ("fault.command_limit", "command_limit", float)):
-            if name in changes:
-                setattr(self, attr, kind(changes.pop(name)))
+        settings, display_rate, changes = split_changes(applied)  # changes: the plant's physics
+        for attr, value in settings.items():
+            setattr(self, attr, value)
+        if display_rate is not None:
+            self.display.set_rate(display_rate)
         sup = self.sup
         sup.command_timeout, sup.startup_timeout = self.command_timeout, self.startup_timeout
         sup.recovery_timeout = self.recovery_timeout
