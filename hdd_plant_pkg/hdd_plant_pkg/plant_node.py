@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 import sys
 import time
-from array import array
 from collections import ChainMap
 
 from hdd_common import topics
@@ -19,7 +18,7 @@ from hdd_common.display import DisplayGate
 from hdd_common.commander_guard import (ABSENT, NAMING_TIMEOUT, RESTART_NAMING_TIMEOUT, TRUSTED, PublisherGuard,
                                         Verdict, publishers_of)
 from hdd_common.ros.fault_reporter import FaultReporter, drain
-from hdd_common.histogram import histogram_percentiles
+from hdd_common.histogram import LatencyHistogram
 from hdd_common.loop_supervision import (EXIT_FAULT_COMPLETE, EXIT_FAULT_STOP, EXIT_NO_PEER, EXIT_USAGE,
                                          FAULT_TOPIC, TrustBinding)
 from hdd_common.ros.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription, matched_writer_count
@@ -34,6 +33,7 @@ from rosgraph_msgs.msg import Clock
 
 from hdd_plant_pkg import parameters
 from hdd_plant_pkg.factory import make_plant, retuned
+from hdd_plant_pkg.node_settings import split_changes
 from hdd_plant_pkg.supervisor import (ADVANCE, COMMAND_TIMEOUT, FAULT_HOLD, HANDSHAKE_TIMEOUT, LOG_WAITING,
                                       RECOVERY_TIMEOUT, RESUME, RUNNING, START, STARTUP_TIMEOUT, WAITING,
                                       PlantSupervisor)
@@ -68,7 +68,7 @@ class PlantNode(ManagedLoopNode):
         self.k = 0
         self.t_run0 = 0.0
         self.sup: PlantSupervisor | None = None  # the run's phases, made by each activate
-        self.round_trip_hist = array("q", bytes(8 * (ROUND_TRIP_BINS + 1)))
+        self.round_trips = LatencyHistogram(ROUND_TRIP_BINS)
         # Runtime changes: validated when set, applied once between advancing sample k and measuring k+1.
         self.pending: dict[str, object] = {}
         ros_params.change_validator(self, (*parameters.PARAMETERS, *parameters.NODE_PARAMETERS),
@@ -150,9 +150,7 @@ class PlantNode(ManagedLoopNode):
         self.finished = False
         self.controller_silent = False  # in fault for want of commands: its reader will not acknowledge anything
         self.t_run0 = 0.0
-        # Lock-step round trip (measurement k published -> command k received) in 1-us bins, the last bin for >= 0.1 s:
-        # bounded memory whatever the run length; percentiles at the end.
-        self.round_trip_hist = array("q", bytes(8 * (ROUND_TRIP_BINS + 1)))
+        self.round_trips = LatencyHistogram(ROUND_TRIP_BINS)  # measurement k published -> command k received
         self._t_meas = 0
         self.watchdog = self.create_timer(0.05, self._watchdog)
         self._log_waiting(now)
@@ -356,7 +354,7 @@ class PlantNode(ManagedLoopNode):
             if self.pub_meas.wanted():
                 sec, nanosec = self._stamp(self.k)
                 self.pub_meas.publish(wire.encode_measurement(sec, nanosec, self.k, self.sample_time,
-                                                              self.plant.measurement(self.k)))
+                                                              self.plant.measure(self.k)))
                 self._t_meas = time.perf_counter_ns()
         elif step == STARTUP_TIMEOUT:
             self._finish(EXIT_NO_PEER, f"no controller on {topics.COMMAND} within startup_timeout = "
@@ -449,17 +447,15 @@ class PlantNode(ManagedLoopNode):
         """Measure sample k and send it: /clock, y_k, then (recorded) the true state."""
         sec, nanosec = self._stamp(k)
         self.display.tick()
-        state = self.plant.measure(k) if self.pub_state.wanted() else None  # the true state only for a reader
-        y = self.plant.measurement(k) if state is None else state.y
+        y = self.plant.measure(k)
+        state = self.plant.last_sample if self.pub_state.wanted() else None  # the true state only for a reader
         if self.pub_clock.wanted():  # first: the recorder's sim-time log stamps follow /clock
             self.pub_clock.publish(wire.encode_clock(sec, nanosec))
         if self.pub_meas.wanted():  # then y, so the controller starts before the state is sent (+6 %)
             self.pub_meas.publish(wire.encode_measurement(sec, nanosec, k, self.sample_time, y))
             self._t_meas = time.perf_counter_ns()
         if state is not None:  # the true state is only recorded: sent after y, off the critical path
-            self.pub_state.publish(wire.encode_plant_state(sec, nanosec, k, state.q, state.q_dot, state.z,
-                                                           state.friction, state.w_in, state.w_out, state.noise,
-                                                           state.u_applied))
+            self.pub_state.publish(wire.encode_plant_sample(sec, nanosec, state))
 
     def _on_command(self, data: bytes) -> None:
         try:
@@ -530,7 +526,7 @@ class PlantNode(ManagedLoopNode):
             self._apply_pending()
         if self.k >= self.num_samples:
             self.sup.t_wait = now = time.monotonic()
-            self._note_round_trip(round_trip_ns)
+            self.round_trips.note(round_trip_ns)
             rate = self.k / max(now - self.t_run0, 1e-9)
             code = EXIT_FAULT_COMPLETE if self.fault_events else 0
             p50, p99 = self.round_trip_percentiles()
@@ -543,33 +539,21 @@ class PlantNode(ManagedLoopNode):
         # publish is one the loop waits for, and Python on the loop's path runs several times slower than in a
         # micro-benchmark; docs/performance.md).
         self.sup.t_wait = time.monotonic()
-        self._note_round_trip(round_trip_ns)
-
-    def _note_round_trip(self, round_trip_ns: int) -> None:
-        if round_trip_ns >= 0:
-            self.round_trip_hist[min(round_trip_ns // 1000, ROUND_TRIP_BINS)] += 1
+        self.round_trips.note(round_trip_ns)
 
     def round_trip_percentiles(self) -> tuple[float, float]:
         """(p50, p99) [us] of measurement-published -> command-received over the run (nan before any)."""
-        p50, p99 = histogram_percentiles(self.round_trip_hist, (0.5, 0.99))
+        p50, p99 = self.round_trips.percentiles((0.5, 0.99))
         return (p50, p99)
 
     def _apply_pending(self) -> None:
         applied = dict(self.pending)
-        changes = dict(applied)  # what is left once the plumbing is taken out: the plant's physics
         self.pending.clear()
-        for name in ("command_timeout", "startup_timeout"):
-            if name in changes:
-                setattr(self, name, float(changes.pop(name)))
-        if "display_rate" in changes:
-            self.display.set_rate(float(changes.pop("display_rate")))
-        for name, attr, kind in (("fault.commander_action", "commander_action", str),
-                                 ("fault.accept_restarted_commander", "accept_restarted", bool),
-                                 ("fault.safe_action", "safe_action", str), ("fault.step_period",
-                                 "fault_step_period", float), ("fault.recovery_timeout", "recovery_timeout", float),
-                                 ("fault.command_limit", "command_limit", float)):
-            if name in changes:
-                setattr(self, attr, kind(changes.pop(name)))
+        settings, display_rate, changes = split_changes(applied)  # changes: the plant's physics
+        for attr, value in settings.items():
+            setattr(self, attr, value)
+        if display_rate is not None:
+            self.display.set_rate(display_rate)
         sup = self.sup
         sup.command_timeout, sup.startup_timeout = self.command_timeout, self.startup_timeout
         sup.recovery_timeout = self.recovery_timeout
