@@ -1,10 +1,11 @@
 #!/usr/bin/env python3
 """The servo engineer's workbench on the HDD benchmark: writes the designed controllers, scores them beside the
 benchmark's baseline through the engine on every v1 and v2 plant (the benchmark study's runs and scores, plus the
-mid-sample true position error), the per-variation H2 limit, the PES spectra and the loop shapes.
+mid-sample true position error), the per-variation H2 limit, the PES spectra and the loop shapes; then the
+frequency responses measured through the node graph (run_frequency_response.py, docs/results/frequency_response/).
 
     python bringup_scripts/run_workbench.py                       # docs/results/workbench/, 1000 revolutions
-    python bringup_scripts/run_workbench.py --revolutions 100 --out /tmp/wb
+    python bringup_scripts/run_workbench.py --revolutions 100 --out /tmp/wb --no-frequency-response
 """
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ import os
 # The closed-form scores solve many small (~100-state) systems: BLAS threads only contend for the cores
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import shutil
+import subprocess
 import sys
 import tempfile
 import time
@@ -330,6 +332,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--nodes", default="h2_robust_peaks", help="design run through the node graph (%(default)s)")
     parser.add_argument("--nodes-variation", type=int, default=14, help="its v1 variation (%(default)s: the "
                         "baseline's worst)")
+    parser.add_argument("--frequency-response", action=argparse.BooleanOptionalAction, default=True,
+                        help="also run run_frequency_response.py into its default folder (%(default)s)")
     args = parser.parse_args(argv)
     start = time.monotonic()
     os.makedirs(args.out, exist_ok=True)
@@ -388,6 +392,9 @@ def main(argv: list[str] | None = None) -> int:
     with open(os.path.join(args.out, "table.md"), "w") as f:
         f.write(doc)
     print(doc)
+    if args.frequency_response:
+        script = Path(__file__).with_name("run_frequency_response.py")
+        return subprocess.call([sys.executable, str(script)])
     return 0
 
 
