@@ -13,16 +13,16 @@ e1' = qd' - v, then the law:
 * PID: u = Kp e1 + I + Kd e1' + Kff qd'', I_{k+1} = I_k + Te Ki e1 with anti-windup (anti_windup.py).
 
 ``baseline_update`` is the HDD benchmark's example controller (benchmark_baseline.py): a discrete state space from
-the error [track] to one command per plant input, stepped with hdd_common.lti's sums (the node sends its two
-half-sample commands in VcmCommand.u_inputs). ``state_space_update`` is the generic state-space law
-(state_space.py): the same step on the matrices of a file, after a bumpless state step on its first sample.
+the error [track] to one command per plant input, stepped with hdd_common.lti's sums on runs side by side as lanes
+(``baseline_update_lanes``; the node is one lane and sends its two half-sample commands in VcmCommand.u_inputs).
+``state_space_update`` is the generic state-space law (state_space.py): the same step on the matrices of a file, after a bumpless state step on its first sample.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from hdd_common.jit import jit, jit_inline
-from hdd_common.lti import affine_map_row, stacked_affine_map_row
+from hdd_common.lti import stacked_affine_map_row
 from hdd_common.saturation import sat
 from hdd_controller_pkg.anti_windup import integral_next
 from hdd_controller_pkg.derivative import filtered_difference
@@ -195,56 +195,89 @@ def control_update(cp, cs, k: float, y: float, out, w_k) -> None:
 
 
 @jit_inline
-def baseline_update_row(cp, cs, i: int, k: float, y: float, out, r: int, A, B, C, D, x, x_next, error, u,
-                        position_unit: float) -> None:
-    """The benchmark baseline of run i of (runs, ...) arrays for y_k [m] of sample k: error = (qd - y) /
-    position_unit [track] (qd = 0 in track following), u[i] (one command per plant input, [A]) = C x[i] + D error,
-    x[i] <- A x[i] + B error (x_next, error (runs, 1): scratch). ``out[i, r]`` gets the record (u = u_raw = the
-    first command; no saturation: the benchmark's loop has none). Rows rather than row views, as
-    control_update_rows."""
-    qd, qd_dot, qd_ddot = reference_at(int(cp[i, C_REF_KIND]), cp[i, C_REF_TARGET], cp[i, C_REF_STEP_TIME],
-                                       cp[i, C_REF_AMP], cp[i, C_REF_W], cp[i, C_REF_AW], cp[i, C_REF_MAWW],
-                                       k * cp[i, C_TE])
-    cs[i, X_LAST_K] = k
-    e1 = qd - y
-    error[i, 0] = e1 / position_unit
-    affine_map_row(C, D, x, error, u, i)  # u = C x + D e
-    affine_map_row(A, B, x, error, x_next, i)  # x_next = A x + B e
-    for j in range(x.shape[1]):
-        x[i, j] = x_next[i, j]
-    for j in range(out.shape[2]):
-        out[i, r, j] = 0.0
-    out[i, r, O_QD] = qd
-    out[i, r, O_QD_DOT] = qd_dot
-    out[i, r, O_QD_DDOT] = qd_ddot
-    out[i, r, O_Y] = y
-    out[i, r, O_E1] = e1
-    out[i, r, O_MU] = u[i, 0]
-    out[i, r, O_U_RAW] = u[i, 0]
-    out[i, r, O_U] = cs[i, X_LAST_U] = u[i, 0]
+def shared_affine_lanes(M, N, x, u, out, lo: int, hi: int) -> None:
+    """out[r, i] = M[r] x[:, i] + N[r] u[:, i] for lanes [lo, hi) of (states, lanes) arrays and matrices shared by
+    the lanes: hdd_common.lti.affine_rows' sums (state terms then input terms, left to right, from +0.0) with the
+    terms of zero entries left out, which changes no bit of a finite sum (hdd_plant_pkg.benchmark.kernels says
+    why) and leaves the loop over the lanes inner and vectorised."""
+    for r in range(M.shape[0]):
+        for i in range(lo, hi):
+            out[r, i] = 0.0
+        for j in range(M.shape[1]):
+            a = M[r, j]
+            if a != 0.0:
+                for i in range(lo, hi):
+                    out[r, i] += a * x[j, i]
+        for j in range(N.shape[1]):
+            a = N[r, j]
+            if a != 0.0:
+                for i in range(lo, hi):
+                    out[r, i] += a * u[j, i]
+
+
+@jit_inline
+def baseline_update_lanes(cp, cs, g0: int, lo: int, hi: int, k: float, ys, out, r: int, full: bool, A, B, C, D,
+                          x, x_next, error, u, position_unit: float) -> None:
+    """The benchmark baseline of lanes [lo, hi) (lane i = run g0 + i of cp, cs, out) for y_k = ys[i] [m] of sample
+    k: error = (qd - y) / position_unit [track] (qd = 0 in track following), u[:, i] (one command per plant input,
+    [A]) = C x + D error, x <- A x + B error (x, x_next (states, lanes); error (1, lanes), u (m, lanes)). With
+    ``full``, ``out[g, r]`` gets the record (u = u_raw = the first command; no saturation: the benchmark's loop has
+    none), else its qd alone."""
+    for i in range(lo, hi):
+        g = g0 + i
+        qd, qd_dot, qd_ddot = reference_at(int(cp[g, C_REF_KIND]), cp[g, C_REF_TARGET], cp[g, C_REF_STEP_TIME],
+                                           cp[g, C_REF_AMP], cp[g, C_REF_W], cp[g, C_REF_AW], cp[g, C_REF_MAWW],
+                                           k * cp[g, C_TE])
+        cs[g, X_LAST_K] = k
+        e1 = qd - ys[i]
+        error[0, i] = e1 / position_unit
+        out[g, r, O_QD] = qd
+        if full:
+            for j in range(out.shape[2]):
+                if j != O_QD:
+                    out[g, r, j] = 0.0
+            out[g, r, O_QD_DOT] = qd_dot
+            out[g, r, O_QD_DDOT] = qd_ddot
+            out[g, r, O_Y] = ys[i]
+            out[g, r, O_E1] = e1
+    shared_affine_lanes(C, D, x, error, u, lo, hi)  # u = C x + D e
+    shared_affine_lanes(A, B, x, error, x_next, lo, hi)  # x_next = A x + B e
+    for j in range(x.shape[0]):
+        for i in range(lo, hi):
+            x[j, i] = x_next[j, i]
+    for i in range(lo, hi):
+        g = g0 + i
+        cs[g, X_LAST_U] = u[0, i]
+        if full:
+            out[g, r, O_MU] = u[0, i]
+            out[g, r, O_U_RAW] = u[0, i]
+            out[g, r, O_U] = u[0, i]
 
 
 @jit
 def baseline_update(cp, cs, k: float, y: float, out, A, B, C, D, x, x_next, error, u, position_unit: float
                     ) -> None:
-    """One run's baseline (1-D vectors cp, cs, out, x, x_next, error, u): baseline_update_row on a batch of one."""
-    baseline_update_row(cp.reshape(1, -1), cs.reshape(1, -1), 0, k, y, out.reshape(1, 1, -1), 0, A, B, C, D,
-                        x.reshape(1, -1), x_next.reshape(1, -1), error.reshape(1, -1), u.reshape(1, -1),
-                        position_unit)
+    """One run's baseline (1-D vectors cp, cs, out, x, x_next, error, u): baseline_update_lanes on one lane."""
+    ys = np.empty(1)
+    ys[0] = y
+    baseline_update_lanes(cp.reshape(1, -1), cs.reshape(1, -1), 0, 0, 1, k, ys, out.reshape(1, 1, -1), 0, True,
+                          A, B, C, D, x.reshape(-1, 1), x_next.reshape(-1, 1), error.reshape(1, 1),
+                          u.reshape(-1, 1), position_unit)
 
 
 @jit_inline
-def state_space_update_row(cp, cs, i: int, k: float, y: float, out, r: int, A, B, C, D, bumpless_gain, x, x_next,
-                           error, u, input_unit: float) -> None:
-    """The state-space law (state_space.py) of run i of (runs, ...) arrays for y_k [m] of sample k, with a law's
-    matrices per run (A (runs, n, n), B (runs, n, 1), C (runs, m, n), D (runs, m, 1), bumpless_gain (runs, n, m)):
-    on the first sample after a switch of controller_type (X_BUMPLESS), x[i] += bumpless_gain[i] (u_last - C x -
-    D e) so every command equals the last command of the law before; then baseline_update_row's step with run i's
-    matrices (u = C x + D e, x <- A x + B e)."""
+def state_space_update_row(cp, cs, i: int, k: float, ys, out, r: int, full: bool, A, B, C, D, bumpless_gain, x,
+                           x_next, error, u, input_unit: float) -> None:
+    """The state-space law (state_space.py) of run i of (runs, ...) arrays for y_k = ys[i] [m] of sample k, with a
+    law's matrices per run (A (runs, n, n), B (runs, n, 1), C (runs, m, n), D (runs, m, 1), bumpless_gain (runs, n,
+    m)): on the first sample after a switch of controller_type (X_BUMPLESS), x[i] += bumpless_gain[i] (u_last -
+    C x - D e) so every command equals the last command of the law before; then baseline_update_lanes' step with
+    run i's matrices (u = C x + D e, x <- A x + B e) on the lane of run i (x, x_next (runs, n), error (runs, 1),
+    u (runs, m) as their transposes)."""
     if cs[i, X_BUMPLESS] != 0.0:
         qd = reference_at(int(cp[i, C_REF_KIND]), cp[i, C_REF_TARGET], cp[i, C_REF_STEP_TIME], cp[i, C_REF_AMP],
                           cp[i, C_REF_W], cp[i, C_REF_AW], cp[i, C_REF_MAWW], k * cp[i, C_TE])[0]
-        error[i, 0] = (qd - y) / input_unit
+        error[i, 0] = (qd - ys[i]) / input_unit
         stacked_affine_map_row(C, D, x, error, u, i, i)  # u = C x + D e
         for j in range(u.shape[1]):
             u[i, j] = cs[i, X_BUMPLESS_TARGET] - u[i, j]
@@ -254,7 +287,8 @@ def state_space_update_row(cp, cs, i: int, k: float, y: float, out, r: int, A, B
                 acc += bumpless_gain[i, s, j] * u[i, j]
             x[i, s] = acc
         cs[i, X_BUMPLESS] = 0.0
-    baseline_update_row(cp, cs, i, k, y, out, r, A[i], B[i], C[i], D[i], x, x_next, error, u, input_unit)
+    baseline_update_lanes(cp, cs, 0, i, i + 1, k, ys, out, r, full, A[i], B[i], C[i], D[i], x.T, x_next.T,
+                          error.T, u.T, input_unit)
 
 
 @jit
@@ -262,7 +296,9 @@ def state_space_update(cp, cs, k: float, y: float, out, A, B, C, D, bumpless_gai
                        input_unit: float) -> None:
     """One run's state-space law (1-D vectors cp, cs, out, x, x_next, error, u; the law's 2-D matrices):
     state_space_update_row on a batch of one."""
-    state_space_update_row(cp.reshape(1, -1), cs.reshape(1, -1), 0, k, y, out.reshape(1, 1, -1), 0,
+    ys = np.empty(1)
+    ys[0] = y
+    state_space_update_row(cp.reshape(1, -1), cs.reshape(1, -1), 0, k, ys, out.reshape(1, 1, -1), 0, True,
                            A.reshape(1, A.shape[0], A.shape[1]), B.reshape(1, B.shape[0], B.shape[1]),
                            C.reshape(1, C.shape[0], C.shape[1]), D.reshape(1, D.shape[0], D.shape[1]),
                            bumpless_gain.reshape(1, bumpless_gain.shape[0], bumpless_gain.shape[1]),

@@ -98,12 +98,14 @@ class BenchmarkBatch:
                    np.zeros((N, 2)), np.zeros((1, m)))
 
     def measure_arguments(self) -> tuple:
-        """benchmark_measure_batch's arguments before (meas, k, record, lo, hi)."""
-        return self.Cy, self.Dy, self.x, self.zero_u, self.output, self.force, self.held, self.y2
+        """benchmark_measure_batch's arguments before (meas, k, record, lo, hi) (Cy as kernels.sparse_entries)."""
+        return kernels.sparse_entries(self.Cy), self.x, self.output, self.force, self.held, self.y2
 
     def advance_arguments(self) -> tuple:
-        """benchmark_advance_batch's arguments (A, B, x, x_next) and (force, plant_input, held) around u."""
-        return (self.A, self.B, self.x, self.x_next), (self.force, self.plant_input, self.held)
+        """benchmark_advance_batch's arguments (A, B, x, x_next) and (force, plant_input, held) around u (A and B
+        as kernels.sparse_entries)."""
+        return ((kernels.sparse_entries(self.A), kernels.sparse_entries(self.B), self.x, self.x_next),
+                (self.force, self.plant_input, self.held))
 
 
 class BenchmarkPlant(MeasuredPlant):

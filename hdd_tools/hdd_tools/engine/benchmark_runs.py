@@ -2,7 +2,7 @@
 
 The plant's arrays are hdd_plant_pkg.benchmark.plant.BenchmarkBatch (matrices per run, disturbances per run from
 its seed: a run's sequences are the same in any batch); the controllers are packed by make_controller as for the
-VCM; the loop is hdd_tools.engine.loop.run_benchmark_loop (measure, control, advance, as the nodes). A batch is
+VCM; the loop is hdd_tools.engine.benchmark_loop.run_benchmark_loop (measure, control, advance, as the nodes). A batch is
 all benchmark runs (no mix with the LuGre VCM) of one plant size (parameter set, input_rate_factor).
 run_benchmark_series keeps y and qd of the whole run; run_benchmark_pes_sums keeps only the online PES sums
 (engine.pes_sums) that PES scoring needs.
@@ -26,7 +26,7 @@ from hdd_plant_pkg import kernels as pk
 from hdd_plant_pkg import parameters as plant_parameters
 from hdd_plant_pkg.benchmark.parameter_sets import SAMPLE_TIME, TRACK_PITCH
 from hdd_plant_pkg.benchmark.plant import BenchmarkBatch
-from hdd_tools.engine.loop import run_benchmark_loop
+from hdd_tools.engine.benchmark_loop import lanes_for, run_benchmark_loop
 from hdd_tools.engine.packing import batch_length, refuse_excitation, shared
 from hdd_tools.engine.pes_sums import PesSums, accumulate_pes
 from hdd_tools.engine.records import Records
@@ -143,8 +143,9 @@ def pack_benchmark_runs(runs: Sequence[tuple[Mapping[str, object], Mapping[str, 
 
 
 def _block(runs: int, workers: int) -> int:
-    """Runs per block of the parallel loop: one block per thread (the bits do not depend on it)."""
-    return max(1, -(-runs // set_threads(int(workers))))
+    """Runs per block of the parallel loop: one block per thread, at most MAX_LANES (the bits do not depend on
+    it)."""
+    return lanes_for(runs, set_threads(int(workers)))
 
 
 def run_benchmark_batch(runs: Sequence[tuple[Mapping[str, object], Mapping[str, object]]],
@@ -154,7 +155,7 @@ def run_benchmark_batch(runs: Sequence[tuple[Mapping[str, object], Mapping[str, 
     N, n, m = len(runs), packed.num_samples, packed.batch.num_inputs
     records = Records.allocate(N, n, packed.nn_size, keep_weights)
     commands = np.zeros((N, n, m))
-    run_benchmark_loop(*packed.loop_prefix(), 0, n, records.meas, records.ctrl, records.weights, keep_weights,
+    run_benchmark_loop(*packed.loop_prefix(), 0, n, records.meas, records.ctrl, records.weights, keep_weights, True,
                        records.diverged_at, np.zeros((N, m)), commands, *packed.baseline_arguments(), 0,
                        _block(N, workers))
     records.mark_diverged()
@@ -199,7 +200,7 @@ def _stepped_windows(packed: PackedBenchmarkRuns, workers: int, window: int) -> 
     prefix = packed.loop_prefix()
     for k0 in range(0, n, w):
         k1 = min(n, k0 + w)
-        run_benchmark_loop(*prefix, k0, k1, records.meas, records.ctrl, records.weights, False,
+        run_benchmark_loop(*prefix, k0, k1, records.meas, records.ctrl, records.weights, False, False,
                            records.diverged_at, u, commands, *baseline, k0, block)
         yield k0, k1, records
 

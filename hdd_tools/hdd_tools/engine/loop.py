@@ -11,9 +11,7 @@ import math
 import numpy as np
 
 from hdd_common.jit import jit, jit_parallel, prange
-from hdd_controller_pkg.kernels import (C_LAW, LAW_BENCHMARK_BASELINE, LAW_STATE_SPACE, O_U, baseline_update_row,
-                                        control_update_rows, state_space_update_row)
-from hdd_plant_pkg.benchmark.kernels import benchmark_advance_batch, benchmark_measure_batch
+from hdd_controller_pkg.kernels import O_U, control_update_rows
 from hdd_plant_pkg.kernels import M_Y, PLANT_WORK, plant_advance_batch, plant_measure_batch
 
 # Runs stepped together by one thread. The plant's RK4 loops over a block's runs are vectorised (several runs per
@@ -22,7 +20,6 @@ from hdd_plant_pkg.kernels import M_Y, PLANT_WORK, plant_advance_batch, plant_me
 # 1 thread: 32 runs 165 ns, 64 runs 149, 128 runs 145, 256 runs 142 (RISE-NN 217, 209, 199, 193); 64 still
 # spreads a batch of 128 runs over two threads.
 RUN_BLOCK = 64
-BLOCK = 512  # run_benchmark_loop's blocks (the HDD benchmark plant's loop, not measured at other sizes)
 
 
 @jit
@@ -72,60 +69,3 @@ def run_loop(pp, ps, cp, cs, noise, k0: int, k1: int, meas, ctrl, weights, keep_
                 u[i] = bctrl[i, k, O_U] if bdiverged[i] < 0 else 0.0
             plant_advance_batch(bpp, bps, u, work, 0, m)
         ps[:, lo:hi] = bps
-
-
-@jit_parallel
-def run_benchmark_loop(plant_measure, plant_advance, cp, cs, k0: int, k1: int, meas, ctrl, weights,
-                       keep_weights: bool, diverged_at, u, commands, baseline, baseline_state,
-                       position_unit: float, state_space, state_space_state, record_offset: int,
-                       block: int) -> None:
-    """Samples [k0, k1) of every run on the HDD benchmark plant, in the same order as run_loop (measure, control,
-    advance). plant_measure / plant_advance: the arrays of hdd_plant_pkg.benchmark.plant.BenchmarkBatch
-    (measure_arguments(), advance_arguments()); u (N, m): the commands of a sample, one per plant input (a
-    single-rate law's u repeated; the benchmark baseline's own m commands), kept in commands (N, n, m).
-    baseline = its (A, B, C, D), baseline_state = (x (N, nb), x_next (N, nb), error (N, 1)); position_unit: the
-    track pitch [m] (the baseline's error is in tracks). state_space = the state_space law's matrices per run
-    (A (N, ns, ns), B (N, ns, 1), C (N, m, ns), D (N, m, 1), bumpless gain (N, ns, m); zero-padded to the batch's
-    largest ns, which leaves every sum's value unchanged), state_space_state = (x, x_next (N, ns), error (N, 1),
-    input unit (N,)). Sample k is recorded at index k - record_offset of meas,
-    ctrl, weights (with keep_weights) and commands: a caller may step a long run through a short window of records
-    (the disturbances stay indexed by k). block: runs per thread's block (any value gives the same bits: runs are
-    independent; a batch smaller than run_loop's BLOCK still spreads over the threads)."""
-    Cy, Dy, x, zero_u, output, force, held, y2 = plant_measure
-    (A, B, x_a, x_next), (force_a, plant_input, held_a) = plant_advance
-    bA, bB, bC, bD = baseline
-    bx, bx_next, berror = baseline_state
-    sA, sB, sC, sD, sG = state_space
-    sx, sx_next, serror, sunit = state_space_state
-    n_runs = x.shape[0]
-    m = u.shape[1]
-    for b in prange((n_runs + block - 1) // block):
-        lo = b * block
-        hi = min(n_runs, lo + block)
-        # Run by run, each through the samples [k0, k1): runs are independent, so the order changes no bit, and
-        # one run's matrices stay in L1 (a block's, one sample at a time, did not).
-        for i in range(lo, hi):
-            for k in range(k0, k1):
-                r = k - record_offset
-                benchmark_measure_batch(Cy, Dy, x, zero_u, output, force, held, y2, meas, k, r, i, i + 1)
-                for j in range(m):
-                    u[i, j] = 0.0
-                if diverged_at[i] < 0 and not math.isfinite(meas[i, r, M_Y]):  # measured_finite, at record r
-                    diverged_at[i] = k
-                if diverged_at[i] < 0:
-                    y = meas[i, r, M_Y]
-                    law = int(cp[i, C_LAW])
-                    if law == LAW_BENCHMARK_BASELINE:
-                        baseline_update_row(cp, cs, i, float(k), y, ctrl, r, bA, bB, bC, bD, bx, bx_next, berror,
-                                            u, position_unit)
-                    elif law == LAW_STATE_SPACE:
-                        state_space_update_row(cp, cs, i, float(k), y, ctrl, r, sA, sB, sC, sD, sG, sx, sx_next,
-                                               serror, u, sunit[i])
-                    else:
-                        control_update_rows(cp, cs, float(k), meas[:, r, M_Y], ctrl[:, r],
-                                            weights[:, r if keep_weights else 0], i, i + 1, diverged_at)
-                        for j in range(m):
-                            u[i, j] = ctrl[i, r, O_U]
-                    for j in range(m):
-                        commands[i, r, j] = u[i, j]
-                benchmark_advance_batch(A, B, x_a, x_next, u, force_a, plant_input, held_a, k, i, i + 1)

@@ -1,0 +1,120 @@
+"""The lock-step loop of many runs on the HDD benchmark plant, compiled: the plant and controller kernels called in
+the nodes' order (measure, control, advance), as hdd_tools.engine.loop.run_loop for the LuGre plant.
+
+The runs are stepped in blocks, each block's runs side by side as the kernels' lanes (structure of arrays: a
+state is (states, lanes)), so every loop over the lanes is the inner, vectorised one, and a block's states and
+matrix entries stay in L1. The arithmetic of a lane is the kernels' for one run: the node (one lane) and a batch
+column give the same bits.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hdd_common.jit import jit_parallel, prange
+from hdd_controller_pkg.kernels import (C_LAW, LAW_BENCHMARK_BASELINE, LAW_STATE_SPACE, O_U, baseline_update_lanes,
+                                        control_update_rows, state_space_update_row)
+from hdd_plant_pkg.benchmark.kernels import benchmark_advance_lanes, benchmark_measure_lanes
+from hdd_plant_pkg.kernels import M_Y
+
+MAX_LANES = 64
+"""Most runs of one block: a block's states (15 + 10 of a lane), the plant's 95 nonzero matrix entries per lane and
+the records' rows stay in L1 up to about this many."""
+
+
+def lanes_for(runs: int, threads: int) -> int:
+    """Runs per block: one block per thread, at most MAX_LANES (the bits do not depend on it)."""
+    return max(1, min(MAX_LANES, -(-runs // max(1, threads))))
+
+
+@jit_parallel
+def run_benchmark_loop(plant_measure, plant_advance, cp, cs, k0: int, k1: int, meas, ctrl, weights,
+                       keep_weights: bool, full: bool, diverged_at, u, commands, baseline, baseline_state,
+                       position_unit: float, state_space, state_space_state, record_offset: int,
+                       lanes: int) -> None:
+    """Samples [k0, k1) of every run on the HDD benchmark plant, in the same order as run_loop (measure, control,
+    advance). plant_measure / plant_advance: the arrays of hdd_plant_pkg.benchmark.plant.BenchmarkBatch
+    (measure_arguments(), advance_arguments()); u (N, m): scratch of the state_space law. baseline = its (A, B, C,
+    D), baseline_state = (x (N, nb), x_next (N, nb), error (N, 1)); position_unit: the track pitch [m] (the
+    baseline's error is in tracks). state_space = the state_space law's matrices per run (A (N, ns, ns), B (N, ns,
+    1), C (N, m, ns), D (N, m, 1), bumpless gain (N, ns, m); zero-padded to the batch's largest ns, which leaves
+    every sum's value unchanged), state_space_state = (x, x_next (N, ns), error (N, 1), input unit (N,)).
+    Sample k is recorded at index k - record_offset of meas, ctrl, weights (with keep_weights) and commands (N,
+    ., m: the commands of a sample, one per plant input; a single-rate law's u repeated): every field with
+    ``full``, else y (meas) and qd (ctrl) only (the other laws' ctrl rows in full), so a caller may step a long
+    run through a short window of records (the disturbances stay indexed by k). A run whose y is not finite
+    stops there: diverged_at[i] = k, its controller is left alone and its plant held (commands 0). lanes: runs per
+    block (lanes_for; any value gives the same bits: runs are independent)."""
+    Cy, x, output, force, held, _ = plant_measure
+    (A, B, _, _), _ = plant_advance
+    bA, bB, bC, bD = baseline
+    bx, _, _ = baseline_state
+    sA, sB, sC, sD, sG = state_space
+    sx, sx_next, serror, sunit = state_space_state
+    n_runs, nx = x.shape
+    nb = bx.shape[1]
+    m = commands.shape[2]
+    for b in prange((n_runs + lanes - 1) // lanes):
+        g0 = b * lanes
+        w = min(n_runs, g0 + lanes) - g0
+        # The block's states as (states, lanes), its own arrays (made once per call, not per sample).
+        xs, xs_next = np.empty((nx, w)), np.empty((nx, w))
+        bxs, bxs_next = np.empty((nb, w)), np.empty((nb, w))
+        us, plant_input, y2 = np.empty((m, w)), np.empty((m, w)), np.empty((2, w))
+        ys, error = np.empty(w), np.empty((1, w))
+        for i in range(w):
+            for s in range(nx):
+                xs[s, i] = x[g0 + i, s]
+            for s in range(nb):
+                bxs[s, i] = bx[g0 + i, s]
+        every_baseline = True
+        for i in range(w):
+            if int(cp[g0 + i, C_LAW]) != LAW_BENCHMARK_BASELINE:
+                every_baseline = False
+        for k in range(k0, k1):
+            r = k - record_offset
+            benchmark_measure_lanes(Cy, xs, output, force, held, y2, meas, g0, k, r, 0, w, full)
+            running = True
+            for i in range(w):
+                g = g0 + i
+                ys[i] = meas[g, r, M_Y]
+                if diverged_at[g] < 0 and not math.isfinite(ys[i]):
+                    diverged_at[g] = k
+                if diverged_at[g] >= 0:
+                    running = False
+            if every_baseline and running:
+                baseline_update_lanes(cp, cs, g0, 0, w, float(k), ys, ctrl, r, full, bA, bB, bC, bD, bxs, bxs_next,
+                                      error, us, position_unit)
+            else:
+                for i in range(w):
+                    g = g0 + i
+                    for j in range(m):
+                        us[j, i] = 0.0
+                    if diverged_at[g] >= 0:
+                        continue
+                    law = int(cp[g, C_LAW])
+                    if law == LAW_BENCHMARK_BASELINE:
+                        baseline_update_lanes(cp, cs, g0, i, i + 1, float(k), ys, ctrl, r, full, bA, bB, bC, bD,
+                                              bxs, bxs_next, error, us, position_unit)
+                    elif law == LAW_STATE_SPACE:
+                        state_space_update_row(cp, cs, g, float(k), meas[:, r, M_Y], ctrl, r, full, sA, sB, sC, sD,
+                                               sG, sx, sx_next, serror, u, sunit[g])
+                        for j in range(m):
+                            us[j, i] = u[g, j]
+                    else:
+                        control_update_rows(cp, cs, float(k), meas[:, r, M_Y], ctrl[:, r],
+                                            weights[:, r if keep_weights else 0], g, g + 1, diverged_at)
+                        for j in range(m):
+                            us[j, i] = ctrl[g, r, O_U]
+            if full:
+                for i in range(w):
+                    if diverged_at[g0 + i] < 0:
+                        for j in range(m):
+                            commands[g0 + i, r, j] = us[j, i]
+            benchmark_advance_lanes(A, B, xs, xs_next, us, force, plant_input, held, g0, k, 0, w)
+        for i in range(w):
+            for s in range(nx):
+                x[g0 + i, s] = xs[s, i]
+            for s in range(nb):
+                bx[g0 + i, s] = bxs[s, i]
