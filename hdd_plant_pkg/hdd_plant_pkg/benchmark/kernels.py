@@ -39,20 +39,19 @@ def sparse_entries(matrices: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
 
 
 @jit_inline
-def sparse_rows_into(matrix, src, dst, g0: int, lo: int, hi: int, entries: int) -> None:
-    """dst[r, i] += M[r, c] src[c, i] for the first ``entries`` of the sparse matrix (rows, cols, values) and
-    lanes [lo, hi) (lane i = run g0 + i of the values), entry by entry in row order (each row's terms in
-    column order)."""
+def sparse_rows_into(matrix, src, dst, lo: int, hi: int, entries: int) -> None:
+    """dst[r, i] += M[r, c] src[c, i] for the first ``entries`` of the sparse matrix (rows, cols, values (count,
+    lanes)) and lanes [lo, hi), entry by entry in row order (each row's terms in column order)."""
     rows, cols, values = matrix
     for e in range(entries):
         r = rows[e]
         c = cols[e]
         for i in range(lo, hi):
-            dst[r, i] += values[e, g0 + i] * src[c, i]
+            dst[r, i] += values[e, i] * src[c, i]
 
 
 @jit_inline
-def benchmark_output_lanes(Cy, x, y2, g0: int, lo: int, hi: int, velocity: bool) -> None:
+def benchmark_output_lanes(Cy, x, y2, lo: int, hi: int, velocity: bool) -> None:
     """y2[0, i] = C x (position [track]) and, with ``velocity``, y2[1, i] = Cv x [track/s] for lanes [lo, hi)."""
     rows = Cy[0]
     count = rows.shape[0]
@@ -62,7 +61,7 @@ def benchmark_output_lanes(Cy, x, y2, g0: int, lo: int, hi: int, velocity: bool)
     if not velocity:
         while count > 0 and rows[count - 1] > 0:  # the position row's entries come first
             count -= 1
-    sparse_rows_into(Cy, x, y2, g0, lo, hi, count)
+    sparse_rows_into(Cy, x, y2, lo, hi, count)
 
 
 @jit_inline
@@ -87,9 +86,9 @@ def benchmark_record_row(meas, g: int, record: int, k: int, position: float, vel
 @jit_inline
 def benchmark_measure_lanes(Cy, x, output, force, held, y2, meas, g0: int, k: int, record: int, lo: int, hi: int,
                             full: bool) -> None:
-    """The measurement of lanes [lo, hi) (x (nx, lanes), y2 (2, lanes) scratch) at sample k into meas[g0 + i,
-    record]: every field (benchmark_record_row) with ``full``, else y alone (the same y)."""
-    benchmark_output_lanes(Cy, x, y2, g0, lo, hi, full)
+    """The measurement of lanes [lo, hi) (x (nx, lanes), y2 (2, lanes) scratch; Cy's values (count, lanes)) at
+    sample k into meas[g0 + i, record]: every field (benchmark_record_row) with ``full``, else y alone (the same y)."""
+    benchmark_output_lanes(Cy, x, y2, lo, hi, full)
     for i in range(lo, hi):
         g = g0 + i
         if full:
@@ -102,7 +101,8 @@ def benchmark_measure_lanes(Cy, x, output, force, held, y2, meas, g0: int, k: in
 def benchmark_advance_lanes(A, B, x, x_next, u, force, plant_input, held, g0: int, k: int, lo: int,
                             hi: int) -> None:
     """x <- A x + B (u + force[k]) for lanes [lo, hi) (x, x_next (nx, lanes); u, plant_input (m, lanes): the
-    commands [A] and scratch); held[g0 + i] = u[0, i]."""
+    commands [A] and scratch; A's and B's values (count, lanes)); held[g0 + i] = u[0, i]: lane i is run g0 + i of
+    force and held."""
     m = u.shape[0]
     for j in range(m):
         for i in range(lo, hi):
@@ -110,8 +110,8 @@ def benchmark_advance_lanes(A, B, x, x_next, u, force, plant_input, held, g0: in
     for s in range(x.shape[0]):
         for i in range(lo, hi):
             x_next[s, i] = 0.0
-    sparse_rows_into(A, x, x_next, g0, lo, hi, A[0].shape[0])  # x_next = A x + B (u + force)
-    sparse_rows_into(B, plant_input, x_next, g0, lo, hi, B[0].shape[0])
+    sparse_rows_into(A, x, x_next, lo, hi, A[0].shape[0])  # x_next = A x + B (u + force)
+    sparse_rows_into(B, plant_input, x_next, lo, hi, B[0].shape[0])
     for s in range(x.shape[0]):
         for i in range(lo, hi):
             x[s, i] = x_next[s, i]

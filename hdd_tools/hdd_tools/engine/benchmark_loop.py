@@ -63,6 +63,10 @@ def run_benchmark_loop(plant_measure, plant_advance, cp, cs, k0: int, k1: int, m
         bxs, bxs_next = np.empty((nb, w)), np.empty((nb, w))
         us, plant_input, y2 = np.empty((m, w)), np.empty((m, w)), np.empty((2, w))
         ys, error = np.empty(w), np.empty((1, w))
+        # The block's matrix values as (entries, lanes) of their own: the kernels index them by lane.
+        cy_b = (Cy[0], Cy[1], np.ascontiguousarray(Cy[2][:, g0:g0 + w]))
+        a_b = (A[0], A[1], np.ascontiguousarray(A[2][:, g0:g0 + w]))
+        b_b = (B[0], B[1], np.ascontiguousarray(B[2][:, g0:g0 + w]))
         for i in range(w):
             for s in range(nx):
                 xs[s, i] = x[g0 + i, s]
@@ -74,7 +78,7 @@ def run_benchmark_loop(plant_measure, plant_advance, cp, cs, k0: int, k1: int, m
                 every_baseline = False
         for k in range(k0, k1):
             r = k - record_offset
-            benchmark_measure_lanes(Cy, xs, output, force, held, y2, meas, g0, k, r, 0, w, full)
+            benchmark_measure_lanes(cy_b, xs, output, force, held, y2, meas, g0, k, r, 0, w, full)
             running = True
             for i in range(w):
                 g = g0 + i
@@ -112,7 +116,7 @@ def run_benchmark_loop(plant_measure, plant_advance, cp, cs, k0: int, k1: int, m
                     if diverged_at[g0 + i] < 0:
                         for j in range(m):
                             commands[g0 + i, r, j] = us[j, i]
-            benchmark_advance_lanes(A, B, xs, xs_next, us, force, plant_input, held, g0, k, 0, w)
+            benchmark_advance_lanes(a_b, b_b, xs, xs_next, us, force, plant_input, held, g0, k, 0, w)
         for i in range(w):
             for s in range(nx):
                 x[g0 + i, s] = xs[s, i]
