@@ -143,18 +143,19 @@ def benchmark(batch, baseline, te: float, step_time: float, target: float, pitch
     lib = load()
     if lib is None:
         raise RuntimeError(why_not())
-    N, n, m = batch.output.shape[0], batch.output.shape[1], batch.num_inputs
+    N, n, m = batch.source.shape[0], batch.output.shape[1], batch.num_inputs
     nx = batch.A.shape[1]
     ar, ac, av = _sparse(batch.A)
     br, bc, bv = _sparse(batch.B)
     _, cc, cv = _sparse(batch.Cy[:, :1, :])
     Ab, Bb, Cb, Db = (np.ascontiguousarray(a) for a in (baseline.A, baseline.B, baseline.C, baseline.D))
     output, force = np.ascontiguousarray(batch.output), np.ascontiguousarray(batch.force)
+    source = np.ascontiguousarray(batch.source, dtype=np.int64)
     rec = np.empty((2, N, n)) if out is None else out
     c_int, c_long, c_double = ctypes.c_int, ctypes.c_long, ctypes.c_double
     _in_threads(lambda lo, hi: lib.benchmark_loop(
         c_long(N), c_long(n), c_long(lo), c_long(hi), c_int(nx), c_int(m), c_int(baseline.num_states),
         c_int(len(ar)), _ptr(ar), _ptr(ac), _ptr(av), c_int(len(br)), _ptr(br), _ptr(bc), _ptr(bv),
         c_int(len(cc)), _ptr(cc), _ptr(cv), _ptr(Ab), _ptr(Bb), _ptr(Cb), _ptr(Db), c_double(te),
-        c_double(step_time), c_double(target), c_double(pitch), _ptr(output), _ptr(force), _ptr(rec)), N, threads)
+        c_double(step_time), c_double(target), c_double(pitch), _ptr(output), _ptr(force), _ptr(source), _ptr(rec)), N, threads)
     return rec

@@ -37,14 +37,15 @@ static void sparse_of(const double *a, int rows, int cols, Shared *s) {
 /* Runs [lo, hi) of N for samples [0, n).
  * Plant: per-run values of the nonzero entries of A (nx, nx), B (nx, m) and the position row of C (1, nx), each
  * (count, N) with its (row, col) lists in row order. Baseline: Ab (nb, nb), Bb (nb, 1), Cb (m, nb), Db (m, 1),
- * shared. output (N, n, 2): the output disturbance [track] in column 0; force (N, n, m). */
+ * shared. output (D, n, 2): the output disturbance [track] in column 0; force (D, n, m); source (N): each run's
+ * row of them (runs share a set, as the engine's batch). */
 int benchmark_loop(long N, long n, long lo, long hi, int nx, int m, int nb,
                    int na, const int *a_row, const int *a_col, const double *a_val,
                    int nbv, const int *b_row, const int *b_col, const double *b_val,
                    int nc, const int *c_col, const double *c_val,
                    const double *Ab, const double *Bb, const double *Cb, const double *Db,
                    double te, double step_time, double target, double pitch,
-                   const double *output, const double *force, double *rec) {
+                   const double *output, const double *force, const long *source, double *rec) {
     if (nx > MAX_NX || nb > MAX_NX || m > MAX_M) return -1;
     Shared *sa = malloc(sizeof(Shared)), *sc = malloc(sizeof(Shared));
     sparse_of(Ab, nb, nb, sa);
@@ -65,7 +66,7 @@ int benchmark_loop(long N, long n, long lo, long hi, int nx, int m, int nb,
                 for (long i = 0; i < w; i++) y[i] += c_val[e * N + b0 + i] * x[c_col[e]][i];
             for (long i = 0; i < w; i++) {
                 long g = b0 + i;
-                double pes = y[i] + output[(g * n + k) * 2];
+                double pes = y[i] + output[(source[g] * n + k) * 2];
                 y[i] = pes * pitch;
                 rec[g * n + k] = y[i];
                 err[i] = (qd - y[i]) / pitch;
@@ -94,7 +95,7 @@ int benchmark_loop(long N, long n, long lo, long hi, int nx, int m, int nb,
                 for (long i = 0; i < w; i++) {
                     long g = b0 + i;
                     if (r == 0) rec[(N + g) * n + k] = u[0][i];
-                    u[r][i] = u[r][i] + force[(g * n + k) * m + r];
+                    u[r][i] = u[r][i] + force[(source[g] * n + k) * m + r];
                 }
             for (int r = 0; r < nx; r++)
                 for (long i = 0; i < w; i++) xn[r][i] = 0.0;

@@ -2,7 +2,8 @@
 
 A batch of N runs is a set of arrays with one leading row per run (``BenchmarkBatch``): the plant matrices A (N, nx,
 nx), B (N, nx, m), the read-out Cy (N, 2, nx) = (the plant's C; the velocity's), the state x (N, nx) and the
-disturbance sequences precomputed per run from its seed (hdd_plant_pkg.benchmark.run.benchmark_disturbances).
+disturbance sequences precomputed from the seeds (hdd_plant_pkg.benchmark.run.benchmark_disturbances), one set per
+distinct set of disturbance parameters, shared by the runs that have it (``source``).
 The kernels step ``lanes``: runs side by side in structure-of-arrays form (a state is (nx, lanes), lane i is run
 g0 + i), so the loop over the lanes is the inner, vectorised one. The engine steps blocks of runs as lanes; a
 single run (the plant node, the in-process simulator) is the batch's x.T, one lane per run.
@@ -65,48 +66,52 @@ def benchmark_output_lanes(Cy, x, y2, lo: int, hi: int, velocity: bool) -> None:
 
 
 @jit_inline
-def benchmark_record_row(meas, g: int, record: int, k: int, position: float, velocity: float, output, force,
-                         held) -> None:
+def benchmark_record_row(meas, g: int, d: int, record: int, k: int, position: float, velocity: float, output,
+                         force, held) -> None:
     """Run g's measurement row meas[g, record] at sample k (layout hdd_plant_pkg.kernels.M_*), in metres:
     y = (C x + output[k, 0]) * track pitch, q = C x * track pitch, q' = Cv x * track pitch, w_in = force[k, 0] [A],
     w_out = output[k, 0] (every output disturbance) and noise = output[k, 1] (its sensor-noise part) in metres,
-    u_applied = the first command held over the last sample; z = friction = 0 (no friction in this plant)."""
+    u_applied = the first command held over the last sample; z = friction = 0 (no friction in this plant); d: the
+    run's row of output and force."""
     meas[g, record, M_T] = float(k) * SAMPLE_TIME
-    meas[g, record, M_Y] = (position + output[g, k, 0]) * TRACK_PITCH
+    meas[g, record, M_Y] = (position + output[d, k, 0]) * TRACK_PITCH
     meas[g, record, M_Q] = position * TRACK_PITCH
     meas[g, record, M_V] = velocity * TRACK_PITCH
     meas[g, record, M_Z] = 0.0
     meas[g, record, M_FRICTION] = 0.0
-    meas[g, record, M_W_IN] = force[g, k, 0]
-    meas[g, record, M_W_OUT] = output[g, k, 0] * TRACK_PITCH
-    meas[g, record, M_NOISE] = output[g, k, 1] * TRACK_PITCH
+    meas[g, record, M_W_IN] = force[d, k, 0]
+    meas[g, record, M_W_OUT] = output[d, k, 0] * TRACK_PITCH
+    meas[g, record, M_NOISE] = output[d, k, 1] * TRACK_PITCH
     meas[g, record, M_U_APPLIED] = held[g]
 
 
 @jit_inline
-def benchmark_measure_lanes(Cy, x, output, force, held, y2, meas, g0: int, k: int, record: int, lo: int, hi: int,
+def benchmark_measure_lanes(Cy, x, disturbances, held, y2, meas, g0: int, k: int, record: int, lo: int, hi: int,
                             full: bool) -> None:
     """The measurement of lanes [lo, hi) (x (nx, lanes), y2 (2, lanes) scratch; Cy's values (count, lanes)) at
-    sample k into meas[g0 + i, record]: every field (benchmark_record_row) with ``full``, else y alone (the same y)."""
+    sample k into meas[g0 + i, record]: every field (benchmark_record_row) with ``full``, else y alone (the same y).
+    disturbances: (output (D, n, 2), force (D, n, m), source (N,): each run's row of them)."""
+    output, force, source = disturbances
     benchmark_output_lanes(Cy, x, y2, lo, hi, full)
     for i in range(lo, hi):
         g = g0 + i
         if full:
-            benchmark_record_row(meas, g, record, k, y2[0, i], y2[1, i], output, force, held)
+            benchmark_record_row(meas, g, source[g], record, k, y2[0, i], y2[1, i], output, force, held)
         else:
-            meas[g, record, M_Y] = (y2[0, i] + output[g, k, 0]) * TRACK_PITCH
+            meas[g, record, M_Y] = (y2[0, i] + output[source[g], k, 0]) * TRACK_PITCH
 
 
 @jit_inline
-def benchmark_advance_lanes(A, B, x, x_next, u, force, plant_input, held, g0: int, k: int, lo: int,
+def benchmark_advance_lanes(A, B, x, x_next, u, disturbances, plant_input, held, g0: int, k: int, lo: int,
                             hi: int) -> None:
     """x <- A x + B (u + force[k]) for lanes [lo, hi) (x, x_next (nx, lanes); u, plant_input (m, lanes): the
     commands [A] and scratch; A's and B's values (count, lanes)); held[g0 + i] = u[0, i]: lane i is run g0 + i of
-    force and held."""
+    held and of disturbances (as benchmark_measure_lanes)."""
+    force, source = disturbances[1], disturbances[2]
     m = u.shape[0]
     for j in range(m):
         for i in range(lo, hi):
-            plant_input[j, i] = u[j, i] + force[g0 + i, k, j]
+            plant_input[j, i] = u[j, i] + force[source[g0 + i], k, j]
     for s in range(x.shape[0]):
         for i in range(lo, hi):
             x_next[s, i] = 0.0
@@ -120,13 +125,14 @@ def benchmark_advance_lanes(A, B, x, x_next, u, force, plant_input, held, g0: in
 
 
 @jit_inline
-def benchmark_measure_batch(Cy, x, output, force, held, y2, meas, k: int, record: int, lo: int, hi: int) -> None:
+def benchmark_measure_batch(Cy, x, disturbances, held, y2, meas, k: int, record: int, lo: int, hi: int) -> None:
     """The measurement rows meas[i, record] of runs [lo, hi) at sample k (benchmark_measure_lanes, every field;
     a node's one-sample record = 0): x (N, nx) and y2 (N, 2) as the batch's rows, one lane per run."""
-    benchmark_measure_lanes(Cy, x.T, output, force, held, y2.T, meas, 0, k, record, lo, hi, True)
+    benchmark_measure_lanes(Cy, x.T, disturbances, held, y2.T, meas, 0, k, record, lo, hi, True)
 
 
 @jit_inline
-def benchmark_advance_batch(A, B, x, x_next, u, force, plant_input, held, k: int, lo: int, hi: int) -> None:
+def benchmark_advance_batch(A, B, x, x_next, u, disturbances, plant_input, held, k: int, lo: int,
+                            hi: int) -> None:
     """benchmark_advance_lanes for runs [lo, hi) of the batch's rows (x, x_next (N, nx); u, plant_input (N, m))."""
-    benchmark_advance_lanes(A, B, x.T, x_next.T, u.T, force, plant_input.T, held, 0, k, lo, hi)
+    benchmark_advance_lanes(A, B, x.T, x_next.T, u.T, disturbances, plant_input.T, held, 0, k, lo, hi)

@@ -51,12 +51,13 @@ class BenchmarkBatch:
     Dy: np.ndarray  # (N, 2, m): zeros (the plant has no feed-through)
     x: np.ndarray
     x_next: np.ndarray
-    output: np.ndarray  # (N, n, 2): every output disturbance [track], its sensor-noise part [track]
-    force: np.ndarray  # (N, n, m) force noise [A]
+    output: np.ndarray  # (D, n, 2): every output disturbance [track], its sensor-noise part [track]
+    force: np.ndarray  # (D, n, m) force noise [A]
     held: np.ndarray  # (N,) first command of the last sample
     plant_input: np.ndarray  # (N, m) scratch
     y2: np.ndarray  # (N, 2) scratch
     zero_u: np.ndarray  # (1, m): the measurement's input (zeros)
+    source: np.ndarray  # (N,): the run's disturbance set (row of output and force; runs may share one)
 
     @property
     def num_inputs(self) -> int:
@@ -66,9 +67,10 @@ class BenchmarkBatch:
     def from_values(cls, runs: Sequence[Mapping[str, object]], n: int) -> BenchmarkBatch:
         """Arrays of the runs' plants (each a validated, complete plant parameter dict) for n samples; ValueError
         when their models differ in size (parameter set and input_rate_factor must be the same for a batch)."""
-        models, outs, sensors, forces = [], [], [], []
-        # The disturbances do not depend on the plant model: drawn once per distinct set.
-        drawn: dict[tuple, BenchmarkDisturbances] = {}
+        models, source = [], []
+        # The disturbances do not depend on the plant model: drawn and kept once per distinct set.
+        drawn: dict[tuple, int] = {}
+        sets: list[BenchmarkDisturbances] = []
         for values in runs:
             v: dict = benchmark_parameters.validated(benchmark_values(values))
             key = tuple(sorted((name, repr(value)) for name, value in v.items() if name not in MODEL_NAMES))
@@ -76,11 +78,9 @@ class BenchmarkBatch:
                                     int(v["benchmark.input_rate_factor"]), float(v["benchmark.input_delay"]),
                                     bool(v["benchmark.seek_mode"])))
             if key not in drawn:
-                drawn[key] = benchmark_disturbances(v, int(v["benchmark.seed"]), n)
-            d = drawn[key]
-            outs.append(d.output)
-            sensors.append(d.sensor)
-            forces.append(d.force)
+                drawn[key] = len(sets)
+                sets.append(benchmark_disturbances(v, int(v["benchmark.seed"]), n))
+            source.append(drawn[key])
         if any(np.any(p.D != 0.0) for p, _ in models):
             raise ValueError("the benchmark plant has a direct feed-through (D != 0): the loop would be algebraic")
         shapes = {(p.A.shape, p.B.shape) for p, _ in models}
@@ -89,23 +89,28 @@ class BenchmarkBatch:
                              f"input_rate_factor), got A, B shapes {sorted(shapes)}")
         N, nx, m = len(models), models[0][0].num_states, models[0][0].num_inputs
         stack = lambda arrays: np.ascontiguousarray(np.array(arrays, dtype=np.float64))  # noqa: E731
-        output = np.zeros((N, n, 2))
-        output[:, :, 0] = np.array(outs).reshape(N, n)
-        output[:, :, 1] = np.array(sensors).reshape(N, n)
+        output = np.zeros((len(sets), n, 2))
+        for j, d in enumerate(sets):
+            output[j, :, 0] = d.output
+            output[j, :, 1] = d.sensor
         return cls(stack([p.A for p, _ in models]), stack([p.B for p, _ in models]),
                    stack([np.vstack([p.C, cv]) for p, cv in models]), np.zeros((N, 2, m)), np.zeros((N, nx)),
-                   np.zeros((N, nx)), output, stack(forces).reshape(N, n, m), np.zeros(N), np.zeros((N, m)),
-                   np.zeros((N, 2)), np.zeros((1, m)))
+                   np.zeros((N, nx)), output, stack([d.force for d in sets]).reshape(len(sets), n, m), np.zeros(N),
+                   np.zeros((N, m)), np.zeros((N, 2)), np.zeros((1, m)), np.array(source, dtype=np.int64))
 
     def measure_arguments(self) -> tuple:
         """benchmark_measure_batch's arguments before (meas, k, record, lo, hi) (Cy as kernels.sparse_entries)."""
-        return kernels.sparse_entries(self.Cy), self.x, self.output, self.force, self.held, self.y2
+        return kernels.sparse_entries(self.Cy), self.x, self.disturbances(), self.held, self.y2
 
     def advance_arguments(self) -> tuple:
         """benchmark_advance_batch's arguments (A, B, x, x_next) and (force, plant_input, held) around u (A and B
         as kernels.sparse_entries)."""
         return ((kernels.sparse_entries(self.A), kernels.sparse_entries(self.B), self.x, self.x_next),
-                (self.force, self.plant_input, self.held))
+                (self.disturbances(), self.plant_input, self.held))
+
+    def disturbances(self) -> tuple:
+        """The kernels' disturbances: (output, force, source)."""
+        return self.output, self.force, self.source
 
 
 class BenchmarkPlant(MeasuredPlant):

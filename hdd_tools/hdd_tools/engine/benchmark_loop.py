@@ -46,7 +46,7 @@ def run_benchmark_loop(plant_measure, plant_advance, cp, cs, k0: int, k1: int, m
     run through a short window of records (the disturbances stay indexed by k). A run whose y is not finite
     stops there: diverged_at[i] = k, its controller is left alone and its plant held (commands 0). lanes: runs per
     block (lanes_for; any value gives the same bits: runs are independent)."""
-    Cy, x, output, force, held, _ = plant_measure
+    Cy, x, disturbances, held, _ = plant_measure
     (A, B, _, _), _ = plant_advance
     bA, bB, bC, bD = baseline
     bx, _, _ = baseline_state
@@ -78,7 +78,7 @@ def run_benchmark_loop(plant_measure, plant_advance, cp, cs, k0: int, k1: int, m
                 every_baseline = False
         for k in range(k0, k1):
             r = k - record_offset
-            benchmark_measure_lanes(cy_b, xs, output, force, held, y2, meas, g0, k, r, 0, w, full)
+            benchmark_measure_lanes(cy_b, xs, disturbances, held, y2, meas, g0, k, r, 0, w, full)
             running = True
             for i in range(w):
                 g = g0 + i
@@ -116,7 +116,7 @@ def run_benchmark_loop(plant_measure, plant_advance, cp, cs, k0: int, k1: int, m
                     if diverged_at[g0 + i] < 0:
                         for j in range(m):
                             commands[g0 + i, r, j] = us[j, i]
-            benchmark_advance_lanes(a_b, b_b, xs, xs_next, us, force, plant_input, held, g0, k, 0, w)
+            benchmark_advance_lanes(a_b, b_b, xs, xs_next, us, disturbances, plant_input, held, g0, k, 0, w)
         for i in range(w):
             for s in range(nx):
                 x[g0 + i, s] = xs[s, i]
