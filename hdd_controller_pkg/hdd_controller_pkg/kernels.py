@@ -15,7 +15,8 @@ e1' = qd' - v, then the law:
 ``baseline_update`` is the HDD benchmark's example controller (benchmark_baseline.py): a discrete state space from
 the error [track] to one command per plant input, stepped with hdd_common.lti's sums on runs side by side as lanes
 (``baseline_update_lanes``; the node is one lane and sends its two half-sample commands in VcmCommand.u_inputs).
-``state_space_update`` is the generic state-space law (state_space.py): the same step on the matrices of a file, after a bumpless state step on its first sample.
+``state_space_update`` is the generic state-space law (state_space.py): the same step on the matrices of a file,
+after a bumpless state step on its first sample.
 """
 from __future__ import annotations
 

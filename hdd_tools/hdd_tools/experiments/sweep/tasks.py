@@ -18,7 +18,7 @@ from hdd_plant_pkg.benchmark import SAMPLE_TIME
 from hdd_tools.engine.batch_simulator import BatchTrajectory, simulate_batch
 from hdd_tools.engine.benchmark_runs import (BenchmarkPesSums, BenchmarkSeries, run_benchmark_pes_sums,
                                              run_benchmark_series)
-from hdd_tools.engine.run_config import RunConfig, build_run_config, run_description
+from hdd_tools.engine.run_config import RunConfig, build_run_config, run_description, scenario_file
 from hdd_tools.analysis.pes import ONLINE_RTOL
 from hdd_tools.analysis.scorer import pes_of_run, pes_of_sums, pes_sums_arguments, score_signals
 
@@ -38,18 +38,33 @@ def metrics_of(scenario: str) -> tuple[str, ...]:
     return tuple(PES_METRICS) if scenario == BENCHMARK_SCENARIO else METRICS
 
 
+_BUILT: dict[tuple, RunConfig] = {}
+"""The worker's seedless builds, kept across its tasks (a benchmark sweep's tasks are one seed each of the same
+variations); keyed with the scenario file's size and modification time, so an edited file is read again."""
+_MAX_BUILT = 4096
+
+
+def _seedless_build(scenario: str, controller: str, overrides: tuple[str, ...]) -> RunConfig:
+    stat = scenario_file(scenario).stat()
+    key = (scenario, stat.st_mtime_ns, stat.st_size, controller, overrides)
+    base = _BUILT.get(key)
+    if base is None:
+        base = build_run_config(scenario, controller, overrides=list(overrides))
+        if len(_BUILT) >= _MAX_BUILT:
+            _BUILT.clear()
+        _BUILT[key] = base
+    return base
+
+
 def run_configs(scenario: str, specs: Sequence[RunSpec]) -> list[RunConfig]:
     """The RunConfig of each run, equal to ``build_run_config(scenario, spec.controller, spec.overrides)``.
 
     Runs that differ only by their seed share one build (validation parses YAML: ~2 ms a run, more than the
-    simulation of a short run); the seed, a plain validated integer, is then set in a copy."""
-    built: dict[tuple, RunConfig] = {}
+    simulation of a short run), in this task and the worker's later ones; the seed, a plain validated integer, is
+    then set in a copy."""
     out = []
     for spec in specs:
-        key = (spec.controller, seedless(spec.overrides))
-        base = built.get(key)
-        if base is None:
-            base = built[key] = build_run_config(scenario, spec.controller, overrides=list(key[1]))
+        base = _seedless_build(scenario, spec.controller, seedless(spec.overrides))
         out.append(RunConfig(scenario, {**base.plant, seed_parameter(scenario): int(spec.seed)},
                              dict(base.controller)))
     return out
