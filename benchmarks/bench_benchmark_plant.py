@@ -8,8 +8,8 @@ Rows: composed_benchmark_pd_rec (plant_model hdd_benchmark, scenario "benchmark"
 (scenario "step", PD), each samples/s as the plant reports it and its ratio to 26,400 samples/s (the benchmark's
 7200 rpm x 220 sectors). The machine has 2 cores shared with other work: compare ratios within one run, and repeat.
 
-Rows engine_loop_threads<k>: the engine's benchmark loop alone (hdd_tools.engine.loop.run_benchmark_loop, through
-run_benchmark_series: the 30 variations of parameter set 1, seed 1, the baseline controller, the disturbances
+Rows engine_loop_threads<k>: the engine's benchmark loop alone (hdd_tools.engine.benchmark_loop.run_benchmark_loop,
+through run_benchmark_series: the 30 variations of parameter set 1, seed 1, the baseline controller, the disturbances
 drawn beforehand and outside the timing) on k threads, warm, best of 3, and its ratio to the C reference
 (benchmarks/c_reference) on the same runs and threads in the same run.
 """
