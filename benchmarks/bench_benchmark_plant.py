@@ -11,7 +11,8 @@ Rows: composed_benchmark_pd_rec (plant_model hdd_benchmark, scenario "benchmark"
 Rows engine_loop_threads<k>: the engine's benchmark loop alone (hdd_tools.engine.benchmark_loop.run_benchmark_loop,
 through run_benchmark_series: the 30 variations of parameter set 1, seed 1, the baseline controller, the disturbances
 drawn beforehand and outside the timing) on k threads, warm, best of 3, and its ratio to the C reference
-(benchmarks/c_reference) on the same runs and threads in the same run.
+(benchmarks/c_reference) on the same runs and threads in the same run, by wall time and by the process's CPU time
+("/ C (CPU)": on a busy machine the steadier of the two).
 """
 from __future__ import annotations
 
@@ -50,13 +51,14 @@ def engine_loop(samples: int, threads: int) -> dict:
     p, c = build_run_config("benchmark", "benchmark_baseline", overrides=[f"num_samples:={samples}"]).physics()
     runs = [({**p, "benchmark.variation": v}, c) for v in range(30)]
 
-    def best(call) -> float:
+    def best(call) -> np.ndarray:
+        """(wall, CPU) seconds of the process, each the least of 3 calls after a warm one."""
         call()
-        out = float("inf")
+        out = np.full(2, np.inf)
         for _ in range(3):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             call()
-            out = min(out, time.perf_counter() - t0)
+            out = np.minimum(out, (time.perf_counter() - t0, time.process_time() - c0))
         return out
 
     def engine() -> None:
@@ -64,7 +66,8 @@ def engine_loop(samples: int, threads: int) -> dict:
 
     seconds = best(engine) - best(lambda: pack_benchmark_runs(runs, None))
     n = len(runs) * samples
-    row = {"samples_per_s": n / seconds, "threads": threads, "runs": len(runs), "samples": samples}
+    row = {"samples_per_s": n / seconds[0], "samples_per_cpu_s": n / seconds[1], "threads": threads,
+           "runs": len(runs), "samples": samples}
     if c_reference.load() is None:
         row["c_reference"] = c_reference.why_not()
         return row
@@ -74,7 +77,9 @@ def engine_loop(samples: int, threads: int) -> dict:
     c_seconds = best(lambda: c_reference.benchmark(packed.batch, baseline_model(), cp[0, ck.C_TE],
                                                    cp[0, ck.C_REF_STEP_TIME], cp[0, ck.C_REF_TARGET], TRACK_PITCH,
                                                    threads, out))
-    row.update(c_samples_per_s=n / c_seconds, ratio_to_c=c_seconds / seconds)
+    # The CPU ratio does not depend on how busy the machine is (the wall ratio does: the two are timed apart).
+    row.update(c_samples_per_s=n / c_seconds[0], ratio_to_c=c_seconds[0] / seconds[0],
+               c_samples_per_cpu_s=n / c_seconds[1], ratio_to_c_cpu=c_seconds[1] / seconds[1])
     return row
 
 
@@ -91,9 +96,10 @@ def main() -> int:
                 "composed_lugre_pd_rec": composed("step", args.samples, Path(tmp))}
     for threads in (1, 2):
         rows[f"engine_loop_threads{threads}"] = engine_loop(args.samples, threads)
-    print(f"{'row':28s} {'samples/s':>10s} {'/ 26,400':>9s} {'C samples/s':>12s} {'/ C':>5s}")
+    print(f"{'row':28s} {'samples/s':>10s} {'/ 26,400':>9s} {'C samples/s':>12s} {'/ C':>5s} {'/ C (CPU)':>9s}")
     for name, row in rows.items():
-        c_rate = f"{row['c_samples_per_s']:12.0f} {row['ratio_to_c']:5.2f}" if "ratio_to_c" in row else ""
+        c_rate = (f"{row['c_samples_per_s']:12.0f} {row['ratio_to_c']:5.2f} {row['ratio_to_c_cpu']:9.2f}"
+                  if "ratio_to_c" in row else "")
         print(f"{name:28s} {row['samples_per_s']:10.0f} {row['samples_per_s'] / SECTOR_RATE:9.2f} {c_rate}")
     out = {"command": "python benchmarks/bench_benchmark_plant.py " + " ".join(sys.argv[1:]), "rows": rows, "load_before": load0, "load_after": os.getloadavg(), "cpus": os.cpu_count()}
     if args.json:
