@@ -9,10 +9,10 @@ Rows: composed_benchmark_pd_rec (plant_model hdd_benchmark, scenario "benchmark"
 7200 rpm x 220 sectors). The machine has 2 cores shared with other work: compare ratios within one run, and repeat.
 
 Rows engine_loop_threads<k>: the engine's benchmark loop alone (hdd_tools.engine.benchmark_loop.run_benchmark_loop,
-through run_benchmark_series: the 30 variations of parameter set 1, seed 1, the baseline controller, the disturbances
-drawn beforehand and outside the timing) on k threads, warm, best of 3, and its ratio to the C reference
-(benchmarks/c_reference) on the same runs and threads in the same run, by wall time and by the process's CPU time
-("/ C (CPU)": on a busy machine the steadier of the two).
+through run_benchmark_series: the 30 variations of parameter set 1, seed 1, the baseline controller, the
+disturbances drawn and the runs packed beforehand, outside the timing) on k threads, warm, best of 3, and its ratio
+to the C reference (benchmarks/c_reference) on the same runs and threads in the same run, by wall time and by the
+process's CPU time ("/ C (CPU)": on a busy machine the steadier of the two).
 """
 from __future__ import annotations
 
@@ -51,20 +51,20 @@ def engine_loop(samples: int, threads: int) -> dict:
     p, c = build_run_config("benchmark", "benchmark_baseline", overrides=[f"num_samples:={samples}"]).physics()
     runs = [({**p, "benchmark.variation": v}, c) for v in range(30)]
 
-    def best(call) -> np.ndarray:
-        """(wall, CPU) seconds of the process, each the least of 3 calls after a warm one."""
-        call()
+    def best(call, prepare=lambda: None) -> np.ndarray:
+        """(wall, CPU) seconds of the process in call(prepare()), each the least of 3 calls after a warm one."""
+        call(prepare())
         out = np.full(2, np.inf)
         for _ in range(3):
+            arguments = prepare()
             t0, c0 = time.perf_counter(), time.process_time()
-            call()
+            call(arguments)
             out = np.minimum(out, (time.perf_counter() - t0, time.process_time() - c0))
         return out
 
-    def engine() -> None:
-        run_packed_benchmark_series(pack_benchmark_runs(runs, None), threads, WINDOW)
-
-    seconds = best(engine) - best(lambda: pack_benchmark_runs(runs, None))
+    # The loop on runs packed beforehand (it steps them in place: a fresh pack each time, outside the timing).
+    seconds = best(lambda packed: run_packed_benchmark_series(packed, threads, WINDOW),
+                   lambda: pack_benchmark_runs(runs, None))
     n = len(runs) * samples
     row = {"samples_per_s": n / seconds[0], "samples_per_cpu_s": n / seconds[1], "threads": threads,
            "runs": len(runs), "samples": samples}
@@ -74,7 +74,7 @@ def engine_loop(samples: int, threads: int) -> dict:
     packed = pack_benchmark_runs(runs, None)
     cp = packed.controller_parameters
     out = np.empty((2, len(runs), samples))
-    c_seconds = best(lambda: c_reference.benchmark(packed.batch, baseline_model(), cp[0, ck.C_TE],
+    c_seconds = best(lambda _: c_reference.benchmark(packed.batch, baseline_model(), cp[0, ck.C_TE],
                                                    cp[0, ck.C_REF_STEP_TIME], cp[0, ck.C_REF_TARGET], TRACK_PITCH,
                                                    threads, out))
     # The CPU ratio does not depend on how busy the machine is (the wall ratio does: the two are timed apart).
