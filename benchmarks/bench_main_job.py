@@ -1,45 +1,202 @@
 #!/usr/bin/env python3
-"""The main job's time with fresh nodes per run against nodes started once (hdd_tools.rostools.managed_graph).
+"""The main job's time (the study's runs and its report) and where it goes, run by run: two variants in alternating
+order per round, every bag made anew, each variant in its own process on its own private ROS domain.
 
-    source bringup_scripts/env.sh && python benchmarks/bench_main_job.py --runs 8
+    source bringup_scripts/env.sh && python benchmarks/bench_main_job.py --runs 8 --spread --rounds 2
+    python benchmarks/bench_main_job.py --tree /path/to/other/checkout --rounds 2   # this checkout against another
 
-Runs the first --runs study runs (all 32 without it) twice, in alternating order per round (fresh, once; then
-once, fresh), each into its own folder, every bag made anew (--force), and prints the wall time of each and their
-ratio. The ratio within one round is the figure: the absolute times follow the machine's load.
+Without --tree the variants are this checkout's nodes started once (managed_graph) against fresh nodes per run;
+with --tree, this checkout against the checkout at PATH (both with nodes started once; its own env.sh is sourced).
+The ratio within one round is the figure: the absolute times follow the machine's load (printed, with the load
+average). Per run (from the manager's clock and the plant's log stamps): set-up (pair start when one starts,
+parameters, recorder, activation), wait (activation to sample 0: discovery, the recorder's matching,
+fault.discovery_wait), loop (sample 0 to the last), drain (the plant's end of run), close (the recorder's bag
+closed, deactivation, the bag check), gap (to the next run: scoring when serial), and the scoring time itself.
+Writes benchmarks/results_main_job.json (--json).
 """
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import shlex
+import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
-from hdd_tools.experiments.study import run_study, study_configs
-from hdd_tools.rostools.ros_domain import ensure_own_domain
+HERE = Path(__file__).resolve()
+REPO = HERE.parent.parent
+STEPS = ("setup", "wait", "loop", "drain", "close", "gap")
+
+
+def pick_runs(count: int | None, spread: bool) -> list[Any]:
+    from hdd_tools.experiments.study import study_configs
+
+    runs = study_configs()
+    if not count or count >= len(runs):
+        return runs
+    if not spread:
+        return runs[:count]
+    return [runs[round(i * (len(runs) - 1) / max(count - 1, 1))] for i in range(count)]
+
+
+# --- the worker: one variant, in this process, instrumented from outside (works on either checkout's code)
+def _timed(record: list, fn: Any) -> Any:
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        t0 = time.time()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            record.append((t0, time.time()))
+    return wrapper
+
+
+def _plant_segments(nodes: Path) -> list[dict[str, float]]:
+    """Per run, the plant log's stamps: first 'waiting' after the previous run, 'starting', 'run complete', 'ended'."""
+    keys = (("waiting for a controller", "waiting"), ("starting ", "starting"), ("run complete: ", "complete"),
+            ("ended with exit code", "ended"))
+    segments: list[dict[str, float]] = []
+    logs = sorted((nodes / "logs").glob("plant.*.log"), key=lambda p: int(p.suffixes[0][1:]))
+    for log in logs:
+        current: dict[str, float] = {}
+        for line in log.read_text(errors="replace").splitlines():
+            try:
+                stamp = float(line.split("] [", 2)[1].split("]")[0])
+            except (IndexError, ValueError):
+                continue
+            for text, key in keys:
+                if text in line and key not in current:
+                    current[key] = stamp
+            if "ended" in current:
+                segments.append(current)
+                current = {}
+    return segments
+
+
+def worker(args: argparse.Namespace) -> int:
+    from hdd_tools.experiments import study
+    from hdd_tools.rostools.ros_domain import ensure_own_domain
+
+    ensure_own_domain("bench_main_job")
+    runs = pick_runs(args.runs, args.spread)
+    out = Path(args.out)
+    scored: list = []
+    study.score_bag = _timed(scored, study.score_bag)  # type: ignore[attr-defined]
+    calls: list = []
+    phases: list[dict[str, float]] = []
+    if args.once:
+        from hdd_tools.rostools import managed_graph
+
+        run = managed_graph.ManagedGraph.run
+
+        def instrumented(self: Any, cfg: Any, run_dir: Path) -> Any:
+            t0 = time.time()
+            result = run(self, cfg, run_dir)
+            calls.append((t0, time.time()))
+            phases.append(dict(getattr(result, "phases", {}) or {}))
+            return result
+
+        managed_graph.ManagedGraph.run = instrumented  # type: ignore[method-assign]
+    load0 = os.getloadavg()[0]
+    t0 = time.perf_counter()
+    scores = study.run_study(out, runs=runs, force=True, progress=lambda _m: None, nodes_once=args.once)
+    t1 = time.perf_counter()
+    study.write_report(out, scores, "bench_main_job")
+    t2 = time.perf_counter()
+    per_run = []
+    segments = _plant_segments(out / "nodes") if args.once else []
+    for i, (start, end) in enumerate(calls):
+        seg = segments[i] if i < len(segments) else {}
+        nxt = calls[i + 1][0] if i + 1 < len(calls) else None
+        row = {"run": runs_in_order(runs, args.once)[i].name, "total": end - start,
+               "setup": seg.get("waiting", start) - start, "wait": seg.get("starting", 0) - seg.get("waiting", 0),
+               "loop": seg.get("complete", 0) - seg.get("starting", 0),
+               "drain": seg.get("ended", 0) - seg.get("complete", 0), "close": end - seg.get("ended", end),
+               "gap": (nxt - end) if nxt is not None else 0.0, "phases": phases[i]}
+        per_run.append(row)
+    scoring = [b - a for a, b in scored]
+    result = {"variant": args.variant, "tree": str(REPO), "runs": len(runs),
+              "samples": sum(r.cfg.num_samples for r in runs), "load_start": load0, "load_end": os.getloadavg()[0],
+              "study_s": t1 - t0, "report_s": t2 - t1, "total_s": t2 - t0, "scoring_s": sum(scoring),
+              "per_run": per_run}
+    Path(args.json).write_text(json.dumps(result, indent=1))
+    return 0
+
+
+def runs_in_order(runs: list[Any], once: bool) -> list[Any]:
+    """The order the study runs them in (nodes once: grouped by sample time, as study.run_study does)."""
+    return sorted(runs, key=lambda r: float(r.cfg.plant["sample_time"])) if once else runs
+
+
+# --- the driver
+def run_variant(name: str, tree: Path, once: bool, args: argparse.Namespace, tmp: Path, round_: int) -> dict:
+    out, result = tmp / f"round{round_}_{name}", tmp / f"round{round_}_{name}.json"
+    cmd = [sys.executable if tree == REPO else "python", str(HERE), "--worker", "--variant", name, "--out", str(out),
+           "--json", str(result), *(["--once"] if once else []), *(["--spread"] if args.spread else []),
+           *(["--runs", str(args.runs)] if args.runs else [])]
+    env = dict(os.environ)
+    env.pop("ROS_DOMAIN_ID", None)  # each worker takes a private domain of its own
+    if tree != REPO:
+        script = f"cd {shlex.quote(str(tree))} && source bringup_scripts/env.sh >/dev/null && {shlex.join(cmd)}"
+        cmd = ["bash", "-c", script]
+        for var in ("AMENT_PREFIX_PATH", "PYTHONPATH", "COLCON_PREFIX_PATH", "CMAKE_PREFIX_PATH", "HDD_ENV_OK",
+                    "LD_LIBRARY_PATH"):
+            env.pop(var, None)  # the other checkout's own workspace, not ours
+    subprocess.run(cmd, env=env, check=True, cwd=tree)
+    return json.loads(result.read_text())
+
+
+def summary(result: dict) -> str:
+    rows = result["per_run"]
+    steps = " ".join(f"{s} {sum(r[s] for r in rows):.1f}" for s in STEPS) if rows else ""
+    return (f"{result['variant']:>6}: {result['total_s']:7.1f} s (runs {result['study_s']:.1f}, report "
+            f"{result['report_s']:.1f}; scoring {result['scoring_s']:.1f} s) | {steps} | load {result['load_start']:.1f}"
+            f"->{result['load_end']:.1f}")
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=None, help="the first N study runs (default: all)")
+    parser.add_argument("--runs", type=int, default=None, help="N study runs (default: all 32)")
+    parser.add_argument("--spread", action="store_true", help="the N runs spread over the study (else its first N)")
     parser.add_argument("--rounds", type=int, default=1)
+    parser.add_argument("--tree", type=Path, help="compare with the checkout at this path (its env.sh is sourced)")
+    parser.add_argument("--json", default=str(REPO / "benchmarks" / "results_main_job.json"))
+    parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--once", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--variant", help=argparse.SUPPRESS)
+    parser.add_argument("--out", help=argparse.SUPPRESS)
     args = parser.parse_args()
-    ensure_own_domain("bench_main_job")
-    runs = study_configs()
-    runs = runs[:args.runs] if args.runs else runs
-    samples = sum(r.cfg.num_samples for r in runs)
-    print(f"{len(runs)} runs, {samples} samples; load average at start: {os.getloadavg()[0]:.2f}")
+    if args.worker:
+        return worker(args)
+    variants = ([("new", REPO, True), ("old", args.tree.resolve(), True)] if args.tree else
+                [("once", REPO, True), ("fresh", REPO, False)])
+    runs = pick_runs(args.runs, args.spread)
+    print(f"{len(runs)} runs, {sum(r.cfg.num_samples for r in runs)} samples, variants "
+          + ", ".join(f"{n} ({t})" for n, t, _o in variants) + f"; load average {os.getloadavg()[0]:.2f}")
+    rounds = []
     with tempfile.TemporaryDirectory(prefix="bench_main_job_") as tmp:
         for r in range(args.rounds):
-            times = {}
-            for once in ((False, True) if r % 2 == 0 else (True, False)):
-                out = Path(tmp) / f"round{r}_{'once' if once else 'fresh'}"
-                t0 = time.perf_counter()
-                run_study(out, runs=runs, force=True, progress=lambda _m: None, nodes_once=once)
-                times[once] = time.perf_counter() - t0
-            print(f"round {r + 1}: fresh nodes per run {times[False]:.1f} s, nodes started once {times[True]:.1f} s, "
-                  f"ratio once/fresh {times[True] / times[False]:.3f}")
-    print(f"load average at end: {os.getloadavg()[0]:.2f}")
+            order = variants if r % 2 == 0 else variants[::-1]
+            results = {name: run_variant(name, tree, once, args, Path(tmp), r) for name, tree, once in order}
+            a, b = (results[v[0]] for v in variants)
+            ratio = a["total_s"] / b["total_s"]
+            loops = [sum(x["loop"] for x in res["per_run"]) for res in (a, b)]
+            print(f"round {r + 1} ({' then '.join(n for n, _t, _o in order)}):")
+            for res in (a, b):
+                print("  " + summary(res))
+            print(f"  ratio {variants[0][0]}/{variants[1][0]} {ratio:.3f}"
+                  + (f"; outside the loops {(a['total_s'] - loops[0]) / (b['total_s'] - loops[1]):.3f}"
+                     if all(loops) else ""))
+            rounds.append({"order": [n for n, _t, _o in order], "results": results, "ratio": ratio})
+    ratios = [r["ratio"] for r in rounds]
+    report = {"command": " ".join(sys.argv), "variants": [n for n, _t, _o in variants], "rounds": rounds,
+              "ratio_median": statistics.median(ratios)}
+    Path(args.json).write_text(json.dumps(report, indent=1))
+    print(f"median ratio {variants[0][0]}/{variants[1][0]} {report['ratio_median']:.3f}; written {args.json}")
     return 0
 
 

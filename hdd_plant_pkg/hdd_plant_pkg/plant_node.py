@@ -65,6 +65,7 @@ class PlantNode(ManagedLoopNode):
         self.last_exit_code: int | None = None  # of the last run (managed: the process goes on)
         self.watchdog = self.fault_timer = self.untrusted_timer = None
         self.finished = True  # no run in progress (until an activate)
+        self.undrained = False  # a managed run ended without waiting for its readers' acknowledgements (_finish)
         self.k = 0
         self.t_run0 = 0.0
         self.sup: PlantSupervisor | None = None  # the run's phases, made by each activate
@@ -170,6 +171,7 @@ class PlantNode(ManagedLoopNode):
             if timer is not None:
                 self.destroy_timer(timer)
         self.watchdog = self.fault_timer = self.untrusted_timer = None
+        self.close()
         if self.bus is None:
             destroy_loop_entities(self, self.pub_clock, self.pub_state, self.pub_meas, self.sub_cmd)
         self.configured = False
@@ -590,14 +592,23 @@ class PlantNode(ManagedLoopNode):
         for timer in (self.watchdog, self.fault_timer, self.untrusted_timer):
             if timer is not None:
                 timer.cancel()
-        self._drain()
         self.last_exit_code = code
         if self.autostart:
+            self._drain()
             if not self.done.done():
                 self.done.set_result(code)
             return
+        # Managed, the writers stay (a reliable writer repeats until every reader acknowledged): the drain waits
+        # until they are destroyed (cleanup) or the process ends, not here, where it held up the next run by the
+        # controller's acknowledgements (they come with a heartbeat, 1.4-2.8 s).
+        self.undrained = True
         self.get_logger().info(f"run {self.runs} ended with exit code {code}; inactive until the next activate")
         self.trigger_deactivate()
+
+    def close(self) -> None:
+        """Before the writers go (cleanup, the process's end): the drain a managed run's end left out (_finish)."""
+        if self.undrained:
+            self._drain()
 
     def _drain(self, timeout: float = 3.0) -> None:
         """Before exiting, let every reader acknowledge what we published: a lagging recorder would otherwise lose
@@ -611,6 +622,7 @@ class PlantNode(ManagedLoopNode):
         periodic heartbeat (~3 s) would have brought the acknowledgement of the fault event."""
         # The fault writer last: with one message in its history, its acknowledgement comes with its next periodic
         # heartbeat; first it took the whole timeout and left none for the loop writers.
+        self.undrained = False
         writers = [self.pub_state, self.pub_clock] + ([self.pub_meas] if self.wait_for_recorder else [])
         if self.controller_silent and self.wait_for_recorder:
             # A dead controller's reader never acknowledges (it stays matched until its lease expires): its bound

@@ -14,6 +14,7 @@ import math
 import shutil
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -131,38 +132,46 @@ def run_study(out: Path, overrides: list[str] | None = None, force: bool = False
 
 def _run_all(out: Path, runs: Sequence[StudyRun], force: bool, progress: Callable[[str], None], composed: bool,
              graph: Any) -> list[dict[str, Any]]:
+    """Each run, then its scoring in a thread beside the next run (the loop runs in the node processes)."""
     mode = "composed" if composed else "node_graph"
-    scores = []
-    for i, run in enumerate(runs, 1):
-        cfg = run.cfg
-        run_dir = out / "runs" / run.name
-        prefix = (f"[{i:2d}/{len(runs)}] {cfg.scenario:<11} {cfg.controller_type:<7} "
-                  f"Te={float(cfg.plant['sample_time']) * 1e6:g} us {run.configuration.name}")
-        if not force and _reusable(run_dir, cfg, mode):
-            progress(f"{prefix}: unchanged, reusing {run_dir / 'bag'}")
-        else:
-            if run_dir.exists():
-                shutil.rmtree(run_dir)
-            t0 = time.monotonic()
-            if composed:
-                from hdd_tools.rostools.composed import run_composed
-
-                result: RunResult = run_composed(cfg, run_dir, record=True, timeout=600, quiet=True)
-            elif graph is not None:
-                result = graph.run(cfg, run_dir)
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="study-scoring") as scoring:
+        pending: list[Future[dict[str, Any]]] = []
+        for i, run in enumerate(runs, 1):
+            for done in (f for f in pending if f.done()):
+                done.result()  # a scoring that failed stops the study now
+            cfg = run.cfg
+            run_dir = out / "runs" / run.name
+            prefix = (f"[{i:2d}/{len(runs)}] {cfg.scenario:<11} {cfg.controller_type:<7} "
+                      f"Te={float(cfg.plant['sample_time']) * 1e6:g} us {run.configuration.name}")
+            if not force and _reusable(run_dir, cfg, mode):
+                progress(f"{prefix}: unchanged, reusing {run_dir / 'bag'}")
             else:
-                result = run_graph(cfg, run_dir, record=True, timeout=600)
-            progress(f"{prefix}: {cfg.num_samples} samples in {time.monotonic() - t0:.1f} s "
-                     f"({result.samples_per_second:.0f} samples/s lock-step)")
-        score = score_bag(run_dir / "bag")
-        te = float(cfg.plant["sample_time"])
-        score["energy_50us"] = score["energy"] * te / PAPER_TE
-        score["sampling"] = run.sampling
-        score["sample_time_us"] = te * 1e6
-        score["configuration"] = run.configuration.name
-        score["run"] = run.name
-        scores.append(score)
-    return scores
+                if run_dir.exists():
+                    shutil.rmtree(run_dir)
+                t0 = time.monotonic()
+                if composed:
+                    from hdd_tools.rostools.composed import run_composed
+
+                    result: RunResult = run_composed(cfg, run_dir, record=True, timeout=600, quiet=True)
+                elif graph is not None:
+                    result = graph.run(cfg, run_dir)
+                else:
+                    result = run_graph(cfg, run_dir, record=True, timeout=600)
+                progress(f"{prefix}: {cfg.num_samples} samples in {time.monotonic() - t0:.1f} s "
+                         f"({result.samples_per_second:.0f} samples/s lock-step)")
+            pending.append(scoring.submit(_score, run, run_dir))
+        return [f.result() for f in pending]
+
+
+def _score(run: StudyRun, run_dir: Path) -> dict[str, Any]:
+    score = score_bag(run_dir / "bag")
+    te = float(run.cfg.plant["sample_time"])
+    score["energy_50us"] = score["energy"] * te / PAPER_TE
+    score["sampling"] = run.sampling
+    score["sample_time_us"] = te * 1e6
+    score["configuration"] = run.configuration.name
+    score["run"] = run.name
+    return score
 
 
 # ---------------------------------------------------------------------------------------------------------------

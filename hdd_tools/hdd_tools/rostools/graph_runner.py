@@ -43,12 +43,16 @@ from hdd_tools.engine.run_config import RunConfig, run_info
 TRANSITION_EVENT_REGEX = "^/hdd_(plant|controller)/transition_event$"
 
 
+# What a bringup run records (multi-process, composed and the main job's recorder): every topic, the Seek action's
+# hidden feedback and status too, but not the display mirrors (hdd_common.display: which samples they carry
+# depends on wall time, so a bag of the same seed would differ) nor the nodes' lifecycle transition events.
+RECORDED = ["-a", "--include-hidden-topics", "--exclude-regex", f"{DISPLAY_TOPIC_REGEX}|{TRANSITION_EVENT_REGEX}",
+            "--use-sim-time"]
+
+
 def recorder_args(bag: Path, info: Path, samples: int) -> list[str]:
-    """`ros2 bag record` arguments of a bringup run (multi-process and composed): every topic, the Seek action's
-    hidden feedback and status too, but not the display mirrors (hdd_common.display: which samples they carry
-    depends on wall time, so a bag of the same seed would differ) nor the nodes' lifecycle transition events."""
-    return ["-a", "--include-hidden-topics", "--exclude-regex", f"{DISPLAY_TOPIC_REGEX}|{TRANSITION_EVENT_REGEX}",
-            "-o", str(bag), "--use-sim-time", "--run-info", str(info), "--expect-samples", str(samples)]
+    """`ros2 bag record` arguments of a bringup run's recorder (RECORDED into ``bag``)."""
+    return [*RECORDED, "-o", str(bag), "--run-info", str(info), "--expect-samples", str(samples)]
 
 
 class RunFailed(RuntimeError):
@@ -102,6 +106,19 @@ class Process:
         return " | ".join(lines[-n:])
 
 
+def stop_process(proc: Process, grace: float = 10.0) -> int:
+    """SIGTERM (a node shuts down cleanly, a recorder finalises its bag), SIGKILL to its group after ``grace``;
+    the exit code."""
+    if proc.popen.poll() is None:
+        proc.popen.send_signal(signal.SIGTERM)
+        try:
+            proc.popen.wait(grace)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.popen.pid, signal.SIGKILL)
+            proc.popen.wait()
+    return proc.popen.returncode
+
+
 @dataclass
 class RunResult:
     config: RunConfig
@@ -112,6 +129,7 @@ class RunResult:
     exit_codes: dict[str, int] = field(default_factory=dict)
     restarts: int = 0  # controller restarts (restart_controller)
     round_trip_us: tuple[float, float] = (math.nan, math.nan)  # p50, p99: measurement published -> command received
+    phases: dict[str, float] = field(default_factory=dict)  # s spent in each step of the run (managed_graph)
 
 
 class GraphRun:
@@ -156,16 +174,10 @@ class GraphRun:
         return proc
 
     def stop(self, proc: Process, grace: float = 10.0) -> int:
-        if proc.popen.poll() is None:
-            proc.popen.send_signal(signal.SIGTERM)
-            try:
-                proc.popen.wait(grace)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.popen.pid, signal.SIGKILL)
-                proc.popen.wait()
-        if proc.popen.returncode == -signal.SIGKILL:
+        code = stop_process(proc, grace)
+        if code == -signal.SIGKILL:
             self.killed = True
-        return proc.popen.returncode
+        return code
 
     def stop_all(self) -> None:
         """Stop every process, the last started first; a second Ctrl-C does not leave any behind."""

@@ -1,35 +1,44 @@
-"""Many runs through one plant and one controller process, driven through their lifecycle transitions.
+"""Many runs through one plant, one controller and one recorder process, the nodes driven through their lifecycle
+transitions.
 
-The study's main job runs dozens of configurations. Starting a plant and a controller per run costs process start-up,
-discovery and the plant's fault.discovery_wait (3.5 s) each time. Here both are started once, managed
-(autostart:=false, docs/lifecycle.md), and each run is: the run's parameters set on both nodes (they are inactive),
-a recorder started for the run's bag, activate the controller, activate the plant; the plant runs num_samples samples
-from sample 0 on a fresh model and goes back to inactive; the recorder stops once it holds every sample; deactivate
-the controller. Each node re-reads its parameters at activate and starts from its initial state, with a fresh fault
-writer, so each run's bag equals the bag of freshly started nodes (tests/graph/test_study_nodes_once.py).
+The study's main job runs dozens of configurations. Starting a plant, a controller and a recorder per run costs
+process start-up, discovery and the plant's fault.discovery_wait (3.5 s) each time. Here they are started once, the
+nodes managed (autostart:=false, docs/lifecycle.md), the recorder serving one bag after another (recorder_node
+--serve, standins/bag_switch.py), and each run is: the run's parameters set on both nodes (they are inactive), the
+recorder told to open the run's bag, activate the controller, activate the plant; the plant runs num_samples
+samples from sample 0 on a fresh model and goes back to inactive; the recorder closes the bag once it holds every
+sample; deactivate the controller. Each node re-reads its parameters at activate and starts from its initial state,
+with a fresh fault writer, so each run's bag equals the bag of freshly started nodes
+(tests/graph/test_study_nodes_once.py). Every wait is for an event: a service's answer, a line of the plant's log
+(read as it grows), the recorder's answer on its stdout.
 
 Read-only parameters (sample_time, plant_model, executor, ...) cannot change on a running node: a run whose
-read-only values differ from the running nodes' starts a new pair (the study's three sample times: three pairs).
-The recorder is one process per run (one bag each). This module starts rclpy in the calling process (a hidden
-client node for the parameter and lifecycle services).
+read-only values differ from the running nodes' starts a new pair (the study's two sample times: two pairs); the
+recorder stays. A run that fails stops the recorder (it finalises what it holds); the next run starts another.
+This module starts rclpy in the calling process (a hidden client node for the parameter and lifecycle services).
 """
 from __future__ import annotations
 
 import json
 import os
+import queue
 import signal
 import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from hdd_controller_pkg import parameters as controller_parameters
 from hdd_plant_pkg import parameters as plant_parameters
 
 from hdd_tools.engine.run_config import RunConfig, run_info
-from hdd_tools.rostools.graph_runner import (EXIT_MEANING, Process, RunFailed, RunResult, check_bag, die_with_parent,
-                                             executable, rate_from_log, recorder_args, round_trip_from_log)
+from hdd_tools.rostools.graph_runner import (EXIT_MEANING, RECORDED, Process, RunFailed, RunResult, check_bag,
+                                             die_with_parent, executable, rate_from_log, round_trip_from_log,
+                                             stop_process)
+from hdd_tools.standins.bag_switch import ERROR, parse_reply, request_line
 
 NODES = {"plant": "/hdd_plant", "controller": "/hdd_controller"}
 READ_ONLY = {
@@ -44,7 +53,8 @@ RUN_END = "ended with exit code "  # the managed plant's line at the end of each
 
 
 class _Client:
-    """A hidden rclpy node in this process, spun in a thread, calling the nodes' parameter and lifecycle services."""
+    """A hidden rclpy node in this process, spun in a thread, calling the nodes' parameter and lifecycle services.
+    Its service clients are made once per node and kept: a new client would wait for discovery at every call."""
 
     def __init__(self) -> None:
         import rclpy
@@ -57,6 +67,7 @@ class _Client:
                                       start_parameter_services=False, enable_rosout=False)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        self.clients: dict[tuple[str, str], Any] = {}
         self.thread = threading.Thread(target=self._spin, name="managed-graph-client", daemon=True)
         self.thread.start()
 
@@ -75,46 +86,50 @@ class _Client:
             raise RunFailed(f"{what}: no answer within {SERVICE_TIMEOUT:g} s")
         return future.result()
 
-    def _ready(self, client, what: str) -> None:
+    @staticmethod
+    def _ready(ready: Callable[[], bool], what: str) -> None:
         deadline = time.monotonic() + SERVICE_TIMEOUT
-        while not client.service_is_ready():
+        while not ready():  # matching happens in the middleware's threads: nothing to wait on but the graph
             if time.monotonic() > deadline:
                 raise RunFailed(f"{what}: service not available after {SERVICE_TIMEOUT:g} s")
-            time.sleep(0.01)
+            time.sleep(0.005)
+
+    def _client(self, node: str, kind: str) -> Any:
+        key = (node, kind)
+        if key not in self.clients:
+            if kind == "parameters":
+                from rclpy.parameter_client import AsyncParameterClient
+
+                self.clients[key] = AsyncParameterClient(self.node, node)
+            else:
+                from lifecycle_msgs.srv import ChangeState, GetState
+
+                srv = ChangeState if kind == "change_state" else GetState
+                self.clients[key] = self.node.create_client(srv, f"{node}/{kind}")
+        return self.clients[key]
 
     def transition(self, node: str, name: str) -> None:
         from lifecycle_msgs.srv import ChangeState
 
-        client = self.node.create_client(ChangeState, f"{node}/change_state")
-        try:
-            self._ready(client, f"{node} {name}")
-            request = ChangeState.Request()
-            request.transition.id = TRANSITIONS[name]
-            if not self._wait(client.call_async(request), f"{node} {name}").success:
-                raise RunFailed(f"{node}: transition {name} refused (see its log)")
-        finally:
-            self.node.destroy_client(client)
+        client = self._client(node, "change_state")
+        self._ready(client.service_is_ready, f"{node} {name}")
+        request = ChangeState.Request()
+        request.transition.id = TRANSITIONS[name]
+        if not self._wait(client.call_async(request), f"{node} {name}").success:
+            raise RunFailed(f"{node}: transition {name} refused (see its log)")
 
     def state(self, node: str) -> str:
         from lifecycle_msgs.srv import GetState
 
-        client = self.node.create_client(GetState, f"{node}/get_state")
-        try:
-            self._ready(client, f"{node} get_state")
-            return self._wait(client.call_async(GetState.Request()), f"{node} get_state").current_state.label
-        finally:
-            self.node.destroy_client(client)
+        client = self._client(node, "get_state")
+        self._ready(client.service_is_ready, f"{node} get_state")
+        return self._wait(client.call_async(GetState.Request()), f"{node} get_state").current_state.label
 
     def set_parameters(self, node: str, values: dict[str, object]) -> None:
         from rclpy.parameter import Parameter
-        from rclpy.parameter_client import AsyncParameterClient
 
-        client = AsyncParameterClient(self.node, node)
-        deadline = time.monotonic() + SERVICE_TIMEOUT
-        while not client.services_are_ready():
-            if time.monotonic() > deadline:
-                raise RunFailed(f"{node}: parameter services not available")
-            time.sleep(0.01)
+        client = self._client(node, "parameters")
+        self._ready(client.services_are_ready, f"{node} parameters")
         params = [Parameter(name, value=value) for name, value in values.items()]
         results = self._wait(client.set_parameters(params), f"{node} set_parameters").results
         refused = [f"{p.name}: {r.reason}" for p, r in zip(params, results) if not r.successful]
@@ -130,8 +145,59 @@ class _Client:
         self.node.destroy_node()
 
 
+class _Recorder:
+    """The recorder process of every run (recorder_node --serve): bags switched over its stdin, its answers read
+    from its stdout by a thread (standins/bag_switch.py), its log in ``log``."""
+
+    def __init__(self, start: Callable[..., Process], log: Path) -> None:
+        self.proc = start("recorder", [sys.executable, "-m", "hdd_tools.standins.recorder_node", *RECORDED,
+                                       "--serve"], log, control=True)
+        self.replies: queue.Queue[tuple[str, str, int]] = queue.Queue()
+        threading.Thread(target=self._read, name="recorder-replies", daemon=True).start()
+
+    def _read(self) -> None:
+        assert self.proc.popen.stdout is not None
+        for line in self.proc.popen.stdout:
+            reply = parse_reply(line)
+            if reply[0]:  # anything else a library printed is no answer
+                self.replies.put(reply)
+        self.replies.put(("", "exited", 0))
+
+    def _next(self, deadline: float, what: str) -> tuple[str, str, int]:
+        try:
+            reply = self.replies.get(timeout=max(deadline - time.monotonic(), 0.0))
+        except queue.Empty:
+            raise RunFailed(f"recorder: {what} not within the run's timeout: {self.proc.last_lines()}") from None
+        if reply[0] in ("", ERROR):
+            raise RunFailed(f"recorder: {reply[1]} (code {self.proc.popen.poll()}): {self.proc.last_lines()}")
+        return reply
+
+    def open(self, bag: Path, info: Path, samples: int, deadline: float) -> None:
+        """Returns once the recorder records into ``bag``."""
+        assert self.proc.popen.stdin is not None
+        try:
+            self.proc.popen.stdin.write(request_line(bag, info, samples))
+            self.proc.popen.stdin.flush()
+        except OSError as exc:  # BrokenPipeError: it died
+            raise RunFailed(f"recorder: {exc}: {self.proc.last_lines()}") from None
+        self._next(deadline, f"opening {bag}")
+
+    def closed(self, deadline: float) -> int:
+        """Waits until the recorder finalised the bag (it holds every sample); its code (0, or 3: disk full)."""
+        return self._next(deadline, "closing the bag")[2]
+
+    def stop(self) -> int:
+        if self.proc.popen.stdin is not None:
+            try:
+                self.proc.popen.stdin.close()  # end of its requests: it finalises what is open and exits
+            except OSError:
+                pass
+        return stop_process(self.proc)
+
+
 class ManagedGraph:
-    """Context manager: one managed plant and controller (restarted only for other read-only values) for many runs."""
+    """Context manager: one managed plant and controller (restarted only for other read-only values) and one
+    recorder for many runs."""
 
     def __init__(self, work_dir: Path, env: dict[str, str] | None = None, timeout: float = 600.0) -> None:
         self.work_dir, self.timeout = Path(work_dir), timeout
@@ -141,7 +207,9 @@ class ManagedGraph:
         self.processes: dict[str, Process] = {}
         self.fixed: dict[str, dict[str, object]] = {}  # the running nodes' read-only values
         self.client: _Client | None = None
+        self.recorder: _Recorder | None = None
         self.pairs = 0  # plant/controller pairs started
+        self.recorders = 0  # recorder processes started (one, unless a run failed)
 
     def __enter__(self) -> ManagedGraph:
         self.client = _Client()
@@ -152,44 +220,47 @@ class ManagedGraph:
 
     def close(self) -> None:
         self._stop_nodes()
+        self._stop_recorder()
         if self.client is not None:
             self.client.close()
             self.client = None
 
     # --- the node processes
-    def _start(self, name: str, cmd: list[str], log: Path) -> Process:
+    def _start(self, name: str, cmd: list[str], log: Path, control: bool = False) -> Process:
+        """``control``: stdin and stdout are pipes to this process (the recorder's bag switch), stderr the log."""
         log.parent.mkdir(parents=True, exist_ok=True)
+        pipe = subprocess.PIPE if control else None
         with open(log, "wb") as out:
-            popen = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=self.env, start_new_session=True,
-                                     stdin=subprocess.DEVNULL, preexec_fn=die_with_parent(os.getpid()))
+            popen = subprocess.Popen(cmd, stdout=pipe or out, stderr=out if control else subprocess.STDOUT,
+                                     stdin=pipe or subprocess.DEVNULL, env=self.env, start_new_session=True,
+                                     preexec_fn=die_with_parent(os.getpid()), text=control or None)
         return Process(name, popen, log)
 
-    @staticmethod
-    def _stop(proc: Process, grace: float = 10.0) -> int:
-        if proc.popen.poll() is None:
-            proc.popen.send_signal(signal.SIGTERM)
-            try:
-                proc.popen.wait(grace)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.popen.pid, signal.SIGKILL)
-                proc.popen.wait()
-        return proc.popen.returncode
-
     def _stop_nodes(self) -> None:
-        for name in ("plant", "controller"):
-            proc = self.processes.pop(name, None)
-            if proc is not None:
-                self._stop(proc)
+        # Both at once: each node's writers wait for the other's acknowledgements before it exits, and a reader that
+        # leaves counts as having acknowledged.
+        procs = [self.processes.pop(name) for name in ("plant", "controller") if name in self.processes]
+        for proc in procs:
+            if proc.popen.poll() is None:
+                proc.popen.send_signal(signal.SIGTERM)
+        for proc in procs:
+            stop_process(proc)
         self.fixed = {}
+
+    def _stop_recorder(self) -> None:
+        if self.recorder is not None:
+            self.recorder.stop()
+            self.recorder = None
 
     def _read_only_values(self, cfg: RunConfig) -> dict[str, dict[str, object]]:
         return {"plant": {n: cfg.plant[n] for n in sorted(READ_ONLY["plant"] - FIXED)},
                 "controller": {n: cfg.controller[n] for n in sorted(READ_ONLY["controller"] - FIXED)}}
 
-    def _ensure_nodes(self, cfg: RunConfig, params: Path) -> None:
+    def _ensure_nodes(self, cfg: RunConfig, params: Path) -> bool:
+        """Start a node pair for ``cfg``'s read-only values unless the running one has them; True if started."""
         fixed = self._read_only_values(cfg)
         if fixed == self.fixed and all(p.popen.poll() is None for p in self.processes.values()):
-            return
+            return False
         self._stop_nodes()
         self.pairs += 1
         logs = self.work_dir / "logs"
@@ -204,6 +275,13 @@ class ManagedGraph:
         for name in ("controller", "plant"):
             self.client.transition(NODES[name], "configure")
         self.fixed = fixed
+        return True
+
+    def _ensure_recorder(self) -> _Recorder:
+        if self.recorder is None or self.recorder.proc.popen.poll() is not None:
+            self.recorders += 1
+            self.recorder = _Recorder(self._start, self.work_dir / "logs" / f"recorder.{self.recorders}.log")
+        return self.recorder
 
     def _settable(self, name: str, values: dict[str, object]) -> dict[str, object]:
         return {k: v for k, v in values.items() if k not in READ_ONLY[name] and k not in FIXED}
@@ -218,61 +296,99 @@ class ManagedGraph:
         info = run_dir / "run_info.json"
         info.write_text(json.dumps(run_info(cfg, mode="node_graph"), indent=1, sort_keys=True))
         t0 = time.monotonic()
-        self._ensure_nodes(cfg, params)
+        deadline = t0 + self.timeout
+        phases = _Phases()
+        recorder = self._ensure_recorder()
+        if self._ensure_nodes(cfg, params):
+            phases.mark("pair_start")
         assert self.client is not None
         self.client.set_parameters(NODES["controller"], self._settable("controller", cfg.controller))
         self.client.set_parameters(NODES["plant"], self._settable("plant", cfg.plant))
+        phases.mark("parameters")
         plant = self.processes["plant"]
         log_start = plant.log.stat().st_size  # this run's lines come after
         bag = run_dir / "bag"
-        recorder = self._start("recorder", [sys.executable, "-m", "hdd_tools.standins.recorder_node",
-                                            *recorder_args(bag, info, cfg.num_samples)], run_dir / "logs" / "recorder.log")
+        clean = False
         try:
+            recorder.open(bag, info, cfg.num_samples, deadline)
+            phases.mark("recorder_open")
             self.client.transition(NODES["controller"], "activate")
             self.client.transition(NODES["plant"], "activate")
-            deadline = t0 + self.timeout
-            code = None
-            while code is None:
-                for proc in (plant, self.processes["controller"], recorder):
-                    if proc.popen.poll() is not None and not (proc is recorder and proc.popen.returncode == 0):
+            phases.mark("activate")
+            end = _RunEnd(plant.log, log_start)
+            while end.code() is None:
+                for proc in (plant, self.processes["controller"], recorder.proc):
+                    if proc.popen.poll() is not None:
                         raise RunFailed(f"{proc.name} exited early with code {proc.popen.returncode}: "
                                         f"{proc.last_lines()}", {proc.name: proc.popen.returncode}, bag)
-                code = _run_end_code(plant.log, log_start)
                 if time.monotonic() > deadline:
                     raise RunFailed(f"run timed out after {self.timeout:g} s: {plant.last_lines()}", {}, bag)
-                time.sleep(0.02)
-            wall = time.monotonic() - t0
+                time.sleep(0.01)
+            phases.mark("run")
+            code = end.code()
             run_log = run_dir / "logs" / "plant.log"
-            run_log.write_bytes(plant.log.read_bytes()[log_start:])
+            run_log.parent.mkdir(parents=True, exist_ok=True)
+            run_log.write_bytes(end.text().encode())
             samples = _samples(run_log)
-            codes = {"plant": code}
+            codes = {"plant": int(code or 0)}
             if samples == cfg.num_samples and code == 0:
-                try:
-                    codes["recorder"] = recorder.popen.wait(max(deadline - time.monotonic(), 5.0))
-                except subprocess.TimeoutExpired:
-                    pass
-            codes.setdefault("recorder", self._stop(recorder))
+                codes["recorder"] = recorder.closed(deadline)  # it holds every sample: it closes the bag itself
+                clean = True
+                phases.mark("recorder_close")
+            self.client.transition(NODES["controller"], "deactivate")
+            phases.mark("deactivate")
         finally:
-            if recorder.popen.poll() is None:
-                self._stop(recorder)
-            if self.processes.get("controller") is not None and self.processes["controller"].popen.poll() is None:
-                if self.client.state(NODES["controller"]) == "active":
-                    self.client.transition(NODES["controller"], "deactivate")
+            if not clean:  # it would wait for samples that never come: it finalises what it holds as it stops
+                self._stop_recorder()
+                if self.processes.get("controller") is not None and self.processes["controller"].popen.poll() is None:
+                    if self.client.state(NODES["controller"]) == "active":
+                        self.client.transition(NODES["controller"], "deactivate")
+        codes.setdefault("recorder", 0)
         failed = {name: c for name, c in codes.items() if c != 0}
         if failed:
             name = "plant" if "plant" in failed else next(iter(failed))
             meaning = f" ({EXIT_MEANING[failed[name]]})" if name == "plant" and failed[name] in EXIT_MEANING else ""
             raise RunFailed(f"{name} ended with code {failed[name]}{meaning}", codes, bag)
         check_bag(bag, samples)
-        return RunResult(cfg, run_dir, bag, wall, rate_from_log(run_log), codes, 0, round_trip_from_log(run_log))
+        phases.mark("check_bag")
+        return RunResult(cfg, run_dir, bag, time.monotonic() - t0, rate_from_log(run_log), codes, 0,
+                         round_trip_from_log(run_log), phases.spent)
 
 
-def _run_end_code(log: Path, start: int) -> int | None:
-    """The exit code of the run that began at byte ``start`` of the plant's log, once it has ended (else None)."""
-    text = log.read_bytes()[start:].decode(errors="replace")
-    if RUN_END not in text:
-        return None
-    return int(text.rsplit(RUN_END, 1)[1].split(";")[0].strip())
+class _Phases:
+    """Wall time spent in each step of a run, from one mark to the next."""
+
+    def __init__(self) -> None:
+        self.last = time.monotonic()
+        self.spent: dict[str, float] = {}
+
+    def mark(self, step: str) -> None:
+        now = time.monotonic()
+        self.spent[step] = self.spent.get(step, 0.0) + now - self.last
+        self.last = now
+
+
+class _RunEnd:
+    """The plant log's lines of one run, read as they come (from byte ``start``), and its exit code once it ended."""
+
+    def __init__(self, log: Path, start: int) -> None:
+        self.log, self.offset, self.data = log, start, b""
+        self.ended: int | None = None
+
+    def text(self) -> str:
+        return self.data.decode(errors="replace")
+
+    def code(self) -> int | None:
+        if self.ended is None:
+            with open(self.log, "rb") as f:
+                f.seek(self.offset)
+                new = f.read()
+            self.offset += len(new)
+            self.data += new
+            _, found, rest = self.text().rpartition(RUN_END)
+            if found and ";" in rest:  # the whole line is there
+                self.ended = int(rest.split(";")[0].strip())
+        return self.ended
 
 
 def _samples(log: Path) -> int:

@@ -29,14 +29,21 @@ its summary did not fit.
 Run information (`--run-info FILE.json`, a flat string map: scenario, seed, versions, every node parameter)
 is stored both as the MCAP metadata record `run_info` (written first, so it survives a crash) and in
 metadata.yaml's custom_data.
+
+`--serve` records one bag after another in one process (the main job's runs, hdd_tools.rostools.managed_graph):
+its subscriptions stay matched between runs, so a run needs no recorder start-up nor discovery. The bags are
+switched over stdin and stdout (bag_switch.py). A bag's /parameter_events before its first /clock are left out:
+they are the manager setting the run's parameters just before it opens the bag (a recorder started per run never
+heard them).
 """
 from __future__ import annotations
 
-import argparse
 import json
-import re
+import argparse
 import sys
+import threading
 import time
+from pathlib import Path
 from time import time_ns
 from datetime import datetime
 
@@ -56,6 +63,8 @@ from hdd_tools.bag import BagDiskFullError, BagError, BagWriter
 from hdd_tools.bag.metadata import qos_profile
 from hdd_tools.standins.action_topics import (HIDDEN_TOPICS_WARNING, action_message_definition, excluded,
                                               message_class, topic_is_hidden, wanted)
+from hdd_tools.standins.bag_switch import BagSwitch
+from hdd_tools.standins.recorder_args import parse_args
 
 PARAMETER_EVENTS = "/parameter_events"
 PLANT_TOPICS = (topics.CLOCK, topics.MEASUREMENT, topics.PLANT_STATE)  # one message per sample 0..k, also k
@@ -86,55 +95,6 @@ def _only_declarations(data: bytes) -> bool:
     return bool(event.new_parameters) and not event.changed_parameters and not event.deleted_parameters
 
 
-def parse_args(argv: list[str]) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(
-        prog="ros2 bag record", description="Record ROS data to a bag (MCAP)",
-        epilog="ROS arguments go after --ros-args. SIGINT/SIGTERM: what already arrived is written, then the bag "
-        "is finalised (summary, metadata.yaml). Exit codes: 0 recorded (stopped by a signal, or --expect-samples "
-        "reached); 2 bad argument or unusable output directory; 3 the filesystem is full (recording stopped, a "
-        "disk_full fault event published, the bag closed as far as space allows).")
-    parser.add_argument("topics", nargs="*", help="Space-delimited list of topics to record.")
-    parser.add_argument("-a", "--all", action="store_true", help="Record all topics (hidden ones excluded).")
-    parser.add_argument("--include-hidden-topics", action="store_true",
-                        help="Discover and record hidden topics as well (a name token starting with '_', e.g. an "
-                        "action's /<action>/_action/feedback and /_action/status), as rosbag2 Jazzy's flag.")
-    parser.add_argument("-x", "--exclude-regex", metavar="REGEX",
-                        help="Exclude topics containing a match of this regular expression (applied on top of -a "
-                        "or the topics given), as rosbag2 Jazzy's flag.")
-    parser.add_argument("--exclude-topics", nargs="+", default=[], metavar="TOPIC",
-                        help="Exclude these topics (applied on top of -a or the topics given).")
-    parser.add_argument("-o", "--output", help="Destination of the bagfile to create, defaults to a timestamped "
-                        "folder in the current directory (rosbag2_YYYY_MM_DD-HH_MM_SS).")
-    parser.add_argument("-s", "--storage", default="mcap", choices=["mcap"], help="Storage identifier (%(default)s).")
-    parser.add_argument("--custom-data", nargs="*", default=[], metavar="KEY=VALUE",
-                        help="Store the custom data in metadata.yaml under custom_data.")
-    parser.add_argument("--run-info", help="JSON file of run information (string map) stored in the bag.")
-    parser.add_argument("--use-sim-time", action="store_true",
-                        help="Use the simulated time of /clock as the log time of each message.")
-    parser.add_argument("--compression-format", choices=["", "zstd", "lz4"], default="",
-                        help="MCAP chunk compression (default none, like rosbag2).")
-    parser.add_argument("--executor", choices=["events", "single_threaded"], default="events",
-                        help="rclpy executor (%(default)s)")
-    parser.add_argument("--expect-samples", type=int, default=0, metavar="N",
-                        help="(this project) stop by itself once each loop topic has N messages, so that "
-                        "nothing still in flight is cut off; start-up parameter declarations are not recorded")
-    parser.add_argument("--max-cache-size", type=int, default=0, help="Accepted for compatibility; ignored.")
-    args = parser.parse_args(argv)
-    if not args.all and not args.topics:
-        parser.error("Need to specify one of --all or topics")
-    if args.exclude_regex is not None:
-        try:
-            args.exclude_pattern = re.compile(args.exclude_regex)
-        except re.error as exc:
-            parser.error(f"--exclude-regex {args.exclude_regex!r}: {exc}")
-    else:
-        args.exclude_pattern = None
-    for item in args.custom_data:
-        if "=" not in item:
-            parser.error(f"--custom-data expects KEY=VALUE, got {item!r}")
-    return args
-
-
 def subscription_policies(infos: list) -> dict:
     """Reliability and durability of the recorder's subscription to a topic with these publishers, as rosbag2's
     adapt_request_to_offers: reliable / transient local only when every publisher offers it. A reliable reader of a
@@ -160,43 +120,67 @@ class RecorderNode(Node):
         self.done = Future()  # records until SIGINT/SIGTERM
         self.executor_kind = args.executor
         self.args = args
-        out = args.output or datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
-        try:
-            self.writer = BagWriter(out, compression=args.compression_format or None)
-        except (BagError, OSError) as exc:
-            raise StartupError(str(exc)) from None
-        run_info: dict[str, str] = {}
-        if args.run_info:
-            try:
-                with open(args.run_info, encoding="utf-8") as f:
-                    run_info = {str(k): str(v) for k, v in json.load(f).items()}
-            except (OSError, ValueError, AttributeError) as exc:
-                raise StartupError(f"--run-info {args.run_info}: {exc}") from None
-        run_info.update(dict(item.split("=", 1) for item in args.custom_data))
-        if run_info:
-            try:
-                self.writer.add_metadata("run_info", run_info)
-            except BagError as exc:
-                raise StartupError(str(exc)) from None
-        for key, value in run_info.items():
-            self.writer.set_custom_data(key, value)
-        if args.use_sim_time:  # `ros2 bag info` then shows simulated seconds, not a 1970 date
-            self.writer.set_custom_data("log_time", "simulated")
         self.wanted = set(args.topics)
         self.hidden_warned = False
         self.subscriptions_by_topic: dict[str, object] = {}
-        self.sim_time_ns = 0
-        self.count = 0
-        self.expect_samples = int(args.expect_samples)
-        self.loop_counts = dict.fromkeys((*topics.LOOP_TOPICS, topics.CLOCK), 0)  # /clock too: the bag is checked for it
-        self.plant_stopped_at: int | None = None  # last sample of a plant stopped by a fault (loop recordings)
-        self.controller_heard = time.monotonic()  # wall time of the last message on a controller topic
+        # What each recorded topic's channel is made of (type, offered QoS, type hash, schema): a new bag gets them all.
+        self.channels: dict[str, tuple[str, list, str, str | None]] = {}
+        self.channels_lock = threading.Lock()  # serve: a bag is opened by the stdin thread while discovery adds topics
+        self.writer: BagWriter | None = None  # None between the bags of --serve: what arrives then is not recorded
         self.stop_check = None
-        self.disk_full = False
         self.pub_fault = self.create_publisher(FaultEvent, topics.FAULT, FAULT_QOS)
-        self.get_logger().info(f"Recording to '{out}'")
+        self.switch: BagSwitch | None = None
+        if args.serve:
+            self._reset(0)
+            self.switch = BagSwitch(self)
+        else:
+            out = args.output or datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
+            try:
+                self.open_bag(out, args.run_info, int(args.expect_samples), args.custom_data)
+            except (BagError, OSError, ValueError) as exc:
+                raise StartupError(str(exc)) from None
         self._discover()
         self.discovery = self.create_timer(0.02, self._discover)
+
+    def _reset(self, expect_samples: int) -> None:
+        """A bag's counters, as a recorder started for it has them."""
+        self.sim_time_ns = 0
+        self.count = 0
+        self.expect_samples = expect_samples
+        # /clock too: the bag is checked for it. Zeroed in place: the message callbacks hold this dict.
+        self.loop_counts: dict[str, int] = getattr(self, "loop_counts", {})
+        self.loop_counts.update(dict.fromkeys((*topics.LOOP_TOPICS, topics.CLOCK), 0))
+        self.plant_stopped_at: int | None = None  # last sample of a plant stopped by a fault (loop recordings)
+        self.controller_heard = time.monotonic()  # wall time of the last message on a controller topic
+        self.disk_full = False
+        self.bag_complete = False  # a loop recording holds everything it waits for (serve: the bag is closed)
+
+    def open_bag(self, out: str, run_info_file: str | None, expect_samples: int, custom_data: list[str]) -> None:
+        """Start recording into a new bag ``out`` (raises BagError, OSError, ValueError). Serve: only while none is
+        open, from the stdin thread; messages are written from the moment ``self.writer`` is set."""
+        run_info: dict[str, str] = {}
+        if run_info_file:
+            try:
+                with open(run_info_file, encoding="utf-8") as f:
+                    run_info = {str(k): str(v) for k, v in json.load(f).items()}
+            except (OSError, ValueError, AttributeError) as exc:
+                raise ValueError(f"--run-info {run_info_file}: {exc}") from None
+        run_info.update(dict(item.split("=", 1) for item in custom_data))
+        writer = BagWriter(out, compression=self.args.compression_format or None)
+        if run_info:
+            writer.add_metadata("run_info", run_info)
+        for key, value in run_info.items():
+            writer.set_custom_data(key, value)
+        if self.args.use_sim_time:  # `ros2 bag info` then shows simulated seconds, not a 1970 date
+            writer.set_custom_data("log_time", "simulated")
+        self._reset(expect_samples)
+        with self.channels_lock:
+            for name, (type_name, offered, type_hash, schema) in self.channels.items():
+                # The publishers there now, as a recorder started now would list them.
+                now = [_qos_dict(info.qos_profile) for info in self.get_publishers_info_by_topic(name)]
+                writer.add_topic(name, type_name, now or offered, type_hash, schema_text=schema)
+            self.writer = writer
+        self.get_logger().info(f"Recording to '{out}'")
 
     def _discover(self) -> None:
         for name, types in self.get_topic_names_and_types():
@@ -221,8 +205,11 @@ class RecorderNode(Node):
                 continue
             offered = [_qos_dict(info.qos_profile) for info in infos]
             type_hash = str(getattr(infos[0], "topic_type_hash", "") or "")
-            self.writer.add_topic(name, type_name, offered, type_hash if type_hash.startswith("RIHS01_") else "",
-                                  schema_text=schema)
+            type_hash = type_hash if type_hash.startswith("RIHS01_") else ""
+            with self.channels_lock:
+                self.channels[name] = (type_name, offered, type_hash, schema)
+                if self.writer is not None:
+                    self.writer.add_topic(name, type_name, offered, type_hash, schema_text=schema)
             qos = QoSProfile(depth=topics.RECORDER_DEPTH, **subscription_policies(infos))
             if self.bus is not None and self.bus.serves(name):
                 self.subscriptions_by_topic[name] = self.bus.subscribe(name, self._writer_for(name, msg_type))
@@ -234,7 +221,6 @@ class RecorderNode(Node):
 
     def _writer_for(self, topic: str, msg_type: type | None = None):  # a callback closure
         # Called for every message (5 per loop sample): everything that can be is bound here, once.
-        write = self.writer.write
         use_sim = self.args.use_sim_time
         counted = topic in self.loop_counts
         counts = self.loop_counts
@@ -243,11 +229,12 @@ class RecorderNode(Node):
         def on_message(data: bytes) -> None:
             # No MessageInfo: rclpy 7.1's EventsExecutor fails ("null argument to internal routine") on raw
             # subscriptions whose callback takes it. Receive time is taken here instead.
-            if self.disk_full:
+            writer = self.writer
+            if writer is None or self.disk_full:
                 return
             now = time_ns()
             try:
-                write(topic, data, self.sim_time_ns if use_sim else now, now)
+                writer.write(topic, data, self.sim_time_ns if use_sim else now, now)
             except BagDiskFullError as exc:
                 self._stop_for_disk_full(exc)
                 return
@@ -271,7 +258,7 @@ class RecorderNode(Node):
             on_message(data)
 
         def on_parameter_event(data: bytes) -> None:
-            if _only_declarations(data):
+            if _only_declarations(data) or (self.switch is not None and not self.loop_counts[topics.CLOCK]):
                 return  # heard or not depending on discovery and executor order (see the module docstring)
             on_message(data)
 
@@ -301,23 +288,38 @@ class RecorderNode(Node):
 
     def _check_complete(self) -> None:
         n = self.expect_samples
-        if n > 0 and not self.done.done() and all(c >= n for c in self.loop_counts.values()):
-            self.done.set_result(0)
+        if n > 0 and not self.bag_complete and all(c >= n for c in self.loop_counts.values()):
+            self._complete(0)
+
+    def _complete(self, code: int) -> None:
+        """The loop recording holds everything (or cannot go on, ``code``): the process ends with ``code``; serve:
+        the bag is closed and the next one awaited."""
+        self.bag_complete = True
+        if self.stop_check is not None:
+            self.destroy_timer(self.stop_check)
+            self.stop_check = None
+        if self.switch is None:
+            if not self.done.done():
+                self.done.set_result(code)
+            return
+        writer, self.writer = self.writer, None
+        closed = self._close_writer(writer) if writer is not None else 0
+        self.switch.closed(writer.bag_dir if writer is not None else Path(), code or closed)
 
     def _plant_stopped(self, k: int) -> None:
         """The plant stopped on a fault at sample k: nothing after k comes. End once the bag holds all of it."""
-        if self.plant_stopped_at is not None or self.done.done():
+        if self.plant_stopped_at is not None or self.bag_complete:
             return
         self.plant_stopped_at = k
         self.get_logger().info(f"the plant stopped on a fault at sample {k}: recording until its samples 0..{k} "
                                "are held and the controller is quiet")
         self._check_stopped()
-        if not self.done.done():
+        if not self.bag_complete:
             self.stop_check = self.create_timer(STOP_CHECK_PERIOD, self._check_stopped)
 
     def _check_stopped(self) -> None:
         k = self.plant_stopped_at
-        if k is None or self.done.done():
+        if k is None or self.bag_complete:
             return
         if any(self.loop_counts[t] < k + 1 for t in PLANT_TOPICS):
             # Still on its way (the recorder may lag the loop); the controller's messages of those samples too.
@@ -326,38 +328,45 @@ class RecorderNode(Node):
         if time.monotonic() - self.controller_heard < DRAIN_QUIET:
             return
         self.get_logger().info(f"holding the plant's samples 0..{k} and the fault event: recording complete")
-        self.done.set_result(0)
+        self._complete(0)
 
     def _stop_for_disk_full(self, exc: BagDiskFullError) -> None:
         """Stop recording: one line, a fault event (published, and in the bag where it fits), exit EXIT_DISK_FULL."""
         self.disk_full = True
-        lost = self.writer.lost_messages
+        lost = self.writer.lost_messages if self.writer is not None else 0
         self.get_logger().error(f"{exc}; recording stopped ({lost} messages of the last chunk dropped)")
         event = FaultEvent(node="rosbag2_recorder", kind=DISK_FULL_KIND, action="stop", detail=str(exc))
         held = self.loop_counts[topics.MEASUREMENT] - lost  # roughly: the chunk dropped held all topics
         event.sample = max(held - 1, 0)
         event.stamp.sec, event.stamp.nanosec = divmod(self.sim_time_ns, 1_000_000_000)
         self.pub_fault.publish(event)
-        if topics.FAULT in self.subscriptions_by_topic:
+        if topics.FAULT in self.subscriptions_by_topic and self.writer is not None:
             now = time_ns()
             try:  # into the chunk now open, written at close if it fits
                 self.writer.write(topics.FAULT, serialize_message(event), self.sim_time_ns or now, now)
             except BagError:
                 pass
-        if not self.done.done():
-            self.done.set_result(EXIT_DISK_FULL)
+        if not self.bag_complete:
+            self._complete(EXIT_DISK_FULL)
 
-    def close(self) -> int:
-        """Finalise the bag; EXIT_DISK_FULL when some of it did not fit (one line said so), else 0."""
+    def _close_writer(self, writer: BagWriter) -> int:
+        """Finalise a bag; EXIT_DISK_FULL when some of it did not fit (one line said so), else 0."""
         code = 0
         try:
-            self.writer.close()
+            writer.close()
         except BagDiskFullError as exc:
             if not self.disk_full:
                 self.get_logger().error(str(exc))
             code = EXIT_DISK_FULL
         print(f"[rosbag2_recorder] Recording stopped: {self.count} messages", file=sys.stderr)
         return EXIT_DISK_FULL if self.disk_full else code
+
+    def close(self) -> int:
+        """Finalise the bag open now (none: 0)."""
+        if self.switch is not None:
+            self.switch.stop()
+        writer, self.writer = self.writer, None
+        return 0 if writer is None else self._close_writer(writer)
 
 
 def main(argv: list[str] | None = None) -> int:
