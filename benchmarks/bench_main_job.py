@@ -17,6 +17,7 @@ Writes benchmarks/results_main_job.json (--json).
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import os
 import shlex
@@ -33,10 +34,11 @@ REPO = HERE.parent.parent
 STEPS = ("setup", "wait", "loop", "drain", "close", "gap")
 
 
-def pick_runs(count: int | None, spread: bool) -> list[Any]:
+def pick_runs(count: int | None, spread: bool, samples: int | None = None) -> list[Any]:
+    """The study's runs (``samples``: its 50 us runs that long, the others as long in simulated time)."""
     from hdd_tools.experiments.study import study_configs
 
-    runs = study_configs()
+    runs = study_configs([f"num_samples:={samples}"] if samples else None)
     if not count or count >= len(runs):
         return runs
     if not spread:
@@ -82,7 +84,7 @@ def worker(args: argparse.Namespace) -> int:
     from hdd_tools.rostools.ros_domain import ensure_own_domain
 
     ensure_own_domain("bench_main_job")
-    runs = pick_runs(args.runs, args.spread)
+    runs = pick_runs(args.runs, args.spread, args.samples)
     out = Path(args.out)
     scored: list = []
     study.score_bag = _timed(scored, study.score_bag)  # type: ignore[attr-defined]
@@ -103,7 +105,9 @@ def worker(args: argparse.Namespace) -> int:
         managed_graph.ManagedGraph.run = instrumented  # type: ignore[method-assign]
     load0 = os.getloadavg()[0]
     t0 = time.perf_counter()
-    scores = study.run_study(out, runs=runs, force=True, progress=lambda _m: None, nodes_once=args.once)
+    # As run_paper_study.py runs it (a checkout without figures drawn beside the runs draws them in the report).
+    figures = {"figures": True} if "figures" in inspect.signature(study.run_study).parameters else {}
+    scores = study.run_study(out, runs=runs, force=True, progress=lambda _m: None, nodes_once=args.once, **figures)
     t1 = time.perf_counter()
     study.write_report(out, scores, "bench_main_job")
     t2 = time.perf_counter()
@@ -132,12 +136,59 @@ def runs_in_order(runs: list[Any], once: bool) -> list[Any]:
     return sorted(runs, key=lambda r: float(r.cfg.plant["sample_time"])) if once else runs
 
 
+# --- the trust check with the nodes up
+def trust_check(repeats: int, tmp: Path) -> dict:
+    """A rogue commander joins the domain while the nodes are up (between two runs); the next run starts at once.
+    Per repeat: from the rogue's appearance (its publisher made: it prints "rogue up") to the plant's refusal
+    (the stamp of its guard fault line), and the fault's kind and sample."""
+    from hdd_tools.engine.run_config import build_run_config
+    from hdd_tools.rostools.graph_runner import RunFailed
+    from hdd_tools.rostools.managed_graph import ManagedGraph
+    from hdd_tools.rostools.ros_domain import ensure_own_domain
+
+    ensure_own_domain("bench_main_job")
+    cfg = build_run_config("step", "pd", overrides=["num_samples:=400"])
+    rogue_script = REPO / "tests" / "graph" / "test_rogue.py"  # run as a script, it is the rogue (see its end)
+    rows = []
+    with ManagedGraph(tmp / "trust" / "nodes", timeout=120) as graph:
+        graph.run(cfg, tmp / "trust" / "first")
+        for i in range(repeats):
+            rogue = subprocess.Popen([sys.executable, str(rogue_script), "commander", "-2.5"], stdout=subprocess.PIPE,
+                                     stderr=subprocess.STDOUT, text=True, start_new_session=True,
+                                     env={**os.environ, "PYTHONUNBUFFERED": "1"})
+            assert rogue.stdout is not None
+            for line in rogue.stdout:
+                if line.startswith("rogue up"):
+                    break
+            up = time.time()
+            plant_log = graph.processes["plant"].log
+            start = plant_log.stat().st_size
+            try:
+                graph.run(cfg, tmp / "trust" / f"rogue{i}")
+                refused = None
+            except RunFailed as exc:
+                refused = exc.exit_codes.get("plant")
+            finally:
+                rogue.terminate()
+                rogue.wait(30)
+            fault = next((line for line in plant_log.read_bytes()[start:].decode(errors="replace").splitlines()
+                          if " fault " in line and ("several_publishers" in line or "second_publisher" in line)), "")
+            stamp = float(fault.split("] [", 2)[1].split("]")[0]) if fault else float("nan")
+            rows.append({"plant_exit_code": refused, "seconds_from_rogue_up_to_refusal": stamp - up,
+                         "fault": fault.split("]: ", 1)[-1][:80]})
+            print(f"trust check {i + 1}: refused {stamp - up:.3f} s after the rogue appeared (plant exit code "
+                  f"{refused}): {rows[-1]['fault']}")
+            graph.run(cfg, tmp / "trust" / f"after{i}")  # the rogue gone: the same nodes run again
+    return {"repeats": rows, "median_s": statistics.median(r["seconds_from_rogue_up_to_refusal"] for r in rows)}
+
+
 # --- the driver
 def run_variant(name: str, tree: Path, once: bool, args: argparse.Namespace, tmp: Path, round_: int) -> dict:
     out, result = tmp / f"round{round_}_{name}", tmp / f"round{round_}_{name}.json"
     cmd = [sys.executable if tree == REPO else "python", str(HERE), "--worker", "--variant", name, "--out", str(out),
            "--json", str(result), *(["--once"] if once else []), *(["--spread"] if args.spread else []),
-           *(["--runs", str(args.runs)] if args.runs else [])]
+           *(["--runs", str(args.runs)] if args.runs else []),
+           *(["--samples", str(args.samples)] if args.samples else [])]
     env = dict(os.environ)
     env.pop("ROS_DOMAIN_ID", None)  # each worker takes a private domain of its own
     if tree != REPO:
@@ -162,8 +213,12 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=None, help="N study runs (default: all 32)")
     parser.add_argument("--spread", action="store_true", help="the N runs spread over the study (else its first N)")
+    parser.add_argument("--samples", type=int, default=None, metavar="N",
+                        help="the 50 us runs N samples long, the 5 us runs 10 N (default: the study's lengths)")
     parser.add_argument("--rounds", type=int, default=1)
     parser.add_argument("--tree", type=Path, help="compare with the checkout at this path (its env.sh is sourced)")
+    parser.add_argument("--trust", type=int, default=0, metavar="N",
+                        help="also time the trust check N times: a rogue commander appearing while the nodes are up")
     parser.add_argument("--json", default=str(REPO / "benchmarks" / "results_main_job.json"))
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--once", action="store_true", help=argparse.SUPPRESS)
@@ -174,7 +229,7 @@ def main() -> int:
         return worker(args)
     variants = ([("new", REPO, True), ("old", args.tree.resolve(), True)] if args.tree else
                 [("once", REPO, True), ("fresh", REPO, False)])
-    runs = pick_runs(args.runs, args.spread)
+    runs = pick_runs(args.runs, args.spread, args.samples)
     print(f"{len(runs)} runs, {sum(r.cfg.num_samples for r in runs)} samples, variants "
           + ", ".join(f"{n} ({t})" for n, t, _o in variants) + f"; load average {os.getloadavg()[0]:.2f}")
     rounds = []
@@ -192,11 +247,14 @@ def main() -> int:
                   + (f"; outside the loops {(a['total_s'] - loops[0]) / (b['total_s'] - loops[1]):.3f}"
                      if all(loops) else ""))
             rounds.append({"order": [n for n, _t, _o in order], "results": results, "ratio": ratio})
+        trust = trust_check(args.trust, Path(tmp)) if args.trust else None
     ratios = [r["ratio"] for r in rounds]
     report = {"command": " ".join(sys.argv), "variants": [n for n, _t, _o in variants], "rounds": rounds,
-              "ratio_median": statistics.median(ratios)}
+              "ratio_median": statistics.median(ratios) if ratios else None, "trust_check": trust}
     Path(args.json).write_text(json.dumps(report, indent=1))
-    print(f"median ratio {variants[0][0]}/{variants[1][0]} {report['ratio_median']:.3f}; written {args.json}")
+    if ratios:
+        print(f"median ratio {variants[0][0]}/{variants[1][0]} {report['ratio_median']:.3f}")
+    print(f"written {args.json}")
     return 0
 
 

@@ -32,7 +32,7 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out)
     try:
         scores = run_study(out, args.param, force=args.force, composed=args.composed,
-                           nodes_once=not args.fresh_nodes)
+                           nodes_once=not args.fresh_nodes, figures=True)
     except (ConfigError, RunFailed) as exc:
         print(f"run_paper_study: FAILED: {exc}", file=sys.stderr)
         return 1

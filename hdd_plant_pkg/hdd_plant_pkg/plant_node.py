@@ -586,7 +586,10 @@ class PlantNode(ManagedLoopNode):
         inactive with the code kept in ``last_exit_code`` (logged) for the next activate."""
         if self.finished:
             return
-        (self.get_logger().info if code == 0 else self.get_logger().error)(text)
+        if code == 0:  # two call sites: rclpy refuses one that logs at two severities (a managed plant's runs)
+            self.get_logger().info(text)
+        else:
+            self.get_logger().error(text)
         self.finished = True
         self.sup.finish()
         for timer in (self.watchdog, self.fault_timer, self.untrusted_timer):

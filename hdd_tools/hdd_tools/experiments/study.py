@@ -9,6 +9,7 @@ E in the table is on the paper's 50 us sample grid (see docs/paper-readings.md).
 """
 from __future__ import annotations
 
+import functools
 import json
 import math
 import shutil
@@ -23,8 +24,7 @@ from hdd_common.number_format import format_number
 from hdd_controller_pkg.parameters import PARAMETERS as CONTROLLER_PARAMETERS
 from hdd_tools.bag import read_series
 from hdd_tools.engine.run_config import RunConfig, project_version, run_info
-from hdd_tools.analysis import margins, table2
-from hdd_tools.analysis.plots import Trace, plot_scenario
+from hdd_tools.analysis import table2
 from hdd_tools.analysis.scorer import score_bag
 from hdd_tools.engine.study_scenarios import EXTRA_SCENARIOS, PAPER_SCENARIOS, STUDY_SCENARIOS, study_config
 from hdd_tools.rostools.graph_runner import RunResult, run_graph
@@ -111,10 +111,13 @@ def _reusable(run_dir: Path, cfg: RunConfig, mode: str) -> bool:
 
 def run_study(out: Path, overrides: list[str] | None = None, force: bool = False,
               progress: Callable[[str], None] = print, composed: bool = False,
-              runs: Sequence[StudyRun] | None = None, nodes_once: bool = False) -> list[dict[str, Any]]:
+              runs: Sequence[StudyRun] | None = None, nodes_once: bool = False,
+              figures: bool = False) -> list[dict[str, Any]]:
     """``composed``: each run's nodes in one process (hdd_tools.rostools.composed), else separate processes.
     ``nodes_once``: separate processes started once (per set of read-only values) and driven through their lifecycle
-    transitions run by run (hdd_tools.rostools.managed_graph); the same bags."""
+    transitions run by run (hdd_tools.rostools.managed_graph); the same bags. ``figures``: the report's margins
+    are computed, and each of its figures drawn as soon as its runs are scored, beside the next runs (write_report
+    then takes them as they are)."""
     runs = list(runs) if runs is not None else study_configs(overrides)
     if nodes_once and not composed:
         from hdd_tools.rostools.managed_graph import ManagedGraph
@@ -122,19 +125,36 @@ def run_study(out: Path, overrides: list[str] | None = None, force: bool = False
         # Grouped by sample time (read only on a running node: one node pair per group), scores in the study's order.
         order = sorted(range(len(runs)), key=lambda i: float(runs[i].cfg.plant["sample_time"]))
         with ManagedGraph(out / "nodes", timeout=600) as graph:
-            done = _run_all(out, [runs[i] for i in order], force, progress, composed, graph)
+            done = _run_all(out, [runs[i] for i in order], force, progress, composed, graph,
+                            tuple(overrides or ()) if figures else None)
         scores: list[dict[str, Any]] = [{}] * len(runs)
         for score, i in zip(done, order):
             scores[i] = score
         return scores
-    return _run_all(out, runs, force, progress, composed, None)
+    return _run_all(out, runs, force, progress, composed, None, tuple(overrides or ()) if figures else None)
 
 
 def _run_all(out: Path, runs: Sequence[StudyRun], force: bool, progress: Callable[[str], None], composed: bool,
-             graph: Any) -> list[dict[str, Any]]:
-    """Each run, then its scoring in a thread beside the next run (the loop runs in the node processes)."""
+             graph: Any, report: tuple[str, ...] | None) -> list[dict[str, Any]]:
+    """Each run, then its scoring (and the figure it completes) in a thread beside the next run: the loop runs in
+    the node processes. ``report``: the overrides the report's margins are computed with there too (else None:
+    neither figures nor margins)."""
     mode = "composed" if composed else "node_graph"
+    figure_runs: dict[tuple[str, str], set[str]] = {}
+    for run in runs:
+        figure_runs.setdefault((run.cfg.scenario, run.sampling), set()).add(run.name)
+    scored: dict[str, dict[str, Any]] = {}
+
+    def score(run: StudyRun, run_dir: Path) -> dict[str, Any]:
+        scored[run.name] = result = _score(run, run_dir)
+        names = figure_runs[(run.cfg.scenario, run.sampling)]
+        if report is not None and names <= scored.keys():
+            draw_figure(out / "figures", run.cfg.scenario, run.sampling, [scored[n] for n in names])
+        return result
+
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="study-scoring") as scoring:
+        if report is not None:
+            scoring.submit(_all_margins, sorted({r.cfg.scenario for r in runs}), report)
         pending: list[Future[dict[str, Any]]] = []
         for i, run in enumerate(runs, 1):
             for done in (f for f in pending if f.done()):
@@ -159,7 +179,7 @@ def _run_all(out: Path, runs: Sequence[StudyRun], force: bool, progress: Callabl
                     result = run_graph(cfg, run_dir, record=True, timeout=600)
                 progress(f"{prefix}: {cfg.num_samples} samples in {time.monotonic() - t0:.1f} s "
                          f"({result.samples_per_second:.0f} samples/s lock-step)")
-            pending.append(scoring.submit(_score, run, run_dir))
+            pending.append(scoring.submit(score, run, run_dir))
         return [f.result() for f in pending]
 
 
@@ -284,9 +304,50 @@ def _u_max(score: dict[str, Any]) -> float | None:
         return None
 
 
+@functools.cache
+def scenario_margins(scenario: str, controller: str, overrides: tuple[str, ...]) -> list[Any]:
+    """margins.scenario_margins, computed once (run_study computes them beside the runs for write_report)."""
+    from hdd_tools.analysis import margins  # python-control and scipy: seconds to import, needed by the report only
+
+    return margins.scenario_margins(scenario, controller, overrides)
+
+
+def _all_margins(scenarios: Sequence[str], overrides: tuple[str, ...]) -> None:
+    for scenario in scenarios:
+        for controller in CONTROLLERS:
+            scenario_margins(scenario, controller, overrides)
+
+
+_DRAWN: dict[Path, tuple] = {}  # figure -> the bags it shows, as they were when drawn (kept by draw_figure)
+
+
+def _bags_key(runs: Sequence[dict[str, Any]]) -> tuple:
+    return tuple((s["run"], s["bag"], (Path(s["bag"]) / "metadata.yaml").stat().st_mtime_ns) for s in runs)
+
+
+def draw_figure(figures: Path, scenario: str, sampling: str, runs: Sequence[dict[str, Any]]) -> Path:
+    """The PNG of one scenario at one sampling, from its runs' scores and bags; not drawn again while it shows the
+    same bags unchanged."""
+    runs = sorted(runs, key=lambda s: (s["controller"], s.get("configuration", "paper")))
+    png = figures / f"{scenario}_{sampling}.png"
+    key = _bags_key(runs)
+    if _DRAWN.get(png) == key and png.exists():
+        return png
+    from hdd_tools.analysis.plots import Trace, plot_scenario
+
+    figures.mkdir(parents=True, exist_ok=True)
+    traces = [Trace(s["controller"], s.get("configuration", "paper"), read_series(Path(s["bag"])), s) for s in runs]
+    plot_scenario(traces, png, f"{scenario}, Te = {SAMPLE_TIMES[sampling] * 1e6:g} us",
+                  step=runs[0].get("reference") == "step", u_max=_u_max(runs[0]))
+    _DRAWN[png] = key
+    return png
+
+
 def write_report(out: Path, scores: list[dict[str, Any]], command: str,
                  margin_overrides: Sequence[str] = ()) -> Path:
     """output/study/report.md with figures: the 32 cells, then each scenario with its margins and figures."""
+    from hdd_tools.analysis import margins
+
     figures = out / "figures"
     figures.mkdir(parents=True, exist_ok=True)
     (out / "scores.json").write_text(json.dumps(scores, indent=1, default=str))
@@ -323,19 +384,13 @@ def write_report(out: Path, scores: list[dict[str, Any]], command: str,
                   f"--scenario {scenario}`; {margins.NOT_LINEARISED}).{sliding}", "", margins.MARGINS_HEADER]
         for controller in CONTROLLERS:
             lines += margins.margins_rows(scenario, controller,
-                                          margins.scenario_margins(scenario, controller, margin_overrides))
+                                          scenario_margins(scenario, controller, tuple(margin_overrides)))
         lines.append("")
         for sampling in SAMPLE_TIMES:
-            runs = sorted((s for s in present if s["sampling"] == sampling),
-                          key=lambda s: (s["controller"], s.get("configuration", "paper")))
-            if not runs:
-                continue
-            traces = [Trace(s["controller"], s.get("configuration", "paper"), read_series(Path(s["bag"])), s)
-                      for s in runs]
-            png = figures / f"{scenario}_{sampling}.png"
-            plot_scenario(traces, png, f"{scenario}, Te = {SAMPLE_TIMES[sampling] * 1e6:g} us",
-                          step=runs[0].get("reference") == "step", u_max=_u_max(runs[0]))
-            lines.append(f"![{scenario} {sampling}](figures/{png.name})")
+            runs = [s for s in present if s["sampling"] == sampling]
+            if runs:
+                png = draw_figure(figures, scenario, sampling, runs)
+                lines.append(f"![{scenario} {sampling}](figures/{png.name})")
         lines.append("")
     lines += ["## Runs", "", "| run | samples | settling 5% [ms] | settling 2% [ms] | RMS error [um] "
               "| PES 3 sigma [um] |", "|---|---|---|---|---|---|"]
