@@ -137,10 +137,15 @@ def runs_in_order(runs: list[Any], once: bool) -> list[Any]:
 
 
 # --- the trust check with the nodes up
-def trust_check(repeats: int, tmp: Path) -> dict:
-    """A rogue commander joins the domain while the nodes are up (between two runs); the next run starts at once.
-    Per repeat: from the rogue's appearance (its publisher made: it prints "rogue up") to the plant's refusal
-    (the stamp of its guard fault line), and the fault's kind and sample."""
+ROGUE_U = -2.5  # V: the rogue's command, one the loop never gives by itself
+
+
+def trust_check(repeats: int, tmp: Path, max_runs: int = 40) -> dict:
+    """A rogue commander joins the domain while the nodes are up (between two runs) and stays; the main job's runs
+    go on back to back until one is refused. Per repeat: the time from the rogue's appearance (its publisher made: it
+    prints "rogue up") to the plant's refusal (the stamp of its guard fault line), the runs that ended meanwhile,
+    and the rogue commands the plant applied in any of them (from the bags: none expected)."""
+    from hdd_tools.bag import read_series
     from hdd_tools.engine.run_config import build_run_config
     from hdd_tools.rostools.graph_runner import RunFailed
     from hdd_tools.rostools.managed_graph import ManagedGraph
@@ -153,9 +158,9 @@ def trust_check(repeats: int, tmp: Path) -> dict:
     with ManagedGraph(tmp / "trust" / "nodes", timeout=120) as graph:
         graph.run(cfg, tmp / "trust" / "first")
         for i in range(repeats):
-            rogue = subprocess.Popen([sys.executable, str(rogue_script), "commander", "-2.5"], stdout=subprocess.PIPE,
-                                     stderr=subprocess.STDOUT, text=True, start_new_session=True,
-                                     env={**os.environ, "PYTHONUNBUFFERED": "1"})
+            rogue = subprocess.Popen([sys.executable, str(rogue_script), "commander", repr(ROGUE_U)],
+                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                     start_new_session=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
             assert rogue.stdout is not None
             for line in rogue.stdout:
                 if line.startswith("rogue up"):
@@ -163,11 +168,17 @@ def trust_check(repeats: int, tmp: Path) -> dict:
             up = time.time()
             plant_log = graph.processes["plant"].log
             start = plant_log.stat().st_size
+            clean, applied, refused = 0, 0, None
             try:
-                graph.run(cfg, tmp / "trust" / f"rogue{i}")
-                refused = None
-            except RunFailed as exc:
-                refused = exc.exit_codes.get("plant")
+                while refused is None and clean < max_runs:
+                    run_dir = tmp / "trust" / f"rogue{i}_{clean}"
+                    try:
+                        graph.run(cfg, run_dir)
+                        clean += 1
+                    except RunFailed as exc:
+                        refused = exc.exit_codes.get("plant")
+                    state = read_series(run_dir / "bag").get("/hdd/plant_state", {})
+                    applied += int((state["u_applied"] == ROGUE_U).sum()) if "u_applied" in state else 0
             finally:
                 rogue.terminate()
                 rogue.wait(30)
@@ -175,11 +186,15 @@ def trust_check(repeats: int, tmp: Path) -> dict:
                           if " fault " in line and ("several_publishers" in line or "second_publisher" in line)), "")
             stamp = float(fault.split("] [", 2)[1].split("]")[0]) if fault else float("nan")
             rows.append({"plant_exit_code": refused, "seconds_from_rogue_up_to_refusal": stamp - up,
-                         "fault": fault.split("]: ", 1)[-1][:80]})
-            print(f"trust check {i + 1}: refused {stamp - up:.3f} s after the rogue appeared (plant exit code "
-                  f"{refused}): {rows[-1]['fault']}")
+                         "runs_ended_before": clean, "rogue_commands_applied": applied,
+                         "fault": fault.split("]: ", 1)[-1][:90]})
+            print(f"trust check {i + 1}: refused {stamp - up:.3f} s after the rogue appeared, {clean} runs ended "
+                  f"before, {applied} rogue commands applied: {rows[-1]['fault']}", flush=True)
             graph.run(cfg, tmp / "trust" / f"after{i}")  # the rogue gone: the same nodes run again
-    return {"repeats": rows, "median_s": statistics.median(r["seconds_from_rogue_up_to_refusal"] for r in rows)}
+    latencies = [r["seconds_from_rogue_up_to_refusal"] for r in rows]
+    return {"repeats": rows, "run": "step pd, 400 samples at 50 us, back to back", "median_s":
+            statistics.median(latencies), "max_s": max(latencies),
+            "rogue_commands_applied": sum(r["rogue_commands_applied"] for r in rows)}
 
 
 # --- the driver
@@ -194,11 +209,14 @@ def run_variant(name: str, tree: Path, once: bool, args: argparse.Namespace, tmp
     if tree != REPO:
         script = f"cd {shlex.quote(str(tree))} && source bringup_scripts/env.sh >/dev/null && {shlex.join(cmd)}"
         cmd = ["bash", "-c", script]
+        # The other checkout's own workspace, not ours; the ROS wheels' bootstrap sets the library path again.
         for var in ("AMENT_PREFIX_PATH", "PYTHONPATH", "COLCON_PREFIX_PATH", "CMAKE_PREFIX_PATH", "HDD_ENV_OK",
-                    "LD_LIBRARY_PATH"):
-            env.pop(var, None)  # the other checkout's own workspace, not ours
+                    "LD_LIBRARY_PATH", "_ROS_WHEELS_BOOTSTRAP_COMPLETE"):
+            env.pop(var, None)
     subprocess.run(cmd, env=env, check=True, cwd=tree)
-    return json.loads(result.read_text())
+    data = json.loads(result.read_text())
+    print("  " + summary(data), flush=True)
+    return data
 
 
 def summary(result: dict) -> str:
@@ -232,30 +250,47 @@ def main() -> int:
     runs = pick_runs(args.runs, args.spread, args.samples)
     print(f"{len(runs)} runs, {sum(r.cfg.num_samples for r in runs)} samples, variants "
           + ", ".join(f"{n} ({t})" for n, t, _o in variants) + f"; load average {os.getloadavg()[0]:.2f}")
-    rounds = []
+    rounds: list[dict] = []
+
+    def write(rounds: list[dict], trust: dict | None) -> None:
+        write_json(args.json, variants, rounds, trust)
+
     with tempfile.TemporaryDirectory(prefix="bench_main_job_") as tmp:
+        if args.trust:
+            write(rounds, trust_check(args.trust, Path(tmp)))
         for r in range(args.rounds):
             order = variants if r % 2 == 0 else variants[::-1]
             results = {name: run_variant(name, tree, once, args, Path(tmp), r) for name, tree, once in order}
             a, b = (results[v[0]] for v in variants)
             ratio = a["total_s"] / b["total_s"]
             loops = [sum(x["loop"] for x in res["per_run"]) for res in (a, b)]
-            print(f"round {r + 1} ({' then '.join(n for n, _t, _o in order)}):")
-            for res in (a, b):
-                print("  " + summary(res))
-            print(f"  ratio {variants[0][0]}/{variants[1][0]} {ratio:.3f}"
+            print(f"  round {r + 1} ({' then '.join(n for n, _t, _o in order)}): ratio "
+                  f"{variants[0][0]}/{variants[1][0]} {ratio:.3f}"
                   + (f"; outside the loops {(a['total_s'] - loops[0]) / (b['total_s'] - loops[1]):.3f}"
                      if all(loops) else ""))
             rounds.append({"order": [n for n, _t, _o in order], "results": results, "ratio": ratio})
-        trust = trust_check(args.trust, Path(tmp)) if args.trust else None
-    ratios = [r["ratio"] for r in rounds]
-    report = {"command": " ".join(sys.argv), "variants": [n for n, _t, _o in variants], "rounds": rounds,
-              "ratio_median": statistics.median(ratios) if ratios else None, "trust_check": trust}
-    Path(args.json).write_text(json.dumps(report, indent=1))
-    if ratios:
-        print(f"median ratio {variants[0][0]}/{variants[1][0]} {report['ratio_median']:.3f}")
+            write(rounds, None)
+    if rounds:
+        print(f"median ratio {variants[0][0]}/{variants[1][0]} "
+              f"{statistics.median(r['ratio'] for r in rounds):.3f}")
     print(f"written {args.json}")
     return 0
+
+
+def write_json(path: str, variants: list, rounds: list, trust: dict | None) -> None:
+    """What was measured now; what this command did not measure (rounds or the trust check) stays as it was."""
+    try:
+        report = json.loads(Path(path).read_text())
+    except (OSError, ValueError):
+        report = {}
+    command = "python " + " ".join(sys.argv)
+    if rounds:
+        ratios = [r["ratio"] for r in rounds]
+        report.update(command=command, variants=[n for n, _t, _o in variants], rounds=rounds,
+                      ratio_median=statistics.median(ratios))
+    if trust is not None:
+        report.update(trust_command=command, trust_check=trust)
+    Path(path).write_text(json.dumps(report, indent=1))
 
 
 if __name__ == "__main__":

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-import pytest
+import numpy as np
 
 from hdd_common.topics import CLOCK, LOOP_TOPICS
 from hdd_tools.bag import open_bag
@@ -41,28 +41,42 @@ def test_runs_through_nodes_started_once_equal_runs_through_fresh_nodes(ros_doma
     assert (tmp_path / "once" / "runs" / chosen[0].name / "run_info.json").read_text() == fresh_info
 
 
-def test_a_commander_that_appeared_while_the_nodes_were_up_is_refused_at_the_next_run(ros_domain, tmp_path):
+def test_a_commander_that_joins_while_the_nodes_are_up_is_refused_and_never_commands(ros_domain, tmp_path):
     """The nodes have been up for longer than fault.discovery_wait when a rogue commander joins the domain between two
-    runs: the next run is refused (the plant stops on the guard's fault, exit code 4) and not one rogue command is
-    applied; once the rogue has left, the same nodes run the same run again, with the same bag as before."""
+    runs and stays. The runs go on: a run that ends before the plant has discovered it ends as without it (its
+    writer is not matched: not one of its commands reaches the plant), and the run going on then is refused (the
+    plant stops on the guard's fault, exit code 4), before sample 0 or at the rogue's first command. Once the rogue
+    has left, the same nodes run the same run again, with the same bag as before."""
     from hdd_tools.bag import read_series
     from hdd_tools.rostools.graph_runner import RunFailed
     from hdd_tools.rostools.managed_graph import ManagedGraph
 
-    from test_rogue import ROGUE_U, Rogue, applied, faults
+    from test_rogue import ROGUE_U, Rogue, faults
 
     run = next(r for r in study_configs(["num_samples:=400"])
                if r.cfg.controller_type == "pd" and float(r.cfg.plant["sample_time"]) == 5e-5)
     with ManagedGraph(tmp_path / "nodes", timeout=120) as graph:
         graph.run(run.cfg, tmp_path / "before")
         rogue = Rogue(tmp_path, "commander", ROGUE_U)  # returns once it is up
+        failed, runs = None, 0
         try:
-            with pytest.raises(RunFailed) as failed:
-                graph.run(run.cfg, tmp_path / "rogue")
+            # Discovery of a new participant takes up to one DDS announcement period (3 s, docs/security.md): a
+            # bounded number of runs, each longer than 50 ms, spans it many times over on any machine.
+            while failed is None and runs < 100:
+                bag = tmp_path / f"rogue{runs}" / "bag"
+                try:
+                    graph.run(run.cfg, bag.parent)
+                except RunFailed as exc:
+                    if exc.exit_codes.get("plant") == 4:
+                        failed = exc
+                    elif "does not hold" not in str(exc):  # the recorder heard the rogue's commands: the bag
+                        raise                               # holds more than one per sample
+                runs += 1
+                state = read_series(bag).get("/hdd/plant_state", {})
+                assert not (np.asarray(state.get("u_applied", [])) == ROGUE_U).any(), f"rogue command in run {runs}"
         finally:
             rogue.stop()
-        assert failed.value.exit_codes.get("plant") == 4, failed.value
-        bag = tmp_path / "rogue" / "bag"
+        assert failed is not None and failed.exit_codes.get("plant") == 4, (runs, failed)
         events = faults(bag, "hdd_plant", guard_only=True)
         assert events and events[0].action == "stop", events
         # Both seen at once before sample 0 (several_publishers), or the rogue's writer matched after the start and
@@ -70,8 +84,6 @@ def test_a_commander_that_appeared_while_the_nodes_were_up_is_refused_at_the_nex
         assert events[0].kind in ("several_publishers", "second_publisher"), events[0]
         labels = " ".join(events[0].publishers)
         assert "/rogue_commander gid=" in labels and "/hdd_controller gid=" in labels, labels
-        _k, u = applied(read_series(bag))
-        assert not (u == ROGUE_U).any(), "a rogue command was applied"
         graph.run(run.cfg, tmp_path / "after")
     a, b = open_bag(tmp_path / "before" / "bag"), open_bag(tmp_path / "after" / "bag")
     for topic in (*LOOP_TOPICS, CLOCK):

@@ -27,7 +27,7 @@ from hdd_tools.engine.run_config import RunConfig, project_version, run_info
 from hdd_tools.analysis import table2
 from hdd_tools.analysis.scorer import score_bag
 from hdd_tools.engine.study_scenarios import EXTRA_SCENARIOS, PAPER_SCENARIOS, STUDY_SCENARIOS, study_config
-from hdd_tools.rostools.graph_runner import RunResult, run_graph
+from hdd_tools.rostools.graph_runner import RunResult, check_bag, run_graph
 
 PAPER_TE = 5e-5
 SAMPLE_TIMES = {"sampled": 5e-5, "quasi_continuous": 5e-6}
@@ -145,7 +145,9 @@ def _run_all(out: Path, runs: Sequence[StudyRun], force: bool, progress: Callabl
         figure_runs.setdefault((run.cfg.scenario, run.sampling), set()).add(run.name)
     scored: dict[str, dict[str, Any]] = {}
 
-    def score(run: StudyRun, run_dir: Path) -> dict[str, Any]:
+    def score(run: StudyRun, run_dir: Path, check: bool) -> dict[str, Any]:
+        if check:  # what graph.run leaves to its caller: one message per sample on every loop topic
+            check_bag(run_dir / "bag", run.cfg.num_samples)
         scored[run.name] = result = _score(run, run_dir)
         names = figure_runs[(run.cfg.scenario, run.sampling)]
         if report is not None and names <= scored.keys():
@@ -163,6 +165,7 @@ def _run_all(out: Path, runs: Sequence[StudyRun], force: bool, progress: Callabl
             run_dir = out / "runs" / run.name
             prefix = (f"[{i:2d}/{len(runs)}] {cfg.scenario:<11} {cfg.controller_type:<7} "
                       f"Te={float(cfg.plant['sample_time']) * 1e6:g} us {run.configuration.name}")
+            check = False
             if not force and _reusable(run_dir, cfg, mode):
                 progress(f"{prefix}: unchanged, reusing {run_dir / 'bag'}")
             else:
@@ -174,12 +177,13 @@ def _run_all(out: Path, runs: Sequence[StudyRun], force: bool, progress: Callabl
 
                     result: RunResult = run_composed(cfg, run_dir, record=True, timeout=600, quiet=True)
                 elif graph is not None:
-                    result = graph.run(cfg, run_dir)
+                    result = graph.run(cfg, run_dir, check=False)
+                    check = True
                 else:
                     result = run_graph(cfg, run_dir, record=True, timeout=600)
                 progress(f"{prefix}: {cfg.num_samples} samples in {time.monotonic() - t0:.1f} s "
                          f"({result.samples_per_second:.0f} samples/s lock-step)")
-            pending.append(scoring.submit(score, run, run_dir))
+            pending.append(scoring.submit(score, run, run_dir, check))
         return [f.result() for f in pending]
 
 

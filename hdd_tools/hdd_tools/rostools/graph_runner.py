@@ -106,17 +106,17 @@ class Process:
         return " | ".join(lines[-n:])
 
 
-def stop_process(proc: Process, grace: float = 10.0) -> int:
-    """SIGTERM (a node shuts down cleanly, a recorder finalises its bag), SIGKILL to its group after ``grace``;
-    the exit code."""
-    if proc.popen.poll() is None:
-        proc.popen.send_signal(signal.SIGTERM)
+def stop_process(popen: subprocess.Popen, grace: float = 10.0) -> int:
+    """SIGTERM (a node shuts down cleanly, a recorder finalises its bag), SIGKILL to its group (started in a session
+    of its own) after ``grace`` s; the exit code."""
+    if popen.poll() is None:
+        popen.send_signal(signal.SIGTERM)
         try:
-            proc.popen.wait(grace)
+            popen.wait(grace)
         except subprocess.TimeoutExpired:
-            os.killpg(proc.popen.pid, signal.SIGKILL)
-            proc.popen.wait()
-    return proc.popen.returncode
+            os.killpg(popen.pid, signal.SIGKILL)
+            popen.wait()
+    return popen.returncode
 
 
 @dataclass
@@ -174,7 +174,7 @@ class GraphRun:
         return proc
 
     def stop(self, proc: Process, grace: float = 10.0) -> int:
-        code = stop_process(proc, grace)
+        code = stop_process(proc.popen, grace)
         if code == -signal.SIGKILL:
             self.killed = True
         return code

@@ -15,7 +15,7 @@ with a fresh fault writer, so each run's bag equals the bag of freshly started n
 Read-only parameters (sample_time, plant_model, executor, ...) cannot change on a running node: a run whose
 read-only values differ from the running nodes' starts a new pair (the study's two sample times: two pairs); the
 recorder stays. A run that fails stops the recorder (it finalises what it holds); the next run starts another.
-This module starts rclpy in the calling process (a hidden client node for the parameter and lifecycle services).
+The nodes are driven from a hidden rclpy node in the calling process (rostools/node_client.py).
 """
 from __future__ import annotations
 
@@ -29,7 +29,6 @@ import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 from hdd_controller_pkg import parameters as controller_parameters
 from hdd_plant_pkg import parameters as plant_parameters
@@ -38,6 +37,7 @@ from hdd_tools.engine.run_config import RunConfig, run_info
 from hdd_tools.rostools.graph_runner import (EXIT_MEANING, RECORDED, Process, RunFailed, RunResult, check_bag,
                                              die_with_parent, executable, rate_from_log, round_trip_from_log,
                                              stop_process)
+from hdd_tools.rostools.node_client import NodeClient
 from hdd_tools.standins.bag_switch import ERROR, parse_reply, request_line
 
 NODES = {"plant": "/hdd_plant", "controller": "/hdd_controller"}
@@ -47,102 +47,7 @@ READ_ONLY = {
                    if s.read_only},
 }
 FIXED = {"wait_for_recorder", "autostart"}  # set on the command line of the managed processes
-TRANSITIONS = {"configure": 1, "cleanup": 2, "activate": 3, "deactivate": 4}
-SERVICE_TIMEOUT = 30.0  # s: a node's parameter or lifecycle service that does not answer within this long is a failure
 RUN_END = "ended with exit code "  # the managed plant's line at the end of each run (plant_node._finish)
-
-
-class _Client:
-    """A hidden rclpy node in this process, spun in a thread, calling the nodes' parameter and lifecycle services.
-    Its service clients are made once per node and kept: a new client would wait for discovery at every call."""
-
-    def __init__(self) -> None:
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.signals import SignalHandlerOptions
-
-        self.context = rclpy.Context()
-        rclpy.init(args=[], context=self.context, signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node(f"_hdd_study_{os.getpid()}", context=self.context,
-                                      start_parameter_services=False, enable_rosout=False)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.clients: dict[tuple[str, str], Any] = {}
-        self.thread = threading.Thread(target=self._spin, name="managed-graph-client", daemon=True)
-        self.thread.start()
-
-    def _spin(self) -> None:
-        while self.context.ok():
-            try:
-                self.executor.spin_once(timeout_sec=0.1)
-            except Exception:  # noqa: BLE001 - shut down under us
-                if not self.context.ok():
-                    return
-
-    def _wait(self, future, what: str):
-        done = threading.Event()
-        future.add_done_callback(lambda _f: done.set())
-        if not done.wait(SERVICE_TIMEOUT) or future.result() is None:
-            raise RunFailed(f"{what}: no answer within {SERVICE_TIMEOUT:g} s")
-        return future.result()
-
-    @staticmethod
-    def _ready(ready: Callable[[], bool], what: str) -> None:
-        deadline = time.monotonic() + SERVICE_TIMEOUT
-        while not ready():  # matching happens in the middleware's threads: nothing to wait on but the graph
-            if time.monotonic() > deadline:
-                raise RunFailed(f"{what}: service not available after {SERVICE_TIMEOUT:g} s")
-            time.sleep(0.005)
-
-    def _client(self, node: str, kind: str) -> Any:
-        key = (node, kind)
-        if key not in self.clients:
-            if kind == "parameters":
-                from rclpy.parameter_client import AsyncParameterClient
-
-                self.clients[key] = AsyncParameterClient(self.node, node)
-            else:
-                from lifecycle_msgs.srv import ChangeState, GetState
-
-                srv = ChangeState if kind == "change_state" else GetState
-                self.clients[key] = self.node.create_client(srv, f"{node}/{kind}")
-        return self.clients[key]
-
-    def transition(self, node: str, name: str) -> None:
-        from lifecycle_msgs.srv import ChangeState
-
-        client = self._client(node, "change_state")
-        self._ready(client.service_is_ready, f"{node} {name}")
-        request = ChangeState.Request()
-        request.transition.id = TRANSITIONS[name]
-        if not self._wait(client.call_async(request), f"{node} {name}").success:
-            raise RunFailed(f"{node}: transition {name} refused (see its log)")
-
-    def state(self, node: str) -> str:
-        from lifecycle_msgs.srv import GetState
-
-        client = self._client(node, "get_state")
-        self._ready(client.service_is_ready, f"{node} get_state")
-        return self._wait(client.call_async(GetState.Request()), f"{node} get_state").current_state.label
-
-    def set_parameters(self, node: str, values: dict[str, object]) -> None:
-        from rclpy.parameter import Parameter
-
-        client = self._client(node, "parameters")
-        self._ready(client.services_are_ready, f"{node} parameters")
-        params = [Parameter(name, value=value) for name, value in values.items()]
-        results = self._wait(client.set_parameters(params), f"{node} set_parameters").results
-        refused = [f"{p.name}: {r.reason}" for p, r in zip(params, results) if not r.successful]
-        if refused:
-            raise RunFailed(f"{node} refused parameters: {'; '.join(refused)}")
-
-    def close(self) -> None:
-        import rclpy
-
-        rclpy.try_shutdown(context=self.context)
-        self.thread.join(timeout=2.0)
-        self.executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
 
 
 class _Recorder:
@@ -192,7 +97,7 @@ class _Recorder:
                 self.proc.popen.stdin.close()  # end of its requests: it finalises what is open and exits
             except OSError:
                 pass
-        return stop_process(self.proc)
+        return stop_process(self.proc.popen)
 
 
 class ManagedGraph:
@@ -206,13 +111,14 @@ class ManagedGraph:
         self.env["PYTHONUNBUFFERED"] = "1"
         self.processes: dict[str, Process] = {}
         self.fixed: dict[str, dict[str, object]] = {}  # the running nodes' read-only values
-        self.client: _Client | None = None
+        self.values: dict[str, dict[str, object]] = {}  # the running nodes' other values, as last set
+        self.client: NodeClient | None = None
         self.recorder: _Recorder | None = None
         self.pairs = 0  # plant/controller pairs started
         self.recorders = 0  # recorder processes started (one, unless a run failed)
 
     def __enter__(self) -> ManagedGraph:
-        self.client = _Client()
+        self.client = NodeClient()
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -244,8 +150,8 @@ class ManagedGraph:
             if proc.popen.poll() is None:
                 proc.popen.send_signal(signal.SIGTERM)
         for proc in procs:
-            stop_process(proc)
-        self.fixed = {}
+            stop_process(proc.popen)
+        self.fixed, self.values = {}, {}
 
     def _stop_recorder(self) -> None:
         if self.recorder is not None:
@@ -272,9 +178,10 @@ class ManagedGraph:
             "plant", [executable("hdd_plant_pkg", "plant"), "--ros-args", "--params-file", str(params), *managed],
             logs / f"plant.{self.pairs}.log")
         assert self.client is not None
-        for name in ("controller", "plant"):
-            self.client.transition(NODES[name], "configure")
+        self.client.transitions([NODES["controller"], NODES["plant"]], "configure")  # each warms its kernels
         self.fixed = fixed
+        self.values = {"plant": self._settable("plant", cfg.plant), "controller": self._settable("controller",
+                                                                                                  cfg.controller)}
         return True
 
     def _ensure_recorder(self) -> _Recorder:
@@ -287,8 +194,10 @@ class ManagedGraph:
         return {k: v for k, v in values.items() if k not in READ_ONLY[name] and k not in FIXED}
 
     # --- one run
-    def run(self, cfg: RunConfig, run_dir: Path) -> RunResult:
-        """Run ``cfg`` with its bag in ``run_dir/bag``, as graph_runner.GraphRun(record=True) does."""
+    def run(self, cfg: RunConfig, run_dir: Path, check: bool = True) -> RunResult:
+        """Run ``cfg`` with its bag in ``run_dir/bag``, as graph_runner.GraphRun(record=True) does. ``check``: the
+        bag's message counts checked here (graph_runner.check_bag); else the caller checks them (the study does,
+        beside the next run)."""
         run_dir = Path(run_dir)
         run_dir.mkdir(parents=True, exist_ok=True)
         params = run_dir / "params.yaml"
@@ -302,8 +211,14 @@ class ManagedGraph:
         if self._ensure_nodes(cfg, params):
             phases.mark("pair_start")
         assert self.client is not None
-        self.client.set_parameters(NODES["controller"], self._settable("controller", cfg.controller))
-        self.client.set_parameters(NODES["plant"], self._settable("plant", cfg.plant))
+        for name, values in (("controller", cfg.controller), ("plant", cfg.plant)):
+            # Only what differs from the values the node holds: it re-reads them all at activate.
+            wanted = self._settable(name, values)
+            held = self.values[name]
+            changed = {k: v for k, v in wanted.items() if k not in held or type(held[k]) is not type(v) or held[k] != v}
+            if changed:
+                self.client.set_parameters(NODES[name], changed)
+            self.values[name] = wanted
         phases.mark("parameters")
         plant = self.processes["plant"]
         log_start = plant.log.stat().st_size  # this run's lines come after
@@ -349,8 +264,9 @@ class ManagedGraph:
             name = "plant" if "plant" in failed else next(iter(failed))
             meaning = f" ({EXIT_MEANING[failed[name]]})" if name == "plant" and failed[name] in EXIT_MEANING else ""
             raise RunFailed(f"{name} ended with code {failed[name]}{meaning}", codes, bag)
-        check_bag(bag, samples)
-        phases.mark("check_bag")
+        if check:
+            check_bag(bag, samples)
+            phases.mark("check_bag")
         return RunResult(cfg, run_dir, bag, time.monotonic() - t0, rate_from_log(run_log), codes, 0,
                          round_trip_from_log(run_log), phases.spent)
 

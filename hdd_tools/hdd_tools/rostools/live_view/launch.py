@@ -2,12 +2,13 @@
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+
+from hdd_tools.rostools.graph_runner import stop_process
 
 READY = "live view ready: "
 
@@ -21,14 +22,7 @@ class LiveViewProcess:
 
     def stop(self, grace: float = 10.0) -> int:
         """SIGTERM (a clean rclpy shutdown), SIGKILL to its group after ``grace`` s; the exit code."""
-        if self.popen.poll() is None:
-            self.popen.send_signal(signal.SIGTERM)
-            try:
-                self.popen.wait(grace)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.popen.pid, signal.SIGKILL)
-                self.popen.wait()
-        return self.popen.returncode
+        return stop_process(self.popen, grace)
 
 
 def start_live_view(log: Path, args: list[str] = (), env: dict[str, str] | None = None,
