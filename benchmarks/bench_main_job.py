@@ -95,9 +95,9 @@ def worker(args: argparse.Namespace) -> int:
 
         run = managed_graph.ManagedGraph.run
 
-        def instrumented(self: Any, cfg: Any, run_dir: Path) -> Any:
+        def instrumented(self: Any, cfg: Any, run_dir: Path, **kwargs: Any) -> Any:
             t0 = time.time()
-            result = run(self, cfg, run_dir)
+            result = run(self, cfg, run_dir, **kwargs)
             calls.append((t0, time.time()))
             phases.append(dict(getattr(result, "phases", {}) or {}))
             return result
@@ -227,6 +227,32 @@ def summary(result: dict) -> str:
             f"->{result['load_end']:.1f}")
 
 
+def show(report: dict) -> None:
+    """The rounds, their ratios and per-run steps, and the trust check, from a results JSON."""
+    for r, rnd in enumerate(report.get("rounds", []), 1):
+        print(f"round {r} ({' then '.join(rnd['order'])}): ratio {' / '.join(report['variants'])} {rnd['ratio']:.3f}")
+        for name in report["variants"]:
+            res = rnd["results"][name]
+            print("  " + summary(res))
+            phases: dict[str, float] = {}
+            for row in res["per_run"]:
+                for key, value in row["phases"].items():
+                    phases[key] = phases.get(key, 0.0) + value
+            if phases:
+                print("    managed_graph steps [s]: " + ", ".join(f"{k} {v:.1f}" for k, v in phases.items()))
+    if report.get("rounds"):
+        print(f"median ratio {report['ratio_median']:.3f} ({report['command']})")
+    trust = report.get("trust_check")
+    if trust:
+        for i, row in enumerate(trust["repeats"], 1):
+            print(f"trust check {i}: refused {row['seconds_from_rogue_up_to_refusal']:.3f} s after the rogue appeared, "
+                  f"{row.get('runs_ended_before', '?')} runs ended before, {row.get('rogue_commands_applied', '?')} rogue "
+                  f"commands applied: {row['fault'][:60]}")
+        print(f"trust check: median {trust['median_s']:.3f} s, max {trust.get('max_s', float('nan')):.3f} s, "
+              f"{trust.get('rogue_commands_applied', '?')} rogue commands applied ({trust.get('run', '')}; "
+              f"{report.get('trust_command', '')})")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=None, help="N study runs (default: all 32)")
@@ -238,6 +264,7 @@ def main() -> int:
     parser.add_argument("--trust", type=int, default=0, metavar="N",
                         help="also time the trust check N times: a rogue commander appearing while the nodes are up")
     parser.add_argument("--json", default=str(REPO / "benchmarks" / "results_main_job.json"))
+    parser.add_argument("--show", action="store_true", help="print what the --json file holds, run nothing")
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--once", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--variant", help=argparse.SUPPRESS)
@@ -245,6 +272,9 @@ def main() -> int:
     args = parser.parse_args()
     if args.worker:
         return worker(args)
+    if args.show:
+        show(json.loads(Path(args.json).read_text()))
+        return 0
     variants = ([("new", REPO, True), ("old", args.tree.resolve(), True)] if args.tree else
                 [("once", REPO, True), ("fresh", REPO, False)])
     runs = pick_runs(args.runs, args.spread, args.samples)

@@ -5,7 +5,8 @@ import io
 import threading
 from pathlib import Path
 
-from hdd_tools.standins.bag_switch import CLOSED, ERROR, RECORDING, BagSwitch, parse_reply, request_line
+from hdd_tools.standins.bag_switch import (CLOSE_REQUEST, CLOSED, ERROR, IDLE, RECORDING, BagSwitch, parse_reply,
+                                           request_line)
 
 
 class _Done:
@@ -29,6 +30,7 @@ class _Node:
         self.opened: list[tuple[str, str | None, int]] = []
         self.refuse = refuse
         self.done = _Done()
+        self.close_requested = False
 
     def open_bag(self, out: str, run_info: str | None, expect: int, custom_data: list[str]) -> None:
         if self.refuse and self.refuse in out:
@@ -70,3 +72,14 @@ def test_a_closed_bag_is_reported_with_its_code_and_paths_with_spaces_survive():
     switch.closed(Path("/tmp/a run/bag"), 3)
     assert parse_reply(replies.getvalue()) == (CLOSED, "/tmp/a run/bag", 3)
     assert parse_reply("[INFO] something else\n") == ("", "[INFO] something else\n", 0)
+
+
+def test_a_close_request_is_left_to_the_node_which_answers_idle():
+    node = _Node()
+    replies = io.StringIO()
+    switch = BagSwitch(node, io.StringIO(request_line(Path("a"), None, 5) + CLOSE_REQUEST), replies)
+    switch.thread.join(10)
+    assert node.close_requested  # the recorder's executor closes the bag (it writes the messages), then:
+    switch.closed(Path("a"), 0)
+    switch.idle()
+    assert [parse_reply(line)[0] for line in replies.getvalue().splitlines()] == [RECORDING, CLOSED, IDLE]

@@ -14,7 +14,8 @@ with a fresh fault writer, so each run's bag equals the bag of freshly started n
 
 Read-only parameters (sample_time, plant_model, executor, ...) cannot change on a running node: a run whose
 read-only values differ from the running nodes' starts a new pair (the study's two sample times: two pairs); the
-recorder stays. A run that fails stops the recorder (it finalises what it holds); the next run starts another.
+recorder stays. After a run that ended without every sample the recorder closes the bag with what it holds (a
+close request); it is started again only when it does not answer.
 The nodes are driven from a hidden rclpy node in the calling process (rostools/node_client.py).
 """
 from __future__ import annotations
@@ -37,8 +38,8 @@ from hdd_tools.engine.run_config import RunConfig, run_info
 from hdd_tools.rostools.graph_runner import (EXIT_MEANING, RECORDED, Process, RunFailed, RunResult, check_bag,
                                              die_with_parent, executable, rate_from_log, round_trip_from_log,
                                              stop_process)
-from hdd_tools.rostools.node_client import NodeClient
-from hdd_tools.standins.bag_switch import ERROR, parse_reply, request_line
+from hdd_tools.rostools.node_client import SERVICE_TIMEOUT, NodeClient
+from hdd_tools.standins.bag_switch import CLOSE_REQUEST, ERROR, IDLE, parse_reply, request_line
 
 NODES = {"plant": "/hdd_plant", "controller": "/hdd_controller"}
 READ_ONLY = {
@@ -77,15 +78,25 @@ class _Recorder:
             raise RunFailed(f"recorder: {reply[1]} (code {self.proc.popen.poll()}): {self.proc.last_lines()}")
         return reply
 
-    def open(self, bag: Path, info: Path, samples: int, deadline: float) -> None:
-        """Returns once the recorder records into ``bag``."""
+    def _send(self, line: str) -> None:
         assert self.proc.popen.stdin is not None
         try:
-            self.proc.popen.stdin.write(request_line(bag, info, samples))
+            self.proc.popen.stdin.write(line)
             self.proc.popen.stdin.flush()
         except OSError as exc:  # BrokenPipeError: it died
             raise RunFailed(f"recorder: {exc}: {self.proc.last_lines()}") from None
+
+    def open(self, bag: Path, info: Path, samples: int, deadline: float) -> None:
+        """Returns once the recorder records into ``bag``."""
+        self._send(request_line(bag, info, samples))
         self._next(deadline, f"opening {bag}")
+
+    def close(self, deadline: float) -> None:
+        """A run ended without every sample: the bag open now (if any) is finalised with what it holds. Its
+        subscriptions stay: a new recorder would get the plant's last fault event again (transient local)."""
+        self._send(CLOSE_REQUEST)
+        while self._next(deadline, "closing the bag")[0] != IDLE:
+            pass  # the closed line of the bag, if it closed itself or was open
 
     def closed(self, deadline: float) -> int:
         """Waits until the recorder finalised the bag (it holds every sample); its code (0, or 3: disk full)."""
@@ -152,6 +163,15 @@ class ManagedGraph:
         for proc in procs:
             stop_process(proc.popen)
         self.fixed, self.values = {}, {}
+
+    def _close_recording(self, deadline: float) -> None:
+        """The recorder closes the bag and stays (started again only if it does not answer)."""
+        if self.recorder is None:
+            return
+        try:
+            self.recorder.close(deadline)
+        except RunFailed:
+            self._stop_recorder()
 
     def _stop_recorder(self) -> None:
         if self.recorder is not None:
@@ -253,8 +273,8 @@ class ManagedGraph:
             self.client.transition(NODES["controller"], "deactivate")
             phases.mark("deactivate")
         finally:
-            if not clean:  # it would wait for samples that never come: it finalises what it holds as it stops
-                self._stop_recorder()
+            if not clean:  # it would wait for samples that never come: it finalises what it holds
+                self._close_recording(time.monotonic() + SERVICE_TIMEOUT)
                 if self.processes.get("controller") is not None and self.processes["controller"].popen.poll() is None:
                     if self.client.state(NODES["controller"]) == "active":
                         self.client.transition(NODES["controller"], "deactivate")

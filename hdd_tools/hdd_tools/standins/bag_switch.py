@@ -4,11 +4,13 @@ A manager (hdd_tools.rostools.managed_graph) writes one JSON object per line on 
 
     {"output": "runs/step_pd/bag", "run_info": "runs/step_pd/run_info.json", "expect_samples": 600}
 
-and the recorder answers one line per event on its stdout (its log goes to stderr):
+or ``{"close": true}`` once a run ended without every sample (a fault, a failure): the bag open then is
+finalised with what it holds. The recorder answers one line per event on its stdout (its log goes to stderr):
 
 - ``recording <output>``: the bag is open, every message from now on is recorded (the manager starts the run);
 - ``closed <output> <code>``: the bag is finalised (summary, metadata.yaml), because it holds every sample (or
   all of a run the plant stopped on a fault); code 0, or 3 when the filesystem was full (recorder_node);
+- ``idle``: a close request was done (after the ``closed`` line of the bag it closed, if one was open);
 - ``error <reason>``: the request was refused (a bag is still open, bad output or run information).
 
 End of stdin ends the recorder (the bag open then is finalised), as SIGINT/SIGTERM do. No rclpy import here.
@@ -23,7 +25,8 @@ from typing import IO, Any
 
 from hdd_tools.bag import BagError
 
-RECORDING, CLOSED, ERROR = "recording", "closed", "error"
+RECORDING, CLOSED, IDLE, ERROR = "recording", "closed", "idle", "error"
+CLOSE_REQUEST = json.dumps({"close": True}) + "\n"
 
 
 def request_line(output: Path, run_info: Path | None, expect_samples: int) -> str:
@@ -38,14 +41,15 @@ def parse_reply(line: str) -> tuple[str, str, int]:
     if event == CLOSED:
         output, _, code = rest.rpartition(" ")
         return event, output, int(code)
-    if event in (RECORDING, ERROR):
+    if event in (RECORDING, IDLE, ERROR):
         return event, rest, 0
     return "", line, 0
 
 
 class BagSwitch:
     """Reads the requests in a thread and opens each bag on ``node`` (a RecorderNode: ``open_bag``, ``writer``,
-    ``done``); the node calls ``closed`` when a bag is finalised."""
+    ``done``, ``close_requested``, which its executor's thread answers with ``closed`` and ``idle``); the node calls
+    ``closed`` when a bag is finalised."""
 
     def __init__(self, node: Any, requests: IO[str] | None = None, replies: IO[str] | None = None) -> None:
         self.node = node
@@ -66,6 +70,9 @@ class BagSwitch:
                 continue
             try:
                 request = json.loads(line)
+                if request.get("close") is True:
+                    self.node.close_requested = True  # the executor's thread closes it: it writes the messages
+                    continue
                 output = str(request["output"])
                 run_info = request.get("run_info")
                 expect = int(request.get("expect_samples", 0))
@@ -87,6 +94,9 @@ class BagSwitch:
 
     def closed(self, bag: Path, code: int) -> None:
         self._reply(CLOSED, bag, code)
+
+    def idle(self) -> None:
+        self._reply(IDLE)
 
     def stop(self) -> None:
         """Nothing to join: the reading thread is a daemon, blocked on stdin until the process ends."""

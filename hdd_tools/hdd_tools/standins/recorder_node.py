@@ -130,6 +130,7 @@ class RecorderNode(Node):
         self.stop_check = None
         self.pub_fault = self.create_publisher(FaultEvent, topics.FAULT, FAULT_QOS)
         self.switch: BagSwitch | None = None
+        self.close_requested = False  # serve: close the open bag (BagSwitch sets it, the discovery timer does it)
         if args.serve:
             self._reset(0)
             self.switch = BagSwitch(self)
@@ -144,6 +145,9 @@ class RecorderNode(Node):
 
     def _reset(self, expect_samples: int) -> None:
         """A bag's counters, as a recorder started for it has them."""
+        if self.stop_check is not None:
+            self.destroy_timer(self.stop_check)
+            self.stop_check = None
         self.sim_time_ns = 0
         self.count = 0
         self.expect_samples = expect_samples
@@ -183,6 +187,11 @@ class RecorderNode(Node):
         self.get_logger().info(f"Recording to '{out}'")
 
     def _discover(self) -> None:
+        if self.close_requested and self.switch is not None:
+            self.close_requested = False
+            if self.writer is not None:
+                self._complete(0)
+            self.switch.idle()
         for name, types in self.get_topic_names_and_types():
             if name in self.subscriptions_by_topic or excluded(name, self.args.exclude_topics, self.args.exclude_pattern):
                 continue
@@ -263,6 +272,8 @@ class RecorderNode(Node):
             on_message(data)
 
         def on_fault(data: bytes) -> None:
+            if self.writer is None:
+                return  # serve, between bags: a new subscription's transient-local history is no run's end
             on_message(data)
             try:
                 from rclpy.serialization import deserialize_message
