@@ -86,7 +86,8 @@ def test_composed_loop_takes_parameter_changes_while_running(ros_domain, tmp_pat
 
     opened = [seg for seg in segment_scores(open_bag(result["run"].bag))
               if any("pd.kp=10000000.0" in change for change in seg["changes"])]
-    t_k = s["/hdd/controller_state"]["t"][k]
-    # Equal up to the rounding of two float paths (ns * 1e-9 * 1e3 against sec + nanosec * 1e-9): samples are
-    # 0.05 ms apart, so a tolerance of 1e-6 ms still tells the sample.
-    assert len(opened) == 1 and abs(opened[0]["start_ms"] - t_k * 1e3) < 1e-6, (opened, k)
+    t = s["/hdd/controller_state"]["t"]
+    # The boundary comes from wall-clock stamps (analysis/segments.py), which place it at the applying sample or
+    # its neighbour; one pump slice late would be ~100 samples. The tolerance is half a sample past either.
+    te = float(t[1] - t[0])
+    assert len(opened) == 1 and abs(opened[0]["start_ms"] - t[k] * 1e3) < 1.5 * te * 1e3, (opened, k)

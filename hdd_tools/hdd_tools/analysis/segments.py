@@ -7,10 +7,10 @@ service and the recorder's /parameter_events alike, only between slices of in-pr
 loop_transport.PUMP_SLICE_S), and that put boundaries 101-127 samples after the sample that applied the change.
 So a boundary is taken from the event's own stamp instead (the node's wall clock when it accepted the change):
 the first measurement the recorder received at or after that wall time (its publish time in the bag) is the one
-whose sample applied it. Exact in composed mode: one executor and one clock, and the in-process bus hands a
-measurement to the controller and the recorder in one go, so a measurement the recorder took after the change
-reached the controller after it too (a controller state is no such mark: it can wait in the bus's queue across
-the change). In a node graph, to within the DDS latency between the processes. A bag whose messages do not allow that (no simulated log time,
+whose sample applied it. In composed mode (one executor, one clock; the in-process bus hands a measurement to
+the controller and the recorder in one go) that is the applying sample or its neighbour, to within one sample;
+a controller state is no such mark, as it can wait in the bus's queue across the change. In a node graph, to
+within the DDS latency between the processes. A bag whose messages do not allow that (no simulated log time,
 another host's clock: a sample later than the event's own arrival) keeps the log time.
 Each segment reports what changed at its start and the tracking metrics over its samples.
 """

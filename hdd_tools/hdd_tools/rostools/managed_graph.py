@@ -37,9 +37,8 @@ from hdd_plant_pkg import parameters as plant_parameters
 from hdd_tools.engine.run_config import RunConfig, run_info
 from hdd_tools.rostools.graph_runner import (EXIT_MEANING, RECORDED, Process, RunFailed, RunResult, check_bag,
                                              die_with_parent, executable, rate_from_log, round_trip_from_log)
-
-from hdd_tools.rostools.processes import terminate
 from hdd_tools.rostools.node_client import SERVICE_TIMEOUT, NodeClient
+from hdd_tools.rostools.processes import terminate
 from hdd_tools.standins.bag_switch import CLOSE_REQUEST, ERROR, IDLE, parse_reply, request_line
 
 NODES = {"plant": "/hdd_plant", "controller": "/hdd_controller"}
