@@ -393,14 +393,8 @@ class PlantNode(ManagedLoopNode):
         """While untrusted (hold): advance one sample with the held command, like the command-timeout fault."""
         if self.finished:
             return
-        step = self.sup.untrusted_look(time.monotonic())
-        if step == RECOVERY_TIMEOUT:
-            detail = (f"commands untrusted since sample {self.sup.untrusted_k0} for longer than "
-                      f"fault.recovery_timeout = {self.recovery_timeout:g} s")
-            self._fault("recovery_timeout", "stop", detail)
-            self._finish(EXIT_FAULT_STOP, detail)
-        elif step == ADVANCE:
-            self._advance(self.sup.held_u)
+        self._hold_step(self.sup.untrusted_look(time.monotonic()), self.sup.held_u,
+                        f"commands untrusted since sample {self.sup.untrusted_k0} for longer than")
 
     def _safe_u(self) -> float:
         return self.last_u if self.safe_action == "hold" else 0.0
@@ -420,14 +414,17 @@ class PlantNode(ManagedLoopNode):
         answers whichever measurement it sees first)."""
         if self.finished:
             return
-        step = self.sup.fault_look(time.monotonic())
+        self._hold_step(self.sup.fault_look(time.monotonic()), self._safe_u(),
+                        f"no controller since sample {self.sup.fault_k0} within")
+
+    def _hold_step(self, step: str, u: float, why: str) -> None:
+        """One tick of a hold (fault or untrusted): the supervisor's ``step``; ``why`` opens the stop's detail."""
         if step == RECOVERY_TIMEOUT:
-            detail = (f"no controller since sample {self.sup.fault_k0} within fault.recovery_timeout = "
-                      f"{self.recovery_timeout:g} s")
+            detail = f"{why} fault.recovery_timeout = {self.recovery_timeout:g} s"
             self._fault("recovery_timeout", "stop", detail)
             self._finish(EXIT_FAULT_STOP, detail)
         elif step == ADVANCE:
-            self._advance(self._safe_u())
+            self._advance(u)
 
     def _leave_fault(self, fault_k0: int) -> None:
         self._cancel(self.fault_timer)
