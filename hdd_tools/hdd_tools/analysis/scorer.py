@@ -68,6 +68,7 @@ from hdd_common.number_format import format_number
 from hdd_plant_pkg.benchmark.parameter_sets import SECTORS_PER_REVOLUTION, TRACK_PITCH
 from hdd_plant_pkg.parameters import COMMAND_UNITS
 from hdd_tools.bag import Bag, BagError, open_bag, read_series
+from hdd_tools.bag.errors import read_error_line
 from hdd_tools.engine.pes_sums import PesSums
 from hdd_tools.analysis.pes import (PERCENT_PER_TRACK, PesScore, position_error_tracks, score_pes, score_pes_sums,
                                        transient_samples)
@@ -431,11 +432,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                                     if args.energy_window else None, args.pes, args.track_pitch, args.sectors))
             if args.segments:
                 scores[-1]["segments"] = segment_scores(open_bag(path))
-        except BagError as exc:
-            print(f"scorer: error: {exc}", file=sys.stderr)
-            return 1
-        except OSError as exc:
-            print(f"scorer: error: cannot read {path}: {exc.strerror}", file=sys.stderr)
+        except (BagError, OSError) as exc:
+            print(read_error_line("scorer", path, exc), file=sys.stderr)
             return 1
     markdown = to_markdown(scores, args.paper)
     if args.json:

@@ -29,3 +29,10 @@ class MessageDefinitionError(BagError):
 
 class BagDiskFullError(BagError):
     """The bag's filesystem is full: the message names the path and the space left; complete chunks are kept."""
+
+
+def read_error_line(program: str, path: object, exc: BagError | OSError) -> str:
+    """The one line a command prints when it cannot read the bag at ``path``."""
+    if isinstance(exc, BagError):
+        return f"{program}: error: {exc}"
+    return f"{program}: error: cannot read {path}: {exc.strerror}"

@@ -13,7 +13,7 @@ import sys
 import time
 from typing import Sequence
 
-from .errors import BagError
+from .errors import BagError, read_error_line
 from .reader import Bag, open_bag
 
 _INDENT = " " * 19  # "Topic information: " is the longest label
@@ -94,11 +94,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         bag = open_bag(args.bag_path)
-    except BagError as exc:
-        print(f"ros2 bag info: error: {exc}", file=sys.stderr)
-        return 1
-    except OSError as exc:
-        print(f"ros2 bag info: error: cannot read {args.bag_path}: {exc.strerror}", file=sys.stderr)
+    except (BagError, OSError) as exc:
+        print(read_error_line("ros2 bag info", args.bag_path, exc), file=sys.stderr)
         return 1
     print(format_info(bag))
     if bag.truncated:
