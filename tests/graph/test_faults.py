@@ -91,7 +91,10 @@ def finalised(bag: Path) -> bool:
 @pytest.mark.parametrize("action", ["hold", "stop"])
 def test_controller_killed_plant_applies_safe_action_and_records_the_fault(ros_domain, tmp_path, action):
     before = shm_names()
-    cfg = cfg_for("pd", 40000, [f"fault.safe_action:={action}"])
+    # The hold runs for fault.recovery_timeout of wall time, one held sample per fault.step_period. FAST's 0.5 s
+    # holds only a sample or two when the plant is descheduled for half a second on a busy machine; 3 s leaves
+    # room for more than 5 held samples under load.
+    cfg = cfg_for("pd", 40000, [f"fault.safe_action:={action}", "fault.recovery_timeout:=3.0"])
     run = BackgroundRun(GraphRun(cfg, tmp_path / "run", timeout=60))
     run.wait_log("plant", "starting")
     run.wait_recorded()
