@@ -1,6 +1,6 @@
 # pre-commit hooks: the lint and type checks of .ci/run, with the pinned tools of requirements/dev.txt.
 # Local hooks run the venv's tools (`source bringup_scripts/env.sh` first), so no hook is downloaded.
-#   pip install pre-commit && pre-commit install
+#   pip install pre-commit && pre-commit install && pre-commit install --hook-type commit-msg
 repos:
   - repo: local
     hooks:
@@ -33,3 +33,9 @@ repos:
         language: system
         files: (\.md|benchmarks/.*\.json)$
         pass_filenames: false
+      - id: commit-subject
+        name: the commit subject is at most 72 characters
+        entry: python .ci/check_commit_subject.py
+        language: system
+        stages: [commit-msg]
+        always_run: true
