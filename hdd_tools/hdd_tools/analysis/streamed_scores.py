@@ -3,8 +3,8 @@ output signals: the ControllerState and PlantState topics are decoded chunk by c
 only t, e1 and u are kept whole (three float64 arrays: the sums, RMS and 3 sigma need every sample, in numpy's
 summation order).
 
-The scores of the output and the head (settling, overshoot, recovery, disturbance peak) depend on a few samples
-each: the first sample at or after the start of the band test, the last one outside the band and the one after
+The windows each score reads are score_windows'. The scores of the output and the head (settling, overshoot,
+recovery, disturbance peak) depend on a few samples each: the first sample at or after the start of the band test, the last one outside the band and the one after
 it (metrics.band_entry_time), or the sample with the largest value (the maxima). Each chunk leaves those
 samples; at the end the metric functions of metrics.py run on them, so the formulas are the ones the record-based
 scores use and the results are the same bits (tests/bag/test_streamed_scores.py compares them with run_metrics).
@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from hdd_tools.analysis import metrics
-from hdd_tools.analysis.run_metrics import RunSetting
+from hdd_tools.analysis.score_windows import RunSetting, ScoreWindows, assemble_scores
 from hdd_tools.analysis.seek_metrics import SEEK_MODES
 from hdd_tools.bag import Bag
 from hdd_tools.bag.series import iter_row_blocks
@@ -77,104 +77,79 @@ class Peak:
 
 
 class _Scores:
-    """The reductions of one run while its chunks stream by."""
+    """The reductions of one run while its chunks stream by: the samples score_windows' windows name."""
 
     def __init__(self, setting: RunSetting, band: float, n: int, keep: Collection[str] = ()) -> None:
         self.setting, self.band = setting, band
         self.t, self.e1, self.u = np.empty(n), np.empty(n), np.empty(n)
         self.kept = {name: np.empty(n) for name in keep}
-        self.bands = (band, .05, .02)
-        self.y0: float | None = None
-        self.head0 = self.last_output = self.last_head = math.nan
+        self.windows: ScoreWindows | None = None
+        self.last_output = self.last_head = math.nan
         self.settle: dict[float, BandEntry] = {}
         self.overshoot, self.disturbance_peak = Peak(), Peak()
         self.recovery: BandEntry | None = None
-        if setting.reference_type == "sine":
-            self.settle = {b: BandEntry(setting.step_time, b * abs(setting.amplitude)) for b in self.bands}
         self.first_mode: str | None = None
         self.sorted = True
 
     def feed(self, row: int, t: np.ndarray, e1: np.ndarray, u: np.ndarray, output: np.ndarray,
              head: np.ndarray) -> None:
-        s = self.setting
         if t.size and self.sorted:
             before = self.t[row - 1] if row else -np.inf
             self.sorted = bool(t[0] >= before and np.all(t[1:] >= t[:-1]))
         stop = row + t.size
         self.t[row:stop], self.e1[row:stop], self.u[row:stop] = t, e1, u
         self.last_output, self.last_head = float(output[-1]), float(head[-1])
-        if self.y0 is None:
-            after = np.flatnonzero(t >= s.step_time)
-            if after.size:
-                self.y0, self.head0 = float(output[after[0]]), float(head[after[0]])
-                self._start_step_tests()
-        target = s.target
-        if s.reference_type == "sine":
-            for test in self.settle.values():
-                test.feed(row, t, e1)
-            period = t >= s.step_time + (1.0 / s.frequency if s.frequency > 0 else 0.0)
-            self.overshoot.feed(e1[period], np.abs(e1[period]))
-        elif self.y0 is not None:
-            for test in self.settle.values():
-                test.feed(row, t, output - target)
-            chosen = (t < s.disturbance_time if s.disturbed else np.ones(t.shape, dtype=bool)) & (t >= s.step_time)
-            self.overshoot.feed(output[chosen], (output[chosen] - target) * np.sign(target - self.y0))
-        if self.recovery is not None:  # a disturbed run, past its step (the disturbance comes after it)
-            self.recovery.feed(row, t, head - target)
-            hit = t >= s.disturbance_time
-            self.disturbance_peak.feed(head[hit], np.abs(head[hit] - target))
+        start = 0
+        if self.windows is None:
+            # Every window starts at or after the step (the scorer streams no run disturbed before it).
+            after = np.flatnonzero(t >= self.setting.step_time)
+            if after.size == 0:
+                return
+            start = int(after[0])
+            self._start(float(output[start]), float(head[start]))
+        self._feed_windows(row + start, t[start:], e1[start:], output[start:], head[start:])
 
-    def _start_step_tests(self) -> None:
-        s, y0 = self.setting, self.y0
-        assert y0 is not None
-        step = s.target - y0
-        if s.reference_type != "sine":
-            self.settle = {b: BandEntry(s.step_time, b * abs(s.target - y0)) for b in self.bands}
+    def _feed_windows(self, row: int, t: np.ndarray, e1: np.ndarray, output: np.ndarray, head: np.ndarray) -> None:
+        s, w = self.setting, self.windows
+        assert w is not None
+        err = e1 if w.settle_on_e1 else output - s.target
+        for test in self.settle.values():
+            test.feed(row, t, err)
+        start, before = s.overshoot_window
+        chosen = (t >= start) & (t < before)
+        signal = e1 if s.sine else output
+        self.overshoot.feed(signal[chosen], w.overshoot_key(signal[chosen]))
+        if self.recovery is not None:
+            self.recovery.feed(row, t, head - s.target)
+            hit = t >= s.disturbance_time
+            self.disturbance_peak.feed(head[hit], np.abs(head[hit] - s.target))
+
+    def _start(self, y0: float, head0: float) -> None:
+        s = self.setting
+        w = self.windows = ScoreWindows(s, self.band, y0, head0)
+        self.settle = {b: BandEntry(s.step_time, w.settle_tolerance(b)) for b in w.bands}
         if s.disturbed:
-            scale = step if step != 0 else s.disturbance_amplitude
-            self.recovery = BandEntry(s.disturbance_time, self.band * abs(scale))
+            self.recovery = BandEntry(s.disturbance_time, w.recovery_tolerance)
 
     def result(self, energy_window: tuple[float, float] | None) -> dict[str, Any]:
         """run_metrics' keys, in its order."""
         s, t = self.setting, self.t
-        out: dict[str, Any] = {}
-        if self.y0 is None:  # no sample at or after the step: as run_metrics with i0 = n
-            self.y0, self.head0 = self.last_output, self.last_head
-            self._start_step_tests()
-        y0, target = self.y0, s.target
+        if self.windows is None:  # no sample at or after the step: as run_metrics with i0 = n
+            self._start(self.last_output, self.last_head)
+        w = self.windows
+        assert w is not None
         settle: dict[float, float] = {}
-        if s.reference_type == "sine":
-            settle = {b: test.time(t) for b, test in self.settle.items()}
-            out["overshoot_pct"] = 100.0 * metrics.max_abs(self.overshoot.array()) / abs(s.amplitude)
-        elif target != self.head0:
-            settle = {b: (test.time(t) if abs(target - y0) != 0 else float("nan")) for b, test in self.settle.items()}
-            out["overshoot_pct"] = metrics.max_overshoot(self.overshoot.array(), y0, target)
-        if settle:
-            out["settling_ms"] = settle[self.band] * 1e3
-            out["settling_5pct_ms"] = settle[0.05] * 1e3
-            out["settling_2pct_ms"] = settle[0.02] * 1e3
-        if s.disturbed:
-            step = target - y0
-            scale = step if step != 0 else s.disturbance_amplitude
-            assert self.recovery is not None
-            out["recovery_ms"] = self.recovery.time(t) * 1e3
-            dev = np.abs(self.disturbance_peak.array() - target)
-            out["disturbance_peak_pct"] = 100.0 * metrics.max_abs(dev) / abs(scale)
-            out["disturbance_time_ms"] = s.disturbance_time * 1e3
+        overshoot = recovery = math.nan
+        if w.settles:
+            settle = {b: w.settle_time(b, lambda _tol, test=test: test.time(t)) for b, test in self.settle.items()}
+            overshoot = w.overshoot(self.overshoot.array())
+        if self.recovery is not None:
+            recovery = self.recovery.time(t)
         window = energy_window or (float(t[0]), float(t[-1]))
-        out["max_abs_u"] = metrics.max_abs(self.u)
-        out["energy"] = metrics.energy(self.u[_rows(t, window)])
-        out["energy_window_ms"] = [window[0] * 1e3, window[1] * 1e3]
-        out["rms_error_um"] = metrics.rms(self.e1) * 1e6
-        out["peak_error_um"] = metrics.peak_error(self.e1) * 1e6
-        t_settled = s.step_time + settle.get(0.05, 0.0)
-        pes_end = s.disturbance_time if s.disturbed else float(t[-1])
-        if math.isfinite(t_settled) and t_settled < pes_end:
-            out["pes_3sigma_um"] = metrics.pes_3sigma(self.e1[_rows(t, (t_settled, pes_end))]) * 1e6
-            out["pes_window_ms"] = [t_settled * 1e3, pes_end * 1e3]
-        else:
-            out["pes_3sigma_um"] = float("nan")
-        return out
+        return assemble_scores(w, settle, overshoot, recovery, self.disturbance_peak.array(),
+                               metrics.max_abs(self.u), metrics.energy(self.u[_rows(t, window)]), window,
+                               metrics.rms(self.e1), metrics.peak_error(self.e1),
+                               lambda pes: metrics.pes_3sigma(self.e1[_rows(t, pes)]), float(t[-1]))
 
 
 def _rows(t: np.ndarray, window: tuple[float, float]) -> slice:
