@@ -47,7 +47,7 @@ def column_major_copy(rows):
 
 @jit_parallel
 def run_loop(pp, ps, cp, cs, noise, k0: int, k1: int, meas, ctrl, weights, keep_weights: bool,
-             diverged_at, selected, columns) -> None:
+             diverged_at, selected, columns, record_offset: int = 0) -> None:
     """Samples [k0, k1) of every run. pp (P, N), ps (S, N): the plant parameters and states (columns = runs); cp
     (N, C), cs (N, X): the controllers' (rows = runs); changed in place. noise: (N, >= k1). The records, indexed
     by k: with an empty ``columns``, meas (N, n, 10) and ctrl (N, n, 13), every field; else only the fields
@@ -55,7 +55,8 @@ def run_loop(pp, ps, cp, cs, noise, k0: int, k1: int, meas, ctrl, weights, keep_
     = field columns[f] of run i (meas and ctrl unused). weights: (N, n, L+1) with keep_weights, else (N, 1, L+1)
     holding the latest W_k. A run whose measurement is not finite stops there (a single run raises at that
     sample): diverged_at[i] = k, its later records are left as they were, and its plant is held (command 0)
-    while the others go on."""
+    while the others go on. record_offset: sample k is recorded at index k - record_offset (records of the window
+    [k0, k1) alone, as online_metrics steps a run; weights with keep_weights stay indexed by k)."""
     n_runs = ps.shape[1]
     every_field = columns.shape[0] == 0
     for b in prange((n_runs + RUN_BLOCK - 1) // RUN_BLOCK):
@@ -96,18 +97,18 @@ def run_loop(pp, ps, cp, cs, noise, k0: int, k1: int, meas, ctrl, weights, keep_
             if every_field:
                 for i in range(m):
                     for c in range(MEASUREMENT_ROW):
-                        meas[lo + i, k, c] = row_meas[i, 0, c]
+                        meas[lo + i, k - record_offset, c] = row_meas[i, 0, c]
                     for c in range(OUTPUT_ROW):
-                        ctrl[lo + i, k, c] = row_ctrl[i, c]
+                        ctrl[lo + i, k - record_offset, c] = row_ctrl[i, c]
             else:
                 for f in range(columns.shape[0]):
                     c = columns[f]
                     if c < MEASUREMENT_ROW:
                         for i in range(m):
-                            selected[f, lo + i, k] = row_meas[i, 0, c]
+                            selected[f, lo + i, k - record_offset] = row_meas[i, 0, c]
                     else:
                         for i in range(m):
-                            selected[f, lo + i, k] = row_ctrl[i, c - MEASUREMENT_ROW]
+                            selected[f, lo + i, k - record_offset] = row_ctrl[i, c - MEASUREMENT_ROW]
             plant_advance_batch(bpp, bps, u, work, 0, m)
         ps[:, lo:hi] = bps
         cs[lo:hi] = bcs
