@@ -73,7 +73,7 @@ def test_tuner_costs_from_its_fields_equal_those_from_every_field(monkeypatch):
     population = [tuner.TABLE1["rise_nn"], {**tuner.TABLE1["rise_nn"], "rise.ks": 900.0},
                   {**tuner.TABLE1["rise_nn"], "nn.K": 1e12}]
     scenarios = ("step", "disturbance", "sine")
-    selected = tuner.evaluate_population("rise_nn", population, scenarios)
+    selected = tuner.evaluate_population("rise_nn", population, scenarios, online=False)
     monkeypatch.setattr(tuner, "COST_FIELDS", None)
-    every = tuner.evaluate_population("rise_nn", population, scenarios)
+    every = tuner.evaluate_population("rise_nn", population, scenarios, online=False)
     assert _same(selected, every) and selected[0]["scenarios"]["disturbance"]["m.recovery_ms"] > 0

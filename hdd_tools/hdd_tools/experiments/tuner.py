@@ -39,6 +39,7 @@ from hdd_controller_pkg import parameters as controller_parameters
 from hdd_controller_pkg.parameters import validate_values
 from hdd_tools.engine.batch_simulator import simulate_batch
 from hdd_tools.engine.simulator import Trajectory
+from hdd_tools.analysis.online_scores import OnlineRun, online_applies, simulate_scores
 from hdd_tools.analysis.run_metrics import RunSetting, run_metrics
 
 SAMPLE_TIME = 5e-5  # the realistic, sampled case
@@ -136,14 +137,25 @@ def scenario_config(ts: TuningScenario, controller: str, gains: dict[str, object
     return build_run_config(ts.scenario, controller, params_files, overrides)
 
 
-# The series scenario_terms reads: a generation's batches record these alone.
+# The series a generation's batches record on the records path (evaluate_population(online=False)).
 COST_FIELDS = ("q", "w_out", "e1", "u", "saturated", "weight_norm")
 
 
-def scenario_terms(ts: TuningScenario, cfg: RunConfig, tr: Trajectory) -> dict[str, float]:
+def run_summary(cfg: RunConfig, tr: Trajectory) -> OnlineRun:
+    """What scenario_terms reads of a run, from its trajectory (the records path); the online path's
+    online_scores.simulate_scores gives the same (its sums to online_scores.ONLINE_RTOL)."""
+    finite = bool(all(np.all(np.isfinite(a)) for a in (tr.q, tr.u, tr.e1)))
+    if not finite:
+        return OnlineRun({}, False, math.nan, math.nan, math.nan, math.nan, -1)
+    return OnlineRun(score_trajectory(cfg, tr), True, float(np.mean(tr.saturated)), float(np.mean(np.abs(tr.u))),
+                     float(np.max(np.abs(tr.e1[3 * tr.e1.size // 4:]))),
+                     float(np.max(tr.weight_norm)) if tr.weight_norm.size else 0.0, -1)
+
+
+def scenario_terms(ts: TuningScenario, cfg: RunConfig, run: OnlineRun) -> dict[str, float]:
     """The cost terms of one run (see the module docstring), in ms, plus the metrics they came from."""
-    finite = all(np.all(np.isfinite(a)) for a in (tr.q, tr.u, tr.e1))
-    m = score_trajectory(cfg, tr) if finite else {}
+    finite = run.finite
+    m = run.metrics if finite else {}
     disturbed = "recovery_ms" in m
     time_ms = m.get("recovery_ms" if disturbed else "settling_ms", float("nan"))
     over = m.get("disturbance_peak_pct" if disturbed else "overshoot_pct", float("nan"))
@@ -153,8 +165,7 @@ def scenario_terms(ts: TuningScenario, cfg: RunConfig, tr: Trajectory) -> dict[s
         if finite:
             scale = (abs(float(cfg.controller["reference.amplitude"])) if cfg.controller["reference.type"] == "sine"
                      else abs(float(cfg.controller["reference.target"])))
-            late = float(np.max(np.abs(tr.e1[3 * tr.e1.size // 4:])))
-            grade = min(math.log10(1.0 + late / (0.05 * scale)), 10.0)
+            grade = min(math.log10(1.0 + run.late_error / (0.05 * scale)), 10.0)
         else:
             grade = 10.0
         terms["time"] = UNSETTLED_MS + 10.0 * grade
@@ -162,9 +173,9 @@ def scenario_terms(ts: TuningScenario, cfg: RunConfig, tr: Trajectory) -> dict[s
     else:
         terms["time"] = time_ms
         terms["overshoot"] = W_OS * over
-    terms["saturation"] = W_SAT * float(np.mean(tr.saturated)) if finite else W_SAT
-    terms["effort"] = W_U * float(np.mean(np.abs(tr.u))) if finite else W_U * 3.0
-    wmax = float(np.max(tr.weight_norm)) if finite and tr.weight_norm.size else 0.0
+    terms["saturation"] = W_SAT * run.saturated_fraction if finite else W_SAT
+    terms["effort"] = W_U * run.mean_abs_u if finite else W_U * 3.0
+    wmax = run.max_weight_norm if finite else 0.0
     terms["weights"] = 100.0 * (wmax / W_NORM_MAX - 1.0) if wmax > W_NORM_MAX else 0.0
     if not np.isfinite(wmax):
         terms["weights"] = INVALID
@@ -172,13 +183,26 @@ def scenario_terms(ts: TuningScenario, cfg: RunConfig, tr: Trajectory) -> dict[s
     return {**terms, **{f"m.{k}": v for k, v in m.items()}, "m.max_weight_norm": wmax}
 
 
+def _scored_batch(configs: list[RunConfig], workers: int, online: bool) -> list[tuple[int, Callable[[], OnlineRun]]]:
+    """(diverged_at, its summary) of every run of one batch: online (no trajectory kept) or from the records."""
+    settings = [RunSetting.of(c.controller, c.plant) for c in configs]
+    with np.errstate(all="ignore"):
+        if online and online_applies(settings):
+            scored = simulate_scores([c.physics() for c in configs], settings, workers=workers)
+            return [(r.diverged_at, lambda r=r: r) for r in scored]
+        batch = simulate_batch([c.physics() for c in configs], workers=workers, fields=COST_FIELDS)
+    return [(int(batch.diverged_at[row]), lambda row=row: run_summary(configs[row], batch.row(row)))
+            for row in range(len(configs))]
+
+
 def evaluate_population(controller: str, population: Sequence[dict[str, object]],
                         scenarios: Sequence[str] = DEFAULT_SCENARIOS, full_length: bool = False,
-                        workers: int = 1) -> list[dict[str, Any]]:
+                        workers: int = 1, online: bool = True) -> list[dict[str, Any]]:
     """The cost of every gain set of ``population``, each scenario's runs in one batch of the engine (a batch row
     equals the run alone, so a candidate's cost does not depend on the others): a list of
     {'cost': J, 'scenarios': {label: terms}}; INVALID (with 'error') for a gain set the controller rejects or a run
-    that diverges."""
+    that diverges. ``online``: the scores accumulated while the batch steps (analysis.online_scores, no
+    trajectory kept; the sums to its ONLINE_RTOL), else from the recorded COST_FIELDS."""
     results: list[dict[str, Any]] = [{"cost": 0.0, "scenarios": {}} for _ in population]
     for label in scenarios:
         ts = SCENARIO_SET[label]
@@ -196,14 +220,12 @@ def evaluate_population(controller: str, population: Sequence[dict[str, object]]
         if not configs:
             continue
         order = list(configs)
-        with np.errstate(all="ignore"):
-            batch = simulate_batch([configs[i].physics() for i in order], workers=workers, fields=COST_FIELDS)
-        for row, i in enumerate(order):
-            if batch.diverged_at[row] >= 0:
+        for i, (diverged_at, summary) in zip(order, _scored_batch([configs[i] for i in order], workers, online)):
+            if diverged_at >= 0:
                 results[i] = {"cost": INVALID, "scenarios": {},
-                              "error": f"{label}: measurement not finite at sample {int(batch.diverged_at[row])}"}
+                              "error": f"{label}: measurement not finite at sample {diverged_at}"}
                 continue
-            terms = scenario_terms(ts, configs[i], batch.row(row))
+            terms = scenario_terms(ts, configs[i], summary())
             results[i]["scenarios"][label] = terms
             results[i]["cost"] += terms["total"]
     return results
