@@ -13,7 +13,8 @@ start): ``online_applies`` says which can.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+import warnings
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -31,6 +32,8 @@ from hdd_tools.engine.records import Records
 
 ONLINE_RTOL = 1e-12
 """Largest relative difference of an online sum score from run_metrics' (measured: a few 1e-16)."""
+ONLINE_ROUNDED_SCORES = ("energy", "rms_error_um", "pes_3sigma_um")
+"""The scores that are sums (equal to ONLINE_RTOL); the others are equal bit for bit."""
 WINDOW_VALUES = 1 << 18
 """Samples x runs of one window's records (6 fields: 12 MB)."""
 
@@ -91,7 +94,8 @@ def simulate_scores(runs: Sequence[RunValues], settings: Sequence[RunSetting], b
     for k0 in range(0, n, width):
         k1 = min(n, k0 + width)
         run_loop(packed.plant_parameters, packed.plant_state, packed.controller_parameters, cs, noise, k0, k1,
-                 *records.loop_arguments(False), k0)
+                 records.meas, records.ctrl, records.weights, False, records.diverged_at, selected, records.columns,
+                 k0)
         for i, k in enumerate(starts):
             if k0 <= k < k1:
                 windows[i] = _start(acc, i, settings[i], band, selected, k - k0, k, int(records.diverged_at[i]))
@@ -103,7 +107,9 @@ def simulate_scores(runs: Sequence[RunValues], settings: Sequence[RunSetting], b
                                 int(records.diverged_at[i]))
         w = windows[i]
         assert w is not None
-        out.append(_finish(acc, i, w, t, energy_window, int(records.diverged_at[i])))
+        with warnings.catch_warnings():  # a diverged run's all-NaN maxima are NaN, as run_metrics gives them
+            warnings.simplefilter("ignore", RuntimeWarning)
+            out.append(_finish(acc, i, w, t, energy_window, int(records.diverged_at[i])))
     return out
 
 
@@ -125,9 +131,9 @@ def _plan(acc: om.OnlineAccumulators, i: int, s: RunSetting, t: np.ndarray,
         acc.peak_signal[i, slot] = signal
         acc.peak_abs[i, slot] = slot != P_WEIGHT_NORM
     if n:
-        lo, hi = energy_window or (float(t[0]), float(t[-1]))
-        acc.energy_from[i] = _first(t, lo)
-        acc.energy_to[i] = int(np.searchsorted(t, hi, side="right")) - 1
+        first, last = energy_window or (float(t[0]), float(t[-1]))
+        acc.energy_from[i] = _first(t, first)
+        acc.energy_to[i] = int(np.searchsorted(t, last, side="right")) - 1
         acc.pes_from[i] = i0
         end = s.disturbance_time if s.disturbed else float(t[-1])
         acc.pes_to[i] = int(np.searchsorted(t, end, side="right")) - 1
@@ -169,6 +175,11 @@ def _band_time(acc: om.OnlineAccumulators, i: int, j: int, t0: float, tol: float
     return entry.time(t)
 
 
+def _band_entry(acc: om.OnlineAccumulators, i: int, j: int, t0: float, t: np.ndarray) -> Callable[[float], float]:
+    """ScoreWindows.settle_time's entry of slot j."""
+    return lambda tol: _band_time(acc, i, j, t0, tol, t)
+
+
 def _peak_samples(acc: om.OnlineAccumulators, i: int, slot: int) -> np.ndarray:
     """The sample deciding a peak slot's maximum (none: empty), what the metric over all its samples reads."""
     return np.empty(0) if acc.peak_state[i, slot] == 0 else np.array([acc.peak_value[i, slot]])
@@ -199,8 +210,7 @@ def _finish(acc: om.OnlineAccumulators, i: int, w: ScoreWindows, t: np.ndarray,
     settle: dict[float, float] = {}
     overshoot = recovery = math.nan
     if w.settles:
-        settle = {b: w.settle_time(b, lambda tol, j=j: _band_time(acc, i, j, s.step_time, tol, t))
-                  for j, b in enumerate(w.bands)}
+        settle = {b: w.settle_time(b, _band_entry(acc, i, j, s.step_time, t)) for j, b in enumerate(w.bands)}
         overshoot = w.overshoot(_peak_samples(acc, i, P_OVERSHOOT))
     if s.disturbed:
         recovery = _band_time(acc, i, B_RECOVERY, s.disturbance_time, w.recovery_tolerance, t)

@@ -16,7 +16,7 @@ returns None as soon as it sees one, and the scorer reads the records instead.
 from __future__ import annotations
 
 import math
-from collections.abc import Collection
+from collections.abc import Callable, Collection
 from typing import Any
 
 import numpy as np
@@ -49,6 +49,10 @@ class BandEntry:
         outside = after[~(np.abs(err[after]) < self.tol)]  # NaN samples count as outside
         if outside.size:
             self.last = (row + int(outside[-1]), float(err[outside[-1]]))
+
+    def entry(self, t: np.ndarray) -> Callable[[float], float]:
+        """ScoreWindows.settle_time's entry: this test's time (its own band)."""
+        return lambda _tolerance: self.time(t)
 
     def time(self, t: np.ndarray) -> float:
         """band_entry_time over the deciding samples (``t``: every sample time of the run)."""
@@ -133,7 +137,7 @@ class _Scores:
 
     def result(self, energy_window: tuple[float, float] | None) -> dict[str, Any]:
         """run_metrics' keys, in its order."""
-        s, t = self.setting, self.t
+        t = self.t
         if self.windows is None:  # no sample at or after the step: as run_metrics with i0 = n
             self._start(self.last_output, self.last_head)
         w = self.windows
@@ -141,7 +145,7 @@ class _Scores:
         settle: dict[float, float] = {}
         overshoot = recovery = math.nan
         if w.settles:
-            settle = {b: w.settle_time(b, lambda _tol, test=test: test.time(t)) for b, test in self.settle.items()}
+            settle = {b: w.settle_time(b, test.entry(t)) for b, test in self.settle.items()}
             overshoot = w.overshoot(self.overshoot.array())
         if self.recovery is not None:
             recovery = self.recovery.time(t)

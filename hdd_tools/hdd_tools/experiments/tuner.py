@@ -183,16 +183,21 @@ def scenario_terms(ts: TuningScenario, cfg: RunConfig, run: OnlineRun) -> dict[s
     return {**terms, **{f"m.{k}": v for k, v in m.items()}, "m.max_weight_norm": wmax}
 
 
-def _scored_batch(configs: list[RunConfig], workers: int, online: bool) -> list[tuple[int, Callable[[], OnlineRun]]]:
-    """(diverged_at, its summary) of every run of one batch: online (no trajectory kept) or from the records."""
+def _scored_batch(configs: list[RunConfig], workers: int, online: bool
+                  ) -> tuple[list[int], Callable[[int], OnlineRun]]:
+    """(diverged_at of every run of one batch, the summary of run i): online (no trajectory kept) or from the
+    records (a summary made when asked for, for the runs that did not diverge)."""
     settings = [RunSetting.of(c.controller, c.plant) for c in configs]
     with np.errstate(all="ignore"):
         if online and online_applies(settings):
             scored = simulate_scores([c.physics() for c in configs], settings, workers=workers)
-            return [(r.diverged_at, lambda r=r: r) for r in scored]
+            return [r.diverged_at for r in scored], scored.__getitem__
         batch = simulate_batch([c.physics() for c in configs], workers=workers, fields=COST_FIELDS)
-    return [(int(batch.diverged_at[row]), lambda row=row: run_summary(configs[row], batch.row(row)))
-            for row in range(len(configs))]
+
+    def summary(row: int) -> OnlineRun:
+        return run_summary(configs[row], batch.row(row))
+
+    return [int(k) for k in batch.diverged_at], summary
 
 
 def evaluate_population(controller: str, population: Sequence[dict[str, object]],
@@ -220,12 +225,13 @@ def evaluate_population(controller: str, population: Sequence[dict[str, object]]
         if not configs:
             continue
         order = list(configs)
-        for i, (diverged_at, summary) in zip(order, _scored_batch([configs[i] for i in order], workers, online)):
+        diverged, summary = _scored_batch([configs[i] for i in order], workers, online)
+        for row, (i, diverged_at) in enumerate(zip(order, diverged)):
             if diverged_at >= 0:
                 results[i] = {"cost": INVALID, "scenarios": {},
                               "error": f"{label}: measurement not finite at sample {diverged_at}"}
                 continue
-            terms = scenario_terms(ts, configs[i], summary())
+            terms = scenario_terms(ts, configs[i], summary(row))
             results[i]["scenarios"][label] = terms
             results[i]["cost"] += terms["total"]
     return results

@@ -24,7 +24,7 @@ from hdd_tools.analysis.table2 import rows_of
 from .plan import (BENCHMARK_SCENARIO, GAIN_SCALE, GAINS, INERTIA_ERROR, VARIATION_GROUPS,
                    variation_family)
 from .results import read_results, row_config, row_of
-from .tasks import METRICS, PES_METRICS, score_row
+from .tasks import METRICS, PES_METRICS, SCORES_RTOL, same_scores, score_row
 
 PERCENTILES = (5, 50, 95)
 LABELS = {"pd": "PD", "rise_nn": "RISE-NN"}
@@ -123,7 +123,7 @@ def worst_runs(table: pa.Table, metric: str) -> dict[str, dict[str, Any]]:
         cfg = row_config(record)
         bt = simulate_batch([cfg.physics()])
         again = score_row(cfg, bt, 0)
-        same = all(again[m] == record[m] or (math.isnan(again[m]) and math.isnan(record[m])) for m in METRICS)
+        same = same_scores(again, record)  # the row may come from the online scores
         f, power = periodogram(bt.e1[0], fs=1.0 / bt.sample_time, window="hann", scaling="spectrum")
         out[c] = {"record": record, "same": same, "f": f, "amplitude": np.sqrt(power)}
     return out
@@ -163,7 +163,8 @@ def write_report(results: Path, out_dir: Path, metric: str | None = None) -> Pat
         f"## {metric}", "", f"![CDF of {metric}](figures/cdf_{metric}.png)", "",
         "## Worst runs", "",
         "Each controller's worst run by " + metric + ", re-simulated from its row (metrics equal to the row's: "
-        + ", ".join(f"{LABELS.get(c, c)} {'yes' if w['same'] else 'NO'}" for c, w in worst.items()) + ").", "",
+        + ", ".join(f"{LABELS.get(c, c)} {'yes' if w['same'] else 'NO'}" for c, w in worst.items())
+        + f"; energy, RMS and PES 3σ to {SCORES_RTOL:g} relative, as the sweep's online scores give them).", "",
         "| controller | row | seed | " + " | ".join(axes) + f" | {metric} | re-run through the node graph |",
         "|---" * (4 + len(axes)) + "|---|",
     ]

@@ -1,6 +1,8 @@
 """One Dask task: a batch of sweep runs through the batch simulator, every row scored as its bag would be.
 
-On the paper plant a row has the scorer's metrics (score_signals, as score_bag); on the HDD benchmark plant its PES
+On the paper plant a row has the scorer's metrics (score_signals, as score_bag), or, ``online``, the same
+accumulated while the batch steps (analysis.online_scores: no trajectory kept; energy, RMS and PES 3 sigma to its
+ONLINE_RTOL, the rest bit for bit); on the HDD benchmark plant its PES
 scores (scorer.pes_of_run, as ``score_bag(..., pes=True)``) from y and qd of engine.benchmark_runs.run_benchmark_series
 (the engine's loop without records of the whole run), or, ``online``, from the PES sums the loop accumulates
 (run_benchmark_pes_sums, scorer.pes_of_sums: no y or qd kept; NRPE and total 3 sigma to pes.ONLINE_RTOL, the rest
@@ -19,7 +21,10 @@ from hdd_tools.engine.batch_simulator import BatchTrajectory, simulate_batch
 from hdd_tools.engine.benchmark_runs import (BenchmarkPesSums, BenchmarkSeries, run_benchmark_pes_sums,
                                              run_benchmark_series)
 from hdd_tools.engine.run_config import RunConfig, build_run_config, run_description, scenario_file
+from hdd_tools.analysis.online_scores import ONLINE_ROUNDED_SCORES, online_applies, simulate_scores
+from hdd_tools.analysis.online_scores import ONLINE_RTOL as SCORES_RTOL
 from hdd_tools.analysis.pes import ONLINE_RTOL
+from hdd_tools.analysis.run_metrics import RunSetting
 from hdd_tools.analysis.scorer import pes_of_run, pes_of_sums, pes_sums_arguments, score_signals
 
 from .plan import BENCHMARK_SCENARIO, RunSpec, controller_types, seed_parameter, seedless
@@ -81,6 +86,21 @@ def score_row(cfg: RunConfig, bt: BatchTrajectory, i: int) -> dict[str, float]:
 SCORED_FIELDS = ("e1", "u", "y", "qd", "q", "w_out")
 
 
+def online_rows(scenario: str, specs: Sequence[RunSpec]) -> tuple[list[dict[str, float]], int, np.ndarray] | None:
+    """score_row's rows of a LuGre batch from the scores accumulated while it steps (online_scores: no trajectory
+    kept; the sums to its ONLINE_RTOL), with the samples per run and diverged_at; None where that does not apply
+    (a disturbance before the step)."""
+    cfgs = run_configs(scenario, specs)
+    settings = [RunSetting.of(c.controller, c.plant) for c in cfgs]
+    if not online_applies(settings):
+        return None
+    with np.errstate(all="ignore"):
+        scored = simulate_scores([c.physics() for c in cfgs], settings)
+    num_samples = cfgs[0].num_samples if cfgs else 0
+    return ([{m: float(r.metrics.get(m, math.nan)) for m in METRICS} for r in scored], num_samples,
+            np.array([r.diverged_at for r in scored], dtype=np.int64))
+
+
 def simulate_runs(scenario: str, specs: Sequence[RunSpec]) -> tuple[list[RunConfig], BatchTrajectory]:
     """The batch of ``specs``, recording the series score_row reads (SCORED_FIELDS)."""
     cfgs = run_configs(scenario, specs)
@@ -112,16 +132,27 @@ def pes_sums_row(sums: BenchmarkPesSums, i: int) -> dict[str, float]:
 ONLINE_ROUNDED = ("nrpe_3sigma_pct", "total_3sigma_pct")
 
 
-def same_pes_scores(a: dict[str, float], b: dict[str, float]) -> bool:
-    """Whether two rows' PES scores agree as the online and recorded paths do (NaN equals NaN)."""
-    for m in PES_METRICS:
+def scores_agree(a: dict[str, float], b: dict[str, float], metrics: Sequence[str], rounded: Sequence[str],
+                 rtol: float) -> bool:
+    """Whether two rows agree on ``metrics`` (NaN equals NaN): bit for bit, those of ``rounded`` to ``rtol``."""
+    for m in metrics:
         x, y = float(a[m]), float(b[m])
         if math.isnan(x) or math.isnan(y):
             if not (math.isnan(x) and math.isnan(y)):
                 return False
-        elif x != y and not (m in ONLINE_ROUNDED and abs(x - y) <= ONLINE_RTOL * max(abs(x), abs(y))):
+        elif x != y and not (m in rounded and abs(x - y) <= rtol * max(abs(x), abs(y))):
             return False
     return True
+
+
+def same_pes_scores(a: dict[str, float], b: dict[str, float]) -> bool:
+    """Whether two rows' PES scores agree as the online and recorded paths do (NaN equals NaN)."""
+    return scores_agree(a, b, tuple(PES_METRICS), ONLINE_ROUNDED, ONLINE_RTOL)
+
+
+def same_scores(a: dict[str, float], b: dict[str, float]) -> bool:
+    """Whether two LuGre rows' scores agree as the online and recorded paths do (online_scores.ONLINE_RTOL)."""
+    return scores_agree(a, b, METRICS, ONLINE_ROUNDED_SCORES, SCORES_RTOL)
 
 
 def simulate_benchmark_scores(specs: Sequence[RunSpec]) -> tuple[list[RunConfig], BenchmarkPesSums]:
@@ -132,8 +163,9 @@ def simulate_benchmark_scores(specs: Sequence[RunSpec]) -> tuple[list[RunConfig]
 
 def run_batch(scenario: str, specs: Sequence[RunSpec], online: bool = False) -> dict[str, np.ndarray]:
     """Simulate and score one batch: columns ``row``, ``num_samples``, ``diverged_at`` and every metric of
-    ``metrics_of(scenario)``, in specs order. ``online`` (the benchmark plant): scores from the loop's online
-    sums, no trajectory kept (pes.ONLINE_RTOL); otherwise from the recorded y and qd, as a re-run scores them."""
+    ``metrics_of(scenario)``, in specs order. ``online``: scores accumulated while the batch steps, no trajectory
+    kept (the benchmark plant: the PES sums, pes.ONLINE_RTOL; the LuGre plant: online_rows,
+    online_scores.ONLINE_RTOL); otherwise from the records, as a re-run scores them."""
     if scenario == BENCHMARK_SCENARIO:
         if online:
             cfgs, sums = simulate_benchmark_scores(specs)
@@ -148,11 +180,16 @@ def run_batch(scenario: str, specs: Sequence[RunSpec], online: bool = False) -> 
                    "diverged_at": np.asarray(diverged_at, dtype=np.int64)}
         columns.update({m: np.array([r[m] for r in rows], dtype=np.float64) for m in PES_METRICS})
         return columns
-    cfgs, bt = simulate_runs(scenario, specs)
-    scores = [score_row(cfg, bt, i) for i, cfg in enumerate(cfgs)]
+    online_scored = online_rows(scenario, specs) if online else None
+    if online_scored is not None:
+        scores, num_samples, diverged_at = online_scored
+    else:
+        cfgs, bt = simulate_runs(scenario, specs)
+        scores = [score_row(cfg, bt, i) for i, cfg in enumerate(cfgs)]
+        num_samples, diverged_at = bt.y.shape[1], bt.diverged_at
     columns = {"row": np.array([s.row for s in specs], dtype=np.int64),
-               "num_samples": np.full(len(specs), bt.y.shape[1], dtype=np.int64),
-               "diverged_at": np.asarray(bt.diverged_at, dtype=np.int64)}
+               "num_samples": np.full(len(specs), num_samples, dtype=np.int64),
+               "diverged_at": np.asarray(diverged_at, dtype=np.int64)}
     columns.update({m: np.array([s[m] for s in scores], dtype=np.float64) for m in METRICS})
     return columns
 
