@@ -96,3 +96,19 @@ def test_the_tuner_cost_is_the_same_on_both_paths() -> None:
             for key, value in terms.items():
                 assert _agree(key.removeprefix("m.") if key != "effort" and key != "total" else "energy",
                               a["scenarios"][label][key], value), (label, key)
+
+
+@pytest.mark.parametrize("scenario", ["step", "disturbance", "sine"])
+def test_a_lugre_sweep_batch_online_equals_its_records_path(scenario: str) -> None:
+    from hdd_tools.experiments.sweep.plan import SweepPlan, parse_axis
+    from hdd_tools.experiments.sweep.tasks import METRICS, run_batch, same_scores
+
+    plan = SweepPlan(scenario=scenario, seeds=(1, 2), axes=(parse_axis("gain_scale", "0.9,1.1"),))
+    runs = plan.runs()
+    online, recorded = run_batch(scenario, runs, online=True), run_batch(scenario, runs, online=False)
+    assert {k: online[k].tolist() for k in ("row", "num_samples", "diverged_at")} == \
+        {k: recorded[k].tolist() for k in ("row", "num_samples", "diverged_at")}
+    for i in range(len(runs)):
+        row = {m: float(online[m][i]) for m in METRICS}
+        assert same_scores(row, {m: float(recorded[m][i]) for m in METRICS})
+    assert np.array_equal(online["settling_ms"], recorded["settling_ms"], equal_nan=True)
