@@ -7,12 +7,14 @@ in-band stretch; NaN means "never settled within the record".
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike
 
 __all__ = [
-    "band_entry_time", "energy", "max_abs", "max_overshoot", "peak_error", "pes_3sigma",
-    "recovery_time", "rms", "settling_time", "window_mask",
+    "band_entry_time", "energy", "entry_time", "max_abs", "max_abs_rows", "max_overshoot", "peak_error",
+    "pes_3sigma", "recovery_time", "rms", "settling_time", "window_mask",
 ]
 
 
@@ -36,13 +38,22 @@ def band_entry_time(t: ArrayLike, err: ArrayLike, tol: float, t0: float = 0.0) -
     err = np.asarray(err, dtype=float)
     after = t >= t0
     ts, es = t[after], err[after]
-    if ts.size == 0 or not np.isfinite(tol):
+    if ts.size == 0:
         return float("nan")
     outside = np.flatnonzero(~(np.abs(es) < tol))  # NaN samples count as outside
-    if outside.size == 0:
-        return 0.0
-    settled = outside[-1] + 1
-    return float(ts[settled] - t0) if settled < ts.size else float("nan")
+    settled = outside[-1] + 1 if outside.size else ts.size
+    return float(entry_time(t0, tol, True, bool(outside.size), ts[settled] if settled < ts.size else math.nan))
+
+
+def entry_time(t0: ArrayLike, tol: ArrayLike, any_after: ArrayLike, any_outside: ArrayLike,
+               t_settled: ArrayLike) -> np.ndarray:
+    """band_entry_time from the samples that decide it, elementwise over arrays: whether a sample is at or after
+    ``t0``, whether one of those is outside the band, and the time of the sample after the last outside one
+    (NaN: there is none, the last sample is outside)."""
+    t_settled = np.asarray(t_settled, dtype=float)
+    with np.errstate(invalid="ignore"):
+        time = np.where(np.asarray(any_outside), t_settled - np.asarray(t0, dtype=float), 0.0)
+    return np.where(np.asarray(any_after) & np.isfinite(np.asarray(tol, dtype=float)), time, math.nan)
 
 
 def settling_time(
@@ -100,6 +111,11 @@ def max_abs(u: ArrayLike) -> float:
     """Peak magnitude :math:`\\max_k |u_k|` (NaN for an empty signal)."""
     u = np.asarray(u, dtype=float)
     return float(np.nanmax(np.abs(u))) if u.size else float("nan")
+
+
+def max_abs_rows(u: ArrayLike) -> np.ndarray:
+    """max_abs of each row of a (rows, samples) array, samples >= 1."""
+    return np.nanmax(np.abs(np.asarray(u, dtype=float)), axis=1)
 
 
 def energy(

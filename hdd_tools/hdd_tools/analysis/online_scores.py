@@ -23,7 +23,6 @@ import numpy as np
 from hdd_common.jit import set_threads
 from hdd_tools.analysis import metrics
 from hdd_tools.analysis.score_windows import PES_BAND, RunSetting, ScoreWindows, assemble_scores
-from hdd_tools.analysis.streamed_scores import BandEntry
 from hdd_tools.engine import online_metrics as om
 from hdd_tools.engine.benchmark_runs import is_benchmark
 from hdd_tools.engine.loop import run_loop
@@ -100,17 +99,27 @@ def simulate_scores(runs: Sequence[RunValues], settings: Sequence[RunSetting], b
             if k0 <= k < k1:
                 windows[i] = _start(acc, i, settings[i], band, selected, k - k0, k, int(records.diverged_at[i]))
         om.accumulate(selected, k0, k1, records.diverged_at, *acc.arguments())
-    out = []
     for i, s in enumerate(settings):
         if windows[i] is None:  # no sample at or after the step: as run_metrics, the last one stands for it
             windows[i] = _start(acc, i, s, band, selected, (n - 1) - (n - 1) // width * width, n - 1,
                                 int(records.diverged_at[i]))
-        w = windows[i]
-        assert w is not None
-        with warnings.catch_warnings():  # a diverged run's all-NaN maxima are NaN, as run_metrics gives them
-            warnings.simplefilter("ignore", RuntimeWarning)
-            out.append(_finish(acc, i, w, t, energy_window, int(records.diverged_at[i])))
-    return out
+    with warnings.catch_warnings():  # a diverged run's all-NaN maxima are NaN, as run_metrics gives them
+        warnings.simplefilter("ignore", RuntimeWarning)
+        times = _band_times(acc, t, settings)
+        peaks = {slot: metrics.max_abs_rows(acc.peak_value[:, slot:slot + 1]) for slot in (P_U, P_E1, P_LATE_E1)}
+        return [_finish(acc, i, w, t, energy_window, int(records.diverged_at[i]), times[i],
+                        {slot: float(v[i]) for slot, v in peaks.items()})
+                for i, w in enumerate(windows) if w is not None]
+
+
+def _band_times(acc: om.OnlineAccumulators, t: np.ndarray, settings: Sequence[RunSetting]) -> np.ndarray:
+    """band_entry_time of every run's band slots (N, BANDS), from the samples that decide them."""
+    n = t.size
+    t0 = np.array([[s.step_time] * B_RECOVERY + [s.disturbance_time] for s in settings]).reshape(-1, BANDS)
+    after_last = acc.band_last + 1
+    settled = (acc.band_last >= 0) & (after_last < n)
+    t_settled = np.where(settled, t[np.clip(after_last, 0, max(0, n - 1))] if n else math.nan, math.nan)
+    return metrics.entry_time(t0, acc.band_tol, acc.band_first >= 0, acc.band_last >= 0, t_settled)
 
 
 def _plan(acc: om.OnlineAccumulators, i: int, s: RunSetting, t: np.ndarray,
@@ -165,19 +174,9 @@ def _start(acc: om.OnlineAccumulators, i: int, s: RunSetting, band: float, selec
     return w
 
 
-def _band_time(acc: om.OnlineAccumulators, i: int, j: int, t0: float, tol: float, t: np.ndarray) -> float:
-    """band_entry_time of slot j from its deciding samples (streamed_scores.BandEntry's)."""
-    entry = BandEntry(t0, tol)
-    if acc.band_first[i, j] >= 0:
-        entry.first = (int(acc.band_first[i, j]), float(acc.band_first_err[i, j]))
-    if acc.band_last[i, j] >= 0:
-        entry.last = (int(acc.band_last[i, j]), float(acc.band_last_err[i, j]))
-    return entry.time(t)
-
-
-def _band_entry(acc: om.OnlineAccumulators, i: int, j: int, t0: float, t: np.ndarray) -> Callable[[float], float]:
-    """ScoreWindows.settle_time's entry of slot j."""
-    return lambda tol: _band_time(acc, i, j, t0, tol, t)
+def _entry(time: float) -> Callable[[float], float]:
+    """ScoreWindows.settle_time's entry of a band slot whose time is known (its band is the slot's)."""
+    return lambda _tolerance: time
 
 
 def _peak_samples(acc: om.OnlineAccumulators, i: int, slot: int) -> np.ndarray:
@@ -205,25 +204,27 @@ def _pes_3sigma(acc: om.OnlineAccumulators, i: int, window: tuple[float, float],
 
 
 def _finish(acc: om.OnlineAccumulators, i: int, w: ScoreWindows, t: np.ndarray,
-            energy_window: tuple[float, float] | None, diverged_at: int) -> OnlineRun:
+            energy_window: tuple[float, float] | None, diverged_at: int, times: np.ndarray,
+            peaks: dict[int, float]) -> OnlineRun:
+    """Run i's scores; ``times``: its band slots' times (_band_times), ``peaks``: max_abs of its |u|, |e1| and
+    late |e1| slots."""
     s, n = w.setting, t.size
     settle: dict[float, float] = {}
     overshoot = recovery = math.nan
     if w.settles:
-        settle = {b: w.settle_time(b, _band_entry(acc, i, j, s.step_time, t)) for j, b in enumerate(w.bands)}
+        settle = {b: w.settle_time(b, _entry(float(times[j]))) for j, b in enumerate(w.bands)}
         overshoot = w.overshoot(_peak_samples(acc, i, P_OVERSHOOT))
     if s.disturbed:
-        recovery = _band_time(acc, i, B_RECOVERY, s.disturbance_time, w.recovery_tolerance, t)
+        recovery = float(times[B_RECOVERY])
     sums = acc.sums[i]
     energy = float(sums[om.S_ENERGY] + sums[om.S_ENERGY_C])
     window = energy_window or (float(t[0]), float(t[-1]))
     rms = float(np.sqrt((sums[om.S_SQUARE] + sums[om.S_SQUARE_C]) / n))
     from_step = settle.get(PES_BAND, 0.0) == 0.0
     scores = assemble_scores(w, settle, overshoot, recovery, _peak_samples(acc, i, P_DISTURBANCE),
-                             metrics.max_abs(_peak_samples(acc, i, P_U)), energy, window, rms,
-                             metrics.peak_error(_peak_samples(acc, i, P_E1)),
+                             peaks[P_U], energy, window, rms, peaks[P_E1],
                              lambda pes: _pes_3sigma(acc, i, pes, t, from_step), float(t[-1]))
-    late = metrics.max_abs(_peak_samples(acc, i, P_LATE_E1))
+    late = peaks[P_LATE_E1]
     weight = math.nan if acc.peak_nan[i, P_WEIGHT_NORM] else float(acc.peak_value[i, P_WEIGHT_NORM])
     return OnlineRun(scores, bool(acc.finite[i]), float(sums[om.S_SATURATED]) / n, energy / n, late, weight,
                      diverged_at)
