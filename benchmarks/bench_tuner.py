@@ -11,8 +11,9 @@ be equal or lower for ours.
     python benchmarks/bench_tuner.py --generation
 
 times one generation instead (evaluate_population of --popsize candidates around Table 1 on every default scenario,
-full length), recording the series the cost reads (tuner.COST_FIELDS) and, in turns in the same process, every
-field; it prints the ratio and the records' bytes of each.
+full length) on the records path, recording the series the cost reads (tuner.COST_FIELDS) and, in turns in the same
+process, every field; it prints the ratio and the records' bytes of each. benchmarks/bench_online_scores.py times
+the online path (no trajectory) against it.
 """
 from __future__ import annotations
 
@@ -71,7 +72,7 @@ def generation(popsize: int, repeat: int) -> int:
             tuner.COST_FIELDS = chosen  # type: ignore[assignment]
             allocated.clear()
             t0 = time.perf_counter()
-            tuner.evaluate_population("rise_nn", population, full_length=True)
+            tuner.evaluate_population("rise_nn", population, full_length=True, online=False)
             best[name] = min(best[name], time.perf_counter() - t0)
             nbytes[name] = sum(allocated)
     print(f"one generation: {popsize} RISE-NN candidates x {len(tuner.DEFAULT_SCENARIOS)} scenarios, full length, "
