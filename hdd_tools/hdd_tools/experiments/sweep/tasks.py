@@ -49,9 +49,10 @@ variations); keyed with the scenario file's size and modification time, so an ed
 _MAX_BUILT = 4096
 
 
-def _seedless_build(scenario: str, controller: str, overrides: tuple[str, ...]) -> RunConfig:
-    stat = scenario_file(scenario).stat()
-    key = (scenario, stat.st_mtime_ns, stat.st_size, controller, overrides)
+def _seedless_build(scenario: str, version: tuple[int, int], controller: str, overrides: tuple[str, ...]
+                    ) -> RunConfig:
+    """``version``: the scenario file's (modification time, size)."""
+    key = (scenario, *version, controller, overrides)
     base = _BUILT.get(key)
     if base is None:
         base = build_run_config(scenario, controller, overrides=list(overrides))
@@ -68,8 +69,9 @@ def run_configs(scenario: str, specs: Sequence[RunSpec]) -> list[RunConfig]:
     simulation of a short run), in this task and the worker's later ones; the seed, a plain validated integer, is
     then set in a copy."""
     out = []
+    stat = scenario_file(scenario).stat()  # once a task: finding the file asks the ament index
     for spec in specs:
-        base = _seedless_build(scenario, spec.controller, seedless(spec.overrides))
+        base = _seedless_build(scenario, (stat.st_mtime_ns, stat.st_size), spec.controller, seedless(spec.overrides))
         out.append(RunConfig(scenario, {**base.plant, seed_parameter(scenario): int(spec.seed)},
                              dict(base.controller)))
     return out
