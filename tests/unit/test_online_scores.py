@@ -112,3 +112,32 @@ def test_a_lugre_sweep_batch_online_equals_its_records_path(scenario: str) -> No
         row = {m: float(online[m][i]) for m in METRICS}
         assert same_scores(row, {m: float(recorded[m][i]) for m in METRICS})
     assert np.array_equal(online["settling_ms"], recorded["settling_ms"], equal_nan=True)
+
+
+CHILD = """
+import json, sys
+from hdd_tools.analysis.online_scores import simulate_scores
+from hdd_tools.analysis.run_metrics import RunSetting
+from hdd_tools.engine.run_config import build_run_config
+cfgs = [build_run_config(s, c, overrides=["num_samples:=120"]) for s in ("step", "sine") for c in ("pd", "rise_nn")]
+scored = simulate_scores([c.physics() for c in cfgs], [RunSetting.of(c.controller, c.plant) for c in cfgs], window=50)
+print(json.dumps([[repr(v) for v in r.metrics.values()] + [repr(r.mean_abs_u)] for r in scored]))
+"""
+
+
+def test_the_compiled_accumulators_equal_their_python_source() -> None:
+    import json
+    import os
+    import subprocess
+    import sys
+
+    from hdd_common import jit
+
+    if not jit.ENABLED:
+        pytest.skip("numba not installed or NUMBA_DISABLE_JIT=1")
+    runs = {}
+    for disabled in ("0", "1"):
+        out = subprocess.run([sys.executable, "-c", CHILD], env={**os.environ, "NUMBA_DISABLE_JIT": disabled},
+                             capture_output=True, text=True, check=True, timeout=600).stdout
+        runs[disabled] = json.loads(out)
+    assert runs["0"] == runs["1"] and len(runs["0"]) == 4
