@@ -141,3 +141,23 @@ def test_the_compiled_accumulators_equal_their_python_source() -> None:
                              capture_output=True, text=True, check=True, timeout=600).stdout
         runs[disabled] = json.loads(out)
     assert runs["0"] == runs["1"] and len(runs["0"]) == 4
+
+
+def test_a_batch_mixing_scenarios_scores_each_run_by_its_own_windows() -> None:
+    extra = ("num_samples:=1000",)  # the impulse (40 ms) inside the run
+    cfgs = [build_run_config(s, c, overrides=list(extra)) for s in ("sine", "step", "disturbance", "inertia")
+            for c in ("rise_nn", "pd")]
+    _compare(cfgs, 64)
+
+
+def test_online_scores_refuse_what_they_cannot_score() -> None:
+    cfg = build_run_config("step", "pd")
+    setting = RunSetting.of(cfg.controller, cfg.plant)
+    with pytest.raises(ValueError, match="2 settings for 1 runs"):
+        simulate_scores([cfg.physics()], [setting, setting])
+    early = RunSetting("step", 0.01, 1e-6, 2e-6, 0.0, 1e-6, 0.005)  # the impulse before the step
+    with pytest.raises(ValueError, match="disturbance before the step"):
+        simulate_scores([cfg.physics()], [early])
+    bench = build_run_config("benchmark", "benchmark_baseline", overrides=["num_samples:=600"])
+    with pytest.raises(ValueError, match="LuGre plant only"):
+        simulate_scores([bench.physics()], [setting])
