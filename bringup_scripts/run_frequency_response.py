@@ -50,6 +50,7 @@ DESIGNS = ROOT / "docs" / "results" / "workbench" / "controllers"  # the workben
 NOT_A_DESIGN = ("baseline_held_output",)  # a measurement aid of the workbench, not a controller of its table
 PES_BANDS_HZ = (0.0, 200.0, 1000.0, 3000.0, 6000.0, math.inf)
 SETTLE_PERIODS = 2  # periods dropped before the estimate: the loop's transient from rest
+DESIGN_SETTLE_PERIODS = 8  # the designs' slowest closed-loop modes (|pole| ~ 0.9988) fall by 1e3 in ~6 periods
 
 
 @dataclass(frozen=True)
@@ -65,6 +66,7 @@ class Case:
     f_max: float
     linearised: bool  # the analytic loop is the run's loop (False: a nonlinear law, its linear part drawn)
     note: str
+    settle_periods: int = SETTLE_PERIODS  # periods dropped before the estimate
 
 
 CASES = (
@@ -87,13 +89,34 @@ CASES = (
 )
 
 
+def design_cases() -> tuple[Case, ...]:
+    """The workbench's multirate state-space designs (two half-sample commands per PES sample) on the same plant,
+    with the baseline's two runs: their loops are LTI at the PES rate (docs/frequency-response.md)."""
+    base = CASES[-1]
+    out = []
+    for path in sorted(DESIGNS.glob("*.npz")):
+        if path.stem in NOT_A_DESIGN:
+            continue
+        out.append(Case(f"benchmark_{path.stem}", f"HDD benchmark plant (v1 nominal, every disturbance), "
+                        f"multirate design {path.stem}", "benchmark", (),
+                        ("controller_type:=state_space", f"state_space.file:={path}"), base.points, base.amplitudes,
+                        base.f_min, base.f_max, True,
+                        f"state-space law {path.relative_to(ROOT)} (two commands per sample); the loop at the PES "
+                        "rate: S, T, L, C_j from the error run, P (held input) = (y/r of the input run) / S",
+                        DESIGN_SETTLE_PERIODS))
+    return tuple(out)
+
+
+ALL_CASES = CASES + design_cases()
+
+
 def run_dirs(work: Path, case: Case) -> list[Path]:
     return [work / f"{case.name}_{point}" for point in case.points]
 
 
 def run_case(case: Case, work: Path, period: int, periods: int, separate: bool, timeout: float) -> None:
     """Run the case's loops through the node graph, one recorded run per excitation point."""
-    n = period * (SETTLE_PERIODS + periods)
+    n = period * (case.settle_periods + periods)
     for run_dir, point, amplitude in zip(run_dirs(work, case), case.points, case.amplitudes):
         cfg = build_run_config(case.scenario, None, [str(CONFIG / p) for p in case.params_files], [
             *case.overrides, f"num_samples:={n}", "excitation.kind:=multisine", f"excitation.point:={point}",
@@ -130,7 +153,7 @@ def estimate(case: Case, work: Path, period: int) -> tuple[dict[str, Response], 
                                                             np.ndarray, list[LoopRecording]]:
     """The measured responses (by name), the analytic loop on the measured bins and on a fine grid, the mask of
     the excited bins, and the recordings."""
-    skip = SETTLE_PERIODS * period
+    skip = case.settle_periods * period
     recs = [read_loop(d / "bag", skip) for d in run_dirs(work, case)]
     rec = recs[0]
     te = rec.sample_time
@@ -193,7 +216,7 @@ def analyse(case: Case, work: Path, period: int, out: Path) -> dict:
             "excitation": {"kind": rec.excitation.kind, "points": list(case.points),
                            "amplitudes_rms": list(case.amplitudes), "f_min": rec.excitation.f_min,
                            "f_max": rec.excitation.f_max, "period": period,
-                           "bins": int(excited.sum()), "bin_width_hz": 1.0 / (period * rec.sample_time)},
+                           "bins": int(excited.sum()), "settle_periods": case.settle_periods, "bin_width_hz": 1.0 / (period * rec.sample_time)},
             "reconstruction_error": max(r.reconstruction_error for r in recs),
             "runs": [{"point": p, "bag": str(d / "bag")} for p, d in zip(case.points, run_dirs(work, case))],
             "samples_averaged": int(len(rec.r)), "curves": curves,
@@ -253,7 +276,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--work", default="output/frequency_response", help="run directories, bags (%(default)s)")
     parser.add_argument("--period", type=int, default=1024, help="multisine period [samples] (%(default)s)")
     parser.add_argument("--periods", type=int, default=64, help="periods averaged per run (%(default)s)")
-    parser.add_argument("--case", action="append", choices=[c.name for c in CASES], help="only these (repeatable)")
+    parser.add_argument("--case", action="append", choices=[c.name for c in ALL_CASES], help="only these (repeatable)")
     parser.add_argument("--separate-processes", action="store_true",
                         help="plant, controller and recorder as separate processes (default: composed)")
     parser.add_argument("--from-bags", action="store_true", help="do not run: read the bags under --work")
@@ -266,7 +289,7 @@ def main(argv: list[str] | None = None) -> int:
     start = time.monotonic()
     out, work = Path(args.out), Path(args.work)
     out.mkdir(parents=True, exist_ok=True)
-    cases = [c for c in CASES if not args.case or c.name in args.case]
+    cases = [c for c in ALL_CASES if not args.case or c.name in args.case]
     mode = "separate processes" if args.separate_processes else "composed: one process, one executor"
     print(f"frequency responses on ROS_DOMAIN_ID={user_domain()} ({mode})", flush=True)
     results: list[dict] = []

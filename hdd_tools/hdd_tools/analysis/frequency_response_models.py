@@ -21,9 +21,11 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
+from hdd_common.drive_geometry import TRACK_PITCH
 from hdd_common.lti import StateSpace
 from hdd_controller_pkg.benchmark_baseline import error_to_command
 from hdd_controller_pkg.excitation import Excitation
+from hdd_controller_pkg.state_space import load_law
 from hdd_plant_pkg.benchmark.parameter_sets import SECTORS_PER_REVOLUTION
 from hdd_tools.analysis.frequency_response import Response
 from hdd_tools.analysis.margins import controller_tf, open_loop, plant_of
@@ -70,11 +72,17 @@ def vcm_loop(plant_values: Mapping[str, object], controller_values: Mapping[str,
 
 
 def law_model(controller_values: Mapping[str, object]) -> StateSpace:
-    """The HDD benchmark law's state space, error [track] -> half-sample commands [A] (the baseline's)."""
+    """The HDD benchmark law's state space, error [track] -> half-sample commands [A]: the baseline's, or a
+    state_space.file law's (its error unit rescaled to the track pitch)."""
     kind = str(controller_values["controller_type"])
-    if kind != "benchmark_baseline":
-        raise ValueError(f"no benchmark law model of controller_type {kind!r} here (benchmark_baseline)")
-    return error_to_command(float(controller_values["sample_time"]))  # type: ignore[arg-type]
+    te = float(controller_values["sample_time"])  # type: ignore[arg-type]
+    if kind == "benchmark_baseline":
+        return error_to_command(te)
+    if kind == "state_space":
+        law = load_law(str(controller_values["state_space.file"]), te)
+        m, per_track = law.model, TRACK_PITCH / law.input_unit  # e [input_unit] = e [track] * per_track
+        return StateSpace(m.A, m.B * per_track, m.C, m.D * per_track, m.dt)
+    raise ValueError(f"no benchmark law model of controller_type {kind!r} here (benchmark_baseline, state_space)")
 
 
 def benchmark_loop(plant_values: Mapping[str, object], law: StateSpace, frequency: np.ndarray) -> AnalyticLoop:
