@@ -34,6 +34,7 @@ from hdd_tools.analysis.frequency_response import Response, from_input_excitatio
 from hdd_tools.analysis.frequency_response_bag import LoopRecording, RecordingError, read_loop
 from hdd_tools.analysis.frequency_response_models import (COHERENCE_THRESHOLD, AnalyticLoop, benchmark_loop,
                                                           compared_bins, deviation, law_model, sensitivity_figures,
+                                                          settling_samples,
                                                           vcm_loop)
 from hdd_tools.analysis.frequency_response_pes import BagPesSpectrum, bag_pes_spectrum, spectra_figure
 from hdd_tools.analysis.frequency_response_plots import Curve, bode_figure, sensitivity_figure
@@ -50,7 +51,7 @@ DESIGNS = ROOT / "docs" / "results" / "workbench" / "controllers"  # the workben
 NOT_A_DESIGN = ("baseline_held_output",)  # a measurement aid of the workbench, not a controller of its table
 PES_BANDS_HZ = (0.0, 200.0, 1000.0, 3000.0, 6000.0, math.inf)
 SETTLE_PERIODS = 2  # periods dropped before the estimate: the loop's transient from rest
-DESIGN_SETTLE_PERIODS = 8  # the designs' slowest closed-loop modes (|pole| ~ 0.9988) fall by 1e3 in ~6 periods
+DEFAULT_PERIOD = 1024  # multisine period [samples]
 
 
 @dataclass(frozen=True)
@@ -66,7 +67,18 @@ class Case:
     f_max: float
     linearised: bool  # the analytic loop is the run's loop (False: a nonlinear law, its linear part drawn)
     note: str
-    settle_periods: int = SETTLE_PERIODS  # periods dropped before the estimate
+    settle_samples: int = 0  # the loop's transient from rest [samples] (0: SETTLE_PERIODS periods are enough)
+
+    def settle_periods(self, period: int) -> int:
+        """Whole periods dropped before the estimate."""
+        return max(SETTLE_PERIODS, math.ceil(self.settle_samples / period))
+
+
+def benchmark_settling(overrides: tuple[str, ...]) -> int:
+    """The transient from rest of the HDD benchmark loop with these controller overrides [samples]: its slowest
+    closed-loop mode (the analytic lifted loop) falls by 1e3 (a design's RRO peaks take 60 periods)."""
+    cfg = build_run_config("benchmark", None, [], list(overrides))
+    return settling_samples(cfg.plant, law_model(cfg.controller))
 
 
 CASES = (
@@ -85,7 +97,8 @@ CASES = (
     Case("benchmark_baseline", "HDD benchmark plant (v1 nominal, every disturbance), baseline PID + notches",
          "benchmark", (), ("controller_type:=benchmark_baseline",), ("error", "input"),
          (1.0 * TRACK_PITCH, 2e-2), 50.0, 12000.0, True,
-         "two commands per sample: S, T, L and C_j from the error run, P (held input) = (y/r of the input run) / S"),
+         "two commands per sample: S, T, L and C_j from the error run, P (held input) = (y/r of the input run) / S",
+         benchmark_settling(("controller_type:=benchmark_baseline",))),
 )
 
 
@@ -97,13 +110,20 @@ def design_cases() -> tuple[Case, ...]:
     for path in sorted(DESIGNS.glob("*.npz")):
         if path.stem in NOT_A_DESIGN:
             continue
+        overrides = ("controller_type:=state_space", f"state_space.file:={path}")
+        try:
+            settle = benchmark_settling(overrides)
+        except ValueError as exc:  # an unstable loop (or a bad file) has no frequency response to measure
+            print(f"run_frequency_response: {path.name} left out: {exc}", file=sys.stderr)
+            continue
         out.append(Case(f"benchmark_{path.stem}", f"HDD benchmark plant (v1 nominal, every disturbance), "
                         f"multirate design {path.stem}", "benchmark", (),
-                        ("controller_type:=state_space", f"state_space.file:={path}"), base.points, base.amplitudes,
+                        overrides, base.points, base.amplitudes,
                         base.f_min, base.f_max, True,
                         f"state-space law {path.relative_to(ROOT)} (two commands per sample); the loop at the PES "
-                        "rate: S, T, L, C_j from the error run, P (held input) = (y/r of the input run) / S",
-                        DESIGN_SETTLE_PERIODS))
+                        f"rate: S, T, L, C_j from the error run, P (held input) = (y/r of the input run) / S; "
+                        f"the slowest closed-loop mode falls by 1e3 in {settle} samples",
+                        settle))
     return tuple(out)
 
 
@@ -116,7 +136,7 @@ def run_dirs(work: Path, case: Case) -> list[Path]:
 
 def run_case(case: Case, work: Path, period: int, periods: int, separate: bool, timeout: float) -> None:
     """Run the case's loops through the node graph, one recorded run per excitation point."""
-    n = period * (case.settle_periods + periods)
+    n = period * (case.settle_periods(period) + periods)
     for run_dir, point, amplitude in zip(run_dirs(work, case), case.points, case.amplitudes):
         cfg = build_run_config(case.scenario, None, [str(CONFIG / p) for p in case.params_files], [
             *case.overrides, f"num_samples:={n}", "excitation.kind:=multisine", f"excitation.point:={point}",
@@ -153,7 +173,7 @@ def estimate(case: Case, work: Path, period: int) -> tuple[dict[str, Response], 
                                                             np.ndarray, list[LoopRecording]]:
     """The measured responses (by name), the analytic loop on the measured bins and on a fine grid, the mask of
     the excited bins, and the recordings."""
-    skip = case.settle_periods * period
+    skip = case.settle_periods(period) * period
     recs = [read_loop(d / "bag", skip) for d in run_dirs(work, case)]
     rec = recs[0]
     te = rec.sample_time
@@ -216,7 +236,7 @@ def analyse(case: Case, work: Path, period: int, out: Path) -> dict:
             "excitation": {"kind": rec.excitation.kind, "points": list(case.points),
                            "amplitudes_rms": list(case.amplitudes), "f_min": rec.excitation.f_min,
                            "f_max": rec.excitation.f_max, "period": period,
-                           "bins": int(excited.sum()), "settle_periods": case.settle_periods, "bin_width_hz": 1.0 / (period * rec.sample_time)},
+                           "bins": int(excited.sum()), "settle_periods": case.settle_periods(period), "bin_width_hz": 1.0 / (period * rec.sample_time)},
             "reconstruction_error": max(r.reconstruction_error for r in recs),
             "runs": [{"point": p, "bag": str(d / "bag")} for p, d in zip(case.points, run_dirs(work, case))],
             "samples_averaged": int(len(rec.r)), "curves": curves,
@@ -274,7 +294,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="docs/results/frequency_response", help="results, figures (%(default)s)")
     parser.add_argument("--work", default="output/frequency_response", help="run directories, bags (%(default)s)")
-    parser.add_argument("--period", type=int, default=1024, help="multisine period [samples] (%(default)s)")
+    parser.add_argument("--period", type=int, default=DEFAULT_PERIOD, help="multisine period [samples] (%(default)s)")
     parser.add_argument("--periods", type=int, default=64, help="periods averaged per run (%(default)s)")
     parser.add_argument("--case", action="append", choices=[c.name for c in ALL_CASES], help="only these (repeatable)")
     parser.add_argument("--separate-processes", action="store_true",

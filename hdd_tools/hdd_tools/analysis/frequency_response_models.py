@@ -85,14 +85,30 @@ def law_model(controller_values: Mapping[str, object]) -> StateSpace:
     raise ValueError(f"no benchmark law model of controller_type {kind!r} here (benchmark_baseline, state_space)")
 
 
+def _benchmark_plant(plant_values: Mapping[str, object]) -> StateSpace:
+    return plant_model(int(plant_values["benchmark.parameter_set"]),  # type: ignore[call-overload]
+                       int(plant_values["benchmark.variation"]),  # type: ignore[call-overload]
+                       float(plant_values["benchmark.input_delay"])).lifted  # type: ignore[arg-type]
+
+
+def settling_samples(plant_values: Mapping[str, object], law: StateSpace, decay: float = 1e-3) -> int:
+    """Samples for the HDD benchmark loop's slowest mode (the lifted loop at the PES rate, e = -y) to fall by
+    ``decay``: how long the transient from rest lasts before the loop is periodic with its excitation."""
+    p = _benchmark_plant(plant_values)
+    if float(p.D.max(initial=0.0)) != 0.0 or float(p.D.min(initial=0.0)) != 0.0:
+        raise ValueError("the lifted plant has a feed-through: no algebraic loop is closed here")
+    A = np.block([[p.A - p.B @ law.D @ p.C, p.B @ law.C], [-law.B @ p.C, law.A]])
+    radius = float(np.max(np.abs(np.linalg.eigvals(A))))
+    if not radius < 1.0:
+        raise ValueError(f"the loop is not stable (spectral radius {radius:.6f})")
+    return int(math.ceil(math.log(decay) / math.log(radius)))
+
+
 def benchmark_loop(plant_values: Mapping[str, object], law: StateSpace, frequency: np.ndarray) -> AnalyticLoop:
     """The HDD benchmark loop of a plant parameter set (its variation and input delay) with ``law``: P [track/A],
     C_j [A/track]."""
-    model = plant_model(int(plant_values["benchmark.parameter_set"]),  # type: ignore[call-overload]
-                        int(plant_values["benchmark.variation"]),  # type: ignore[call-overload]
-                        float(plant_values["benchmark.input_delay"]))  # type: ignore[arg-type]
-    te = float(model.lifted.dt)
-    p = model.lifted
+    p = _benchmark_plant(plant_values)
+    te = float(p.dt)
     Pj = _on_unit_circle(control.ss(p.A, p.B, p.C, p.D, te), frequency, te)[0]  # (inputs, f)
     Cj = _on_unit_circle(control.ss(law.A, law.B, law.C, law.D, te), frequency, te)[:, 0]  # (outputs, f)
     if Pj.shape[0] != Cj.shape[0]:
