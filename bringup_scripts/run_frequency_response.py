@@ -33,11 +33,13 @@ from hdd_plant_pkg.benchmark.parameter_sets import SECTORS_PER_REVOLUTION
 from hdd_tools.analysis.frequency_response import Response, from_input_excitation, from_two_excitations
 from hdd_tools.analysis.frequency_response_bag import LoopRecording, RecordingError, read_loop
 from hdd_tools.analysis.frequency_response_models import (COHERENCE_THRESHOLD, AnalyticLoop, benchmark_loop,
-                                                          compared_bins, deviation, law_model, sensitivity_figures,
-                                                          settling_samples,
+                                                          benchmark_fast_plant, compared_bins, deviation, law_model,
+                                                          sensitivity_figures, settling_samples,
                                                           vcm_loop)
 from hdd_tools.analysis.frequency_response_pes import BagPesSpectrum, bag_pes_spectrum, spectra_figure
-from hdd_tools.analysis.frequency_response_plots import Curve, bode_figure, sensitivity_figure
+from hdd_tools.analysis.frequency_response_lifting import images, polyphase_inputs
+from hdd_tools.analysis.frequency_response_plots import (Curve, bode_figure, lifting_figure, overlay_figure,
+                                                         sensitivity_figure)
 from hdd_tools.analysis.frequency_response_report import summary
 from hdd_tools.analysis.pes import transient_samples
 from hdd_tools.engine.run_config import ConfigError, RunConfig, build_run_config
@@ -205,7 +207,8 @@ def units(case: Case) -> dict[str, str]:
     return {"P": "m/V", "C": "V/m", "L": "", "S": "", "T": ""}
 
 
-def analyse(case: Case, work: Path, period: int, out: Path) -> dict:
+def analyse(case: Case, work: Path, period: int, out: Path, multirate: dict[str, tuple[Curve, Curve, dict]]) -> dict:
+    """Compare, draw and summarise one case; a benchmark case's S and P curves and plant go into ``multirate``."""
     measured, on_bins, fine, excited, recs = estimate(case, work, period)
     curves = {name: asdict(deviation(resp, analytic_of(on_bins, name), excited)) for name, resp in measured.items()}
     S, L = measured["S"], measured["L"]
@@ -230,6 +233,9 @@ def analyse(case: Case, work: Path, period: int, out: Path) -> dict:
     sensitivity_figure(str(out / f"{case.name}_sensitivity.png"), f"{case.title}: error rejection",
                        curve("S", "S"), curve("T", "T"), ana_fig, meas_fig)
     rec = recs[0]
+    if case.scenario == "benchmark":
+        multirate[case.name] = (curve("S", case.name.removeprefix("benchmark_")), curve("P", "P measured"),
+                                rec.plant)
     return {"name": case.name, "title": case.title, "linearised": case.linearised, "note": case.note,
             "controller_type": str(rec.controller["controller_type"]),
             "plant_model": str(rec.plant["plant_model"]), "sample_time": rec.sample_time,
@@ -242,6 +248,26 @@ def analyse(case: Case, work: Path, period: int, out: Path) -> dict:
             "samples_averaged": int(len(rec.r)), "curves": curves,
             "sensitivity": {"analytic": asdict(ana_fig), "analytic_on_bins": asdict(ana_bins_fig),
                             "measured": asdict(meas_fig)}}
+
+
+def multirate_figures(multirate: dict[str, tuple[Curve, Curve, dict]], out: Path) -> None:
+    """The benchmark loops (two commands per sample): every loop's error rejection on one figure, and the plant at
+    the two rates (the held-input P measured against the lifted model and the fast-rate G it is not)."""
+    if not multirate:
+        return
+    overlay_figure(str(out / "benchmark_error_rejection.png"),
+                   "HDD benchmark plant (v1 nominal), every multirate law: the sensitivity S from an error "
+                   "injection at the PES sample to the PES\n(LTI at the PES rate; lines: the lifted loop, "
+                   f"dots: measured through the node graph where coherence > {COHERENCE_THRESHOLD:g})",
+                   [s for s, _, _ in multirate.values()])
+    _, held, plant = next(iter(multirate.values()))
+    f = held.analytic_frequency
+    fast = benchmark_fast_plant(plant)
+    lifting_figure(str(out / "benchmark_multirate_plant.png"),
+                   "HDD benchmark plant (v1 nominal) at the two rates [track/A]: a command held over the PES "
+                   "sample sees the lifted plant's P_0 + P_1\n(G at f and at its image 1/Ts - f), not the "
+                   f"input-rate plant G; measured in the {next(iter(multirate))} runs",
+                   f, images(fast, f, 2), polyphase_inputs(fast, f, 2), held)
 
 
 def _override(name: str, value: object) -> str:
@@ -314,15 +340,17 @@ def main(argv: list[str] | None = None) -> int:
     print(f"frequency responses on ROS_DOMAIN_ID={user_domain()} ({mode})", flush=True)
     results: list[dict] = []
     pes: list[dict] = []
+    multirate: dict[str, tuple[Curve, Curve, dict]] = {}
     try:
         for case in cases:
             if not args.from_bags:
                 run_case(case, work, args.period, args.periods, args.separate_processes, args.timeout)
-            result = analyse(case, work, args.period, out)
+            result = analyse(case, work, args.period, out, multirate)
             results.append(result)
             print(f"  {case.name}: " + "; ".join(f"{n} {c['worst_db']:.2f} dB / {c['worst_deg']:.2f} deg "
                                                  f"({100 * c['coherent_fraction']:.0f} %)"
                                                  for n, c in result["curves"].items()), flush=True)
+        multirate_figures(multirate, out)
         if args.pes_revolutions:
             pes = pes_stage(work, out, args.pes_revolutions, args.separate_processes, args.timeout,
                             not args.from_bags)
@@ -344,7 +372,8 @@ def main(argv: list[str] | None = None) -> int:
         json.dump(doc, f, indent=1, allow_nan=True)
         f.write("\n")
     (out / "summary.md").write_text(summary(doc))
-    print(f"wrote {out / 'summary.md'}, results.json and {2 * len(results) + bool(pes)} figures", flush=True)
+    figures = 2 * len(results) + 2 * bool(multirate) + bool(pes)
+    print(f"wrote {out / 'summary.md'}, results.json and {figures} figures", flush=True)
     return 0
 
 

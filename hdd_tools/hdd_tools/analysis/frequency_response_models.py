@@ -29,7 +29,7 @@ from hdd_controller_pkg.state_space import load_law
 from hdd_plant_pkg.benchmark.parameter_sets import SECTORS_PER_REVOLUTION
 from hdd_tools.analysis.frequency_response import Response
 from hdd_tools.analysis.margins import controller_tf, open_loop, plant_of
-from hdd_tools.design.models import plant_model
+from hdd_tools.design.models import PlantModel, plant_model
 
 COHERENCE_THRESHOLD = 0.9
 
@@ -85,10 +85,21 @@ def law_model(controller_values: Mapping[str, object]) -> StateSpace:
     raise ValueError(f"no benchmark law model of controller_type {kind!r} here (benchmark_baseline, state_space)")
 
 
-def _benchmark_plant(plant_values: Mapping[str, object]) -> StateSpace:
+def _benchmark_model(plant_values: Mapping[str, object]) -> PlantModel:
     return plant_model(int(plant_values["benchmark.parameter_set"]),  # type: ignore[call-overload]
                        int(plant_values["benchmark.variation"]),  # type: ignore[call-overload]
-                       float(plant_values["benchmark.input_delay"])).lifted  # type: ignore[arg-type]
+                       float(plant_values["benchmark.input_delay"]))  # type: ignore[arg-type]
+
+
+def _benchmark_plant(plant_values: Mapping[str, object]) -> StateSpace:
+    return _benchmark_model(plant_values).lifted
+
+
+def benchmark_fast_plant(plant_values: Mapping[str, object]) -> control.StateSpace:
+    """The HDD benchmark plant of a parameter set at its input rate Ts/2 (one input [A], position [track]): the
+    model the lifted one is built from (frequency_response_lifting: its polyphase components)."""
+    f = _benchmark_model(plant_values).fast
+    return control.ss(f.A, f.B, f.C, f.D, f.dt)
 
 
 def settling_samples(plant_values: Mapping[str, object], law: StateSpace, decay: float = 1e-3) -> int:

@@ -1,6 +1,8 @@
 """Figures of measured frequency responses as the field draws them: Bode of P, C and L (measured dots, only
 where the coherence is above the threshold, over the analytic lines) with the coherence under them, and the
-error rejection |S| with |T|, the peak of |S|, its -3 dB and 0 dB crossings, and the coherence."""
+error rejection |S| with |T|, the peak of |S|, its -3 dB and 0 dB crossings, and the coherence; for the
+multirate loops, the error rejection of several loops on one figure and the plant at the two rates (the
+fast-rate G at f and at its image, the lifted plant's P_0, P_1 and the held-input P that is measured)."""
 from __future__ import annotations
 
 import math
@@ -109,6 +111,65 @@ def sensitivity_figure(path: str, title: str, S: Curve, T: Curve, analytic: Sens
     axes[2].set_ylabel("coherence")
     axes[2].legend(fontsize=7)
     axes[2].set_xlabel("frequency [Hz]")
+    for ax in axes:
+        ax.grid(True, which="both", alpha=0.3)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def overlay_figure(path: str, title: str, curves: Sequence[Curve]) -> None:
+    """Several loops' responses (e.g. every design's |S|) on one Bode: magnitude, phase, coherence."""
+    fig, axes = plt.subplots(3, 1, figsize=(10, 10), sharex=True, gridspec_kw={"height_ratios": (3, 2, 1.2)})
+    for i, curve in enumerate(curves):
+        _draw(axes[0], axes[1], axes[2], curve, f"C{i % 10}")
+    axes[0].axhline(0.0, color="grey", lw=0.6)
+    axes[0].set_ylabel("magnitude [dB]")
+    axes[0].legend(fontsize=7, ncol=2, loc="lower right")
+    axes[1].set_ylabel("phase [deg]")
+    axes[1].set_ylim(-185, 185)
+    axes[1].set_yticks(range(-180, 181, 90))
+    axes[2].axhline(COHERENCE_THRESHOLD, color="k", ls=":", lw=0.8)
+    axes[2].set_ylim(0, 1.05)
+    axes[2].set_ylabel("coherence")
+    axes[2].legend(fontsize=7, ncol=3)
+    axes[2].set_xlabel("frequency [Hz]")
+    for ax in axes:
+        ax.grid(True, which="both", alpha=0.3)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def lifting_figure(path: str, title: str, frequency: np.ndarray, fast_images: np.ndarray, polyphase: np.ndarray,
+                   measured: Curve) -> None:
+    """The plant of a 2x multirate loop at the two rates on the PES-rate band: the fast-rate G at f and at its
+    image 1/Ts - f (``fast_images``, (2, f)), the lifted plant's inputs P_0, P_1 (``polyphase``, (2, f)), and the
+    held-input P = P_0 + P_1 analytic with its measured estimate."""
+    fig, axes = plt.subplots(2, 1, figsize=(10, 8.5), sharex=True, gridspec_kw={"height_ratios": (3, 2)})
+    lines = (("G(f): the plant at the input rate Ts/2", fast_images[0], "C7", "--"),
+             ("G at the image 1/Ts - f (folded onto f by the PES sampling)", fast_images[1], "C1", ":"),
+             ("P_0: first half-sample command to the PES", polyphase[0], "C0", "-"),
+             ("P_1: second half-sample command to the PES", polyphase[1], "C3", "-"))
+    for label, value, colour, style in lines:
+        axes[0].semilogx(frequency, _db(value), style, color=colour, lw=1.0, label=label)
+        axes[1].semilogx(frequency, _deg(value), style, color=colour, lw=0.8)
+    held = np.sum(polyphase, axis=0)
+    axes[0].semilogx(frequency, _db(held), "-", color="k", lw=1.3, label="P = P_0 + P_1: held command (analytic)")
+    axes[1].semilogx(frequency, _deg(held), "-", color="k", lw=1.3)
+    m = measured.measured
+    good = measured.excited & (m.coherence > COHERENCE_THRESHOLD)
+    axes[0].semilogx(m.frequency[good], _db(m.value[good]), "o", color="C2", ms=2.5, mfc="none", mew=0.7,
+                     label=f"{measured.label} (coh > {COHERENCE_THRESHOLD:g})")
+    axes[1].semilogx(m.frequency[good], _deg(m.value[good]), "o", color="C2", ms=2.5, mfc="none", mew=0.7)
+    axes[0].set_ylabel("magnitude [dB]")
+    axes[0].legend(fontsize=7, loc="lower left")
+    axes[1].set_ylabel("phase [deg]")
+    axes[1].set_ylim(-185, 185)
+    axes[1].set_yticks(range(-180, 181, 90))
+    axes[1].set_xlabel("frequency [Hz] (PES rate: up to its Nyquist frequency 1 / (2 Ts))")
     for ax in axes:
         ax.grid(True, which="both", alpha=0.3)
     fig.suptitle(title, fontsize=10)

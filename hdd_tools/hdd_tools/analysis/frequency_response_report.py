@@ -58,11 +58,16 @@ def summary(results: dict) -> str:
         runs = ", ".join(f"{r['point']}" for r in case["runs"])
         lines.append(f"| {case['name']} | {case['controller_type']} | {amps} | {e['f_min']:g}-{e['f_max']:g} | "
                      f"{case['samples_averaged']} | {runs} | {case['reconstruction_error']:.2g} | {case['note']} |")
+    multirate = [c for c in results["cases"] if c["plant_model"] == "hdd_benchmark"]
+    if multirate:
+        lines += multirate_summary(multirate)
     if results["pes_spectra"]:
         lines += pes_summary(results)
     lines += ["", "Figures: " + ", ".join(f"[{c['name']}_bode.png]({c['name']}_bode.png), "
                                          f"[{c['name']}_sensitivity.png]({c['name']}_sensitivity.png)"
                                          for c in results["cases"])
+              + (", [benchmark_error_rejection.png](benchmark_error_rejection.png), "
+                 "[benchmark_multirate_plant.png](benchmark_multirate_plant.png)" if multirate else "")
               + (", [pes_spectra_v1_nominal.png](pes_spectra_v1_nominal.png)" if results["pes_spectra"] else "")
               + ".", ""]
     return "\n".join(lines)
@@ -86,4 +91,33 @@ def pes_summary(results: dict) -> list[str]:
         lines.append(f"| {row['name']} | {row['nrpe_cumulative_3sigma']:.3f} / {row['nrpe_3sigma']:.3f} | "
                      f"{row['rpe_cumulative_3sigma']:.3f} / {row['rpe_3sigma']:.3f} | {row['rpe_pp']:.3f} | "
                      f"{shares} |")
+    return lines
+
+
+def multirate_summary(cases: list[dict]) -> list[str]:
+    """What is LTI at which rate in the HDD benchmark loops (two commands per PES sample), what was compared, and
+    each law's verdict on the curves at the PES rate."""
+    lines = ["", "## Multirate loops: what is compared at which rate", "",
+             "Every HDD benchmark law sends two commands per PES sample (u_0, u_1, each held for Ts/2): the loop is "
+             "periodically time-varying at the input rate 2/Ts and has no transfer function there. Seen at the PES "
+             "rate it is linear and time-invariant (the lifted plant: two inputs, the position at k Ts), so every "
+             "curve here is a PES-rate response, compared with the lifted loop on the PES-rate bins: S = e/r and "
+             "T = y/r from an error injection at the PES sample, C_j = (u_j/r)/S, L = P_0 C_0 + P_1 C_1 (the loop "
+             "broken at the error), and P = P_0 + P_1, the plant seen by a command held over the sample (the input "
+             "run adds r to both commands). Not measured: P_0 and P_1 apart (one held excitation cannot separate "
+             "them), and the plant at the input rate G(f), which no PES-rate signal shows: a command varying within "
+             "the sample reaches the PES with its alias at 1/Ts - f (benchmark_multirate_plant.png; "
+             "hdd_tools/hdd_tools/analysis/frequency_response_lifting.py). Settling: the periods dropped before the "
+             "estimate cover the analytic loop's slowest mode falling by 1e3.", "",
+             "| loop | settling periods dropped | worst dB (curve) | worst deg (curve) | fewest bins with coherence "
+             f"> {COHERENCE_THRESHOLD:g} (curve) | every curve within 1 dB / 5 deg |", "|---|---|---|---|---|---|"]
+    for case in cases:
+        curves = case["curves"]
+        db = max(curves, key=lambda n: curves[n]["worst_db"])
+        deg = max(curves, key=lambda n: curves[n]["worst_deg"])
+        few = min(curves, key=lambda n: curves[n]["compared"])
+        ok = all(c["compared"] > 0 and c["worst_db"] <= 1.0 and c["worst_deg"] <= 5.0 for c in curves.values())
+        lines.append(f"| {case['name']} | {case['excitation'].get('settle_periods', '-')} | "
+                     f"{_f(curves[db]['worst_db'])} ({db}) | {_f(curves[deg]['worst_deg'])} ({deg}) | "
+                     f"{100 * curves[few]['coherent_fraction']:.0f} % ({few}) | {'met' if ok else '**not met**'} |")
     return lines
