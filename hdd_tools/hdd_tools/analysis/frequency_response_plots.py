@@ -51,6 +51,27 @@ def _draw(ax_mag, ax_phase, ax_coh, curve: Curve, colour: str) -> None:
                     label=curve.label)
 
 
+def _phase_axis(ax) -> None:
+    ax.set_ylabel("phase [deg]")
+    ax.set_ylim(-185, 185)
+    ax.set_yticks(range(-180, 181, 90))
+
+
+def _coherence_axis(ax) -> None:
+    ax.axhline(COHERENCE_THRESHOLD, color="k", ls=":", lw=0.8)
+    ax.set_ylim(0, 1.05)
+    ax.set_ylabel("coherence")
+
+
+def _save(fig, axes, path: str, title: str) -> None:
+    for ax in np.ravel(axes):
+        ax.grid(True, which="both", alpha=0.3)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 COLOURS = ("C0", "C3", "C2", "C1")
 
 
@@ -64,19 +85,10 @@ def bode_figure(path: str, title: str, panels: Sequence[tuple[str, Sequence[Curv
         axes[0, col].set_title(name)
         axes[0, col].set_ylabel("magnitude [dB]")
         axes[0, col].legend(fontsize=7)
-        axes[1, col].set_ylabel("phase [deg]")
-        axes[1, col].set_ylim(-185, 185)
-        axes[1, col].set_yticks(range(-180, 181, 90))
-        axes[2, col].axhline(COHERENCE_THRESHOLD, color="k", ls=":", lw=0.8)
-        axes[2, col].set_ylim(0, 1.05)
-        axes[2, col].set_ylabel("coherence")
+        _phase_axis(axes[1, col])
+        _coherence_axis(axes[2, col])
         axes[2, col].set_xlabel("frequency [Hz]")
-    for ax in axes.ravel():
-        ax.grid(True, which="both", alpha=0.3)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, axes, path, title)
 
 
 def _mark(ax, value: float, colour: str, style: str, label: str) -> None:
@@ -103,20 +115,11 @@ def sensitivity_figure(path: str, title: str, S: Curve, T: Curve, analytic: Sens
     axes[0].set_ylabel("magnitude [dB]")
     axes[0].set_title("error rejection |S| (output disturbance to error) and |T| = |1 - S|")
     axes[0].legend(fontsize=7, loc="lower right")
-    axes[1].set_ylabel("phase [deg]")
-    axes[1].set_ylim(-185, 185)
-    axes[1].set_yticks(range(-180, 181, 90))
-    axes[2].axhline(COHERENCE_THRESHOLD, color="k", ls=":", lw=0.8)
-    axes[2].set_ylim(0, 1.05)
-    axes[2].set_ylabel("coherence")
+    _phase_axis(axes[1])
+    _coherence_axis(axes[2])
     axes[2].legend(fontsize=7)
     axes[2].set_xlabel("frequency [Hz]")
-    for ax in axes:
-        ax.grid(True, which="both", alpha=0.3)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, axes, path, title)
 
 
 def overlay_figure(path: str, title: str, curves: Sequence[Curve]) -> None:
@@ -127,20 +130,11 @@ def overlay_figure(path: str, title: str, curves: Sequence[Curve]) -> None:
     axes[0].axhline(0.0, color="grey", lw=0.6)
     axes[0].set_ylabel("magnitude [dB]")
     axes[0].legend(fontsize=7, ncol=2, loc="lower right")
-    axes[1].set_ylabel("phase [deg]")
-    axes[1].set_ylim(-185, 185)
-    axes[1].set_yticks(range(-180, 181, 90))
-    axes[2].axhline(COHERENCE_THRESHOLD, color="k", ls=":", lw=0.8)
-    axes[2].set_ylim(0, 1.05)
-    axes[2].set_ylabel("coherence")
+    _phase_axis(axes[1])
+    _coherence_axis(axes[2])
     axes[2].legend(fontsize=7, ncol=3)
     axes[2].set_xlabel("frequency [Hz]")
-    for ax in axes:
-        ax.grid(True, which="both", alpha=0.3)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, axes, path, title)
 
 
 def lifting_figure(path: str, title: str, frequency: np.ndarray, fast_images: np.ndarray, polyphase: np.ndarray,
@@ -166,13 +160,6 @@ def lifting_figure(path: str, title: str, frequency: np.ndarray, fast_images: np
     axes[1].semilogx(m.frequency[good], _deg(m.value[good]), "o", color="C2", ms=2.5, mfc="none", mew=0.7)
     axes[0].set_ylabel("magnitude [dB]")
     axes[0].legend(fontsize=7, loc="lower left")
-    axes[1].set_ylabel("phase [deg]")
-    axes[1].set_ylim(-185, 185)
-    axes[1].set_yticks(range(-180, 181, 90))
+    _phase_axis(axes[1])
     axes[1].set_xlabel("frequency [Hz] (PES rate: up to its Nyquist frequency 1 / (2 Ts))")
-    for ax in axes:
-        ax.grid(True, which="both", alpha=0.3)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, axes, path, title)
