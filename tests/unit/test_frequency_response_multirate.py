@@ -9,14 +9,18 @@ import math
 
 import control
 import numpy as np
+import pytest
 
+from hdd_common.drive_geometry import TRACK_PITCH
 from hdd_common.lti import StateSpace, lift_inputs
+from hdd_controller_pkg.benchmark_baseline import error_to_command
 from hdd_controller_pkg.excitation import Excitation
 from hdd_tools.analysis.frequency_response import from_two_excitations
 from hdd_tools.analysis.frequency_response_lifting import (fast_excitation_to_output, held_input, images,
                                                            polyphase_inputs)
-from hdd_tools.analysis.frequency_response_models import deviation
+from hdd_tools.analysis.frequency_response_models import deviation, law_model, settling_samples
 from hdd_tools.design.models import plant_model
+from hdd_tools.engine.run_config import build_run_config
 
 TS = 1e-4  # PES sample time
 TU = TS / 2  # input (half-sample) rate
@@ -149,3 +153,22 @@ def test_the_benchmark_lifted_plant_is_the_polyphase_of_its_fast_model():
         np.exp(2j * math.pi * f * lifted.dt)))[0]
     got = polyphase_inputs(control.ss(fast.A, fast.B, fast.C, fast.D, fast.dt), f, 2)
     np.testing.assert_allclose(got, want, rtol=1e-8)
+
+
+def test_a_state_space_law_file_is_read_in_tracks_and_an_unstable_loop_refused(tmp_path):
+    """law_model rescales a file's error unit to the track pitch (a law in units of 2 tracks has half the gain per
+    track); settling_samples gives the slowest mode's 1e3 decay and refuses a loop that does not settle."""
+    ts = 1.0 / 26400.0
+    base = error_to_command(ts)
+    path = tmp_path / "law.npz"
+    np.savez(path, A=base.A, B=base.B, C=base.C, D=base.D, dt=ts, input_unit=2.0 * TRACK_PITCH)
+    values = {"controller_type": "state_space", "sample_time": ts, "state_space.file": str(path)}
+    law = law_model(values)
+    np.testing.assert_allclose(law.B, base.B / 2.0)
+    np.testing.assert_allclose(law.D, base.D / 2.0)
+    plant = build_run_config("benchmark", None, [], []).plant
+    full = settling_samples(plant, error_to_command(ts))
+    assert 2048 < full < 20000  # the baseline's slowest closed-loop mode: ~6100 samples
+    np.savez(path, A=base.A, B=-base.B, C=base.C, D=-base.D, dt=ts, input_unit=TRACK_PITCH)  # positive feedback
+    with pytest.raises(ValueError, match="not stable"):
+        settling_samples(plant, law_model(values))
