@@ -33,10 +33,13 @@ from hdd_plant_pkg.benchmark.parameter_sets import SECTORS_PER_REVOLUTION
 from hdd_tools.analysis.frequency_response import Response, from_input_excitation, from_two_excitations
 from hdd_tools.analysis.frequency_response_bag import LoopRecording, RecordingError, read_loop
 from hdd_tools.analysis.frequency_response_models import (COHERENCE_THRESHOLD, AnalyticLoop, benchmark_loop,
-                                                          compared_bins, deviation, law_model, sensitivity_figures,
+                                                          benchmark_fast_plant, compared_bins, deviation, law_model,
+                                                          sensitivity_figures, settling_samples,
                                                           vcm_loop)
 from hdd_tools.analysis.frequency_response_pes import BagPesSpectrum, bag_pes_spectrum, spectra_figure
-from hdd_tools.analysis.frequency_response_plots import Curve, bode_figure, sensitivity_figure
+from hdd_tools.analysis.frequency_response_lifting import images, polyphase_inputs
+from hdd_tools.analysis.frequency_response_plots import (Curve, bode_figure, lifting_figure, overlay_figure,
+                                                         sensitivity_figure)
 from hdd_tools.analysis.frequency_response_report import summary
 from hdd_tools.analysis.pes import transient_samples
 from hdd_tools.engine.run_config import ConfigError, RunConfig, build_run_config
@@ -50,6 +53,7 @@ DESIGNS = ROOT / "docs" / "results" / "workbench" / "controllers"  # the workben
 NOT_A_DESIGN = ("baseline_held_output",)  # a measurement aid of the workbench, not a controller of its table
 PES_BANDS_HZ = (0.0, 200.0, 1000.0, 3000.0, 6000.0, math.inf)
 SETTLE_PERIODS = 2  # periods dropped before the estimate: the loop's transient from rest
+DEFAULT_PERIOD = 1024  # multisine period [samples]
 
 
 @dataclass(frozen=True)
@@ -65,6 +69,18 @@ class Case:
     f_max: float
     linearised: bool  # the analytic loop is the run's loop (False: a nonlinear law, its linear part drawn)
     note: str
+    settle_samples: int = 0  # the loop's transient from rest [samples] (0: SETTLE_PERIODS periods are enough)
+
+    def settle_periods(self, period: int) -> int:
+        """Whole periods dropped before the estimate."""
+        return max(SETTLE_PERIODS, math.ceil(self.settle_samples / period))
+
+
+def benchmark_settling(overrides: tuple[str, ...]) -> int:
+    """The transient from rest of the HDD benchmark loop with these controller overrides [samples]: its slowest
+    closed-loop mode (the analytic lifted loop) falls by 1e3 (a design's RRO peaks take 60 periods)."""
+    cfg = build_run_config("benchmark", None, [], list(overrides))
+    return settling_samples(cfg.plant, law_model(cfg.controller))
 
 
 CASES = (
@@ -83,8 +99,37 @@ CASES = (
     Case("benchmark_baseline", "HDD benchmark plant (v1 nominal, every disturbance), baseline PID + notches",
          "benchmark", (), ("controller_type:=benchmark_baseline",), ("error", "input"),
          (1.0 * TRACK_PITCH, 2e-2), 50.0, 12000.0, True,
-         "two commands per sample: S, T, L and C_j from the error run, P (held input) = (y/r of the input run) / S"),
+         "two commands per sample: S, T, L and C_j from the error run, P (held input) = (y/r of the input run) / S",
+         benchmark_settling(("controller_type:=benchmark_baseline",))),
 )
+
+
+def design_cases() -> tuple[Case, ...]:
+    """The workbench's multirate state-space designs (two half-sample commands per PES sample) on the same plant,
+    with the baseline's two runs: their loops are LTI at the PES rate (docs/frequency-response.md)."""
+    base = CASES[-1]
+    out = []
+    for path in sorted(DESIGNS.glob("*.npz")):
+        if path.stem in NOT_A_DESIGN:
+            continue
+        overrides = ("controller_type:=state_space", f"state_space.file:={path}")
+        try:
+            settle = benchmark_settling(overrides)
+        except ValueError as exc:  # an unstable loop (or a bad file) has no frequency response to measure
+            print(f"run_frequency_response: {path.name} left out: {exc}", file=sys.stderr)
+            continue
+        out.append(Case(f"benchmark_{path.stem}", f"HDD benchmark plant (v1 nominal, every disturbance), "
+                        f"multirate design {path.stem}", "benchmark", (),
+                        overrides, base.points, base.amplitudes,
+                        base.f_min, base.f_max, True,
+                        f"state-space law {path.relative_to(ROOT)} (two commands per sample); the loop at the PES "
+                        f"rate: S, T, L, C_j from the error run, P (held input) = (y/r of the input run) / S; "
+                        f"the slowest closed-loop mode falls by 1e3 in {settle} samples",
+                        settle))
+    return tuple(out)
+
+
+ALL_CASES = CASES + design_cases()
 
 
 def run_dirs(work: Path, case: Case) -> list[Path]:
@@ -93,7 +138,7 @@ def run_dirs(work: Path, case: Case) -> list[Path]:
 
 def run_case(case: Case, work: Path, period: int, periods: int, separate: bool, timeout: float) -> None:
     """Run the case's loops through the node graph, one recorded run per excitation point."""
-    n = period * (SETTLE_PERIODS + periods)
+    n = period * (case.settle_periods(period) + periods)
     for run_dir, point, amplitude in zip(run_dirs(work, case), case.points, case.amplitudes):
         cfg = build_run_config(case.scenario, None, [str(CONFIG / p) for p in case.params_files], [
             *case.overrides, f"num_samples:={n}", "excitation.kind:=multisine", f"excitation.point:={point}",
@@ -130,7 +175,7 @@ def estimate(case: Case, work: Path, period: int) -> tuple[dict[str, Response], 
                                                             np.ndarray, list[LoopRecording]]:
     """The measured responses (by name), the analytic loop on the measured bins and on a fine grid, the mask of
     the excited bins, and the recordings."""
-    skip = SETTLE_PERIODS * period
+    skip = case.settle_periods(period) * period
     recs = [read_loop(d / "bag", skip) for d in run_dirs(work, case)]
     rec = recs[0]
     te = rec.sample_time
@@ -162,7 +207,8 @@ def units(case: Case) -> dict[str, str]:
     return {"P": "m/V", "C": "V/m", "L": "", "S": "", "T": ""}
 
 
-def analyse(case: Case, work: Path, period: int, out: Path) -> dict:
+def analyse(case: Case, work: Path, period: int, out: Path, multirate: dict[str, tuple[Curve, Curve, dict]]) -> dict:
+    """Compare, draw and summarise one case; a benchmark case's S and P curves and plant go into ``multirate``."""
     measured, on_bins, fine, excited, recs = estimate(case, work, period)
     curves = {name: asdict(deviation(resp, analytic_of(on_bins, name), excited)) for name, resp in measured.items()}
     S, L = measured["S"], measured["L"]
@@ -187,18 +233,41 @@ def analyse(case: Case, work: Path, period: int, out: Path) -> dict:
     sensitivity_figure(str(out / f"{case.name}_sensitivity.png"), f"{case.title}: error rejection",
                        curve("S", "S"), curve("T", "T"), ana_fig, meas_fig)
     rec = recs[0]
+    if case.scenario == "benchmark":
+        multirate[case.name] = (curve("S", case.name.removeprefix("benchmark_")), curve("P", "P measured"),
+                                rec.plant)
     return {"name": case.name, "title": case.title, "linearised": case.linearised, "note": case.note,
             "controller_type": str(rec.controller["controller_type"]),
             "plant_model": str(rec.plant["plant_model"]), "sample_time": rec.sample_time,
             "excitation": {"kind": rec.excitation.kind, "points": list(case.points),
                            "amplitudes_rms": list(case.amplitudes), "f_min": rec.excitation.f_min,
                            "f_max": rec.excitation.f_max, "period": period,
-                           "bins": int(excited.sum()), "bin_width_hz": 1.0 / (period * rec.sample_time)},
+                           "bins": int(excited.sum()), "settle_periods": case.settle_periods(period), "bin_width_hz": 1.0 / (period * rec.sample_time)},
             "reconstruction_error": max(r.reconstruction_error for r in recs),
             "runs": [{"point": p, "bag": str(d / "bag")} for p, d in zip(case.points, run_dirs(work, case))],
             "samples_averaged": int(len(rec.r)), "curves": curves,
             "sensitivity": {"analytic": asdict(ana_fig), "analytic_on_bins": asdict(ana_bins_fig),
                             "measured": asdict(meas_fig)}}
+
+
+def multirate_figures(multirate: dict[str, tuple[Curve, Curve, dict]], out: Path) -> None:
+    """The benchmark loops (two commands per sample): every loop's error rejection on one figure, and the plant at
+    the two rates (the held-input P measured against the lifted model and the fast-rate G it is not)."""
+    if not multirate:
+        return
+    overlay_figure(str(out / "benchmark_error_rejection.png"),
+                   "HDD benchmark plant (v1 nominal), every multirate law: the sensitivity S from an error "
+                   "injection at the PES sample to the PES\n(LTI at the PES rate; lines: the lifted loop, "
+                   f"dots: measured through the node graph where coherence > {COHERENCE_THRESHOLD:g})",
+                   [s for s, _, _ in multirate.values()])
+    _, held, plant = next(iter(multirate.values()))
+    f = held.analytic_frequency
+    fast = benchmark_fast_plant(plant)
+    lifting_figure(str(out / "benchmark_multirate_plant.png"),
+                   "HDD benchmark plant (v1 nominal) at the two rates [track/A]: a command held over the PES "
+                   "sample sees the lifted plant's P_0 + P_1\n(G at f and at its image 1/Ts - f), not the "
+                   f"input-rate plant G; measured in the {next(iter(multirate))} runs",
+                   f, images(fast, f, 2), polyphase_inputs(fast, f, 2), held)
 
 
 def _override(name: str, value: object) -> str:
@@ -251,9 +320,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="docs/results/frequency_response", help="results, figures (%(default)s)")
     parser.add_argument("--work", default="output/frequency_response", help="run directories, bags (%(default)s)")
-    parser.add_argument("--period", type=int, default=1024, help="multisine period [samples] (%(default)s)")
+    parser.add_argument("--period", type=int, default=DEFAULT_PERIOD, help="multisine period [samples] (%(default)s)")
     parser.add_argument("--periods", type=int, default=64, help="periods averaged per run (%(default)s)")
-    parser.add_argument("--case", action="append", choices=[c.name for c in CASES], help="only these (repeatable)")
+    parser.add_argument("--case", action="append", choices=[c.name for c in ALL_CASES], help="only these (repeatable)")
     parser.add_argument("--separate-processes", action="store_true",
                         help="plant, controller and recorder as separate processes (default: composed)")
     parser.add_argument("--from-bags", action="store_true", help="do not run: read the bags under --work")
@@ -266,20 +335,22 @@ def main(argv: list[str] | None = None) -> int:
     start = time.monotonic()
     out, work = Path(args.out), Path(args.work)
     out.mkdir(parents=True, exist_ok=True)
-    cases = [c for c in CASES if not args.case or c.name in args.case]
+    cases = [c for c in ALL_CASES if not args.case or c.name in args.case]
     mode = "separate processes" if args.separate_processes else "composed: one process, one executor"
     print(f"frequency responses on ROS_DOMAIN_ID={user_domain()} ({mode})", flush=True)
     results: list[dict] = []
     pes: list[dict] = []
+    multirate: dict[str, tuple[Curve, Curve, dict]] = {}
     try:
         for case in cases:
             if not args.from_bags:
                 run_case(case, work, args.period, args.periods, args.separate_processes, args.timeout)
-            result = analyse(case, work, args.period, out)
+            result = analyse(case, work, args.period, out, multirate)
             results.append(result)
             print(f"  {case.name}: " + "; ".join(f"{n} {c['worst_db']:.2f} dB / {c['worst_deg']:.2f} deg "
                                                  f"({100 * c['coherent_fraction']:.0f} %)"
                                                  for n, c in result["curves"].items()), flush=True)
+        multirate_figures(multirate, out)
         if args.pes_revolutions:
             pes = pes_stage(work, out, args.pes_revolutions, args.separate_processes, args.timeout,
                             not args.from_bags)
@@ -301,7 +372,8 @@ def main(argv: list[str] | None = None) -> int:
         json.dump(doc, f, indent=1, allow_nan=True)
         f.write("\n")
     (out / "summary.md").write_text(summary(doc))
-    print(f"wrote {out / 'summary.md'}, results.json and {2 * len(results) + bool(pes)} figures", flush=True)
+    figures = 2 * len(results) + 2 * bool(multirate) + bool(pes)
+    print(f"wrote {out / 'summary.md'}, results.json and {figures} figures", flush=True)
     return 0
 
 

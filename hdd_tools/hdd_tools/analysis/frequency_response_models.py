@@ -21,13 +21,15 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
+from hdd_common.drive_geometry import TRACK_PITCH
 from hdd_common.lti import StateSpace
 from hdd_controller_pkg.benchmark_baseline import error_to_command
 from hdd_controller_pkg.excitation import Excitation
+from hdd_controller_pkg.state_space import load_law
 from hdd_plant_pkg.benchmark.parameter_sets import SECTORS_PER_REVOLUTION
 from hdd_tools.analysis.frequency_response import Response
 from hdd_tools.analysis.margins import controller_tf, open_loop, plant_of
-from hdd_tools.design.models import plant_model
+from hdd_tools.design.models import PlantModel, plant_model
 
 COHERENCE_THRESHOLD = 0.9
 
@@ -70,21 +72,54 @@ def vcm_loop(plant_values: Mapping[str, object], controller_values: Mapping[str,
 
 
 def law_model(controller_values: Mapping[str, object]) -> StateSpace:
-    """The HDD benchmark law's state space, error [track] -> half-sample commands [A] (the baseline's)."""
+    """The HDD benchmark law's state space, error [track] -> half-sample commands [A]: the baseline's, or a
+    state_space.file law's (its error unit rescaled to the track pitch)."""
     kind = str(controller_values["controller_type"])
-    if kind != "benchmark_baseline":
-        raise ValueError(f"no benchmark law model of controller_type {kind!r} here (benchmark_baseline)")
-    return error_to_command(float(controller_values["sample_time"]))  # type: ignore[arg-type]
+    te = float(controller_values["sample_time"])  # type: ignore[arg-type]
+    if kind == "benchmark_baseline":
+        return error_to_command(te)
+    if kind == "state_space":
+        law = load_law(str(controller_values["state_space.file"]), te)
+        m, per_track = law.model, TRACK_PITCH / law.input_unit  # e [input_unit] = e [track] * per_track
+        return StateSpace(m.A, m.B * per_track, m.C, m.D * per_track, m.dt)
+    raise ValueError(f"no benchmark law model of controller_type {kind!r} here (benchmark_baseline, state_space)")
+
+
+def _benchmark_model(plant_values: Mapping[str, object]) -> PlantModel:
+    return plant_model(int(plant_values["benchmark.parameter_set"]),  # type: ignore[call-overload]
+                       int(plant_values["benchmark.variation"]),  # type: ignore[call-overload]
+                       float(plant_values["benchmark.input_delay"]))  # type: ignore[arg-type]
+
+
+def _benchmark_plant(plant_values: Mapping[str, object]) -> StateSpace:
+    return _benchmark_model(plant_values).lifted
+
+
+def benchmark_fast_plant(plant_values: Mapping[str, object]) -> control.StateSpace:
+    """The HDD benchmark plant of a parameter set at its input rate Ts/2 (one input [A], position [track]): the
+    model the lifted one is built from (frequency_response_lifting: its polyphase components)."""
+    f = _benchmark_model(plant_values).fast
+    return control.ss(f.A, f.B, f.C, f.D, f.dt)
+
+
+def settling_samples(plant_values: Mapping[str, object], law: StateSpace, decay: float = 1e-3) -> int:
+    """Samples for the HDD benchmark loop's slowest mode (the lifted loop at the PES rate, e = -y) to fall by
+    ``decay``: how long the transient from rest lasts before the loop is periodic with its excitation."""
+    p = _benchmark_plant(plant_values)
+    if float(p.D.max(initial=0.0)) != 0.0 or float(p.D.min(initial=0.0)) != 0.0:
+        raise ValueError("the lifted plant has a feed-through: no algebraic loop is closed here")
+    A = np.block([[p.A - p.B @ law.D @ p.C, p.B @ law.C], [-law.B @ p.C, law.A]])
+    radius = float(np.max(np.abs(np.linalg.eigvals(A))))
+    if not radius < 1.0:
+        raise ValueError(f"the loop is not stable (spectral radius {radius:.6f})")
+    return int(math.ceil(math.log(decay) / math.log(radius)))
 
 
 def benchmark_loop(plant_values: Mapping[str, object], law: StateSpace, frequency: np.ndarray) -> AnalyticLoop:
     """The HDD benchmark loop of a plant parameter set (its variation and input delay) with ``law``: P [track/A],
     C_j [A/track]."""
-    model = plant_model(int(plant_values["benchmark.parameter_set"]),  # type: ignore[call-overload]
-                        int(plant_values["benchmark.variation"]),  # type: ignore[call-overload]
-                        float(plant_values["benchmark.input_delay"]))  # type: ignore[arg-type]
-    te = float(model.lifted.dt)
-    p = model.lifted
+    p = _benchmark_plant(plant_values)
+    te = float(p.dt)
     Pj = _on_unit_circle(control.ss(p.A, p.B, p.C, p.D, te), frequency, te)[0]  # (inputs, f)
     Cj = _on_unit_circle(control.ss(law.A, law.B, law.C, law.D, te), frequency, te)[:, 0]  # (outputs, f)
     if Pj.shape[0] != Cj.shape[0]:
