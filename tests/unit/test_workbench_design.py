@@ -11,8 +11,9 @@ from hdd_tools.analysis.closed_loop import closed_loop, score, sensitivity
 from hdd_tools.analysis.mid_sample import mid_sample_error
 from hdd_tools.analysis.pes_spectrum import pes_spectrum
 from hdd_tools.design.designs import DESIGNS
-from hdd_tools.design.lqg import h2_limit_percent
+from hdd_tools.design.lqg import LqgWeights, h2_limit_percent, lqg_controller
 from hdd_tools.design.models import augmented, disturbance_model, plant_model
+from hdd_tools.design.robust_lqg import rate_penalised_lqg
 from hdd_tools.engine.simulator import simulate
 from hdd_tools.analysis.benchmark_reference import simulate_loop
 from hdd_tools.analysis.pes import score_pes, transient_samples
@@ -93,3 +94,32 @@ def test_mid_sample_replay_reproduces_the_recorded_pes():
     mid = mid_sample_error(benchmark_run({"benchmark.variation": 14}, n=n), pes, baseline_controller(SAMPLE_TIME))
     assert mid.replay_error < 1e-12
     assert np.std(mid.error) < 0.2 and np.all(np.isfinite(mid.error))
+
+
+def test_rate_penalty_stabilises_the_lower_command_penalty_lqg():
+    """At r_u = 100 the plain LQG of the nominal plant is unstable on 20 of the 30 v1 plants (its spectral radius
+    above 1 near the shifted 4.1 kHz resonance); the change penalty r_rate = 300 makes it stable on all 30, its
+    mean NRPE below lqg_mid's but its worst case above (robust_lqg.study: the goal's 7.0 is not reached)."""
+    nominal = augmented(plant_model(1, 0), DIST)
+    plants = [plant_model(1, i) for i in range(30)]
+    plain = lqg_controller(nominal, LqgWeights(1.0, 1.0, 100.0))
+    assert sum(not score(p, DIST, plain).stable for p in plants) == 20
+    rate = [score(p, DIST, rate_penalised_lqg(nominal, LqgWeights(1.0, 1.0, 100.0), 300.0)) for p in plants]
+    reference = [score(p, DIST, DESIGNS["lqg_mid"]()) for p in plants]
+    assert all(s.stable for s in rate)
+    assert np.mean([s.nrpe_3sigma for s in rate]) < np.mean([s.nrpe_3sigma for s in reference])
+    assert max(s.nrpe_3sigma for s in rate) > 7.0
+
+
+def test_rate_penalised_lqg_without_rate_penalty_is_the_plain_lqg():
+    """r_rate = 0: the extra (previous command) states are unobservable in the cost, so the law's response from
+    the PES to the commands equals lqg_controller's (an oracle of the same cost built without those states)."""
+    nominal = augmented(plant_model(1, 0), DIST)
+    weights = LqgWeights(1.0, 1.0, 1e3)
+    a, b = rate_penalised_lqg(nominal, weights, 0.0), lqg_controller(nominal, weights)
+    def response(c, z):
+        return c.C @ np.linalg.solve(z * np.eye(c.num_states) - c.A, c.B) + c.D
+
+    for f in (10.0, 1e3, 4.1e3, 12e3):
+        z = np.exp(2j * np.pi * f * SAMPLE_TIME)
+        np.testing.assert_allclose(response(a, z), response(b, z), rtol=1e-6)
