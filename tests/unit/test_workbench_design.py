@@ -97,9 +97,9 @@ def test_mid_sample_replay_reproduces_the_recorded_pes():
 
 
 def test_rate_penalty_stabilises_the_lower_command_penalty_lqg():
-    """At r_u = 100 the plain LQG of the nominal plant is unstable on 20 of the 30 v1 plants (its spectral radius
-    above 1 near the shifted 4.1 kHz resonance); the change penalty r_rate = 300 makes it stable on all 30, its
-    mean NRPE below lqg_mid's but its worst case above (robust_lqg.study: the goal's 7.0 is not reached)."""
+    """At r_u = 100 the plain LQG of the nominal plant is unstable on 20 of the 30 v1 plants (loop poles at the
+    shifted resonances); the change penalty r_rate = 300 makes it stable on all 30, its mean NRPE below lqg_mid's
+    but its worst case above 7.0 (robust_lqg.study: the goal is not reached this way)."""
     nominal = augmented(plant_model(1, 0), DIST)
     plants = [plant_model(1, i) for i in range(30)]
     plain = lqg_controller(nominal, LqgWeights(1.0, 1.0, 100.0))
