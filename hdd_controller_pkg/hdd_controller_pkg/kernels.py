@@ -31,7 +31,8 @@ from hdd_common.lti import stacked_affine_map_row
 from hdd_common.saturation import sat
 from hdd_controller_pkg.anti_windup import integral_next
 from hdd_controller_pkg.derivative import filtered_difference
-from hdd_controller_pkg.nn import nn_features, nn_weight_step_rows
+from hdd_controller_pkg.nn import (NN_ACTIVE, NN_E2, NN_F_HAT, NN_KAPPA, NN_SCRATCH, NN_STEP_GAIN, NN_W_SIGMA, NN_WW,
+                                   nn_features, nn_weight_step_rows)
 from hdd_controller_pkg.pd import pd_law
 from hdd_controller_pkg.reference import reference_at
 from hdd_controller_pkg.rise import rise_output, rise_rate
@@ -91,17 +92,23 @@ def initial_state(nn_size: int) -> np.ndarray:
 def control_update_rows(cp, cs, k: float, ys, out, w_k, lo: int, hi: int, skip) -> None:
     """u_k for y_k of sample k, for the runs [lo, hi) of (runs, ...) arrays: per run i, fill ``out[i]`` (layout O_*)
     and ``w_k[i]`` (the NN weights W_k reported) from y_k = ``ys[i]``, advance ``cs[i]``. A run with skip[i] >= 0
-    (a diverged one) is left alone; an empty ``skip`` skips none.
+    (a diverged one) is left alone; an empty ``skip`` skips none. control_update_rows_scratch with a scratch of
+    its own (a loop calling it every sample passes one it keeps instead)."""
+    control_update_rows_scratch(cp, cs, k, ys, out, w_k, lo, hi, skip, np.empty((NN_SCRATCH, hi - lo)))
+
+
+@jit
+def control_update_rows_scratch(cp, cs, k: float, ys, out, w_k, lo: int, hi: int, skip, scratch) -> None:
+    """control_update_rows with the caller's (NN_SCRATCH, >= hi - lo) scratch, whose values it sets before use.
 
     The loop over the runs is inside: a kernel called once per run and sample, with row views as its arguments,
     spent more time on the arrays' reference counts (atomic, shared by the threads) than on the law (measured:
-    PD 120 ns per update this way, 22 ns per run in the loop). The NN weights of the runs that have them are
+    PD 120 ns per update this way, 22 ns per run in the loop). The scratch is the caller's: its allocation, every
+    sample, cost a one-run loop more than its law. The NN weights of the runs that have them are
     stepped after that loop, all together (nn_weight_step_rows): u_k uses F_hat_k, not the new weights. The runs
     [lo, hi) share one network size (C_NN_SIZE), as a batch's runs do (packing checks it)."""
-    # The runs whose NN weights step this sample, and what their step needs.
-    nn_active = np.zeros(hi - lo, dtype=np.int64)
-    nn_step_gain, nn_kappa, nn_e2, nn_f_hat = np.empty(hi - lo), np.empty(hi - lo), np.empty(hi - lo), np.empty(hi - lo)
-    nn_w_sigma, nn_ww = np.empty(hi - lo), np.empty(hi - lo)
+    for r in range(hi - lo):
+        scratch[NN_ACTIVE, r] = 0.0
     nn_size = 0
     for i in range(lo, hi):
         if skip.shape[0] != 0 and skip[i] >= 0:
@@ -153,11 +160,11 @@ def control_update_rows(cp, cs, k: float, ys, out, w_k, lo: int, hi: int, skip) 
                 nn_features(cp, cs, i, C_CENTRES, X_W + n, X_CACHE, n, cp[i, C_INV_TWO_W2], qd / cp[i, C_SQ],
                             qd_dot / cp[i, C_SV], qd_ddot / cp[i, C_SA])
                 r = i - lo
-                nn_active[r] = 1
-                nn_step_gain[r] = te * cp[i, C_NN_K]
-                nn_kappa[r] = cp[i, C_NN_KAPPA]
-                nn_e2[r] = e2
-                nn_f_hat[r] = f_hat
+                scratch[NN_ACTIVE, r] = 1.0
+                scratch[NN_STEP_GAIN, r] = te * cp[i, C_NN_K]
+                scratch[NN_KAPPA, r] = cp[i, C_NN_KAPPA]
+                scratch[NN_E2, r] = e2
+                scratch[NN_F_HAT, r] = f_hat
                 nn_size = n  # a batch's runs share one network size (packing checks it)
             else:
                 ww = 0.0  # W . W summed left to right, as nn_update does
@@ -193,12 +200,11 @@ def control_update_rows(cp, cs, k: float, ys, out, w_k, lo: int, hi: int, skip) 
         out[i, O_U] = cs[i, X_LAST_U] = sat(u_raw, u_max)
         out[i, O_SATURATED] = 1.0 if abs(u_raw) > u_max else 0.0
     if nn_size > 0:
-        nn_weight_step_rows(cs, w_k, lo, hi, nn_active, X_W, X_W + nn_size, nn_size, nn_step_gain, nn_kappa, nn_e2,
-                            nn_w_sigma, nn_ww)
+        nn_weight_step_rows(cs, w_k, lo, hi, scratch, X_W, X_W + nn_size, nn_size)
         for i in range(lo, hi):
-            if nn_active[i - lo] != 0:
-                cs[i, X_F_HAT] = nn_f_hat[i - lo] + cp[i, C_TE] * nn_w_sigma[i - lo]
-                out[i, O_W_NORM] = np.sqrt(nn_ww[i - lo])
+            if scratch[NN_ACTIVE, i - lo] != 0.0:
+                cs[i, X_F_HAT] = scratch[NN_F_HAT, i - lo] + cp[i, C_TE] * scratch[NN_W_SIGMA, i - lo]
+                out[i, O_W_NORM] = np.sqrt(scratch[NN_WW, i - lo])
 
 
 NONE_SKIPPED = np.empty(0, dtype=np.int64)

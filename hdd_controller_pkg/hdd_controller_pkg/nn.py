@@ -69,29 +69,39 @@ def nn_features(p, s, row: int, centres_at: int, sigma_at: int, cache_at: int, s
         s[row, cache_at + 3] = x2
 
 
+# Rows of the weights' step scratch, one column per run: whether its weights step this sample (1.0), Te K, kappa,
+# e2, F_hat_k (kept there by control_update_rows_scratch), then the step's sums W_k . sigma and W_k . W_k.
+NN_ACTIVE, NN_STEP_GAIN, NN_KAPPA, NN_E2, NN_F_HAT, NN_W_SIGMA, NN_WW = range(7)
+NN_SCRATCH = 7
+
+
 @jit_inline
-def nn_weight_step_rows(s, w_k, lo: int, hi: int, active, w_at: int, sigma_at: int, size: int, step_gain, kappa,
-                        e2, w_sigma, ww) -> None:
-    """The weights' sample step of the runs i in [lo, hi) of (runs, ...) arrays with active[i - lo] != 0, their
-    features sigma given: copy W_k = s[i, w_at:w_at + size] into w_k[i], sum w_sigma[i - lo] = W_k . sigma and
-    ww[i - lo] = W_k . W_k (each left to right from 0) and advance W_{k+1} = W_k + step_gain (sigma e2 - kappa W_k)
-    in place (step_gain = Te K; step_gain, kappa, e2 indexed as w_sigma).
+def nn_weight_step_rows(s, w_k, lo: int, hi: int, scratch, w_at: int, sigma_at: int, size: int) -> None:
+    """The weights' sample step of the runs i in [lo, hi) of (runs, ...) arrays with scratch[active, i - lo] != 0,
+    their features sigma given: copy W_k = s[i, w_at:w_at + size] into w_k[i], sum scratch[w_sigma, i - lo] =
+    W_k . sigma and scratch[ww, i - lo] = W_k . W_k (each left to right from 0) and advance W_{k+1} = W_k +
+    step_gain (sigma e2 - kappa W_k) in place (step_gain = Te K, kappa, e2 from the scratch's rows).
 
     Weight by weight over the runs, a loop LLVM vectorises when s and w_k hold the runs side by side (the engine's
-    loop passes its blocks so): each run's sums are still its own, in its own order (the same bits)."""
+    loop passes its blocks so): each run's sums are still its own, in its own order (the same bits). An inactive
+    run's values are computed too and dropped by a select, not skipped by a branch: a store under a branch keeps
+    the loop scalar, and the values written back are the ones read, so a skipped run keeps its bits."""
     for i in range(lo, hi):
-        w_sigma[i - lo] = 0.0
-        ww[i - lo] = 0.0
+        scratch[NN_W_SIGMA, i - lo] = 0.0
+        scratch[NN_WW, i - lo] = 0.0
     for j in range(size):
-        for i in range(lo, hi):
-            r = i - lo
-            if active[r] != 0:
-                wi = s[i, w_at + j]
-                sg = s[i, sigma_at + j]
-                w_sigma[r] += wi * sg
-                ww[r] += wi * wi
-                w_k[i, j] = wi
-                s[i, w_at + j] = wi + step_gain[r] * (sg * e2[r] - kappa[r] * wi)
+        for i in range(np.uint64(lo), np.uint64(hi)):
+            r = i - np.uint64(lo)
+            active = scratch[NN_ACTIVE, r] != 0.0
+            wi = s[i, w_at + j]
+            sg = s[i, sigma_at + j]
+            w_sigma = scratch[NN_W_SIGMA, r]
+            ww = scratch[NN_WW, r]
+            step = wi + scratch[NN_STEP_GAIN, r] * (sg * scratch[NN_E2, r] - scratch[NN_KAPPA, r] * wi)
+            scratch[NN_W_SIGMA, r] = w_sigma + wi * sg if active else w_sigma
+            scratch[NN_WW, r] = ww + wi * wi if active else ww
+            w_k[i, j] = wi if active else w_k[i, j]
+            s[i, w_at + j] = step if active else wi
 
 
 @jit_inline
@@ -102,9 +112,10 @@ def nn_update(p, s, w_k, row: int, centres_at: int, w_at: int, sigma_at: int, ca
     w_k[row], advance it to W_{k+1} in place and return (F_hat_{k+1}, W_k . W_k): nn_features, then
     nn_weight_step_rows on that one run (control_update_rows does the weights of a block's runs together)."""
     nn_features(p, s, row, centres_at, sigma_at, cache_at, size, inv_two_w2, x0, x1, x2)
-    active = np.ones(1, dtype=np.int64)
-    step_gain, kappa_row, e2_row = np.full(1, te * gain), np.full(1, kappa), np.full(1, e2)
-    w_sigma, ww = np.empty(1), np.empty(1)
-    nn_weight_step_rows(s, w_k, row, row + 1, active, w_at, sigma_at, size, step_gain, kappa_row, e2_row, w_sigma,
-                        ww)
-    return f_hat + te * w_sigma[0], ww[0]
+    scratch = np.zeros((NN_SCRATCH, 1))
+    scratch[NN_ACTIVE, 0] = 1.0
+    scratch[NN_STEP_GAIN, 0] = te * gain
+    scratch[NN_KAPPA, 0] = kappa
+    scratch[NN_E2, 0] = e2
+    nn_weight_step_rows(s, w_k, row, row + 1, scratch, w_at, sigma_at, size)
+    return f_hat + te * scratch[NN_W_SIGMA, 0], scratch[NN_WW, 0]

@@ -11,7 +11,8 @@ import math
 import numpy as np
 
 from hdd_common.jit import jit, jit_parallel, prange
-from hdd_controller_pkg.kernels import O_U, OUTPUT_FIELDS, control_update_rows
+from hdd_controller_pkg.kernels import C_LAW, LAW_RISE_NN, O_U, OUTPUT_FIELDS, control_update_rows_scratch
+from hdd_controller_pkg.nn import NN_SCRATCH
 from hdd_plant_pkg.kernels import M_Y, MEASUREMENT_FIELDS, PLANT_WORK, plant_advance_batch, plant_measure_batch
 
 MEASUREMENT_ROW = len(MEASUREMENT_FIELDS)
@@ -81,16 +82,34 @@ def run_loop(pp, ps, cp, cs, noise, k0: int, k1: int, meas, ctrl, weights, keep_
         w_k = column_major_copy(weights[lo:hi, 0])
         row_meas = np.empty((m, 1, MEASUREMENT_ROW))
         row_ctrl = np.empty((m, OUTPUT_ROW))
+        # Views and scratch made once, not per sample (a view costs an atomic reference count, an allocation more:
+        # for a block of one run, as many as the sample's arithmetic).
+        row_y = row_meas[:, 0, M_Y]
+        noise_k = np.empty((m, 1))
+        scratch = np.empty((NN_SCRATCH, m))
+        nn_size = w_k.shape[1]
+        # Only a RISE-NN run writes its row of w_k. In a block without one, w_k keeps its first values, and when
+        # those are all +0.0 (a run's start) the records they would be copied into already hold them (the weights'
+        # records start as zeros): the copy is skipped, which changes no bit.
+        weights_move = False
+        for i in range(m):
+            weights_move = weights_move or int(bcp[i, C_LAW]) == LAW_RISE_NN
+            for j in range(nn_size):
+                weights_move = weights_move or w_k[i, j] != 0.0 or math.copysign(1.0, w_k[i, j]) < 0.0
         for k in range(k0, k1):
-            plant_measure_batch(bpp, bps, bnoise[:, k:k + 1], row_meas, 0, 0, m)
+            for i in range(m):
+                noise_k[i, 0] = bnoise[i, k]
+            plant_measure_batch(bpp, bps, noise_k, row_meas, 0, 0, m)
             for i in range(m):
                 # measured_finite without its call: per run and sample, an array argument costs an atomic
                 # reference count.
                 if bdiverged[i] < 0 and not math.isfinite(row_meas[i, 0, M_Y]):
                     bdiverged[i] = k
-            control_update_rows(bcp, bcs, float(k), row_meas[:, 0, M_Y], row_ctrl, w_k, 0, m, bdiverged)
-            if keep_weights:
-                bweights[:, k] = w_k
+            control_update_rows_scratch(bcp, bcs, float(k), row_y, row_ctrl, w_k, 0, m, bdiverged, scratch)
+            if keep_weights and weights_move:
+                for i in range(m):
+                    for j in range(nn_size):
+                        bweights[i, k, j] = w_k[i, j]
             for i in range(m):
                 u[i] = row_ctrl[i, O_U] if bdiverged[i] < 0 else 0.0
             if every_field:

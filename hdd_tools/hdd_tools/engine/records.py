@@ -132,6 +132,8 @@ class Records:
         """Records to be filled by the loop (uninitialised: the loop writes every sample of a run that does not
         diverge; :meth:`mark_diverged` fills the rest of those that do). ``fields``: record only these (None:
         every field)."""
+        # Zeros, not uninitialised: run_loop leaves a block's weights records as they are when it has no RISE-NN
+        # run and they would be copied from +0.0.
         weights = np.zeros((runs, n if keep_weights else 1, nn_size))
         diverged_at = np.full(runs, -1, dtype=np.int64)
         if fields is None:
