@@ -86,10 +86,13 @@ class _Recorder:
         except OSError as exc:  # BrokenPipeError: it died
             raise RunFailed(f"recorder: {exc}: {self.proc.last_lines()}") from None
 
-    def open(self, bag: Path, info: Path, samples: int, deadline: float) -> None:
-        """Returns once the recorder records into ``bag``."""
+    def open(self, bag: Path, info: Path, samples: int) -> Callable[[float], None]:
+        """Ask the recorder to record into ``bag``; returns the wait (until a deadline) for it to record there."""
         self._send(request_line(bag, info, samples))
-        self._next(deadline, f"opening {bag}")
+
+        def recording(deadline: float) -> None:
+            self._next(deadline, f"opening {bag}")
+        return recording
 
     def close(self, deadline: float) -> None:
         """A run ended without every sample: the bag open now (if any) is finalised with what it holds. Its
@@ -154,15 +157,19 @@ class ManagedGraph:
         return Process(name, popen, log)
 
     def _stop_nodes(self) -> None:
+        for proc in self._signal_nodes():
+            terminate(proc.popen)
+
+    def _signal_nodes(self) -> list[Process]:
+        """Tell the running pair to exit (SIGTERM) and forget it; returns its processes, to wait for."""
         # Both at once: each node's writers wait for the other's acknowledgements before it exits, and a reader that
         # leaves counts as having acknowledged.
         procs = [self.processes.pop(name) for name in ("plant", "controller") if name in self.processes]
         for proc in procs:
             if proc.popen.poll() is None:
                 proc.popen.send_signal(signal.SIGTERM)
-        for proc in procs:
-            terminate(proc.popen)
         self.fixed, self.values = {}, {}
+        return procs
 
     def _close_recording(self, deadline: float) -> None:
         """The recorder closes the bag and stays (started again only if it does not answer)."""
@@ -187,7 +194,9 @@ class ManagedGraph:
         fixed = self._read_only_values(cfg)
         if fixed == self.fixed and all(p.popen.poll() is None for p in self.processes.values()):
             return False
-        self._stop_nodes()
+        # The new processes start (imports, their nodes made unconfigured) while the old ones exit; the new ones are
+        # configured, and make their loop topics, once the old ones are gone from the graph (a clean exit leaves it).
+        leaving = self._signal_nodes()
         self.pairs += 1
         logs = self.work_dir / "logs"
         managed = ["-p", "autostart:=false", "-p", "wait_for_recorder:=true"]
@@ -197,6 +206,8 @@ class ManagedGraph:
         self.processes["plant"] = self._start(
             "plant", [executable("hdd_plant_pkg", "plant"), "--ros-args", "--params-file", str(params), *managed],
             logs / f"plant.{self.pairs}.log")
+        for proc in leaving:
+            terminate(proc.popen)
         assert self.client is not None
         self.client.transitions([NODES["controller"], NODES["plant"]], "configure")  # each warms its kernels
         self.fixed = fixed
@@ -231,22 +242,31 @@ class ManagedGraph:
         if self._ensure_nodes(cfg, params):
             phases.mark("pair_start")
         assert self.client is not None
-        for name, values in (("controller", cfg.controller), ("plant", cfg.plant)):
-            # Only what differs from the values the node holds: it re-reads them all at activate.
-            wanted = self._settable(name, values)
-            held = self.values[name]
-            changed = {k: v for k, v in wanted.items() if k not in held or type(held[k]) is not type(v) or held[k] != v}
-            if changed:
-                self.client.set_parameters(NODES[name], changed)
-            self.values[name] = wanted
-        phases.mark("parameters")
         plant = self.processes["plant"]
         log_start = plant.log.stat().st_size  # this run's lines come after
         bag = run_dir / "bag"
         clean = False
         try:
-            recorder.open(bag, info, cfg.num_samples, deadline)
+            # The recorder opens the bag while the parameters are set: their /parameter_events come before the bag's
+            # first /clock, which a served bag leaves out (recorder_node), as when they came before it was open.
+            recording = recorder.open(bag, info, cfg.num_samples)
+            answers, wanted = [], {}
+            for name, values in (("controller", cfg.controller), ("plant", cfg.plant)):
+                # Only what differs from the values the node holds: it re-reads them all at activate.
+                wanted[name] = self._settable(name, values)
+                held = self.values[name]
+                changed = {k: v for k, v in wanted[name].items()
+                           if k not in held or type(held[k]) is not type(v) or held[k] != v}
+                if changed:
+                    answers.append(self.client.begin_set_parameters(NODES[name], changed))
+            for answered in answers:
+                answered()
+            self.values.update(wanted)
+            phases.mark("parameters")
+            recording(deadline)
             phases.mark("recorder_open")
+            # In this order, after the bag is open: the controller's "ready" line is in the bag's /rosout, and it
+            # answers the plant's sample 0.
             self.client.transition(NODES["controller"], "activate")
             self.client.transition(NODES["plant"], "activate")
             phases.mark("activate")
@@ -267,10 +287,14 @@ class ManagedGraph:
             samples = _samples(run_log)
             codes = {"plant": int(code or 0)}
             if samples == cfg.num_samples and code == 0:
+                # The controller's deactivation logs nothing and keeps its loop writers: it goes on beside the close.
+                deactivated = self.client.begin_transition(NODES["controller"], "deactivate")
                 codes["recorder"] = recorder.closed(deadline)  # it holds every sample: it closes the bag itself
                 clean = True
                 phases.mark("recorder_close")
-            self.client.transition(NODES["controller"], "deactivate")
+                deactivated()
+            else:
+                self.client.transition(NODES["controller"], "deactivate")
             phases.mark("deactivate")
         finally:
             if not clean:  # it would wait for samples that never come: it finalises what it holds
@@ -315,7 +339,7 @@ class _RunEnd:
         return self.data.decode(errors="replace")
 
     def code(self) -> int | None:
-        if self.ended is None:
+        if self.ended is None and os.stat(self.log).st_size > self.offset:  # polled: nothing read while it waits
             with open(self.log, "rb") as f:
                 f.seek(self.offset)
                 new = f.read()

@@ -75,18 +75,23 @@ class NodeClient:
 
     def transitions(self, nodes: list[str], name: str) -> None:
         """Transition ``name`` on every node at once (when their order does not matter), each answered."""
+        for answered in [self.begin_transition(node, name) for node in nodes]:
+            answered()
+
+    def begin_transition(self, node: str, name: str) -> Callable[[], None]:
+        """Request transition ``name`` of ``node``; returns the wait for its answer (raises RunFailed if refused)."""
         from lifecycle_msgs.srv import ChangeState
 
-        calls = []
-        for node in nodes:
-            client = self._client(node, "change_state")
-            self._ready(client.service_is_ready, f"{node} {name}")
-            request = ChangeState.Request()
-            request.transition.id = TRANSITIONS[name]
-            calls.append((node, client.call_async(request)))
-        for node, future in calls:
+        client = self._client(node, "change_state")
+        self._ready(client.service_is_ready, f"{node} {name}")
+        request = ChangeState.Request()
+        request.transition.id = TRANSITIONS[name]
+        future = client.call_async(request)
+
+        def answered() -> None:
             if not self._wait(future, f"{node} {name}").success:
                 raise RunFailed(f"{node}: transition {name} refused (see its log)")
+        return answered
 
     def state(self, node: str) -> str:
         from lifecycle_msgs.srv import GetState
@@ -96,15 +101,23 @@ class NodeClient:
         return self._wait(client.call_async(GetState.Request()), f"{node} get_state").current_state.label
 
     def set_parameters(self, node: str, values: dict[str, object]) -> None:
+        self.begin_set_parameters(node, values)()
+
+    def begin_set_parameters(self, node: str, values: dict[str, object]) -> Callable[[], None]:
+        """Request ``values`` on ``node``; returns the wait for its answer (raises RunFailed if any is refused)."""
         from rclpy.parameter import Parameter
 
         client = self._client(node, "parameters")
         self._ready(client.services_are_ready, f"{node} parameters")
         params = [Parameter(name, value=value) for name, value in values.items()]
-        results = self._wait(client.set_parameters(params), f"{node} set_parameters").results
-        refused = [f"{p.name}: {r.reason}" for p, r in zip(params, results) if not r.successful]
-        if refused:
-            raise RunFailed(f"{node} refused parameters: {'; '.join(refused)}")
+        future = client.set_parameters(params)
+
+        def answered() -> None:
+            results = self._wait(future, f"{node} set_parameters").results
+            refused = [f"{p.name}: {r.reason}" for p, r in zip(params, results) if not r.successful]
+            if refused:
+                raise RunFailed(f"{node} refused parameters: {'; '.join(refused)}")
+        return answered
 
     def close(self) -> None:
         import rclpy
