@@ -4,10 +4,10 @@ transitions.
 The study's main job runs dozens of configurations. Starting a plant, a controller and a recorder per run costs
 process start-up, discovery and the plant's fault.discovery_wait (3.5 s) each time. Here they are started once, the
 nodes managed (autostart:=false, docs/lifecycle.md), the recorder serving one bag after another (recorder_node
---serve, standins/bag_switch.py), and each run is: the run's parameters set on both nodes (they are inactive), the
-recorder told to open the run's bag, activate the controller, activate the plant; the plant runs num_samples
-samples from sample 0 on a fresh model and goes back to inactive; the recorder closes the bag once it holds every
-sample; deactivate the controller. Each node re-reads its parameters at activate and starts from its initial state,
+--serve, standins/bag_switch.py), and each run is: the recorder told to open the run's bag while the run's
+parameters are set on both nodes (they are inactive; every request in flight at once), activate the controller,
+activate the plant; the plant runs num_samples samples from sample 0 on a fresh model and goes back to inactive;
+the recorder closes the bag once it holds every sample, while the controller is deactivated. Each node re-reads its parameters at activate and starts from its initial state,
 with a fresh fault writer, so each run's bag equals the bag of freshly started nodes
 (tests/graph/test_study_nodes_once.py). Every wait is for an event: a service's answer, a line of the plant's log
 (read as it grows), the recorder's answer on its stdout.
