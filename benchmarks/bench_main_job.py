@@ -17,6 +17,7 @@ Writes benchmarks/results_main_job.json (--json).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import inspect
 import json
 import os
@@ -197,6 +198,28 @@ def trust_check(repeats: int, tmp: Path, max_runs: int = 40) -> dict:
             "rogue_commands_applied": sum(r["rogue_commands_applied"] for r in rows)}
 
 
+# --- the variants' outputs compared
+def same_outputs(a: Path, b: Path) -> dict[str, Any]:
+    """Whether two study outputs hold the same runs: every score but the bag's path (NaN equal to NaN), and every
+    message of every loop topic and /clock byte for byte (not the log and publish times, wall-clock dependent)."""
+    from hdd_common.topics import CLOCK, LOOP_TOPICS
+    from hdd_tools.bag import open_bag
+
+    def scores(out: Path) -> dict[str, dict]:
+        return {s["run"]: {k: v for k, v in s.items() if k != "bag"}
+                for s in json.loads((out / "scores.json").read_text())}
+
+    sa, sb = scores(a), scores(b)
+    differ = sorted(run for run in sa.keys() | sb.keys() if json.dumps(sa.get(run)) != json.dumps(sb.get(run)))
+    bags = []
+    for run in sorted(sa.keys() & sb.keys()):
+        bag_a, bag_b = open_bag(a / "runs" / run / "bag"), open_bag(b / "runs" / run / "bag")
+        if any(list(bag_a.raw(t).data) != list(bag_b.raw(t).data) for t in (*LOOP_TOPICS, CLOCK)):
+            bags.append(run)
+    return {"runs": len(sa), "scores_differ": differ, "bags_differ": bags,
+            "identical": not differ and not bags and sa.keys() == sb.keys()}
+
+
 # --- the driver
 def run_variant(name: str, tree: Path, once: bool, args: argparse.Namespace, tmp: Path, round_: int) -> dict:
     out, result = tmp / f"round{round_}_{name}", tmp / f"round{round_}_{name}.json"
@@ -230,7 +253,10 @@ def summary(result: dict) -> str:
 def show(report: dict) -> None:
     """The rounds, their ratios and per-run steps, and the trust check, from a results JSON."""
     for r, rnd in enumerate(report.get("rounds", []), 1):
-        print(f"round {r} ({' then '.join(rnd['order'])}): ratio {' / '.join(report['variants'])} {rnd['ratio']:.3f}")
+        same = rnd.get("same_outputs", {})
+        print(f"round {r} ({' then '.join(rnd['order'])}): ratio {' / '.join(report['variants'])} {rnd['ratio']:.3f}"
+              + (f"; bags and scores {'identical' if same['identical'] else 'DIFFER'} ({same['runs']} runs)"
+                 if same else ""))
         for name in report["variants"]:
             res = rnd["results"][name]
             print("  " + summary(res))
@@ -263,6 +289,8 @@ def main() -> int:
     parser.add_argument("--tree", type=Path, help="compare with the checkout at this path (its env.sh is sourced)")
     parser.add_argument("--trust", type=int, default=0, metavar="N",
                         help="also time the trust check N times: a rogue commander appearing while the nodes are up")
+    parser.add_argument("--keep", type=Path, metavar="DIR",
+                        help="keep every round's study output in DIR (to compare the variants' bags and scores)")
     parser.add_argument("--json", default=str(REPO / "benchmarks" / "results_main_job.json"))
     parser.add_argument("--show", action="store_true", help="print what the --json file holds, run nothing")
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
@@ -285,7 +313,10 @@ def main() -> int:
     def write(rounds: list[dict], trust: dict | None) -> None:
         write_json(args.json, variants, rounds, trust)
 
-    with tempfile.TemporaryDirectory(prefix="bench_main_job_") as tmp:
+    if args.keep:
+        args.keep.mkdir(parents=True, exist_ok=True)
+    with (contextlib.nullcontext(str(args.keep.resolve())) if args.keep else
+          tempfile.TemporaryDirectory(prefix="bench_main_job_")) as tmp:
         if args.trust:
             write(rounds, trust_check(args.trust, Path(tmp)))
         for r in range(args.rounds):
@@ -298,7 +329,10 @@ def main() -> int:
                   f"{variants[0][0]}/{variants[1][0]} {ratio:.3f}"
                   + (f"; outside the loops {(a['total_s'] - loops[0]) / (b['total_s'] - loops[1]):.3f}"
                      if all(loops) else ""))
-            rounds.append({"order": [n for n, _t, _o in order], "results": results, "ratio": ratio})
+            same = same_outputs(*(Path(tmp) / f"round{r}_{v[0]}" for v in variants))
+            print(f"  outputs {'identical' if same['identical'] else 'DIFFER'}: {same}", flush=True)
+            rounds.append({"order": [n for n, _t, _o in order], "results": results, "ratio": ratio,
+                           "same_outputs": same})
             write(rounds, None)
     if rounds:
         print(f"median ratio {variants[0][0]}/{variants[1][0]} "
