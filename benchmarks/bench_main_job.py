@@ -99,7 +99,7 @@ def worker(args: argparse.Namespace) -> int:
         def instrumented(self: Any, cfg: Any, run_dir: Path, **kwargs: Any) -> Any:
             t0 = time.time()
             result = run(self, cfg, run_dir, **kwargs)
-            calls.append((t0, time.time()))
+            calls.append((t0, time.time(), Path(run_dir).name))
             phases.append(dict(getattr(result, "phases", {}) or {}))
             return result
 
@@ -107,34 +107,35 @@ def worker(args: argparse.Namespace) -> int:
     load0 = os.getloadavg()[0]
     t0 = time.perf_counter()
     # As run_paper_study.py runs it (a checkout without figures drawn beside the runs draws them in the report).
-    figures = {"figures": True} if "figures" in inspect.signature(study.run_study).parameters else {}
-    scores = study.run_study(out, runs=runs, force=True, progress=lambda _m: None, nodes_once=args.once, **figures)
+    accepted = inspect.signature(study.run_study).parameters
+    options: dict[str, Any] = {"figures": True} if "figures" in accepted else {}
+    if args.lanes > 1:
+        if "lanes" not in accepted:
+            raise SystemExit(f"{REPO}: the study has no lanes")
+        options["lanes"] = args.lanes
+    scores = study.run_study(out, runs=runs, force=True, progress=lambda _m: None, nodes_once=args.once, **options)
     t1 = time.perf_counter()
     study.write_report(out, scores, "bench_main_job")
     t2 = time.perf_counter()
     per_run = []
-    segments = _plant_segments(out / "nodes") if args.once else []
-    for i, (start, end) in enumerate(calls):
+    # The plant log's stamps only for one lane: lanes run side by side, each with logs of its own.
+    segments = _plant_segments(out / "nodes") if args.once and args.lanes == 1 else []
+    for i, (start, end, name) in enumerate(calls):
         seg = segments[i] if i < len(segments) else {}
-        nxt = calls[i + 1][0] if i + 1 < len(calls) else None
-        row = {"run": runs_in_order(runs, args.once)[i].name, "total": end - start,
+        nxt = calls[i + 1][0] if i + 1 < len(calls) and args.lanes == 1 else None
+        row = {"run": name, "total": end - start,
                "setup": seg.get("waiting", start) - start, "wait": seg.get("starting", 0) - seg.get("waiting", 0),
                "loop": seg.get("complete", 0) - seg.get("starting", 0),
                "drain": seg.get("ended", 0) - seg.get("complete", 0), "close": end - seg.get("ended", end),
                "gap": (nxt - end) if nxt is not None else 0.0, "phases": phases[i]}
         per_run.append(row)
     scoring = [b - a for a, b in scored]
-    result = {"variant": args.variant, "tree": str(REPO), "runs": len(runs),
+    result = {"variant": args.variant, "tree": str(REPO), "runs": len(runs), "lanes": args.lanes,
               "samples": sum(r.cfg.num_samples for r in runs), "load_start": load0, "load_end": os.getloadavg()[0],
               "study_s": t1 - t0, "report_s": t2 - t1, "total_s": t2 - t0, "scoring_s": sum(scoring),
               "per_run": per_run}
     Path(args.json).write_text(json.dumps(result, indent=1))
     return 0
-
-
-def runs_in_order(runs: list[Any], once: bool) -> list[Any]:
-    """The order the study runs them in (nodes once: grouped by sample time, as study.run_study does)."""
-    return sorted(runs, key=lambda r: float(r.cfg.plant["sample_time"])) if once else runs
 
 
 # --- the trust check with the nodes up
@@ -221,10 +222,12 @@ def same_outputs(a: Path, b: Path) -> dict[str, Any]:
 
 
 # --- the driver
-def run_variant(name: str, tree: Path, once: bool, args: argparse.Namespace, tmp: Path, round_: int) -> dict:
+def run_variant(name: str, tree: Path, once: bool, args: argparse.Namespace, tmp: Path, round_: int,
+                lanes: int = 1) -> dict:
     out, result = tmp / f"round{round_}_{name}", tmp / f"round{round_}_{name}.json"
     cmd = [sys.executable if tree == REPO else "python", str(HERE), "--worker", "--variant", name, "--out", str(out),
            "--json", str(result), *(["--once"] if once else []), *(["--spread"] if args.spread else []),
+           *(["--lanes", str(lanes)] if lanes > 1 else []),
            *(["--runs", str(args.runs)] if args.runs else []),
            *(["--samples", str(args.samples)] if args.samples else [])]
     env = dict(os.environ)
@@ -289,6 +292,8 @@ def main() -> int:
     parser.add_argument("--tree", type=Path, help="compare with the checkout at this path (its env.sh is sourced)")
     parser.add_argument("--trust", type=int, default=0, metavar="N",
                         help="also time the trust check N times: a rogue commander appearing while the nodes are up")
+    parser.add_argument("--lanes", type=int, default=1, metavar="N",
+                        help="this checkout's study in N lanes (managed_lanes); without --tree, against 1 lane")
     parser.add_argument("--keep", type=Path, metavar="DIR",
                         help="keep every round's study output in DIR (to compare the variants' bags and scores)")
     parser.add_argument("--json", default=str(REPO / "benchmarks" / "results_main_job.json"))
@@ -304,6 +309,7 @@ def main() -> int:
         show(json.loads(Path(args.json).read_text()))
         return 0
     variants = ([("new", REPO, True), ("old", args.tree.resolve(), True)] if args.tree else
+                [("lanes", REPO, True), ("one_lane", REPO, True)] if args.lanes > 1 else
                 [("once", REPO, True), ("fresh", REPO, False)])
     runs = pick_runs(args.runs, args.spread, args.samples)
     print(f"{len(runs)} runs, {sum(r.cfg.num_samples for r in runs)} samples, variants "
@@ -321,7 +327,9 @@ def main() -> int:
             write(rounds, trust_check(args.trust, Path(tmp)))
         for r in range(args.rounds):
             order = variants if r % 2 == 0 else variants[::-1]
-            results = {name: run_variant(name, tree, once, args, Path(tmp), r) for name, tree, once in order}
+            results = {name: run_variant(name, tree, once, args, Path(tmp), r,
+                                         args.lanes if name in ("new", "lanes") else 1)
+                       for name, tree, once in order}
             a, b = (results[v[0]] for v in variants)
             ratio = a["total_s"] / b["total_s"]
             loops = [sum(x["loop"] for x in res["per_run"]) for res in (a, b)]

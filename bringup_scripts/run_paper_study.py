@@ -25,6 +25,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--fresh-nodes", action="store_true",
                         help="start a plant and a controller process per run (default: once per sample time, driven "
                         "through their lifecycle transitions run by run; the same bags, docs/lifecycle.md)")
+    parser.add_argument("--lanes", type=int, default=1, metavar="N",
+                        help="N node graphs side by side, each a plant, a controller and a recorder on a ROS domain of "
+                        "its own, taking the next run as each ends (default %(default)s; the same bags)")
     parser.add_argument("--readme", action="store_true",
                         help="then rewrite the Table 2 block of README.md from the report")
     args = parser.parse_args(argv)
@@ -32,7 +35,7 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out)
     try:
         scores = run_study(out, args.param, force=args.force, composed=args.composed,
-                           nodes_once=not args.fresh_nodes, figures=True)
+                           nodes_once=not args.fresh_nodes, figures=True, lanes=args.lanes)
     except (ConfigError, RunFailed) as exc:
         print(f"run_paper_study: FAILED: {exc}", file=sys.stderr)
         return 1

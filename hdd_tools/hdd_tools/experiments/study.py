@@ -112,33 +112,37 @@ def _reusable(run_dir: Path, cfg: RunConfig, mode: str) -> bool:
 def run_study(out: Path, overrides: list[str] | None = None, force: bool = False,
               progress: Callable[[str], None] = print, composed: bool = False,
               runs: Sequence[StudyRun] | None = None, nodes_once: bool = False,
-              figures: bool = False) -> list[dict[str, Any]]:
+              figures: bool = False, lanes: int = 1) -> list[dict[str, Any]]:
     """``composed``: each run's nodes in one process (hdd_tools.rostools.composed), else separate processes.
     ``nodes_once``: separate processes started once (per set of read-only values) and driven through their lifecycle
     transitions run by run (hdd_tools.rostools.managed_graph); the same bags. ``figures``: the report's margins
     are computed, and each of its figures drawn as soon as its runs are scored, beside the next runs (write_report
-    then takes them as they are)."""
+    then takes them as they are). ``lanes`` (nodes_once): that many managed graphs side by side, each on a ROS
+    domain of its own (hdd_tools.rostools.managed_lanes); the same bags."""
     runs = list(runs) if runs is not None else study_configs(overrides)
     if nodes_once and not composed:
-        from hdd_tools.rostools.managed_graph import ManagedGraph
+        from hdd_tools.rostools.managed_lanes import managed_lanes
 
-        # Grouped by sample time (read only on a running node: one node pair per group), scores in the study's order.
-        order = sorted(range(len(runs)), key=lambda i: float(runs[i].cfg.plant["sample_time"]))
-        with ManagedGraph(out / "nodes", timeout=600) as graph:
-            done = _run_all(out, [runs[i] for i in order], force, progress, composed, graph,
+        # Grouped by sample time (read only on a running node: one node pair per group), scores in the study's order;
+        # with lanes, the longest runs of a group first, so that the lanes end their groups at about the same time.
+        order = sorted(range(len(runs)), key=lambda i: (float(runs[i].cfg.plant["sample_time"]),
+                                                        -runs[i].cfg.num_samples if lanes > 1 else 0))
+        with managed_lanes(out / "nodes", lanes, timeout=600) as graphs:
+            done = _run_all(out, [runs[i] for i in order], force, progress, composed, graphs,
                             tuple(overrides or ()) if figures else None)
         scores: list[dict[str, Any]] = [{}] * len(runs)
         for score, i in zip(done, order):
             scores[i] = score
         return scores
-    return _run_all(out, runs, force, progress, composed, None, tuple(overrides or ()) if figures else None)
+    return _run_all(out, runs, force, progress, composed, [], tuple(overrides or ()) if figures else None)
 
 
 def _run_all(out: Path, runs: Sequence[StudyRun], force: bool, progress: Callable[[str], None], composed: bool,
-             graph: Any, report: tuple[str, ...] | None) -> list[dict[str, Any]]:
+             graphs: Sequence[Any], report: tuple[str, ...] | None) -> list[dict[str, Any]]:
     """Each run, then its scoring (and the figure it completes) in a thread beside the next run: the loop runs in
-    the node processes. ``report``: the overrides the report's margins are computed with there too (else None:
-    neither figures nor margins)."""
+    the node processes (``graphs``: managed graphs, each taking the next run; none: fresh nodes per run).
+    ``report``: the overrides the report's margins are computed with there too (else None: neither figures nor
+    margins)."""
     mode = "composed" if composed else "node_graph"
     figure_runs: dict[tuple[str, str], set[str]] = {}
     for run in runs:
@@ -157,13 +161,14 @@ def _run_all(out: Path, runs: Sequence[StudyRun], force: bool, progress: Callabl
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="study-scoring") as scoring:
         if report is not None:
             scoring.submit(_all_margins, sorted({r.cfg.scenario for r in runs}), report)
-        pending: list[Future[dict[str, Any]]] = []
-        for i, run in enumerate(runs, 1):
-            for done in (f for f in pending if f.done()):
+        pending: list[Future[dict[str, Any]] | None] = [None] * len(runs)
+
+        def run_one(i: int, run: StudyRun, graph: Any) -> None:
+            for done in (f for f in pending if f is not None and f.done()):
                 done.result()  # a scoring that failed stops the study now
             cfg = run.cfg
             run_dir = out / "runs" / run.name
-            prefix = (f"[{i:2d}/{len(runs)}] {cfg.scenario:<11} {cfg.controller_type:<7} "
+            prefix = (f"[{i + 1:2d}/{len(runs)}] {cfg.scenario:<11} {cfg.controller_type:<7} "
                       f"Te={float(cfg.plant['sample_time']) * 1e6:g} us {run.configuration.name}")
             check = False
             if not force and _reusable(run_dir, cfg, mode):
@@ -183,8 +188,16 @@ def _run_all(out: Path, runs: Sequence[StudyRun], force: bool, progress: Callabl
                     result = run_graph(cfg, run_dir, record=True, timeout=600)
                 progress(f"{prefix}: {cfg.num_samples} samples in {time.monotonic() - t0:.1f} s "
                          f"({result.samples_per_second:.0f} samples/s lock-step)")
-            pending.append(scoring.submit(score, run, run_dir, check))
-        return [f.result() for f in pending]
+            pending[i] = scoring.submit(score, run, run_dir, check)
+
+        if len(graphs) > 1:
+            from hdd_tools.rostools.managed_lanes import run_lanes
+
+            run_lanes(list(enumerate(runs)), graphs, lambda job, graph: run_one(*job, graph))
+        else:
+            for i, run in enumerate(runs):
+                run_one(i, run, graphs[0] if graphs else None)
+        return [f.result() for f in pending if f is not None]
 
 
 def _score(run: StudyRun, run_dir: Path) -> dict[str, Any]:

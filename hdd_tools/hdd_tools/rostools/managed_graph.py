@@ -132,7 +132,8 @@ class ManagedGraph:
         self.recorders = 0  # recorder processes started (one, unless a run failed)
 
     def __enter__(self) -> ManagedGraph:
-        self.client = NodeClient()
+        domain = self.env.get("ROS_DOMAIN_ID", "").strip()  # the nodes' domain: the client calls them there
+        self.client = NodeClient(int(domain) if domain else None)
         return self
 
     def __exit__(self, *exc: object) -> None:

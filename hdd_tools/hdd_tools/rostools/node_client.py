@@ -18,13 +18,14 @@ class NodeClient:
     """A hidden rclpy node in this process, spun in a thread, calling the nodes' parameter and lifecycle services.
     Its service clients are made once per node and kept: a new client would wait for discovery at every call."""
 
-    def __init__(self) -> None:
+    def __init__(self, domain_id: int | None = None) -> None:
+        """``domain_id``: the ROS domain of the nodes it calls (None: ROS_DOMAIN_ID's)."""
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
 
         self.context = rclpy.Context()
-        rclpy.init(args=[], context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        rclpy.init(args=[], context=self.context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node(f"_hdd_study_{os.getpid()}", context=self.context,
                                       start_parameter_services=False, enable_rosout=False)
         self.executor = SingleThreadedExecutor(context=self.context)
