@@ -139,6 +139,37 @@ def render_compare(results: dict[str, Any]) -> list[str]:
             *_table(["benchmark", "figure", "median HEAD / REV", "rounds (min-max)"], rows)]
 
 
+def render_main_job(results: dict[str, Any]) -> list[str]:
+    """bench_main_job.py: per round and variant the study's wall time, its loops and the rest; the trust check."""
+    rows = []
+    for r, rnd in enumerate(results.get("rounds", []), 1):
+        same = rnd.get("same_outputs", {})
+        for name in results["variants"]:
+            res = rnd["results"][name]
+            per_run = res["per_run"]
+            loops = sum(row["phases"].get("run", row["loop"]) for row in per_run)
+            rows.append([r, name, res["runs"], res["samples"], format_number(res["total_s"], 3),
+                         format_number(loops, 3), format_number(res["total_s"] - loops, 3),
+                         f"{_load(res['load_start'])} / {_load(res['load_end'])}",
+                         _ratio(rnd["ratio"]) if name == results["variants"][0] else "",
+                         ("yes" if same.get("identical") else "NO") if same else "-"])
+    lines = []
+    if rows:
+        first, second = results["variants"][:2]
+        lines += [f"Measured by `{results['command']}`; the variants in turns, each round in both orders. The figure is "
+                  f"the ratio {first} / {second} within a round (below 1: {first} is faster), median "
+                  f"{_ratio(results['ratio_median'])}; absolute times follow the machine's load.", "",
+                  *_table(["round", "variant", "runs", "samples", "main job [s]", "loops [s]", "outside the loops [s]",
+                           "load before / after", f"{first} / {second}", "same bags and scores"], rows)]
+    trust = results.get("trust_check")
+    if trust:
+        times = ", ".join(format_number(row["seconds_from_rogue_up_to_refusal"], 3) for row in trust["repeats"])
+        lines += ["", f"Trust check with the nodes up (`{results['trust_command']}`; {trust['run']}): a rogue commander "
+                  f"refused {times} s after it appeared (median {format_number(trust['median_s'], 3)} s), "
+                  f"{trust['rogue_commands_applied']} of its commands applied."]
+    return lines
+
+
 @dataclass(frozen=True)
 class Block:
     name: str
@@ -164,6 +195,7 @@ BLOCKS: tuple[Block, ...] = (
     Block("memory", "docs/speed.md", "benchmarks/results_memory.json", render_memory),
     Block("compare", "docs/speed.md", "benchmarks/results_compare.json", render_compare),
     Block("compare_simulator", "docs/speed.md", "benchmarks/results_compare_simulator.json", render_compare),
+    Block("main_job", "docs/speed.md", "benchmarks/results_main_job.json", render_main_job),
 )
 
 
