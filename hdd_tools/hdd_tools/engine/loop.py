@@ -56,7 +56,7 @@ def run_loop(pp, ps, cp, cs, noise, k0: int, k1: int, meas, ctrl, weights, keep_
     holding the latest W_k. A run whose measurement is not finite stops there (a single run raises at that
     sample): diverged_at[i] = k, its later records are left as they were, and its plant is held (command 0)
     while the others go on. record_offset: sample k is recorded at index k - record_offset (records of the window
-    [k0, k1) alone, as online_metrics steps a run; weights with keep_weights stay indexed by k)."""
+    [k0, k1) alone, as analysis.online_scores steps a batch; weights with keep_weights stay indexed by k)."""
     n_runs = ps.shape[1]
     every_field = columns.shape[0] == 0
     for b in prange((n_runs + RUN_BLOCK - 1) // RUN_BLOCK):
