@@ -1,5 +1,6 @@
 """What plant and controller share to supervise the loop, without ROS: exit codes, the fault topic's settings, the
-`autostart` parameter, and the binding of a node to the one publisher of its input topic it trusts.
+`autostart` parameter, the binding of a node to the one publisher of its input topic it trusts, what a node does
+about an untrusted one, and the log line of a run-time parameter change.
 
 The ROS side (hdd_common.ros.fault_reporter: the FaultEvent writer, its QoS and the drain on exit; hdd_common.ros.managed_node:
 the lifecycle transitions) reads its settings from here, so both nodes use the same ones.
@@ -10,7 +11,8 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
 from hdd_common import topics
-from hdd_common.commander_guard import NAMING_TIMEOUT, TRUSTED, Publisher, PublisherGuard, Verdict, settle_names
+from hdd_common.commander_guard import (ABSENT, NAMING_TIMEOUT, TRUSTED, Publisher, PublisherGuard, Verdict,
+                                        settle_names)
 from hdd_common.param_spec import ParamSpec
 
 EXIT_OK = 0  # every sample run (plant), or stopped by SIGINT/SIGTERM
@@ -78,3 +80,27 @@ class TrustBinding:
 
 def trusted_again(verdict: Verdict) -> bool:
     return verdict.kind == TRUSTED
+
+
+def trusted_left(verdict: Verdict, matched: int, bus_fed: bool) -> bool:
+    """The trusted publisher left the graph: nobody listed, none of our reader's writers matched (a clean exit leaves
+    at once; a killed one stays listed until its DDS lease ends). Composed, the graph says nothing of the bus."""
+    return verdict.kind == ABSENT and verdict.trusted is not None and not bus_fed and matched == 0
+
+
+# What a node does about an untrusted publisher of its input (docs/security.md).
+REFUSE = "refuse"  # composed: no outside publisher reaches the node; reported, nothing to do
+STOP = "stop"  # the run (plant) or the process (controller) stops, exit code EXIT_FAULT_STOP
+HOLD = "hold"  # every message refused, the last command held, until the trusted publisher is alone again
+
+
+def untrusted_action(bus_fed: bool, configured: str) -> str:
+    """REFUSE, STOP or HOLD; ``configured``: the node's fault.commander_action / fault.plant_action."""
+    if bus_fed:
+        return REFUSE
+    return STOP if configured == STOP else HOLD
+
+
+def applied_text(k: int, changes: dict[str, object]) -> str:
+    """The log line of run-time parameter changes applied at sample ``k``."""
+    return f"sample {k}: applied " + ", ".join(f"{n}={v!r}" for n, v in changes.items())

@@ -3,6 +3,7 @@
 `controller_type` selects the law (rise_nn or pd); the console scripts `rise_nn` and `pd` preset it. The laws
 live in controllers.py (RISE in rise.py, NN in nn.py, PD in pd.py); this file only moves messages, as CDR bytes
 (hdd_common.ros.wire) over raw DDS or, in composed mode, the intra-process bus (hdd_common.ros.loop_transport).
+What to do with each measurement and each plant run is decided without ROS (measurement_supervisor.py).
 """
 from __future__ import annotations
 
@@ -11,26 +12,27 @@ import sys
 import time
 
 from hdd_common import topics
-from hdd_common.ros import ros_params, wire
+from hdd_common.commander_guard import Verdict
 from hdd_common.display import DisplayGate
-from hdd_common.commander_guard import ABSENT, Verdict, publishers_of
+from hdd_common.loop_supervision import (EXIT_FAULT_STOP, EXIT_USAGE, REFUSE, STOP, applied_text, trusted_again,
+                                         untrusted_action)
+from hdd_common.ros import ros_params, wire
 from hdd_common.ros.fault_reporter import FaultReporter, drain
-from hdd_common.loop_supervision import EXIT_FAULT_STOP, FAULT_TOPIC, TrustBinding, trusted_again
-from hdd_common.ros.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription, matched_writer_count
+from hdd_common.ros.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription
 from hdd_common.ros.managed_node import ManagedLoopNode, destroy_loop_entities
-from hdd_common.node_cli import NodeUsage, TopicUse
 from hdd_common.ros.recorder_match import recorder_reads
 from hdd_common.ros.ros_runtime import StartupError, run_node
+from hdd_common.ros.trusted_topic import TrustedTopic
 from hdd_interfaces.msg import ControllerState, Measurement, VcmCommand
 from rclpy.duration import Duration
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from hdd_controller_pkg import parameters
 from hdd_controller_pkg.controllers import ControlOutput, make_controller, retuned
+from hdd_controller_pkg.measurement_supervisor import (GAP, IN_ORDER, NEW_RUN, PLANT_GONE_TIMEOUT, STALE,
+                                                       MeasurementSupervisor)
 from hdd_controller_pkg.seek_action import SeekActionServer
-
-# s: a plant run is over when no plant publishes measurements for this long; the controller then waits for the next
-PLANT_GONE_TIMEOUT = 2.0
+from hdd_controller_pkg.usage import usage
 
 
 class ControllerNode(ManagedLoopNode):
@@ -41,6 +43,7 @@ class ControllerNode(ManagedLoopNode):
                  **node_kwargs) -> None:
         super().__init__("hdd_controller", **node_kwargs)
         self.bus = bus
+        self.plant_bus_fed = bus is not None  # composed: measurements come over the bus, outsiders cannot reach us
         self.preset = {"controller_type": controller_type} if controller_type else None
         law, plumbing = ros_params.declare_checked(self, parameters.PARAMETERS, parameters.NODE_PARAMETERS,
                                                    parameters.validate_values, self.preset)
@@ -51,9 +54,8 @@ class ControllerNode(ManagedLoopNode):
         self.active = False
         self.configured = False
         self.seek = None
-        self.pub_cmd = self.pub_state = self.sub_meas = self.plant_watch = None
-        self.next_k: int | None = None
-        self.ignored = self.refused = 0
+        self.pub_cmd = self.pub_state = self.sub_meas = self.plant_watch = self.plants = None
+        self.sup = MeasurementSupervisor()  # the plant run under way (a fresh one per run)
         self.last_run: tuple[int, int, int] | None = None  # (next sample, ignored, refused) of the last plant run
         # Runtime changes: validated when set, applied once at the start of the next sample.
         self.pending: dict[str, object] = {}
@@ -74,11 +76,8 @@ class ControllerNode(ManagedLoopNode):
 
     def _read_parameters(self) -> dict[str, object]:
         """The parameters in effect (those set since the last read included), validated; returns the plumbing."""
-        law = {spec.name: self.get_parameter(spec.name).value for spec in parameters.PARAMETERS}
-        plumbing = {spec.name: self.get_parameter(spec.name).value for spec in parameters.NODE_PARAMETERS}
-        reasons = parameters.validate_values(law)
-        if reasons:
-            raise StartupError("; ".join(reasons))
+        law, plumbing = ros_params.read_checked(self, parameters.PARAMETERS, parameters.NODE_PARAMETERS,
+                                                parameters.validate_values)
         self.pending.clear()
         self.values.clear()
         self.values.update(law)
@@ -102,9 +101,9 @@ class ControllerNode(ManagedLoopNode):
         self.pub_state = LoopPublisher(self, ControllerState, topics.CONTROLLER_STATE, qos, bus, display=self.display)
         self.sub_meas = create_loop_subscription(self, Measurement, topics.MEASUREMENT, self._on_measurement, qos,
                                                  bus)
-        self._plants_matched_now = matched_writer_count(self.sub_meas)  # read per measurement
+        # Who sends measurements (docs/security.md): one trusted publisher of /hdd/measurement per plant run.
+        self.plants = TrustedTopic(self, topics.MEASUREMENT, self.sub_meas, self.plant_bus_fed)
         self.plant_watch = self.create_timer(0.1, self._watch_plant)
-        self.plant_bus_fed = bus is not None  # composed: measurements come over the bus, outsiders cannot reach us
 
     def activate_loop(self) -> None:
         """Answer measurements from now on, with the parameters in effect now (set while inactive included): the
@@ -134,16 +133,9 @@ class ControllerNode(ManagedLoopNode):
         """The state a freshly started controller has before its first measurement: the law at its initial state,
         no plant trusted yet, nothing held, nothing counted (each plant run is answered as by a new process)."""
         self.controller = make_controller(self.values)
-        self.next_k = None
-        self.last_y: float | None = None  # last good measurement (held for a refused one)
-        self.plant_seen_at: float | None = None  # last wall time a plant publisher was matched, once running
-        self.plant_binding = TrustBinding()
-        self.plant_untrusted_k0: int | None = None  # first sample answered untrusted; None = trusted
-        self.held_command: tuple[float, float, bool] = (0.0, 0.0, False)  # (u, u_raw, saturated) last computed
-        self.measurements_untrusted = 0
-        self._fault_k, self._fault_stamp = 0, None
-        self.ignored = 0
-        self.refused = 0  # non-finite measurements (answered with the last command, the law not updated)
+        self.sup = MeasurementSupervisor()
+        if self.plants is not None:
+            self.plants.release()
 
     def _wait_for_recorder(self, timeout: float = 30.0) -> None:
         deadline = time.monotonic() + timeout
@@ -155,60 +147,44 @@ class ControllerNode(ManagedLoopNode):
                 raise StartupError("no recorder subscribed to the command and controller-state topics")
             time.sleep(0.005)  # matching happens in the middleware's threads, not in this executor
 
+    # --- the loop
     def _on_measurement(self, data: bytes) -> None:
         if not self.active:
             return  # inactive (a manager deactivated us): no answer, the plant's command_timeout decides
         try:
-            try:
-                sec, nanosec, k, sample_time, y = wire.decode_measurement(data)
-            except ValueError:  # not our layout (big-endian, XCDR2...): rclpy reads it
-                sec, nanosec, k, sample_time, y = wire.decode_or_fallback(data, wire.decode_measurement, Measurement)
+            sec, nanosec, k, sample_time, y = wire.decode_or_fallback(data, wire.decode_measurement, Measurement)
         except ValueError as exc:
-            self.ignored += 1
+            self.sup.ignored += 1
             self.get_logger().warning(f"unreadable measurement ignored: {exc}", throttle_duration_sec=1.0)
             return
         stamp = (sec, nanosec)
         if not self._measurement_trusted(k, stamp):
             return
         if sample_time != self.sample_time:
-            self.get_logger().error(
-                f"sample_time mismatch: controller {self.sample_time:g} s, plant {sample_time:g} s; "
-                "give both nodes the same sample_time")
-            if not self.done.done():
-                # One command carrying our sample time, so that the plant refuses the pair too.
-                self.pub_cmd.publish(wire.encode_vcm_command(sec, nanosec, k, self.sample_time, 0.0, 0.0, False))
-                # Exiting at once could take the unsent command with us: the plant would never learn why.
-                self.pub_cmd.wait_for_all_acked(Duration(seconds=5.0))
-                self.done.set_result(2)
+            self._sample_time_mismatch(sec, nanosec, k, sample_time)
             return
-        if k == 0 and self.next_k is not None:
-            # Sample 0 again from the trusted plant: a new run of it (a managed plant activated again). Answered as
-            # a freshly started controller would.
-            self._new_plant_run()
-            self._fault_k, self._fault_stamp = k, stamp
-        if self.next_k is not None and k != self.next_k:
-            if k < self.next_k:
-                self.ignored += 1  # stale or duplicated: never computed twice
+        sup = self.sup
+        order = sup.order(k)
+        if order is not IN_ORDER:
+            if order is STALE:
                 return
-            # Ahead: the plant ran samples with its safe command while we were silent (a stall longer than its
-            # command_timeout). The law cannot skip samples: start it again at k.
-            self._fault(k, stamp, "measurement_gap", "restart",
-                        f"samples {self.next_k}..{k - 1} ran without this controller; law restarted at {k}")
-            self.controller = make_controller(self.values)
-            self.next_k, self.last_y = None, None
+            if order is NEW_RUN:  # answered as a freshly started controller would
+                self._new_plant_run()
+                sup = self.sup
+                sup.fault_k, sup.fault_stamp = k, stamp
+            elif order is GAP:
+                self._fault(k, stamp, "measurement_gap", "restart", sup.restart_at(k))
+                self.controller = make_controller(self.values)
         if not math.isfinite(y):
-            self.refused += 1
-            if self.last_y is None:  # nothing to hold yet: answer zero, start at the next good measurement
+            held_y, action, detail = sup.refuse(y)
+            if held_y is None:  # nothing to hold yet: answer zero, start at the next good measurement
                 self.pub_cmd.publish(wire.encode_vcm_command(sec, nanosec, k, self.sample_time, 0.0, 0.0, False))
-                self._fault(k, stamp, "bad_measurement", "zero", f"measurement y = {y!r} refused")
+                self._fault(k, stamp, "bad_measurement", action, detail)
                 return
-            # The law sees the last good measurement instead (its samples stay contiguous, its state finite).
-            self._fault(k, stamp, "bad_measurement", "hold",
-                        f"measurement y = {y!r} refused; the law gets the last good y = {self.last_y:g}")
-            y = self.last_y
-        if self.next_k is None:
-            if self.wait_for_recorder:
-                self._wait_for_recorder()
+            self._fault(k, stamp, "bad_measurement", action, detail)
+            y = held_y
+        if sup.next_k is None and self.wait_for_recorder:
+            self._wait_for_recorder()
         if self.pending:
             self._apply_pending(k)
         self.display.tick()
@@ -220,41 +196,40 @@ class ControllerNode(ManagedLoopNode):
                 out = self.controller.last_output
         else:
             u, u_raw, saturated, u_inputs = out.u, out.u_raw, out.saturated, out.u_inputs
-        self.next_k, self.last_y = k + 1, y
+        sup.answered(k, y)
         self._publish(sec, nanosec, k, u, u_raw, saturated, u_inputs, out if state_wanted else None)
+
+    def _sample_time_mismatch(self, sec: int, nanosec: int, k: int, sample_time: float) -> None:
+        self.get_logger().error(f"sample_time mismatch: controller {self.sample_time:g} s, plant {sample_time:g} s; "
+                                "give both nodes the same sample_time")
+        if not self.done.done():
+            # One command carrying our sample time, so that the plant refuses the pair too.
+            self.pub_cmd.publish(wire.encode_vcm_command(sec, nanosec, k, self.sample_time, 0.0, 0.0, False))
+            # Exiting at once could take the unsent command with us: the plant would never learn why.
+            self.pub_cmd.wait_for_all_acked(Duration(seconds=5.0))
+            self.done.set_result(EXIT_USAGE)
 
     def _fault(self, k: int, stamp: tuple[int, int] | None, kind: str, action: str, detail: str,
                publishers: list[str] | None = None) -> None:
-        self.faults.report(k, stamp, kind, action, detail, self.ignored, self.refused, publishers)
+        self.faults.report(k, stamp, kind, action, detail, self.sup.ignored, self.sup.refused, publishers)
 
     def _watch_plant(self) -> None:
-        if self.done.done() or not self.active:
+        if self.done.done() or not self.active or not self.sup.watched(self.plants.binding.trusted):
             return
-        if self.next_k is None and self.plant_binding.trusted is None:
-            return  # no plant run yet: the first plant seen alone is trusted at its first measurement
-        if self.next_k is not None:
-            # Found between measurements: the law already served the last one, so the fault acts from the
-            # next (its event names the first sample the law does not see).
-            self._fault_k = self.next_k
         self._check_plants()  # also catches a replacement that kept the matched count, and a plant that left
-        if self.next_k is None or self.done.done():
+        sup = self.sup  # (a new one if the plant left)
+        if sup.next_k is None or self.done.done():
             return
-        now = time.monotonic()
-        if self.sub_meas.get_publisher_count() > 0 or self.plant_seen_at is None:
-            self.plant_seen_at = now
-        elif now - self.plant_seen_at > PLANT_GONE_TIMEOUT:
+        if sup.plant_unmatched(time.monotonic(), self.sub_meas.get_publisher_count()):
             self._plant_gone(f"no plant on {topics.MEASUREMENT} for {PLANT_GONE_TIMEOUT:g} s")
 
     def _plant_gone(self, why: str) -> None:
         """The plant run is over (the trusted plant left the graph, or was unmatched for PLANT_GONE_TIMEOUT): wait for
         the next plant, which is trusted and answered as by a freshly started controller."""
-        last = "before its first sample" if self.next_k is None else f"after sample {self.next_k - 1}"
-        self._fault(self.next_k or 0, None, "plant_gone", "wait",
-                    f"{why} {last}; {self.ignored} measurements ignored, {self.refused} refused; the next plant's run "
-                    "starts the law from its initial state")
+        sup = self.sup
+        self._fault(sup.next_k or 0, None, "plant_gone", "wait", sup.gone_text(why))
         self.faults.renew()  # the next run's bag holds the next run's events only, as with a fresh controller
-        if self.next_k is not None:
-            self.last_run = (self.next_k, self.ignored, self.refused)
+        self.last_run = sup.last_run() or self.last_run
         self._new_plant_run()
 
     # --- who sends measurements (docs/security.md): one trusted publisher of /hdd/measurement per plant run, decided
@@ -262,61 +237,55 @@ class ControllerNode(ManagedLoopNode):
     def _measurement_trusted(self, k: int, stamp: tuple[int, int]) -> bool:
         """Per measurement (multi-process): look at the graph again when our reader matched or lost a writer. An
         untrusted one is answered with the held command (hold) and never reaches the law."""
-        self._fault_k, self._fault_stamp = k, stamp
+        sup = self.sup
+        sup.fault_k, sup.fault_stamp = k, stamp
         if not self.plant_bus_fed:
-            matched = self._plants_matched_now()
-            binding = self.plant_binding  # (TrustBinding.needs_look inline: per measurement, on the loop's path)
+            plants = self.plants
+            matched = plants.matched_now()
+            binding = plants.binding  # (TrustBinding.needs_look inline: per measurement, on the loop's path)
             if matched != binding.matched or binding.unsettled:
                 self._check_plants(matched)
-        if self.plant_untrusted_k0 is None and not self.done.done():
+        sup = self.sup  # (a new one if the plant left)
+        if sup.untrusted_k0 is None and not self.done.done():
             return True
-        self.measurements_untrusted += 1
+        sup.measurements_untrusted += 1
         if not self.done.done():
-            u, u_raw, saturated = self.held_command
+            u, u_raw, saturated = sup.held_command
             self.pub_cmd.publish(wire.encode_vcm_command(stamp[0], stamp[1], k, self.sample_time, u, u_raw, saturated))
         return False
 
-    def _judge_plants(self, matched: int | None = None) -> Verdict:
-        listed = publishers_of(self.get_publishers_info_by_topic(topics.MEASUREMENT))
-        if not self.plant_bus_fed:
-            matched = self.sub_meas.get_publisher_count() if matched is None else matched
-        return self.plant_binding.check(listed, matched if not self.plant_bus_fed else None)
-
     def _check_plants(self, matched: int | None = None) -> None:
-        binding = self.plant_binding
         # No measurement reaches the law while we wait here (in the executor's callback): name the publishers.
-        verdict = binding.settle(self._judge_plants(matched), self._judge_plants)
-        if (verdict.kind == ABSENT and verdict.trusted is not None and not self.plant_bus_fed
-                and binding.matched == 0 and self.plant_untrusted_k0 is None):
+        verdict = self.plants.look(matched)
+        sup, binding = self.sup, self.plants.binding
+        if sup.plant_left(verdict, binding.matched, self.plant_bus_fed):
             self._plant_gone(f"the trusted plant left {topics.MEASUREMENT}")  # a clean exit leaves the graph at once
             return
         if not binding.is_new(verdict):
             return
         if verdict.fault:
             self._on_plant_untrusted(verdict)
-        elif trusted_again(verdict) and self.plant_untrusted_k0 is not None:
-            self._fault(self._fault_k, self._fault_stamp, "publisher_trusted", "resume",
-                        f"{verdict.detail(topics.MEASUREMENT)} again; {self.measurements_untrusted} measurements "
-                        "answered with the held command", verdict.publishers())
-            self.plant_untrusted_k0 = None
+        elif trusted_again(verdict) and sup.untrusted_k0 is not None:
+            self._fault(sup.fault_k, sup.fault_stamp, "publisher_trusted", "resume", sup.trust_again(verdict),
+                        verdict.publishers())
 
     def _on_plant_untrusted(self, verdict: Verdict) -> None:
         detail = verdict.detail(topics.MEASUREMENT)
-        k, stamp = self._fault_k, self._fault_stamp
-        if self.plant_bus_fed:
-            self._fault(k, stamp, verdict.kind, "refuse", detail + "; outside publishers cannot reach this "
+        sup = self.sup
+        k, stamp = sup.fault_k, sup.fault_stamp
+        action = untrusted_action(self.plant_bus_fed, self.plant_action)
+        if action == REFUSE:
+            self._fault(k, stamp, verdict.kind, action, detail + "; outside publishers cannot reach this "
                         "controller (loop topics intra-process)", verdict.publishers())
-            return
-        if self.plant_action == "stop":
-            self._fault(k, stamp, verdict.kind, "stop", detail + "; no further command", verdict.publishers())
+        elif action == STOP:
+            self._fault(k, stamp, verdict.kind, action, detail + "; no further command", verdict.publishers())
             self.get_logger().error(f"{detail}; stopped (fault.plant_action = stop)")
             drain([self.faults])
             self.done.set_result(EXIT_FAULT_STOP)
-            return
-        if self.plant_untrusted_k0 is None:
-            self.plant_untrusted_k0 = k
-        self._fault(k, stamp, verdict.kind, "hold", f"{detail}; every measurement answered with u = "
-                    f"{self.held_command[0]:g} V, the law not updated", verdict.publishers())
+        else:
+            sup.distrust()
+            self._fault(k, stamp, verdict.kind, action, f"{detail}; every measurement answered with u = "
+                        f"{sup.held_command[0]:g} V, the law not updated", verdict.publishers())
 
     def close(self, drain_timeout: float = 1.0) -> None:
         if self.seek is not None:
@@ -325,15 +294,7 @@ class ControllerNode(ManagedLoopNode):
         # never acknowledges). After SIGINT/SIGTERM the context is still up (ros_runtime handles the signals).
         writers = [w for w in (self.pub_cmd, self.pub_state) if w is not None]
         drain(writers, drain_timeout, {id(w): drain_timeout / 2 for w in writers})
-        # printed, not logged: the ROS context may already be shut down
-        if self.next_k is None and self.last_run is not None:  # between plant runs: tell how the last one ended
-            next_k, ignored, refused = self.last_run
-            print(f"[hdd_controller] stopped at sample {next_k}: {ignored} measurements ignored, {refused} refused "
-                  "(in the last plant run; none since)", file=sys.stderr)
-            return
-        where = "before its first sample" if self.next_k is None else f"at sample {self.next_k}"
-        print(f"[hdd_controller] stopped {where}: {self.ignored} measurements ignored, "
-              f"{self.refused} refused", file=sys.stderr)
+        print(self.sup.stopped_text(self.last_run), file=sys.stderr)  # not logged: the context may be shut down
 
     def _apply_pending(self, k: int) -> None:
         changes = dict(self.pending)
@@ -344,7 +305,7 @@ class ControllerNode(ManagedLoopNode):
         if law:
             self.values.update(law)
             self.controller = retuned(self.controller, self.values)
-        self.get_logger().info(f"sample {k}: applied " + ", ".join(f"{n}={v!r}" for n, v in changes.items()))
+        self.get_logger().info(applied_text(k, changes))
 
     def _publish(self, sec: int, nanosec: int, k: int, u: float, u_raw: float, saturated: bool,
                  u_inputs: tuple[float, ...], out: ControlOutput | None) -> None:
@@ -354,34 +315,9 @@ class ControllerNode(ManagedLoopNode):
         if self.pub_cmd.wanted():
             self.pub_cmd.publish(wire.encode_vcm_command(sec, nanosec, k, self.sample_time, u, u_raw, saturated,
                                                          u_inputs))
-        self.held_command = (u, u_raw, saturated)  # what an untrusted measurement is answered with
+        self.sup.held_command = (u, u_raw, saturated)  # what an untrusted measurement is answered with
         if out is not None:
             self.pub_state.publish(wire.encode_control_output(sec, nanosec, k, out))
-
-
-def usage(executable: str, controller_type: str | None) -> NodeUsage:
-    """`--help` of `ros2 run hdd_controller_pkg <executable>`, generated from parameters.py."""
-    preset = (f"controller_type is preset to {controller_type} (a -p controller_type:=... still wins)."
-              if controller_type else "The law comes from the controller_type parameter (default rise_nn).")
-    program = f"ros2 run hdd_controller_pkg {executable}"
-    return NodeUsage(
-        program=program, node_name="hdd_controller",
-        summary="HDD servo controller: answers each measurement y_k with the saturated VCM command u_k, in "
-                "lock-step with the plant. A managed (lifecycle) node that outlives plant runs: each new plant's run is "
-                "answered from the law's initial state, as by a freshly started controller. " + preset,
-        parameter_groups=(("control-law parameters", parameters.PARAMETERS),
-                          ("node parameters", parameters.NODE_PARAMETERS)),
-        topics=(TopicUse("sub", topics.MEASUREMENT, "hdd_interfaces/msg/Measurement", "y_k from the plant"),
-                TopicUse("pub", topics.COMMAND, "hdd_interfaces/msg/VcmCommand", "u_k answering sample k"),
-                TopicUse("pub", topics.CONTROLLER_STATE, "hdd_interfaces/msg/ControllerState",
-                         "reference, errors, NN output (recorded)"),
-                TopicUse("pub", FAULT_TOPIC, "hdd_interfaces/msg/FaultEvent", "faults (transient local)")),
-        exit_codes=((0, "stopped by SIGINT/SIGTERM, or by the lifecycle transition shutdown"),
-                    (2, "bad argument or parameter, sample_time mismatch with the plant, or no recorder "
-                        "(wait_for_recorder)")),
-        notes=("Lifecycle (autostart:=false, `ros2 lifecycle set /hdd_controller configure`): docs/lifecycle.md.",),
-        examples=(f"{program}", f"{program} --ros-args -p pd.kp:=3e7 -p u_max:=2.5",
-                  f"{program} --ros-args --params-file hdd_tools/config/step.yaml"))
 
 
 def _main(executable: str, controller_type: str | None, args: list[str] | None) -> int:

@@ -4,42 +4,43 @@ Per sample k: publish /clock = t_k, the measurement y_k and the plant state; wai
 sample k; advance the model over [t_k, t_k+1) with it held; repeat until `num_samples` measurements are
 answered, then exit 0. The equations live in plant.py; this file only moves messages, as CDR bytes
 (hdd_common.ros.wire) over raw DDS or, in composed mode, the intra-process bus (hdd_common.ros.loop_transport).
+What to do when is decided without ROS: the phases in supervisor.py, the commands and the commanders in
+plant_run.py, the words in run_messages.py.
 """
 from __future__ import annotations
 
-import math
 import sys
 import time
 from collections import ChainMap
 
 from hdd_common import topics
-from hdd_common.ros import ros_params, wire
+from hdd_common.commander_guard import Verdict
 from hdd_common.display import DisplayGate
-from hdd_common.commander_guard import (ABSENT, NAMING_TIMEOUT, RESTART_NAMING_TIMEOUT, TRUSTED, PublisherGuard,
-                                        Verdict, publishers_of)
-from hdd_common.ros.fault_reporter import FaultReporter, drain
 from hdd_common.histogram import LatencyHistogram
-from hdd_common.loop_supervision import (EXIT_FAULT_COMPLETE, EXIT_FAULT_STOP, EXIT_NO_PEER, EXIT_USAGE,
-                                         FAULT_TOPIC, TrustBinding)
-from hdd_common.ros.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription, matched_writer_count
+from hdd_common.loop_supervision import (EXIT_FAULT_STOP, EXIT_NO_PEER, EXIT_USAGE, FAULT_TOPIC, REFUSE, STOP,
+                                         applied_text, untrusted_action)
+from hdd_common.ros import ros_params, wire
+from hdd_common.ros.fault_reporter import FaultReporter, drain
+from hdd_common.ros.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription
 from hdd_common.ros.managed_node import ManagedLoopNode, destroy_loop_entities
-from hdd_common.node_cli import NodeUsage, TopicUse
 from hdd_common.ros.recorder_match import recorder_reads
-from hdd_common.ros.ros_runtime import StartupError, run_node
+from hdd_common.ros.ros_runtime import run_node
+from hdd_common.ros.trusted_topic import TrustedTopic
 from hdd_common.sim_time import stamp_at, stamper
 from hdd_interfaces.msg import Measurement, PlantState, VcmCommand
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from hdd_plant_pkg import parameters
+from hdd_plant_pkg import parameters, run_messages
 from hdd_plant_pkg.factory import make_plant, retuned
 from hdd_plant_pkg.node_settings import split_changes
+from hdd_plant_pkg.plant_run import (ACCEPT_RESTART, APPLY, CONTROLLER_LEFT, INPUTS_MISMATCH, SAMPLE_TIME_MISMATCH,
+                                     STALE, PlantRun, commanders_allow_start, commanders_look, drain_plan,
+                                     naming_timeout, trusted_again)
 from hdd_plant_pkg.supervisor import (ADVANCE, COMMAND_TIMEOUT, FAULT_HOLD, HANDSHAKE_TIMEOUT, LOG_WAITING,
-                                      RECOVERY_TIMEOUT, RESUME, RUNNING, START, STARTUP_TIMEOUT, WAITING,
-                                      PlantSupervisor)
+                                      RECOVERY_TIMEOUT, RESUME, START, STARTUP_TIMEOUT, PlantSupervisor)
+from hdd_plant_pkg.usage import usage
 
-# s: drain bound of the measurement writer once the controller is silent (_drain): a dead reader never acknowledges
-SILENT_CONTROLLER_DRAIN = 0.3
 ROUND_TRIP_BINS = 100_000  # 1-us bins of the round-trip histogram (0.1 s)
 
 
@@ -56,6 +57,9 @@ class PlantNode(ManagedLoopNode):
         self.values = physics
         self.plumbing = plumbing
         self.bus = bus
+        # Composed mode: commands come over the in-process bus, which no outside publisher reaches, so an outside
+        # publisher is reported and needs no action (its messages are refused by construction).
+        self.bus_fed = bus is not None
         self.autostart = bool(plumbing["autostart"])
         self.executor_kind = str(plumbing["executor"])
         self.faults = FaultReporter(self, "hdd_plant")
@@ -69,6 +73,7 @@ class PlantNode(ManagedLoopNode):
         self.k = 0
         self.t_run0 = 0.0
         self.sup: PlantSupervisor | None = None  # the run's phases, made by each activate
+        self.run: PlantRun | None = None  # the run's commands and counters, made by each configure and activate
         self.round_trips = LatencyHistogram(ROUND_TRIP_BINS)
         # Runtime changes: validated when set, applied once between advancing sample k and measuring k+1.
         self.pending: dict[str, object] = {}
@@ -91,32 +96,29 @@ class PlantNode(ManagedLoopNode):
 
     def _read_parameters(self) -> dict[str, object]:
         """The parameters in effect (those set since the last read included), validated; returns the plumbing."""
-        physics = {spec.name: self.get_parameter(spec.name).value for spec in parameters.PARAMETERS}
-        plumbing = {spec.name: self.get_parameter(spec.name).value for spec in parameters.NODE_PARAMETERS}
-        reasons = parameters.validate_values(physics)
-        reasons += [r for spec in parameters.NODE_PARAMETERS if (r := spec.check(plumbing[spec.name])) is not None]
-        if reasons:
-            raise StartupError("; ".join(reasons))
+        physics, plumbing = ros_params.read_checked(self, parameters.PARAMETERS, parameters.NODE_PARAMETERS,
+                                                    parameters.validate_values)
         self.pending.clear()
         self.values.clear()
         self.values.update(physics)
         self.plumbing.clear()
         self.plumbing.update(plumbing)
-        self.command_timeout = float(plumbing["command_timeout"])
-        self.startup_timeout = float(plumbing["startup_timeout"])
+        settings, _display_rate, _rest = split_changes(plumbing)  # command_timeout, safe_action, ...
+        for attr, value in settings.items():
+            setattr(self, attr, value)
         self.wait_for_recorder = bool(plumbing["wait_for_recorder"])
-        self.safe_action = str(plumbing["fault.safe_action"])
-        self.fault_step_period = float(plumbing["fault.step_period"])
-        self.recovery_timeout = float(plumbing["fault.recovery_timeout"])
-        self.command_limit = float(plumbing["fault.command_limit"])
         self.plant = make_plant(physics)
         self.sample_time = float(physics["sample_time"])
         self.plant_inputs = int(getattr(self.plant, "num_inputs", 1))  # commands per sample it takes (u_inputs)
         self.num_samples = int(physics["num_samples"])
         self._stamp = stamper(self.sample_time)
+        self.run = PlantRun(self.sample_time, self.plant_inputs, self.safe_action, self._command_limit())
         if self.configured:
             self.display.set_rate(float(plumbing["display_rate"]))
         return plumbing
+
+    def _command_limit(self) -> float:
+        return self.command_limit * float(self.values["u_max"])
 
     def _create_loop_topics(self, plumbing: dict[str, object]) -> None:
         bus = self.bus
@@ -127,7 +129,8 @@ class PlantNode(ManagedLoopNode):
         self.pub_meas = LoopPublisher(self, Measurement, topics.MEASUREMENT, qos, bus, lock_step=True,
                                       display=self.display)
         self.sub_cmd = create_loop_subscription(self, VcmCommand, topics.COMMAND, self._on_command, qos, bus)
-        self._commanders_matched_now = matched_writer_count(self.sub_cmd)  # read per command
+        # Who commands the plant (docs/security.md): one trusted publisher of /hdd/command (commander_guard).
+        self.commanders = TrustedTopic(self, topics.COMMAND, self.sub_cmd, self.bus_fed)
         if bus is not None:
             bus.attach(self)
 
@@ -135,21 +138,18 @@ class PlantNode(ManagedLoopNode):
         """A run from sample 0: a fresh model (the first run's is the one configure made), every counter at zero."""
         self._cancel(self.watchdog, self.fault_timer, self.untrusted_timer)  # the last run's (cancelled) timers
         self.watchdog = self.fault_timer = self.untrusted_timer = None
-        self._read_parameters()  # those set while inactive included; a fresh model
+        self._read_parameters()  # those set while inactive included; a fresh model and fresh counters
         self.faults.renew()  # the run's bag holds its own fault events only, as with a fresh plant
         self.runs += 1
-        self._init_commander_guard(self.plumbing, self.bus)
+        self.discovery_wait = float(self.plumbing["fault.discovery_wait"])
+        self.discovery_logged = False
+        self.commanders.release()  # the first commander seen alone is trusted
         now = time.monotonic()
         self.sup = PlantSupervisor(self.command_timeout, self.startup_timeout, self.recovery_timeout,
                                    self.discovery_wait, self.t_joined, self.bus_fed)
         self.sup.begin(now)
         self.k = 0  # sample whose command we wait for
-        self.ignored = 0  # stale, duplicated or out-of-order commands
-        self.refused = 0  # non-finite or far out-of-range commands (the safe action is applied instead)
-        self.fault_events = 0
-        self.last_u = 0.0  # last good command applied (the "hold" safe action)
         self.finished = False
-        self.controller_silent = False  # in fault for want of commands: its reader will not acknowledge anything
         self.t_run0 = 0.0
         self.round_trips = LatencyHistogram(ROUND_TRIP_BINS)  # measurement k published -> command k received
         self._t_meas = 0
@@ -160,9 +160,7 @@ class PlantNode(ManagedLoopNode):
         self.finished = True  # commands are ignored from now on
         if self.sup is not None and not self.sup.done:
             self.sup.finish()
-        for timer in (self.watchdog, self.fault_timer, self.untrusted_timer):
-            if timer is not None:
-                timer.cancel()
+        self._stop_timers()
 
     def cleanup_loop(self) -> None:
         for timer in (self.watchdog, self.fault_timer, self.untrusted_timer):
@@ -180,16 +178,8 @@ class PlantNode(ManagedLoopNode):
         return self.t_run0 if self.sup is None else self.sup.t_wait
 
     def _log_waiting(self, now: float) -> None:
-        """Say what the plant waits for, at once and every WAITING_LOG_PERIOD (a plant alone is not hung)."""
-        if self.sup.paused:
-            left = self.startup_timeout - (now - self.sup.left_since)
-            self.get_logger().info(f"paused at sample {self.k}: waiting for a controller on {topics.COMMAND} "
-                                   f"({left:.0f} s left)")
-            return
-        left = self.startup_timeout - (now - self.sup.t_wait)
-        self.get_logger().info(f"waiting for a controller on {topics.COMMAND}"
-                               + (" and a recorder" if self.wait_for_recorder else "")
-                               + f" (startup_timeout: {left:.0f} s left)")
+        self.get_logger().info(run_messages.waiting(self.sup, now, self.k, self.startup_timeout,
+                                                    self.wait_for_recorder))
 
     # --- start-up: wait until every peer is matched, because a reliable message sent before matching is lost
     def _peers_ready(self) -> bool:
@@ -201,12 +191,19 @@ class PlantNode(ManagedLoopNode):
             (self.pub_meas, topics.MEASUREMENT), (self.pub_state, topics.PLANT_STATE),
             (self.pub_clock, topics.CLOCK), (self.pub_fault, FAULT_TOPIC)))
 
+    def _ready_to_run(self) -> bool:
+        """Peers matched and the commander trusted (plant_run.commanders_allow_start)."""
+        if not self._peers_ready():
+            return False
+        self._check_commanders()
+        return commanders_allow_start(self.sup, self.bus_fed, self.commanders.binding.trusted)
+
     def _watchdog(self) -> None:
         """Every 50 ms: what the supervisor makes of the time and the graph (hdd_plant_pkg.supervisor)."""
         now = time.monotonic()
         sup = self.sup
         if not sup.started:
-            ready = self._peers_ready() and self._commanders_allow_start()
+            ready = self._ready_to_run()
             if self.finished:
                 return
             if sup.discovery_waited(now) or not ready:
@@ -221,8 +218,7 @@ class PlantNode(ManagedLoopNode):
                 self.t_run0 = now
                 self._publish(0)
             elif step == STARTUP_TIMEOUT:
-                self._finish(EXIT_NO_PEER, f"no controller on {topics.COMMAND} after {self.startup_timeout:g} s"
-                             + (" (or no recorder)" if self.wait_for_recorder else ""))
+                self._finish(EXIT_NO_PEER, run_messages.no_peer(self.startup_timeout, self.wait_for_recorder))
             elif step == LOG_WAITING:
                 self._log_waiting(now)
             return
@@ -234,8 +230,7 @@ class PlantNode(ManagedLoopNode):
             return
         step = sup.running_look(now, self.k)
         if step == HANDSHAKE_TIMEOUT:
-            self._finish(EXIT_NO_PEER, f"no answer to sample 0 on {topics.COMMAND} within startup_timeout = "
-                                       f"{self.startup_timeout:g} s")
+            self._finish(EXIT_NO_PEER, run_messages.no_handshake(self.startup_timeout))
         elif step == COMMAND_TIMEOUT:
             self._enter_fault(now)
 
@@ -243,34 +238,18 @@ class PlantNode(ManagedLoopNode):
     def _fault(self, kind: str, action: str, detail: str, publishers: list[str] | None = None,
                harmless: bool = False) -> None:
         """``harmless``: reported, but no sample was affected (the run's exit code stays 0)."""
-        self.fault_events += 0 if harmless else 1
-        self.faults.report(self.k, stamp_at(self.k, self.sample_time), kind, action, detail, self.ignored,
-                           self.refused, publishers)
-
-    # --- who commands the plant (docs/security.md): one trusted publisher of /hdd/command, decided by
-    # hdd_common.commander_guard; a second one (or a replacement) stops the run or holds the last command
-    def _init_commander_guard(self, plumbing: dict[str, object], bus: IntraProcessBus | None) -> None:
-        self.commander_action = str(plumbing["fault.commander_action"])
-        self.accept_restarted = bool(plumbing["fault.accept_restarted_commander"])
-        self.discovery_wait = float(plumbing["fault.discovery_wait"])
-        self.discovery_logged = False
-        # Composed mode: commands come over the in-process bus, which no outside publisher reaches, so an outside
-        # publisher is reported and needs no action (its messages are refused by construction).
-        self.bus_fed = bus is not None
-        self.binding = TrustBinding()
-        self.untrusted_timer = None
-        self.replacement: tuple[str, list[str]] | None = None  # an accepted restart, told by controller_resumed
-
-    @property
-    def guard(self) -> PublisherGuard:
-        return self.binding.guard
+        run = self.run
+        run.fault_events += 0 if harmless else 1
+        self.faults.report(self.k, stamp_at(self.k, self.sample_time), kind, action, detail, run.ignored,
+                           run.refused, publishers)
 
     def _command_trusted(self) -> bool:
         """Per command (multi-process): look at the graph again when our reader matched or lost a writer, so a
         rogue is caught at the first command after its writer matched ours (0.8 us per command otherwise)."""
         if not self.bus_fed:
-            matched = self._commanders_matched_now()
-            binding = self.binding  # (TrustBinding.needs_look inline: per command, on the loop's path)
+            commanders = self.commanders
+            matched = commanders.matched_now()
+            binding = commanders.binding  # (TrustBinding.needs_look inline: per command, on the loop's path)
             if matched != binding.matched or binding.unsettled:
                 self._check_commanders(matched)
         if self.sup.untrusted_since is None and not self.finished:
@@ -278,130 +257,103 @@ class PlantNode(ManagedLoopNode):
         self.sup.refused_untrusted()
         return False
 
-    def _commanders_allow_start(self) -> bool:
-        self._check_commanders()
-        if self.bus_fed:  # composed: the commander is the in-process controller whatever else is on the graph
-            return True
-        return not self.sup.untrusted and self.guard.trusted is not None
-
-    def _judge_commanders(self, matched: int | None = None) -> Verdict:
-        listed = publishers_of(self.get_publishers_info_by_topic(topics.COMMAND))
-        if not self.bus_fed:
-            matched = self.sub_cmd.get_publisher_count() if matched is None else matched
-        return self.binding.check(listed, None if self.bus_fed else matched)
-
     def _check_commanders(self, matched: int | None = None) -> None:
         if self.finished:
             return
-        sup = self.sup
-        restart = sup.in_fault and self.accept_restarted and self.guard.trusted is not None
-        verdict = self.binding.settle(self._judge_commanders(matched), self._judge_commanders,
-                                      RESTART_NAMING_TIMEOUT if restart else NAMING_TIMEOUT)
-        if (verdict.kind == ABSENT and verdict.trusted is not None and sup.started and not sup.paused
-                and self.accept_restarted and not self.bus_fed and self.binding.matched == 0
-                and not self._measurement_rogue()):
+        sup, commanders = self.sup, self.commanders
+        binding = commanders.binding
+        verdict = commanders.look(matched, naming_timeout(sup, self.accept_restarted, binding.trusted))
+        step = commanders_look(verdict, sup, self.accept_restarted, self.bus_fed, binding.matched,
+                               self._measurement_rogue)
+        if step == CONTROLLER_LEFT:
             self._controller_left()
             return
-        if (verdict.fault and verdict.trusted is not None and sup.in_fault and self.accept_restarted
-                and len(verdict.others) == 1 and not verdict.unlisted):
-            # The trusted commander has been silent for command_timeout: take the newcomer as its restart.
+        if step == ACCEPT_RESTART:
             # Logged now; the fault event is the controller_resumed one that follows (it names both publishers),
-            # so that a restart reads command_timeout -> controller_resumed as before (docs/faults.md).
-            self.guard.accept(verdict.others[0])
-            self.replacement = (f"publisher_replaced: {verdict.detail(topics.COMMAND)}; the new one accepted (the "
-                                "trusted one was silent for command_timeout)", verdict.publishers())
-            self.get_logger().warning(f"fault {self.replacement[0]} at sample {self.k} -> accept")
-            verdict = self._judge_commanders()
-        if not self.binding.is_new(verdict):
+            # so that a restart reads command_timeout -> controller_resumed (docs/faults.md).
+            binding.guard.accept(verdict.others[0])
+            self.run.replacement = (run_messages.restart_accepted(verdict), verdict.publishers())
+            self.get_logger().warning(f"fault {self.run.replacement[0]} at sample {self.k} -> accept")
+            verdict = commanders.judge()
+        if not binding.is_new(verdict):
             return
         if verdict.fault:
             self._on_untrusted(verdict)
-        elif verdict.kind == TRUSTED and sup.untrusted:
+        elif trusted_again(verdict, sup):
             self._trust_again(verdict)
 
     # --- a controller that left the graph (stopped cleanly: Ctrl-C, SIGTERM, lifecycle shutdown): its writer is gone
     # at once, unlike a killed one's (listed until its DDS lease ends, 20 s). Simulated time pauses at sample k; a new
     # controller resumes the run there, as at start-up (fault.accept_restarted_commander; docs/lifecycle.md).
     def _controller_left(self) -> None:
-        now = time.monotonic()
         self._cancel(self.fault_timer, self.untrusted_timer)
         self.fault_timer = self.untrusted_timer = None
-        fault_k0 = self.sup.controller_left(now, self.k)
-        ran_safe = (f"; samples {fault_k0}..{self.k - 1} ran with the safe command ({self.safe_action})"
-                    if fault_k0 is not None else "")
-        self.controller_silent = False
-        left = self.guard.trusted
-        self.binding.release()  # the next commander seen alone is trusted, as at start-up
-        self._fault("controller_left", "wait", f"the trusted controller left {topics.COMMAND} before answering sample "
-                    f"{self.k}{ran_safe}; simulated time paused, waiting up to startup_timeout = "
-                    f"{self.startup_timeout:g} s for a new controller", [left.label()] if left else [])
+        fault_k0 = self.sup.controller_left(time.monotonic(), self.k)
+        self.run.controller_silent = False
+        left = self.commanders.binding.trusted
+        self.commanders.release()  # the next commander seen alone is trusted, as at start-up
+        self._fault("controller_left", "wait", run_messages.controller_left(self.k, fault_k0, self.safe_action,
+                                                                            self.startup_timeout),
+                    [left.label()] if left else [])
 
     def _measurement_rogue(self) -> bool:
-        """Another publisher of /hdd/measurement than ours is on the graph: the controller that left stopped on it
-        (fault.plant_action = stop, its only fault stop), so its leaving is a fault (safe action), not a pause."""
+        """Another publisher of /hdd/measurement than ours is on the graph (plant_run.commanders_look)."""
         return len(self.get_publishers_info_by_topic(topics.MEASUREMENT)) > 1
 
     def _wait_for_new_controller(self, now: float) -> None:
         """Paused: once a new commander is matched both ways (two looks) and trusted, send measurement k again (the
         one the old controller never answered): the new controller's law starts there."""
-        ready = self._peers_ready() and self._commanders_allow_start()
+        ready = self._ready_to_run()
         if self.finished:
             return
         paused_at, since = self.sup.left_k, self.sup.left_since
         step = self.sup.paused_look(now, ready)
         if step == RESUME:
-            self._fault("controller_resumed", "resume", f"a new controller answers from sample {self.k}; simulated "
-                        f"time was paused at sample {paused_at} for {now - since:.1f} s",
-                        [self.guard.trusted.label()], harmless=True)
+            self._fault("controller_resumed", "resume", run_messages.new_controller(self.k, paused_at, now - since),
+                        [self.commanders.binding.trusted.label()], harmless=True)
             if self.pub_meas.wanted():
                 sec, nanosec = self._stamp(self.k)
                 self.pub_meas.publish(wire.encode_measurement(sec, nanosec, self.k, self.sample_time,
                                                               self.plant.measure(self.k)))
                 self._t_meas = time.perf_counter_ns()
         elif step == STARTUP_TIMEOUT:
-            self._finish(EXIT_NO_PEER, f"no controller on {topics.COMMAND} within startup_timeout = "
-                         f"{self.startup_timeout:g} s after the controller left at sample {paused_at}")
+            self._finish(EXIT_NO_PEER, run_messages.no_new_controller(self.startup_timeout, paused_at))
         elif step == LOG_WAITING:
             self._log_waiting(now)
 
     def _on_untrusted(self, verdict: Verdict) -> None:
         detail = verdict.detail(topics.COMMAND)
-        if self.bus_fed:
-            self._fault(verdict.kind, "refuse", detail + "; outside publishers cannot reach this plant (loop topics "
-                        "intra-process)", verdict.publishers(), harmless=True)
-            return
-        if self.commander_action == "stop":
-            self._fault(verdict.kind, "stop", detail, verdict.publishers())
+        action = untrusted_action(self.bus_fed, self.commander_action)
+        if action == REFUSE:
+            self._fault(verdict.kind, action, run_messages.untrusted_refused(detail), verdict.publishers(),
+                        harmless=True)
+        elif action == STOP:
+            self._fault(verdict.kind, action, detail, verdict.publishers())
             self._finish(EXIT_FAULT_STOP, f"{detail}; stopped (fault.commander_action = stop)")
-            return
-        if self.sup.distrust(time.monotonic(), self.k, self.last_u):
-            self.untrusted_timer = self.create_timer(self.fault_step_period, self._untrusted_step)
-        self._fault(verdict.kind, "hold", f"{detail}; every command refused, u = {self.sup.held_u:g} V held until the "
-                    "trusted commander is alone", verdict.publishers())
+        else:
+            if self.sup.distrust(time.monotonic(), self.k, self.run.last_u):
+                self.untrusted_timer = self.create_timer(self.fault_step_period, self._untrusted_step)
+            self._fault(verdict.kind, action, run_messages.untrusted_held(detail, self.sup.held_u),
+                        verdict.publishers())
 
     def _trust_again(self, verdict: Verdict) -> None:
         self._cancel(self.untrusted_timer)
         self.untrusted_timer = None
         sup = self.sup
-        self._fault("publisher_trusted", "resume", f"{verdict.detail(topics.COMMAND)} again; samples "
-                    f"{sup.untrusted_k0}..{self.k - 1} ran with u = {sup.held_u:g} V held, "
-                    f"{sup.untrusted_refused} commands refused", verdict.publishers())
+        self._fault("publisher_trusted", "resume", run_messages.trusted_again(verdict, sup, self.k),
+                    verdict.publishers())
         if sup.trust_again():
             self._advance(sup.held_u)  # sample k was answered (and refused) already: a fresh one to answer
 
     def _untrusted_step(self) -> None:
         """While untrusted (hold): advance one sample with the held command, like the command-timeout fault."""
-        if self.finished:
-            return
-        self._hold_step(self.sup.untrusted_look(time.monotonic()), self.sup.held_u,
-                        f"commands untrusted since sample {self.sup.untrusted_k0} for longer than")
-
-    def _safe_u(self) -> float:
-        return self.last_u if self.safe_action == "hold" else 0.0
+        if not self.finished:
+            self._hold_step(self.sup.untrusted_look(time.monotonic()), self.sup.held_u,
+                            run_messages.untrusted_hold_why(self.sup.untrusted_k0))
 
     def _enter_fault(self, now: float) -> None:
-        self.controller_silent = True
-        detail = f"no command for sample {self.k} within command_timeout = {self.command_timeout:g} s"
+        self.run.controller_silent = True
+        detail = run_messages.command_timeout(self.k, self.command_timeout)
         self._fault("command_timeout", self.safe_action, detail)
         if self.safe_action == "stop":
             self._finish(EXIT_FAULT_STOP, detail)
@@ -412,15 +364,14 @@ class PlantNode(ManagedLoopNode):
     def _fault_step(self) -> None:
         """In fault: advance one sample with the safe command and publish its measurement (a new controller
         answers whichever measurement it sees first)."""
-        if self.finished:
-            return
-        self._hold_step(self.sup.fault_look(time.monotonic()), self._safe_u(),
-                        f"no controller since sample {self.sup.fault_k0} within")
+        if not self.finished:
+            self._hold_step(self.sup.fault_look(time.monotonic()), self.run.safe_u(),
+                            run_messages.fault_hold_why(self.sup.fault_k0))
 
     def _hold_step(self, step: str, u: float, why: str) -> None:
         """One tick of a hold (fault or untrusted): the supervisor's ``step``; ``why`` opens the stop's detail."""
         if step == RECOVERY_TIMEOUT:
-            detail = f"{why} fault.recovery_timeout = {self.recovery_timeout:g} s"
+            detail = run_messages.recovery_timeout(why, self.recovery_timeout)
             self._fault("recovery_timeout", "stop", detail)
             self._finish(EXIT_FAULT_STOP, detail)
         elif step == ADVANCE:
@@ -429,12 +380,9 @@ class PlantNode(ManagedLoopNode):
     def _leave_fault(self, fault_k0: int) -> None:
         self._cancel(self.fault_timer)
         self.fault_timer = None
-        note, publishers = self.replacement or ("", [])
-        self.replacement = None
+        note, publishers = self.run.leave_fault()
         self._fault("controller_resumed", "resume",
-                    f"controller answers again; samples {fault_k0}..{self.k - 1} ran with the safe command "
-                    f"({self.safe_action})" + (f"; {note}" if note else ""), publishers)
-        self.controller_silent = False
+                    run_messages.controller_resumed(fault_k0, self.k, self.safe_action, note), publishers)
 
     def _cancel(self, *timers: object) -> None:
         for timer in timers:
@@ -442,6 +390,12 @@ class PlantNode(ManagedLoopNode):
                 timer.cancel()
                 self.destroy_timer(timer)
 
+    def _stop_timers(self) -> None:
+        for timer in (self.watchdog, self.fault_timer, self.untrusted_timer):
+            if timer is not None:
+                timer.cancel()
+
+    # --- the loop
     def _publish(self, k: int) -> None:
         """Measure sample k and send it: /clock, y_k, then (recorded) the true state."""
         sec, nanosec = self._stamp(k)
@@ -464,53 +418,40 @@ class PlantNode(ManagedLoopNode):
                 _sec, _nanosec, sample, sample_time, u, u_inputs = wire.decode_or_fallback(
                     data, wire.decode_vcm_command_inputs, VcmCommand)
         except ValueError as exc:
-            self.ignored += 1
+            self.run.ignored += 1
             self.get_logger().warning(f"unreadable command ignored: {exc}", throttle_duration_sec=1.0)
             return
+        run = self.run
         if self.finished:  # no run (inactive, or over): never applied
-            self.ignored += 1
+            run.ignored += 1
             return
         if not self._command_trusted():
             return
-        phase = self.sup.phase
-        started = phase is not WAITING
-        if started and sample_time != self.sample_time and not self.finished:
-            # Whatever its sample index (a stale one from a controller that started late included).
-            self._finish(EXIT_USAGE, f"sample_time mismatch: plant {self.sample_time:g} s, controller "
-                         f"{sample_time:g} s; give both nodes the same sample_time")
-            return
-        if started and u_inputs and len(u_inputs) != self.plant_inputs and not self.finished:
-            # A law for another plant (benchmark_baseline's two half-sample commands on a one-input plant).
-            self._finish(EXIT_USAGE, f"the controller sends {len(u_inputs)} commands per sample (u_inputs), the plant "
-                         f"has {self.plant_inputs} input(s) per sample: benchmark_baseline needs "
-                         "plant_model:=hdd_benchmark with benchmark.input_rate_factor:=2")
-            return
-        if sample != self.k or (phase is not RUNNING and phase is not FAULT_HOLD) or self.finished:
-            self.ignored += 1  # never applied twice, never applied early
-            if sample < self.k:
-                # A (restarted) controller is working through measurements already run with the safe command
-                # (in fault hold): stop advancing so that it catches up with the sample we wait on.
-                self.sup.stale_command(time.monotonic())
+        order = run.judge_order(self.k, self.sup.phase, sample, sample_time, u_inputs)
+        if order is not APPLY:
+            self._not_applied(order, sample_time, u_inputs)
             return
         round_trip_ns = time.perf_counter_ns() - self._t_meas
-        if phase is FAULT_HOLD:
+        if self.sup.phase is FAULT_HOLD:
             self._leave_fault(self.sup.answered())
-        limit = self.command_limit * float(self.values["u_max"])
-        if u_inputs:
-            bad = next((c for c in (u, *u_inputs) if not (math.isfinite(c) and abs(c) <= limit)), None)
-        else:  # the usual one command per sample, without a generator on the loop's critical path
-            bad = None if math.isfinite(u) and abs(u) <= limit else u
+        bad = run.bad_command(u, u_inputs)
         if bad is not None:
-            self.refused += 1
-            self._fault("bad_command", self.safe_action,
-                        f"command u = {bad!r} refused (not finite or |u| > {self.command_limit:g} u_max)")
+            self._fault("bad_command", self.safe_action, run_messages.bad_command(bad, self.command_limit))
             if self.safe_action == "stop":
                 self._finish(EXIT_FAULT_STOP, f"bad command {bad!r} for sample {self.k}")
                 return
-            u, u_inputs = self._safe_u(), ()
-        else:
-            self.last_u = u
+            u, u_inputs = run.safe_u(), ()
         self._advance(u, u_inputs, round_trip_ns)
+
+    def _not_applied(self, order: str, sample_time: float, u_inputs: tuple[float, ...]) -> None:
+        if order == SAMPLE_TIME_MISMATCH:
+            self._finish(EXIT_USAGE, run_messages.sample_time_mismatch(self.sample_time, sample_time))
+        elif order == INPUTS_MISMATCH:
+            self._finish(EXIT_USAGE, run_messages.inputs_mismatch(len(u_inputs), self.plant_inputs))
+        elif order == STALE:
+            # A (restarted) controller is working through measurements already run with the safe command (in fault
+            # hold): stop advancing so that it catches up with the sample we wait on.
+            self.sup.stale_command(time.monotonic())
 
     def _advance(self, u: float, u_inputs: tuple[float, ...] = (), round_trip_ns: int = -1) -> None:
         """Step to sample k+1: u held over the sample on every plant input, or (u_inputs) one command per input
@@ -526,12 +467,10 @@ class PlantNode(ManagedLoopNode):
         if self.k >= self.num_samples:
             self.sup.t_wait = now = time.monotonic()
             self.round_trips.note(round_trip_ns)
-            rate = self.k / max(now - self.t_run0, 1e-9)
-            code = EXIT_FAULT_COMPLETE if self.fault_events else 0
+            run = self.run
             p50, p99 = self.round_trip_percentiles()
-            self._finish(code, f"run complete: {self.k} samples, {rate:.0f} samples/s, round trip p50 {p50:.0f} us "
-                         f"p99 {p99:.0f} us, {self.ignored} commands ignored, {self.refused} refused, "
-                         f"{self.fault_events} fault events")
+            self._finish(run.end_code(), run_messages.run_complete(
+                self.k, self.k / max(now - self.t_run0, 1e-9), p50, p99, run.ignored, run.refused, run.fault_events))
             return
         self._publish(self.k)
         # The bookkeeping after the publish: the controller is already computing (each microsecond spent before the
@@ -560,8 +499,10 @@ class PlantNode(ManagedLoopNode):
             self.values.update(changes)
             self.plant = retuned(self.plant, self.values)
             self.num_samples = int(self.values["num_samples"])
-        self.get_logger().info(f"sample {self.k}: applied " + ", ".join(f"{n}={v!r}" for n, v in applied.items()))
+        self.run.safe_action, self.run.limit = self.safe_action, self._command_limit()
+        self.get_logger().info(applied_text(self.k, applied))
 
+    # --- the end of a run
     def _finish(self, code: int, text: str) -> None:
         """End of the run (complete, or stopped): drain, then exit with ``code`` (autostart) or, managed, go back to
         inactive with the code kept in ``last_exit_code`` (logged) for the next activate."""
@@ -573,9 +514,7 @@ class PlantNode(ManagedLoopNode):
             self.get_logger().error(text)
         self.finished = True
         self.sup.finish()
-        for timer in (self.watchdog, self.fault_timer, self.untrusted_timer):
-            if timer is not None:
-                timer.cancel()
+        self._stop_timers()
         self.last_exit_code = code
         if self.autostart:
             self._drain()
@@ -595,57 +534,11 @@ class PlantNode(ManagedLoopNode):
             self._drain()
 
     def _drain(self, timeout: float = 3.0) -> None:
-        """Before exiting, let every reader acknowledge what we published: a lagging recorder would otherwise lose
-        the last samples with our writers (seen with 8 loops at once, and in an 85k-sample run ended early whose last
-        846 measurements never reached the recorder while state and /clock did). The measurement writer too when
-        recording: its acknowledgements can lag those of the recorded-only writers (the controller's come with the
-        next heartbeat, ~1.3 s on average). Bounded: a dead reader never acknowledges.
-
-        A reader that leaves counts as having acknowledged: the project's recorder leaves as soon as it holds every
-        sample and the fault event of a fault stop (recorder_node), which ends these waits long before the next
-        periodic heartbeat (~3 s) would have brought the acknowledgement of the fault event."""
-        # The fault writer last: with one message in its history, its acknowledgement comes with its next periodic
-        # heartbeat; first it took the whole timeout and left none for the loop writers.
+        """Before exiting, let every reader acknowledge what we published (plant_run.drain_plan); bounded."""
         self.undrained = False
-        writers = [self.pub_state, self.pub_clock] + ([self.pub_meas] if self.wait_for_recorder else [])
-        if self.controller_silent and self.wait_for_recorder:
-            # A dead controller's reader never acknowledges (it stays matched until its lease expires): its bound
-            # is spent first, while the recorder takes the last samples, rather than after the others.
-            writers.insert(0, writers.pop())
-        # The full timeout on a silent controller's measurement reader would only delay the end of the run (3 s of
-        # the 3.5 s after a killed controller). The recorder had command_timeout to receive the last measurement.
-        bounds = {id(self.pub_meas): SILENT_CONTROLLER_DRAIN} if self.controller_silent else None
+        writers, bounds = drain_plan(self.pub_state, self.pub_clock, self.pub_meas, self.run.controller_silent,
+                                     self.wait_for_recorder)
         drain((*writers, self.faults), timeout, bounds)
-
-
-def usage() -> NodeUsage:
-    """`--help` of `ros2 run hdd_plant_pkg plant`, generated from parameters.py."""
-    program = "ros2 run hdd_plant_pkg plant"
-    return NodeUsage(
-        program=program, node_name="hdd_plant",
-        summary="HDD voice-coil-motor plant (LuGre friction, disturbances, noise). It owns simulated time: per "
-                "sample it publishes /clock and y_k, waits for the command answering k, advances the model, "
-                "and exits after num_samples samples.",
-        parameter_groups=(("plant parameters", parameters.PARAMETERS),
-                          ("node parameters", parameters.NODE_PARAMETERS)),
-        topics=(TopicUse("pub", topics.CLOCK, "rosgraph_msgs/msg/Clock", "simulated time t_k = k Te"),
-                TopicUse("pub", topics.MEASUREMENT, "hdd_interfaces/msg/Measurement", "y_k for the controller"),
-                TopicUse("pub", topics.PLANT_STATE, "hdd_interfaces/msg/PlantState", "true state (recorded)"),
-                TopicUse("sub", topics.COMMAND, "hdd_interfaces/msg/VcmCommand", "u_k from the controller"),
-                TopicUse("pub", FAULT_TOPIC, "hdd_interfaces/msg/FaultEvent", "faults (transient local)")),
-        exit_codes=((0, "every sample run, or stopped by SIGINT/SIGTERM (or the lifecycle transition shutdown)"),
-                    (EXIT_USAGE, "bad argument or parameter, or sample_time mismatch with the controller"),
-                    (EXIT_NO_PEER, "no controller (or recorder) within startup_timeout, also after the controller "
-                                   "left the graph mid-run"),
-                    (EXIT_FAULT_STOP, "stopped by a fault (safe action stop, or no controller within "
-                                      "fault.recovery_timeout)"),
-                    (EXIT_FAULT_COMPLETE, "every sample run, but faults happened (safe commands applied)")),
-        notes=("Faults and safe actions: docs/faults.md. A controller stopped cleanly (Ctrl-C) leaves the graph: the "
-               "plant pauses simulated time at its sample and waits up to startup_timeout for a new controller, "
-               "which resumes the run (docs/lifecycle.md).",
-               "Lifecycle (autostart:=false, `ros2 lifecycle set /hdd_plant configure`): docs/lifecycle.md."),
-        examples=(f"{program} --ros-args -p num_samples:=2000",
-                  f"{program} --ros-args --params-file hdd_tools/config/step.yaml"))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -3,7 +3,8 @@
 Layers, lowest first (a module may import its own layer and the layers listed as allowed for it):
 
 - numerics: hdd_common's pure modules (no rclpy)
-- glue: hdd_common's rclpy glue (ros_runtime, ros_params, loop_transport, wire, recorder_match, managed_node, fault_reporter)
+- glue: hdd_common's rclpy glue (ros_runtime, ros_params, loop_transport, wire, recorder_match, managed_node, fault_reporter,
+  trusted_topic)
 - plant, controller: the plant and controller math; neither package imports the other
 - bag: MCAP bag I/O
 - engine: the in-process and batch simulation engine, run configurations and named scenarios
@@ -29,7 +30,7 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 PACKAGES = ("hdd_common", "hdd_plant_pkg", "hdd_controller_pkg", "hdd_tools")
 
-_GLUE = r"(ros_runtime|ros_params|loop_transport|wire|recorder_match|managed_node|fault_reporter)"
+_GLUE = r"(ros_runtime|ros_params|loop_transport|wire|recorder_match|managed_node|fault_reporter|trusted_topic)"
 _ANALYSIS = r"(metrics|pes|scorer|margins|segments|run_metrics|seek_metrics|table2|plots|benchmark_reference)"
 _STANDINS = r"(ros2cli_lite|recorder_node|player_node|action_topics|topic_names)"
 # (layer, pattern over the dotted module name); the first match wins.

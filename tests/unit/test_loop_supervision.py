@@ -1,11 +1,14 @@
 """What plant and controller share (hdd_common.loop_supervision): the exit codes, the fault topic's settings and the
-binding to the trusted publisher of a node's input topic over a run and across runs."""
+binding to the trusted publisher of a node's input topic over a run and across runs, what a node does about an
+untrusted publisher, and the log line of a run-time change."""
 from __future__ import annotations
 
 from hdd_common import topics
 from hdd_common.commander_guard import ABSENT, REPLACED, SECOND, TRUSTED, UNKNOWN_NAME, Publisher
+from hdd_common.commander_guard import Verdict
 from hdd_common.loop_supervision import (AUTOSTART, EXIT_FAULT_COMPLETE, EXIT_FAULT_STOP, EXIT_NO_PEER, EXIT_USAGE,
-                                         FAULT_DEPTH, FAULT_TOPIC, TrustBinding)
+                                         FAULT_DEPTH, FAULT_TOPIC, HOLD, REFUSE, STOP, TrustBinding, applied_text,
+                                         trusted_left, untrusted_action)
 from hdd_common.node_cli import EXIT_USAGE as CLI_EXIT_USAGE
 
 PLANT = Publisher("hdd_plant", "/", "01.0f.aa")
@@ -49,3 +52,21 @@ def test_release_lets_the_next_plant_be_trusted_as_at_start_up():
     binding.release()
     assert binding.trusted is None and binding.needs_look(1) and binding.last is None
     assert binding.check([NEXT_PLANT], 1).kind == TRUSTED and binding.trusted == NEXT_PLANT
+
+
+def test_an_untrusted_publisher_is_refused_composed_else_stops_or_holds_as_configured():
+    assert untrusted_action(True, "stop") == REFUSE and untrusted_action(True, "hold") == REFUSE
+    assert untrusted_action(False, "stop") == STOP and untrusted_action(False, "hold") == HOLD
+
+
+def test_trusted_left_needs_the_trusted_one_unlisted_and_unmatched_on_the_graph():
+    assert trusted_left(Verdict(ABSENT, PLANT), 0, False)
+    assert not trusted_left(Verdict(ABSENT, PLANT), 1, False)  # killed: still matched until its lease ends
+    assert not trusted_left(Verdict(ABSENT, PLANT), 0, True)  # composed
+    assert not trusted_left(Verdict(ABSENT, None), 0, False)
+    assert not trusted_left(Verdict(TRUSTED, PLANT), 0, False)
+
+
+def test_applied_text_names_each_change_with_its_value():
+    assert applied_text(12, {"pd.kp": 3e7, "fault.safe_action": "zero"}) == (
+        "sample 12: applied pd.kp=30000000.0, fault.safe_action='zero'")

@@ -93,10 +93,31 @@ def declare_checked(
     if unknown:
         raise StartupError(f"unknown parameter(s) {', '.join(unknown)}; "
                            f"see `ros2 param list {node.get_fully_qualified_name()}`")
+    check_values(physics, plumbing, plumbing_specs, validate_values)
+    return physics, plumbing
+
+
+def check_values(physics: Mapping[str, object], plumbing: Mapping[str, object], plumbing_specs: Iterable[ParamSpec],
+                 validate_values: Callable[[Mapping[str, object]], list[str]]) -> None:
+    """StartupError naming every invalid value (the physics as a whole, each plumbing value on its own)."""
     reasons = validate_values(physics)
     reasons += [r for spec in plumbing_specs if (r := spec.check(plumbing[spec.name])) is not None]
     if reasons:
         raise StartupError("; ".join(reasons))
+
+
+def read_checked(
+    node: Node,
+    physics_specs: Iterable[ParamSpec],
+    plumbing_specs: Iterable[ParamSpec],
+    validate_values: Callable[[Mapping[str, object]], list[str]],
+) -> tuple[dict[str, object], dict[str, object]]:
+    """The declared parameters' values in effect now (those set since the last read included), validated:
+    what a configure or an activate starts from. StartupError naming any invalid one."""
+    plumbing_specs = tuple(plumbing_specs)
+    physics = {spec.name: node.get_parameter(spec.name).value for spec in physics_specs}
+    plumbing = {spec.name: node.get_parameter(spec.name).value for spec in plumbing_specs}
+    check_values(physics, plumbing, plumbing_specs, validate_values)
     return physics, plumbing
 
 
