@@ -12,13 +12,12 @@ from __future__ import annotations
 import sys
 import time
 from collections import ChainMap
+from functools import partial
 
 from hdd_common import topics
-from hdd_common.commander_guard import Verdict
 from hdd_common.display import DisplayGate
 from hdd_common.histogram import LatencyHistogram
-from hdd_common.loop_supervision import (EXIT_FAULT_STOP, EXIT_NO_PEER, EXIT_USAGE, FAULT_TOPIC, REFUSE, STOP,
-                                         applied_text, untrusted_action)
+from hdd_common.loop_supervision import (EXIT_FAULT_STOP, EXIT_NO_PEER, EXIT_USAGE, FAULT_TOPIC, applied_text)
 from hdd_common.ros import ros_params, wire
 from hdd_common.ros.fault_reporter import FaultReporter, drain
 from hdd_common.ros.loop_transport import IntraProcessBus, LoopPublisher, create_loop_subscription
@@ -35,10 +34,11 @@ from hdd_plant_pkg import parameters, run_messages
 from hdd_plant_pkg.factory import make_plant, retuned
 from hdd_plant_pkg.node_settings import split_changes
 from hdd_plant_pkg.plant_run import (ACCEPT_RESTART, APPLY, CONTROLLER_LEFT, INPUTS_MISMATCH, SAMPLE_TIME_MISMATCH,
-                                     STALE, PlantRun, commanders_allow_start, commanders_look, drain_plan,
-                                     naming_timeout, trusted_again)
-from hdd_plant_pkg.supervisor import (ADVANCE, COMMAND_TIMEOUT, FAULT_HOLD, HANDSHAKE_TIMEOUT, LOG_WAITING,
-                                      RECOVERY_TIMEOUT, RESUME, START, STARTUP_TIMEOUT, PlantSupervisor)
+                                     STALE, Advance, Effect, Fault, Finish, Log, PlantRun, Resend, StartHold,
+                                     StopHold, commanders_allow_start, commanders_look, drain_plan, naming_timeout,
+                                     trusted_again)
+from hdd_plant_pkg.supervisor import (COMMAND_TIMEOUT, FAULT_HOLD, HANDSHAKE_TIMEOUT, LOG_WAITING,
+                                      START, STARTUP_TIMEOUT, PlantSupervisor)
 from hdd_plant_pkg.usage import usage
 
 ROUND_TRIP_BINS = 100_000  # 1-us bins of the round-trip histogram (0.1 s)
@@ -67,7 +67,8 @@ class PlantNode(ManagedLoopNode):
         self.configured = False
         self.runs = 0  # activations so far
         self.last_exit_code: int | None = None  # of the last run (managed: the process goes on)
-        self.watchdog = self.fault_timer = self.untrusted_timer = None
+        self.watchdog = None
+        self.holds: dict[str, object] = {}  # the timers of the holds under way (plant_run.StartHold)
         self.finished = True  # no run in progress (until an activate)
         self.undrained = False  # a managed run ended without waiting for its readers' acknowledgements (_finish)
         self.k = 0
@@ -136,8 +137,8 @@ class PlantNode(ManagedLoopNode):
 
     def activate_loop(self) -> None:
         """A run from sample 0: a fresh model (the first run's is the one configure made), every counter at zero."""
-        self._cancel(self.watchdog, self.fault_timer, self.untrusted_timer)  # the last run's (cancelled) timers
-        self.watchdog = self.fault_timer = self.untrusted_timer = None
+        self._cancel(self.watchdog, *self.holds.values())  # the last run's (cancelled) timers
+        self.watchdog, self.holds = None, {}
         self._read_parameters()  # those set while inactive included; a fresh model and fresh counters
         self.faults.renew()  # the run's bag holds its own fault events only, as with a fresh plant
         self.runs += 1
@@ -163,10 +164,10 @@ class PlantNode(ManagedLoopNode):
         self._stop_timers()
 
     def cleanup_loop(self) -> None:
-        for timer in (self.watchdog, self.fault_timer, self.untrusted_timer):
+        for timer in (self.watchdog, *self.holds.values()):
             if timer is not None:
                 self.destroy_timer(timer)
-        self.watchdog = self.fault_timer = self.untrusted_timer = None
+        self.watchdog, self.holds = None, {}
         self.close()
         if self.bus is None:
             destroy_loop_entities(self, self.pub_clock, self.pub_state, self.pub_meas, self.sub_cmd)
@@ -223,7 +224,10 @@ class PlantNode(ManagedLoopNode):
                 self._log_waiting(now)
             return
         if sup.paused:
-            self._wait_for_new_controller(now)
+            ready = self._ready_to_run()
+            if not self.finished:
+                self._act(self.run.paused_look(sup, now, ready, self.k, self.wait_for_recorder,
+                                               self.commanders.binding.trusted.label()))
             return
         self._check_commanders()
         if self.finished or sup.paused:
@@ -232,9 +236,30 @@ class PlantNode(ManagedLoopNode):
         if step == HANDSHAKE_TIMEOUT:
             self._finish(EXIT_NO_PEER, run_messages.no_handshake(self.startup_timeout))
         elif step == COMMAND_TIMEOUT:
-            self._enter_fault(now)
+            self._act(self.run.command_timeout(sup, now, self.k))
 
-    # --- faults (docs/faults.md)
+    # --- faults (docs/faults.md): plant_run decides, _act carries its effects out in order
+    def _act(self, effects: list[Effect]) -> None:
+        for effect in effects:
+            if isinstance(effect, Fault):
+                self._fault(effect.kind, effect.action, effect.detail, effect.publishers, effect.harmless)
+            elif isinstance(effect, Finish):
+                self._finish(effect.code, effect.text)
+            elif isinstance(effect, Advance):
+                self._advance(effect.u)
+            elif isinstance(effect, StartHold):
+                self.holds[effect.which] = self.create_timer(self.fault_step_period,
+                                                             partial(self._hold_tick, effect.which))
+            elif isinstance(effect, StopHold):
+                self._cancel(self.holds.pop(effect.which, None))
+            elif isinstance(effect, Resend) and self.pub_meas.wanted():
+                sec, nanosec = self._stamp(self.k)
+                self.pub_meas.publish(wire.encode_measurement(sec, nanosec, self.k, self.sample_time,
+                                                              self.plant.measure(self.k)))
+                self._t_meas = time.perf_counter_ns()
+            elif isinstance(effect, Log):
+                self.get_logger().info(effect.text)
+
     def _fault(self, kind: str, action: str, detail: str, publishers: list[str] | None = None,
                harmless: bool = False) -> None:
         """``harmless``: reported, but no sample was affected (the run's exit code stays 0)."""
@@ -242,6 +267,11 @@ class PlantNode(ManagedLoopNode):
         run.fault_events += 0 if harmless else 1
         self.faults.report(self.k, stamp_at(self.k, self.sample_time), kind, action, detail, run.ignored,
                            run.refused, publishers)
+
+    def _hold_tick(self, which: str) -> None:
+        """A hold's timer (fault or untrusted): one sample advanced with the safe or held command."""
+        if not self.finished:
+            self._act(self.run.hold_tick(self.sup, which, time.monotonic()))
 
     def _command_trusted(self) -> bool:
         """Per command (multi-process): look at the graph again when our reader matched or lost a writer, so a
@@ -258,131 +288,37 @@ class PlantNode(ManagedLoopNode):
         return False
 
     def _check_commanders(self, matched: int | None = None) -> None:
+        """Who commands the plant (docs/security.md): one trusted publisher of /hdd/command; a second one (or a
+        replacement) stops the run or holds the last command; a clean exit of the controller pauses the run."""
         if self.finished:
             return
-        sup, commanders = self.sup, self.commanders
+        sup, commanders, run = self.sup, self.commanders, self.run
         binding = commanders.binding
         verdict = commanders.look(matched, naming_timeout(sup, self.accept_restarted, binding.trusted))
         step = commanders_look(verdict, sup, self.accept_restarted, self.bus_fed, binding.matched,
                                self._measurement_rogue)
         if step == CONTROLLER_LEFT:
-            self._controller_left()
+            left = binding.trusted
+            commanders.release()  # the next commander seen alone is trusted, as at start-up
+            self._act(run.controller_left(sup, time.monotonic(), self.k, [left.label()] if left else []))
             return
         if step == ACCEPT_RESTART:
             # Logged now; the fault event is the controller_resumed one that follows (it names both publishers),
             # so that a restart reads command_timeout -> controller_resumed (docs/faults.md).
             binding.guard.accept(verdict.others[0])
-            self.run.replacement = (run_messages.restart_accepted(verdict), verdict.publishers())
-            self.get_logger().warning(f"fault {self.run.replacement[0]} at sample {self.k} -> accept")
+            run.replacement = (run_messages.restart_accepted(verdict), verdict.publishers())
+            self.get_logger().warning(f"fault {run.replacement[0]} at sample {self.k} -> accept")
             verdict = commanders.judge()
         if not binding.is_new(verdict):
             return
         if verdict.fault:
-            self._on_untrusted(verdict)
+            self._act(run.untrusted(sup, verdict, time.monotonic(), self.k, self.bus_fed, self.commander_action))
         elif trusted_again(verdict, sup):
-            self._trust_again(verdict)
-
-    # --- a controller that left the graph (stopped cleanly: Ctrl-C, SIGTERM, lifecycle shutdown): its writer is gone
-    # at once, unlike a killed one's (listed until its DDS lease ends, 20 s). Simulated time pauses at sample k; a new
-    # controller resumes the run there, as at start-up (fault.accept_restarted_commander; docs/lifecycle.md).
-    def _controller_left(self) -> None:
-        self._cancel(self.fault_timer, self.untrusted_timer)
-        self.fault_timer = self.untrusted_timer = None
-        fault_k0 = self.sup.controller_left(time.monotonic(), self.k)
-        self.run.controller_silent = False
-        left = self.commanders.binding.trusted
-        self.commanders.release()  # the next commander seen alone is trusted, as at start-up
-        self._fault("controller_left", "wait", run_messages.controller_left(self.k, fault_k0, self.safe_action,
-                                                                            self.startup_timeout),
-                    [left.label()] if left else [])
+            self._act(run.trusted_again(sup, verdict, self.k))
 
     def _measurement_rogue(self) -> bool:
         """Another publisher of /hdd/measurement than ours is on the graph (plant_run.commanders_look)."""
         return len(self.get_publishers_info_by_topic(topics.MEASUREMENT)) > 1
-
-    def _wait_for_new_controller(self, now: float) -> None:
-        """Paused: once a new commander is matched both ways (two looks) and trusted, send measurement k again (the
-        one the old controller never answered): the new controller's law starts there."""
-        ready = self._ready_to_run()
-        if self.finished:
-            return
-        paused_at, since = self.sup.left_k, self.sup.left_since
-        step = self.sup.paused_look(now, ready)
-        if step == RESUME:
-            self._fault("controller_resumed", "resume", run_messages.new_controller(self.k, paused_at, now - since),
-                        [self.commanders.binding.trusted.label()], harmless=True)
-            if self.pub_meas.wanted():
-                sec, nanosec = self._stamp(self.k)
-                self.pub_meas.publish(wire.encode_measurement(sec, nanosec, self.k, self.sample_time,
-                                                              self.plant.measure(self.k)))
-                self._t_meas = time.perf_counter_ns()
-        elif step == STARTUP_TIMEOUT:
-            self._finish(EXIT_NO_PEER, run_messages.no_new_controller(self.startup_timeout, paused_at))
-        elif step == LOG_WAITING:
-            self._log_waiting(now)
-
-    def _on_untrusted(self, verdict: Verdict) -> None:
-        detail = verdict.detail(topics.COMMAND)
-        action = untrusted_action(self.bus_fed, self.commander_action)
-        if action == REFUSE:
-            self._fault(verdict.kind, action, run_messages.untrusted_refused(detail), verdict.publishers(),
-                        harmless=True)
-        elif action == STOP:
-            self._fault(verdict.kind, action, detail, verdict.publishers())
-            self._finish(EXIT_FAULT_STOP, f"{detail}; stopped (fault.commander_action = stop)")
-        else:
-            if self.sup.distrust(time.monotonic(), self.k, self.run.last_u):
-                self.untrusted_timer = self.create_timer(self.fault_step_period, self._untrusted_step)
-            self._fault(verdict.kind, action, run_messages.untrusted_held(detail, self.sup.held_u),
-                        verdict.publishers())
-
-    def _trust_again(self, verdict: Verdict) -> None:
-        self._cancel(self.untrusted_timer)
-        self.untrusted_timer = None
-        sup = self.sup
-        self._fault("publisher_trusted", "resume", run_messages.trusted_again(verdict, sup, self.k),
-                    verdict.publishers())
-        if sup.trust_again():
-            self._advance(sup.held_u)  # sample k was answered (and refused) already: a fresh one to answer
-
-    def _untrusted_step(self) -> None:
-        """While untrusted (hold): advance one sample with the held command, like the command-timeout fault."""
-        if not self.finished:
-            self._hold_step(self.sup.untrusted_look(time.monotonic()), self.sup.held_u,
-                            run_messages.untrusted_hold_why(self.sup.untrusted_k0))
-
-    def _enter_fault(self, now: float) -> None:
-        self.run.controller_silent = True
-        detail = run_messages.command_timeout(self.k, self.command_timeout)
-        self._fault("command_timeout", self.safe_action, detail)
-        if self.safe_action == "stop":
-            self._finish(EXIT_FAULT_STOP, detail)
-            return
-        self.sup.enter_fault(now, self.k)
-        self.fault_timer = self.create_timer(self.fault_step_period, self._fault_step)
-
-    def _fault_step(self) -> None:
-        """In fault: advance one sample with the safe command and publish its measurement (a new controller
-        answers whichever measurement it sees first)."""
-        if not self.finished:
-            self._hold_step(self.sup.fault_look(time.monotonic()), self.run.safe_u(),
-                            run_messages.fault_hold_why(self.sup.fault_k0))
-
-    def _hold_step(self, step: str, u: float, why: str) -> None:
-        """One tick of a hold (fault or untrusted): the supervisor's ``step``; ``why`` opens the stop's detail."""
-        if step == RECOVERY_TIMEOUT:
-            detail = run_messages.recovery_timeout(why, self.recovery_timeout)
-            self._fault("recovery_timeout", "stop", detail)
-            self._finish(EXIT_FAULT_STOP, detail)
-        elif step == ADVANCE:
-            self._advance(u)
-
-    def _leave_fault(self, fault_k0: int) -> None:
-        self._cancel(self.fault_timer)
-        self.fault_timer = None
-        note, publishers = self.run.leave_fault()
-        self._fault("controller_resumed", "resume",
-                    run_messages.controller_resumed(fault_k0, self.k, self.safe_action, note), publishers)
 
     def _cancel(self, *timers: object) -> None:
         for timer in timers:
@@ -391,7 +327,7 @@ class PlantNode(ManagedLoopNode):
                 self.destroy_timer(timer)
 
     def _stop_timers(self) -> None:
-        for timer in (self.watchdog, self.fault_timer, self.untrusted_timer):
+        for timer in (self.watchdog, *self.holds.values()):
             if timer is not None:
                 timer.cancel()
 
@@ -433,7 +369,7 @@ class PlantNode(ManagedLoopNode):
             return
         round_trip_ns = time.perf_counter_ns() - self._t_meas
         if self.sup.phase is FAULT_HOLD:
-            self._leave_fault(self.sup.answered())
+            self._act(run.answered_in_fault(self.sup, self.k))
         bad = run.bad_command(u, u_inputs)
         if bad is not None:
             self._fault("bad_command", self.safe_action, run_messages.bad_command(bad, self.command_limit))

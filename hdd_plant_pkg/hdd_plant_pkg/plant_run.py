@@ -1,9 +1,10 @@
-"""One run of the plant node, without ROS: which command is applied, what the trusted commander's looks lead to,
-what each fault event and log line says, and the order of the drain on exit.
+"""One run of the plant node, without ROS: which command is applied, what a fault or a look at the commanders
+leads to, and the order of the drain on exit (docs/faults.md).
 
 The phases and their timeouts are hdd_plant_pkg.supervisor's; this module keeps the run's counters (commands
-ignored and refused, fault events, the last good command) and judges each command (docs/faults.md). The node feeds
-it what it decoded and what it saw on the graph, and publishes or acts on the answer.
+ignored and refused, fault events, the last good command) and judges each command. The node feeds it what it
+decoded, the wall time and what it saw on the graph; the answer is a verdict (a command) or a list of effects
+(Fault, Finish, Advance, StartHold, StopHold, Resend, Log) that the node carries out in order.
 """
 from __future__ import annotations
 
@@ -11,10 +12,14 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from hdd_common import topics
 from hdd_common.commander_guard import NAMING_TIMEOUT, RESTART_NAMING_TIMEOUT, TRUSTED, Verdict
-from hdd_common.loop_supervision import EXIT_FAULT_COMPLETE, trusted_left
+from hdd_common.loop_supervision import (EXIT_FAULT_COMPLETE, EXIT_FAULT_STOP, EXIT_NO_PEER, REFUSE, STOP,
+                                         trusted_left, untrusted_action)
 
-from hdd_plant_pkg.supervisor import FAULT_HOLD, RUNNING, WAITING, Phase, PlantSupervisor
+from hdd_plant_pkg import run_messages as say
+from hdd_plant_pkg.supervisor import (ADVANCE, FAULT_HOLD, LOG_WAITING, RECOVERY_TIMEOUT, RESUME, RUNNING,
+                                      STARTUP_TIMEOUT, WAITING, Phase, PlantSupervisor)
 
 # What a command for sample k leads to (PlantRun.judge_order).
 APPLY = "apply"  # the command for the sample we wait on: apply it (unless refused by bad_command)
@@ -22,6 +27,59 @@ IGNORE = "ignore"  # not the sample we wait on, or not now: never applied twice,
 STALE = "stale"  # ignored, for a sample already run: a (restarted) controller is catching up
 SAMPLE_TIME_MISMATCH = "sample_time_mismatch"  # the controller runs another sample time: stop, exit 2
 INPUTS_MISMATCH = "inputs_mismatch"  # a law for another plant (commands per sample): stop, exit 2
+
+# The holds a fault runs, one sample per fault.step_period (StartHold, StopHold, PlantRun.hold_tick).
+FAULT_STEPS = "fault"  # command timeout: the safe command
+UNTRUSTED_STEPS = "untrusted"  # an untrusted commander (hold): the last command applied before it
+
+
+@dataclass(frozen=True)
+class Fault:
+    """Report a fault event; ``harmless``: no sample was affected (the run's exit code stays 0)."""
+
+    kind: str
+    action: str
+    detail: str
+    publishers: list[str] | None = None
+    harmless: bool = False
+
+
+@dataclass(frozen=True)
+class Finish:
+    """End the run with ``code``, logging ``text``."""
+
+    code: int
+    text: str
+
+
+@dataclass(frozen=True)
+class Advance:
+    """Advance one sample with ``u`` held (a hold's step)."""
+
+    u: float
+
+
+@dataclass(frozen=True)
+class StartHold:
+    which: str
+
+
+@dataclass(frozen=True)
+class StopHold:
+    which: str
+
+
+@dataclass(frozen=True)
+class Resend:
+    """Send the measurement of the sample waited on again (a new controller's law starts there)."""
+
+
+@dataclass(frozen=True)
+class Log:
+    text: str
+
+
+Effect = Fault | Finish | Advance | StartHold | StopHold | Resend | Log
 
 # What a look at the commanders leads to (commanders_look).
 CONTROLLER_LEFT = "controller_left"  # the trusted controller left the graph: pause simulated time
@@ -73,16 +131,86 @@ class PlantRun:
     def safe_u(self) -> float:
         return self.last_u if self.safe_action == "hold" else 0.0
 
-    def leave_fault(self) -> tuple[str, list[str]]:
-        """The controller answers again: (the note of an accepted restart, the publishers it names)."""
-        self.controller_silent = False
-        note, publishers = self.replacement or ("", [])
-        self.replacement = None
-        return note, publishers
-
     def end_code(self) -> int:
         """Exit code of a complete run: EXIT_FAULT_COMPLETE when faults affected samples."""
         return EXIT_FAULT_COMPLETE if self.fault_events else 0
+
+    # --- faults: each returns the effects, in order
+    def command_timeout(self, sup: PlantSupervisor, now: float, k: int) -> list[Effect]:
+        """No command for sample k within command_timeout: the safe action (stop, or a fault hold)."""
+        self.controller_silent = True
+        detail = say.command_timeout(k, sup.command_timeout)
+        if self.safe_action == STOP:
+            return [Fault("command_timeout", self.safe_action, detail), Finish(EXIT_FAULT_STOP, detail)]
+        sup.enter_fault(now, k)
+        return [Fault("command_timeout", self.safe_action, detail), StartHold(FAULT_STEPS)]
+
+    def hold_tick(self, sup: PlantSupervisor, which: str, now: float) -> list[Effect]:
+        """One step of a hold: a sample advanced with the safe (or held) command, or the stop after
+        fault.recovery_timeout."""
+        if which == FAULT_STEPS:
+            step, u, why = sup.fault_look(now), self.safe_u(), say.fault_hold_why(sup.fault_k0)
+        else:
+            step, u, why = sup.untrusted_look(now), sup.held_u, say.untrusted_hold_why(sup.untrusted_k0)
+        if step == RECOVERY_TIMEOUT:
+            detail = say.recovery_timeout(why, sup.recovery_timeout)
+            return [Fault("recovery_timeout", "stop", detail), Finish(EXIT_FAULT_STOP, detail)]
+        return [Advance(u)] if step == ADVANCE else []
+
+    def answered_in_fault(self, sup: PlantSupervisor, k: int) -> list[Effect]:
+        """The command for sample k came in fault hold: back to running (an accepted restart is told here)."""
+        fault_k0 = sup.answered() or 0  # (an int in fault hold)
+        self.controller_silent = False
+        note, publishers = self.replacement or ("", [])
+        self.replacement = None
+        return [StopHold(FAULT_STEPS), Fault("controller_resumed", "resume",
+                                             say.controller_resumed(fault_k0, k, self.safe_action, note), publishers)]
+
+    def untrusted(self, sup: PlantSupervisor, verdict: Verdict, now: float, k: int, bus_fed: bool,
+                  commander_action: str) -> list[Effect]:
+        """A second or replaced commander: refused (composed), the run stopped, or every command refused while the
+        last applied one is held (fault.commander_action)."""
+        detail = verdict.detail(topics.COMMAND)
+        action = untrusted_action(bus_fed, commander_action)
+        if action == REFUSE:
+            return [Fault(verdict.kind, action, say.untrusted_refused(detail), verdict.publishers(), harmless=True)]
+        if action == STOP:
+            return [Fault(verdict.kind, action, detail, verdict.publishers()),
+                    Finish(EXIT_FAULT_STOP, f"{detail}; stopped (fault.commander_action = stop)")]
+        start: list[Effect] = [StartHold(UNTRUSTED_STEPS)] if sup.distrust(now, k, self.last_u) else []
+        return start + [Fault(verdict.kind, action, say.untrusted_held(detail, sup.held_u), verdict.publishers())]
+
+    def trusted_again(self, sup: PlantSupervisor, verdict: Verdict, k: int) -> list[Effect]:
+        """The trusted commander alone again: the hold ends; running, a fresh sample to answer."""
+        effects: list[Effect] = [StopHold(UNTRUSTED_STEPS),
+                                 Fault("publisher_trusted", "resume", say.trusted_again(verdict, sup, k),
+                                       verdict.publishers())]
+        if sup.trust_again():
+            effects.append(Advance(sup.held_u))  # sample k was answered (and refused) already
+        return effects
+
+    def controller_left(self, sup: PlantSupervisor, now: float, k: int, left: list[str]) -> list[Effect]:
+        """The trusted controller (labelled ``left``) left the graph: simulated time pauses at sample k."""
+        fault_k0 = sup.controller_left(now, k)
+        self.controller_silent = False
+        return [StopHold(FAULT_STEPS), StopHold(UNTRUSTED_STEPS),
+                Fault("controller_left", "wait", say.controller_left(k, fault_k0, self.safe_action,
+                                                                     sup.startup_timeout), left)]
+
+    def paused_look(self, sup: PlantSupervisor, now: float, ready: bool, k: int, wait_for_recorder: bool,
+                    trusted: str) -> list[Effect]:
+        """Paused: a new controller (``trusted``) matched both ways resumes the run at sample k; none within
+        startup_timeout stops it."""
+        paused_at, paused_for = sup.left_k, 0.0 if sup.left_since is None else now - sup.left_since
+        step = sup.paused_look(now, ready)
+        if step == RESUME:
+            return [Fault("controller_resumed", "resume", say.new_controller(k, paused_at, paused_for), [trusted],
+                          harmless=True), Resend()]
+        if step == STARTUP_TIMEOUT:
+            return [Finish(EXIT_NO_PEER, say.no_new_controller(sup.startup_timeout, paused_at))]
+        if step == LOG_WAITING:
+            return [Log(say.waiting(sup, now, k, sup.startup_timeout, wait_for_recorder))]
+        return []
 
 
 def naming_timeout(sup: PlantSupervisor, accept_restarted: bool, trusted: object) -> float:

@@ -1,14 +1,15 @@
-"""One run of the plant node without ROS (hdd_plant_pkg.plant_run): which command is applied, what a look at the
-commanders leads to, and the drain's order, driven by hand-made commands, verdicts and phases."""
+"""One run of the plant node without ROS (hdd_plant_pkg.plant_run): which command is applied, what a fault or a
+look at the commanders leads to, and the drain's order, driven by hand-made commands, verdicts, phases and times."""
 from __future__ import annotations
 
 import math
 
 from hdd_common.commander_guard import (ABSENT, NAMING_TIMEOUT, RESTART_NAMING_TIMEOUT, SECOND, TRUSTED, Publisher,
                                         Verdict)
-from hdd_common.loop_supervision import EXIT_FAULT_COMPLETE
-from hdd_plant_pkg.plant_run import (ACCEPT_RESTART, APPLY, CONTROLLER_LEFT, IGNORE, INPUTS_MISMATCH,
-                                     SAMPLE_TIME_MISMATCH, SILENT_CONTROLLER_DRAIN, STALE, PlantRun,
+from hdd_common.loop_supervision import EXIT_FAULT_COMPLETE, EXIT_FAULT_STOP, EXIT_NO_PEER
+from hdd_plant_pkg.plant_run import (ACCEPT_RESTART, APPLY, CONTROLLER_LEFT, FAULT_STEPS, IGNORE, INPUTS_MISMATCH,
+                                     SAMPLE_TIME_MISMATCH, SILENT_CONTROLLER_DRAIN, STALE, UNTRUSTED_STEPS, Advance,
+                                     Fault, Finish, Log, PlantRun, Resend, StartHold, StopHold,
                                      commanders_allow_start, commanders_look, drain_plan, naming_timeout,
                                      trusted_again)
 from hdd_plant_pkg.supervisor import FAULT_HOLD, RUNNING, WAITING, Phase, PlantSupervisor
@@ -64,15 +65,75 @@ def test_a_bad_command_is_refused_and_the_safe_command_is_the_last_good_one_or_z
     assert run.safe_u() == 0.0
 
 
-def test_a_restart_accepted_is_told_once_when_the_controller_answers_again():
+def test_a_command_timeout_stops_or_holds_and_an_answer_ends_the_hold():
+    run, sup = plant_run(safe_action="stop"), supervisor(RUNNING)
+    detail = "no command for sample 17 within command_timeout = 0.5 s"
+    assert run.command_timeout(sup, 101.0, 17) == [Fault("command_timeout", "stop", detail),
+                                                   Finish(EXIT_FAULT_STOP, detail)]
+    assert sup.phase is RUNNING and run.controller_silent
     run = plant_run()
-    run.controller_silent = True
-    run.replacement = ("publisher_replaced: ...", ["a", "b"])
-    assert run.leave_fault() == ("publisher_replaced: ...", ["a", "b"])
-    assert run.leave_fault() == ("", []) and not run.controller_silent
+    assert run.command_timeout(sup, 101.0, 17) == [Fault("command_timeout", "hold", detail), StartHold(FAULT_STEPS)]
+    assert sup.phase is FAULT_HOLD and sup.fault_k0 == 17
+    run.replacement = ("publisher_replaced: p", ["a", "b"])  # an accepted restart, told when it answers
+    assert run.answered_in_fault(sup, 20) == [
+        StopHold(FAULT_STEPS), Fault("controller_resumed", "resume", "controller answers again; samples 17..19 ran "
+                                     "with the safe command (hold); publisher_replaced: p", ["a", "b"])]
+    assert sup.phase is RUNNING and not run.controller_silent and run.replacement is None
     assert run.end_code() == 0
     run.fault_events = 1
     assert run.end_code() == EXIT_FAULT_COMPLETE
+
+
+def test_a_hold_advances_one_sample_per_tick_until_the_recovery_timeout():
+    run, sup = plant_run(), supervisor(RUNNING)
+    run.last_u = 0.25
+    run.command_timeout(sup, 101.0, 17)
+    assert run.hold_tick(sup, FAULT_STEPS, 101.01) == [Advance(0.25)]
+    sup.stale_command(101.02)  # a controller catching up: no step for command_timeout
+    assert run.hold_tick(sup, FAULT_STEPS, 101.03) == []
+    detail = "no controller since sample 17 within fault.recovery_timeout = 10 s"
+    assert run.hold_tick(sup, FAULT_STEPS, 120.0) == [Fault("recovery_timeout", "stop", detail),
+                                                       Finish(EXIT_FAULT_STOP, detail)]
+    assert run.hold_tick(sup, UNTRUSTED_STEPS, 120.0) == []  # not in an untrusted hold
+
+
+def test_an_untrusted_commander_is_refused_composed_stops_or_holds_until_trusted_again():
+    second = Verdict(SECOND, CONTROLLER, (RESTARTED,))
+    detail = second.detail("/hdd/command")
+    refused = plant_run().untrusted(supervisor(RUNNING), second, 101.0, 7, True, "stop")
+    assert refused == [Fault(SECOND, "refuse", detail + "; outside publishers cannot reach this plant (loop topics "
+                             "intra-process)", second.publishers(), harmless=True)]
+    assert plant_run().untrusted(supervisor(RUNNING), second, 101.0, 7, False, "stop") == [
+        Fault(SECOND, "stop", detail, second.publishers()),
+        Finish(EXIT_FAULT_STOP, f"{detail}; stopped (fault.commander_action = stop)")]
+    run, sup = plant_run(), supervisor(RUNNING)
+    run.last_u = 0.25
+    held = run.untrusted(sup, second, 101.0, 7, False, "hold")
+    assert held == [StartHold(UNTRUSTED_STEPS), Fault(SECOND, "hold", f"{detail}; every command refused, u = 0.25 V "
+                                                      "held until the trusted commander is alone", second.publishers())]
+    assert run.hold_tick(sup, UNTRUSTED_STEPS, 101.05) == [Advance(0.25)]
+    again = run.trusted_again(sup, Verdict(TRUSTED, CONTROLLER), 9)
+    assert again[0] == StopHold(UNTRUSTED_STEPS) and again[2] == Advance(0.25) and sup.phase is RUNNING
+    assert "samples 7..8 ran with u = 0.25 V held" in again[1].detail
+    fault_sup = supervisor(FAULT_HOLD)  # untrusted in fault hold: its own steps go on
+    assert not any(isinstance(e, StartHold) for e in run.untrusted(fault_sup, second, 101.0, 7, False, "hold"))
+
+
+def test_a_controller_that_left_pauses_time_and_a_new_one_resumes_or_the_run_stops():
+    run, sup = plant_run(), supervisor(RUNNING)
+    effects = run.controller_left(sup, 110.0, 42, ["/hdd_controller gid=01.0f.aa"])
+    assert effects[:2] == [StopHold(FAULT_STEPS), StopHold(UNTRUSTED_STEPS)] and sup.paused
+    assert effects[2].kind == "controller_left" and effects[2].publishers == ["/hdd_controller gid=01.0f.aa"]
+    assert run.paused_look(sup, 110.05, True, 42, False, "new") == []  # one ready look: not yet
+    resumed = run.paused_look(sup, 112.0, True, 42, False, "new")
+    assert resumed == [Fault("controller_resumed", "resume", "a new controller answers from sample 42; simulated "
+                             "time was paused at sample 42 for 2.0 s", ["new"], harmless=True), Resend()]
+    sup = supervisor(RUNNING)
+    run.controller_left(sup, 110.0, 42, [])
+    assert isinstance(run.paused_look(sup, 116.0, False, 42, False, "new")[0], Log)
+    assert run.paused_look(sup, 141.0, False, 42, False, "new") == [
+        Finish(EXIT_NO_PEER, "no controller on /hdd/command within startup_timeout = 30 s after the controller left "
+               "at sample 42")]
 
 
 def test_a_controller_that_left_pauses_the_run_unless_a_measurement_rogue_is_there():
