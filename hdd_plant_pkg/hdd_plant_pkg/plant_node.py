@@ -227,7 +227,7 @@ class PlantNode(ManagedLoopNode):
             ready = self._ready_to_run()
             if not self.finished:
                 self._act(self.run.paused_look(sup, now, ready, self.k, self.wait_for_recorder,
-                                               self.commanders.binding.trusted.label()))
+                                               self.commanders.binding.trusted))
             return
         self._check_commanders()
         if self.finished or sup.paused:

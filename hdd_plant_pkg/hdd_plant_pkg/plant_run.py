@@ -13,7 +13,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from hdd_common import topics
-from hdd_common.commander_guard import NAMING_TIMEOUT, RESTART_NAMING_TIMEOUT, TRUSTED, Verdict
+from hdd_common.commander_guard import NAMING_TIMEOUT, RESTART_NAMING_TIMEOUT, TRUSTED, Publisher, Verdict
 from hdd_common.loop_supervision import (EXIT_FAULT_COMPLETE, EXIT_FAULT_STOP, EXIT_NO_PEER, REFUSE, STOP,
                                          trusted_left, untrusted_action)
 
@@ -198,13 +198,14 @@ class PlantRun:
                                                                      sup.startup_timeout), left)]
 
     def paused_look(self, sup: PlantSupervisor, now: float, ready: bool, k: int, wait_for_recorder: bool,
-                    trusted: str) -> list[Effect]:
-        """Paused: a new controller (``trusted``) matched both ways resumes the run at sample k; none within
-        startup_timeout stops it."""
+                    trusted: Publisher | None) -> list[Effect]:
+        """Paused: a new controller (``trusted``, once the guard trusts one) matched both ways resumes the run at
+        sample k; none within startup_timeout stops it."""
         paused_at, paused_for = sup.left_k, 0.0 if sup.left_since is None else now - sup.left_since
         step = sup.paused_look(now, ready)
         if step == RESUME:
-            return [Fault("controller_resumed", "resume", say.new_controller(k, paused_at, paused_for), [trusted],
+            return [Fault("controller_resumed", "resume", say.new_controller(k, paused_at, paused_for),
+                          [trusted.label()] if trusted is not None else [],
                           harmless=True), Resend()]
         if step == STARTUP_TIMEOUT:
             return [Finish(EXIT_NO_PEER, say.no_new_controller(sup.startup_timeout, paused_at))]

@@ -124,14 +124,16 @@ def test_a_controller_that_left_pauses_time_and_a_new_one_resumes_or_the_run_sto
     effects = run.controller_left(sup, 110.0, 42, ["/hdd_controller gid=01.0f.aa"])
     assert effects[:2] == [StopHold(FAULT_STEPS), StopHold(UNTRUSTED_STEPS)] and sup.paused
     assert effects[2].kind == "controller_left" and effects[2].publishers == ["/hdd_controller gid=01.0f.aa"]
-    assert run.paused_look(sup, 110.05, True, 42, False, "new") == []  # one ready look: not yet
-    resumed = run.paused_look(sup, 112.0, True, 42, False, "new")
+    assert run.paused_look(sup, 110.05, False, 42, False, None) == []  # nobody trusted yet
+    assert run.paused_look(sup, 110.1, True, 42, False, RESTARTED) == []  # one ready look: not yet
+    resumed = run.paused_look(sup, 112.0, True, 42, False, RESTARTED)
     assert resumed == [Fault("controller_resumed", "resume", "a new controller answers from sample 42; simulated "
-                             "time was paused at sample 42 for 2.0 s", ["new"], harmless=True), Resend()]
+                             "time was paused at sample 42 for 2.0 s", [RESTARTED.label()], harmless=True),
+                       Resend()]
     sup = supervisor(RUNNING)
     run.controller_left(sup, 110.0, 42, [])
-    assert isinstance(run.paused_look(sup, 116.0, False, 42, False, "new")[0], Log)
-    assert run.paused_look(sup, 141.0, False, 42, False, "new") == [
+    assert isinstance(run.paused_look(sup, 116.0, False, 42, False, None)[0], Log)
+    assert run.paused_look(sup, 141.0, False, 42, False, None) == [
         Finish(EXIT_NO_PEER, "no controller on /hdd/command within startup_timeout = 30 s after the controller left "
                "at sample 42")]
 
