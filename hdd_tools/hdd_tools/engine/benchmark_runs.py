@@ -10,7 +10,7 @@ run_benchmark_series keeps y and qd of the whole run; run_benchmark_pes_sums kee
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -26,9 +26,9 @@ from hdd_plant_pkg import kernels as pk
 from hdd_plant_pkg import parameters as plant_parameters
 from hdd_plant_pkg.benchmark.parameter_sets import SAMPLE_TIME, TRACK_PITCH
 from hdd_plant_pkg.benchmark.plant import BenchmarkBatch
-from hdd_tools.engine.benchmark_loop import lanes_for, run_benchmark_loop
+from hdd_tools.engine.benchmark_loop import lanes_for, run_benchmark_loop, run_benchmark_windows
 from hdd_tools.engine.packing import batch_length, refuse_excitation, shared
-from hdd_tools.engine.pes_sums import PesSums, accumulate_pes
+from hdd_tools.engine.pes_sums import PesSums
 from hdd_tools.engine.records import Records
 
 BENCHMARK_MODEL = "hdd_benchmark"
@@ -187,22 +187,20 @@ def _check_window(window: object) -> None:
         raise ValueError(f"window must be an integer >= 1, got {window!r}")
 
 
-def _stepped_windows(packed: PackedBenchmarkRuns, workers: int, window: int) -> Iterator[tuple[int, int, Records]]:
-    """Step the packed runs through windows of ``window`` samples of records, reused: (k0, k1, records) after
-    samples [k0, k1) (recorded at index k - k0); the records' diverged_at is the runs' so far."""
+def _run_windows(packed: PackedBenchmarkRuns, workers: int, window: int, series: tuple, sums: PesSums | None,
+                 pes: tuple) -> np.ndarray:
+    """Step the packed runs from the first sample to the last through windows of ``window`` samples of records,
+    reused (run_benchmark_windows: y and qd into ``series``, the window added to ``sums``); their diverged_at."""
     N, n, m = len(packed.controller_types), packed.num_samples, packed.batch.num_inputs
     w = min(window, max(1, n))
     records = Records.allocate(N, w, packed.nn_size, False)
-    commands = np.zeros((N, w, m))
-    u = np.zeros((N, m))
-    block = _block(N, workers)
-    baseline = packed.baseline_arguments()
-    prefix = packed.loop_prefix()
-    for k0 in range(0, n, w):
-        k1 = min(n, k0 + w)
-        run_benchmark_loop(*prefix, k0, k1, records.meas, records.ctrl, records.weights, False, False,
-                           records.diverged_at, u, commands, *baseline, k0, block)
-        yield k0, k1, records
+    empty = np.zeros((0, 0))
+    arrays = (empty,) * 6 + (np.zeros(0, dtype=np.bool_),) if sums is None else \
+        (sums.sector_sum, sums.shift, sums.shifted_sum, sums.shifted_square, sums.tail, sums.extremes, sums.finite)
+    run_benchmark_windows(*packed.loop_prefix(), n, w, records.meas, records.ctrl, records.weights,
+                          records.diverged_at, np.zeros((N, m)), np.zeros((N, w, m)), *packed.baseline_arguments(),
+                          _block(N, workers), series, pes, arrays)
+    return records.diverged_at
 
 
 def run_packed_benchmark_series(packed: PackedBenchmarkRuns, workers: int = 1,
@@ -211,11 +209,7 @@ def run_packed_benchmark_series(packed: PackedBenchmarkRuns, workers: int = 1,
     _check_window(window)
     N, n = len(packed.controller_types), packed.num_samples
     y, qd = np.empty((N, n)), np.empty((N, n))
-    diverged_at = np.full(N, -1, dtype=np.int64)
-    for k0, k1, records in _stepped_windows(packed, workers, window):
-        y[:, k0:k1] = records.meas[:, :k1 - k0, Y_FIELD]
-        qd[:, k0:k1] = records.ctrl[:, :k1 - k0, QD_FIELD]
-        diverged_at = records.diverged_at
+    diverged_at = _run_windows(packed, workers, window, (y, qd), None, (0, 1, 0, 1.0, 1.0))
     for i in np.flatnonzero(diverged_at >= 0):  # as Records.mark_diverged
         k = int(diverged_at[i])
         y[i, k + 1:] = np.nan
@@ -250,10 +244,7 @@ def run_benchmark_pes_sums(runs: Sequence[tuple[Mapping[str, object], Mapping[st
     packed = pack_benchmark_runs(runs, num_samples)
     N, n = len(packed.controller_types), packed.num_samples
     sums = PesSums.allocate(N, n, skip, sectors)
-    diverged_at = np.full(N, -1, dtype=np.int64)
-    for k0, k1, records in _stepped_windows(packed, workers, window):
-        accumulate_pes(records.meas, records.ctrl, Y_FIELD, QD_FIELD, k0, k1, skip, sectors, sums.revolutions,
-                       float(pitch), float(scale), sums.sector_sum, sums.shift, sums.shifted_sum,
-                       sums.shifted_square, sums.tail, sums.extremes, sums.finite)
-        diverged_at = records.diverged_at
+    empty = np.zeros((0, 0))
+    diverged_at = _run_windows(packed, workers, window, (empty, empty), sums,
+                               (skip, sectors, sums.revolutions, float(pitch), float(scale)))
     return BenchmarkPesSums(sums, diverged_at.copy(), packed.controller_types, n)
