@@ -19,6 +19,10 @@ from __future__ import annotations
 import argparse
 import json
 import os
+
+# Packing the runs calls BLAS (scipy); OpenBLAS's threads then spin on the cores for a while and would be timed as
+# the loop's CPU time (and take a core from its second thread): one BLAS thread, as the sweep's Dask workers have.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import sys
 import tempfile
 import time
@@ -64,7 +68,7 @@ def engine_loop(samples: int, threads: int) -> dict:
 
     # The loop on runs packed beforehand (it steps them in place: a fresh pack each time, outside the timing).
     seconds = best(lambda packed: run_packed_benchmark_series(packed, threads, WINDOW),
-                   lambda: pack_benchmark_runs(runs, None))
+                   lambda: pack_benchmark_runs(runs, None, threads))
     n = len(runs) * samples
     row = {"samples_per_s": n / seconds[0], "samples_per_cpu_s": n / seconds[1], "threads": threads,
            "runs": len(runs), "samples": samples}

@@ -24,9 +24,25 @@ MAX_LANES = 64
 the records' rows stay in L1 up to about this many."""
 
 
+LANE_MULTIPLE = 16
+"""Lanes a block is padded to a multiple of (padded_blocks): LLVM's vectorised loop over the lanes takes 16 doubles an
+iteration (4 AVX2 vectors, interleaved), so a block of 15 or 30 lanes would step its last 15 or 14 in scalar code."""
+
+
 def lanes_for(runs: int, threads: int) -> int:
     """Runs per block: one block per thread, at most MAX_LANES (the bits do not depend on it)."""
     return max(1, min(MAX_LANES, -(-runs // max(1, threads))))
+
+
+def padded_blocks(runs: int, threads: int) -> tuple[int, int]:
+    """(runs, lanes): a batch of ``runs`` padded to blocks of a multiple of LANE_MULTIPLE lanes each, at most
+    MAX_LANES, one block per thread while there are LANE_MULTIPLE runs for each; fewer than LANE_MULTIPLE runs are
+    not padded (lanes_for's blocks)."""
+    if runs < LANE_MULTIPLE:
+        return runs, lanes_for(runs, threads)
+    blocks = max(1, min(threads, -(-runs // LANE_MULTIPLE)), -(-runs // MAX_LANES))
+    lanes = LANE_MULTIPLE * -(-runs // (blocks * LANE_MULTIPLE))
+    return lanes * -(-runs // lanes), lanes
 
 
 @jit_parallel

@@ -26,7 +26,7 @@ from hdd_plant_pkg import kernels as pk
 from hdd_plant_pkg import parameters as plant_parameters
 from hdd_plant_pkg.benchmark.parameter_sets import SAMPLE_TIME, TRACK_PITCH
 from hdd_plant_pkg.benchmark.plant import BenchmarkBatch
-from hdd_tools.engine.benchmark_loop import lanes_for, run_benchmark_loop, run_benchmark_windows
+from hdd_tools.engine.benchmark_loop import lanes_for, padded_blocks, run_benchmark_loop, run_benchmark_windows
 from hdd_tools.engine.packing import batch_length, refuse_excitation, shared
 from hdd_tools.engine.pes_sums import PesSums
 from hdd_tools.engine.records import Records
@@ -74,6 +74,15 @@ class PackedBenchmarkRuns:
     nn_size: int
     state_space: tuple = ()
     """run_benchmark_loop's state_space and state_space_state arguments (state_space_arrays)."""
+    num_runs: int = 0
+    """The runs asked for: the first num_runs of the batch; the others copies of the last, padding (0: none)."""
+    lanes: int = 0
+    """Runs per block of the loop for the padded batch (0: lanes_for's)."""
+
+    @property
+    def runs(self) -> int:
+        """The runs asked for (the batch's first rows)."""
+        return self.num_runs or len(self.controller_types)
 
     def loop_prefix(self) -> tuple:
         return self.batch.measure_arguments(), self.batch.advance_arguments(), self.controller_parameters, \
@@ -110,8 +119,14 @@ def state_space_arrays(controllers: Sequence[SampledController], m: int) -> tupl
 
 
 def pack_benchmark_runs(runs: Sequence[tuple[Mapping[str, object], Mapping[str, object]]],
-                        num_samples: int | None) -> PackedBenchmarkRuns:
-    """Validate and pack benchmark runs; ValueError naming the run for a bad one."""
+                        num_samples: int | None, threads: int = 0) -> PackedBenchmarkRuns:
+    """Validate and pack benchmark runs; ValueError naming the run for a bad one. ``threads`` > 0: padded with
+    copies of the last run to whole blocks of LANE_MULTIPLE lanes for a loop on that many threads (padded_blocks;
+    a copy shares the last run's disturbances, and runs are independent: the first runs' bits are unchanged)."""
+    asked, lanes = len(runs), 0
+    if threads > 0 and asked > 0:
+        padded, lanes = padded_blocks(asked, set_threads(threads))
+        runs = [*runs, *[runs[-1]] * (padded - asked)]
     plants: list[dict[str, object]] = []
     controllers: list[SampledController] = []
     lengths = set()
@@ -139,7 +154,7 @@ def pack_benchmark_runs(runs: Sequence[tuple[Mapping[str, object], Mapping[str, 
     cp = np.array([c.parameters for c in controllers])
     cs = np.tile(ck.initial_state(nn_size), (len(runs), 1))
     return PackedBenchmarkRuns(batch, [c.controller_type for c in controllers], cp, cs, n, nn_size,
-                               state_space_arrays(controllers, batch.num_inputs))
+                               state_space_arrays(controllers, batch.num_inputs), asked, lanes)
 
 
 def _block(runs: int, workers: int) -> int:
@@ -179,7 +194,7 @@ def run_benchmark_series(runs: Sequence[tuple[Mapping[str, object], Mapping[str,
     run: the loop steps through a window of ``window`` samples of records, reused, and only y and qd are kept
     (16 bytes a sample instead of about 200). For long runs and sweeps."""
     _check_window(window)
-    return run_packed_benchmark_series(pack_benchmark_runs(runs, num_samples), workers, window)
+    return run_packed_benchmark_series(pack_benchmark_runs(runs, num_samples, workers), workers, window)
 
 
 def _check_window(window: object) -> None:
@@ -199,7 +214,7 @@ def _run_windows(packed: PackedBenchmarkRuns, workers: int, window: int, series:
         (sums.sector_sum, sums.shift, sums.shifted_sum, sums.shifted_square, sums.tail, sums.extremes, sums.finite)
     run_benchmark_windows(*packed.loop_prefix(), n, w, records.meas, records.ctrl, records.weights,
                           records.diverged_at, np.zeros((N, m)), np.zeros((N, w, m)), *packed.baseline_arguments(),
-                          _block(N, workers), series, pes, arrays)
+                          packed.lanes or _block(N, workers), series, pes, arrays)
     return records.diverged_at
 
 
@@ -210,11 +225,13 @@ def run_packed_benchmark_series(packed: PackedBenchmarkRuns, workers: int = 1,
     N, n = len(packed.controller_types), packed.num_samples
     y, qd = np.empty((N, n)), np.empty((N, n))
     diverged_at = _run_windows(packed, workers, window, (y, qd), None, (0, 1, 0, 1.0, 1.0))
+    N = packed.runs
+    y, qd, diverged_at = y[:N], qd[:N], diverged_at[:N].copy()
     for i in np.flatnonzero(diverged_at >= 0):  # as Records.mark_diverged
         k = int(diverged_at[i])
         y[i, k + 1:] = np.nan
         qd[i, k:] = np.nan
-    return BenchmarkSeries(y, qd, diverged_at.copy(), packed.controller_types)
+    return BenchmarkSeries(y, qd, diverged_at, packed.controller_types[:N])
 
 
 @dataclass(slots=True)
@@ -241,10 +258,14 @@ def run_benchmark_pes_sums(runs: Sequence[tuple[Mapping[str, object], Mapping[st
         raise ValueError(f"skip must be an integer >= 0, got {skip!r}")
     if not (math.isfinite(pitch) and pitch > 0.0 and math.isfinite(scale)):
         raise ValueError(f"pitch must be finite and > 0 and scale finite, got {pitch!r}, {scale!r}")
-    packed = pack_benchmark_runs(runs, num_samples)
+    packed = pack_benchmark_runs(runs, num_samples, workers)
     N, n = len(packed.controller_types), packed.num_samples
     sums = PesSums.allocate(N, n, skip, sectors)
     empty = np.zeros((0, 0))
     diverged_at = _run_windows(packed, workers, window, (empty, empty), sums,
                                (skip, sectors, sums.revolutions, float(pitch), float(scale)))
-    return BenchmarkPesSums(sums, diverged_at.copy(), packed.controller_types, n)
+    asked = packed.runs
+    sums = PesSums(*(a[:asked].copy() for a in (sums.sector_sum, sums.shift, sums.shifted_sum, sums.shifted_square,
+                                              sums.tail, sums.extremes, sums.finite)),
+                   sums.revolutions, sums.tail_samples)
+    return BenchmarkPesSums(sums, diverged_at[:asked].copy(), packed.controller_types[:asked], n)
